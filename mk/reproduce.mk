@@ -1,0 +1,3 @@
+# Chapter notebooks, executed by papermill into report/.  Filled in per chapter.
+reproduce: $(STAMP)
+	@echo "reproduce: no chapters yet"
