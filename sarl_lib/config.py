@@ -1,0 +1,101 @@
+"""Frozen, keyword-only configuration dataclasses: validation helpers and strict dict round trips.
+
+Every configuration in ``sarl_lib`` is a frozen dataclass whose fields are plain values or other such
+dataclasses. :func:`to_dict` turns one into JSON-able types; :func:`from_dict` rebuilds it and refuses,
+with a message naming the key and where it sits, any key it does not know, any required key that is
+missing and any value of the wrong kind.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from typing import Any, Literal, get_args, get_origin
+
+
+def check_choice(name: str, value: Any, allowed: tuple) -> None:
+    """Raise ``ValueError`` quoting ``value`` and ``allowed`` unless ``value`` is one of them."""
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
+
+
+def check_positive(name: str, value: float, *, strict: bool = True) -> None:
+    """Raise ``ValueError`` unless ``value`` is a finite number > 0 (>= 0 when ``strict`` is False)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number; got {value!r}")
+    if value < 0 or (strict and value == 0):
+        raise ValueError(f"{name} must be {'>' if strict else '>='} 0; got {value!r}")
+
+
+def check_literals(obj: Any) -> None:
+    """Validate every ``Literal``-typed field of dataclass ``obj`` (call from ``__post_init__``)."""
+    hints = typing.get_type_hints(type(obj))
+    for field in dataclasses.fields(obj):
+        hint = hints[field.name]
+        if get_origin(hint) is Literal:
+            check_choice(f"{type(obj).__name__}.{field.name}", getattr(obj, field.name), get_args(hint))
+
+
+def to_dict(obj: Any) -> dict[str, Any]:
+    """Plain JSON-able dict of a (nested) config dataclass; tuples become lists."""
+    out: dict[str, Any] = {}
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        if dataclasses.is_dataclass(value):
+            value = to_dict(value)
+        elif isinstance(value, tuple):
+            value = list(value)
+        out[field.name] = value
+    return out
+
+
+def from_dict(cls: type, data: Any, where: str = "") -> Any:
+    """Rebuild config dataclass ``cls`` from ``data``, strictly.
+
+    Raises
+    ------
+    ValueError
+        naming ``where.key`` for an unknown key, a missing required key or a badly typed value.
+    """
+    where = where or cls.__name__
+    if not isinstance(data, dict):
+        raise ValueError(f"{where} must be a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ValueError(f"unknown key(s) in {where}: {', '.join(unknown)}; known keys: {', '.join(fields)}")
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for name, field in fields.items():
+        if name not in data:
+            if field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
+                raise ValueError(f"missing key in {where}: {name}")
+            continue
+        kwargs[name] = _convert(hints[name], data[name], f"{where}.{name}")
+    return cls(**kwargs)
+
+
+def _convert(hint: Any, value: Any, where: str) -> Any:
+    if dataclasses.is_dataclass(hint):
+        return from_dict(hint, value, where)
+    origin = get_origin(hint)
+    if origin is Literal:
+        check_choice(where, value, get_args(hint))
+        return value
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"{where} must be a list, got {value!r}")
+        return tuple(float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in value)
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{where} must be a number, got {value!r}")
+        return float(value)
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{where} must be an integer, got {value!r}")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{where} must be true or false, got {value!r}")
+        return value
+    return value

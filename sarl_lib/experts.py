@@ -1,0 +1,88 @@
+"""Experts that answer the learner's queries (thesis 6-1).
+
+* :class:`ComputerExpert` -- the hand-coded return plus rating noise (thesis 6-1-1, facts §2.3). It rates
+  whole trajectories (single-GP learner) or one segment (multi-GP learner); segments that carry no
+  objective get exactly 0 with no noise, as the original's segmented experts.
+* :class:`ReplayExpert` -- the ratings of a recorded session, in order.
+
+All experts share one method, ``rate(query, *, rng) -> float``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Sequence
+
+import numpy as np
+
+from sarl_lib import config, tasks
+
+Noise = Literal["gaussian", "uniform"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExpertConfig:
+    """How queries are answered in a headless run.
+
+    Attributes
+    ----------
+    kind : "computer" (thesis 6-1-1) or "simulated_human" (a stand-in for a person, see
+        :mod:`sarl_lib.raters`).
+    sigma : rating noise scale. Gaussian noise has standard deviation ``sigma``; "uniform" noise is
+        ``sigma * U(0, 1)`` -- biased, mean sigma/2 -- which is what the original code's viapoint
+        single-GP expert used (facts §2.3, §9.2 item 5), while the thesis text says zero-mean Gaussian.
+    noise : "gaussian" or "uniform".
+    """
+
+    kind: Literal["computer", "simulated_human"] = "computer"
+    sigma: float = 0.004
+    noise: Noise = "gaussian"
+
+    def __post_init__(self) -> None:
+        config.check_literals(self)
+        config.check_positive("ExpertConfig.sigma", self.sigma, strict=False)
+
+
+def objective_segments(task: tasks.TaskConfig) -> tuple[int, ...]:
+    """0-based segments that carry an objective term (the viapoint in 1, the viaplane in 3)."""
+    return (1,) if task.task == "viapoint" else (1, 3)
+
+
+@dataclass(frozen=True)
+class ComputerExpert:
+    """Noisy hand-coded return (thesis 6-1-1): R_E = R_true + noise."""
+
+    task: tasks.TaskConfig
+    cfg: ExpertConfig
+
+    def noise(self, *, rng: np.random.Generator) -> float:
+        """One draw of the rating noise."""
+        if self.cfg.noise == "uniform":
+            return self.cfg.sigma * float(rng.random())
+        return self.cfg.sigma * float(rng.standard_normal())
+
+    def rate(self, query, *, rng: np.random.Generator) -> float:
+        """Rating of ``query.traj (800, 2)``: the whole trajectory, or segment ``query.segment``."""
+        if query.segment is None:
+            return float(tasks.true_return(query.traj, self.task)) + self.noise(rng=rng)
+        value = float(tasks.true_segment_returns(query.traj, self.task)[query.segment])
+        if query.segment in objective_segments(self.task):
+            value += self.noise(rng=rng)
+        return value
+
+
+@dataclass
+class ReplayExpert:
+    """The ratings of a recorded session, answered in order (thesis human-expert runs, headless)."""
+
+    ratings: Sequence[float]
+    position: int = 0
+
+    def rate(self, query, *, rng: np.random.Generator | None = None) -> float:
+        if self.position >= len(self.ratings):
+            raise ValueError(
+                f"the recorded session has {len(self.ratings)} ratings but the learner asked query "
+                f"{query.index}: the session does not match this configuration"
+            )
+        value = float(self.ratings[self.position])
+        self.position += 1
+        return value

@@ -1,0 +1,206 @@
+"""Reward models over time-segment features (thesis 5-1 and 5-2).
+
+Two layouts, one interface:
+
+* :class:`SingleGPModel` -- one GP over the segment-grouped features of whole trajectories (thesis 5-1,
+  Fig. 5-2); the expert rates whole trajectories.
+* :class:`MultiGPModel` -- one GP per time segment over that segment's features; the return of a
+  trajectory is the sum of the segment GPs' means (thesis 5-2, the equation for R~ in 5-3); the expert
+  rates single segments.
+
+Models are immutable: :meth:`add` and :meth:`refit` return new models. Hyperparameters are fitted by
+:func:`sarl_lib.gp.fit`, re-initialised from the data before every fit (original code, facts §6.3).
+For EPD, :meth:`hypothetical_returns` gives the returns of a batch after one more (hypothetical) rating
+with the hyperparameters held fixed, in closed form (thesis 4-4-1, 5-3).
+"""
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from sarl_lib import features, gp
+
+N_SEGMENTS = 4
+GPMethod = Literal["trust-region-cvxpy", "lbfgsb"]
+
+
+@dataclass(frozen=True)
+class SegmentGP:
+    """One GP's data and fitted state.
+
+    Attributes
+    ----------
+    X : ndarray (n, D)   rated feature vectors
+    y : ndarray (n,)     ratings
+    post : gp.Posterior or None   posterior at the fitted hyperparameters (None before the first fit)
+    at_bounds : tuple of str      hyperparameters that ended on a bound in the last fit
+    """
+
+    X: np.ndarray
+    y: np.ndarray
+    post: gp.Posterior | None = None
+    at_bounds: tuple[str, ...] = ()
+
+    @staticmethod
+    def empty(dim: int) -> "SegmentGP":
+        return SegmentGP(np.empty((0, dim)), np.empty(0))
+
+    def add(self, x: np.ndarray, rating: float) -> "SegmentGP":
+        """Append one rated point; the posterior is kept (stale) until :meth:`refit`."""
+        return dataclasses.replace(self, X=np.vstack([self.X, x[None]]), y=np.append(self.y, rating))
+
+    def refit(self, *, rng: np.random.Generator, method: GPMethod, n_restarts: int) -> "SegmentGP":
+        """ML-II hyperparameters (bounded search, thesis 4-3-3) and the posterior at them."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", gp.HyperparameterBoundWarning)
+            fit = gp.fit(self.X, self.y, rng=rng, method=method, n_restarts=n_restarts)
+        post = gp.posterior(self.X, self.y, fit.log_params)
+        return dataclasses.replace(self, post=post, at_bounds=tuple(fit.at_bounds))
+
+    def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predictive mean and std (noise included, as the original's EPD) at ``X (m, D)``."""
+        return gp.predict(self.post, X, noise=True)
+
+    def hypothetical_means(self, C: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """Means at ``B (K, D)`` after adding each candidate of ``C (c, D)`` at its two sigma points.
+
+        With the hyperparameters fixed, adding (c, y) moves the posterior mean at b by
+        Sigma(b, c) (y - m(c)) / (Sigma(c, c) + sigma_n^2). At the sigma points y = m(c) +- s(c), where
+        s(c)^2 = Sigma(c, c) + sigma_n^2 is the predictive variance, the shift is +- Sigma(b, c) / s(c).
+
+        Returns
+        -------
+        ndarray (c, 2, K): index 1 is (+sigma, -sigma).
+        """
+        mean_b, _ = self.predict(B)
+        _, std_c = self.predict(C)
+        cov = gp.cov(self.post, C, B)  # (c, K)
+        shift = np.divide(cov, std_c[:, None], out=np.zeros_like(cov), where=std_c[:, None] > 0)
+        return mean_b[None, None, :] + np.stack([shift, -shift], axis=1)
+
+
+@dataclass(frozen=True)
+class SingleGPModel:
+    """One GP over the feature-major inputs of all segments (8-D, or 16-D with variances)."""
+
+    variance: bool
+    gp: SegmentGP
+
+    @staticmethod
+    def empty(variance: bool) -> "SingleGPModel":
+        dim = N_SEGMENTS * (4 if variance else 2)
+        return SingleGPModel(variance, SegmentGP.empty(dim))
+
+    def inputs(self, trajs: np.ndarray) -> np.ndarray:
+        """GP inputs ``(n, 4F)`` of trajectories ``(n, 800, 2)``."""
+        return features.single_gp_inputs(features.segment_features(trajs, self.variance))
+
+    def add(self, traj: np.ndarray, rating: float, segment: int | None = None) -> "SingleGPModel":
+        if segment is not None:
+            raise ValueError("the single-GP model takes ratings of whole trajectories (segment=None)")
+        return dataclasses.replace(self, gp=self.gp.add(self.inputs(traj[None])[0], rating))
+
+    def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0) -> "SingleGPModel":
+        return dataclasses.replace(self, gp=self.gp.refit(rng=rng, method=method, n_restarts=n_restarts))
+
+    def predict(self, trajs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Model return mean and std ``(n,)`` of trajectories ``(n, 800, 2)``."""
+        return self.gp.predict(self.inputs(trajs))
+
+    def returns(self, trajs: np.ndarray) -> np.ndarray:
+        """Model returns ``(n,)`` (thesis Alg. 2 line 20)."""
+        return self.predict(trajs)[0]
+
+    def hypothetical_returns(self, cands: np.ndarray, batch: np.ndarray) -> np.ndarray:
+        """Returns of ``batch (K,800,2)`` after a sigma-point rating of each of ``cands (c,800,2)``.
+
+        Returns ndarray (c, 1, 2, K): one "segment" (the whole trajectory), two sigma points.
+        """
+        return self.gp.hypothetical_means(self.inputs(cands), self.inputs(batch))[:, None]
+
+    @property
+    def n_ratings(self) -> int:
+        return len(self.gp.y)
+
+
+@dataclass(frozen=True)
+class MultiGPModel:
+    """One GP per time segment over (mean x, mean y[, var x, var y]) of that segment."""
+
+    variance: bool
+    gps: tuple[SegmentGP, ...]
+
+    @staticmethod
+    def empty(variance: bool) -> "MultiGPModel":
+        dim = 4 if variance else 2
+        return MultiGPModel(variance, tuple(SegmentGP.empty(dim) for _ in range(N_SEGMENTS)))
+
+    def inputs(self, trajs: np.ndarray) -> np.ndarray:
+        """Per-segment GP inputs ``(n, 4, F)`` of trajectories ``(n, 800, 2)``."""
+        return features.segment_features(trajs, self.variance)
+
+    def add(self, traj: np.ndarray, rating: float, segment: int | None = None) -> "MultiGPModel":
+        if segment is None or not 0 <= segment < N_SEGMENTS:
+            raise ValueError(f"the multi-GP model takes ratings of one segment 0..3; got segment={segment!r}")
+        x = self.inputs(traj[None])[0, segment]
+        gps = tuple(g.add(x, rating) if s == segment else g for s, g in enumerate(self.gps))
+        return dataclasses.replace(self, gps=gps)
+
+    def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0) -> "MultiGPModel":
+        """Refit GP ``segment`` (thesis Alg. 3 line 15), or all of them when ``segment`` is None."""
+        gps = tuple(
+            g.refit(rng=rng, method=method, n_restarts=n_restarts) if segment in (None, s) else g
+            for s, g in enumerate(self.gps)
+        )
+        return dataclasses.replace(self, gps=gps)
+
+    def segment_predict(self, trajs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-segment mean and std, each ``(n, 4)``."""
+        X = self.inputs(trajs)
+        pairs = [g.predict(X[:, s]) for s, g in enumerate(self.gps)]
+        return np.stack([m for m, _ in pairs], axis=1), np.stack([s for _, s in pairs], axis=1)
+
+    def predict(self, trajs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return mean (sum of segment means) and std (segment GPs independent) ``(n,)``."""
+        mean, std = self.segment_predict(trajs)
+        return mean.sum(axis=1), np.sqrt((std**2).sum(axis=1))
+
+    def returns(self, trajs: np.ndarray) -> np.ndarray:
+        """Model returns ``(n,)``: sum over the segment GPs (thesis Alg. 3 line 20)."""
+        return self.segment_predict(trajs)[0].sum(axis=1)
+
+    def hypothetical_returns(self, cands: np.ndarray, batch: np.ndarray) -> np.ndarray:
+        """Returns of ``batch`` after a sigma-point rating of segment s of each candidate (thesis 5-3).
+
+        Only GP s is altered; the other segments keep their means.
+
+        Returns ndarray (c, 4, 2, K).
+        """
+        Xc, Xb = self.inputs(cands), self.inputs(batch)
+        seg_means = np.stack([g.predict(Xb[:, s])[0] for s, g in enumerate(self.gps)])  # (4, K)
+        total = seg_means.sum(axis=0)
+        out = []
+        for s, g in enumerate(self.gps):
+            hyp = g.hypothetical_means(Xc[:, s], Xb[:, s])  # (c, 2, K)
+            out.append(total - seg_means[s] + hyp)
+        return np.stack(out, axis=1)
+
+    @property
+    def n_ratings(self) -> int:
+        return sum(len(g.y) for g in self.gps)
+
+
+RewardModel = SingleGPModel | MultiGPModel
+
+
+def empty_model(kind: Literal["single", "multi"], variance: bool) -> RewardModel:
+    """An empty reward model of layout ``kind`` ("single": thesis 5-1, "multi": thesis 5-2)."""
+    if kind == "single":
+        return SingleGPModel.empty(variance)
+    if kind == "multi":
+        return MultiGPModel.empty(variance)
+    raise ValueError(f"reward model must be 'single' or 'multi'; got {kind!r}")
