@@ -3,6 +3,8 @@
 * :class:`ComputerExpert` -- the hand-coded return plus rating noise (thesis 6-1-1, facts §2.3). It rates
   whole trajectories (single-GP learner) or one segment (multi-GP learner); segments that carry no
   objective get exactly 0 with no noise, as the original's segmented experts.
+* :class:`SimulatedHumanExpert` -- a stand-in for a person: its own 0-10 scale, monotone in the true
+  return, with human-sized judgement noise. Results that use it are labelled simulated.
 * :class:`ReplayExpert` -- the ratings of a recorded session, in order.
 
 All experts share one method, ``rate(query, *, rng) -> float``.
@@ -25,8 +27,8 @@ class ExpertConfig:
 
     Attributes
     ----------
-    kind : "computer" (thesis 6-1-1) or "simulated_human" (a stand-in for a person, see
-        :mod:`sarl_lib.raters`).
+    kind : "computer" (thesis 6-1-1) or "simulated_human" (:class:`SimulatedHumanExpert`, a stand-in
+        for a person; its ``sigma`` is judgement noise on its 0-10 scale, e.g. 0.3).
     sigma : rating noise scale. Gaussian noise has standard deviation ``sigma``; "uniform" noise is
         ``sigma * U(0, 1)`` -- biased, mean sigma/2 -- which is what the original code's viapoint
         single-GP expert used (facts §2.3, §9.2 item 5), while the thesis text says zero-mean Gaussian.
@@ -86,3 +88,39 @@ class ReplayExpert:
         value = float(self.ratings[self.position])
         self.position += 1
         return value
+
+
+@dataclass(frozen=True)
+class SimulatedHumanExpert:
+    """A stand-in for a person where no recorded rating session exists (labelled "simulated").
+
+    People rate on a scale of their own: the thesis's author used about 0 (bad) ... 9 (good) with one
+    decimal, and 0 for segments without an objective (facts §8.5). This rater maps the hand-coded
+    return R <= 0 monotonically onto 0 ... 10,
+
+        rating = 10 exp(-sqrt(-R) / scale),
+
+    (sqrt(-R) is the viapoint distance in metres for the viapoint task), adds judgement noise with
+    standard deviation ``cfg.sigma`` on that scale, rounds to one decimal and clips to [0, 10].
+    """
+
+    task: tasks.TaskConfig
+    cfg: ExpertConfig
+    scale: float = 0.05
+
+    def rate(self, query, *, rng: np.random.Generator) -> float:
+        if query.segment is None:
+            value = float(tasks.true_return(query.traj, self.task))
+        elif query.segment in objective_segments(self.task):
+            value = float(tasks.true_segment_returns(query.traj, self.task)[query.segment])
+        else:
+            return 0.0
+        score = 10.0 * np.exp(-np.sqrt(max(-value, 0.0)) / self.scale)
+        return float(np.clip(np.round(score + self.cfg.sigma * rng.standard_normal(), 1), 0.0, 10.0))
+
+
+def make_expert(task: tasks.TaskConfig, cfg: ExpertConfig):
+    """The expert that ``cfg.kind`` names, for ``task``."""
+    if cfg.kind == "computer":
+        return ComputerExpert(task, cfg)
+    return SimulatedHumanExpert(task, cfg)
