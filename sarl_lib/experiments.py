@@ -1,0 +1,329 @@
+"""Independent trials of a learner configuration: parallel, seeded per trial, cached on disk.
+
+:func:`run_trials` runs N trials of a :class:`~sarl_lib.learner.LearnerConfig`. Trial i runs with the seed
+``seeding.trial_seed(master_seed, i)``, whatever worker runs it, so the numbers do not depend on the number
+or kind of workers. Trials run with joblib (``n_jobs`` processes, default all cores; one BLAS thread each,
+set with threadpoolctl inside the worker) or, given a scheduler address, on a dask cluster through joblib's
+``"dask"`` backend.
+
+Every finished trial is pickled to ``<cache_dir>/<key>.pkl`` (written to a temporary file, then
+``os.replace``: a crash never leaves half a file), as soon as it arrives. The key is a SHA-256 of
+everything that decides the result: the config dict (seed included), the expert, the trial function, and a
+hash of the library sources that can change a result (every file of ``sarl_lib`` except the presentation
+modules in :data:`PRESENTATION`) plus ``environment.lock``. A second run therefore recomputes nothing, an
+interrupted one resumes with the finished trials kept, and restyling a figure re-runs no simulation.
+
+Summary helpers (:func:`summarize`) give mean and standard deviation over trials with N - 1 in the
+denominator, as MATLAB's ``std`` (facts §7.2).
+"""
+from __future__ import annotations
+
+import contextlib
+import copy
+import dataclasses
+import hashlib
+import json
+import os
+import pickle
+import sys
+import tempfile
+import time
+import uuid
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from . import paths, seeding
+
+#: Modules of sarl_lib that never change a trial's result; editing them keeps the cache valid.
+PRESENTATION = frozenset({"plotting.py", "provenance.py", "params.py", "paths.py", "report.py", "rating.py"})
+#: Format of a cache entry; bump when the entry layout changes.
+CACHE_FORMAT = 1
+
+
+class TrialError(RuntimeError):
+    """A trial raised; the message names the experiment, the trial and its seed."""
+
+
+# -- cache key ---------------------------------------------------------------------------------------
+def library_hash(lib: Path | None = None, lock: Path | None = None) -> str:
+    """SHA-256 over the result-deciding sources of ``sarl_lib`` (and data files such as the URDF) and
+    ``environment.lock``. Files in :data:`PRESENTATION` and ``__pycache__`` are left out."""
+    lib = Path(lib or paths.LIB)
+    lock = Path(lock or paths.LOCK)
+    digest = hashlib.sha256()
+    for path in sorted(p for p in lib.rglob("*") if p.is_file()):
+        rel = path.relative_to(lib).as_posix()
+        if "__pycache__" in rel or rel.endswith(".pyc") or rel in PRESENTATION:
+            continue
+        digest.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
+    digest.update(b"environment.lock\0" + (lock.read_bytes() if lock.exists() else b""))
+    return digest.hexdigest()
+
+
+def config_dict(obj: Any) -> Any:
+    """JSON-able description of a config or an expert (``to_dict()`` if it has one, else its dataclass
+    fields); ``None`` stays ``None``. Anything else cannot key the cache and raises ``TypeError``."""
+    if obj is None:
+        return None
+    if hasattr(obj, "to_dict"):
+        return _plain(obj.to_dict())
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {"__class__": f"{type(obj).__module__}.{type(obj).__qualname__}", **_plain(dataclasses.asdict(obj))}
+    raise TypeError(f"cannot key the trial cache on a {type(obj).__name__}: give it a to_dict() or make it a dataclass")
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return {"__array__": value.tolist(), "dtype": str(value.dtype)}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def function_name(fn: Callable) -> str:
+    """``module.qualname`` of a trial function (part of the key)."""
+    return f"{fn.__module__}.{fn.__qualname__}"
+
+
+def key_inputs(cfg: Any, expert: Any, trial_fn: Callable, lib_hash: str) -> dict[str, Any]:
+    """Everything that decides one trial's result, as a JSON-able dict."""
+    return {"format": CACHE_FORMAT, "config": config_dict(cfg), "seed": int(cfg.seed),
+            "expert": config_dict(expert), "trial_fn": function_name(trial_fn), "library": lib_hash}
+
+
+def trial_key(inputs: dict[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of :func:`key_inputs`."""
+    text = json.dumps(inputs, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+# -- cache files ---------------------------------------------------------------------------------------
+def cache_path(key: str, cache_dir: Path | None = None) -> Path:
+    return Path(cache_dir or paths.cache_dir()) / f"{key}.pkl"
+
+
+def load_cached(key: str, inputs: dict[str, Any], cache_dir: Path | None = None) -> Any | None:
+    """The cached result for ``key``, or None if absent; an unreadable entry warns and counts as absent."""
+    path = cache_path(key, cache_dir)
+    if not path.exists():
+        return None
+    try:
+        with path.open("rb") as fh:
+            entry = pickle.load(fh)
+    except Exception as exc:  # a truncated or stale entry (e.g. a class that no longer exists)
+        warnings.warn(f"ignoring unreadable trial cache entry {path.name}: {exc!r}", RuntimeWarning, stacklevel=2)
+        return None
+    if not isinstance(entry, dict) or entry.get("inputs") != inputs:
+        warnings.warn(f"ignoring trial cache entry {path.name}: its inputs do not match", RuntimeWarning, stacklevel=2)
+        return None
+    return entry["result"]
+
+
+def store(key: str, inputs: dict[str, Any], result: Any, cache_dir: Path | None = None) -> Path:
+    """Pickle ``result`` under ``key`` atomically (temporary file in the same folder, then os.replace)."""
+    folder = paths.ensure(Path(cache_dir or paths.cache_dir()))
+    final = cache_path(key, folder)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{key[:16]}.", suffix=f".{uuid.uuid4().hex[:8]}.tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            pickle.dump({"inputs": inputs, "result": result}, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, final)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return final
+
+
+# -- running ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Trials:
+    """The trials of one experiment, in trial order.
+
+    Attributes
+    ----------
+    name : experiment name (progress bar, messages).
+    config : the base config's dict (the seed field is the base config's, not a trial's).
+    master_seed : seed from which every trial seed is derived.
+    seeds : per-trial seeds, ``seeding.trial_seed(master_seed, i)``.
+    results : one result per trial (a :class:`~sarl_lib.learner.TrialResult` for the real learner).
+    keys : the cache key of each trial.
+    n_computed, n_cached : trials computed in this call / read from the cache.
+    wall_time : seconds this call took.
+    """
+
+    name: str
+    config: dict[str, Any]
+    master_seed: int
+    seeds: tuple[int, ...]
+    results: tuple[Any, ...]
+    keys: tuple[str, ...]
+    n_computed: int
+    n_cached: int
+    wall_time: float
+
+    def __len__(self) -> int:
+        return len(self.results)
+
+    def final_trajs(self) -> np.ndarray:
+        """``(n_trials, 800, 2)`` final noiseless trajectories."""
+        return np.stack([r.final_traj for r in self.results])
+
+    def curves(self, measure: str = "true_return") -> np.ndarray:
+        """``(n_trials, n_updates + 1)``: ``measure`` of each validation rollout (history entries)."""
+        return np.array([[h[measure] for h in r.history] for r in self.results], dtype=float)
+
+    def summary(self) -> dict[str, float]:
+        return summarize(self.results)
+
+
+def _run_one(trial_fn: Callable, cfg: Any, expert: Any, index: int, name: str) -> tuple[int, Any]:
+    """Worker body: one trial with one BLAS thread. The expert is copied, so a stateful one (a replay)
+    starts fresh in every trial even when joblib runs the trials in this process."""
+    from threadpoolctl import threadpool_limits
+
+    try:
+        with threadpool_limits(limits=1):
+            return index, trial_fn(cfg, copy.deepcopy(expert))
+    except Exception as exc:
+        raise TrialError(f"{name}: trial {index} (seed {cfg.seed}) failed: {type(exc).__name__}: {exc}") from exc
+
+
+def _default_trial_fn() -> Callable:
+    from .learner import run_trial
+
+    return run_trial
+
+
+def run_trials(cfg: Any, expert: Any = None, *, n_trials: int, master_seed: int, name: str = "trials",
+               n_jobs: int = -1, scheduler: str | None = None, cache: bool = True,
+               cache_dir: Path | None = None, trial_fn: Callable | None = None,
+               progress: bool = True) -> Trials:
+    """Run (or read from the cache) ``n_trials`` independent trials of ``cfg``.
+
+    Parameters
+    ----------
+    cfg : a frozen config dataclass with a ``seed`` field (a LearnerConfig); trial i runs with
+        ``dataclasses.replace(cfg, seed=seeding.trial_seed(master_seed, i))``.
+    expert : the expert answering queries (None for the PI^BB baseline, reward="true"); copied per trial.
+    n_jobs : worker processes (-1 = all cores); ignored with ``scheduler``.
+    scheduler : address of a dask scheduler ("tcp://host:8786"); trials then run on its workers.
+    cache, cache_dir : keep/read finished trials (default ``paths.cache_dir()``).
+    trial_fn : ``trial_fn(cfg, expert) -> result``, module level (picklable); default
+        :func:`sarl_lib.learner.run_trial`.
+    """
+    if isinstance(n_trials, bool) or not isinstance(n_trials, int) or n_trials < 1:
+        raise ValueError(f"n_trials must be an integer >= 1; got {n_trials!r}")
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or not (n_jobs == -1 or n_jobs >= 1):
+        raise ValueError(f"n_jobs must be -1 (all cores) or >= 1; got {n_jobs!r}")
+    start = time.perf_counter()
+    trial_fn = trial_fn or _default_trial_fn()
+    lib = library_hash()
+    seeds = tuple(seeding.trial_seed(master_seed, i) for i in range(n_trials))
+    cfgs = [dataclasses.replace(cfg, seed=s) for s in seeds]
+    inputs = [key_inputs(c, expert, trial_fn, lib) for c in cfgs]
+    keys = tuple(trial_key(x) for x in inputs)
+    results: list[Any] = [load_cached(k, x, cache_dir) if cache else None for k, x in zip(keys, inputs)]
+    todo = [i for i, r in enumerate(results) if r is None]
+    n_cached = n_trials - len(todo)
+    bar = _progress(name, n_trials, n_cached, progress)
+    try:
+        for i, result in _execute(todo, trial_fn, cfgs, expert, name, n_jobs, scheduler):
+            if cache:
+                store(keys[i], inputs[i], result, cache_dir)
+            results[i] = result
+            bar.update(1)
+    finally:
+        bar.close()
+    return Trials(name=name, config=config_dict(cfg), master_seed=int(master_seed), seeds=seeds,
+                  results=tuple(results), keys=keys, n_computed=len(todo), n_cached=n_cached,
+                  wall_time=time.perf_counter() - start)
+
+
+def _progress(name: str, total: int, done: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=done, desc=name, unit="trial", disable=not enabled,
+                file=sys.stderr, mininterval=1.0, dynamic_ncols=False, ncols=80)
+
+
+def _execute(todo: Sequence[int], trial_fn, cfgs, expert, name, n_jobs, scheduler):
+    """Yield ``(trial index, result)`` as trials finish (in-process when one worker suffices)."""
+    if not todo:
+        return
+    if scheduler is None and (n_jobs == 1 or len(todo) == 1):
+        for i in todo:
+            yield _run_one(trial_fn, cfgs[i], expert, i, name)
+        return
+    import joblib
+
+    calls = (joblib.delayed(_run_one)(trial_fn, cfgs[i], expert, i, name) for i in todo)
+    with _backend(scheduler):
+        workers = None if scheduler else min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), len(todo))
+        parallel = joblib.Parallel(n_jobs=workers if workers else -1, return_as="generator_unordered")
+        yield from parallel(calls)
+
+
+@contextlib.contextmanager
+def _backend(scheduler: str | None):
+    import joblib
+
+    if scheduler is None:
+        with joblib.parallel_config(backend="loky"):
+            yield
+        return
+    from dask.distributed import Client
+
+    with Client(scheduler) as client, joblib.parallel_config(backend="dask", wait_for_workers_timeout=60):
+        yield client
+
+
+# -- summaries -----------------------------------------------------------------------------------------
+def mean_std(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and standard deviation with N - 1 (MATLAB ``std``); the std of one value is NaN."""
+    arr = np.asarray(values, dtype=float)
+    return float(arr.mean()), float(arr.std(ddof=1)) if arr.size > 1 else float("nan")
+
+
+def summarize(results: Sequence[Any]) -> dict[str, float]:
+    """Mean ± std (N - 1) over trials of the measures of thesis Tables 6-2 to 6-7: viapoint distance [m],
+    viaplane SSE [m^2], number of expert queries (initial ones included, as the thesis counts them)."""
+    out: dict[str, float] = {"n_trials": len(results)}
+    for measure in ("viapoint_distance", "viaplane_sse", "n_queries"):
+        out[f"{measure}_mean"], out[f"{measure}_std"] = mean_std([getattr(r, measure) for r in results])
+    return out
+
+
+def path_length(traj: np.ndarray) -> float:
+    """Length [m] of the polyline through the samples of ``traj (n, 2)``."""
+    return float(np.linalg.norm(np.diff(np.asarray(traj, float), axis=0), axis=1).sum())
+
+
+def shortest_via_length(start: Sequence[float], via: Sequence[float], goal: Sequence[float]) -> float:
+    """Length [m] of the straight path start -> viapoint -> goal: the shortest path that meets the task."""
+    s, v, g = (np.asarray(p, float) for p in (start, via, goal))
+    return float(np.linalg.norm(v - s) + np.linalg.norm(g - v))
+
+
+# -- configurations --------------------------------------------------------------------------------------
+def baseline_config(task: str, *, n_updates: int, w_point: float = 1.0, w_plane: float = 1.0) -> Any:
+    """The PI^BB baseline (reward="true", no queries) on the hand-coded return of ``task``.
+
+    The other settings are the library defaults (Table 6-1 for PI^BB, facts §1, §3 for arm and DMP).
+    """
+    from .learner import LearnerConfig
+    from .pibb import PIBBConfig
+    from .tasks import TaskConfig
+
+    return LearnerConfig(task=TaskConfig(task=task, w_point=w_point, w_plane=w_plane), reward="true",
+                         pibb=PIBBConfig(n_updates=n_updates))

@@ -1,0 +1,327 @@
+"""Parameter files: profiles, resolution and checks against the notebook they feed.
+
+Layout (all under ``params/``)::
+
+    <notebook>.yaml           one run of notebooks/<notebook>.ipynb  -> report/<notebook>.ipynb
+    <notebook>/<run>.yaml     one of several runs of that notebook   -> report/<notebook>/<run>.ipynb
+    profiles/<profile>.yaml   overrides shared by every run (e.g. quick: fewer trials and updates)
+    thesis_values.yaml        the thesis's published numbers, by table (data, not parameters)
+
+A run file holds the thesis values under ``full:`` and, optionally, per-profile overrides for that run
+under the profile's name::
+
+    full:
+      n_trials: 20
+      n_updates: 49
+    quick:          # optional; applied after profiles/quick.yaml
+      n_updates: 15
+
+Resolving a run for profile P takes ``full``, then the keys of ``profiles/P.yaml`` that the run has (a
+profile is shared, so a key that one notebook lacks is skipped; every profile key must be used by some
+run, which the tests check), then the run's own ``P:`` block, and sets ``profile: P``. The result must
+match the notebook's ``parameters`` cell exactly (papermill only warns on unknown names): an unknown or a
+missing key raises :class:`ParamsError` naming the key and the file. Each value must have the type of the
+notebook's default (an int is accepted for a float) and pass the range rules of :data:`RULES`; a bad
+value raises :class:`ParamsError` (a ``ValueError``) naming the key, the value and the file.
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import fnmatch
+import sys
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from . import paths
+
+#: Keys the resolver sets itself; every notebook declares them and no run file may.
+RESERVED = ("profile",)
+#: Files under params/ that are not runs.
+NOT_RUNS = ("thesis_values.yaml", "profiles")
+#: The block of a run file that holds the thesis values.
+FULL = "full"
+
+
+class ParamsError(ValueError):
+    """A parameter file does not fit its notebook: the message names the key, the value and the file."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """One execution of a chapter notebook with one parameter file."""
+
+    notebook: str
+    name: str | None
+    params_file: Path
+
+    @property
+    def notebook_path(self) -> Path:
+        return paths.NOTEBOOKS / f"{self.notebook}.ipynb"
+
+    @property
+    def stem(self) -> str:
+        """``<notebook>`` or ``<notebook>/<run>``: the output's path below report/ without suffix."""
+        return self.notebook if self.name is None else f"{self.notebook}/{self.name}"
+
+
+def runs(params_dir: Path | None = None) -> list[Run]:
+    """Every run defined under ``params/``, sorted by stem."""
+    root = Path(params_dir or paths.PARAMS)
+    found = [Run(p.stem, None, p) for p in root.glob("*.yaml") if p.name not in NOT_RUNS]
+    for sub in root.iterdir() if root.is_dir() else ():
+        if sub.is_dir() and sub.name not in NOT_RUNS:
+            found += [Run(sub.name, p.stem, p) for p in sub.glob("*.yaml")]
+    return sorted(found, key=lambda r: r.stem)
+
+
+def run_for(params_file: Path | str, params_dir: Path | None = None) -> Run:
+    """The :class:`Run` a parameter file defines, from its place under ``params_dir`` (params/)."""
+    params_file = Path(params_file).resolve()
+    root = Path(params_dir or paths.PARAMS).resolve()
+    if params_file.parent == root:
+        return Run(params_file.stem, None, params_file)
+    return Run(params_file.parent.name, params_file.stem, params_file)
+
+
+def profiles(params_dir: Path | None = None) -> list[str]:
+    """Names of the profiles, from ``params/profiles/*.yaml``."""
+    return sorted(p.stem for p in (Path(params_dir or paths.PARAMS) / "profiles").glob("*.yaml"))
+
+
+def load_yaml(path: Path | str) -> dict[str, Any]:
+    """A YAML mapping from ``path`` (an empty file is an empty mapping); errors name the file."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ParamsError(f"{paths.relative(path)}: file not found") from None
+    except yaml.YAMLError as exc:
+        raise ParamsError(f"{paths.relative(path)}: not valid YAML: {exc}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ParamsError(f"{paths.relative(path)}: expected a mapping of key: value, got {type(data).__name__}")
+    return data
+
+
+def notebook_parameters(notebook: Path | str) -> dict[str, Any]:
+    """Names and default values of the notebook's ``parameters`` cell (papermill.inspect_notebook).
+
+    The cell must hold literals only (papermill injects its values after it and recomputes nothing), so
+    each default is read back with ``ast.literal_eval``; anything else raises :class:`ParamsError`.
+    """
+    import papermill
+
+    notebook = Path(notebook)
+    found = papermill.inspect_notebook(str(notebook))
+    if not found:
+        raise ParamsError(f"{paths.relative(notebook)}: no cell tagged 'parameters'")
+    defaults = {}
+    for name, info in found.items():
+        try:
+            defaults[name] = ast.literal_eval(info["default"])
+        except (ValueError, SyntaxError):
+            raise ParamsError(f"{paths.relative(notebook)}: parameter {name!r} = {info['default']} is not a "
+                              "literal; the parameters cell holds literals only") from None
+    return defaults
+
+
+def allowed_tasks() -> tuple[str, ...]:
+    """The task names :class:`sarl_lib.tasks.TaskConfig` accepts (read from its ``Literal``)."""
+    from . import tasks
+
+    hint = typing.get_type_hints(tasks.TaskConfig)["task"]
+    return typing.get_args(hint)
+
+
+def allowed_rewards() -> tuple[str, ...]:
+    """The reward models :class:`sarl_lib.learner.LearnerConfig` accepts (read from its ``Literal``)."""
+    from . import learner
+
+    return typing.get_args(typing.get_type_hints(learner.LearnerConfig)["reward"])
+
+
+def _at_least(low: float) -> Callable[[Any], str | None]:
+    return lambda v: None if v >= low else f"must be >= {low}"
+
+
+def _one_of(choices: Callable[[], tuple[str, ...]]) -> Callable[[Any], str | None]:
+    def check(v):
+        allowed = choices()
+        return None if v in allowed else f"must be one of {', '.join(map(repr, allowed))}"
+    return check
+
+
+def _n_jobs(v: int) -> str | None:
+    return None if v == -1 or v >= 1 else "must be -1 (all cores) or >= 1"
+
+
+#: Range rules by key pattern (fnmatch), applied after the type check; first match wins.
+RULES: dict[str, Callable[[Any], str | None]] = {
+    "n_jobs": _n_jobs,
+    "n_trials": _at_least(1),
+    "n_updates": _at_least(1),
+    "n_*": _at_least(0),
+    "*seed": _at_least(0),
+    "task": _one_of(allowed_tasks),
+    "*_task": _one_of(allowed_tasks),
+    "reward": _one_of(allowed_rewards),
+    "w_*": _at_least(0),
+    "sigma*": _at_least(0),
+    "tol*": _at_least(0),
+    "profile": lambda v: None if v in profiles() else f"must be one of {', '.join(map(repr, profiles()))}",
+}
+
+
+def _type_name(value: Any) -> str:
+    return type(value).__name__
+
+
+def _same_type(value: Any, default: Any) -> bool:
+    if isinstance(default, bool) or isinstance(value, bool):
+        return isinstance(value, bool) and isinstance(default, bool)
+    if isinstance(default, float):
+        return isinstance(value, (int, float))
+    if default is None:
+        return True
+    return isinstance(value, type(default))
+
+
+def check_value(key: str, value: Any, default: Any, where: str) -> Any:
+    """``value`` for ``key`` if it has the default's type and passes :data:`RULES`; else :class:`ParamsError`."""
+    if not _same_type(value, default):
+        raise ParamsError(f"{where}: {key} = {value!r} has type {_type_name(value)}; the notebook expects "
+                          f"{_type_name(default)} (default {default!r})")
+    items = value if isinstance(value, list) else [value]
+    for pattern, rule in RULES.items():
+        if fnmatch.fnmatchcase(key, pattern):
+            for item in items:
+                problem = rule(item)
+                if problem:
+                    raise ParamsError(f"{where}: {key} = {item!r} {problem}")
+            break
+    return float(value) if isinstance(default, float) and not isinstance(value, bool) else value
+
+
+def _overlay(values: dict, overrides: dict, where: str, *, skip_unknown: bool) -> dict:
+    out = dict(values)
+    for key, value in overrides.items():
+        if key in RESERVED:
+            raise ParamsError(f"{where}: key {key!r} is set by the resolver; remove it")
+        if key not in values:
+            if skip_unknown:
+                continue
+            raise ParamsError(f"{where}: unknown key {key!r}: it is not in the {FULL!r} block "
+                              f"(known: {', '.join(sorted(values))})")
+        out[key] = value
+    return out
+
+
+def resolve(params_file: Path | str, profile: str = FULL, *, notebook: Path | str | None = None,
+            params_dir: Path | None = None) -> dict[str, Any]:
+    """The checked parameters of the run ``params_file`` under ``profile`` (see the module docstring).
+
+    ``notebook`` defaults to the notebook the file's place names; ``params_dir`` to ``params/``.
+    """
+    params_file = Path(params_file)
+    where = paths.relative(params_file)
+    data = load_yaml(params_file)
+    prof_names = profiles(params_dir)
+    if profile not in prof_names:
+        raise ParamsError(f"unknown profile {profile!r}; profiles: {', '.join(prof_names)} "
+                          f"(files params/profiles/*.yaml)")
+    for key in data:
+        if key != FULL and key not in prof_names:
+            raise ParamsError(f"{where}: unknown top-level key {key!r}; expected {FULL!r} or a profile "
+                              f"name ({', '.join(prof_names)})")
+    full = data.get(FULL)
+    if not isinstance(full, dict):
+        raise ParamsError(f"{where}: missing the {FULL!r} block (a mapping of parameter: value)")
+    values = _overlay(full, full, where, skip_unknown=False)
+    profile_file = Path(params_dir or paths.PARAMS) / "profiles" / f"{profile}.yaml"
+    values = _overlay(values, load_yaml(profile_file), paths.relative(profile_file), skip_unknown=True)
+    values = _overlay(values, data.get(profile) or {}, f"{where} (block {profile!r})", skip_unknown=False)
+    values["profile"] = profile
+    nb = Path(notebook) if notebook else run_for(params_file, params_dir).notebook_path
+    return check_against_notebook(values, nb, where)
+
+
+def check_against_notebook(values: dict[str, Any], notebook: Path | str, where: str) -> dict[str, Any]:
+    """``values`` with types normalised, if its keys are exactly the notebook's parameters."""
+    defaults = notebook_parameters(notebook)
+    nb = paths.relative(Path(notebook))
+    unknown = sorted(set(values) - set(defaults))
+    missing = sorted(set(defaults) - set(values))
+    if unknown:
+        raise ParamsError(f"{where}: unknown key {unknown[0]!r} (not a parameter of {nb}; "
+                          f"all unknown: {', '.join(unknown)})")
+    if missing:
+        raise ParamsError(f"{where}: missing key {missing[0]!r} (a parameter of {nb}; "
+                          f"all missing: {', '.join(missing)})")
+    return {key: check_value(key, values[key], defaults[key], where) for key in defaults}
+
+
+def write_resolved(params_file: Path | str, profile: str, output: Path | str) -> bool:
+    """Resolve and write the YAML papermill reads with ``-f``; rewrite only if the content changed.
+
+    Returns whether the file was (re)written, so that Make rebuilds a chapter only when its resolved
+    parameters changed (a profile switch changes them; re-resolving the same ones does not).
+    """
+    params_file, output = Path(params_file), Path(output)
+    values = resolve(params_file, profile)
+    text = (f"# Resolved from {paths.relative(params_file)} with profile {profile!r} by sarl_lib.params.\n"
+            + yaml.safe_dump(values, sort_keys=False))
+    if output.exists() and output.read_text() == text:
+        return False
+    paths.ensure(output.parent)
+    tmp = output.with_name(output.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(output)
+    return True
+
+
+def thesis_values(table: str | None = None, params_dir: Path | None = None) -> dict[str, Any]:
+    """The thesis's published numbers (``params/thesis_values.yaml``), all or one table's."""
+    path = Path(params_dir or paths.PARAMS) / "thesis_values.yaml"
+    data = load_yaml(path)
+    if table is None:
+        return data
+    if table not in data:
+        raise ParamsError(f"{paths.relative(path)}: no table {table!r}; tables: {', '.join(data)}")
+    return data[table]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sarl_lib.params resolve FILE --profile P --output OUT`` | ``check`` | ``runs``."""
+    parser = argparse.ArgumentParser(prog="python -m sarl_lib.params")
+    sub = parser.add_subparsers(dest="cmd", required=True)
+    res = sub.add_parser("resolve", help="check a run file and write the YAML papermill reads")
+    res.add_argument("params_file")
+    res.add_argument("--profile", default=FULL)
+    res.add_argument("--output", required=True)
+    chk = sub.add_parser("check", help="check every run file under every profile")
+    chk.add_argument("--profile", action="append")
+    sub.add_parser("runs", help="print the stem of every run (report/<stem>.ipynb)")
+    args = parser.parse_args(argv)
+    try:
+        if args.cmd == "resolve":
+            write_resolved(args.params_file, args.profile, args.output)
+        elif args.cmd == "check":
+            for run in runs():
+                for prof in args.profile or profiles():
+                    resolve(run.params_file, prof)
+        else:
+            print(" ".join(r.stem for r in runs()))
+    except ParamsError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

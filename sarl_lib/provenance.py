@@ -1,0 +1,121 @@
+"""What produced a chapter: commit, tree state, lock hash, library versions, seeds, solver, wall time.
+
+papermill records the parameters and cell timings but not these. A chapter notebook calls
+:func:`start` in its first code cell and :meth:`Provenance.write` in its last; the JSON lands beside the
+executed notebook (``report/<chapter>.provenance.json``), written atomically.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import importlib.metadata
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import paths
+
+#: Distributions whose versions are recorded.
+PACKAGES = ("numpy", "scipy", "cvxpy", "pybullet", "matplotlib", "pandas", "papermill", "joblib", "dask")
+
+
+def _git(*args: str) -> str | None:
+    try:
+        out = subprocess.run(["git", *args], cwd=paths.ROOT, capture_output=True, text=True, timeout=30, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip()
+
+
+def git_state() -> dict[str, Any]:
+    """``commit`` (None outside a git checkout) and ``dirty`` (tracked files modified; untracked ignored)."""
+    commit = _git("rev-parse", "HEAD")
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    return {"commit": commit, "dirty": None if status is None else bool(status)}
+
+
+def file_sha256(path: Path) -> str | None:
+    path = Path(path)
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.exists() else None
+
+
+def versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str | None]:
+    """Installed version of each distribution (None if it is not installed)."""
+    out = {}
+    for name in packages:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def cvxpy_solver() -> str | None:
+    """The solver the cvxpy trust-region search names explicitly (``sarl_lib.gp.SOLVER``), if any."""
+    try:
+        from . import gp
+    except ImportError:
+        return None
+    return getattr(gp, "SOLVER", None) or getattr(gp, "CVXPY_SOLVER", None)
+
+
+def collect(**extra: Any) -> dict[str, Any]:
+    """A provenance record of this process (plus ``extra`` entries such as seeds and parameters)."""
+    return {
+        **git_state(),
+        "environment_lock_sha256": file_sha256(paths.LOCK),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "versions": versions(),
+        "cvxpy_solver": cvxpy_solver(),
+        "env": {k: os.environ.get(k) for k in ("PYTHONHASHSEED", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")},
+        **extra,
+    }
+
+
+@dataclass
+class Provenance:
+    """Started by :func:`start`; collects seeds and experiment records; :meth:`write` finishes it."""
+
+    chapter: str
+    parameters: dict[str, Any]
+    started: float = field(default_factory=time.perf_counter)
+    started_at: str = field(default_factory=lambda: _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+    seeds: dict[str, Any] = field(default_factory=dict)
+    experiments: dict[str, Any] = field(default_factory=dict)
+
+    def add_trials(self, trials: Any) -> None:
+        """Record an experiment's seeds, cache use and wall time (a :class:`sarl_lib.experiments.Trials`)."""
+        self.seeds[trials.name] = {"master_seed": trials.master_seed, "trial_seeds": list(trials.seeds)}
+        self.experiments[trials.name] = {"n_trials": len(trials), "n_computed": trials.n_computed,
+                                         "n_cached": trials.n_cached, "wall_time_s": round(trials.wall_time, 3),
+                                         "config": trials.config}
+
+    def record(self) -> dict[str, Any]:
+        return collect(chapter=self.chapter, started_at=self.started_at,
+                       wall_time_s=round(time.perf_counter() - self.started, 3),
+                       parameters=self.parameters, seeds=self.seeds, experiments=self.experiments)
+
+    def write(self, path: Path | None = None) -> Path:
+        """Write the record as JSON (default ``report/<chapter>.provenance.json``) atomically."""
+        path = Path(path or paths.report_dir() / f"{self.chapter}.provenance.json")
+        paths.ensure(path.parent)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(self.record(), indent=2, sort_keys=False, default=str) + "\n")
+        os.replace(tmp, path)
+        return path
+
+
+def start(chapter: str, parameters: dict[str, Any]) -> Provenance:
+    """Begin the provenance record of ``chapter`` run with ``parameters`` (the notebook's parameters)."""
+    return Provenance(chapter=chapter, parameters=dict(parameters))
+
+
+if __name__ == "__main__":  # pragma: no cover - handy for a look
+    json.dump(collect(), sys.stdout, indent=2)

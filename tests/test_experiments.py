@@ -1,0 +1,181 @@
+"""Trial runner: seeds independent of the workers, cache that recomputes nothing and survives a crash."""
+from __future__ import annotations
+
+import dataclasses
+import pickle
+
+import numpy as np
+import pytest
+
+from sarl_lib import experiments, seeding
+
+CALLS: list[int] = []
+FAIL_SEEDS: set[int] = set()
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class FakeConfig:
+    scale: float = 1.0
+    seed: int = 0
+
+
+@dataclasses.dataclass(frozen=True)
+class FakeResult:
+    final_traj: np.ndarray
+    viapoint_distance: float
+    viaplane_sse: float
+    n_queries: int
+    history: tuple
+
+
+def fake_trial(cfg: FakeConfig, expert) -> FakeResult:
+    """Cheap stand-in for learner.run_trial: numbers decided by the seed and the config only."""
+    CALLS.append(cfg.seed)
+    if cfg.seed in FAIL_SEEDS:
+        raise RuntimeError("simulated crash")
+    rng = np.random.default_rng(cfg.seed)
+    traj = cfg.scale * rng.standard_normal((800, 2))
+    return FakeResult(traj, float(abs(traj[299]).sum()), float((traj[600:, 0] ** 2).sum()), int(rng.integers(10)),
+                      tuple({"true_return": -float(v)} for v in rng.random(4)))
+
+
+@pytest.fixture(autouse=True)
+def _reset():
+    CALLS.clear()
+    FAIL_SEEDS.clear()
+    yield
+    FAIL_SEEDS.clear()
+
+
+def run(tmp_path, cfg=FakeConfig(), n_trials=4, **kw):
+    kw.setdefault("n_jobs", 1)
+    return experiments.run_trials(cfg, None, n_trials=n_trials, master_seed=7, cache_dir=tmp_path,
+                                  trial_fn=fake_trial, progress=False, **kw)
+
+
+def test_trial_seeds_come_from_seeding(tmp_path):
+    trials = run(tmp_path)
+    assert trials.seeds == tuple(seeding.trial_seed(7, i) for i in range(4))
+    assert [r.final_traj[0, 0] for r in trials.results] == [
+        np.random.default_rng(s).standard_normal((800, 2))[0, 0] for s in trials.seeds]
+
+
+def test_same_numbers_with_one_and_two_workers(tmp_path):
+    one = run(tmp_path / "a", n_jobs=1)
+    two = run(tmp_path / "b", n_jobs=2)
+    assert two.n_computed == 4
+    for a, b in zip(one.results, two.results):
+        np.testing.assert_array_equal(a.final_traj, b.final_traj)
+    assert one.summary() == two.summary()
+
+
+def test_second_run_recomputes_nothing(tmp_path):
+    first = run(tmp_path)
+    assert len(CALLS) == 4 and first.n_computed == 4 and first.n_cached == 0
+    CALLS.clear()
+    second = run(tmp_path)
+    assert CALLS == [] and second.n_cached == 4 and second.n_computed == 0
+    for a, b in zip(first.results, second.results):
+        np.testing.assert_array_equal(a.final_traj, b.final_traj)
+    # more trials later: only the new ones run
+    third = run(tmp_path, n_trials=6)
+    assert CALLS == list(third.seeds[4:]) and third.n_cached == 4
+
+
+def test_interrupted_run_keeps_finished_trials(tmp_path):
+    seeds = [seeding.trial_seed(7, i) for i in range(4)]
+    FAIL_SEEDS.add(seeds[2])
+    with pytest.raises(experiments.TrialError, match=r"trial 2 \(seed"):
+        run(tmp_path)
+    assert CALLS == seeds[:3]
+    assert len(list(tmp_path.glob("*.pkl"))) == 2
+    assert not list(tmp_path.glob("*.tmp"))  # nothing half-written
+    FAIL_SEEDS.clear()
+    CALLS.clear()
+    resumed = run(tmp_path)
+    assert CALLS == seeds[2:] and resumed.n_cached == 2
+
+
+def test_cache_key_changes_with_the_config_and_the_seed(tmp_path):
+    base = run(tmp_path, n_trials=2)
+    other = run(tmp_path, cfg=FakeConfig(scale=2.0), n_trials=2)
+    assert set(base.keys).isdisjoint(other.keys)
+    assert base.keys[0] != base.keys[1]
+    assert other.n_computed == 2
+    np.testing.assert_allclose(other.results[0].final_traj, 2 * base.results[0].final_traj)
+    reseeded = experiments.run_trials(FakeConfig(), None, n_trials=2, master_seed=8, cache_dir=tmp_path,
+                                      trial_fn=fake_trial, progress=False, n_jobs=1)
+    assert set(reseeded.keys).isdisjoint(base.keys)
+
+
+def test_cache_key_changes_with_the_library_sources(tmp_path):
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "tasks.py").write_text("A = 1\n")
+    (lib / "plotting.py").write_text("colour = 'red'\n")
+    lock = tmp_path / "environment.lock"
+    lock.write_text("numpy==2.0\n")
+    h0 = experiments.library_hash(lib, lock)
+    (lib / "plotting.py").write_text("colour = 'blue'\n")  # presentation only
+    assert experiments.library_hash(lib, lock) == h0
+    (lib / "tasks.py").write_text("A = 2\n")
+    h1 = experiments.library_hash(lib, lock)
+    assert h1 != h0
+    lock.write_text("numpy==2.1\n")
+    assert experiments.library_hash(lib, lock) != h1
+    inputs = experiments.key_inputs(FakeConfig(), None, fake_trial, h0)
+    assert experiments.trial_key(inputs) != experiments.trial_key({**inputs, "library": h1})
+
+
+def test_unreadable_or_mismatched_entry_is_recomputed(tmp_path):
+    first = run(tmp_path, n_trials=2)
+    (tmp_path / f"{first.keys[0]}.pkl").write_bytes(b"truncated")
+    entry = tmp_path / f"{first.keys[1]}.pkl"
+    data = pickle.loads(entry.read_bytes())
+    entry.write_bytes(pickle.dumps({**data, "inputs": {**data["inputs"], "seed": -1}}))
+    CALLS.clear()
+    with pytest.warns(RuntimeWarning, match="ignoring"):
+        again = run(tmp_path, n_trials=2)
+    assert again.n_computed == 2 and len(CALLS) == 2
+
+
+def test_summary_uses_n_minus_one():
+    results = [FakeResult(np.zeros((800, 2)), d, 0.0, q, ()) for d, q in ((1.0, 8), (2.0, 9), (4.0, 13))]
+    s = experiments.summarize(results)
+    assert s["viapoint_distance_mean"] == pytest.approx(7 / 3)
+    assert s["viapoint_distance_std"] == pytest.approx(np.std([1.0, 2.0, 4.0], ddof=1))
+    assert s["n_queries_std"] == pytest.approx(np.std([8, 9, 13], ddof=1))
+    assert s["n_trials"] == 3
+
+
+def test_bad_arguments_are_refused(tmp_path):
+    with pytest.raises(ValueError, match="n_trials"):
+        run(tmp_path, n_trials=0)
+    with pytest.raises(ValueError, match="n_jobs"):
+        run(tmp_path, n_jobs=0)
+    with pytest.raises(TypeError, match="cannot key"):
+        experiments.config_dict(object())
+
+
+@pytest.mark.slow
+def test_dask_backend_gives_the_same_numbers(tmp_path):
+    from dask.distributed import LocalCluster
+
+    local = run(tmp_path / "a", n_trials=3)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = run(tmp_path / "b", n_trials=3, scheduler=cluster.scheduler_address)
+    for a, b in zip(local.results, remote.results):
+        np.testing.assert_array_equal(a.final_traj, b.final_traj)
+
+
+@pytest.mark.slow
+def test_real_pibb_baseline_same_with_one_and_two_workers(tmp_path):
+    cfg = experiments.baseline_config("viapoint", n_updates=3)
+    kw = dict(n_trials=2, master_seed=3, progress=False)
+    one = experiments.run_trials(cfg, None, n_jobs=1, cache_dir=tmp_path / "a", **kw)
+    two = experiments.run_trials(cfg, None, n_jobs=2, cache_dir=tmp_path / "b", **kw)
+    assert one.keys == two.keys
+    for a, b in zip(one.results, two.results):
+        np.testing.assert_array_equal(a.final_traj, b.final_traj)
+        assert a.viapoint_distance == b.viapoint_distance
+    assert one.curves().shape == (2, 4)
