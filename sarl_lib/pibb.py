@@ -195,8 +195,8 @@ def update(theta: np.ndarray, samples: np.ndarray, returns: np.ndarray, h: float
     returns = _check_returns(returns)
     if theta.ndim != 1 or samples.shape != (returns.size, theta.size):
         raise ValueError(
-            f"bad shapes: need theta (P,), samples (K, P), returns (K,); got theta {theta.shape}, samples {samples.shape}, "
-            f"returns {returns.shape}"
+            f"bad shapes: need theta (P,), samples (K, P), returns (K,); got theta {theta.shape}, "
+            f"samples {samples.shape}, returns {returns.shape}"
         )
     p = weights(returns, h)
     delta = p @ (samples - theta)
