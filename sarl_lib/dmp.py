@@ -126,7 +126,9 @@ def phase(cfg: DMPConfig, *, horizon: int | None = None) -> np.ndarray:
         Phase at samples 1..horizon (x(3 s) ~ 0.210, x(7.99 s) ~ 0.01542 for the defaults).
     """
     decay = 1.0 - cfg.alpha_x * tau(cfg) * cfg.dt
-    return decay ** np.arange(_horizon(cfg, horizon), dtype=float)
+    factors = np.full(_horizon(cfg, horizon), decay)
+    factors[0] = 1.0
+    return np.cumprod(factors)  # the recursion itself, not decay**k, which rounds differently
 
 
 def centres(cfg: DMPConfig) -> np.ndarray:

@@ -198,6 +198,8 @@ def update(theta: np.ndarray, samples: np.ndarray, returns: np.ndarray, h: float
             f"bad shapes: need theta (P,), samples (K, P), returns (K,); got theta {theta.shape}, "
             f"samples {samples.shape}, returns {returns.shape}"
         )
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(samples))):
+        raise ValueError("theta and samples must be finite")
     p = weights(returns, h)
     delta = p @ (samples - theta)
     diagnostics = {
