@@ -51,3 +51,4 @@ clean:
 	rm -rf report .cache
 
 include mk/reproduce.mk
+include mk/lab.mk
