@@ -12,7 +12,8 @@ Two plants with the same interface:
 - :class:`AnalyticArm` integrates the same equations of motion (facts §1.2, without the factor-2 gravity
   bug, which a physics engine cannot have) in plain Python floats.  With ``integrator="symplectic_euler"``
   it reproduces pybullet's integrator step for step (agreement to rounding), which makes it the reference
-  for tests and for the benchmark; ``integrator="rk4"`` is the original's two RK4 sub-steps per period.
+  for tests and for the benchmark; ``integrator="rk4"`` is the original's classical RK4 (facts §1.2: two
+  RK4 sub-steps per period, ``substeps=2``), accurate to ~1e-9 m, to measure pybullet's integration error.
 
 What pybullet does, as measured with pybullet 3.2.7 (tests/test_arm.py checks each point):
 
@@ -21,7 +22,7 @@ What pybullet does, as measured with pybullet 3.2.7 (tests/test_arm.py checks ea
   ``numSubSteps`` internal sub-steps of one call, so one call per control period is a zero-order hold;
 - the URDF joint damping is honoured under torque control, as a torque -b qd evaluated once at the start
   of each ``stepSimulation`` call (so held over the sub-steps of one control period, like the controller
-  torque).  With b = 3e-5 this differs from continuous viscous damping by far less than 1e-9 m at the tool.
+  torque).  With b = 3e-5 this moves the tool by under 2e-8 m from damping re-evaluated every sub-step.
 
 Only the controller may keep the original's quirk C~(1,2) = -beta sin(q1)(qd1 + qd2) (``controller_quirk``);
 its gravity feed-forward is the correct one, because the plant's gravity is correct.
@@ -103,7 +104,23 @@ class ArmConfig:
     - ``ik``: ``"analytic"`` (exact, elbow branch of the start pose) or ``"jacobian_1mm"`` (the original's
       fixed 1 mm step pseudo-inverse iteration).
     - ``controller_quirk``: True = C~(1,2) uses sin(q1) as the original controller (facts §1.5).
-    - ``substeps``: physics sub-steps per control period (the original: 2 RK4 sub-steps).
+    - ``substeps``: physics sub-steps per control period (the original: 2 RK4 sub-steps).  pybullet's
+      semi-implicit Euler is first order, and the weak PD (Kp = 0.1) hardly corrects the drift it causes, so
+      the sub-steps matter.  Measured on the theta = 0 rollout (default config) against RK4 (exact to 1e-9 m):
+
+      ========  ================  ==================  ============  ============
+      substeps  max tool dev.     |p_300 - v|^2       plane SSE     pybullet run
+      ========  ================  ==================  ============  ============
+      2         1.74 mm           0.057724            0.03861       8 ms
+      4         0.87 mm           0.057908            0.03463       11 ms
+      8         0.44 mm           0.058001            0.03270       17 ms
+      16        0.22 mm           0.058048            0.03176       30 ms
+      exact     0                 0.058095            0.03083
+      ========  ================  ==================  ============  ============
+
+      The default 8 keeps the deviation below half the original IK's 1 mm tolerance and the viapoint
+      error within the size of the original's quirks (facts §10.1), at twice the cost of 2.
+      ``dt / substeps`` must split ``dt`` exactly in doubles (Bullet's sub-step accumulator).
     """
 
     lengths: tuple[float, float] = LENGTHS
@@ -564,7 +581,7 @@ class Arm(_ArmBase):
             u1, u2 = control_torque(q1, q2, qd1, qd2, ri, rdi, rddi, k, kp, kd, quirk)
             set_torques(body, joints, torque_mode, forces=(u1, u2), physicsClientId=cid)
             step(physicsClientId=cid)
-            (q1, qd1, *_), (q2, qd2, *_) = get_states(body, joints, physicsClientId=cid)
+            (q1, qd1, _, _), (q2, qd2, _, _) = get_states(body, joints, physicsClientId=cid)
             rows.append((q1, q2, qd1, qd2, u1, u2))
         return rows
 

@@ -241,8 +241,23 @@ def test_pybullet_equals_the_symplectic_euler_reference(quirk, ik):
     assert np.max(np.abs(full.tool - ref_full.tool)) <= 1e-12
     assert np.max(np.abs(full.qd - ref_full.qd)) <= 1e-10
     np.testing.assert_array_equal(full.joint_ref, ref_full.joint_ref)
+    np.testing.assert_array_equal(full.torque[0], ref_full.torque[0])  # same start state, same controller
+    assert np.max(np.abs(full.torque - ref_full.torque)) <= 1e-10
     undamped = AnalyticArm(ArmConfig(controller_quirk=quirk, ik=ik, damping=(0.0, 0.0))).run(ref)
     assert np.max(np.abs(full.tool - undamped)) > 1e-8  # the test would see a lost damping term
+
+
+def test_pybullet_urdf_follows_a_non_default_config():
+    """Link lengths, CoGs, masses, inertias and damping all reach pybullet (same 1e-12 m bound as above)."""
+    lengths = (0.6, 0.4)
+    start = tuple(arm.ik_analytic(np.array([[0.0, 0.5]]), (0.5, 2.0), lengths=lengths)[0].tolist())
+    cfg = ArmConfig(lengths=lengths, cogs=(0.2, 0.3), masses=(0.7, 0.4), inertias=(0.02, 0.005),
+                    damping=(1e-3, 2e-3), gravity=9.0, start_joint=start, kp=0.5, kd=2.0, substeps=4)
+    ref = min_jerk()
+    with Arm(cfg) as a:
+        tool = a.run(ref)
+    assert np.max(np.abs(tool - AnalyticArm(cfg).run(ref))) <= 1e-12
+    assert np.max(np.abs(tool - ref)) < 0.01
 
 
 def test_euler_discretisation_error_is_first_order_and_small_at_the_default():
