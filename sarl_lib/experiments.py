@@ -9,8 +9,8 @@ set with threadpoolctl inside the worker) or, given a scheduler address, on a da
 Every finished trial is pickled to ``<cache_dir>/<key>.pkl`` (written to a temporary file, then
 ``os.replace``: a crash never leaves half a file), as soon as it arrives. The key is a SHA-256 of
 everything that decides the result: the config dict (seed included), the expert, the trial function, and a
-hash of the library sources that can change a result (every file of ``sarl_lib`` except the presentation
-modules in :data:`PRESENTATION`) plus ``environment.lock``. A second run therefore recomputes nothing, an
+hash of the sources the trial runs (the trial function's module and the ``sarl_lib`` modules it imports,
+transitively; see :func:`library_hash`) plus ``environment.lock``. A second run therefore recomputes nothing, an
 interrupted one resumes with the finished trials kept, and restyling a figure re-runs no simulation.
 
 Summary helpers (:func:`summarize`) give mean and standard deviation over trials with N - 1 in the
@@ -18,7 +18,9 @@ denominator, as MATLAB's ``std`` (facts §7.2).
 """
 from __future__ import annotations
 
+import ast
 import contextlib
+import inspect
 import copy
 import dataclasses
 import hashlib
@@ -38,8 +40,6 @@ import numpy as np
 
 from . import paths, seeding
 
-#: Modules of sarl_lib that never change a trial's result; editing them keeps the cache valid.
-PRESENTATION = frozenset({"plotting.py", "provenance.py", "params.py", "paths.py", "report.py", "rating.py"})
 #: Format of a cache entry; bump when the entry layout changes.
 CACHE_FORMAT = 1
 
@@ -49,17 +49,50 @@ class TrialError(RuntimeError):
 
 
 # -- cache key ---------------------------------------------------------------------------------------
-def library_hash(lib: Path | None = None, lock: Path | None = None) -> str:
-    """SHA-256 over the result-deciding sources of ``sarl_lib`` (and data files such as the URDF) and
-    ``environment.lock``. Files in :data:`PRESENTATION` and ``__pycache__`` are left out."""
-    lib = Path(lib or paths.LIB)
-    lock = Path(lock or paths.LOCK)
-    digest = hashlib.sha256()
-    for path in sorted(p for p in lib.rglob("*") if p.is_file()):
-        rel = path.relative_to(lib).as_posix()
-        if "__pycache__" in rel or rel.endswith(".pyc") or rel in PRESENTATION:
+def source_closure(entry: Path, lib: Path | None = None) -> list[Path]:
+    """``entry`` and every module of ``lib`` (sarl_lib) it imports, transitively, read from the sources'
+    import statements (relative or absolute, at any depth, lazy ones included)."""
+    lib = Path(lib or paths.LIB).resolve()
+    seen: dict[Path, None] = {}
+    todo = [Path(entry).resolve()]
+    while todo:
+        path = todo.pop()
+        if path in seen or not path.exists():
             continue
-        digest.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
+        seen[path] = None
+        in_lib = path.parent == lib
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            names: list[str] = []
+            if isinstance(node, ast.Import):
+                names = [a.name.split(".")[1] for a in node.names if a.name.startswith(f"{lib.name}.")]
+            elif isinstance(node, ast.ImportFrom):
+                relative = node.level == 1 and in_lib
+                if node.module == lib.name or (relative and node.module is None):
+                    names = [a.name for a in node.names]
+                elif node.module and node.module.startswith(f"{lib.name}."):
+                    names = [node.module.split(".")[1]]
+                elif relative and node.module:
+                    names = [node.module.split(".")[0]]
+            todo += [lib / f"{n}.py" for n in names if (lib / f"{n}.py").exists()]
+    return sorted(seen)
+
+
+def library_hash(entry: Path, lib: Path | None = None, lock: Path | None = None) -> str:
+    """SHA-256 over the sources a trial runs: ``entry`` (the trial function's module) and its transitive
+    sarl_lib imports (:func:`source_closure`), sarl_lib's data files (the URDF) and ``environment.lock``.
+
+    Modules the trial never imports (plotting, provenance, params, this one: tables and summaries) are left
+    out, so editing them keeps the cache valid; the trial seeds, which this module derives, are in the key.
+    """
+    lib = Path(lib or paths.LIB).resolve()
+    lock = Path(lock or paths.LOCK)
+    files = source_closure(entry, lib)
+    files += sorted(p for p in lib.rglob("*") if p.is_file() and p.suffix not in (".py", ".pyc")
+                    and "__pycache__" not in p.parts)
+    digest = hashlib.sha256()
+    for path in files:
+        name = path.relative_to(lib).as_posix() if path.is_relative_to(lib) else path.name
+        digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     digest.update(b"environment.lock\0" + (lock.read_bytes() if lock.exists() else b""))
     return digest.hexdigest()
 
@@ -228,7 +261,7 @@ def run_trials(cfg: Any, expert: Any = None, *, n_trials: int, master_seed: int,
         raise ValueError(f"n_jobs must be -1 (all cores) or >= 1; got {n_jobs!r}")
     start = time.perf_counter()
     trial_fn = trial_fn or _default_trial_fn()
-    lib = library_hash()
+    lib = library_hash(Path(inspect.getsourcefile(trial_fn)))
     seeds = tuple(seeding.trial_seed(master_seed, i) for i in range(n_trials))
     cfgs = [dataclasses.replace(cfg, seed=s) for s in seeds]
     inputs = [key_inputs(c, expert, trial_fn, lib) for c in cfgs]
@@ -327,3 +360,117 @@ def baseline_config(task: str, *, n_updates: int, w_point: float = 1.0, w_plane:
 
     return LearnerConfig(task=TaskConfig(task=task, w_point=w_point, w_plane=w_plane), reward="true",
                          pibb=PIBBConfig(n_updates=n_updates))
+
+
+# -- tables ----------------------------------------------------------------------------------------------
+def viaplane_sse_summary(traj: np.ndarray) -> float:
+    """The original's *summary* viaplane error, sum over samples 600..800 (201 samples) of (x - 0.5)^2 [m^2]
+    (facts §7.2, §9.5 item 13); the expert and :func:`sarl_lib.tasks.viaplane_sse` use 601..800."""
+    from . import tasks
+
+    first, last = tasks.PLANE_SAMPLES
+    x = np.asarray(traj, float)[..., first - 2: last, 0]
+    return float(np.sum((x - tasks.PLANE_X) ** 2))
+
+
+def table_6_1(pibb_cfg: Any, thesis: dict[str, Any]) -> "pd.DataFrame":
+    """Thesis Table 6-1 as used: every field of ``pibb_cfg`` (a PIBBConfig) beside the thesis's value
+    (``thesis_values.yaml`` table-6-1; "-" where the table has no row)."""
+    import pandas as pd
+
+    rows = thesis["rows"]
+    out = []
+    for field, value in dataclasses.asdict(pibb_cfg).items():
+        row = rows.get(field, {})
+        out.append({"parameter": field, "measure": row.get("measure", ""), "this run": value,
+                    "thesis (Table 6-1)": row.get("value", "-"), "unit": row.get("unit", "-"),
+                    "note": row.get("note", "")})
+    missing = sorted(set(rows) - {r["parameter"] for r in out})
+    if missing:
+        raise ValueError(f"Table 6-1 rows {missing} name no field of {type(pibb_cfg).__name__}")
+    return pd.DataFrame(out)
+
+
+#: Rows of the results tables: (measure, unit, key in :func:`extended_summary`, key in the thesis's column of
+#: ``thesis_values.yaml``). The thesis's viaplane SSE is the original summary's sum over samples 600..800
+#: (facts §7.2), so it sits on that row, not on the expert's 601..800 one.
+RESULT_ROWS = (
+    ("Average distance viapoint", "m", "viapoint_distance_mean", "viapoint_distance_mean"),
+    ("Standard deviation distance viapoint", "m", "viapoint_distance_std", "viapoint_distance_std"),
+    ("Average SSE viaplane (samples 601-800, the expert's)", "m^2", "viaplane_sse_mean", None),
+    ("Standard deviation SSE viaplane (samples 601-800)", "m^2", "viaplane_sse_std", None),
+    ("Average SSE viaplane (samples 600-800, the original's summary)", "m^2", "viaplane_sse_summary_mean",
+     "viaplane_sse_mean"),
+    ("Standard deviation SSE viaplane (samples 600-800)", "m^2", "viaplane_sse_summary_std", "viaplane_sse_std"),
+    ("Initial number expert queries", "-", "n_initial_queries", "n_initial_queries"),
+    ("Average number expert queries", "-", "n_queries_mean", "n_queries_mean"),
+    ("Standard deviation number expert queries", "-", "n_queries_std", "n_queries_std"),
+    ("Rollouts per trial", "-", "n_rollouts", None),
+    ("Trials", "-", "n_trials", None),
+)
+
+
+def extended_summary(trials: Trials) -> dict[str, float]:
+    """:func:`summarize` plus the original's 600..800 viaplane SSE, the initial queries and the rollouts per
+    trial (NaN where they differ between trials)."""
+    out = trials.summary()
+    out["viaplane_sse_summary_mean"], out["viaplane_sse_summary_std"] = mean_std(
+        [viaplane_sse_summary(r.final_traj) for r in trials.results])
+    for key in ("n_initial_queries", "n_rollouts"):
+        values = {int(getattr(r, key)) for r in trials.results}
+        out[key] = values.pop() if len(values) == 1 else float("nan")
+    return out
+
+
+def comparison_table(columns: Sequence[tuple[str, dict[str, float], str, dict[str, Any]]]) -> "pd.DataFrame":
+    """A results table: for each ``(label, summary, thesis_label, thesis_column)`` a "this run" column and
+    the thesis's column beside it (empty where the thesis gives no number); rows :data:`RESULT_ROWS`."""
+    import pandas as pd
+
+    data: dict[str, list] = {"measure": [r[0] for r in RESULT_ROWS], "unit": [r[1] for r in RESULT_ROWS]}
+    for label, summary, thesis_label, thesis in columns:
+        data[label] = [summary.get(ours, float("nan")) for _, _, ours, _ in RESULT_ROWS]
+        data[thesis_label] = [thesis.get(theirs, float("nan")) if theirs else float("nan")
+                              for _, _, _, theirs in RESULT_ROWS]
+    return pd.DataFrame(data)
+
+
+def format_number(value: Any, digits: int = 3) -> str:
+    """``value`` for a Markdown table: floats with ``digits`` significant digits, NaN as an empty cell."""
+    if isinstance(value, (bool, np.bool_)):
+        return str(value)
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        if not np.isfinite(value):
+            return ""
+        if value == int(value) and abs(value) < 1e6:
+            return str(int(value))
+        return f"{value:.{digits}g}" if 1e-2 <= abs(value) < 1e4 else f"{value:.{digits - 1}e}"
+    return str(value)
+
+
+def markdown_table(df: "pd.DataFrame", digits: int = 3) -> str:
+    """GitHub-flavoured Markdown of ``df`` (no extra dependency)."""
+    header = "| " + " | ".join(map(str, df.columns)) + " |"
+    rule = "|" + "|".join("---" for _ in df.columns) + "|"
+    body = ["| " + " | ".join(format_number(v, digits).replace("|", "\\|") for v in row) + " |"
+            for row in df.itertuples(index=False)]
+    return "\n".join([header, rule, *body]) + "\n"
+
+
+def save_table(df: "pd.DataFrame", name: str, *, folder: Path | None = None, caption: str = "",
+               digits: int = 3) -> list[Path]:
+    """Write ``df`` as ``<folder>/<name>.csv`` (full precision) and ``<name>.md`` (``digits`` significant
+    digits, ``caption`` above); folder defaults to ``report/tables``. Atomic: temporary file, then rename."""
+    folder = paths.ensure(Path(folder or paths.tables_dir()))
+    texts = {"csv": df.to_csv(index=False),
+             "md": (f"{caption}\n\n" if caption else "") + markdown_table(df, digits)}
+    written = []
+    for suffix, text in texts.items():
+        final = folder / f"{name}.{suffix}"
+        tmp = folder / f".{name}.{suffix}.{os.getpid()}.tmp"
+        tmp.write_text(text)
+        os.replace(tmp, final)
+        written.append(final)
+    return written

@@ -115,9 +115,11 @@ def notebook_parameters(notebook: Path | str) -> dict[str, Any]:
     The cell must hold literals only (papermill injects its values after it and recomputes nothing), so
     each default is read back with ``ast.literal_eval``; anything else raises :class:`ParamsError`.
     """
+    import nbformat
     import papermill
 
     notebook = Path(notebook)
+    _check_parameter_lines(nbformat.read(notebook, as_version=4), notebook)
     found = papermill.inspect_notebook(str(notebook))
     if not found:
         raise ParamsError(f"{paths.relative(notebook)}: no cell tagged 'parameters'")
@@ -129,6 +131,18 @@ def notebook_parameters(notebook: Path | str) -> dict[str, Any]:
             raise ParamsError(f"{paths.relative(notebook)}: parameter {name!r} = {info['default']} is not a "
                               "literal; the parameters cell holds literals only") from None
     return defaults
+
+
+def _check_parameter_lines(nb, notebook: Path) -> None:
+    """papermill skips, with only a log warning, a parameter line holding more than one '=' (one in a
+    comment is enough); refuse it instead, naming the line."""
+    for cell in nb.cells:
+        if "parameters" in cell.get("metadata", {}).get("tags", []):
+            for number, line in enumerate(cell.source.splitlines(), 1):
+                if not line.strip().startswith("#") and line.count("=") > 1:
+                    raise ParamsError(f"{paths.relative(notebook)}: line {number} of the parameters cell has more "
+                                      f"than one '=' and papermill cannot read it: {line.strip()!r} (keep '=' "
+                                      "out of the comments)")
 
 
 def allowed_tasks() -> tuple[str, ...]:
@@ -264,6 +278,18 @@ def check_against_notebook(values: dict[str, Any], notebook: Path | str, where: 
         raise ParamsError(f"{where}: missing key {missing[0]!r} (a parameter of {nb}; "
                           f"all missing: {', '.join(missing)})")
     return {key: check_value(key, values[key], defaults[key], where) for key in defaults}
+
+
+def current(notebook: str, namespace: dict[str, Any]) -> dict[str, Any]:
+    """The values of ``notebook``'s parameters as they stand in ``namespace`` (the kernel's ``globals()``),
+    checked like a parameter file, so an edited parameters cell in JupyterLab fails as early and as clearly
+    as a bad file under ``make reproduce``."""
+    nb = paths.NOTEBOOKS / f"{notebook}.ipynb"
+    defaults = notebook_parameters(nb)
+    missing = [k for k in defaults if k not in namespace]
+    if missing:
+        raise ParamsError(f"notebook {notebook}: parameter {missing[0]!r} is not defined; run the parameters cell")
+    return {k: check_value(k, namespace[k], defaults[k], f"notebook {notebook}") for k in defaults}
 
 
 def write_resolved(params_file: Path | str, profile: str, output: Path | str) -> bool:

@@ -10,6 +10,7 @@ import pytest
 from sarl_lib import experiments, seeding
 
 CALLS: list[int] = []
+library_hash = experiments.library_hash  # the real one (the fixture below pins it for the fake trials)
 FAIL_SEEDS: set[int] = set()
 
 
@@ -40,7 +41,12 @@ def fake_trial(cfg: FakeConfig, expert) -> FakeResult:
 
 
 @pytest.fixture(autouse=True)
-def _reset():
+def _reset(monkeypatch, request):
+    # The fake trial's source closure runs through experiments.py into the whole learner stack, which other
+    # work may edit while the suite runs; a real edit rightly changes every key (tested below on a copy),
+    # so the cache-behaviour tests pin the source hash.
+    if not request.node.name.startswith("test_real"):
+        monkeypatch.setattr(experiments, "library_hash", lambda entry, *a, **k: "pinned-for-the-test")
     CALLS.clear()
     FAIL_SEEDS.clear()
     yield
@@ -108,23 +114,37 @@ def test_cache_key_changes_with_the_config_and_the_seed(tmp_path):
     assert set(reseeded.keys).isdisjoint(base.keys)
 
 
-def test_cache_key_changes_with_the_library_sources(tmp_path):
-    lib = tmp_path / "lib"
+def test_cache_key_changes_with_the_sources_the_trial_runs(tmp_path):
+    lib = tmp_path / "sarl_lib"
     lib.mkdir()
-    (lib / "tasks.py").write_text("A = 1\n")
-    (lib / "plotting.py").write_text("colour = 'red'\n")
+    (lib / "learner.py").write_text("from sarl_lib import tasks\nfrom .arm import Arm\n\ndef run_trial(cfg, e):\n"
+                                    "    from . import gp\n")
+    for name in ("tasks", "arm", "gp", "plotting"):
+        (lib / f"{name}.py").write_text(f"NAME = {name!r}\n")
+    (lib / "arm2dof.urdf").write_text("<robot/>")
     lock = tmp_path / "environment.lock"
     lock.write_text("numpy==2.0\n")
-    h0 = experiments.library_hash(lib, lock)
-    (lib / "plotting.py").write_text("colour = 'blue'\n")  # presentation only
-    assert experiments.library_hash(lib, lock) == h0
-    (lib / "tasks.py").write_text("A = 2\n")
-    h1 = experiments.library_hash(lib, lock)
-    assert h1 != h0
-    lock.write_text("numpy==2.1\n")
-    assert experiments.library_hash(lib, lock) != h1
+    entry = lib / "learner.py"
+    assert [p.name for p in experiments.source_closure(entry, lib)] == ["arm.py", "gp.py", "learner.py", "tasks.py"]
+    h0 = library_hash(entry, lib, lock)
+    (lib / "plotting.py").write_text("colour = 'blue'\n")  # not imported by the trial: restyling is free
+    assert library_hash(entry, lib, lock) == h0
+    hashes = {h0}
+    for path, text in ((lib / "gp.py", "A = 2\n"), (lib / "arm2dof.urdf", "<robot name='x'/>"),
+                       (lock, "numpy==2.1\n")):
+        path.write_text(text)
+        hashes.add(library_hash(entry, lib, lock))
+    assert len(hashes) == 4
     inputs = experiments.key_inputs(FakeConfig(), None, fake_trial, h0)
-    assert experiments.trial_key(inputs) != experiments.trial_key({**inputs, "library": h1})
+    assert experiments.trial_key(inputs) != experiments.trial_key({**inputs, "library": "other"})
+
+
+def test_real_trial_hash_covers_the_learner_stack():
+    from sarl_lib import learner
+
+    names = {p.name for p in experiments.source_closure(learner.__file__)}
+    assert {"learner.py", "arm.py", "dmp.py", "pibb.py", "tasks.py", "gp.py", "seeding.py"} <= names
+    assert not names & {"plotting.py", "experiments.py", "params.py", "provenance.py"}
 
 
 def test_unreadable_or_mismatched_entry_is_recomputed(tmp_path):
