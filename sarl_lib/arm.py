@@ -118,8 +118,10 @@ class ArmConfig:
       exact     0                 0.058095            0.03083
       ========  ================  ==================  ============  ============
 
-      The default 8 keeps the deviation below half the original IK's 1 mm tolerance and the viapoint
-      error within the size of the original's quirks (facts §10.1), at twice the cost of 2.
+      The default 4 keeps the deviation below the original IK's own 1 mm tolerance and the viapoint
+      error within the size of the original's quirks (facts §10.1) at two thirds of the cost of 8: a
+      thesis-scale ``make reproduce`` simulates about 50,000 rollouts, so this figure sets its wall time.
+      The learners adapt to whichever plant they are given; use 8 or 16 where the physics itself matters.
       ``dt / substeps`` must split ``dt`` exactly in doubles (Bullet's sub-step accumulator).
     """
 
@@ -136,7 +138,7 @@ class ArmConfig:
     kd: float = 1.0
     ik: Literal["analytic", "jacobian_1mm"] = "analytic"
     controller_quirk: bool = False
-    substeps: int = 8
+    substeps: int = 4
 
     def __post_init__(self):
         put = object.__setattr__
