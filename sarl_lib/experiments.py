@@ -44,6 +44,30 @@ from . import paths, seeding
 CACHE_FORMAT = 1
 
 
+def _process_start_time() -> float:
+    """When this process started (Linux: /proc), else when this module was imported; 2 s earlier to be safe."""
+    fallback = time.time()
+    try:
+        with open("/proc/self/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        with open("/proc/stat") as fh:
+            boot = next(int(line.split()[1]) for line in fh if line.startswith("btime"))
+        return boot + int(fields[19]) / os.sysconf("SC_CLK_TCK") - 2.0
+    except (OSError, ValueError, IndexError, StopIteration):
+        return fallback - 2.0
+
+
+#: Start of this process: a library file modified later may differ from the code this process imported.
+PROCESS_STARTED = _process_start_time()
+
+
+def stale_sources(names: Sequence[str], since: float = PROCESS_STARTED, lib: Path | None = None) -> list[str]:
+    """Those of ``names`` (files relative to sarl_lib) modified after ``since``: this process may run an
+    older version of them than the one the cache key hashes."""
+    lib = Path(lib or paths.LIB)
+    return [n for n in names if (lib / n).exists() and (lib / n).stat().st_mtime > since]
+
+
 class TrialError(RuntimeError):
     """A trial raised; the message names the experiment, the trial and its seed."""
 
@@ -220,16 +244,19 @@ class Trials:
         return summarize(self.results)
 
 
-def _run_one(trial_fn: Callable, cfg: Any, expert: Any, index: int, name: str) -> tuple[int, Any]:
+def _run_one(trial_fn: Callable, cfg: Any, expert: Any, index: int, name: str,
+             sources: Sequence[str]) -> tuple[int, Any, list[str]]:
     """Worker body: one trial with one BLAS thread. The expert is copied, so a stateful one (a replay)
-    starts fresh in every trial even when joblib runs the trials in this process."""
+    starts fresh in every trial even when joblib runs the trials in this process. Also returns which of
+    the trial's ``sources`` changed after this worker process started (see :func:`stale_sources`)."""
     from threadpoolctl import threadpool_limits
 
     try:
         with threadpool_limits(limits=1):
-            return index, trial_fn(cfg, copy.deepcopy(expert))
+            result = trial_fn(cfg, copy.deepcopy(expert))
     except Exception as exc:
         raise TrialError(f"{name}: trial {index} (seed {cfg.seed}) failed: {type(exc).__name__}: {exc}") from exc
+    return index, result, stale_sources(sources)
 
 
 def _default_trial_fn() -> Callable:
@@ -261,7 +288,10 @@ def run_trials(cfg: Any, expert: Any = None, *, n_trials: int, master_seed: int,
         raise ValueError(f"n_jobs must be -1 (all cores) or >= 1; got {n_jobs!r}")
     start = time.perf_counter()
     trial_fn = trial_fn or _default_trial_fn()
-    lib = library_hash(Path(inspect.getsourcefile(trial_fn)))
+    entry = Path(inspect.getsourcefile(trial_fn))
+    lib = library_hash(entry)
+    sources = [p.relative_to(paths.LIB.resolve()).as_posix() for p in source_closure(entry)
+               if p.is_relative_to(paths.LIB.resolve())]
     seeds = tuple(seeding.trial_seed(master_seed, i) for i in range(n_trials))
     cfgs = [dataclasses.replace(cfg, seed=s) for s in seeds]
     inputs = [key_inputs(c, expert, trial_fn, lib) for c in cfgs]
@@ -270,14 +300,22 @@ def run_trials(cfg: Any, expert: Any = None, *, n_trials: int, master_seed: int,
     todo = [i for i, r in enumerate(results) if r is None]
     n_cached = n_trials - len(todo)
     bar = _progress(name, n_trials, n_cached, progress)
+    uncached: dict[int, list[str]] = {}
     try:
-        for i, result in _execute(todo, trial_fn, cfgs, expert, name, n_jobs, scheduler):
-            if cache:
+        for i, result, stale in _execute(todo, trial_fn, cfgs, expert, name, n_jobs, scheduler, sources):
+            if cache and not stale and library_hash(entry) == lib:
                 store(keys[i], inputs[i], result, cache_dir)
+            elif cache:  # the code that ran may not be the code the key hashes
+                uncached[i] = stale or ["sources edited during the run"]
             results[i] = result
             bar.update(1)
     finally:
         bar.close()
+        if uncached:
+            changed = sorted(set().union(*uncached.values()))
+            warnings.warn(f"{name}: trials {sorted(uncached)} not cached: the library changed after the process "
+                          f"running them started ({', '.join(changed)}); restart the kernel to cache them",
+                          RuntimeWarning, stacklevel=2)
     return Trials(name=name, config=config_dict(cfg), master_seed=int(master_seed), seeds=seeds,
                   results=tuple(results), keys=keys, n_computed=len(todo), n_cached=n_cached,
                   wall_time=time.perf_counter() - start)
@@ -290,17 +328,17 @@ def _progress(name: str, total: int, done: int, enabled: bool):
                 file=sys.stderr, mininterval=1.0, dynamic_ncols=False, ncols=80)
 
 
-def _execute(todo: Sequence[int], trial_fn, cfgs, expert, name, n_jobs, scheduler):
-    """Yield ``(trial index, result)`` as trials finish (in-process when one worker suffices)."""
+def _execute(todo: Sequence[int], trial_fn, cfgs, expert, name, n_jobs, scheduler, sources):
+    """Yield ``(trial index, result, stale sources)`` as trials finish (in-process when one worker suffices)."""
     if not todo:
         return
     if scheduler is None and (n_jobs == 1 or len(todo) == 1):
         for i in todo:
-            yield _run_one(trial_fn, cfgs[i], expert, i, name)
+            yield _run_one(trial_fn, cfgs[i], expert, i, name, sources)
         return
     import joblib
 
-    calls = (joblib.delayed(_run_one)(trial_fn, cfgs[i], expert, i, name) for i in todo)
+    calls = (joblib.delayed(_run_one)(trial_fn, cfgs[i], expert, i, name, sources) for i in todo)
     with _backend(scheduler):
         workers = None if scheduler else min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), len(todo))
         parallel = joblib.Parallel(n_jobs=workers if workers else -1, return_as="generator_unordered")
@@ -446,7 +484,7 @@ def format_number(value: Any, digits: int = 3) -> str:
             return ""
         if value == int(value) and abs(value) < 1e6:
             return str(int(value))
-        return f"{value:.{digits}g}" if 1e-2 <= abs(value) < 1e4 else f"{value:.{digits - 1}e}"
+        return f"{value:#.{digits}g}" if 1e-2 <= abs(value) < 1e4 else f"{value:.{digits - 1}e}"
     return str(value)
 
 
@@ -474,3 +512,12 @@ def save_table(df: "pd.DataFrame", name: str, *, folder: Path | None = None, cap
         os.replace(tmp, final)
         written.append(final)
     return written
+
+
+def band_excursion(traj: np.ndarray, low: float, high: float, *, upto: int, coordinate: int = 1) -> float:
+    """Largest distance [m] by which ``traj[:upto, coordinate]`` leaves the interval [low, high] (0 if it
+    stays inside). With the start and viapoint heights as the interval and ``upto`` the viapoint sample,
+    it measures how far a path detours vertically on its way to the viapoint (Fig. 1-1)."""
+    y = np.asarray(traj, float)[:upto, coordinate]
+    lo, hi = min(low, high), max(low, high)
+    return float(max(0.0, (lo - y).max(), (y - hi).max()))

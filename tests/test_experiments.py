@@ -10,7 +10,8 @@ import pytest
 from sarl_lib import experiments, seeding
 
 CALLS: list[int] = []
-library_hash = experiments.library_hash  # the real one (the fixture below pins it for the fake trials)
+library_hash = experiments.library_hash  # the real ones (the fixture below pins them for the fake trials)
+stale_sources = experiments.stale_sources
 FAIL_SEEDS: set[int] = set()
 
 
@@ -47,6 +48,7 @@ def _reset(monkeypatch, request):
     # so the cache-behaviour tests pin the source hash.
     if not request.node.name.startswith("test_real"):
         monkeypatch.setattr(experiments, "library_hash", lambda entry, *a, **k: "pinned-for-the-test")
+        monkeypatch.setattr(experiments, "stale_sources", lambda names, *a, **k: [])
     CALLS.clear()
     FAIL_SEEDS.clear()
     yield
@@ -145,6 +147,25 @@ def test_real_trial_hash_covers_the_learner_stack():
     names = {p.name for p in experiments.source_closure(learner.__file__)}
     assert {"learner.py", "arm.py", "dmp.py", "pibb.py", "tasks.py", "gp.py", "seeding.py"} <= names
     assert not names & {"plotting.py", "experiments.py", "params.py", "provenance.py"}
+
+
+def test_stale_sources_are_files_modified_after_the_process_started(tmp_path):
+    import os
+    import time
+
+    (tmp_path / "old.py").write_text("")
+    (tmp_path / "new.py").write_text("")
+    now = time.time()
+    os.utime(tmp_path / "old.py", (now - 100, now - 100))
+    assert stale_sources(["old.py", "new.py", "gone.py"], since=now - 50, lib=tmp_path) == ["new.py"]
+    assert experiments.PROCESS_STARTED <= now
+
+
+def test_a_trial_run_with_stale_code_is_not_cached(tmp_path, monkeypatch):
+    monkeypatch.setattr(experiments, "stale_sources", lambda names, *a, **k: ["arm.py"])
+    with pytest.warns(RuntimeWarning, match=r"trials \[0, 1\] not cached: .*\(arm\.py\)"):
+        stale = run(tmp_path, n_trials=2)
+    assert stale.n_computed == 2 and not list(tmp_path.glob("*.pkl"))
 
 
 def test_unreadable_or_mismatched_entry_is_recomputed(tmp_path):

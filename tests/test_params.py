@@ -1,0 +1,172 @@
+"""Parameter files against their notebooks: every run resolves under every profile, bad files are refused
+with the key, the value and the file named."""
+from __future__ import annotations
+
+import nbformat
+import pytest
+import yaml
+
+from sarl_lib import params, paths
+
+RUNS = params.runs()
+PROFILES = params.profiles()
+
+
+def test_the_chapters_and_profiles_exist():
+    stems = {r.stem for r in RUNS}
+    assert {"ch1_introduction", "ch2_policy_learning"} <= stems
+    assert {"full", "quick"} <= set(PROFILES)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+@pytest.mark.parametrize("run", RUNS, ids=lambda r: r.stem)
+def test_every_run_matches_its_notebook(run, profile):
+    assert run.notebook_path.exists(), f"{run.params_file} has no notebook {run.notebook_path}"
+    values = params.resolve(run.params_file, profile)
+    assert set(values) == set(params.notebook_parameters(run.notebook_path))
+    assert values["profile"] == profile
+
+
+@pytest.mark.parametrize("run", RUNS, ids=lambda r: r.stem)
+def test_full_profile_is_the_full_block(run):
+    full = params.load_yaml(run.params_file)["full"]
+    resolved = params.resolve(run.params_file, "full")
+    assert {k: resolved[k] for k in full} == full
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_every_profile_key_is_used_by_some_run(profile):
+    """A profile is applied only to the runs that have a key, so a misspelt key would silently do nothing."""
+    keys = set(params.load_yaml(paths.PARAMS / "profiles" / f"{profile}.yaml"))
+    used = set().union(*(params.load_yaml(r.params_file)["full"] for r in RUNS))
+    assert keys <= used, f"params/profiles/{profile}.yaml: keys no run has: {sorted(keys - used)}"
+
+
+def test_quick_profile_is_smaller():
+    ch2 = next(r for r in RUNS if r.stem == "ch2_policy_learning")
+    full, quick = params.resolve(ch2.params_file, "full"), params.resolve(ch2.params_file, "quick")
+    assert full["n_trials"] == 20 and quick["n_trials"] < full["n_trials"]
+    assert quick["n_updates"] <= full["n_updates"]
+
+
+def test_notebook_parameter_cells_hold_literals_only():
+    for run in RUNS:
+        defaults = params.notebook_parameters(run.notebook_path)
+        assert defaults, run.notebook_path
+
+
+# -- refusals, on a small notebook and parameter tree of their own ------------------------------------------
+@pytest.fixture
+def tree(tmp_path):
+    """params/ with one run ``demo`` and profiles full/quick, and the notebook it feeds."""
+    nb = nbformat.v4.new_notebook(metadata={"kernelspec": {"name": "python3", "display_name": "Python 3",
+                                                           "language": "python"}})
+    cell = nbformat.v4.new_code_cell('profile = "full"\nn_trials = 20\nn_updates = 49\ntask = "viapoint"\n'
+                                     "w_plane = 3.0\nflag = False")
+    cell.metadata["tags"] = ["parameters"]
+    nb.cells = [cell, nbformat.v4.new_code_cell("print(n_trials)")]
+    notebook = tmp_path / "demo.ipynb"
+    nbformat.write(nb, notebook)
+    root = tmp_path / "params"
+    (root / "profiles").mkdir(parents=True)
+    (root / "profiles" / "full.yaml").write_text("")
+    (root / "profiles" / "quick.yaml").write_text("n_trials: 2\nn_updates: 5\nn_jobs: 1\n")
+    full = {"n_trials": 20, "n_updates": 49, "task": "viapoint", "w_plane": 3.0, "flag": False}
+
+    def write(data):
+        path = root / "demo.yaml"
+        path.write_text(yaml.safe_dump(data))
+        return path
+
+    def resolve(data, profile="full"):
+        return params.resolve(write(data), profile, notebook=notebook, params_dir=root)
+
+    return {"full": full, "resolve": resolve, "notebook": notebook}
+
+
+def test_resolves_with_profile_and_own_block(tree):
+    full = tree["full"]
+    assert tree["resolve"]({"full": full}) == {"profile": "full", **full}
+    quick = tree["resolve"]({"full": full, "quick": {"n_updates": 7}}, "quick")
+    assert (quick["n_trials"], quick["n_updates"], quick["profile"]) == (2, 7, "quick")
+    assert "n_jobs" not in quick  # a profile key the run does not have is skipped
+    assert isinstance(tree["resolve"]({"full": {**full, "w_plane": 3}})["w_plane"], float)
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda f: {**f, "n_trails": 3}, r"demo\.yaml: unknown key 'n_trails'"),
+    (lambda f: {k: v for k, v in f.items() if k != "w_plane"}, r"demo\.yaml: missing key 'w_plane'"),
+    (lambda f: {**f, "n_trials": -1}, r"demo\.yaml: n_trials = -1 must be >= 1"),
+    (lambda f: {**f, "n_trials": 2.5}, r"demo\.yaml: n_trials = 2\.5 has type float"),
+    (lambda f: {**f, "n_trials": True}, r"demo\.yaml: n_trials = True has type bool"),
+    (lambda f: {**f, "task": "viaplane"}, r"demo\.yaml: task = 'viaplane' must be one of 'viapoint', 'viapoint_viaplane'"),
+    (lambda f: {**f, "w_plane": "three"}, r"demo\.yaml: w_plane = 'three' has type str"),
+    (lambda f: {**f, "w_plane": -3.0}, r"demo\.yaml: w_plane = -3\.0 must be >= 0"),
+    (lambda f: {**f, "flag": 1}, r"demo\.yaml: flag = 1 has type int"),
+    (lambda f: {**f, "profile": "quick"}, r"demo\.yaml: key 'profile' is set by the resolver"),
+])
+def test_bad_files_are_refused_naming_key_value_and_file(tree, change, message):
+    with pytest.raises(params.ParamsError, match=message):
+        tree["resolve"]({"full": change(dict(tree["full"]))})
+
+
+def test_bad_structure_is_refused(tree):
+    full = tree["full"]
+    with pytest.raises(params.ParamsError, match=r"demo\.yaml: missing the 'full' block"):
+        tree["resolve"]({"quick": {"n_trials": 2}})
+    with pytest.raises(params.ParamsError, match=r"demo\.yaml: unknown top-level key 'fast'"):
+        tree["resolve"]({"full": full, "fast": {}})
+    with pytest.raises(params.ParamsError, match=r"demo\.yaml \(block 'quick'\): unknown key 'n_trails'"):
+        tree["resolve"]({"full": full, "quick": {"n_trails": 2}}, "quick")
+    with pytest.raises(params.ParamsError, match=r"unknown profile 'huge'; profiles: full, quick"):
+        tree["resolve"]({"full": full}, "huge")
+
+
+def test_notebook_side_problems_are_refused(tmp_path):
+    def notebook(src):
+        nb = nbformat.v4.new_notebook(metadata={"kernelspec": {"name": "python3", "display_name": "P",
+                                                               "language": "python"}})
+        cell = nbformat.v4.new_code_cell(src)
+        cell.metadata["tags"] = ["parameters"]
+        nb.cells = [cell]
+        path = tmp_path / "nb.ipynb"
+        nbformat.write(nb, path)
+        return path
+
+    with pytest.raises(params.ParamsError, match=r"parameter 'n' = 2 \* 10 is not a literal"):
+        params.notebook_parameters(notebook("n = 2 * 10"))
+    with pytest.raises(params.ParamsError, match=r"line 2 of the parameters cell has more than one '='"):
+        params.notebook_parameters(notebook('a = 1\nb = ""  # "" = empty'))
+
+
+def test_the_cli_fails_with_the_message(tmp_path, capsys):
+    bad = paths.PARAMS / "ch2_policy_learning.yaml"
+    code = params.main(["resolve", str(bad), "--profile", "nope", "--output", str(tmp_path / "x.yaml")])
+    assert code == 2 and "unknown profile 'nope'" in capsys.readouterr().err
+    assert not (tmp_path / "x.yaml").exists()
+
+
+def test_write_resolved_rewrites_only_on_change(tmp_path):
+    run = next(r for r in RUNS if r.stem == "ch2_policy_learning")
+    out = tmp_path / "ch2.yaml"
+    assert params.write_resolved(run.params_file, "quick", out)
+    assert yaml.safe_load(out.read_text())["profile"] == "quick"
+    assert not params.write_resolved(run.params_file, "quick", out)
+    assert params.write_resolved(run.params_file, "full", out)
+
+
+def test_current_checks_the_kernel_namespace():
+    ns = {"profile": "full", "master_seed": 1, "n_trials": 5, "n_updates": 49, "n_jobs": -1}
+    assert params.current("ch1_introduction", ns) == ns
+    with pytest.raises(params.ParamsError, match=r"n_jobs = 0 must be -1 \(all cores\) or >= 1"):
+        params.current("ch1_introduction", {**ns, "n_jobs": 0})
+    with pytest.raises(params.ParamsError, match=r"parameter 'n_trials' is not defined"):
+        params.current("ch1_introduction", {k: v for k, v in ns.items() if k != "n_trials"})
+
+
+def test_thesis_values_cover_the_baseline_columns():
+    t62, t64 = params.thesis_values("table-6-2"), params.thesis_values("table-6-4")
+    assert t62["columns"]["pibb"]["viapoint_distance_mean"] == 7.5e-4
+    assert t64["columns"]["pibb"]["viaplane_sse_mean"] == 1.70e-4
+    with pytest.raises(params.ParamsError, match="no table 'table-9-9'"):
+        params.thesis_values("table-9-9")
