@@ -43,7 +43,13 @@ def _split(log_params: np.ndarray) -> tuple[np.ndarray, float, float]:
 
 
 def _sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Squared Euclidean distances ``(a, b)`` between the rows of ``A (a, D)`` and ``B (b, D)``."""
+    """Squared Euclidean distances ``(a, b)`` between the rows of ``A (a, D)`` and ``B (b, D)``.
+
+    Expanded as |a|^2 + |b|^2 - 2 a'b after centring both on B's mean, so that a large common offset
+    (relative to the spread) does not cancel the differences away.
+    """
+    c = B.mean(axis=0)
+    A, B = A - c, B - c
     d2 = A @ B.T
     d2 *= -2.0
     d2 += np.einsum("ij,ij->i", A, A)[:, None]
@@ -303,9 +309,13 @@ def hyperparameter_names(dim: int) -> tuple[str, ...]:
 
 
 def _std(a: np.ndarray) -> np.ndarray:
-    """Sample std along axis 0 with N-1 normalisation (MATLAB ``std``); 0 when there are < 2 rows."""
+    """Sample std along axis 0 with N-1 normalisation (MATLAB ``std``); exactly 0 for fewer than 2 rows
+    and for columns whose spread is at rounding level (below 1e-12 of their largest magnitude)."""
     a = np.asarray(a, float)
-    return np.std(a, axis=0, ddof=1) if len(a) > 1 else np.zeros(a.shape[1:])
+    if len(a) < 2:
+        return np.zeros(a.shape[1:])
+    s = np.std(a, axis=0, ddof=1)
+    return np.where(s > 1e-12 * np.max(np.abs(a), axis=0), s, 0.0)
 
 
 def _feature_scales(X: np.ndarray) -> np.ndarray:
@@ -317,7 +327,7 @@ def _feature_scales(X: np.ndarray) -> np.ndarray:
 
 def _rating_scale(X: np.ndarray, y: np.ndarray) -> float:
     """std(y) (N-1), or the mean feature scale when the ratings are constant (facts §6.3's fallback)."""
-    sy = float(_std(y))
+    sy = float(_std(y[:, None])[0])
     return sy if sy > 0 else float(_feature_scales(X).mean())
 
 
@@ -391,31 +401,35 @@ class Bounds:
 # The trust-region step: a box-constrained QP compiled once by cvxpy (DPP) and re-solved through its data
 # ----------------------------------------------------------------------------------------------------------
 QP_SOLVER = "CLARABEL"
-#: Options per solver. Clarabel: no presolve (nothing to remove) and no iterative refinement (the step only
-#: needs to be good enough for the ratio test); its default tolerances (1e-8) are kept.
-_QP_OPTIONS = {"CLARABEL": {"presolve_enable": False, "iterative_refinement_enable": False},
-               "OSQP": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True, "max_iter": 20000}}
+#: Solver options. Clarabel: no presolve (nothing to remove; also what lets cvxpy update the solver's data
+#: in place between steps) and no iterative refinement (a step needs only the ratio test's accuracy); its
+#: default tolerances (1e-8) are kept. Only Clarabel is wired: its cvxpy interface passes all the data on
+#: every warm call, while e.g. OSQP's compares against the previous data, which the in-place writes defeat.
+_QP_OPTIONS = {"CLARABEL": {"presolve_enable": False, "iterative_refinement_enable": False}}
 
 
 class _BoxQP:
     """The trust-region subproblem  min_d g'd + 1/2 |U d|^2  s.t.  lo <= d <= hi,  d (n,).
 
     Built once with cvxpy Parameters g (n,), U (n, n), lo (n,), hi (n,); ``sum_squares(U @ d)`` keeps it
-    DPP (``quad_form`` with a parameter matrix would not be). cvxpy compiles it once; its solver data
+    DPP (``quad_form`` with a parameter matrix would not be). cvxpy compiles it once, and its solver data
     (the arrays of ``Problem.get_problem_data``) are then an affine function of the parameter values
     p = [g, U (row-major), lo, hi]:  data = M [p; 1]. M is read off ``get_problem_data`` at p = 0 and at
-    each unit vector (exact: DPP guarantees the affine form; done once per dimension). A re-solve then
-    only forms M [p; 1], writes it into the compiled data (fixed sparsity patterns) and calls the solver
-    through cvxpy's ``SolvingChain.solve_via_data``; d is read from the solver's primal vector at the
-    offset cvxpy gave it (checked against ``Problem.unpack_results`` when compiling). This skips cvxpy's
-    per-call parameter application, reduction passes and solution inversion.
+    each unit vector (exact, since DPP makes the map affine; once per dimension, about 0.1-0.4 s). A
+    re-solve only forms M [p; 1] (a gather: every data entry depends on at most one parameter here),
+    writes it into the compiled data in place (fixed sparsity patterns) and calls the solver through
+    cvxpy's ``SolvingChain.solve_via_data`` with ``warm_start=True``, which lets cvxpy's Clarabel
+    interface update the solver's data instead of rebuilding the solver. d is read from the solver's
+    primal vector at the offset cvxpy gave it (checked against ``Problem.unpack_results`` at compile
+    time). This skips cvxpy's per-call parameter application, reduction passes and solution inversion.
     """
 
     def __init__(self, n: int, solver: str = QP_SOLVER) -> None:
         import cvxpy as cp
 
-        self.n, self.solver = n, solver
-        self.options = _QP_OPTIONS.get(solver, {})
+        if solver not in _QP_OPTIONS:
+            raise ValueError(f"QP solver must be one of {', '.join(map(repr, _QP_OPTIONS))}; got {solver!r}")
+        self.n, self.solver, self.options = n, solver, _QP_OPTIONS[solver]
         self.d = cp.Variable(n, name="d")
         self.params = (cp.Parameter(n, name="g"), cp.Parameter((n, n), name="U"),
                        cp.Parameter(n, name="lo"), cp.Parameter(n, name="hi"))
@@ -427,104 +441,104 @@ class _BoxQP:
         self._compile()
         self._offset = self._locate_d()
 
-    def _set(self, p: np.ndarray) -> None:
-        """Parameter values from the flat ``p = [g, U (row-major), lo, hi]``."""
-        n = self.n
-        for param, (a, b) in zip(self.params, ((0, n), (n, n + n * n), (n + n * n, 2 * n + n * n),
-                                               (2 * n + n * n, 3 * n + n * n))):
-            param.value = p[a:b].reshape(param.shape)
-
     def _data_at(self, p: np.ndarray) -> tuple[dict, dict[str, np.ndarray]]:
-        """cvxpy's solver data at ``p`` and its numeric blocks as dense arrays."""
-        self._set(p)
-        data, self.chain, self.inverse = self.problem.get_problem_data(
-            self.solver, solver_opts=dict(self.options))
+        """cvxpy's solver data at parameter values ``p`` and its numeric blocks as dense arrays."""
+        n = self.n
+        for param, a, b in zip(self.params, (0, n, n + n * n, 2 * n + n * n),
+                               (n, n + n * n, 2 * n + n * n, 3 * n + n * n)):
+            param.value = p[a:b].reshape(param.shape)
+        data, self.chain, self.inverse = self.problem.get_problem_data(self.solver,
+                                                                       solver_opts=dict(self.options))
         blocks = {k: (v.toarray() if hasattr(v, "toarray") else np.asarray(v, float))
                   for k, v in data.items() if hasattr(v, "toarray") or isinstance(v, np.ndarray)}
         return data, blocks
 
     def _compile(self) -> None:
-        """Compile once and read off the affine map p -> solver data, block by block."""
-        import scipy.sparse as sp
-
+        """Compile once; read off, block by block, the affine map p -> solver data as a gather."""
         n_p = self.n * self.n + 3 * self.n
-        self._template, base = self._data_at(np.zeros(n_p))
+        template, base = self._data_at(np.zeros(n_p))
         probes = [self._data_at(e)[1] for e in np.eye(n_p)]
-        self._blocks = {}
+        self._data, self._gathers = dict(template), []
         for key, b0 in base.items():
-            M = np.column_stack([(pr[key] - b0).ravel(order="F") for pr in probes] + [b0.ravel(order="F")])
-            rows = np.flatnonzero(np.any(M != 0, axis=1))  # the fixed pattern, column-major = CSC order
-            varying = bool(np.any(M[rows, :-1] != 0))
-            self._blocks[key] = (sp.csr_array(M[rows]), rows, b0.shape, varying,
-                                 hasattr(self._template[key], "toarray"))
-        self._data = dict(self._template)
-        for key, (M, rows, shape, _, sparse) in self._blocks.items():
-            self._data[key] = self._empty(rows, shape, sparse)
-            self._write(key, M @ np.r_[np.zeros(n_p), 1.0])
-
-    @staticmethod
-    def _empty(rows: np.ndarray, shape: tuple, sparse: bool):
-        """A zero block of ``shape``: CSC with the fixed pattern ``rows`` (flat, column-major) or dense."""
-        import scipy.sparse as sp
-
-        if not sparse:
-            return np.zeros(shape)
-        m, ncol = shape if len(shape) == 2 else (shape[0], 1)
-        indptr = np.searchsorted(rows, np.arange(ncol + 1) * m).astype(np.int32)
-        return sp.csc_array((np.zeros(len(rows)), (rows % m).astype(np.int32), indptr), shape=(m, ncol))
-
-    def _write(self, key: str, values: np.ndarray) -> None:
-        """Write the pattern ``values`` of block ``key`` into the data, in place."""
-        _, rows, shape, _, sparse = self._blocks[key]
-        if sparse:
-            self._data[key].data[:] = values
-        else:
-            self._data[key].reshape(-1, order="F")[rows] = values
+            sparse = hasattr(template[key], "toarray")
+            if not sparse and b0.ndim != 1:
+                raise RuntimeError(f"unexpected dense 2-D QP data block {key!r}")
+            M = np.column_stack([(pr[key] - b0).ravel(order="F") for pr in probes])
+            const = b0.ravel(order="F")
+            rows = np.flatnonzero(np.any(M != 0, axis=1) | (const != 0)) if sparse else np.arange(len(const))
+            M, const = M[rows], const[rows]
+            if np.any(np.count_nonzero(M, axis=1) > 1):
+                raise RuntimeError(f"QP data block {key!r} mixes parameters; the gather does not apply")
+            idx = np.abs(M).argmax(axis=1)
+            coef = M[np.arange(len(rows)), idx]
+            self._data[key] = _pattern(rows, b0.shape) if sparse else np.zeros(b0.shape)
+            values = self._data[key].data if sparse else self._data[key]  # views written in place
+            values[:] = const
+            if np.any(coef != 0):
+                self._gathers.append((values, idx, coef, const))
 
     def _locate_d(self) -> int | None:
         """Offset of d in the solver's primal vector, checked once against ``unpack_results``."""
         rng = np.random.default_rng(0)
         n = self.n
         U = np.triu(rng.standard_normal((n, n))) + 3 * np.eye(n)
-        p = np.concatenate([rng.standard_normal(n), U.ravel(), -0.1 * np.ones(n), 0.1 * np.ones(n)])
-        raw = self._raw_solve(p)
+        raw = self._raw_solve(np.concatenate([rng.standard_normal(n), U.ravel(), -0.1 * np.ones(n),
+                                              0.1 * np.ones(n)]))
         self.problem.unpack_results(raw, self.chain, self.inverse)
+        x = _primal(raw)
         for inv in self.inverse:
             offset = getattr(inv, "var_offsets", {}).get(self.d.id)
-            if offset is not None and np.allclose(self._x(raw)[offset:offset + n], self.d.value,
-                                                  rtol=0, atol=1e-12):
+            if offset is not None and np.allclose(x[offset:offset + n], self.d.value, rtol=0, atol=1e-12):
                 return int(offset)
-        return None  # fall back to unpack_results on every solve
+        return None  # not found: fall back to unpack_results on every solve
 
     def _raw_solve(self, p: np.ndarray):
-        """Refresh the parameter-dependent data blocks and call the solver through cvxpy."""
-        pv = np.r_[p, 1.0]
-        for key, (M, _, _, varying, _) in self._blocks.items():
-            if varying:
-                self._write(key, M @ pv)
-        return self.chain.solve_via_data(self.problem, dict(self._data), warm_start=False, verbose=False,
+        """Write the parameter-dependent data for ``p`` and call the solver through cvxpy."""
+        for values, idx, coef, const in self._gathers:
+            values[:] = coef * p[idx] + const
+        return self.chain.solve_via_data(self.problem, dict(self._data), warm_start=True, verbose=False,
                                          solver_opts=dict(self.options))
 
-    @staticmethod
-    def _x(raw) -> np.ndarray:
-        x = raw.x if hasattr(raw, "x") else None
-        return np.asarray(x, float) if x is not None else np.full(0, np.nan)
-
     def solve(self, g: np.ndarray, U: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """The minimiser d ``(n,)``; raises RuntimeError if the solver reports no solution."""
-        raw = self._raw_solve(np.concatenate([g, U.ravel(), lo, hi]))
+        """The minimiser d ``(n,)``; raises RuntimeError if the solver reports no solution.
+
+        The objective is divided by c = max(|g|_inf, max_ij U_ij^2) first (same minimiser) so that the
+        solver sees data of order one whatever the scale of the likelihood.
+        """
+        c = max(float(np.max(np.abs(g))), float(np.max(U * U)), 1e-300)
+        raw = self._raw_solve(np.concatenate([g / c, U.ravel() / np.sqrt(c), lo, hi]))
         if self._offset is None:
             self.problem.unpack_results(raw, self.chain, self.inverse)
-            d = None if self.d.value is None else np.array(self.d.value)
+            d = np.full(self.n, np.nan) if self.d.value is None else np.array(self.d.value)
         else:
-            x = self._x(raw)
-            d = x[self._offset:self._offset + self.n] if len(x) >= self._offset + self.n else None
-        if d is None or not np.all(np.isfinite(d)) or str(getattr(raw, "status", "Solved")) not in _SOLVED:
-            raise RuntimeError(f"{self.solver} returned no solution to the trust-region QP")
+            d = _primal(raw)[self._offset:self._offset + self.n]
+        if d.shape != (self.n,) or not np.all(np.isfinite(d)) or _status(raw) not in _SOLVED:
+            raise RuntimeError(f"{self.solver} returned no solution to the trust-region QP "
+                               f"(status {_status(raw)})")
         return d
 
 
-_SOLVED = ("Solved", "AlmostSolved", "solved", "solved inaccurate")
+_SOLVED = ("solved", "almostsolved")
+
+
+def _pattern(rows: np.ndarray, shape: tuple):
+    """Zero CSC matrix of ``shape`` whose pattern is ``rows`` (flat indices, column-major, sorted)."""
+    import scipy.sparse as sp
+
+    m, ncol = shape
+    indptr = np.searchsorted(rows, np.arange(ncol + 1) * m).astype(np.int32)
+    return sp.csc_array((np.zeros(len(rows)), (rows % m).astype(np.int32), indptr), shape=(m, ncol))
+
+
+def _primal(raw) -> np.ndarray:
+    """The solver's primal vector ``x`` (Clarabel's result)."""
+    x = getattr(raw, "x", None)
+    return np.full(0, np.nan) if x is None else np.asarray(x, dtype=float)
+
+
+def _status(raw) -> str:
+    """The solver's status in lower case (Clarabel's ``SolverStatus``)."""
+    return str(getattr(raw, "status", "unknown")).lower()
 
 
 _QP_CACHE: dict[tuple[int, str], _BoxQP] = {}
@@ -544,15 +558,14 @@ def _box_qp(n: int, solver: str = QP_SOLVER) -> _BoxQP:
 Method = Literal["trust-region-cvxpy", "lbfgsb"]
 METHODS: tuple[str, ...] = ("trust-region-cvxpy", "lbfgsb")
 #: Stopping rules shared by both methods (scipy's L-BFGS-B defaults): relative decrease of -lml on an
-#: accepted step <= FTOL, or projected gradient inf-norm <= GTOL.
+#: accepted step <= FTOL, or projected-gradient inf-norm <= GTOL.
 FTOL = 2.220446049250313e-09
 GTOL = 1e-5
-#: Trust-region constants (Nocedal & Wright Alg. 4.1): initial / largest / smallest radius (inf-norm, in
-#: log units), acceptance threshold eta, shrink below rho < 1/4, expand above rho > 3/4 on the boundary.
+#: Trust-region constants (Nocedal & Wright Alg. 4.1): initial, largest and smallest radius (inf-norm, in
+#: log units) and the acceptance threshold eta.
 TR_RADIUS0, TR_RADIUS_MAX, TR_RADIUS_MIN, TR_ETA = 1.0, 10.0, 1e-9, 1e-4
-
-
-_TRACE = None
+#: Curvature pairs kept by the quasi-Newton model (as L-BFGS-B's default m = 10).
+BFGS_MEMORY = 10
 
 
 class HyperparameterBoundWarning(UserWarning):
@@ -568,7 +581,7 @@ class FitResult:
     log_params : ndarray (D + 2,)   best point found (over all starts)
     lml : float                     its log marginal likelihood (Eq. 4-6)
     n_evals : int                   lml evaluations, all starts
-    n_qp_solves : int               cvxpy QP solves (trust-region steps), all starts; 0 for L-BFGS-B
+    n_qp_solves : int               cvxpy QP solves (= trust-region steps), all starts; 0 for L-BFGS-B
     at_bounds : tuple of str        names (:func:`hyperparameter_names`) of the entries on a bound
     method : str
     solver : str or None            QP solver of the trust-region steps (None for L-BFGS-B)
@@ -584,7 +597,7 @@ class FitResult:
 
 
 class _Objective:
-    """f(x) = -lml(x) and its gradient for the minimisers; counts evaluations, reports each point."""
+    """f(x) = -lml(x) and its gradient, for the minimisers; counts evaluations and reports each point."""
 
     def __init__(self, X: np.ndarray, y: np.ndarray, callback: Callable[[np.ndarray], None] | None):
         self.X, self.y, self.callback, self.n_evals = X, y, callback, 0
@@ -597,102 +610,107 @@ class _Objective:
         return -value, -grad
 
 
-def _projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
-    """inf-norm of P(x - g) - x, P the projection onto the box (the first-order optimality measure)."""
-    return float(np.max(np.abs(bounds.clip(x - g) - x)))
+class _DampedBFGS:
+    """Limited-memory damped BFGS model ``B (p, p)`` of the Hessian of f = -lml, kept positive definite.
 
-
-def _damped_bfgs(B: np.ndarray, s: np.ndarray, yv: np.ndarray) -> np.ndarray:
-    """Powell-damped BFGS update of ``B (p, p)`` with step ``s`` and gradient change ``yv`` (N&W Proc. 18.2).
-
-    r = theta y + (1 - theta) B s with theta < 1 only when s'y < 0.2 s'Bs; then s'r >= 0.2 s'Bs > 0, so
-    B - Bs s'B / s'Bs + r r' / s'r stays positive definite.
+    B is rebuilt after every step from the last ``memory`` pairs (s, y) (step, gradient change): start
+    from B0 = (s'y / s's) I of the newest pair with s'y > 0 (the curvature along that step; ``scale`` I
+    before there is one) and apply, oldest first, the BFGS update with Powell's damping (Nocedal &
+    Wright Procedure 18.2): y is replaced by r = theta y + (1 - theta) B s, theta = 1 if s'y >= 0.2 s'Bs
+    else 0.8 s'Bs / (s'Bs - s'y), so that s'r >= 0.2 s'Bs > 0 and B stays positive definite.
+    Forgetting old pairs (as L-BFGS-B does) matters here: curvature met far from x misleads the steps.
     """
-    Bs = B @ s
-    sBs, sy = float(s @ Bs), float(s @ yv)
-    if not sBs > 1e-300:
-        return B
-    theta = 1.0 if sy >= 0.2 * sBs else 0.8 * sBs / (sBs - sy)
-    r = theta * yv + (1.0 - theta) * Bs
-    return B - np.outer(Bs, Bs) / sBs + np.outer(r, r) / float(s @ r)
 
-
-_MEMORY = 10
-_SHRINK = lambda r, step: 0.25 * step
-_GROW = 2.0
-
-
-class _QuasiNewton:
-    """Damped-BFGS model B of the Hessian of -lml; full, or rebuilt from the last ``memory`` pairs."""
-
-    def __init__(self, p: int, scale: float, memory: int | None):
-        self.p, self.memory, self.pairs = p, memory, []
+    def __init__(self, p: int, scale: float, memory: int = BFGS_MEMORY):
+        self.memory, self.scale, self.pairs = memory, scale, []
         self.B = np.eye(p) * scale
 
     def update(self, s: np.ndarray, yv: np.ndarray) -> None:
-        if self.memory is None:
-            if not self.pairs and s @ yv > 0:
-                self.B = np.eye(self.p) * float(yv @ yv) / float(s @ yv)
-            self.pairs.append(None)
-            self.B = _damped_bfgs(self.B, s, yv)
-            return
-        self.pairs = (self.pairs + [(s, yv)])[-self.memory:]
-        sy = [(a, b) for a, b in self.pairs if a @ b > 0]
-        B = np.eye(self.p) * (float(sy[-1][1] @ sy[-1][1]) / float(sy[-1][0] @ sy[-1][1]) if sy else
-                              float(np.diag(self.B)[0]))
-        for a, b in self.pairs:
-            B = _damped_bfgs(B, a, b)
+        """Add the pair (step ``s``, gradient change ``yv``) and rebuild B."""
+        self.pairs = (self.pairs + [(s, yv, float(s @ yv))])[-self.memory:]
+        curved = [(a, sy) for a, _, sy in self.pairs if sy > 0]
+        sigma = curved[-1][1] / float(curved[-1][0] @ curved[-1][0]) if curved else self.scale
+        B = np.eye(len(s)) * sigma
+        for a, b, sy in self.pairs:
+            B = _damped_bfgs_update(B, a, b, sy)
         self.B = B
 
-    def matrix(self) -> np.ndarray:
-        return self.B
+    def factor(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(B, U)`` with B = U'U; if rounding has made B indefinite, the pairs are dropped and B is reset
+        to its mean eigenvalue times I."""
+        try:
+            return self.B, np.linalg.cholesky(self.B).T
+        except np.linalg.LinAlgError:
+            self.pairs = []
+            self.B = np.eye(len(self.B)) * max(float(np.trace(self.B)) / len(self.B), self.scale)
+            return self.B, np.linalg.cholesky(self.B).T
 
 
-def _upper_factor(B: np.ndarray) -> np.ndarray:
-    """U with B = U'U (upper Cholesky factor), ``B (p, p)`` positive definite."""
-    return np.linalg.cholesky(B).T
+def _damped_bfgs_update(B: np.ndarray, s: np.ndarray, yv: np.ndarray, sy: float) -> np.ndarray:
+    """One Powell-damped BFGS update of ``B (p, p)`` with ``sy = s'y`` (N&W Procedure 18.2):
+    B + r r' / s'r - B s s'B / s'Bs; B is returned unchanged if s'Bs ~ 0."""
+    Bs = B @ s
+    sBs = float(s @ Bs)
+    if not sBs > 1e-300:
+        return B
+    theta = 1.0 if sy >= 0.2 * sBs else 0.8 * sBs / (sBs - sy)
+    r = yv if theta == 1.0 else theta * yv + (1.0 - theta) * Bs
+    V = np.array([r, Bs])
+    return B + (V.T * np.array([1.0 / (theta * sy + (1.0 - theta) * sBs), -1.0 / sBs])) @ V
+
+
+def _projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
+    """inf-norm of P(x - g) - x, P the projection onto the box (first-order optimality measure)."""
+    return float(np.max(np.abs(bounds.clip(x - g) - x)))
+
+
+def _new_radius(r: float, rho: float, step: float) -> float:
+    """Trust-region radius update (N&W Alg. 4.1): shrink to step/4 if rho < 1/4; double (up to the
+    maximum) if rho > 3/4 and the step reached the region's edge; else keep."""
+    if rho < 0.25:
+        return 0.25 * step
+    if rho > 0.75 and step >= 0.99 * r:
+        return min(2.0 * r, TR_RADIUS_MAX)
+    return r
 
 
 def _trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int,
                   qp: _BoxQP) -> tuple[np.ndarray, float, int]:
     """Minimise ``fun`` in the box by a quasi-Newton trust-region method; returns (x, f, n_qp_solves).
 
-    Each step d solves the QP  min g'd + 1/2 d'Bd  s.t.  max(lb - x, -r) <= d <= min(ub - x, r)  with
-    B = U'U the damped-BFGS model (N&W Alg. 4.1 with an inf-norm region intersected with the bounds).
-    rho = (f(x) - f(x + d)) / (model decrease); accept if rho > eta; shrink r to ||d||/4 if rho < 1/4,
-    double it if rho > 3/4 and d reached the region's edge. B starts as |g| / r0 I (a first step of
-    length r0 along -g) and is rescaled by y'y / s'y before its first update (N&W Eq. 6.20).
+    Each step d is the cvxpy QP  min g'd + 1/2 |U d|^2  s.t.  max(lb - x, -r) <= d <= min(ub - x, r),
+    B = U'U the damped-BFGS model (N&W Alg. 4.1 with an inf-norm region intersected with the box).
+    rho = actual / predicted decrease; the step is accepted if rho > eta. B starts as |g| / r0 I, so the
+    first step is r0 along -g.
     """
     x = bounds.clip(np.asarray(x0, float))
     f, g = fun(x)
-    model = _QuasiNewton(len(x), max(np.linalg.norm(g), 1e-12) / TR_RADIUS0, _MEMORY)
+    model = _DampedBFGS(len(x), max(float(np.linalg.norm(g)), 1e-12) / TR_RADIUS0)
     r, n_qp = TR_RADIUS0, 0
-    while np.isfinite(f) and n_qp < max_iter and r >= TR_RADIUS_MIN:
+    while np.isfinite(f) and np.all(np.isfinite(g)) and n_qp < max_iter and r >= TR_RADIUS_MIN:
         if _projected_gradient(x, g, bounds) <= GTOL:
             break
-        lo, hi = np.maximum(bounds.lower - x, -r), np.minimum(bounds.upper - x, r)
-        B = model.matrix()
-        d = qp.solve(g, _upper_factor(B), lo, hi)
-        n_qp += 1
-        s = bounds.clip(x + d) - x  # the QP meets the box only to its tolerance: clip the trial point
-        pred = -float(g @ s + 0.5 * s @ B @ s)
-        if not pred > 0.0:  # no model decrease left within the region: at a stationary point
+        B, U = model.factor()
+        try:
+            d = qp.solve(g, U, np.maximum(bounds.lower - x, -r), np.minimum(bounds.upper - x, r))
+        except RuntimeError as err:
+            warnings.warn(f"trust-region search stopped early: {err}", RuntimeWarning, stacklevel=4)
             break
-        f_new, g_new = fun(x + s)
+        n_qp += 1
+        trial = bounds.clip(x + d)  # the QP meets the box to its tolerance only
+        s = trial - x
+        pred = -float(g @ s + 0.5 * s @ B @ s)
+        if not pred > 0.0:  # no decrease of the model left: stationary to the QP's accuracy
+            break
+        f_new, g_new = fun(trial)
         rho = (f - f_new) / pred if np.isfinite(f_new) else -np.inf
-        if _TRACE is not None:
-            _TRACE.append((n_qp, -f, -f_new, rho, r, pred, float(np.max(np.abs(s)))))
         if np.isfinite(f_new):
             model.update(s, g_new - g)
-        step = float(np.max(np.abs(s)))
-        if rho < 0.25:
-            r = _SHRINK(r, step)
-        elif rho > 0.75 and step >= 0.99 * r:
-            r = min(_GROW * r, TR_RADIUS_MAX)
+        r = _new_radius(r, rho, float(np.max(np.abs(s))))
         if rho > TR_ETA:
-            done = f - f_new <= FTOL * max(abs(f), abs(f_new), 1.0)
-            x, f, g = x + s, f_new, g_new
-            if done:
+            small = f - f_new <= FTOL * max(abs(f), abs(f_new), 1.0)
+            x, f, g = trial, f_new, g_new
+            if small:
                 break
     return x, f, n_qp
 
@@ -709,9 +727,9 @@ def _check_options(method: str, n_restarts: int, max_iter: int) -> None:
     """ValueError quoting a bad option and the allowed values."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}; got {method!r}")
-    if not isinstance(n_restarts, (int, np.integer)) or n_restarts < 0:
+    if isinstance(n_restarts, bool) or not isinstance(n_restarts, (int, np.integer)) or n_restarts < 0:
         raise ValueError(f"n_restarts must be an integer >= 0; got {n_restarts!r}")
-    if not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise ValueError(f"max_iter must be an integer >= 1; got {max_iter!r}")
 
 
@@ -723,18 +741,18 @@ def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Metho
     The first start is :func:`initial_log_params` (the original's rule, facts §6.3) clipped into the
     box; ``n_restarts`` more starts are drawn uniformly (log space) from the box with ``rng``. The best
     end point over the starts is returned. A :class:`HyperparameterBoundWarning` names every entry that
-    ends within 1e-6 of a bound (the names are in ``FitResult.at_bounds`` too).
+    ends within 1e-6 of a bound; the names are also in ``FitResult.at_bounds``.
 
     Parameters
     ----------
     X : ndarray (n, D);  y : ndarray (n,)
     rng : numpy Generator for the restarts (not drawn from when ``n_restarts == 0``)
-    method : "trust-region-cvxpy" (quasi-Newton trust region, each step a cvxpy QP, see
-        :func:`_trust_region`) or "lbfgsb" (scipy's L-BFGS-B, same objective, box, starts and tolerances)
+    method : "trust-region-cvxpy" (quasi-Newton trust region whose every step is a cvxpy QP, see
+        :func:`_trust_region`) or "lbfgsb" (scipy's L-BFGS-B: same objective, box, starts, tolerances)
     n_restarts : int >= 0
     bounds : Bounds, default :meth:`Bounds.from_data`
     max_iter : int >= 1, iterations per start (trust region: QP solves; L-BFGS-B: its iterations)
-    callback : called with every point at which the likelihood is evaluated (``(D + 2,)`` copies)
+    callback : called with a copy ``(D + 2,)`` of every point at which the likelihood is evaluated
     """
     _check_options(method, n_restarts, max_iter)
     X, y, _ = _as_data(X, y, np.zeros(np.shape(X)[-1] + 2))
@@ -746,8 +764,8 @@ def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Metho
     qp = _box_qp(X.shape[1] + 2) if method == "trust-region-cvxpy" else None
     best, n_qp = None, 0
     for x0 in starts:
-        x, f, k = _trust_region(fun, x0, bounds, max_iter, qp) if qp is not None else \
-            _lbfgsb(fun, x0, bounds, max_iter)
+        x, f, k = (_trust_region(fun, x0, bounds, max_iter, qp) if qp is not None
+                   else _lbfgsb(fun, x0, bounds, max_iter))
         n_qp += k
         if best is None or f < best[1]:
             best = (x, f)
@@ -764,22 +782,3 @@ def _result(x: np.ndarray, X: np.ndarray, y: np.ndarray, bounds: Bounds, n_evals
                       f"{np.round(x, 4).tolist()})", HyperparameterBoundWarning, stacklevel=3)
     return FitResult(np.array(x), float(lml(x, X, y)[0]), n_evals, n_qp, on, method,
                      QP_SOLVER if method == "trust-region-cvxpy" else None)
-
-
-def _fisher(log_params, X, y):
-    ls, sf, sn = _split(log_params)
-    Z = X / ls
-    Kf = sf * sf * np.exp(-0.5 * _sq_dist(Z, Z))
-    L = _cholesky(_add_noise(Kf, sn))
-    Kinv = _inverse_from_cholesky(L)
-    n, D = Z.shape
-    dK = np.empty((D + 2, n, n))
-    for d in range(D):
-        diff = Z[:, d, None] - Z[None, :, d]
-        dK[d] = Kf * diff * diff
-    dK[D] = 2 * Kf
-    dK[D + 1] = 2 * sn * sn * np.eye(n)
-    A = Kinv @ dK  # (P, n, n)
-    Af = A.reshape(D + 2, -1)
-    AT = A.transpose(0, 2, 1).reshape(D + 2, -1)
-    return 0.5 * Af @ AT.T
