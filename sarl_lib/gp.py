@@ -57,6 +57,16 @@ def _sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return np.maximum(d2, 0.0, out=d2)
 
 
+def _self_sq_dist(Z: np.ndarray) -> np.ndarray:
+    """Squared distances ``(n, n)`` between the rows of ``Z (n, D)``, which the caller has centred."""
+    d2 = Z @ Z.T
+    sq = d2.diagonal().copy()
+    d2 *= -2.0
+    d2 += sq[:, None]
+    d2 += sq[None, :]
+    return np.maximum(d2, 0.0, out=d2)
+
+
 def kernel(A: np.ndarray, B: np.ndarray, log_params: np.ndarray) -> np.ndarray:
     """Noise-free ARD squared-exponential covariance ``K(A, B) (a, b)`` (thesis Eqs. 4-1, 4-2).
 
@@ -101,13 +111,13 @@ def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np
     value : float, ``-inf`` when K_y cannot be factorised (or a hyperparameter is not finite)
     grad : ndarray (D + 2,), zeros in that case
     """
-    log_params = np.asarray(log_params, float)
+    log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
     grad = np.zeros(log_params.shape)
     if not np.all(np.isfinite(log_params)):
         return -np.inf, grad
     ls, sf, sn = _split(log_params)
-    Z = X / ls
-    Kf = sf * sf * np.exp(-0.5 * _sq_dist(Z, Z))
+    Z = (X - X.mean(axis=0)) / ls  # centred: the derivative's sum below is shift-invariant, cancellation-free
+    Kf = sf * sf * np.exp(-0.5 * _self_sq_dist(Z))
     L = _cholesky(_add_noise(Kf, sn))
     if L is None:
         return -np.inf, grad
@@ -756,6 +766,8 @@ def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Metho
     """
     _check_options(method, n_restarts, max_iter)
     X, y, _ = _as_data(X, y, np.zeros(np.shape(X)[-1] + 2))
+    if len(y) == 0:
+        raise ValueError("fit needs at least one rating; got X of shape (0, D)")
     bounds = Bounds.from_data(X, y) if bounds is None else bounds
     if bounds.lower.shape != (X.shape[1] + 2,):
         raise ValueError(f"bounds must have shape ({X.shape[1] + 2},); got {bounds.lower.shape}")
