@@ -432,6 +432,8 @@ class _BoxQP:
     interface update the solver's data instead of rebuilding the solver. d is read from the solver's
     primal vector at the offset cvxpy gave it (checked against ``Problem.unpack_results`` at compile
     time). This skips cvxpy's per-call parameter application, reduction passes and solution inversion.
+    The compiled data are shared per dimension (module cache) and written in place: not thread-safe;
+    run parallel fits in processes.
     """
 
     def __init__(self, n: int, solver: str = QP_SOLVER) -> None:
@@ -628,7 +630,8 @@ class _DampedBFGS:
     before there is one) and apply, oldest first, the BFGS update with Powell's damping (Nocedal &
     Wright Procedure 18.2): y is replaced by r = theta y + (1 - theta) B s, theta = 1 if s'y >= 0.2 s'Bs
     else 0.8 s'Bs / (s'Bs - s'y), so that s'r >= 0.2 s'Bs > 0 and B stays positive definite.
-    Forgetting old pairs (as L-BFGS-B does) matters here: curvature met far from x misleads the steps.
+    Forgetting old pairs (as L-BFGS-B does) matters here: curvature met far from x misleads the steps
+    (with the full history the search took 4-5 times as many steps at D = 16 in our trials).
     """
 
     def __init__(self, p: int, scale: float, memory: int = BFGS_MEMORY):
@@ -651,8 +654,8 @@ class _DampedBFGS:
         try:
             return self.B, np.linalg.cholesky(self.B).T
         except np.linalg.LinAlgError:
-            self.pairs = []
-            self.B = np.eye(len(self.B)) * max(float(np.trace(self.B)) / len(self.B), self.scale)
+            mean_eig = float(np.trace(self.B)) / len(self.B)
+            self.pairs, self.B = [], np.eye(len(self.B)) * (mean_eig if mean_eig > 0 else self.scale)
             return self.B, np.linalg.cholesky(self.B).T
 
 

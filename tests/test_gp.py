@@ -317,3 +317,12 @@ def test_damped_bfgs_model_stays_positive_definite():
     B, U = fresh.factor()
     np.testing.assert_allclose(B @ s, H @ s, rtol=1e-10)
     np.testing.assert_allclose(U.T @ U, B, rtol=1e-12, atol=1e-12)
+
+
+def test_model_factor_recovers_from_an_indefinite_matrix():
+    """If rounding ever made B indefinite, factor() resets it to a positive multiple of I."""
+    model = gp._DampedBFGS(3, 2.0)
+    model.B = np.diag([4.0, 1.0, -1e-3])
+    B, U = model.factor()
+    np.testing.assert_allclose(B, np.eye(3) * (4.999 / 3))
+    np.testing.assert_allclose(U.T @ U, B)
