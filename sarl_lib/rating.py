@@ -45,6 +45,7 @@ from matplotlib import patheffects
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch
+from matplotlib.ticker import MaxNLocator
 
 from sarl_lib import paths, sessions, tasks
 from sarl_lib.sessions import RatingScale, Session, SessionError
@@ -72,9 +73,12 @@ def _segment_span(s: int) -> tuple[float, float, slice]:
 
 
 # -- figures ---------------------------------------------------------------------------------------------------
-def _three_panels(figsize=(13.6, 4.5)):
-    fig = Figure(figsize=figsize, dpi=100, layout="constrained")
-    axes = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.15, 1.15, 1.0)})
+def _three_panels(figsize=(11.0, 4.1), bottom: float = 0.22):
+    # A fixed layout: matplotlib's constrained layout would double the time to render (about 0.2 s).
+    # 11 inches at 100 dpi: 1100 px, the width of a notebook in JupyterLab, so text is shown at its size.
+    fig = Figure(figsize=figsize, dpi=100)
+    axes = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.12, 1.12, 1.0)})
+    fig.subplots_adjust(left=0.06, right=0.98, top=0.87, bottom=bottom, wspace=0.27)
     for ax, (xl, yl) in zip(axes, (("t [s]", "tool position x [m]"), ("t [s]", "tool position y [m]"),
                                     ("tool position x [m]", "tool position y [m]"))):
         ax.set_xlabel(xl)
@@ -103,18 +107,19 @@ def draw_references(axes, task: str) -> None:
     ax_xy.plot([vx], [vy], **style)
     if task == "viapoint_viaplane":
         first, last = tasks.PLANE_SAMPLES
-        ax_xt.plot([first * DT, last * DT], [tasks.PLANE_X] * 2, color=CYAN, lw=3.2, alpha=0.9, zorder=8,
+        ax_xt.plot([first * DT, last * DT], [tasks.PLANE_X] * 2, color=CYAN, lw=5, alpha=0.6, zorder=3,
                    solid_capstyle="butt")
-        ax_xy.axvline(tasks.PLANE_X, color=CYAN, lw=2.4, alpha=0.75, zorder=1)
+        ax_xy.axvline(tasks.PLANE_X, color=CYAN, lw=4, alpha=0.45, zorder=1)
 
 
-def _label_sample(task: str, segment: int | None) -> int:
-    """0-based sample at which background ratings are written (the original: 300, or 500 for the advanced
-    windows; a segment query: the segment's middle)."""
+def _label_sample(segment: int | None) -> int:
+    """0-based sample at which the background ratings are written: the viapoint sample 300 for a whole
+    trajectory (where the rollouts differ most; the original used 300, or 500 in its advanced windows), the
+    segment's middle for a segment query (as the original)."""
     if segment is not None:
         first, last = tasks.SEGMENTS[segment]
         return (first + last) // 2 - 1
-    return tasks.VIAPOINT_SAMPLE - 1 if task == "viapoint" else 499
+    return tasks.VIAPOINT_SAMPLE - 1
 
 
 def _greys(ratings: list[float]) -> list[str]:
@@ -123,7 +128,75 @@ def _greys(ratings: list[float]) -> list[str]:
         return []
     lo, hi = min(ratings), max(ratings)
     span = hi - lo if hi > lo else 1.0
-    return [str(round(0.80 - 0.42 * (r - lo) / span, 3)) for r in ratings]
+    return [str(round(0.80 - 0.45 * (r - lo) / span, 3)) for r in ratings]
+
+
+def spread(values, gap: float, low: float = 0.0, high: float = 1.0) -> np.ndarray:
+    """Positions as close to ``values`` as a forward and a backward pass allow, at least ``gap`` apart and
+    within [low, high] (the gap shrinks when that many do not fit): label de-overlapping along one axis,
+    order preserved."""
+    values = np.asarray(values, float)
+    n = len(values)
+    if n == 0:
+        return values.copy()
+    gap = min(gap, (high - low) / (n - 1)) if n > 1 else gap
+    order = np.argsort(values, kind="stable")
+    y = np.clip(values[order], low, high)
+    for i in range(1, n):
+        y[i] = max(y[i], y[i - 1] + gap)
+    y[-1] = min(y[-1], high)
+    for i in range(n - 2, -1, -1):
+        y[i] = min(y[i], y[i + 1] - gap)
+    out = np.empty(n)
+    out[order] = y
+    return out
+
+
+def _label_ratings(ax, xs: np.ndarray, ys: np.ndarray, texts: list[str], dx: float) -> None:
+    """Write ``texts`` next to the points (xs, ys) (data), shifted right by ``dx`` (axes fraction) and spread
+    vertically so that no two labels overlap; a thin leader joins each label to its point. Call after the
+    axes' limits are final."""
+    if not texts:
+        return
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    fx = (np.asarray(xs) - x0) / (x1 - x0)
+    fy = (np.asarray(ys) - y0) / (y1 - y0)
+    ty = spread(fy, gap=0.042, low=0.02, high=0.98)
+    fx_text = np.minimum(fx + dx, 0.985)
+    fx_text = np.where(fx + dx > 0.985, fx - dx, fx_text)
+    stroke = [patheffects.withStroke(linewidth=2.4, foreground="white")]
+    for x, y, tx, tyy, text in zip(fx, fy, fx_text, ty, texts):
+        ax.annotate(text, (x, y), xycoords="axes fraction", xytext=(tx, tyy), textcoords="axes fraction",
+                    fontsize=7.5, color="0.25", va="center", ha="left" if tx > x else "right", zorder=11,
+                    path_effects=stroke,
+                    arrowprops=dict(arrowstyle="-", color="0.6", lw=0.5, shrinkA=0, shrinkB=1))
+
+
+def _finish_limits(axes, xy_points: np.ndarray) -> None:
+    """Fix every panel's limits so labels can be placed: the time panels to their data, the x-y panel to a
+    square around ``xy_points (m, 2)`` (equal scales)."""
+    ax_xt, ax_yt, ax_xy = axes
+    for ax in (ax_xt, ax_yt):
+        ax.relim()
+        ax.autoscale_view()
+        lo, hi = ax.get_ylim()
+        pad = 0.04 * (hi - lo)
+        ax.set_ylim(lo - pad, hi + pad)
+    lo, hi = xy_points.min(axis=0), xy_points.max(axis=0)
+    centre, half = (lo + hi) / 2, max(0.55 * float(np.max(hi - lo)), 0.02)
+    ax_xy.set_xlim(centre[0] - half, centre[0] + half)
+    ax_xy.set_ylim(centre[1] - half, centre[1] + half)
+    ax_xy.set_aspect("equal", adjustable="box")
+
+
+def _xy_focus(traj: np.ndarray, segment: int | None, background, task: str) -> np.ndarray:
+    """Points the x-y panel must show: everything for a whole trajectory; for a segment query only that
+    segment of the rollouts, and the reference that lies in it (the viapoint in segment 2, the plane in 4)."""
+    sl = slice(None) if segment is None else _segment_span(segment)[2]
+    pts = [traj[sl]] + [bg[sl] for bg, _ in background]
+    if segment is None or segment == tasks.segment_of(tasks.VIAPOINT_SAMPLE):
+        pts.append(np.array([tasks.VIAPOINT]))
+    return np.concatenate(pts)
 
 
 def rating_figure(traj: np.ndarray, segment: int | None, background: list[tuple[np.ndarray, float]], *,
@@ -142,17 +215,16 @@ def rating_figure(traj: np.ndarray, segment: int | None, background: list[tuple[
     fig, axes = _three_panels()
     ax_xt, ax_yt, ax_xy = axes
     t = time_axis(len(traj))
+    sl = slice(None) if segment is None else _segment_span(segment)[2]
     if segment is not None:
         t0, t1, _ = _segment_span(segment)
         for ax in (ax_xt, ax_yt):
             ax.axvspan(t0 - DT, t1, color=RED, alpha=0.07, lw=0, zorder=0)
-    k = _label_sample(task, segment)
-    label_fx = [patheffects.withStroke(linewidth=2.2, foreground="white")]
     for (bg, rating), grey in zip(background, _greys([r for _, r in background])):
         for ax, xs, ys in ((ax_xt, t, bg[:, 0]), (ax_yt, t, bg[:, 1]), (ax_xy, bg[:, 0], bg[:, 1])):
-            ax.plot(xs, ys, color=grey, lw=0.9, zorder=2)
-            ax.annotate(f"{rating:.1f}", (xs[k], ys[k]), xytext=(3, 2), textcoords="offset points", fontsize=7,
-                        color="0.3", zorder=3, path_effects=label_fx)
+            if segment is not None:  # outside the segment to rate, the earlier rollouts only faintly
+                ax.plot(xs, ys, color="0.88", lw=0.7, zorder=1)
+            ax.plot(xs[sl], ys[sl], color=grey, lw=0.9, zorder=2)
     if segment is None:
         for ax, xs, ys in ((ax_xt, t, traj[:, 0]), (ax_yt, t, traj[:, 1]), (ax_xy, traj[:, 0], traj[:, 1])):
             ax.plot(xs, ys, color=RED, lw=2.6, zorder=6)
@@ -161,15 +233,25 @@ def rating_figure(traj: np.ndarray, segment: int | None, background: list[tuple[
         for ax, d in ((ax_xt, 0), (ax_yt, 1)):
             ax.plot([tasks.VIAPOINT_SAMPLE * DT], [p[d]], "o", color=RED, mec=BLACK, mew=0.9, ms=6, zorder=10)
     else:
-        _, _, sl = _segment_span(segment)
         for ax, xs, ys in ((ax_xt, t, traj[:, 0]), (ax_yt, t, traj[:, 1]), (ax_xy, traj[:, 0], traj[:, 1])):
             ax.plot(xs, ys, color=BLACK, lw=1.0, zorder=5)
             ax.plot(xs[sl], ys[sl], color=RED, lw=3.0, zorder=6, solid_capstyle="round")
     _draw_segment_features(axes, traj, segment, variance)
     draw_references(axes, task)
-    fig.suptitle(title, fontsize=12, x=0.01, ha="left")
-    fig.legend(handles=_legend_handles(task, segment, variance, bool(background)), loc="outside lower center",
-               ncol=7, fontsize=8.5, frameon=False)
+    _finish_limits(axes, _xy_focus(traj, segment, background, task))
+    if segment is not None:
+        ax_xy.set_title(f"x\u2013y, segment {segment + 1} (zoomed)", fontsize=9, color="0.35")
+    if background:
+        k = _label_sample(segment)
+        bgs = np.stack([bg for bg, _ in background])
+        texts = [f"{r:.1f}" for _, r in background]
+        _label_ratings(ax_xt, np.full(len(bgs), t[k]), bgs[:, k, 0], texts, dx=0.045)
+        _label_ratings(ax_yt, np.full(len(bgs), t[k]), bgs[:, k, 1], texts, dx=0.045)
+        _label_ratings(ax_xy, bgs[:, k, 0], bgs[:, k, 1], texts, dx=0.06)
+    fig.suptitle(title, fontsize=11.5, x=0.01, y=0.985, ha="left")
+    handles = _legend_handles(task, segment, variance, bool(background))
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), fontsize=8.5, frameon=False,
+               ncol=len(handles) if len(handles) <= 5 else (len(handles) + 1) // 2, columnspacing=1.4)
     return fig
 
 
@@ -206,13 +288,13 @@ def _legend_handles(task: str, segment: int | None, variance: bool, background: 
         h.append(Line2D([], [], color=BLACK, lw=1.0, label="rollout"))
         h.append(Line2D([], [], color=RED, lw=3.0, label=f"segment {segment + 1} to rate"))
     if background:
-        h.append(Line2D([], [], color="0.55", lw=1.0, label="rated earlier (darker = higher), rating"))
+        h.append(Line2D([], [], color="0.55", lw=1.0, label="rated earlier, with rating (darker = higher)"))
     h.append(Line2D([], [], color=BLUE, lw=1.8, marker="D", ms=6, mec="white", label="segment mean"))
     if variance:
         h.append(Patch(color=BLUE, alpha=0.2, label="segment mean \u00b1 std"))
     h.append(Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)"))
     if task == "viapoint_viaplane":
-        h.append(Line2D([], [], color=CYAN, lw=3, label="viaplane x = 0.5 m (6-8 s)"))
+        h.append(Line2D([], [], color=CYAN, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
     return h
 
 
@@ -222,8 +304,9 @@ def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], 
 
     ``history`` and ``rated`` are :attr:`Learner.history` and :attr:`Learner.rated`.
     """
-    fig = Figure(figsize=(13.6, 3.7), dpi=100, layout="constrained")
+    fig = Figure(figsize=(11.0, 3.4), dpi=100)
     ax_xy, ax_curve, ax_err = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.0, 1.3, 1.0)})
+    fig.subplots_adjust(left=0.06, right=0.99, top=0.9, bottom=0.15, wspace=0.3)
     n = len(history)
     for i, h in enumerate(history):
         traj = h["validation_traj"]
@@ -254,6 +337,7 @@ def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], 
         label = "ratings" if s is None else f"ratings, segment {s + 1}"
         ax_curve.scatter(x, y, s=14, color="0.15" if s is None else f"C{s}", alpha=0.75, zorder=4, label=label)
     ax_curve.set_xlim(-0.5, max(n_updates, 1) + 0.5)
+    ax_curve.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_curve.set_xlabel("policy update (ratings at their iteration; 0 = initial)")
     ax_curve.set_ylabel("return / rating")
     ax_curve.set_title("learning curve", fontsize=10)
@@ -267,6 +351,7 @@ def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], 
             ax_err.semilogy(its, [max(h["viaplane_sse"], 1e-8) for h in history], color=CYAN, marker="o", ms=3,
                             label="viaplane SSE [m\u00b2]")
     ax_err.set_xlim(-0.5, max(n_updates, 1) + 0.5)
+    ax_err.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_err.set_xlabel("policy update")
     ax_err.set_title("task measures of the noiseless rollout", fontsize=10)
     ax_err.legend(fontsize=7.5, loc="best", frameon=False)
@@ -276,30 +361,51 @@ def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], 
 
 def final_figure(traj: np.ndarray, *, task: str, title: str) -> Figure:
     """The session's final noiseless rollout in the three panels, with the references (thesis Figs. 6-8/6-9)."""
-    fig, axes = _three_panels((13.6, 4.0))
+    fig, axes = _three_panels((11.0, 3.7), bottom=0.14)
     t = time_axis(len(traj))
     for ax, xs, ys in zip(axes, (t, t, traj[:, 0]), (traj[:, 0], traj[:, 1], traj[:, 1])):
         ax.plot(xs, ys, color=BLUE, lw=2.2, zorder=5, label="final noiseless rollout")
     draw_references(axes, task)
-    fig.suptitle(title, fontsize=12, x=0.01, ha="left")
+    fig.suptitle(title, fontsize=11.5, x=0.01, y=0.985, ha="left")
     return fig
 
 
-def figure_png(fig: Figure) -> bytes:
-    """``fig`` as PNG bytes."""
+#: PNG resolution relative to the figure's layout (1.5: crisp on high-density screens, shown at 100 dpi).
+SCALE = 1.5
+
+
+def figure_png(fig: Figure, scale: float = SCALE) -> bytes:
+    """``fig`` as PNG bytes, rendered at ``scale`` times its dpi."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=fig.dpi)
+    fig.savefig(buf, format="png", dpi=fig.dpi * scale)
     return buf.getvalue()
 
 
-def _show_png(out: widgets.Output, png: bytes, alt: str) -> None:
-    """Replace what ``out`` shows by one PNG, atomically (clear_output(wait=True) + display, no flicker)."""
-    out.outputs = ({"output_type": "display_data", "metadata": {},
+def _show_png(out: widgets.Output, png: bytes, alt: str, width: int = 1100) -> None:
+    """Replace what ``out`` shows by one PNG, atomically (clear_output(wait=True) + display, no flicker),
+    displayed ``width`` px wide (the figures are 11 in at 100 dpi, rendered at :data:`SCALE`)."""
+    out.outputs = ({"output_type": "display_data", "metadata": {"image/png": {"width": width}},
                     "data": {"image/png": base64.b64encode(png).decode("ascii"), "text/plain": alt}},)
 
 
 def _show_html(out: widgets.Output, text: str, plain: str) -> None:
     out.outputs = ({"output_type": "display_data", "metadata": {}, "data": {"text/html": text, "text/plain": plain}},)
+
+
+def question(task: str, segment: int | None) -> str:
+    """What the expert is asked (HTML), for a whole trajectory or one segment of the ``task``."""
+    point = "pass the viapoint <b>+</b> at t = 3 s"
+    plane = "stay on the viaplane x = 0.5 m (<span style='color:#00a0b4'><b>cyan</b></span>) from 6 to 8 s"
+    if segment is None:
+        goal = point if task == "viapoint" else f"{point} and {plane}"
+        return f"How well does the <span style='color:{RED}'><b>red rollout</b></span> {goal}?"
+    red = f"<span style='color:{RED}'><b>segment {segment + 1}</b></span>"
+    if segment == tasks.segment_of(tasks.VIAPOINT_SAMPLE):
+        return f"How well does the red {red} {point}?"
+    if task == "viapoint_viaplane" and segment == tasks.segment_of(tasks.PLANE_SAMPLES[0]):
+        return f"How well does the red {red} {plane}?"
+    return (f"The red {red} holds no objective of this task (the thesis's expert rated such segments 0); "
+            f"rate it as you judge.")
 
 
 # -- results ---------------------------------------------------------------------------------------------------
@@ -411,7 +517,7 @@ class RatingWindow:
         sc = self.scale
         self.title = widgets.HTML(self._title_html()).add_class("sarl-title")
         self.counters = widgets.HTML().add_class("sarl-counters")
-        self.plot = widgets.Output(layout=widgets.Layout(min_height="470px")).add_class("sarl-plot")
+        self.plot = widgets.Output().add_class("sarl-plot")
         self.slider = widgets.FloatSlider(
             value=round((sc.low + sc.high) / 2 / sc.step) * sc.step, min=sc.low, max=sc.high, step=sc.step,
             continuous_update=False, readout=True, readout_format=".1f", description="Rating",
@@ -424,15 +530,17 @@ class RatingWindow:
                                           layout=widgets.Layout(width="160px")).add_class("sarl-undo")
         scale_hint = widgets.HTML(f"<span style='color:#666;font-size:12px'>{sc.low:g} = bad &hellip; "
                                   f"{sc.high:g} = good</span>")
+        self.question = widgets.HTML().add_class("sarl-question")
         self.message = widgets.HTML().add_class("sarl-message")
         self.progress = widgets.Output().add_class("sarl-progress")
         self.results = widgets.Output().add_class("sarl-results")
         self.rate_button.on_click(self._on_rate)
         self.undo_button.on_click(self._on_undo)
         controls = widgets.HBox([self.slider, scale_hint, self.rate_button, self.undo_button],
-                                layout=widgets.Layout(align_items="center", gap="12px"))
+                                layout=widgets.Layout(align_items="center"))
         self.widget = widgets.VBox(
-            [self.title, self.counters, self.plot, controls, self.message, self.results, self.progress],
+            [self.title, self.counters, self.plot, self.question, controls, self.message, self.results,
+             self.progress],
             layout=widgets.Layout(border="1px solid #ddd", padding="8px")).add_class("sarl-window")
 
     def _ipython_display_(self) -> None:  # pragma: no cover - exercised in the browser test
@@ -473,7 +581,8 @@ class RatingWindow:
         self._say("busy", f"Rating {rating:g} for query {q.index + 1} saved (log event {event.n}). Simulating\u2026")
         self._set_enabled(False)
         try:
-            self.learner.tell(rating, query_index=q.index)
+            with sessions.one_blas_thread():
+                self.learner.tell(rating, query_index=q.index)
         except ValueError as exc:  # refused by the learner: take the logged rating back, visibly
             self.session.log_undo(reason=f"refused by the learner: {exc}")
             self.learner = sessions.replay(self.session)
@@ -563,12 +672,13 @@ class RatingWindow:
     def _draw_query(self, q) -> None:
         if q.segment is None:
             background = [(r["traj"], r["rating"]) for r in self.learner.rated if r["segment"] is None]
-            what = f"rate rollout {q.rollout_id} (the whole trajectory)"
+            what = f"rate the whole trajectory (rollout id {q.rollout_id})"
         else:
             background = [(r["traj"], r["rating"]) for r in self.learner.rated if r["segment"] == q.segment]
             t0, t1, _ = _segment_span(q.segment)
-            what = f"rate segment {q.segment + 1} (t = {t0 - DT:.0f}\u2013{t1:.0f} s) of rollout {q.rollout_id}"
+            what = f"rate segment {q.segment + 1} (t = {t0 - DT:.0f}\u2013{t1:.0f} s) (rollout id {q.rollout_id})"
         title = f"Query {q.index + 1}: {what}"
+        self.question.value = f"<div style='font-size:14px;margin:2px 0 4px 0'>{question(self.task, q.segment)}</div>"
         fig = rating_figure(q.traj, q.segment, background, task=self.task, variance=self.cfg.variance_features,
                             title=title)
         _show_png(self.plot, figure_png(fig), f"rating window, query {q.index}")
@@ -586,8 +696,8 @@ class RatingWindow:
             head = f"<b>Query {q.index + 1}</b> <span style='color:#777'>(index {q.index})</span>"
             if q.iteration == 0:
                 per = 1 if q.segment is None else len(tasks.SEGMENTS)
-                where = (f"initial demonstrations: rollout {q.index // per + 1} of {cfg.n_initial}"
-                         + ("" if q.segment is None else f", segment {q.segment + 1} of 4")
+                where = (f"initial demonstrations ({q.index // per + 1} of {cfg.n_initial}"
+                         + (")" if q.segment is None else f", segment {q.segment + 1} of 4)")
                          + f" &middot; iteration 0 of {n_updates}")
             else:
                 where = f"iteration {q.iteration} of {n_updates}"
@@ -611,13 +721,15 @@ class RatingWindow:
         fig = final_figure(result.final_traj, task=self.task,
                            title=f"Session {self.session.name}: final noiseless rollout")
         _show_png(self.plot, figure_png(fig), "final noiseless rollout")
+        self.question.value = "<div style='font-size:14px'>The session is finished: every policy update is done.</div>"
         self.shown = {"query": None}
 
 
 # -- entry points for the notebook ---------------------------------------------------------------------------
 def open_rating(session: str, protocol: str, *, seed: int = 0, n_updates: int | None = None,
                 ratings_dir: str | Path | None = None, scale: RatingScale = RatingScale(),
-                double_click_guard: float = 0.4, results_folder: str | Path | None = None) -> RatingWindow:
+                double_click_guard: float = 0.4, results_folder: str | Path | None = None,
+                clock: Callable[[], float] = time.monotonic) -> RatingWindow:
     """Create session ``session`` for manual protocol ``protocol`` -- or resume it if its log exists.
 
     Resuming refuses when the stored configuration differs from the one ``protocol``, ``seed`` and
@@ -634,7 +746,7 @@ def open_rating(session: str, protocol: str, *, seed: int = 0, n_updates: int | 
             raise
     else:
         s = Session.create(path, cfg, protocol=protocol, scale=scale)
-    return RatingWindow(s, double_click_guard=double_click_guard, results_folder=results_folder)
+    return RatingWindow(s, double_click_guard=double_click_guard, results_folder=results_folder, clock=clock)
 
 
 def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -> None:
@@ -642,7 +754,7 @@ def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -
     diffs = []
     if h.protocol != protocol:
         diffs.append(f"protocol {h.protocol!r} (asked: {protocol!r})")
-    flat_a, flat_b = _flatten(h.config), _flatten(cfg.to_dict())
+    flat_a, flat_b = sessions.flatten(h.config), sessions.flatten(cfg.to_dict())
     diffs += [f"{k} = {flat_a.get(k)!r} (asked: {flat_b.get(k)!r})" for k in sorted(set(flat_a) | set(flat_b))
               if flat_a.get(k) != flat_b.get(k)]
     if h.scale != scale:
@@ -650,16 +762,6 @@ def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -
     if diffs:
         raise SessionError(f"session {h.session!r} exists with a different experiment: " + "; ".join(diffs)
                            + ". Resume it with its own settings, or choose a new session name")
-
-
-def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 def launcher(*, ratings_dir: str | Path | None = None, n_updates: int | None = None,

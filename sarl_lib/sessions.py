@@ -446,6 +446,13 @@ def _parse_header(obj: Any, where: str) -> Header:
         cfg = header.learner_config()
     except (ValueError, TypeError) as exc:
         raise SessionError(f"{where} line 1 (header): the session's config fails validation: {exc}") from None
+    # A session must spell out its whole config: a key left to a default would change meaning if the
+    # default changed, and the replay would silently diverge.
+    stored, complete = flatten(obj["config"]), flatten(cfg.to_dict())
+    missing = sorted(set(complete) - set(stored))
+    if missing:
+        raise SessionError(f"{where} line 1 (header): the session's config fails validation: missing key(s) "
+                           f"{', '.join(missing)}")
     if isinstance(obj["seed"], bool) or not isinstance(obj["seed"], int) or obj["seed"] != cfg.seed:
         raise SessionError(f"{where} line 1 (header): seed {obj['seed']!r} does not match the config's seed "
                            f"{cfg.seed!r}")
@@ -762,6 +769,20 @@ def repair_tail(path: str | os.PathLike) -> Path:
 
 
 # -- replay and results --------------------------------------------------------------------------------------
+def one_blas_thread():
+    """Context in which BLAS runs one thread, whatever the environment says.
+
+    The learner's numbers depend (at the last bits, amplified by the hyperparameter search to about 1e-5)
+    on the number of BLAS threads, so a session rated in a kernel with two threads would replay differently
+    in a process with one. Everything that runs a session's learner -- the rating window, :func:`replay`,
+    :func:`session_results` -- runs it inside this context (as the trial workers of
+    :mod:`sarl_lib.experiments` do).
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1)
+
+
 def _check_queries(asked: list[dict[str, Any]], effective: list[RateEvent], where: str) -> None:
     for event, q in zip(effective, asked):
         if not event.same_query(q):
@@ -782,7 +803,8 @@ def replay(session: Session):
     where = paths.relative(session.path)
     effective = session.effective
     try:
-        learner = Learner.replay(session.learner_config(), [e.rating for e in effective])
+        with one_blas_thread():
+            learner = Learner.replay(session.learner_config(), [e.rating for e in effective])
     except ValueError as exc:
         raise ReplayMismatchError(f"{where}: the recorded ratings do not fit this learner: {exc}") from None
     asked = [e for e in learner.events if e.get("event") == "ask"]
@@ -809,7 +831,8 @@ def session_results(path: str | os.PathLike):
     done = final_done(contents.events)
     expert = _CheckingReplayExpert(effective, where)
     try:
-        result = run_trial(contents.header.learner_config(), expert)
+        with one_blas_thread():
+            result = run_trial(contents.header.learner_config(), expert)
     except _OutOfRatings as exc:
         raise IncompleteSessionError(
             f"{where} is unfinished: it has {len(effective)} rating(s) in effect and the learner then asks "
@@ -873,3 +896,14 @@ def results_summary(result) -> dict[str, Any]:
         "n_rollouts": int(result.n_rollouts),
         "queries_per_segment": per_segment,
     }
+
+
+def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"a.b": value}`` for nested dicts (config comparisons name the dotted key)."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out

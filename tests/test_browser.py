@@ -1,0 +1,203 @@
+"""The rating notebook in a real browser: JupyterLab on loopback, Debian's chromium driven by Playwright.
+
+JupyterLab is started by ``make lab`` (on a free port, with a token, serving a temporary folder). Rates
+three queries by dragging the slider and clicking Rate, kills the kernel (a crash), lets JupyterLab
+restart it, runs the notebook again and checks -- on the log file, not on pixels -- that the three ratings
+are in the log and that the fourth query is shown. Saves a screenshot of the rating window to
+``report/figures/rating-window.png``.
+
+Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import secrets
+import signal
+import socket
+import subprocess
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from sarl_lib import paths, sessions
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = Path("/usr/bin/chromium")
+NOTEBOOK = paths.NOTEBOOKS / "rating.ipynb"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+RATINGS = (2.5, 7.0, 4.2)  # slider targets; the values actually set are read from the slider's readout
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_for_server(url: str, token: str, proc: subprocess.Popen, log: Path, limit: float = 90.0) -> None:
+    deadline = time.monotonic() + limit
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            pytest.fail(f"JupyterLab exited with {proc.returncode}:\n{log.read_text()[-3000:]}")
+        try:
+            req = urllib.request.Request(f"{url}/api/status", headers={"Authorization": f"token {token}"})
+            with urllib.request.urlopen(req, timeout=2) as r:
+                if r.status == 200:
+                    return
+        except OSError:
+            time.sleep(0.25)
+    pytest.fail(f"JupyterLab did not answer within {limit:.0f} s:\n{log.read_text()[-3000:]}")
+
+
+def _kernel_pids(url: str, token: str) -> list[int]:
+    """PIDs of the server's kernels (found by their connection file, named after the kernel id)."""
+    req = urllib.request.Request(f"{url}/api/kernels", headers={"Authorization": f"token {token}"})
+    with urllib.request.urlopen(req, timeout=5) as r:
+        ids = [k["id"] for k in json.load(r)]
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmd = (proc / "cmdline").read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        if "ipykernel" in cmd and any(f"kernel-{i}.json" in cmd for i in ids):
+            pids.append(int(proc.name))
+    return pids
+
+
+@contextlib.contextmanager
+def _make_lab(root: Path, notebook: str):
+    """``make lab`` serving ``root`` (isolated Jupyter settings), opening ``notebook``; yields (url, token).
+
+    ``-o .venv/.installed``: the test never rebuilds the environment (``make test`` has just checked it).
+    """
+    port, token = _free_port(), secrets.token_hex(16)
+    settings = root / ".lab-settings" / "@jupyterlab" / "apputils-extension"
+    settings.mkdir(parents=True)
+    (settings / "notification.jupyterlab-settings").write_text(
+        json.dumps({"fetchNews": "false", "checkForUpdates": False}))
+    env = dict(os.environ, JUPYTER_TOKEN=token, LAB_PORT=str(port), JUPYTERLAB_SETTINGS_DIR=str(root / ".lab-settings"),
+               JUPYTERLAB_WORKSPACES_DIR=str(root / ".lab-workspaces"), JUPYTER_CONFIG_DIR=str(root / ".jupyter"),
+               JUPYTER_RUNTIME_DIR=str(root / ".runtime"))
+    env.pop("DISPLAY", None)
+    env.pop("WAYLAND_DISPLAY", None)
+    cmd = ["make", "-s", "-C", str(paths.ROOT), "-o", ".venv/.installed", "lab", f"LAB_ROOT={root}",
+           f"LAB_NOTEBOOK={notebook}", "LAB_ARGS=--LabApp.expose_app_in_browser=True"]
+    log = root / "jupyterlab.log"
+    with log.open("w") as out:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        _wait_for_server(url, token, proc, log)
+        assert f"make lab: open {url}/lab/tree/{notebook}?token={token}" in log.read_text()
+        yield url, token
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)  # make and the server it runs; the server shuts its kernels down
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def _run_all(page) -> None:
+    """Run every cell of the open notebook once its kernel is ready."""
+    page.evaluate("""async () => {
+        const app = window.jupyterapp;
+        const panel = app.shell.currentWidget;
+        await panel.context.ready;
+        await panel.sessionContext.ready;
+        while (!panel.sessionContext.session?.kernel || panel.sessionContext.session.kernel.status !== 'idle') {
+            await new Promise(r => setTimeout(r, 100));
+        }
+        await app.commands.execute('notebook:run-all-cells');
+    }""")
+
+
+def _drag_slider(page, window, target: float, low: float = 0.0, high: float = 10.0) -> float:
+    """Drag the rating slider's handle to about ``target``; return the value its readout shows afterwards."""
+    track = window.locator(".sarl-slider .noUi-target")
+    handle = window.locator(".sarl-slider .noUi-handle")
+    tb, hb = track.bounding_box(), handle.bounding_box()
+    x = tb["x"] + tb["width"] * (target - low) / (high - low)
+    y = hb["y"] + hb["height"] / 2
+    page.mouse.move(hb["x"] + hb["width"] / 2, y)
+    page.mouse.down()
+    page.mouse.move(x, y, steps=8)
+    page.mouse.up()
+    return float(window.locator(".sarl-slider .widget-readout").inner_text())
+
+
+def test_rate_three_queries_kill_the_kernel_and_resume(tmp_path):
+    if not CHROMIUM.exists():
+        pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)")
+    import papermill
+    from playwright.sync_api import expect, sync_playwright
+
+    name = "browser-test"
+    ratings_dir = tmp_path / "ratings"
+    # The rating notebook with this test's parameters (a short session) injected, not executed.
+    papermill.execute_notebook(str(NOTEBOOK), str(tmp_path / "rating.ipynb"), prepare_only=True,
+                               kernel_name="python3", progress_bar=False,
+                               parameters={"session": name, "protocol": "viapoint_single", "n_updates": 2,
+                                           "ratings_dir": str(ratings_dir)})
+    log_path = sessions.session_path(name, ratings_dir)
+    shot = paths.ensure(paths.figures_dir()) / "rating-window.png"
+
+    with _make_lab(tmp_path, "rating.ipynb") as (url, token), sync_playwright() as pw:
+        context = pw.chromium.launch_persistent_context(
+            str(tmp_path / "chromium-profile"), executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS,
+            viewport={"width": 1500, "height": 1150})
+        try:
+            page = context.new_page()
+            page.set_default_timeout(60_000)
+            page.goto(f"{url}/lab/tree/rating.ipynb?token={token}")
+            page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget "
+                                   "&& window.jupyterapp.shell.currentWidget.sessionContext")
+            _run_all(page)
+            window = page.locator(".sarl-window").last
+            expect(window.locator(".sarl-counters")).to_contain_text("Query 1 (index 0)")
+
+            rated = []
+            for i, target in enumerate(RATINGS):
+                rated.append(_drag_slider(page, window, target))
+                page.wait_for_timeout(600)  # a person's pace: beyond the window's double-click guard
+                window.locator("button.sarl-rate").click()
+                expect(window.locator(".sarl-counters")).to_contain_text(f"Query {i + 2} (index {i + 1})")
+                expect(window.locator(".sarl-message")).to_contain_text(f"Saved: query {i + 1} rated")
+            assert len(set(rated)) == 3 and all(abs(r - t) < 0.6 for r, t in zip(rated, RATINGS))
+            assert [e.rating for e in sessions.read_session(log_path).effective] == rated
+
+            # A kernel crash: the server restarts the kernel; the ratings are already on disk.
+            pids = _kernel_pids(url, token)
+            assert len(pids) == 1
+            os.kill(pids[0], signal.SIGKILL)
+            dialog = page.locator(".jp-Dialog")
+            dialog.wait_for()
+            dialog.locator("button.jp-mod-accept").click()
+            page.wait_for_function(
+                "window.jupyterapp.shell.currentWidget.sessionContext.session?.kernel?.status === 'idle'")
+            assert _kernel_pids(url, token) not in ([], pids)  # a new kernel process
+
+            _run_all(page)
+            window = page.locator(".sarl-window").last
+            expect(window.locator(".sarl-counters")).to_contain_text("Query 4 (index 3)")
+            expect(window.locator(".sarl-message")).to_contain_text(f"Resumed session '{name}': 3 rating(s)")
+            window.locator(".sarl-plot img").wait_for()
+            window.screenshot(path=str(shot))
+        finally:
+            context.close()
+
+    contents = sessions.read_session(log_path)
+    assert [e.rating for e in contents.effective] == rated
+    assert [e.query for e in contents.effective] == [0, 1, 2]
+    assert [e.event for e in contents.events] == ["rate"] * 3  # the crash and the resume wrote nothing
+    assert shot.stat().st_size > 10_000
