@@ -286,3 +286,32 @@ def test_undo_after_the_end_reopens_the_last_query(tmp_path):
     _rate_by_click(w, 3.0)
     assert w.query is None and w.session.done.n_queries == n
     assert sessions.session_results(w.session.path).n_queries == n
+
+
+def test_the_rating_is_on_disk_before_the_learner_runs(tmp_path, monkeypatch):
+    w = _window(tmp_path)
+    real_tell = w.learner.tell
+    seen = []
+
+    def tell(rating, query_index=None):
+        seen.append([e.rating for e in sessions.read_session(w.session.path).effective])
+        real_tell(rating, query_index=query_index)
+
+    monkeypatch.setattr(w.learner, "tell", tell)
+    _rate_by_click(w, 3.3)
+    assert seen == [[3.3]] and w.query.index == 1
+
+
+def test_the_launcher_opens_a_window_for_the_chosen_experiment(tmp_path):
+    form = rating.launcher(ratings_dir=tmp_path, n_updates=2, double_click_guard=0.0)
+    protocol, row, start, note, _ = form.children
+    name, seed, updates = row.children
+    protocol.value = "advancedx_multi"
+    name.value = "bad name"
+    start.click()
+    assert form.window is None and "Refused" in note.value and "invalid session name" in note.value
+    name.value = "carol"
+    start.click()
+    w = form.window
+    assert w.session.header.protocol == "advancedx_multi" and w.cfg.tol == 0.03 and w.cfg.pibb.n_updates == 2
+    assert w.query.segment == 0 and (tmp_path / "carol.jsonl").exists()
