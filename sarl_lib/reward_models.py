@@ -68,19 +68,16 @@ class SegmentGP:
     def hypothetical_means(self, C: np.ndarray, B: np.ndarray) -> np.ndarray:
         """Means at ``B (K, D)`` after adding each candidate of ``C (c, D)`` at its two sigma points.
 
-        With the hyperparameters fixed, adding (c, y) moves the posterior mean at b by
-        Sigma(b, c) (y - m(c)) / (Sigma(c, c) + sigma_n^2). At the sigma points y = m(c) +- s(c), where
-        s(c)^2 = Sigma(c, c) + sigma_n^2 is the predictive variance, the shift is +- Sigma(b, c) / s(c).
+        The sigma points are m(c) +- s(c), with s the predictive std including the noise (thesis 4-4-1;
+        the original's EPD); the closed form is :func:`sarl_lib.gp.hypothetical_means`.
 
         Returns
         -------
         ndarray (c, 2, K): index 1 is (+sigma, -sigma).
         """
-        mean_b, _ = self.predict(B)
-        _, std_c = self.predict(C)
-        cov = gp.cov(self.post, C, B)  # (c, K)
-        shift = np.divide(cov, std_c[:, None], out=np.zeros_like(cov), where=std_c[:, None] > 0)
-        return mean_b[None, None, :] + np.stack([shift, -shift], axis=1)
+        mean_c, std_c = self.predict(C)
+        sigma_points = np.stack([mean_c + std_c, mean_c - std_c], axis=1)
+        return gp.hypothetical_means(self.post, C, sigma_points, B)
 
 
 @dataclass(frozen=True)
