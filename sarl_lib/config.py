@@ -50,7 +50,10 @@ def to_dict(obj: Any) -> dict[str, Any]:
 
 
 def from_dict(cls: type, data: Any, where: str = "") -> Any:
-    """Rebuild config dataclass ``cls`` from ``data``, strictly.
+    """Rebuild config dataclass ``cls`` from ``data``, strictly: every field must be given.
+
+    A stored configuration (a session file, a cached trial) must not change meaning when a default
+    changes, so no default is filled in here.
 
     Raises
     ------
@@ -68,9 +71,7 @@ def from_dict(cls: type, data: Any, where: str = "") -> Any:
     kwargs = {}
     for name, field in fields.items():
         if name not in data:
-            if field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
-                raise ValueError(f"missing key in {where}: {name}")
-            continue
+            raise ValueError(f"missing key in {where}: {name}")
         kwargs[name] = _convert(hints[name], data[name], f"{where}.{name}")
     return cls(**kwargs)
 

@@ -74,9 +74,15 @@ class ComputerExpert:
 
 @dataclass
 class ReplayExpert:
-    """The ratings of a recorded session, answered in order (thesis human-expert runs, headless)."""
+    """The ratings of a recorded session, answered in order (thesis human-expert runs, headless).
+
+    With ``queries`` (the recorded ``Query.describe()`` dicts) every query asked is checked against the
+    recorded one, so a session replayed under a configuration or code that asks differently is refused
+    instead of silently answered with the wrong ratings.
+    """
 
     ratings: Sequence[float]
+    queries: Sequence[dict] | None = None
     position: int = 0
 
     def rate(self, query, *, rng: np.random.Generator | None = None) -> float:
@@ -84,6 +90,11 @@ class ReplayExpert:
             raise ValueError(
                 f"the recorded session has {len(self.ratings)} ratings but the learner asked query "
                 f"{query.index}: the session does not match this configuration"
+            )
+        if self.queries is not None and dict(self.queries[self.position]) != query.describe():
+            raise ValueError(
+                f"replay mismatch at rating {self.position}: the learner asked {query.describe()}, "
+                f"the session recorded {dict(self.queries[self.position])}"
             )
         value = float(self.ratings[self.position])
         self.position += 1

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, Generator, Literal
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks
 from sarl_lib.arm import Arm, ArmConfig
@@ -182,8 +183,11 @@ class Learner:
         return learner
 
     def _advance(self, rating: float | None) -> None:
+        # One BLAS thread: the hyperparameter search amplifies last-bit differences between thread
+        # counts, and a session must replay identically whichever driver runs it.
         try:
-            query = self._loop_gen.send(rating)
+            with threadpool_limits(limits=1):
+                query = self._loop_gen.send(rating)
         except StopIteration:
             self._pending, self._done = None, True
             self.events.append({"event": "done", "n_queries": self.n_queries})

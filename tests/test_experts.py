@@ -70,3 +70,11 @@ def test_replay_expert_answers_in_order_and_refuses_extra_queries():
     assert [expert.rate(q(straight())), expert.rate(q(straight()))] == [1.0, 2.5]
     with pytest.raises(ValueError, match="2 ratings"):
         expert.rate(q(straight()))
+
+
+def test_replay_expert_checks_the_recorded_queries():
+    recorded = [Query(0, 3, None, 0, straight()).describe()]
+    expert = ReplayExpert([1.0], queries=recorded)
+    with pytest.raises(ValueError, match="mismatch"):
+        expert.rate(Query(0, 4, None, 0, straight()))
+    assert expert.rate(Query(0, 3, None, 0, straight())) == 1.0

@@ -157,3 +157,10 @@ def test_config_round_trip_and_strict_keys():
     bad["reward"] = "double"
     with pytest.raises(ValueError, match="double"):
         LearnerConfig.from_dict(bad)
+
+
+def test_config_from_dict_refuses_a_missing_key():
+    data = small_config("single").to_dict()
+    del data["pibb"]["h"]
+    with pytest.raises(ValueError, match="missing key in LearnerConfig.pibb: h"):
+        LearnerConfig.from_dict(data)
