@@ -5,7 +5,8 @@
 #   params/<notebook>/<run>.yaml  -> report/<notebook>/<run>.ipynb   (one notebook run once per experiment)
 # Each run's parameters are first resolved for $(PROFILE) and checked against the notebook's parameters cell
 # into report/params/<stem>.yaml; that file is rewritten only when its content changes, so switching PROFILE
-# rebuilds the chapters and re-running the same profile does not. Tables and figures land in report/tables
+# rebuilds the chapters and re-running the same profile does not. Every chapter also depends on
+# params/thesis_values.yaml, the thesis's numbers the notebooks print beside their own. Tables and figures land in report/tables
 # and report/figures as by-products; the trial cache (.cache/trials) makes a rebuild after a library edit
 # that does not touch the simulation (plotting, tables) cheap.
 
@@ -36,8 +37,8 @@ report/params/%.yaml: FORCE $(STAMP)
 # papermill writes the output notebook even when a cell fails; .DELETE_ON_ERROR (Makefile) removes it then.
 # Kernels started at the same moment can clash on a ZMQ port ("Address already in use"): retried once.
 .SECONDEXPANSION:
-report/%.ipynb: notebooks/$$(firstword $$(subst /, ,$$*)).ipynb report/params/%.yaml $(LIB_SOURCES) \
-                | $(STAMP) check-params
+report/%.ipynb: notebooks/$$(firstword $$(subst /, ,$$*)).ipynb report/params/%.yaml params/thesis_values.yaml \
+                $(LIB_SOURCES) | $(STAMP) check-params
 	@mkdir -p $(@D) report/logs/$(*D)
 	@for attempt in 1 2; do \
 	    if $(PY) -m papermill -k python3 --cwd $(CURDIR) -f report/params/$*.yaml --log-output \
