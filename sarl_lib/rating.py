@@ -54,6 +54,8 @@ DT = 0.01
 #: Colours: the rollout to rate red, features blue, references black / cyan (as the original windows).
 RED, BLUE, CYAN, BLACK = "#d62728", "#1f5fbf", "#00bcd4", "black"
 SEGMENT_EDGES = tuple(last * DT for _, last in tasks.SEGMENTS)
+#: Colours of the segments' ratings in the learning curve (none blue: blue is the reward model).
+SEGMENT_COLOURS = ("0.45", "#ff7f0e", "#2ca02c", "#9467bd")
 
 
 def time_axis(n: int = tasks.N_SAMPLES) -> np.ndarray:
@@ -318,7 +320,13 @@ def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], 
         ax.plot([vx], [vy], marker="+", color=BLACK, ms=14, mew=2.4, ls="none", zorder=9)
         if task == "viapoint_viaplane":
             ax.axvline(tasks.PLANE_X, color=CYAN, lw=2.2, alpha=0.75, zorder=1)
-    ax_xy.set_aspect("equal", adjustable="datalim")
+    if history:
+        pts = _reference_points(np.concatenate([h["validation_traj"] for h in history]), task)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        c, half = (lo + hi) / 2, 0.55 * float(np.max(hi - lo))
+        ax_xy.set_xlim(c[0] - half, c[0] + half)
+        ax_xy.set_ylim(c[1] - half, c[1] + half)
+    ax_xy.set_aspect("equal", adjustable="box")
     ax_xy.set_xlabel("tool position x [m]")
     ax_xy.set_ylabel("tool position y [m]")
     k = history[-1]["iteration"] if history else 0
@@ -329,13 +337,16 @@ def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], 
         mean = np.array([h["model_return"] for h in history])
         std = np.array([h["model_std"] for h in history])
         ax_curve.fill_between(its, mean - std, mean + std, color=BLUE, alpha=0.18, lw=0, label="\u00b1 std")
-        ax_curve.plot(its, mean, color=BLUE, lw=1.8, marker="o", ms=3, label="reward model return")
+        multi = any(r["segment"] is not None for r in rated)
+        ax_curve.plot(its, mean, color=BLUE, lw=1.8, marker="o", ms=3,
+                      label="reward model return" + (" (sum of the 4 segment GPs)" if multi else ""))
     segs = sorted({r["segment"] for r in rated}, key=lambda s: -1 if s is None else s)
     for s in segs:
         pts = [(r["iteration"], r["rating"]) for r in rated if r["segment"] == s]
         x, y = np.array(pts, float).T
         label = "ratings" if s is None else f"ratings, segment {s + 1}"
-        ax_curve.scatter(x, y, s=14, color="0.15" if s is None else f"C{s}", alpha=0.75, zorder=4, label=label)
+        ax_curve.scatter(x, y, s=14, color="0.15" if s is None else SEGMENT_COLOURS[s], alpha=0.75, zorder=4,
+                         label=label)
     ax_curve.set_xlim(-0.5, max(n_updates, 1) + 0.5)
     ax_curve.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_curve.set_xlabel("policy update (ratings at their iteration; 0 = initial)")
@@ -361,13 +372,41 @@ def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], 
 
 def final_figure(traj: np.ndarray, *, task: str, title: str) -> Figure:
     """The session's final noiseless rollout in the three panels, with the references (thesis Figs. 6-8/6-9)."""
-    fig, axes = _three_panels((11.0, 3.7), bottom=0.14)
+    fig, axes = _three_panels((11.0, 3.9), bottom=0.2)
     t = time_axis(len(traj))
     for ax, xs, ys in zip(axes, (t, t, traj[:, 0]), (traj[:, 0], traj[:, 1], traj[:, 1])):
-        ax.plot(xs, ys, color=BLUE, lw=2.2, zorder=5, label="final noiseless rollout")
+        ax.plot(xs, ys, color=BLUE, lw=2.2, zorder=5)
+    p = traj[tasks.VIAPOINT_SAMPLE - 1]
+    for ax, xy in zip(axes, ((tasks.VIAPOINT_SAMPLE * DT, p[0]), (tasks.VIAPOINT_SAMPLE * DT, p[1]), p)):
+        ax.plot([xy[0]], [xy[1]], "o", color=BLUE, mec=BLACK, mew=0.9, ms=6, zorder=10)
     draw_references(axes, task)
+    _finish_limits(axes, _reference_points(traj, task))
     fig.suptitle(title, fontsize=11.5, x=0.01, y=0.985, ha="left")
+    handles = [Line2D([], [], color=BLUE, lw=2.2, label="final noiseless rollout"),
+               Line2D([], [], color=BLUE, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s"),
+               Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)")]
+    if task == "viapoint_viaplane":
+        handles.append(Line2D([], [], color=CYAN, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), fontsize=8.5, frameon=False,
+               ncol=len(handles))
     return fig
+
+
+def final_title(session: str, result, task: str) -> str:
+    """Title of a session's final figure: its chapter-6 measures."""
+    parts = [f"distance to the viapoint {result.viapoint_distance:.2e} m"]
+    if task == "viapoint_viaplane":
+        parts.append(f"viaplane SSE {result.viaplane_sse:.2e} m\u00b2")
+    parts.append(f"{result.n_queries} queries")
+    return f"Session {session}: final noiseless rollout \u00b7 " + " \u00b7 ".join(parts)
+
+
+def _reference_points(traj: np.ndarray, task: str) -> np.ndarray:
+    """Points an x-y panel must show: the trajectory, the viapoint and (viaplane task) the plane's line."""
+    pts = [np.asarray(traj, float), np.array([tasks.VIAPOINT])]
+    if task == "viapoint_viaplane":
+        pts.append(np.array([[tasks.PLANE_X + 0.02, traj[-1, 1]]]))
+    return np.concatenate(pts)
 
 
 #: PNG resolution relative to the figure's layout (1.5: crisp on high-density screens, shown at 100 dpi).
@@ -450,7 +489,7 @@ def save_results(session: str, result, *, folder: str | Path | None = None) -> d
            "progress": folder / f"{session}-progress.png"}
     out["json"].write_text(json.dumps(record, indent=1, allow_nan=False) + "\n")
     out["trajectory"].write_bytes(figure_png(final_figure(result.final_traj, task=task,
-                                                          title=f"Session {session}: final noiseless rollout")))
+                                                          title=final_title(session, result, task))))
     rated = [dict(q) for q in result.queries]
     out["progress"].write_bytes(figure_png(progress_figure(list(result.history), rated, task=task,
                                                            n_updates=cfg["pibb"]["n_updates"])))
@@ -718,8 +757,7 @@ class RatingWindow:
                    + results_table_html(summary, self.task)
                    + f"<div style='font-size:11px;color:#777'>written to "
                      f"{html.escape(paths.relative(written['json']))}</div>", json.dumps(summary))
-        fig = final_figure(result.final_traj, task=self.task,
-                           title=f"Session {self.session.name}: final noiseless rollout")
+        fig = final_figure(result.final_traj, task=self.task, title=final_title(self.session.name, result, self.task))
         _show_png(self.plot, figure_png(fig), "final noiseless rollout")
         self.question.value = "<div style='font-size:14px'>The session is finished: every policy update is done.</div>"
         self.shown = {"query": None}
