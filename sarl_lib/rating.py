@@ -497,8 +497,9 @@ def save_results(session: str, result, *, folder: str | Path | None = None) -> d
 
 
 def _plain(v: Any) -> Any:
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
+    """A JSON-able scalar: numpy scalars as Python ones, NaN and infinity as None."""
+    if isinstance(v, (np.floating, np.integer, np.bool_)):
+        v = v.item()
     if isinstance(v, float) and not math.isfinite(v):
         return None
     return v
@@ -670,8 +671,10 @@ class RatingWindow:
         except (SessionError, ValueError) as exc:
             self._say("error", f"Refused: {exc}")
         except Exception as exc:  # a failure in the learner or on disk: show it, keep the log as it is
-            self._say("error", f"Error: {type(exc).__name__}: {exc}. The log keeps every rating saved so far. "
-                               f"Details: {traceback.format_exc(limit=3)}")
+            hint = (" Your last rating is saved in the log; press Undo to take it back and go on." if self._broken
+                    else "")
+            self._say("error", f"Error: {type(exc).__name__}: {exc}. The log keeps every rating saved so far."
+                               f"{hint}\nDetails: {traceback.format_exc(limit=3)}")
         finally:
             if self._broken is None:
                 self._set_enabled(True)
@@ -788,13 +791,20 @@ def open_rating(session: str, protocol: str, *, seed: int = 0, n_updates: int | 
 
 
 def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -> None:
+    """Refuse to resume ``s`` as a different experiment: protocol, seed, number of updates or scale.
+
+    The rest of the config is the session's own (stored in its header, used by the replay), even if the
+    library's defaults have changed since it was recorded.
+    """
     h = s.header
+    stored = h.learner_config()
     diffs = []
     if h.protocol != protocol:
         diffs.append(f"protocol {h.protocol!r} (asked: {protocol!r})")
-    flat_a, flat_b = sessions.flatten(h.config), sessions.flatten(cfg.to_dict())
-    diffs += [f"{k} = {flat_a.get(k)!r} (asked: {flat_b.get(k)!r})" for k in sorted(set(flat_a) | set(flat_b))
-              if flat_a.get(k) != flat_b.get(k)]
+    if stored.seed != cfg.seed:
+        diffs.append(f"seed {stored.seed!r} (asked: {cfg.seed!r})")
+    if stored.pibb.n_updates != cfg.pibb.n_updates:
+        diffs.append(f"n_updates {stored.pibb.n_updates!r} (asked: {cfg.pibb.n_updates!r})")
     if h.scale != scale:
         diffs.append(f"scale {h.scale} (asked: {scale})")
     if diffs:

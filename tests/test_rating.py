@@ -211,8 +211,10 @@ def test_an_existing_session_with_another_experiment_is_refused(tmp_path):
     before = w.session.path.read_bytes()
     with pytest.raises(SessionError, match="different experiment: protocol 'viapoint_single'.*'viapoint_multi'"):
         _window(tmp_path, protocol="viapoint_multi")
-    with pytest.raises(SessionError, match="pibb.n_updates = 2 \\(asked: 3\\)"):
+    with pytest.raises(SessionError, match="n_updates 2 \\(asked: 3\\)"):
         _window(tmp_path, n_updates=3)
+    with pytest.raises(SessionError, match="seed 0 \\(asked: 5\\)"):
+        _window(tmp_path, seed=5)
     assert w.session.path.read_bytes() == before
 
 
