@@ -795,8 +795,8 @@ def _check_queries(asked: list[dict[str, Any]], effective: list[RateEvent], wher
 def replay(session: Session):
     """The learner of ``session`` after its effective ratings (:meth:`Learner.replay`), queries checked.
 
-    Raises :class:`ReplayMismatchError` if a replayed query is not the recorded one, and
-    :class:`IncompleteSessionError`-free: an unfinished session simply leaves the next query pending.
+    Raises :class:`ReplayMismatchError` if a replayed query is not the recorded one (or the learner refuses
+    the ratings). An unfinished session is fine: the returned learner has its next query pending.
     """
     from sarl_lib.learner import Learner
 
