@@ -244,8 +244,8 @@ class Trials:
         return summarize(self.results)
 
 
-def _run_one(trial_fn: Callable, cfg: Any, expert: Any, index: int, name: str,
-             sources: Sequence[str]) -> tuple[int, Any, list[str]]:
+def _run_one(trial_fn: Callable, cfg: Any, expert: Any, index: Any, name: str,
+             sources: Sequence[str]) -> tuple[Any, Any, list[str]]:
     """Worker body: one trial with one BLAS thread. The expert is copied, so a stateful one (a replay)
     starts fresh in every trial even when joblib runs the trials in this process. Also returns which of
     the trial's ``sources`` changed after this worker process started (see :func:`stale_sources`)."""
@@ -255,7 +255,8 @@ def _run_one(trial_fn: Callable, cfg: Any, expert: Any, index: int, name: str,
         with threadpool_limits(limits=1):
             result = trial_fn(cfg, copy.deepcopy(expert))
     except Exception as exc:
-        raise TrialError(f"{name}: trial {index} (seed {cfg.seed}) failed: {type(exc).__name__}: {exc}") from exc
+        number = index[-1] if isinstance(index, tuple) else index
+        raise TrialError(f"{name}: trial {number} (seed {cfg.seed}) failed: {type(exc).__name__}: {exc}") from exc
     return index, result, stale_sources(sources)
 
 
@@ -263,6 +264,30 @@ def _default_trial_fn() -> Callable:
     from .learner import run_trial
 
     return run_trial
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One experiment for :func:`run_many`: ``n_trials`` trials of ``cfg`` answered by ``expert``.
+
+    Attributes
+    ----------
+    cfg : a frozen config dataclass with a ``seed`` field (a LearnerConfig); trial i runs with
+        ``dataclasses.replace(cfg, seed=seeding.trial_seed(master_seed, i))``.
+    expert : the expert answering queries (None for the PI^BB baseline, reward="true"); copied per trial.
+    n_trials, master_seed : how many trials, and the seed every trial seed is derived from.
+    name : experiment name (progress bar, messages, provenance).
+    """
+
+    cfg: Any
+    expert: Any
+    n_trials: int
+    master_seed: int
+    name: str = "trials"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n_trials, bool) or not isinstance(self.n_trials, int) or self.n_trials < 1:
+            raise ValueError(f"n_trials must be an integer >= 1; got {self.n_trials!r}")
 
 
 def run_trials(cfg: Any, expert: Any = None, *, n_trials: int, master_seed: int, name: str = "trials",
@@ -282,65 +307,92 @@ def run_trials(cfg: Any, expert: Any = None, *, n_trials: int, master_seed: int,
     trial_fn : ``trial_fn(cfg, expert) -> result``, module level (picklable); default
         :func:`sarl_lib.learner.run_trial`.
     """
-    if isinstance(n_trials, bool) or not isinstance(n_trials, int) or n_trials < 1:
-        raise ValueError(f"n_trials must be an integer >= 1; got {n_trials!r}")
+    return run_many([Spec(cfg, expert, n_trials, master_seed, name)], n_jobs=n_jobs, scheduler=scheduler,
+                    cache=cache, cache_dir=cache_dir, trial_fn=trial_fn, progress=progress)[0]
+
+
+def run_many(specs: Sequence[Spec], *, n_jobs: int = -1, scheduler: str | None = None, cache: bool = True,
+             cache_dir: Path | None = None, trial_fn: Callable | None = None,
+             progress: bool = True) -> list[Trials]:
+    """:func:`run_trials` for several experiments at once, in one pool of workers.
+
+    The uncached trials of all ``specs`` are submitted together, so a worker that finishes one experiment's
+    last trial starts on the next experiment instead of idling until the slowest trial of the first is done.
+    Each trial's seed, cache key and result are exactly those :func:`run_trials` gives it. Returns one
+    :class:`Trials` per spec, in order; ``wall_time`` of each is the time until its last trial arrived.
+    """
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or not (n_jobs == -1 or n_jobs >= 1):
         raise ValueError(f"n_jobs must be -1 (all cores) or >= 1; got {n_jobs!r}")
+    specs = list(specs)
     start = time.perf_counter()
     trial_fn = trial_fn or _default_trial_fn()
     entry = Path(inspect.getsourcefile(trial_fn))
     lib = library_hash(entry)
     sources = [p.relative_to(paths.LIB.resolve()).as_posix() for p in source_closure(entry)
                if p.is_relative_to(paths.LIB.resolve())]
-    seeds = tuple(seeding.trial_seed(master_seed, i) for i in range(n_trials))
-    cfgs = [dataclasses.replace(cfg, seed=s) for s in seeds]
-    inputs = [key_inputs(c, expert, trial_fn, lib) for c in cfgs]
-    keys = tuple(trial_key(x) for x in inputs)
-    results: list[Any] = [load_cached(k, x, cache_dir) if cache else None for k, x in zip(keys, inputs)]
-    todo = [i for i, r in enumerate(results) if r is None]
-    n_cached = n_trials - len(todo)
-    bar = _progress(name, n_trials, n_cached, progress)
-    uncached: dict[int, list[str]] = {}
+    seeds = [tuple(seeding.trial_seed(s.master_seed, i) for i in range(s.n_trials)) for s in specs]
+    cfgs = [[dataclasses.replace(s.cfg, seed=x) for x in xs] for s, xs in zip(specs, seeds)]
+    inputs = [[key_inputs(c, s.expert, trial_fn, lib) for c in cs] for s, cs in zip(specs, cfgs)]
+    keys = [tuple(trial_key(x) for x in xs) for xs in inputs]
+    results: list[list[Any]] = [[load_cached(k, x, cache_dir) if cache else None for k, x in zip(ks, xs)]
+                                for ks, xs in zip(keys, inputs)]
+    loaded = time.perf_counter()
+    todo = [(e, i) for e, rs in enumerate(results) for i, r in enumerate(rs) if r is None]
+    n_cached = [s.n_trials - sum(1 for e, _ in todo if e == j) for j, s in enumerate(specs)]
+    bars = [_progress(s.name, s.n_trials, n_cached[j], progress, position=j) for j, s in enumerate(specs)]
+    finished = [loaded if n_cached[j] == s.n_trials else None for j, s in enumerate(specs)]
+    remaining = [s.n_trials - n_cached[j] for j, s in enumerate(specs)]
+    uncached: dict[tuple[int, int], list[str]] = {}
+    jobs = [(cfgs[e][i], specs[e].expert, (e, i), specs[e].name) for e, i in todo]
     try:
-        for i, result, stale in _execute(todo, trial_fn, cfgs, expert, name, n_jobs, scheduler, sources):
+        for (e, i), result, stale in _execute(jobs, trial_fn, n_jobs, scheduler, sources):
             if cache and not stale and library_hash(entry) == lib:
-                store(keys[i], inputs[i], result, cache_dir)
+                store(keys[e][i], inputs[e][i], result, cache_dir)
             elif cache:  # the code that ran may not be the code the key hashes
-                uncached[i] = stale or ["sources edited during the run"]
-            results[i] = result
-            bar.update(1)
+                uncached[(e, i)] = stale or ["sources edited during the run"]
+            results[e][i] = result
+            bars[e].update(1)
+            remaining[e] -= 1
+            if remaining[e] == 0:
+                finished[e] = time.perf_counter()
     finally:
-        bar.close()
-        if uncached:
-            changed = sorted(set().union(*uncached.values()))
-            warnings.warn(f"{name}: trials {sorted(uncached)} not cached: the library changed after the process "
-                          f"running them started ({', '.join(changed)}); restart the kernel to cache them",
-                          RuntimeWarning, stacklevel=2)
-    return Trials(name=name, config=config_dict(cfg), master_seed=int(master_seed), seeds=seeds,
-                  results=tuple(results), keys=keys, n_computed=len(todo), n_cached=n_cached,
-                  wall_time=time.perf_counter() - start)
+        for bar in bars:
+            bar.close()
+        for j, spec in enumerate(specs):
+            bad = sorted(i for e, i in uncached if e == j)
+            if bad:
+                changed = sorted(set().union(*(uncached[(j, i)] for i in bad)))
+                warnings.warn(f"{spec.name}: trials {bad} not cached: the library changed after the process "
+                              f"running them started ({', '.join(changed)}); restart the kernel to cache them",
+                              RuntimeWarning, stacklevel=3)
+    now = time.perf_counter()
+    return [Trials(name=s.name, config=config_dict(s.cfg), master_seed=int(s.master_seed), seeds=seeds[j],
+                   results=tuple(results[j]), keys=keys[j], n_computed=s.n_trials - n_cached[j],
+                   n_cached=n_cached[j], wall_time=(finished[j] or now) - start)
+            for j, s in enumerate(specs)]
 
 
-def _progress(name: str, total: int, done: int, enabled: bool):
+def _progress(name: str, total: int, done: int, enabled: bool, position: int = 0):
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=done, desc=name, unit="trial", disable=not enabled,
+    return tqdm(total=total, initial=done, desc=name, unit="trial", disable=not enabled, position=position,
                 file=sys.stderr, mininterval=1.0, dynamic_ncols=False, ncols=80)
 
 
-def _execute(todo: Sequence[int], trial_fn, cfgs, expert, name, n_jobs, scheduler, sources):
-    """Yield ``(trial index, result, stale sources)`` as trials finish (in-process when one worker suffices)."""
-    if not todo:
+def _execute(jobs: Sequence[tuple], trial_fn, n_jobs, scheduler, sources):
+    """Yield ``(tag, result, stale sources)`` as the ``jobs`` (``(cfg, expert, tag, name)``) finish; in this
+    process when one worker suffices."""
+    if not jobs:
         return
-    if scheduler is None and (n_jobs == 1 or len(todo) == 1):
-        for i in todo:
-            yield _run_one(trial_fn, cfgs[i], expert, i, name, sources)
+    if scheduler is None and (n_jobs == 1 or len(jobs) == 1):
+        for cfg, expert, tag, name in jobs:
+            yield _run_one(trial_fn, cfg, expert, tag, name, sources)
         return
     import joblib
 
-    calls = (joblib.delayed(_run_one)(trial_fn, cfgs[i], expert, i, name, sources) for i in todo)
+    calls = (joblib.delayed(_run_one)(trial_fn, cfg, expert, tag, name, sources) for cfg, expert, tag, name in jobs)
     with _backend(scheduler):
-        workers = None if scheduler else min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), len(todo))
+        workers = None if scheduler else min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), len(jobs))
         parallel = joblib.Parallel(n_jobs=workers if workers else -1, return_as="generator_unordered")
         yield from parallel(calls)
 

@@ -220,3 +220,19 @@ def test_real_pibb_baseline_same_with_one_and_two_workers(tmp_path):
         np.testing.assert_array_equal(a.final_traj, b.final_traj)
         assert a.viapoint_distance == b.viapoint_distance
     assert one.curves().shape == (2, 4)
+
+
+def test_run_many_gives_each_experiment_what_run_trials_gives_it(tmp_path):
+    specs = [experiments.Spec(FakeConfig(), None, 3, 7, "a"), experiments.Spec(FakeConfig(scale=2.0), None, 2, 9, "b")]
+    together = experiments.run_many(specs, n_jobs=2, cache_dir=tmp_path / "many", trial_fn=fake_trial, progress=False)
+    for spec, got in zip(specs, together):
+        alone = experiments.run_trials(spec.cfg, None, n_trials=spec.n_trials, master_seed=spec.master_seed,
+                                       cache_dir=tmp_path / spec.name, trial_fn=fake_trial, progress=False, n_jobs=1)
+        assert got.name == spec.name and got.keys == alone.keys and got.seeds == alone.seeds
+        for a, b in zip(got.results, alone.results):
+            np.testing.assert_array_equal(a.final_traj, b.final_traj)
+    CALLS.clear()
+    again = experiments.run_many(specs, n_jobs=2, cache_dir=tmp_path / "many", trial_fn=fake_trial, progress=False)
+    assert CALLS == [] and [t.n_cached for t in again] == [3, 2]
+    with pytest.raises(ValueError, match="n_trials"):
+        experiments.Spec(FakeConfig(), None, 0, 7)
