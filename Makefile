@@ -52,3 +52,4 @@ clean:
 
 include mk/reproduce.mk
 include mk/lab.mk
+include mk/chapters345.mk

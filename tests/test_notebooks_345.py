@@ -26,8 +26,8 @@ CHAPTERS = {
         "tables": ["ch4-gp-search", "ch4-gp-hyperparameters", "ch4-gp-bounds", "ch4-epd-batch"],
     },
     "ch5_segmented_arl": {
-        "figures": ["fig-5-1-segmentation", "ch5-segment-epd", "ch5-epd-multi", "fig-6-5-convergence-single",
-                    "fig-6-6-convergence-multi", "fig-6-7-reward-surfaces-multi", "ch5-final-trajectories"],
+        "figures": ["fig-5-1-segmentation", "ch5-segment-epd", "ch5-epd-multi", "ch5-convergence-single",
+                    "ch5-convergence-multi", "ch5-reward-surfaces-multi", "ch5-final-trajectories"],
         "tables": ["ch5-model-layouts", "ch5-table-6-2-one-run"],
     },
 }
