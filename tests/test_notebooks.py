@@ -1,4 +1,4 @@
-"""The chapter notebooks, executed headless by papermill on the tiny profile.
+"""The chapter notebooks (1-5), executed headless by papermill on the tiny profile.
 
 Each runs in a kernel started in a scratch folder (not the repository: paths come from sarl_lib.paths),
 with the report and the trial cache redirected to scratch folders, so the real report/ is untouched.
@@ -24,6 +24,19 @@ CHAPTERS = {
         "figures": ["ch2-learning-curves", "ch2-learning-curves-viapoint-distance",
                     "ch2-trajectories-viapoint", "ch2-trajectories-viapoint_viaplane"],
         "tables": ["table-6-1", "pibb-baseline"],
+    },
+    "ch3_reward_learning": {
+        "figures": ["ch3-segment-features", "ch3-return-vs-features"],
+        "tables": ["ch3-example-features", "ch3-feature-correlations"],
+    },
+    "ch4_active_reward_learning": {
+        "figures": ["ch4-gp-fit", "fig-4-2-epd"],
+        "tables": ["ch4-gp-search", "ch4-gp-hyperparameters", "ch4-gp-bounds", "ch4-epd-batch"],
+    },
+    "ch5_segmented_arl": {
+        "figures": ["fig-5-1-segmentation", "ch5-segment-epd", "ch5-epd-multi", "ch5-convergence-single",
+                    "ch5-convergence-multi", "ch5-reward-surfaces-multi", "ch5-final-trajectories"],
+        "tables": ["ch5-model-layouts", "ch5-table-6-2-one-run"],
     },
 }
 
@@ -92,3 +105,25 @@ def test_ch2_tables_hold_the_thesis_numbers_beside_the_run(scratch, execute):
                                                                         "tiny")["n_trials"]
     t61 = pd.read_csv(scratch / "report" / "tables" / "table-6-1.csv").set_index("parameter")
     assert t61.loc["n_new", "this run"] == 5 and t61.loc["h", "this run"] == 10
+
+
+def test_ch5_table_holds_the_thesis_numbers_beside_the_run(scratch, execute):
+    values = execute("ch5_segmented_arl")
+    table = pd.read_csv(scratch / "report" / "tables" / "ch5-table-6-2-one-run.csv").set_index("measure")
+    columns = params.thesis_values("table-6-2")["columns"]
+    for kind, label in (("single_gp", "single GP"), ("multi_gp", "multi GP")):
+        assert table.loc["Distance viapoint [m]", f"{label}: Table 6-2 mean"] == columns[kind]["viapoint_distance_mean"]
+        assert table.loc["Expert queries (initial included)", f"{label}: Table 6-2 mean"] == columns[kind]["n_queries_mean"]
+        assert table.loc["Initial expert queries", f"{label}: this run"] == \
+            values["n_initial"] * (1 if kind == "single_gp" else 4)
+    prov = json.loads((scratch / "report" / "ch5_segmented_arl.provenance.json").read_text())
+    assert set(prov["seeds"]) == {"ch5 single GP", "ch5 multi GP"}
+
+
+def test_ch4_search_table_compares_both_methods_on_every_data_set(scratch, execute):
+    execute("ch4_active_reward_learning")
+    table = pd.read_csv(scratch / "report" / "tables" / "ch4-gp-search.csv")
+    counts = table.groupby("dataset")["method"].agg(lambda m: tuple(sorted(set(m))))
+    assert all(v == ("lbfgsb", "trust-region-cvxpy") for v in counts)
+    assert (table["lml - best of data set"] <= 1e-12).all()
+    assert (table[table["method"] == "lbfgsb"]["n_qp_solves"] == 0).all()
