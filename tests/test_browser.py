@@ -21,9 +21,11 @@ import time
 import urllib.request
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sarl_lib import paths, sessions
+from sarl_lib.learner import Learner
 
 pytestmark = pytest.mark.browser
 
@@ -193,6 +195,7 @@ def test_rate_three_queries_kill_the_kernel_and_resume(tmp_path):
             expect(window.locator(".sarl-message")).to_contain_text(f"Resumed session '{name}': 3 rating(s)")
             window.locator(".sarl-plot img").wait_for()
             window.screenshot(path=str(shot))
+            shown = window.inner_text()
         finally:
             context.close()
 
@@ -201,3 +204,13 @@ def test_rate_three_queries_kill_the_kernel_and_resume(tmp_path):
     assert [e.query for e in contents.effective] == [0, 1, 2]
     assert [e.event for e in contents.events] == ["rate"] * 3  # the crash and the resume wrote nothing
     assert shot.stat().st_size > 10_000
+
+    # The ratings given by hand in the browser replay headless to the learner state the window shows,
+    # and a learner fed the same ratings directly ends bit for bit where the replay does.
+    replayed = sessions.replay(sessions.Session.open(log_path, readonly=True))
+    pending = replayed.ask()
+    assert pending.index == 3
+    assert f"Query {pending.index + 1} (index {pending.index})" in shown
+    assert f"rollouts used {replayed.n_rollouts}" in shown
+    direct = Learner.replay(contents.header.learner_config(), rated)
+    assert direct.events == replayed.events and np.array_equal(direct.ask().traj, pending.traj)
