@@ -18,6 +18,13 @@ table-6-1:
 table-6-2:
   caption: "Results of segmented active reward learning and PI^BB applied to a viapoint task using a computer expert."
   task: viapoint
+  # one row per measure of the thesis's table, in its order: [measure, unit, key of the columns below]
+  rows:
+    - ["Average distance viapoint", "m", viapoint_distance_mean]
+    - ["Standard deviation distance viapoint", "m", viapoint_distance_std]
+    - ["Initial number expert queries", "-", n_initial_queries]
+    - ["Average number expert queries", "-", n_queries_mean]
+    - ["Standard deviation number expert queries", "-", n_queries_std]
   columns:
     single_gp: {viapoint_distance_mean: 1.5e-2, viapoint_distance_std: 1.21e-2, n_initial_queries: 8,
                 n_queries_mean: 20.5, n_queries_std: 3.8}
@@ -29,6 +36,11 @@ table-6-2:
 table-6-3:
   caption: "Results of segmented active reward learning and PI^BB applied to a viapoint task using a human expert."
   task: viapoint
+  # one trial per method (the PI^BB column is the twenty-run mean of Table 6-2)
+  rows:
+    - ["Distance viapoint", "m", viapoint_distance]
+    - ["Initial number expert queries", "-", n_initial_queries]
+    - ["Number expert queries", "-", n_queries]
   columns:
     single_gp: {viapoint_distance: 9e-3, n_initial_queries: 8, n_queries: 25}
     multi_gp: {viapoint_distance: 6.8e-3, n_initial_queries: 32, n_queries: 42}
@@ -37,6 +49,15 @@ table-6-3:
 table-6-4:
   caption: "Results of segmented active reward learning and PI^BB applied to a viapoint/viaplane task using a computer expert."
   task: viapoint_viaplane
+  # the thesis prints the SSE's unit as m; a sum of squared distances is in m^2
+  rows:
+    - ["Average distance viapoint", "m", viapoint_distance_mean]
+    - ["Standard deviation distance viapoint", "m", viapoint_distance_std]
+    - ["Average SSE viaplane", "m^2", viaplane_sse_mean]
+    - ["Standard deviation SSE viaplane", "m^2", viaplane_sse_std]
+    - ["Initial number expert queries", "-", n_initial_queries]
+    - ["Average number expert queries", "-", n_queries_mean]
+    - ["Standard deviation number expert queries", "-", n_queries_std]
   columns:
     single_gp: {viapoint_distance_mean: 4.18e-2, viapoint_distance_std: 5.09e-2, viaplane_sse_mean: 4.9e-3,
                 viaplane_sse_std: 5.7e-3, n_initial_queries: 8, n_queries_mean: 45.05, n_queries_std: 14.92}
@@ -44,6 +65,56 @@ table-6-4:
                viaplane_sse_std: 5.4e-3, n_initial_queries: 32, n_queries_mean: 52.2, n_queries_std: 9.35}
     pibb: {viapoint_distance_mean: 1.68e-2, viapoint_distance_std: 1.34e-2, viaplane_sse_mean: 1.70e-4,
            viaplane_sse_std: 1.9e-4, n_initial_queries: 0, n_queries_mean: 0, n_queries_std: 0}
+
+table-6-5:
+  caption: "Results of segmented active reward learning and PI^BB applied to a viapoint/viaplane task using a human expert."
+  task: viapoint_viaplane
+  # one trial per method (the RL column is the twenty-run mean of Table 6-4); SSE unit printed as m
+  rows:
+    - ["Distance viapoint", "m", viapoint_distance]
+    - ["SSE viaplane", "m^2", viaplane_sse]
+    - ["Initial number expert queries", "-", n_initial_queries]
+    - ["Number expert queries", "-", n_queries]
+  columns:
+    single_gp: {viapoint_distance: 6.2e-3, viaplane_sse: 2.8e-3, n_initial_queries: 8, n_queries: 41}
+    multi_gp: {viapoint_distance: 1.7e-2, viaplane_sse: 5.6e-3, n_initial_queries: 32, n_queries: 38}
+    pibb: {viapoint_distance: 1.68e-2, viaplane_sse: 1.70e-4, n_initial_queries: 0, n_queries: 0}
+
+table-6-6:
+  caption: "Results of segmented active reward learning and PI^BB applied to a viapoint/viaplane task using a computer expert."
+  task: viapoint_viaplane
+  variance_features: true
+  # Section 6-5: segment variances added to the features; the RL column repeats Table 6-4's
+  rows:
+    - ["Average distance viapoint", "m", viapoint_distance_mean]
+    - ["Standard deviation distance viapoint", "m", viapoint_distance_std]
+    - ["Average SSE viaplane", "m^2", viaplane_sse_mean]
+    - ["Standard deviation SSE viaplane", "m^2", viaplane_sse_std]
+    - ["Initial number expert queries", "-", n_initial_queries]
+    - ["Average number expert queries", "-", n_queries_mean]
+    - ["Standard deviation number expert queries", "-", n_queries_std]
+  columns:
+    single_gp: {viapoint_distance_mean: 2.79e-2, viapoint_distance_std: 1.35e-2, viaplane_sse_mean: 1.7e-3,
+                viaplane_sse_std: 1.6e-3, n_initial_queries: 8, n_queries_mean: 49.5, n_queries_std: 15.25}
+    multi_gp: {viapoint_distance_mean: 2.35e-2, viapoint_distance_std: 1.45e-2, viaplane_sse_mean: 1.0e-3,
+               viaplane_sse_std: 1.5e-3, n_initial_queries: 32, n_queries_mean: 54.1, n_queries_std: 7.65}
+    pibb: {viapoint_distance_mean: 1.68e-2, viapoint_distance_std: 1.34e-2, viaplane_sse_mean: 1.70e-4,
+           viaplane_sse_std: 1.90e-4, n_initial_queries: 0, n_queries_mean: 0, n_queries_std: 0}
+
+table-6-7:
+  caption: "Results of segmented active reward learning and PI^BB applied to a viapoint/viaplane task using a human expert."
+  task: viapoint_viaplane
+  variance_features: true
+  # one trial per method (the RL column is the twenty-run mean of Table 6-4)
+  rows:
+    - ["Distance viapoint", "m", viapoint_distance]
+    - ["SSE viaplane", "m^2", viaplane_sse]
+    - ["Initial number expert queries", "-", n_initial_queries]
+    - ["Total number expert queries", "-", n_queries]
+  columns:
+    single_gp: {viapoint_distance: 1.3e-3, viaplane_sse: 3.69e-2, n_initial_queries: 8, n_queries: 37}
+    multi_gp: {viapoint_distance: 1.67e-2, viaplane_sse: 1.00e-2, n_initial_queries: 32, n_queries: 59}
+    pibb: {viapoint_distance: 1.68e-2, viaplane_sse: 1.70e-4, n_initial_queries: 0, n_queries: 0}
 
 original-figures:
   caption: "Numbers about the original MATLAB implementation, not printed in the thesis (reference/original-implementation.md section 10.1): read from its committed result figures, and from a re-implementation of its model with one of its bugs corrected."

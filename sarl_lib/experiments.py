@@ -452,6 +452,83 @@ def baseline_config(task: str, *, n_updates: int, w_point: float = 1.0, w_plane:
                          pibb=PIBBConfig(n_updates=n_updates))
 
 
+# -- per-trial measures (chapter 6) --------------------------------------------------------------------------
+#: Measures of :func:`trial_measures` that :func:`measures_summary` averages.
+MEASURES = ("viapoint_distance", "viaplane_sse", "viaplane_sse_summary", "n_queries", "n_initial_queries",
+            "n_active_queries", "n_rollouts", "initial_viapoint_distance")
+
+
+def trial_measures(result: Any) -> dict[str, Any]:
+    """The chapter-6 measures of one :class:`~sarl_lib.learner.TrialResult` as plain JSON types.
+
+    ``viaplane_sse`` sums samples 601..800 (the expert's), ``viaplane_sse_summary`` 600..800 (the original's
+    summary, which the thesis's tables report, facts §7.2); ``n_queries`` includes the initial ones;
+    ``active_by_segment`` counts the queries after D_0 per segment (multi GP; None for whole trajectories);
+    ``initial_viapoint_distance`` is that of the first validation rollout (theta = 0).
+    """
+    active = [q for q in result.queries if q["iteration"] > 0]
+    segmented = any(q["segment"] is not None for q in result.queries)
+    first, last = result.history[0], result.history[-1]
+    return {
+        "seed": int(result.config["seed"]),
+        "viapoint_distance": float(result.viapoint_distance),
+        "viaplane_sse": float(result.viaplane_sse),
+        "viaplane_sse_summary": viaplane_sse_summary(result.final_traj),
+        "n_queries": int(result.n_queries),
+        "n_initial_queries": int(result.n_initial_queries),
+        "n_active_queries": len(active),
+        "active_by_segment": [sum(q["segment"] == s for q in active) for s in range(4)] if segmented else None,
+        "n_rollouts": int(result.n_rollouts),
+        "initial_viapoint_distance": float(first["viapoint_distance"]),
+        "final_true_return": float(last["true_return"]),
+        "final_model_return": float(last["model_return"]) if "model_return" in last else None,
+        "final_p300": [float(v) for v in result.final_traj[299]],
+    }
+
+
+def measures_summary(measures: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """Mean and std (N - 1; NaN for one trial) over trials of each of :data:`MEASURES`, and ``n_trials``."""
+    out: dict[str, float] = {"n_trials": len(measures)}
+    for key in MEASURES:
+        out[f"{key}_mean"], out[f"{key}_std"] = mean_std([m[key] for m in measures])
+    return out
+
+
+def noiseless_rating(expert: Any, traj: np.ndarray, segment: int | None = None) -> float:
+    """The rating ``expert`` (a computer expert or the simulated rater) gives ``traj (800, 2)`` -- whole, or
+    only ``segment`` -- without its rating noise: the "expert return" of a validation rollout (thesis
+    6-3-2 compares the model's return with it)."""
+    from types import SimpleNamespace
+
+    quiet = dataclasses.replace(expert, cfg=dataclasses.replace(expert.cfg, sigma=0.0))
+    return float(quiet.rate(SimpleNamespace(segment=segment, traj=traj), rng=np.random.default_rng(0)))
+
+
+def recorded_sessions(protocol: str, cfg: Any, ratings_dir: Path | None = None) -> tuple[list[Path], list[str]]:
+    """The finished rating sessions under ``ratings/`` of manual ``protocol`` whose learner config equals
+    ``cfg`` apart from the seed, and a note for each session of that protocol that was left out (other
+    settings, unreadable, unfinished). Reading never modifies a session file."""
+    from . import sessions
+
+    found, notes = [], []
+    for path in sorted(Path(ratings_dir or paths.RATINGS).glob("*.jsonl")):
+        try:
+            contents = sessions.read_session(path)
+        except sessions.SessionError as exc:
+            notes.append(f"{path.name}: not used ({exc})")
+            continue
+        header = contents.header
+        if header.protocol != protocol:
+            continue
+        if dataclasses.replace(header.learner_config(), seed=cfg.seed) != cfg:
+            notes.append(f"{path.name}: not used (recorded with other settings than this run, e.g. n_updates)")
+        elif sessions.final_done(contents.events) is None:
+            notes.append(f"{path.name}: not used (unfinished)")
+        else:
+            found.append(path)
+    return found, notes
+
+
 # -- tables ----------------------------------------------------------------------------------------------
 def viaplane_sse_summary(traj: np.ndarray) -> float:
     """The original's *summary* viaplane error, sum over samples 600..800 (201 samples) of (x - 0.5)^2 [m^2]
@@ -550,12 +627,14 @@ def markdown_table(df: "pd.DataFrame", digits: int = 3) -> str:
 
 
 def save_table(df: "pd.DataFrame", name: str, *, folder: Path | None = None, caption: str = "",
-               digits: int = 3) -> list[Path]:
+               digits: int = 3, markdown: "pd.DataFrame | None" = None) -> list[Path]:
     """Write ``df`` as ``<folder>/<name>.csv`` (full precision) and ``<name>.md`` (``digits`` significant
-    digits, ``caption`` above); folder defaults to ``report/tables``. Atomic: temporary file, then rename."""
+    digits, ``caption`` above); folder defaults to ``report/tables``. Atomic: temporary file, then rename.
+
+    ``markdown`` (same shape as ``df``, e.g. with marked cells as text) replaces ``df`` in the ``.md`` only."""
     folder = paths.ensure(Path(folder or paths.tables_dir()))
     texts = {"csv": df.to_csv(index=False),
-             "md": (f"{caption}\n\n" if caption else "") + markdown_table(df, digits)}
+             "md": (f"{caption}\n\n" if caption else "") + markdown_table(df if markdown is None else markdown, digits)}
     written = []
     for suffix, text in texts.items():
         final = folder / f"{name}.{suffix}"

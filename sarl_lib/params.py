@@ -160,6 +160,27 @@ def allowed_rewards() -> tuple[str, ...]:
     return typing.get_args(typing.get_type_hints(learner.LearnerConfig)["reward"])
 
 
+def allowed_experts() -> tuple[str, ...]:
+    """The expert kinds :class:`sarl_lib.experts.ExpertConfig` accepts (read from its ``Literal``)."""
+    from . import experts
+
+    return typing.get_args(typing.get_type_hints(experts.ExpertConfig)["kind"])
+
+
+def allowed_noises() -> tuple[str, ...]:
+    """The rating-noise kinds of :class:`sarl_lib.experts.ExpertConfig`."""
+    from . import experts
+
+    return typing.get_args(typing.get_type_hints(experts.ExpertConfig)["noise"])
+
+
+def allowed_experiments() -> tuple[str, ...]:
+    """The chapter-6 experiments (:data:`sarl_lib.report.SECTIONS`)."""
+    from . import report
+
+    return tuple(report.SECTIONS)
+
+
 def _at_least(low: float) -> Callable[[Any], str | None]:
     return lambda v: None if v >= low else f"must be >= {low}"
 
@@ -185,6 +206,9 @@ RULES: dict[str, Callable[[Any], str | None]] = {
     "task": _one_of(allowed_tasks),
     "*_task": _one_of(allowed_tasks),
     "reward": _one_of(allowed_rewards),
+    "expert": _one_of(allowed_experts),
+    "noise_*": _one_of(allowed_noises),
+    "experiment": _one_of(allowed_experiments),
     "w_*": _at_least(0),
     "sigma*": _at_least(0),
     "tol*": _at_least(0),
@@ -299,9 +323,25 @@ def write_resolved(params_file: Path | str, profile: str, output: Path | str) ->
     parameters changed (a profile switch changes them; re-resolving the same ones does not).
     """
     params_file, output = Path(params_file), Path(output)
-    values = resolve(params_file, profile)
-    text = (f"# Resolved from {paths.relative(params_file)} with profile {profile!r} by sarl_lib.params.\n"
+    return _write_if_changed(output, _resolved_text(params_file, profile, resolve(params_file, profile)))
+
+
+def _resolved_text(params_file: Path, profile: str, values: dict[str, Any]) -> str:
+    return (f"# Resolved from {paths.relative(params_file)} with profile {profile!r} by sarl_lib.params.\n"
             + yaml.safe_dump(values, sort_keys=False))
+
+
+def resolve_all(profile: str, outdir: Path | str, params_dir: Path | None = None) -> list[str]:
+    """Resolve every run for ``profile`` and write ``<outdir>/<stem>.yaml`` for each, rewriting only the files
+    whose content changed (so Make rebuilds only those chapters). Every run is checked before anything is
+    written: one bad file stops all, naming the key and the file. Returns the stems rewritten."""
+    outdir = Path(outdir)
+    texts = {run.stem: _resolved_text(run.params_file, profile, resolve(run.params_file, profile, params_dir=params_dir))
+             for run in runs(params_dir)}
+    return [stem for stem, text in texts.items() if _write_if_changed(outdir / f"{stem}.yaml", text)]
+
+
+def _write_if_changed(output: Path, text: str) -> bool:
     if output.exists() and output.read_text() == text:
         return False
     paths.ensure(output.parent)
@@ -333,10 +373,16 @@ def main(argv: list[str] | None = None) -> int:
     chk = sub.add_parser("check", help="check every run file under every profile")
     chk.add_argument("--profile", action="append")
     sub.add_parser("runs", help="print the stem of every run (report/<stem>.ipynb)")
+    rall = sub.add_parser("resolve-all", help="check every run and write OUTDIR/<stem>.yaml where it changed")
+    rall.add_argument("--profile", default=FULL)
+    rall.add_argument("--outdir", required=True)
     args = parser.parse_args(argv)
     try:
         if args.cmd == "resolve":
             write_resolved(args.params_file, args.profile, args.output)
+        elif args.cmd == "resolve-all":
+            for stem in resolve_all(args.profile, args.outdir):
+                print(f"resolved {stem} ({args.profile})")
         elif args.cmd == "check":
             for run in runs():
                 for prof in args.profile or profiles():

@@ -117,5 +117,53 @@ def start(chapter: str, parameters: dict[str, Any]) -> Provenance:
     return Provenance(chapter=chapter, parameters=dict(parameters))
 
 
+def record_reproduce(started: float, profile: str, report: Path | None = None) -> dict[str, Any]:
+    """The record of one ``make reproduce`` that started at ``started`` (seconds since the epoch): its wall time,
+    the notebooks it (re)built, the trials they computed or read from the cache, commit and lock hash.
+
+    Appended as one JSON line to ``report/logs/reproduce.jsonl`` (every run, so a cold full run's time is kept
+    after later no-change runs) and written as ``report/reproduce.provenance.json`` (the latest).
+    """
+    report = Path(report or paths.report_dir())
+    notebooks = sorted(p for p in report.glob("**/*.ipynb") if "params" not in p.relative_to(report).parts)
+    rebuilt = [p for p in notebooks if p.stat().st_mtime >= started - 1.0]
+    computed = cached = 0
+    for nb in rebuilt:
+        prov = nb.with_name(nb.stem + ".provenance.json")
+        try:
+            exps = json.loads(prov.read_text()).get("experiments", {})
+        except (OSError, ValueError):
+            continue
+        computed += sum(e.get("n_computed", 0) for e in exps.values())
+        cached += sum(e.get("n_cached", 0) for e in exps.values())
+    rec = {**git_state(), "environment_lock_sha256": file_sha256(paths.LOCK), "profile": profile,
+           "started_at": _dt.datetime.fromtimestamp(started, _dt.timezone.utc).isoformat(timespec="seconds"),
+           "wall_time_s": round(time.time() - started, 1), "cpu_count": os.cpu_count(),
+           "notebooks": len(notebooks), "notebooks_rebuilt": [p.relative_to(report).as_posix() for p in rebuilt],
+           "trials_computed": computed, "trials_cached": cached}
+    logs = paths.ensure(report / "logs")
+    with (logs / "reproduce.jsonl").open("a") as fh:
+        fh.write(json.dumps(rec, sort_keys=True) + "\n")
+    final = report / "reproduce.provenance.json"
+    tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(rec, indent=2) + "\n")
+    os.replace(tmp, final)
+    return rec
+
+
+def reproduce_runs(report: Path | None = None) -> list[dict[str, Any]]:
+    """Every recorded ``make reproduce`` (``report/logs/reproduce.jsonl``), oldest first."""
+    path = Path(report or paths.report_dir()) / "logs" / "reproduce.jsonl"
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except ValueError:
+            continue
+    return out
+
+
 if __name__ == "__main__":  # pragma: no cover - handy for a look
     json.dump(collect(), sys.stdout, indent=2)

@@ -2,3 +2,4 @@
 n_trials: 2
 n_updates: 3
 n_jobs: 1
+baseline_n_trials: 2
