@@ -42,7 +42,7 @@ table-6-3:
     - ["Initial number expert queries", "-", n_initial_queries]
     - ["Number expert queries", "-", n_queries]
   columns:
-    single_gp: {viapoint_distance: 9e-3, n_initial_queries: 8, n_queries: 25}
+    single_gp: {viapoint_distance: 9.0e-3, n_initial_queries: 8, n_queries: 25}
     multi_gp: {viapoint_distance: 6.8e-3, n_initial_queries: 32, n_queries: 42}
     pibb: {viapoint_distance: 7.5e-4, n_initial_queries: 0, n_queries: 0}
 

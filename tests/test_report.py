@@ -1,0 +1,359 @@
+"""Chapter 6 records and tables beside the thesis (sarl_lib.report), the conclusions, the index page, and the
+parameter files of the chapter-6 experiments against the facts they come from."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sarl_lib import experiments, params, paths, report, sessions
+
+THESIS = params.thesis_values()
+
+
+def _trial(seed, distance, sse, queries, n_initial, *, segments=None, rollouts=258):
+    return {"seed": seed, "viapoint_distance": distance, "viaplane_sse": sse * 0.98, "viaplane_sse_summary": sse,
+            "n_queries": queries, "n_initial_queries": n_initial, "n_active_queries": queries - n_initial,
+            "active_by_segment": segments, "n_rollouts": rollouts, "initial_viapoint_distance": 0.24,
+            "final_true_return": -distance ** 2, "final_model_return": -distance ** 2 + 1e-3, "final_p300": [0.3, 0.6]}
+
+
+def _method(source, trials):
+    return {"source": source, "config": {"pibb": {"n_updates": 49}}, "expert": None, "sessions": [],
+            "trials": trials, "summary": experiments.measures_summary(trials)}
+
+
+def fake_record(experiment, *, single=(0.015, 0.01, 20), multi=(0.02, 0.008, 40), pibb=(7.5e-4, 1e-4), n=4,
+                source=None, w_plane=1.0):
+    """A record like a chapter-6 run's: n trials per method spread around the given means."""
+    sec = report.SECTIONS[experiment]
+    source = source or ("simulated" if sec.human else "computer")
+    spread = np.linspace(-1, 1, n)
+    sd, ss, sq = single
+    md, ms, mq = multi
+    methods = {
+        "single": _method(source, [_trial(i, sd * (1 + 0.3 * s), ss * (1 + 0.3 * s), int(sq + 3 * s), 8)
+                                   for i, s in enumerate(spread)]),
+        "multi": _method(source, [_trial(i, md * (1 + 0.3 * s), ms * (1 + 0.3 * s), int(mq + 3 * s), 32,
+                                         segments=[0, int(mq + 3 * s) - 32, 0, 0]) for i, s in enumerate(spread)]),
+        "pibb": _method("true", [_trial(i, pibb[0] * (1 + 0.3 * s), pibb[1], 0, 0, rollouts=250)
+                                 for i, s in enumerate(spread)]),
+    }
+    return report.experiment_record(experiment, {"profile": "full", "n_updates": 49, "w_plane": w_plane,
+                                                 "sigma_single": 0.3}, methods)
+
+
+# -- tables --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("experiment", sorted(report.SECTIONS))
+def test_results_table_has_the_thesis_rows_and_two_columns_per_method(experiment):
+    record = fake_record(experiment)
+    table, flags = report.results_table(record)
+    thesis = THESIS[record["table"]]
+    assert list(table["measure"]) == [r[0] for r in thesis["rows"]]
+    assert len(table.columns) == 2 + 2 * len(report.METHODS)
+    for method in report.METHODS:
+        label = report.column_label(method, record["methods"][method]["source"])
+        thesis_col = f"{report.METHOD_LABELS[method]}: thesis"
+        assert f"{label}: reproduced" in table and thesis_col in table
+        expected = [thesis["columns"][report.THESIS_COLUMNS[method]][key] for _, _, key in thesis["rows"]]
+        assert list(table[thesis_col]) == expected
+    if report.SECTIONS[experiment].human:
+        assert all("simulated rater" in c for c in table.columns if c.startswith(("single", "multi")) and "reproduced" in c)
+
+
+def test_reproduced_values_and_the_viaplane_sse_of_the_original_summary():
+    record = fake_record("viaplane_computer", single=(0.04, 5e-3, 45))
+    table, _ = report.results_table(record)
+    row = table.set_index("measure")
+    s = record["methods"]["single"]["summary"]
+    assert row.loc["Average distance viapoint", "single GP: reproduced"] == s["viapoint_distance_mean"]
+    assert row.loc["Average SSE viaplane", "single GP: reproduced"] == s["viaplane_sse_summary_mean"]  # 600-800
+    assert row.loc["Standard deviation SSE viaplane", "single GP: reproduced"] == s["viaplane_sse_summary_std"]
+    assert row.loc["Initial number expert queries", "multi GP: reproduced"] == 32
+    assert row.loc["Average number expert queries", "PI^BB RL: reproduced"] == 0
+
+
+def test_flags_mark_means_outside_the_thesis_spread_only():
+    # single GP mean distance 0.015 +- 0.0121 in the thesis: 0.03 is outside, multi's 0.02 inside 0.023 +- 0.0208
+    record = fake_record("viapoint_computer", single=(0.03, 0, 20), multi=(0.02, 0, 40))
+    _, flags = report.results_table(record)
+    assert flags[("Average distance viapoint", "single")] == "outside"
+    assert flags[("Average distance viapoint", "multi")] == "within"
+    assert flags[("Standard deviation distance viapoint", "single")] == ""  # std rows are not flagged
+    assert flags[("Initial number expert queries", "multi")] == "within"
+    assert flags[("Average number expert queries", "pibb")] == "within"  # 0 +- 0
+    out = report.flagged(record)
+    assert {(f["measure"], f["method"]) for f in out} >= {("Average distance viapoint", "single GP")}
+    md = report.marked_table(*report.results_table(record), record)
+    assert md.set_index("measure").loc["Average distance viapoint", "single GP: reproduced"].endswith(report.FLAG)
+    assert not md.set_index("measure").loc["Average distance viapoint", "multi GP: reproduced"].endswith(report.FLAG)
+
+
+def test_human_tables_flag_only_the_baseline_by_the_computer_tables_spread():
+    record = fake_record("viapoint_human", pibb=(0.01, 0.0))  # Table 6-2: PI^BB 7.5e-4 +- 4.9e-4
+    _, flags = report.results_table(record)
+    assert flags[("Distance viapoint", "pibb")] == "outside"
+    assert flags[("Distance viapoint", "single")] == ""  # one trial in the thesis: no spread
+
+
+def test_flag_status():
+    assert report.flag_status(1.5, 1.0, 0.5) == "within"
+    assert report.flag_status(1.6, 1.0, 0.5) == "outside"
+    assert report.flag_status(0.0, 0.0, 0.0) == "within"
+    assert report.flag_status(float("nan"), 1.0, 0.5) == ""
+    assert report.flag_status(1.0, 1.0, None) == ""
+
+
+def test_tables_and_records_are_byte_identical_for_equal_results(tmp_path):
+    for folder in ("a", "b"):
+        record = fake_record("viaplane_var_computer")
+        report.save_record(record, tmp_path / folder)
+        report.save_results_table(record, tmp_path / folder)
+    for name in ("viaplane_var_computer.json", "table-6-6.csv", "table-6-6.md"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
+    csv = (tmp_path / "a" / "table-6-6.csv").read_text()
+    assert report.FLAG not in csv  # numbers only
+    assert pd.read_csv(tmp_path / "a" / "table-6-6.csv").shape == (7, 8)
+
+
+def test_record_json_is_strict_and_round_trips(tmp_path):
+    record = fake_record("viapoint_human", n=1)  # one trial: std NaN
+    path = report.save_record(record, tmp_path)
+    text = path.read_text()
+    assert "NaN" not in text
+    loaded = report.load_records(tmp_path)["viapoint_human"]
+    assert loaded["methods"]["single"]["summary"]["viapoint_distance_std"] is None
+    table, _ = report.results_table(loaded)
+    assert table.shape == (3, 8)
+
+
+def test_caption_labels_the_simulated_rater():
+    caption = report.table_caption(fake_record("viaplane_human"))
+    assert "SIMULATED" in caption and "600-800" in caption
+    assert "SIMULATED" not in report.table_caption(fake_record("viaplane_computer"))
+
+
+def test_experiment_record_needs_every_method():
+    with pytest.raises(ValueError, match="pibb"):
+        report.experiment_record("viapoint_computer", {}, {"single": {}, "multi": {}})
+
+
+def test_typical_trial_is_the_median_distance():
+    trials = [{"viapoint_distance": d} for d in (0.3, 0.1, 0.2, 0.4)]
+    assert report.typical_trial(trials) == 2  # lower median 0.2
+    assert report.typical_trial(trials[:1]) == 0
+
+
+# -- conclusions -----------------------------------------------------------------------------------------
+def all_records(**overrides):
+    recs = {name: fake_record(name) for name in report.SECTIONS}
+    recs.update(overrides)
+    return recs
+
+
+def test_conclusions_checks_every_claim_with_a_verdict():
+    table = report.conclusions(all_records())
+    assert list(table["#"]) == list(range(1, len(table) + 1)) and len(table) >= 10
+    assert set(table["verdict"]) <= {"holds", "partly", "does not hold", "not testable", "missing", "see tables"}
+    assert (table.set_index("#").loc[[11, 12], "verdict"] == "not testable").all()  # simulated rater
+    by_claim = table.set_index("claim")["verdict"]
+    # the fake SARL trials use 258 rollouts: 8 initial + 250
+    assert by_claim["Fewer than 250 rollouts for every experiment"] == "partly"
+    assert by_claim["PI^BB on the programmed return tracks better than either SARL method"] == "holds"
+    assert by_claim["Viapoint task: the single GP is as accurate with significantly fewer queries than the multi GP"] == "holds"
+
+
+def test_conclusions_say_when_a_claim_fails_or_a_run_is_missing():
+    many = fake_record("viaplane_computer", single=(0.02, 5e-3, 70), multi=(0.02, 5e-3, 80))
+    table = report.conclusions(all_records(viaplane_computer=many, viaplane_var_computer=many, viapoint_computer=many))
+    assert table.set_index("claim").loc["The number of expert queries rarely exceeds 50", "verdict"] == "does not hold"
+    partial = report.conclusions({"viapoint_computer": fake_record("viapoint_computer")})
+    assert (partial["verdict"] == "missing").sum() >= 5
+
+
+def test_conclusion_on_variance_features_names_a_changed_plane_weight():
+    recs = all_records(viaplane_var_computer=fake_record("viaplane_var_computer", w_plane=2.0))
+    row = report.conclusions(recs).set_index("#").loc[9]
+    assert "1 -> 2" in row["measured"]
+
+
+def test_welch_t():
+    assert report.welch_t([1, 2, 3], [1, 2, 3]) == 0
+    assert report.welch_t([10, 11, 12], [1, 2, 3]) > 5
+    assert np.isnan(report.welch_t([1], [1, 2]))
+
+
+# -- discrepancies, index -----------------------------------------------------------------------------
+def test_discrepancy_list_decides_every_point():
+    table = report.discrepancy_table()
+    assert len(table) >= 15
+    assert set(table["project follows"]) <= {"thesis", "original code", "both agree", "neither"}
+    assert table["point"].is_unique and (table["how"].str.len() > 10).all()
+
+
+def test_index_shows_every_table_and_figure_with_the_flags(tmp_path):
+    rep = tmp_path / "report"
+    recs = all_records(viapoint_computer=fake_record("viapoint_computer", single=(0.03, 0, 20)))
+    for rec in recs.values():
+        report.save_record(rec, rep / "results")
+        report.save_results_table(rec, rep / "tables")
+    t61 = experiments.table_6_1(__import__("sarl_lib.pibb", fromlist=["x"]).PIBBConfig(), THESIS["table-6-1"])
+    experiments.save_table(t61, "table-6-1", folder=rep / "tables")
+    experiments.save_table(pd.DataFrame({"a": [1.0]}), "ch3-something", folder=rep / "tables")
+    (rep / "figures").mkdir()
+    for name in ("fig-6-3-trajectories-single", "fig-1-2-viapoint-task", "ch5-segment-epd"):
+        (rep / "figures" / f"{name}.png").write_bytes(b"\x89PNG")
+    page = report.write_index(rep).read_text()
+    for needle in ("Table 6-1", "table-6-2", "table-6-7", "ch3-something", "fig-6-3-trajectories-single.png",
+                   "fig-1-2-viapoint-task.png", "ch5-segment-epd.png", "class='outside", "SIMULATED", "Query loop"):
+        assert needle in page, needle
+    assert page.index("fig-1-2") < page.index("ch5-segment") < page.index("fig-6-3")
+    assert report.missing_tables(rep / "tables") == []
+    (rep / "tables" / "table-6-7.md").unlink()
+    assert report.missing_tables(rep / "tables") == ["table-6-7.md"]
+
+
+# -- the parameter files of chapter 6 -----------------------------------------------------------------
+#: Facts §0: protocol -> (tol, sigma, noise) of the computer experts; manual protocols: tol.
+COMPUTER_FACTS = {"viapoint_single": (1e-1, 0.004, "uniform"), "viapoint_multi": (1e-1, 0.004, "gaussian"),
+                  "viapoint_advancedx_single": (8e-3, 0.004, "gaussian"),
+                  "viapoint_advancedx_multi": (1e-2, 0.0032, "gaussian"),
+                  "viapoint_advancedx_var_single": (1e-2, 0.004, "gaussian"),
+                  "viapoint_advancedx_var_multi": (1e-2, 0.0032, "gaussian")}
+
+
+def ch6_runs():
+    return [r for r in params.runs() if r.notebook == "ch6_experiments"]
+
+
+def test_one_params_file_per_section_of_chapter_6():
+    assert sorted(r.name for r in ch6_runs()) == sorted(report.SECTIONS)
+    for run in ch6_runs():
+        values = params.resolve(run.params_file)
+        sec = report.SECTIONS[run.name]
+        assert values["experiment"] == run.name
+        assert (values["task"], values["variance_features"]) == (sec.task, sec.variance_features)
+        assert THESIS[sec.table]["task"] == sec.task
+        assert values["expert"] == ("simulated_human" if sec.human else "computer")
+
+
+@pytest.mark.parametrize("profile", params.profiles())
+def test_chapter_6_baselines_are_chapter_2s_runs(profile):
+    ch2 = params.resolve(paths.PARAMS / "ch2_policy_learning.yaml", profile)
+    for run in ch6_runs():
+        v = params.resolve(run.params_file, profile)
+        assert (v["baseline_master_seed"], v["baseline_n_trials"], v["baseline_w_plane"], v["baseline_w_point"]) == \
+            (ch2["master_seed"], ch2["n_trials"], ch2["w_plane"], ch2["w_point"]), run.name
+        assert v["n_updates"] == ch2["n_updates"], run.name
+
+
+def test_computer_experiments_use_the_original_protocols_settings():
+    for run in ch6_runs():
+        v = params.resolve(run.params_file)
+        if v["expert"] != "computer":
+            continue
+        assert v["n_trials"] == 20 and v["n_initial"] == 8 and v["n_updates"] == 49
+        for kind in ("single", "multi"):
+            tol, sigma, noise = COMPUTER_FACTS[v[f"protocol_{kind}"]]
+            assert (v[f"tol_{kind}"], v[f"sigma_{kind}"], v[f"noise_{kind}"]) == (tol, sigma, noise), (run.name, kind)
+
+
+def test_human_experiments_use_the_manual_protocols():
+    for run in ch6_runs():
+        v = params.resolve(run.params_file)
+        if v["expert"] == "computer":
+            continue
+        assert v["n_trials"] == 1 and v["use_sessions"]
+        for kind in ("single", "multi"):
+            p = sessions.MANUAL_PROTOCOLS[v[f"protocol_{kind}"]]
+            assert (p.task, p.reward, p.variance_features, p.tol) == (v["task"], kind, v["variance_features"],
+                                                                     v[f"tol_{kind}"]), (run.name, kind)
+
+
+def test_a_bad_experiment_parameter_is_refused_naming_the_file(tmp_path):
+    bad = tmp_path / "ch6_experiments" / "x.yaml"
+    bad.parent.mkdir()
+    text = (paths.PARAMS / "ch6_experiments" / "viapoint_computer.yaml").read_text()
+    bad.write_text(text.replace("expert: computer", "expert: robot"))
+    with pytest.raises(params.ParamsError, match=r"x\.yaml: expert = 'robot' must be one of 'computer'"):
+        params.resolve(bad, notebook=paths.NOTEBOOKS / "ch6_experiments.ipynb")
+    bad.write_text(text.replace("  n_initial: 8", "  n_initial: 8\n  n_intial: 8"))
+    with pytest.raises(params.ParamsError, match="unknown key 'n_intial'"):
+        params.resolve(bad, notebook=paths.NOTEBOOKS / "ch6_experiments.ipynb")
+
+
+def test_resolve_all_rewrites_only_what_changed(tmp_path):
+    first = params.resolve_all("tiny", tmp_path)
+    assert sorted(first) == sorted(r.stem for r in params.runs())
+    assert params.resolve_all("tiny", tmp_path) == []
+    assert len(params.resolve_all("quick", tmp_path)) == len(first)
+    assert (tmp_path / "ch6_experiments" / "viapoint_computer.yaml").exists()
+
+
+# -- sessions ------------------------------------------------------------------------------------------
+def _finished_session(path, protocol, n_updates=1, seed=5):
+    from sarl_lib.experts import ExpertConfig, SimulatedHumanExpert
+    from sarl_lib.learner import Learner
+    from sarl_lib.tasks import TaskConfig
+
+    cfg = sessions.manual_config(protocol, seed=seed, n_updates=n_updates)
+    rater = SimulatedHumanExpert(TaskConfig(task=cfg.task.task), ExpertConfig(kind="simulated_human", sigma=0.3))
+    learner, rng = Learner(cfg), np.random.default_rng(0)
+    with sessions.Session.create(path, cfg, protocol=protocol) as s:
+        while (q := learner.ask()) is not None:
+            r = rater.rate(q, rng=rng)
+            s.log_rating(q.describe(), r)
+            learner.tell(r, query_index=q.index)
+        s.log_done(learner.n_queries, float(learner.history[-1]["viapoint_distance"]),
+                   float(learner.history[-1]["viaplane_sse"]))
+    return cfg
+
+
+@pytest.mark.slow
+def test_recorded_sessions_of_the_protocol_with_the_runs_settings_are_found(tmp_path):
+    cfg = _finished_session(tmp_path / "alice.jsonl", "viapoint_single")
+    _finished_session(tmp_path / "bob.jsonl", "viapoint_single", n_updates=2)
+    _finished_session(tmp_path / "carol.jsonl", "viapoint_multi")
+    like = sessions.manual_config("viapoint_single", seed=0, n_updates=1)
+    found, notes = experiments.recorded_sessions("viapoint_single", like, tmp_path)
+    assert [p.name for p in found] == ["alice.jsonl"]
+    assert len(notes) == 1 and "bob.jsonl" in notes[0]
+    result = sessions.session_results(found[0])
+    record = report.method_record([result], source="human", config=cfg.to_dict(), expert=None,
+                                  sessions=["alice.jsonl"])
+    assert record["trials"][0]["n_queries"] == result.n_queries
+
+
+# -- real trials: byte-identical tables with one and two workers ----------------------------------------
+@pytest.mark.slow
+def test_tables_are_byte_identical_with_one_and_two_workers(tmp_path):
+    from sarl_lib import pibb, tasks
+    from sarl_lib.experts import ExpertConfig, make_expert
+    from sarl_lib.learner import LearnerConfig
+
+    task = tasks.TaskConfig(task="viapoint")
+    specs = [experiments.Spec(LearnerConfig(task=task, reward=kind, n_initial=4, pibb=pibb.PIBBConfig(n_updates=2)),
+                              make_expert(task, ExpertConfig(sigma=0.004)), 2, 11, kind) for kind in ("single", "multi")]
+    specs.append(experiments.Spec(experiments.baseline_config("viapoint", n_updates=2), None, 2, 11, "pibb"))
+    texts = []
+    for n_jobs in (1, 2):
+        done = experiments.run_many(specs, n_jobs=n_jobs, cache=False, progress=False)
+        methods = {s.name: report.method_record(t.results, source="true" if s.name == "pibb" else "computer",
+                                                config=s.cfg.to_dict(), expert=experiments.config_dict(s.expert))
+                   for s, t in zip(specs, done)}
+        record = report.experiment_record("viapoint_computer", {"profile": "test", "n_updates": 2}, methods)
+        folder = tmp_path / str(n_jobs)
+        report.save_record(record, folder)
+        report.save_results_table(record, folder)
+        texts.append({p.name: p.read_bytes() for p in sorted(folder.iterdir())})
+    assert texts[0] == texts[1]
+    assert json.loads(texts[0]["viapoint_computer.json"])["methods"]["multi"]["trials"][0]["n_initial_queries"] == 16
+
+
+def test_every_thesis_number_is_a_number():
+    for name, table in THESIS.items():
+        for col, values in table.get("columns", {}).items():
+            for key, value in values.items():
+                assert isinstance(value, (int, float)) and not isinstance(value, bool), (name, col, key, value)
