@@ -357,3 +357,66 @@ def test_every_thesis_number_is_a_number():
         for col, values in table.get("columns", {}).items():
             for key, value in values.items():
                 assert isinstance(value, (int, float)) and not isinstance(value, bool), (name, col, key, value)
+
+
+# -- the notebooks, headless on the tiny profile -------------------------------------------------------------
+@pytest.fixture(scope="module")
+def executed(tmp_path_factory):
+    """Two chapter-6 runs (a computer expert with variance features, a simulated human with reward surfaces)
+    and chapter 7 over them, in scratch report and cache folders."""
+    import papermill
+
+    from sarl_lib import pibb
+
+    root = tmp_path_factory.mktemp("ch67")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SARL_REPORT_DIR", str(root / "report"))
+    mp.setenv("SARL_CACHE_DIR", str(root / "cache"))
+    mp.setenv("MPLBACKEND", "Agg")
+    cwd = root / "elsewhere"
+    cwd.mkdir()
+    t61 = experiments.table_6_1(pibb.PIBBConfig(n_updates=params.resolve(paths.PARAMS / "ch2_policy_learning.yaml",
+                                                                          "tiny")["n_updates"]), THESIS["table-6-1"])
+    experiments.save_table(t61, "table-6-1")  # chapter 2's table, as `make reproduce` leaves it
+    values = {}
+    for stem, extra in (("ch6_experiments/viaplane_var_computer", {}), ("ch6_experiments/viapoint_human", {}),
+                        ("ch7_conclusions", {"require_all": False})):
+        run = next(r for r in params.runs() if r.stem == stem)
+        values[stem] = {**params.resolve(run.params_file, "tiny"), **extra}
+        out = root / "report" / f"{stem}.ipynb"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        papermill.execute_notebook(str(run.notebook_path), str(out), parameters=values[stem], kernel_name="python3",
+                                   cwd=str(cwd), progress_bar=False, execution_timeout=600, start_timeout=120)
+    yield root, values
+    mp.undo()
+
+
+@pytest.mark.slow
+def test_chapter_6_and_7_notebooks_write_tables_figures_records_and_the_index(executed):
+    root, values = executed
+    rep = root / "report"
+    for name in ("table-6-6", "table-6-3", "ch6-viaplane_var_computer-details", "ch7-conclusions", "discrepancies",
+                 "ch7-outside-thesis-spread"):
+        assert (rep / "tables" / f"{name}.csv").exists() and (rep / "tables" / f"{name}.md").exists(), name
+    figures = [f"fig-6-{n}-{k}" for n, k in ((23, "trajectories-single"), (24, "trajectories-multi"),
+                                             (25, "convergence-single"), (26, "convergence-multi"),
+                                             (8, "trajectories-single"), (9, "trajectories-multi"),
+                                             (10, "convergence-single"), (11, "convergence-multi"),
+                                             (12, "reward-surfaces-multi"))]
+    for name in figures + ["ch6-viapoint_human-learning-curves"]:
+        assert (rep / "figures" / f"{name}.png").stat().st_size > 10_000, name
+    assert not (rep / "figures" / "fig-6-27-reward-surfaces-multi.png").exists()
+    records = report.load_records(rep / "results")
+    assert set(records) == {"viaplane_var_computer", "viapoint_human"}
+    assert records["viapoint_human"]["methods"]["single"]["source"] == "simulated"
+    assert "n_jobs" not in records["viapoint_human"]["parameters"]
+    table = pd.read_csv(rep / "tables" / "table-6-3.csv")
+    assert "single GP (simulated rater): reproduced" in table.columns
+    assert "SIMULATED" in (rep / "tables" / "table-6-3.md").read_text()
+    prov = json.loads((rep / "ch6_experiments" / "viapoint_human.provenance.json").read_text())
+    assert prov["parameters"] == values["ch6_experiments/viapoint_human"]
+    assert {"viapoint_human single GP", "viapoint_human multi GP", "PI^BB viapoint"} <= set(prov["experiments"])
+    page = (rep / "index.html").read_text()
+    assert "table-6-6" in page and "fig-6-12-reward-surfaces-multi.png" in page and "ch7_conclusions" in page
+    assert not list((root / "elsewhere").iterdir()), "a notebook wrote into its working folder"
+    assert not any(rep.glob("**/*.tmp"))
