@@ -448,8 +448,8 @@ def conclusions(records: Mapping[str, dict]):
         r = records["viapoint_computer"]
         tq = welch_t(_values(r, "multi", "n_queries"), _values(r, "single", "n_queries"))
         td = welch_t(_values(r, "single", "viapoint_distance"), _values(r, "multi", "viapoint_distance"))
-        measured = (f"queries {_fmt(_mean(r, 'single', 'n_queries'), 3)} vs {_fmt(_mean(r, 'multi', 'n_queries'), 3)} "
-                    f"(t = {tq:.1f}); distance {_fmt(_mean(r, 'single', 'viapoint_distance'))} vs "
+        measured = (f"queries single {_fmt(_mean(r, 'single', 'n_queries'), 3)} vs multi {_fmt(_mean(r, 'multi', 'n_queries'), 3)} "
+                    f"(t = {tq:.1f}); distance single {_fmt(_mean(r, 'single', 'viapoint_distance'))} vs multi "
                     f"{_fmt(_mean(r, 'multi', 'viapoint_distance'))} m (t = {td:.1f})")
         fewer, similar = tq > 2, abs(td) < 2 or td < 0
         verdict = "holds" if fewer and similar else ("partly" if fewer or similar else "does not hold")
@@ -493,7 +493,7 @@ def conclusions(records: Mapping[str, dict]):
         for n in COMPUTER:
             s, m = _mean(records[n], "single", "n_active_queries"), _mean(records[n], "multi", "n_active_queries")
             ok.append(m < s)
-            parts.append(f"{n.replace('_', ' ')}: {_fmt(s, 3)} vs {_fmt(m, 3)}")
+            parts.append(f"{n.replace('_', ' ')}: single {_fmt(s, 3)} vs multi {_fmt(m, 3)}")
         add(claim, "6-3-1, 6-4-1", "; ".join(parts), "multi mean < single mean in every computer experiment",
             "holds" if all(ok) else ("partly" if any(ok) else "does not hold"))
     else:
@@ -756,7 +756,7 @@ def write_index(report: Path | None = None, thesis_all: Mapping[str, Any] | None
         out.append("<h3>Table 6-1: design parameters of PI^BB (as used; chapter 2)</h3>" + html_table(pd.read_csv(t61)))
     for name, record in records.items():
         sec = SECTIONS[name]
-        out.append(f"<h3 id='{record['table']}'>{html.escape(record['table'].replace('table', 'Table'))}: {html.escape(sec.title)} "
+        out.append(f"<h3 id='{record['table']}'>{html.escape(record['table'].replace('table-', 'Table '))}: {html.escape(sec.title)} "
                    f"(Section {sec.section})</h3>" + _results_html(record, thesis_all))
         out.append(f"<p><em>The thesis:</em> {html.escape(sec.claim)}</p>")
     out.append(f"<h3>Numbers outside the thesis's spread ({len(flags)})</h3>")

@@ -1,0 +1,36 @@
+"""Wall time of ``make reproduce PROFILE=quick`` from a cold cache, and of the second, no-change run.
+
+Both runs build into a scratch report folder with a scratch trial cache (``REPORT=``, ``SARL_CACHE_DIR``), so the
+real ``report/`` and ``.cache/`` are untouched. ``reproduce_quick_s``: the cold run; ``reproduce_quick_nochange_s``:
+the same command again (Make finds nothing to do: the issue's goal for the full profile is <= 30 s);
+``reproduce_quick_trials``: the trials the cold run computed. The full profile's times are in
+``report/logs/reproduce.jsonl`` after a ``make reproduce``.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+from sarl_lib import paths
+
+
+def _make(report: Path, cache: Path) -> float:
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")}
+    start = time.perf_counter()
+    subprocess.run(["make", "-s", "reproduce", "PROFILE=quick", f"REPORT={report}", f"SARL_CACHE_DIR={cache}"],
+                   cwd=paths.ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def run() -> dict[str, float]:
+    with tempfile.TemporaryDirectory(prefix="sarl-bench-reproduce-") as tmp:
+        report, cache = Path(tmp) / "report", Path(tmp) / "cache"
+        cold = _make(report, cache)
+        again = _make(report, cache)
+        runs = [json.loads(line) for line in (report / "logs" / "reproduce.jsonl").read_text().splitlines()]
+    return {"reproduce_quick_s": round(cold, 1), "reproduce_quick_nochange_s": round(again, 1),
+            "reproduce_quick_trials": runs[0]["trials_computed"]}
