@@ -22,6 +22,10 @@
 #   - `reproduce` finally records the run's wall time (report/logs/reproduce.jsonl), checks that all seven
 #     tables exist and rewrites the index page.
 #
+# Notebooks run JOBS at a time (default 2: one notebook's serial parts -- kernel start, figures, tables --
+# overlap with another's trials; each notebook's trials use all cores); JOBS=1 runs them one by one. The
+# order-only prerequisites below keep two notebooks from computing the same cached trials at once.
+#
 # REPORT=<dir> builds into another folder (the generated folders only; `make bench` uses it for a cold
 # quick run); SARL_CACHE_DIR moves the trial cache.
 
@@ -45,10 +49,15 @@ SESSIONS  := $(wildcard ratings/*.jsonl)
 # Kept after the build (Make would delete them as intermediates): they record what each chapter ran with.
 .SECONDARY: $(RESOLVED)
 
-.PHONY: reproduce check-params resolve-params
+JOBS          ?= 2
 
-reproduce: $(CHAPTERS)
+.PHONY: reproduce reproduce-notebooks check-params resolve-params
+
+reproduce: $(STAMP)
+	@$(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
 	@$(PY) -m sarl_lib.report finish --started $(REPRODUCE_START) --profile $(PROFILE)
+
+reproduce-notebooks: $(CHAPTERS)
 
 # Fail fast: every run file checked for this profile before the first notebook starts, and the resolved files
 # written (only those that changed), in one process.
@@ -58,7 +67,11 @@ check-params: resolve-params
 
 $(REPORT)/params/%.yaml: resolve-params ;
 
+# chapter 2's first baseline trials are chapter 1's; chapter 6 reads chapter 2's, and its viapoint run's
+# trial 0 is chapter 5's runs
+$(REPORT)/ch2_policy_learning.ipynb: | $(REPORT)/ch1_introduction.ipynb
 $(CH6_RUNS): | $(REPORT)/ch2_policy_learning.ipynb
+$(REPORT)/ch6_experiments/viapoint_computer.ipynb: | $(REPORT)/ch5_segmented_arl.ipynb
 $(filter %_human.ipynb,$(CH6_RUNS)): $(SESSIONS)
 $(GATHER): $(filter-out $(GATHER),$(CHAPTERS))
 

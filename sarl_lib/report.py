@@ -315,16 +315,39 @@ def save_results_table(record: Mapping[str, Any], folder: Path | None = None,
 
 def flagged(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
     """The reproduced numbers of ``record``'s table outside the thesis's spread, one dict each."""
+    from . import params
+
+    thesis_all = thesis_all or params.thesis_values()
     table, flags = results_table(record, thesis_all)
+    keys = {r[0]: r[2] for r in thesis_all[record["table"]]["rows"]}
     out = []
     for (measure, method), status in flags.items():
         if status == "outside":
             label = column_label(method, record["methods"][method]["source"])
             row = table[table["measure"] == measure].iloc[0]
-            out.append({"table": record["table"], "measure": measure, "method": label,
-                        "reproduced": float(row[f"{label}: reproduced"]),
-                        "thesis": float(row[f"{METHOD_LABELS[method]}: thesis"])})
+            ours, theirs = float(row[f"{label}: reproduced"]), float(row[f"{METHOD_LABELS[method]}: thesis"])
+            spread = _num(_spread(record["table"], method, keys[measure], thesis_all))
+            out.append({"table": record["table"], "measure": measure, "method": label, "reproduced": ours,
+                        "thesis": theirs, "thesis std": spread,
+                        "difference / thesis std": (ours - theirs) / spread if spread > 0 else float("nan"),
+                        "difference / standard error of the thesis's 20-run mean":
+                            (ours - theirs) / (spread / math.sqrt(20)) if spread > 0 else float("nan")})
     return out
+
+
+#: Why a reproduced number can differ from the thesis's (shown with the flags in chapter 7 and the index).
+WHY_DIFFERENT = (
+    "A reproduced mean can leave the thesis's mean ± std for reasons that are not sampling: "
+    "(1) the arm is simulated by pybullet with correct physics, while the original integrated its own equations "
+    "of motion with a factor-2 gravity term and used a quirky controller and a 1 mm-step IK (facts §9.3, §10.1; "
+    "the initial rollout differs in the 4th digit, the learners adapt to whichever plant they get); "
+    "(2) the GP hyperparameters are searched to the optimum within documented bounds, while the original ran gpml's "
+    "conjugate-gradient minimize for at most 100 evaluations with only a lower clamp (facts §6.3): different "
+    "models ask different queries; (3) the query loop follows the thesis's Algorithms 2/3 (stop when the best "
+    "candidate is already rated), the original continued with the next candidate (facts §5.3); "
+    "(4) the thesis's columns are themselves samples of 20 runs (or of 2, facts §5.7), so a mean differs from "
+    "another 20-run mean by about std/sqrt(10) by chance alone; the last column of the list compares the "
+    "difference with the standard error of the thesis's mean.")
 
 
 def typical_trial(trials: Sequence[Mapping[str, Any]]) -> int:
@@ -761,6 +784,7 @@ def write_index(report: Path | None = None, thesis_all: Mapping[str, Any] | None
         out.append(f"<p><em>The thesis:</em> {html.escape(sec.claim)}</p>")
     out.append(f"<h3>Numbers outside the thesis's spread ({len(flags)})</h3>")
     out.append(html_table(pd.DataFrame(flags)) if flags else "<p>None.</p>")
+    out.append(f"<p>{html.escape(WHY_DIFFERENT)}</p>")
     conc = tables_dir / "ch7-conclusions.csv"
     if conc.exists():
         out.append("<h2>Chapter 7: the thesis's conclusions, checked</h2>" + html_table(pd.read_csv(conc)))
