@@ -113,11 +113,16 @@ class SimulatedHumanExpert:
 
     (sqrt(-R) is the viapoint distance in metres for the viapoint task), adds judgement noise with
     standard deviation ``cfg.sigma`` on that scale, rounds to one decimal and clips to [0, 10].
+
+    ``scale`` = 0.15 m puts the initial demonstrations (viapoint distance about 0.24 m, plane error
+    sqrt(SSE) about 0.17 m) near 2 on the scale, as a person uses the range of what they are shown, and
+    still separates 1 cm from 2 cm by about 0.6 -- twice the judgement noise. (With 0.05 m every initial
+    rollout rated about 0.1, below the noise, and the multi-GP and two-objective runs learned from noise.)
     """
 
     task: tasks.TaskConfig
     cfg: ExpertConfig
-    scale: float = 0.05
+    scale: float = 0.15
 
     def rate(self, query, *, rng: np.random.Generator) -> float:
         if query.segment is None:
