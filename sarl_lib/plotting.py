@@ -108,7 +108,7 @@ def task_figure(task: str, trajs: np.ndarray | None = None, *, label: str = "tra
         draw_trajectories(axes, trajs, label=label, color=COLOURS["sarl"], lw=1.5)
     draw_task(axes, task, start=start, goal=goal)
     axes[2].set_aspect("equal", adjustable="datalim")
-    _legend(axes)
+    merged_legend(axes)
     if title:
         fig.suptitle(title)
     return fig
@@ -124,7 +124,7 @@ def detour_figure(trajs: np.ndarray, *, start, goal, title: str | None = None):
     axes[2].plot(path[:, 0], path[:, 1], color="0.4", ls="--", lw=1.2, label="straight path via the viapoint")
     draw_task(axes, "viapoint", start=start, goal=goal)
     axes[2].set_aspect("equal", adjustable="datalim")
-    _legend(axes)
+    merged_legend(axes)
     if title:
         fig.suptitle(title)
     return fig
@@ -140,7 +140,7 @@ def trajectory_summary(groups: Mapping[str, np.ndarray], task: str, *, colours: 
         colour = (colours or {}).get(label, default[i % len(default)])
         draw_mean_std(axes, trajs, label=label, color=colour)
     draw_task(axes, task)
-    _legend(axes)
+    merged_legend(axes)
     if title:
         fig.suptitle(title)
     return fig
@@ -223,7 +223,8 @@ def expert_convergence_figure(history: Sequence[Mapping], queries: Sequence[Mapp
     return fig
 
 
-def _legend(axes) -> None:
+def merged_legend(axes) -> None:
+    """One legend in the last panel with the labelled artists of all ``axes`` (first label wins)."""
     handles, labels = [], []
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):

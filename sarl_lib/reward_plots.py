@@ -125,7 +125,7 @@ def segmentation_figure(trajs: np.ndarray, *, labels: Sequence[str] | None = Non
                          linestyle="none", label="(mean x, mean y)" if (i, s) == (0, 0) else None)
     plotting.draw_task(axes, "viapoint")
     axes[2].set_aspect("equal", adjustable="datalim")
-    _legend(axes)
+    plotting.merged_legend(axes)
     if title:
         fig.suptitle(title)
     return fig
@@ -174,17 +174,6 @@ def input_spread(X: np.ndarray) -> np.ndarray:
     sd = np.std(np.asarray(X, float), axis=0, ddof=1) if len(X) > 1 else np.zeros(np.shape(X)[1])
     fallback = float(sd[sd > 0].mean()) if np.any(sd > 0) else 1.0
     return np.where(sd > 0, sd, fallback)
-
-
-def _legend(axes) -> None:
-    """One legend in the last panel with the labelled artists of all ``axes`` (first label wins)."""
-    handles, labels = [], []
-    for ax in axes:
-        for handle, label in zip(*ax.get_legend_handles_labels()):
-            if label not in labels:
-                handles.append(handle)
-                labels.append(label)
-    axes[-1].legend(handles, labels, fontsize=8, loc="best")
 
 
 def linear_r2(trajs: np.ndarray, returns: np.ndarray, *, variance: bool = False) -> float:
@@ -775,7 +764,7 @@ def trajectories_figure(trajs: Mapping[str, np.ndarray], task: str = "viapoint",
         plotting.draw_trajectories(axes, traj, label=label, color=colours[i % len(colours)], lw=1.6)
     plotting.draw_task(axes, task)
     axes[2].set_aspect("equal", adjustable="datalim")
-    _legend(axes)
+    plotting.merged_legend(axes)
     if title:
         fig.suptitle(title)
     return fig
