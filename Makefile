@@ -29,13 +29,22 @@ help:
 	@echo "make lock                           recompile environment.lock from requirements.in"
 
 venv: $(STAMP)
+# uv is bootstrapped with one hash-checked pip install of the lock's own uv pin, then installs the whole lock
+# with hashes required (seconds, against minutes for pip); the project goes in last, editable, without deps.
 $(STAMP): environment.lock pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found; sarl needs CPython 3.11 (pybullet has wheels up to 3.11)"; exit 1; }
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r environment.lock
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
-	$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (sarl)" >/dev/null
-	touch $@
+	@echo "venv [1/4] $(VENV) with $$($(PYTHON) --version)"
+	@rm -rf $(VENV) && $(PYTHON) -m venv $(VENV)
+	@echo "venv [2/4] uv from environment.lock (pip, hashes required)"
+	@awk '/^uv==/{p=1;print;next} p&&/^[[:space:]]/{print;next} {p=0}' environment.lock > $(VENV)/uv.txt
+	@$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r $(VENV)/uv.txt 2>&1 \
+	    | { grep -v "is ignored: it is neither a file nor a directory" || true; }
+	@echo "venv [3/4] environment.lock (uv pip sync, hashes required)"
+	@$(VENV)/bin/uv pip sync --quiet --python $(PY) --require-hashes environment.lock
+	@echo "venv [4/4] sarl_lib (editable) and the python3 kernel"
+	@$(VENV)/bin/uv pip install --quiet --python $(PY) --no-deps --no-build-isolation -e .
+	@$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (sarl)" >/dev/null
+	@touch $@
 
 lock: $(STAMP)
 	$(VENV)/bin/uv pip compile --quiet --generate-hashes --python-version 3.11.7 \
