@@ -17,7 +17,7 @@ export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
 
-LIB_SOURCES := $(wildcard sarl_lib/*.py) pyproject.toml environment.lock
+LIB_SOURCES := $(wildcard sarl_lib/*.py sarl_lib/*/*.py sarl_lib/*/*.urdf) pyproject.toml environment.lock
 
 .PHONY: help venv test reproduce bench lab lock clean
 

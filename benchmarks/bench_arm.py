@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from sarl_lib.arm import AnalyticArm, Arm, ArmConfig
+from sarl_lib.sim.arm import AnalyticArm, Arm, ArmConfig
 
 N_REPEATS = 50
 

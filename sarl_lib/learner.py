@@ -21,7 +21,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks
-from sarl_lib.arm import Arm, ArmConfig
+from sarl_lib.sim.arm import Arm, ArmConfig
 from sarl_lib.epd import expected_policy_divergence
 
 N_SEGMENTS = reward_models.N_SEGMENTS

@@ -9,8 +9,8 @@ import numpy as np
 import pybullet
 import pytest
 
-from sarl_lib import arm
-from sarl_lib.arm import AnalyticArm, Arm, ArmConfig
+from sarl_lib.sim import arm as arm
+from sarl_lib.sim.arm import AnalyticArm, Arm, ArmConfig
 
 VIAPOINT = np.array([0.3, 0.6])
 CORRECT_GRAVITY = arm.gravity_torque

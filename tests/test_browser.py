@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sarl_lib import paths, sessions
+from sarl_lib import paths
+from sarl_lib.rating import sessions
 from sarl_lib.learner import Learner
 
 pytestmark = pytest.mark.browser

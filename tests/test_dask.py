@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sarl_lib import experiments, pibb, report, tasks
+from sarl_lib import pibb, tasks
+from sarl_lib.runs import trials as experiments
+from sarl_lib.report import core as report
 from sarl_lib.experts import ExpertConfig, make_expert
 from sarl_lib.learner import LearnerConfig
 

@@ -7,7 +7,8 @@ import pickle
 import numpy as np
 import pytest
 
-from sarl_lib import experiments, seeding
+from sarl_lib import seeding
+from sarl_lib.runs import trials as experiments
 
 CALLS: list[int] = []
 library_hash = experiments.library_hash  # the real ones (the fixture below pins them for the fake trials)

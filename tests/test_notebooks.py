@@ -11,7 +11,8 @@ import pandas as pd
 import papermill
 import pytest
 
-from sarl_lib import params, paths
+from sarl_lib import paths
+from sarl_lib.runs import params as params
 
 pytestmark = pytest.mark.slow
 

@@ -6,7 +6,8 @@ import nbformat
 import pytest
 import yaml
 
-from sarl_lib import params, paths
+from sarl_lib import paths
+from sarl_lib.runs import params as params
 
 RUNS = params.runs()
 PROFILES = params.profiles()

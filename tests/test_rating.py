@@ -12,8 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sarl_lib import rating, sessions, tasks
-from sarl_lib.sessions import SessionError
+from sarl_lib import tasks
+from sarl_lib.rating import window as rating
+from sarl_lib.rating import sessions
+from sarl_lib.rating.sessions import SessionError
 
 NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "rating.ipynb"
 

@@ -8,7 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sarl_lib import experiments, params, paths, report, sessions
+from sarl_lib import paths
+from sarl_lib.runs import trials as experiments
+from sarl_lib.runs import params as params
+from sarl_lib.report import core as report
+from sarl_lib.rating import sessions
 
 THESIS = params.thesis_values()
 

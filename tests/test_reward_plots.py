@@ -13,7 +13,8 @@ from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.container import BarContainer, ErrorbarContainer
 from matplotlib.lines import Line2D
 
-from sarl_lib import epd, features, gp, pibb, reward_plots as rp, seeding, tasks
+from sarl_lib import epd, features, gp, pibb, seeding, tasks
+from sarl_lib.figures import reward as rp
 from sarl_lib.experts import ComputerExpert, ExpertConfig
 from sarl_lib.learner import Learner, LearnerConfig, run_trial
 from sarl_lib.reward_models import MultiGPModel, SingleGPModel

@@ -9,8 +9,8 @@ import textwrap
 
 import pytest
 
-from sarl_lib import sessions
-from sarl_lib.sessions import (DamagedSessionError, ForeignFileError, RateEvent, RatingScale, ReplayMismatchError,
+from sarl_lib.rating import sessions
+from sarl_lib.rating.sessions import (DamagedSessionError, ForeignFileError, RateEvent, RatingScale, ReplayMismatchError,
                                Session, SessionError, UndoEvent)
 
 
@@ -160,7 +160,7 @@ def test_session_path_defaults_to_the_repository_ratings_folder():
 def test_a_second_process_cannot_write_to_an_open_session(recorded):
     s = Session.open(recorded)
     code = textwrap.dedent(f"""
-        from sarl_lib import sessions
+        from sarl_lib.rating import sessions
         try:
             sessions.Session.open({str(recorded)!r})
         except sessions.SessionError as exc:

@@ -47,8 +47,9 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch
 from matplotlib.ticker import MaxNLocator
 
-from sarl_lib import paths, sessions, tasks
-from sarl_lib.sessions import RatingScale, Session, SessionError
+from sarl_lib import paths, tasks
+from sarl_lib.rating import sessions
+from sarl_lib.rating.sessions import RatingScale, Session, SessionError
 
 DT = 0.01
 #: Colours: the rollout to rate red, features blue, references black / cyan (as the original windows).

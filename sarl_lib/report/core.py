@@ -35,7 +35,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from . import experiments, paths
+from sarl_lib import paths
+from sarl_lib.runs import trials as experiments
 
 # -- the experiments of chapter 6 ----------------------------------------------------------------------
 
@@ -243,7 +244,7 @@ def results_table(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | Non
     Returns ``(table, flags)``: a pandas DataFrame and ``{(measure, method): "within" | "outside" | ""}``.
     """
     import pandas as pd
-    from . import params
+    from sarl_lib.runs import params as params
 
     thesis_all = thesis_all or params.thesis_values()
     name = record["table"]
@@ -278,7 +279,7 @@ def marked_table(table, flags: Mapping[tuple[str, str], str], record: Mapping[st
 
 def table_caption(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = None) -> str:
     """The caption of a reproduced table: the thesis's, what was run, what the marks mean. Deterministic."""
-    from . import params
+    from sarl_lib.runs import params as params
 
     thesis_all = thesis_all or params.thesis_values()
     name = record["table"]
@@ -315,7 +316,7 @@ def save_results_table(record: Mapping[str, Any], folder: Path | None = None,
 
 def flagged(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
     """The reproduced numbers of ``record``'s table outside the thesis's spread, one dict each."""
-    from . import params
+    from sarl_lib.runs import params as params
 
     thesis_all = thesis_all or params.thesis_values()
     table, flags = results_table(record, thesis_all)
@@ -755,7 +756,8 @@ def write_index(report: Path | None = None, thesis_all: Mapping[str, Any] | None
     discrepancy list, every figure and table of report/ by chapter, links to the executed notebooks and
     the provenance of each. Only reads report/; written atomically."""
     import pandas as pd
-    from . import params, provenance
+    from sarl_lib.runs import params as params
+    from sarl_lib.runs import provenance as provenance
 
     report = Path(report or paths.report_dir())
     thesis_all = thesis_all or params.thesis_values()
@@ -849,7 +851,7 @@ def missing_tables(folder: Path | None = None) -> list[str]:
 def finish(started: float, profile: str) -> dict[str, Any]:
     """End of ``make reproduce``: record its wall time (:func:`sarl_lib.provenance.record_reproduce`), check
     that every required table exists, and rewrite the index page (which shows the run records)."""
-    from . import provenance
+    from sarl_lib.runs import provenance as provenance
 
     rec = provenance.record_reproduce(started, profile)
     missing = missing_tables()

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import paths
+from sarl_lib import paths
 
 #: Distributions whose versions are recorded.
 PACKAGES = ("numpy", "scipy", "cvxpy", "pybullet", "matplotlib", "pandas", "papermill", "joblib", "dask")
@@ -59,7 +59,7 @@ def versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str | None]:
 def cvxpy_solver() -> str | None:
     """The solver the cvxpy trust-region search names explicitly (``sarl_lib.gp.QP_SOLVER``), if any."""
     try:
-        from . import gp
+        from sarl_lib import gp
     except ImportError:
         return None
     return getattr(gp, "QP_SOLVER", None)

@@ -507,7 +507,7 @@ def _make_analytic(cfg, integrator):
 
 def urdf_text(cfg):
     """The packaged arm URDF with the link lengths, CoGs, masses, inertias and damping of ``cfg``."""
-    root = ET.fromstring(importlib.resources.files("sarl_lib").joinpath(_URDF).read_text())
+    root = ET.fromstring(importlib.resources.files("sarl_lib.sim").joinpath(_URDF).read_text())
     for i, name in enumerate(("link1", "link2")):
         inertial = root.find(f"./link[@name='{name}']/inertial")
         inertial.find("origin").set("xyz", f"{cfg.cogs[i]!r} 0 0")

@@ -38,7 +38,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from . import paths, seeding
+from sarl_lib import paths, seeding
 
 #: Format of a cache entry; bump when the entry layout changes.
 CACHE_FORMAT = 1
@@ -73,9 +73,36 @@ class TrialError(RuntimeError):
 
 
 # -- cache key ---------------------------------------------------------------------------------------
+def _module_file(lib: Path, dotted: str) -> Path | None:
+    """The source file of ``dotted`` (a module path inside ``lib``, e.g. ``"sim.arm"``), or None."""
+    base = lib.joinpath(*dotted.split(".")) if dotted else lib
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _imported_modules(node: ast.AST, package: list[str], lib_name: str) -> list[str]:
+    """Module paths inside the library (dotted, relative to it) that one import statement names."""
+    if isinstance(node, ast.Import):
+        return [a.name.split(".", 1)[1] for a in node.names if a.name.startswith(f"{lib_name}.")]
+    if not isinstance(node, ast.ImportFrom):
+        return []
+    if node.level:
+        base = package[: len(package) - node.level + 1] if node.level <= len(package) else None
+        if base is None:
+            return []
+        prefix = ".".join(base[1:] + ([node.module] if node.module else []))
+    elif node.module == lib_name or (node.module or "").startswith(f"{lib_name}."):
+        prefix = node.module[len(lib_name) + 1:]
+    else:
+        return []
+    return [prefix] + [f"{prefix}.{a.name}" if prefix else a.name for a in node.names]
+
+
 def source_closure(entry: Path, lib: Path | None = None) -> list[Path]:
-    """``entry`` and every module of ``lib`` (sarl_lib) it imports, transitively, read from the sources'
-    import statements (relative or absolute, at any depth, lazy ones included)."""
+    """``entry`` and every module of ``lib`` (sarl_lib, subpackages included) it imports, transitively, read
+    from the sources' import statements (relative or absolute, at any depth, lazy ones included)."""
     lib = Path(lib or paths.LIB).resolve()
     seen: dict[Path, None] = {}
     todo = [Path(entry).resolve()]
@@ -84,20 +111,13 @@ def source_closure(entry: Path, lib: Path | None = None) -> list[Path]:
         if path in seen or not path.exists():
             continue
         seen[path] = None
-        in_lib = path.parent == lib
+        rel = path.relative_to(lib).with_suffix("").parts if path.is_relative_to(lib) else ()
+        package = [lib.name, *rel[:-1]]  # the package the file is in (an __init__ is in its own)
         for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-            names: list[str] = []
-            if isinstance(node, ast.Import):
-                names = [a.name.split(".")[1] for a in node.names if a.name.startswith(f"{lib.name}.")]
-            elif isinstance(node, ast.ImportFrom):
-                relative = node.level == 1 and in_lib
-                if node.module == lib.name or (relative and node.module is None):
-                    names = [a.name for a in node.names]
-                elif node.module and node.module.startswith(f"{lib.name}."):
-                    names = [node.module.split(".")[1]]
-                elif relative and node.module:
-                    names = [node.module.split(".")[0]]
-            todo += [lib / f"{n}.py" for n in names if (lib / f"{n}.py").exists()]
+            for dotted in _imported_modules(node, package, lib.name):
+                found = _module_file(lib, dotted)
+                if found is not None:
+                    todo.append(found.resolve())
     return sorted(seen)
 
 
@@ -261,7 +281,7 @@ def _run_one(trial_fn: Callable, cfg: Any, expert: Any, index: Any, name: str,
 
 
 def _default_trial_fn() -> Callable:
-    from .learner import run_trial
+    from sarl_lib.learner import run_trial
 
     return run_trial
 
@@ -444,9 +464,9 @@ def baseline_config(task: str, *, n_updates: int, w_point: float = 1.0, w_plane:
 
     The other settings are the library defaults (Table 6-1 for PI^BB, facts §1, §3 for arm and DMP).
     """
-    from .learner import LearnerConfig
-    from .pibb import PIBBConfig
-    from .tasks import TaskConfig
+    from sarl_lib.learner import LearnerConfig
+    from sarl_lib.pibb import PIBBConfig
+    from sarl_lib.tasks import TaskConfig
 
     return LearnerConfig(task=TaskConfig(task=task, w_point=w_point, w_plane=w_plane), reward="true",
                          pibb=PIBBConfig(n_updates=n_updates))
@@ -508,7 +528,7 @@ def recorded_sessions(protocol: str, cfg: Any, ratings_dir: Path | None = None) 
     """The finished rating sessions under ``ratings/`` of manual ``protocol`` whose learner config equals
     ``cfg`` apart from the seed, and a note for each session of that protocol that was left out (other
     settings, unreadable, unfinished). Reading never modifies a session file."""
-    from . import sessions
+    from sarl_lib.rating import sessions
 
     found, notes = [], []
     for path in sorted(Path(ratings_dir or paths.RATINGS).glob("*.jsonl")):
@@ -533,7 +553,7 @@ def recorded_sessions(protocol: str, cfg: Any, ratings_dir: Path | None = None) 
 def viaplane_sse_summary(traj: np.ndarray) -> float:
     """The original's *summary* viaplane error, sum over samples 600..800 (201 samples) of (x - 0.5)^2 [m^2]
     (facts §7.2, §9.5 item 13); the expert and :func:`sarl_lib.tasks.viaplane_sse` use 601..800."""
-    from . import tasks
+    from sarl_lib import tasks
 
     first, last = tasks.PLANE_SAMPLES
     x = np.asarray(traj, float)[..., first - 2: last, 0]

@@ -37,7 +37,7 @@ from typing import Any, Callable
 
 import yaml
 
-from . import paths
+from sarl_lib import paths
 
 #: Keys the resolver sets itself; every notebook declares them and no run file may.
 RESERVED = ("profile",)
@@ -147,7 +147,7 @@ def _check_parameter_lines(nb, notebook: Path) -> None:
 
 def allowed_tasks() -> tuple[str, ...]:
     """The task names :class:`sarl_lib.tasks.TaskConfig` accepts (read from its ``Literal``)."""
-    from . import tasks
+    from sarl_lib import tasks
 
     hint = typing.get_type_hints(tasks.TaskConfig)["task"]
     return typing.get_args(hint)
@@ -155,28 +155,28 @@ def allowed_tasks() -> tuple[str, ...]:
 
 def allowed_rewards() -> tuple[str, ...]:
     """The reward models :class:`sarl_lib.learner.LearnerConfig` accepts (read from its ``Literal``)."""
-    from . import learner
+    from sarl_lib import learner
 
     return typing.get_args(typing.get_type_hints(learner.LearnerConfig)["reward"])
 
 
 def allowed_experts() -> tuple[str, ...]:
     """The expert kinds :class:`sarl_lib.experts.ExpertConfig` accepts (read from its ``Literal``)."""
-    from . import experts
+    from sarl_lib import experts
 
     return typing.get_args(typing.get_type_hints(experts.ExpertConfig)["kind"])
 
 
 def allowed_noises() -> tuple[str, ...]:
     """The rating-noise kinds of :class:`sarl_lib.experts.ExpertConfig`."""
-    from . import experts
+    from sarl_lib import experts
 
     return typing.get_args(typing.get_type_hints(experts.ExpertConfig)["noise"])
 
 
 def allowed_experiments() -> tuple[str, ...]:
     """The chapter-6 experiments (:data:`sarl_lib.report.SECTIONS`)."""
-    from . import report
+    from sarl_lib.report import core as report
 
     return tuple(report.SECTIONS)
 

@@ -33,7 +33,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from . import epd, features, gp, pibb, plotting, reward_models, seeding, tasks
+from sarl_lib import epd, features, gp, pibb, reward_models, seeding, tasks
+from sarl_lib.figures import trajectories as plotting
 
 #: Colours of the original's convergence plots (facts §7.3): reward model blue, true return red.
 MODEL_COLOUR = plotting.COLOURS["sarl"]
@@ -50,7 +51,7 @@ def exploration_rollouts(cfg, n: int) -> np.ndarray:
     """The first ``n`` rollouts ``(n, 800, 2)`` a learner with ``cfg`` draws: theta_0 = 0 plus exploration
     noise of the first update's std, from the exploration stream of ``cfg.seed`` (Alg. 2 line 2). The first
     ``cfg.n_initial`` of them are that learner's initial demonstrations D_0 (the stream is filled in order)."""
-    from .learner import simulate
+    from sarl_lib.learner import simulate
 
     shape = (2, cfg.dmp.n_basis)
     rng = seeding.stream(cfg.seed, "exploration")
@@ -61,7 +62,7 @@ def exploration_rollouts(cfg, n: int) -> np.ndarray:
 def rate(expert, trajs: np.ndarray, *, rng: np.random.Generator, segment: int | None = None) -> np.ndarray:
     """``expert``'s ratings ``(n,)`` of the whole trajectories (``segment`` None) or of one segment of each
     of ``trajs (n, 800, 2)``, asked in order as initial queries (iteration 0)."""
-    from .learner import Query
+    from sarl_lib.learner import Query
 
     return np.array([float(expert.rate(Query(i, i, segment, 0, traj), rng=rng)) for i, traj in enumerate(trajs)])
 
@@ -366,7 +367,7 @@ def _rebuild_batch(learner, cfg, update: int) -> tuple[list[int], list[bool], np
     (Alg. 2 lines 5-6, 19-21): D_0 is drawn first, then batch j = n_j new samples around theta_j plus
     the ``n_reuse`` best of batch j - 1 under the model.
     """
-    from .learner import simulate
+    from sarl_lib.learner import simulate
 
     rng = seeding.stream(cfg.seed, "exploration")
     shape = (2, cfg.dmp.n_basis)
@@ -411,7 +412,7 @@ def epd_walkthrough(cfg, expert) -> EPDWalkthrough:
 
 def _walkthrough(cfg, expert) -> EPDWalkthrough:
     """:func:`epd_walkthrough` without the thread limit."""
-    from .learner import Learner
+    from sarl_lib.learner import Learner
 
     learner = Learner(cfg)
     rng = seeding.stream(cfg.seed, "expert")

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 from matplotlib.ticker import MaxNLocator
 import numpy as np
 
-from . import paths
+from sarl_lib import paths
 
 DT = 0.01
 N_SAMPLES = 800
@@ -32,7 +32,7 @@ def time_axis(n: int = N_SAMPLES, dt: float = DT) -> np.ndarray:
 
 
 def _task_constants():
-    from . import tasks
+    from sarl_lib import tasks
 
     return tasks
 
@@ -196,7 +196,7 @@ def expert_convergence_figure(history: Sequence[Mapping], queries: Sequence[Mapp
     the simulated rater's noise-free rating of each validation rollout -- or None when there is none (a
     person's session), in which case no reference line is drawn.
     """
-    from . import reward_plots
+    from sarl_lib.figures import reward as reward_plots
 
     history = [dict(h) for h in history]
     for i, h in enumerate(history):
