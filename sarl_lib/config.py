@@ -12,6 +12,8 @@ import math
 import typing
 from typing import Any, Literal, get_args, get_origin
 
+import numpy as np
+
 
 def check_choice(name: str, value: Any, allowed: tuple) -> None:
     """Raise ``ValueError`` quoting ``value`` and ``allowed`` unless ``value`` is one of them."""
@@ -25,6 +27,45 @@ def check_positive(name: str, value: float, *, strict: bool = True) -> None:
         raise ValueError(f"{name} must be a finite number; got {value!r}")
     if value < 0 or (strict and value == 0):
         raise ValueError(f"{name} must be {'>' if strict else '>='} 0; got {value!r}")
+
+
+def _is_real(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
+
+
+def check_real(name: str, value: Any, low: float = -math.inf, high: float = math.inf, *,
+               low_open: bool = False, high_open: bool = False) -> float:
+    """``value`` as a finite float in the interval from ``low`` to ``high`` (closed unless ``low_open`` /
+    ``high_open``); ``ValueError`` naming ``name``, the interval and the value otherwise."""
+    ok = _is_real(value) and math.isfinite(value)
+    ok = ok and (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
+    if not ok:
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+        raise ValueError(f"{name} must be a finite number in {interval}; got {value!r}")
+    return float(value)
+
+
+def check_int(name: str, value: Any, low: int | None = None, high: int | None = None) -> int:
+    """``value`` as an int in [low, high] (either end may be open-ended with None); bools and floats are
+    refused; ``ValueError`` naming ``name`` otherwise."""
+    ok = not isinstance(value, bool) and isinstance(value, (int, np.integer))
+    ok = ok and (low is None or value >= low) and (high is None or value <= high)
+    if not ok:
+        interval = f"[{'-inf' if low is None else low}, {'inf' if high is None else high}]"
+        raise ValueError(f"{name} must be an integer in {interval}; got {value!r}")
+    return int(value)
+
+
+def check_pair(name: str, value: Any, low: float = -math.inf, high: float = math.inf, *,
+               low_open: bool = False) -> tuple[float, float]:
+    """``value`` as a tuple of two finite floats, each in the interval (see :func:`check_real`)."""
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise ValueError(f"{name} must be a pair of numbers; got {value!r}") from None
+    if len(items) != 2:
+        raise ValueError(f"{name} must be a pair of numbers; got {value!r}")
+    return tuple(check_real(f"{name}[{i}]", v, low, high, low_open=low_open) for i, v in enumerate(items))
 
 
 def check_literals(obj: Any) -> None:
