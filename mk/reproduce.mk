@@ -62,7 +62,7 @@ reproduce-notebooks: $(CHAPTERS)
 # Fail fast: every run file checked for this profile before the first notebook starts, and the resolved files
 # written (only those that changed), in one process.
 resolve-params: $(STAMP)
-	@$(PY) -m sarl_lib.params resolve-all --profile $(PROFILE) --outdir $(REPORT)/params
+	@$(PY) -m sarl_lib.runs.params resolve-all --profile $(PROFILE) --outdir $(REPORT)/params
 check-params: resolve-params
 
 $(REPORT)/params/%.yaml: resolve-params ;
