@@ -38,7 +38,7 @@ endif
 # When this make started (for the wall time of the whole run).
 REPRODUCE_START := $(shell date +%s.%N)
 
-RUN_FILES := $(filter-out params/thesis_values.yaml,$(wildcard params/*.yaml)) \
+RUN_FILES := $(filter-out params/thesis_values.yaml params/conclusions.yaml,$(wildcard params/*.yaml)) \
              $(filter-out params/profiles/%,$(wildcard params/*/*.yaml))
 RUN_STEMS := $(sort $(patsubst params/%.yaml,%,$(RUN_FILES)))
 CHAPTERS  := $(patsubst %,$(REPORT)/%.ipynb,$(RUN_STEMS))

@@ -7,7 +7,7 @@ import pytest
 
 from sarl_lib import pibb, tasks
 from sarl_lib.runs import trials as experiments
-from sarl_lib.report import core as report
+from sarl_lib import report
 from sarl_lib.experts import ExpertConfig, make_expert
 from sarl_lib.learner import LearnerConfig
 

@@ -11,7 +11,7 @@ import pytest
 from sarl_lib import paths
 from sarl_lib.runs import trials as experiments
 from sarl_lib.runs import params as params
-from sarl_lib.report import core as report
+from sarl_lib import report
 from sarl_lib.rating import sessions
 
 THESIS = params.thesis_values()
@@ -211,9 +211,16 @@ def test_index_shows_every_table_and_figure_with_the_flags(tmp_path):
         (rep / "figures" / f"{name}.png").write_bytes(b"\x89PNG")
     page = report.write_index(rep).read_text()
     for needle in ("Table 6-1", "table-6-2", "table-6-7", "ch3-something", "fig-6-3-trajectories-single.png",
-                   "fig-1-2-viapoint-task.png", "ch5-segment-epd.png", "class='outside", "SIMULATED", "Query loop"):
+                   "fig-1-2-viapoint-task.png", "ch5-segment-epd.png", "class='outside", "SIMULATED", "Query loop",
+                   "replication-at-a-glance.png", "id='verdicts'".replace("'", '"')):
         assert needle in page, needle
-    assert page.index("fig-1-2") < page.index("ch5-segment") < page.index("fig-6-3")
+    # the summary first, each table with its own figures, chapters 1-5 after chapter 6, decisions and provenance last
+    order = [page.index(s) for s in ('id="summary"', 'id="contents"', 'id="table-6-2"', "fig-6-3-trajectories-single.png",
+                                     'id="table-6-3"', "fig-1-2", "ch5-segment", 'id="conclusions"', 'id="decisions"',
+                                     'id="provenance"')]
+    assert order == sorted(order)
+    assert "not the thesis's settings" not in page  # profile full
+    assert (rep / "figures" / "replication-at-a-glance.png").stat().st_size > 10_000
     assert report.missing_tables(rep / "tables") == []
     (rep / "tables" / "table-6-7.md").unlink()
     assert report.missing_tables(rep / "tables") == ["table-6-7.md"]
@@ -238,7 +245,7 @@ def test_one_params_file_per_section_of_chapter_6():
         values = params.resolve(run.params_file)
         sec = report.SECTIONS[run.name]
         assert values["experiment"] == run.name
-        assert (values["task"], values["variance_features"]) == (sec.task, sec.variance_features)
+        assert "task" not in values and "variance_features" not in values  # the experiment decides them
         assert THESIS[sec.table]["task"] == sec.task
         assert values["expert"] == ("simulated_human" if sec.human else "computer")
 

@@ -2,8 +2,6 @@
 # Original protocols viapoint_advancedx_single.m and viapoint_advancedx_multi.m (facts 0).
 full:
   experiment: viaplane_computer
-  task: viapoint_viaplane
-  variance_features: false
   expert: computer
   protocol_single: viapoint_advancedx_single
   protocol_multi: viapoint_advancedx_multi

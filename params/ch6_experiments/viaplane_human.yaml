@@ -4,8 +4,6 @@
 # "simulated" in every table and figure.
 full:
   experiment: viaplane_human
-  task: viapoint_viaplane
-  variance_features: false
   expert: simulated_human   # stands in for a person where no session is recorded
   protocol_single: advancedx_single
   protocol_multi: advancedx_multi

@@ -2,8 +2,6 @@
 # Original protocols viapoint_advancedx_var_single.m and viapoint_advancedx_var_multi.m (facts 0).
 full:
   experiment: viaplane_var_computer
-  task: viapoint_viaplane
-  variance_features: true   # + var x, var y per segment: 16 inputs (single), 4 per GP (multi)
   expert: computer
   protocol_single: viapoint_advancedx_var_single
   protocol_multi: viapoint_advancedx_var_multi

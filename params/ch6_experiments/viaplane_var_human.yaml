@@ -4,8 +4,6 @@
 # "simulated" in every table and figure.
 full:
   experiment: viaplane_var_human
-  task: viapoint_viaplane
-  variance_features: true
   expert: simulated_human   # stands in for a person where no session is recorded
   protocol_single: advancedx_var_single
   protocol_multi: advancedx_var_multi

@@ -2,8 +2,6 @@
 # Original protocols viapoint_single.m and viapoint_multi.m (facts 0); PI^BB baseline: chapter 2's runs.
 full:
   experiment: viapoint_computer
-  task: viapoint
-  variance_features: false  # segment means only (thesis 6-3)
   expert: computer          # the hand-coded return plus rating noise (thesis 6-1-1)
   protocol_single: viapoint_single
   protocol_multi: viapoint_multi

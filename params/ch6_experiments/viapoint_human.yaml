@@ -4,8 +4,6 @@
 # "simulated" in every table and figure.
 full:
   experiment: viapoint_human
-  task: viapoint
-  variance_features: false
   expert: simulated_human   # stands in for a person where no session is recorded
   protocol_single: viapoint_single
   protocol_multi: viapoint_multi

@@ -42,7 +42,7 @@ from sarl_lib import paths
 #: Keys the resolver sets itself; every notebook declares them and no run file may.
 RESERVED = ("profile",)
 #: Files under params/ that are not runs.
-NOT_RUNS = ("thesis_values.yaml", "profiles")
+NOT_RUNS = ("thesis_values.yaml", "conclusions.yaml", "profiles")
 #: The block of a run file that holds the thesis values.
 FULL = "full"
 
@@ -176,9 +176,9 @@ def allowed_noises() -> tuple[str, ...]:
 
 def allowed_experiments() -> tuple[str, ...]:
     """The chapter-6 experiments (:data:`sarl_lib.report.SECTIONS`)."""
-    from sarl_lib.report import core as report
+    from sarl_lib.report.sections import SECTIONS
 
-    return tuple(report.SECTIONS)
+    return tuple(SECTIONS)
 
 
 def _at_least(low: float) -> Callable[[Any], str | None]:
