@@ -279,7 +279,8 @@ def test_human_experiments_use_the_manual_protocols():
         assert v["n_trials"] == 1 and v["use_sessions"]
         for kind in ("single", "multi"):
             p = sessions.MANUAL_PROTOCOLS[v[f"protocol_{kind}"]]
-            assert (p.task, p.reward, p.variance_features, p.tol) == (v["task"], kind, v["variance_features"],
+            sec = report.SECTIONS[run.name]
+            assert (p.task, p.reward, p.variance_features, p.tol) == (sec.task, kind, sec.variance_features,
                                                                      v[f"tol_{kind}"]), (run.name, kind)
 
 
@@ -431,3 +432,143 @@ def test_chapter_6_and_7_notebooks_write_tables_figures_records_and_the_index(ex
     assert "table-6-6" in page and "fig-6-12-reward-surfaces-multi.png" in page and "ch7_conclusions" in page
     assert not list((root / "elsewhere").iterdir()), "a notebook wrote into its working folder"
     assert not any(rep.glob("**/*.tmp"))
+
+
+# -- one beside-the-thesis table, the prose file, the page's pieces ----------------------------------------
+def test_beside_thesis_puts_each_reproduced_value_beside_the_thesiss_and_flags_by_its_spread():
+    rows = (report.Row("distance", "m", "d_mean", "d_mean"), report.Row("only ours", "-", "extra", None))
+    cols = [report.Column("a", "a: ours", "a: thesis", {"d_mean": 0.5, "extra": 3}, {"d_mean": 0.3}, {"d_mean": 0.1}),
+            report.Column("b", "b: ours", "b: thesis", {"d_mean": 0.35}, {"d_mean": 0.3}, {"d_mean": 0.1})]
+    table, flags = report.beside_thesis(rows, cols)
+    assert list(table.columns) == ["measure", "unit", "a: ours", "a: thesis", "b: ours", "b: thesis"]
+    assert table["a: ours"].tolist() == [0.5, 3.0] and table["a: thesis"].iloc[0] == 0.3
+    assert np.isnan(table["a: thesis"].iloc[1]) and np.isnan(table["b: ours"].iloc[1])
+    assert flags == {("distance", "a"): "outside", ("only ours", "a"): "", ("distance", "b"): "within",
+                     ("only ours", "b"): ""}
+
+
+def test_the_pibb_baseline_table_of_chapter_2_uses_the_same_builder():
+    summary = {"viapoint_distance_mean": 1e-3, "viapoint_distance_std": 2e-4, "viaplane_sse_summary_mean": 2e-4,
+               "n_rollouts": 250, "n_trials": 20}
+    col = report.Column("v", "viapoint: this run", "viapoint: thesis Table 6-4", summary, THESIS["table-6-4"]["columns"]["pibb"])
+    table, _ = report.beside_thesis(report.BASELINE_ROWS, [col])
+    row = table.set_index("measure")
+    assert row.loc["Average SSE viaplane (samples 600-800, the original's summary)", "viapoint: thesis Table 6-4"] == \
+        THESIS["table-6-4"]["columns"]["pibb"]["viaplane_sse_mean"]
+    assert np.isnan(row.loc["Average SSE viaplane (samples 601-800, the expert's)", "viapoint: thesis Table 6-4"])
+    assert row.loc["Trials", "viapoint: this run"] == 20
+
+
+def test_versus_thesis_and_thesis_stds():
+    ratio, z = report.versus_thesis(2.0, 1.0, 4, 1.0, 2.0, 16)  # se = sqrt(1/4 + 4/16) = sqrt(0.5)
+    assert ratio == 2.0 and z == pytest.approx(1 / np.sqrt(0.5), rel=1e-12)
+    assert report.in_thesis_stds(0.4, 0.3, 0.05) == pytest.approx(2.0)
+    assert np.isnan(report.in_thesis_stds(1.0, 1.0, 0.0))
+
+
+def test_every_check_has_its_claim_in_the_prose_file_and_back():
+    from sarl_lib.report import prose
+
+    assert [c.key for c in report.CHECKS] == list(prose.claims())
+    assert "{" not in "".join(c.rule for c in prose.claims().values())  # every {number} filled
+    assert prose.claim("accuracy").rule.startswith("every mean <= 0.0418 m")
+
+
+def test_verdict_counts_add_up_to_the_checks_in_a_fixed_order():
+    counts = report.verdict_counts(report.conclusions(all_records()))
+    assert sum(counts.values()) == len(report.CHECKS) and counts["not testable"] == 2
+    assert list(counts) == [v for v in ("holds", "partly", "does not hold", "not testable", "see tables", "missing")
+                            if v in counts]
+    assert report.verdict_counts(records={}) == {"missing": len(report.CHECKS)}
+    assert report.verdict_line({"holds": 5, "partly": 3}) == "5 holds, 3 partly"
+
+
+def test_a_broken_prose_file_is_refused_naming_the_file_and_the_entry(tmp_path):
+    from sarl_lib.report import prose
+
+    text = (paths.PARAMS / "conclusions.yaml").read_text()
+    (tmp_path / "conclusions.yaml").write_text(text.replace("    thesis: 6-2, 7-2\n", "    where: 6-2, 7-2\n", 1))
+    with pytest.raises(prose.ProseError, match=r"conclusions\.yaml: conclusions\.rollouts must have exactly the fields "
+                                               r"claim, thesis, rule; missing \['thesis'\], unknown \['where'\]"):
+        prose.claims(tmp_path)
+    (tmp_path / "conclusions.yaml").write_text(text.replace("  follows: thesis\n", "  follows: nobody\n", 1))
+    with pytest.raises(prose.ProseError, match=r"discrepancies\[0\]\.follows = 'nobody' must be one of"):
+        prose.claims(tmp_path)
+
+
+def test_one_number_format_per_column_with_significant_digits():
+    from sarl_lib.report.html import column_format
+
+    fixed = column_format([0.015, 8, 20.5, float("nan")])
+    assert [fixed(v) for v in (0.015, 8, 20.5, 3.8, float("nan"))] == ["0.0150", "8", "20.5", "3.80", ""]
+    sci = column_format([7.5e-4, 0, 0.0121])
+    assert [sci(v) for v in (7.5e-4, 0, 0.0121, 20.5)] == ["7.50e-4", "0", "1.21e-2", "2.05e1"]
+    assert column_format(["a"])("a") == "a"
+
+
+def test_results_html_marks_flags_with_a_dagger_and_leaves_equal_counts_plain():
+    from sarl_lib.report.html import results_html
+
+    record = fake_record("viapoint_computer", single=(0.03, 0, 20), multi=(0.02, 0, 40))
+    table, flags = report.results_table(record)
+    cols = [(m, f"{report.column_label(m, record['methods'][m]['source'])}: reproduced",
+             f"{report.METHOD_LABELS[m]}: thesis") for m in report.METHODS]
+    page = str(results_html(table, flags, cols))
+    assert page.count(report.FLAG) == list(flags.values()).count("outside") >= 1
+    assert "<td class='outside num'>3.00e-2 †</td>" in page
+    # Initial number expert queries: 8 = 8 and 32 = 32 are "within" but not coloured; PI^BB's 0 = 0 neither
+    assert "<td class='within num'>8</td>" not in page and "<td class='num'>8</td>" in page
+    assert page.count("class='within") == sum(1 for (m, k), s in flags.items() if s == "within"
+                                              and table.set_index("measure").loc[m, [c for c in cols if c[0] == k][0][1]]
+                                              != table.set_index("measure").loc[m, [c for c in cols if c[0] == k][0][2]])
+
+
+def test_inline_markup_of_the_prose():
+    from sarl_lib.report.html import inline
+
+    assert str(inline("PI^BB needs fewer *during* learning, m^2, `x<1`")) == \
+        "PI<sup>BB</sup> needs fewer <em>during</em> learning, m², <code>x&lt;1</code>"
+    assert str(inline("a * b * c")) == "a * b * c"
+
+
+def test_the_banner_names_a_profile_other_than_full():
+    from sarl_lib.report.index import banner
+
+    assert banner(["full"]) == ""
+    assert "Profile tiny: not the thesis's settings" in banner(["tiny"])
+
+
+def test_glance_points_pair_every_mean_with_the_thesiss_and_mark_the_simulated_rater():
+    from sarl_lib.report import glance
+
+    recs = all_records()
+    pts = glance.points(recs)
+    distance, sse, queries = (pts[t] for t, *_ in glance.PANELS)
+    assert len(distance) == 6 * 3 and len(sse) == 4 * 3 and len(queries) == 6 * 2  # PI^BB asks nothing: left out
+    first = distance[0]
+    assert first.label == "6-2 single GP" and not first.simulated
+    assert first.ours == recs["viapoint_computer"]["methods"]["single"]["summary"]["viapoint_distance_mean"]
+    assert (first.thesis, first.thesis_std) == (1.5e-2, 1.21e-2)
+    human = [p for p in distance if p.label.startswith("6-3 ")]
+    assert [p.simulated for p in human] == [True, True, False] and np.isnan(human[0].thesis_std)
+
+
+def test_what_the_run_shows_quotes_the_record_and_the_thesis():
+    record = fake_record("viaplane_computer", single=(0.04, 5e-3, 45))
+    text = report.run_shows(record, ("a.jsonl: not used",))
+    s = record["methods"]["single"]["summary"]
+    f = experiments.format_number
+    assert f"viapoint distance {f(s['viapoint_distance_mean'])} ± {f(s['viapoint_distance_std'])} m (thesis 0.0418 ± 0.0509)" in text
+    assert "Table 6-4" in text and "Sessions not used: a.jsonl: not used" in text
+    human = report.run_shows(fake_record("viapoint_human", n=1))
+    assert "ONE simulated-rater trial per method" in human
+
+
+def test_what_the_reproduction_shows_counts_the_verdicts_and_the_computer_table_flags():
+    recs = all_records(viapoint_computer=fake_record("viapoint_computer", single=(0.03, 0, 20)))
+    conc, outside = report.conclusions(recs), report.all_flagged(recs)
+    text = report.reproduction_shows(recs, conc, outside, "full")
+    counts = report.verdict_counts(conc)
+    assert all(f"{n} {v}" in text for v, n in counts.items())
+    n_computer = int(outside["table"].isin(["table-6-2", "table-6-4", "table-6-6"]).sum())
+    assert f"{n_computer} reproduced mean(s) of the computer-expert Tables" in text and "SIMULATED" in text

@@ -1,0 +1,118 @@
+"""The report's front page in a real browser: Debian's chromium driven by Playwright opens
+``report/index.html`` as ``make reproduce PROFILE=tiny`` left it (the test needs that report; it does not
+build it) and checks what a reader meets: every image loads, every contents link lands on a section, the
+summary figure and the verdict counts are on the page and match the records, no table is wider than a
+1024 px window, and the non-full profile carries the banner. Saves a screenshot of the top of the page
+(1440 x 900) to ``report/figures/index-top.png``.
+
+Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from urllib.parse import unquote, urlparse
+
+import pytest
+
+from sarl_lib import paths, report
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
+        "--disable-component-update", "--disable-sync", "--allow-file-access-from-files"]
+SCREENSHOT = "index-top.png"
+
+
+@pytest.fixture(scope="module")
+def index() -> Path:
+    page = paths.report_dir() / "index.html"
+    if not CHROMIUM.exists():
+        pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)")
+    if not page.exists() or not report.load_records(paths.report_dir() / "results"):
+        pytest.skip(f"no {paths.relative(page)} with chapter-6 records: run `make reproduce PROFILE=tiny` first")
+    return page
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=ARGS)
+        yield b
+        b.close()
+
+
+def _open(browser, index: Path, width: int, height: int = 900):
+    page = browser.new_page(viewport={"width": width, "height": height})
+    page.goto(index.as_uri(), wait_until="load")
+    page.wait_for_function("() => [...document.images].every(i => i.complete)", timeout=60_000)
+    return page
+
+
+def test_every_image_loads(browser, index):
+    page = _open(browser, index, 1440)
+    broken = page.evaluate("() => [...document.images].filter(i => !(i.naturalWidth > 0)).map(i => i.getAttribute('src'))")
+    count = page.evaluate("() => document.images.length")
+    assert count >= 10 and broken == [], broken
+
+
+def test_every_contents_link_and_file_link_resolves(browser, index):
+    page = _open(browser, index, 1440)
+    anchors = page.evaluate("() => [...document.querySelectorAll('nav.toc a')].map(a => a.getAttribute('href'))")
+    assert len(anchors) >= 10
+    missing = page.evaluate("(ids) => ids.filter(h => !document.getElementById(h.slice(1)))", anchors)
+    assert all(a.startswith("#") for a in anchors) and missing == [], missing
+    files = page.evaluate("() => [...document.querySelectorAll('a[href]')].map(a => a.href).filter(h => h.startsWith('file:'))")
+    absent = [f for f in files if not Path(unquote(urlparse(f).path)).exists()]
+    assert absent == [], absent
+    notebooks = [f for f in files if "/notebooks/" in f and f.endswith(".html")]
+    assert len(notebooks) >= 7, "the executed notebooks are linked as HTML pages"
+
+
+def test_summary_figure_and_verdict_counts_are_on_the_top_screen(browser, index):
+    page = _open(browser, index, 1440, 900)
+    box = page.locator("#glance").bounding_box()
+    assert box and box["y"] < 900 and box["width"] > 600, box
+    assert page.evaluate("() => document.getElementById('glance').naturalWidth") > 600
+    items = page.locator("#verdicts li")
+    assert items.count() >= 1 and items.first.bounding_box()["y"] < 900
+    shown = {}
+    for text in items.all_inner_texts():
+        n, verdict = text.strip().split(" ", 1)
+        shown[verdict] = int(n)
+    expected = report.verdict_counts(records=report.load_records(paths.report_dir() / "results"))
+    assert shown == expected
+    assert sum(shown.values()) == len(report.CHECKS)
+    folder = paths.ensure(paths.figures_dir())
+    page.screenshot(path=str(folder / SCREENSHOT), clip={"x": 0, "y": 0, "width": 1440, "height": 900})
+    assert (folder / SCREENSHOT).stat().st_size > 20_000
+
+
+def test_no_table_overflows_a_1024_px_window(browser, index):
+    page = _open(browser, index, 1024)
+    page.evaluate("() => document.querySelectorAll('details').forEach(d => d.open = true)")
+    wide = page.evaluate("""() => {
+        const limit = document.documentElement.clientWidth;
+        return [...document.querySelectorAll('table')].map((t, i) => [i, Math.ceil(t.getBoundingClientRect().right),
+            t.closest('section') ? t.closest('section').id : '']).filter(([i, right]) => right > limit);
+    }""")
+    assert page.evaluate("() => document.documentElement.scrollWidth <= document.documentElement.clientWidth")
+    assert wide == [], wide
+
+
+def test_a_profile_other_than_full_says_so_on_every_page(browser, index):
+    profiles = {r["parameters"]["profile"] for r in report.load_records(paths.report_dir() / "results").values()}
+    page = _open(browser, index, 1440)
+    banner = page.locator(".banner")
+    if profiles == {"full"}:
+        assert banner.count() == 0
+        return
+    assert banner.count() == 1 and "not the thesis's settings" in banner.inner_text()
+    assert banner.bounding_box()["y"] < 200
+    for link in page.evaluate("() => [...document.querySelectorAll('a[href$=\".html\"]')].map(a => a.href)")[:3]:
+        other = browser.new_page()
+        other.goto(link, wait_until="domcontentloaded")
+        assert "not the thesis's settings" in other.locator(".banner").first.inner_text()
+        other.close()
