@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pandas as pd
 import papermill
 import pytest
@@ -113,10 +114,11 @@ def test_ch5_table_holds_the_thesis_numbers_beside_the_run(scratch, execute):
     table = pd.read_csv(scratch / "report" / "tables" / "ch5-table-6-2-one-run.csv").set_index("measure")
     columns = params.thesis_values("table-6-2")["columns"]
     for kind, label in (("single_gp", "single GP"), ("multi_gp", "multi GP")):
-        assert table.loc["Distance viapoint [m]", f"{label}: Table 6-2 mean"] == columns[kind]["viapoint_distance_mean"]
-        assert table.loc["Expert queries (initial included)", f"{label}: Table 6-2 mean"] == columns[kind]["n_queries_mean"]
-        assert table.loc["Initial expert queries", f"{label}: this run"] == \
+        assert table.loc["Average distance viapoint", f"{label}: Table 6-2"] == columns[kind]["viapoint_distance_mean"]
+        assert table.loc["Average number expert queries", f"{label}: Table 6-2"] == columns[kind]["n_queries_mean"]
+        assert table.loc["Initial number expert queries", f"{label}: this run"] == \
             values["n_initial"] * (1 if kind == "single_gp" else 4)
+        assert np.isnan(table.loc["Standard deviation distance viapoint", f"{label}: this run"])  # one run
     prov = json.loads((scratch / "report" / "ch5_segmented_arl.provenance.json").read_text())
     assert set(prov["seeds"]) == {"ch5 single GP", "ch5 multi GP"}
 

@@ -1,0 +1,50 @@
+"""The executed notebooks of ``report/`` as HTML pages (nbconvert), for the links of the index page.
+
+``report/<stem>.ipynb`` becomes ``report/notebooks/<stem>.html``; a page is rebuilt only when its notebook is
+newer. Pages of a run with a profile other than ``full`` carry the same banner as the index.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from sarl_lib import files
+
+FOLDER = "notebooks"
+
+
+def notebooks(report: Path) -> list[Path]:
+    """The executed notebooks under ``report`` (not the resolved parameters), sorted."""
+    return sorted(p for p in report.glob("**/*.ipynb") if not {"params", FOLDER, ".ipynb_checkpoints"} & set(p.relative_to(report).parts))
+
+
+def page_path(report: Path, notebook: Path) -> Path:
+    """Where the HTML page of ``notebook`` goes."""
+    return report / FOLDER / notebook.relative_to(report).with_suffix(".html")
+
+
+def write_pages(report: Path, banner: str = "") -> dict[str, Path]:
+    """Convert every executed notebook whose page is missing or older; ``{notebook stem: page}`` of all.
+    ``banner`` (HTML) is put at the top of each page's body."""
+    out = {}
+    for nb in notebooks(report):
+        page = page_path(report, nb)
+        stem = nb.relative_to(report).with_suffix("").as_posix()
+        if not page.exists() or page.stat().st_mtime < nb.stat().st_mtime:
+            files.atomic_write(page, _convert(nb, banner))
+        out[stem] = page
+    return out
+
+
+def _convert(notebook: Path, banner: str) -> str:
+    import nbformat
+    from nbconvert import HTMLExporter
+
+    exporter = HTMLExporter(template_name="lab")
+    exporter.exclude_input_prompt = True
+    exporter.exclude_output_prompt = True
+    body, _ = exporter.from_notebook_node(nbformat.read(notebook, as_version=4))
+    if banner:
+        head, sep, rest = body.partition("<body")
+        tag_end = rest.index(">") + 1
+        body = head + sep + rest[:tag_end] + banner + rest[tag_end:]
+    return body
