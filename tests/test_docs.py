@@ -27,8 +27,8 @@ SELF = Path(__file__).resolve()
 NUM = r"\d+(?:\.\d+)*"
 HEADING = re.compile(rf"^#{{1,6}}[ \t]+§({NUM})(?![.\d])", re.M)
 #: Where a citation starts: the sign, the word "facts" before a number, or the document's name.
-ANCHOR = re.compile(rf"§[ \t]?({NUM})|\bfacts[ \t]+({NUM})|original-implementation(?:\.md)?,?[ \t]+section[ \t]+({NUM})",
-                    re.I)
+ANCHOR = re.compile(rf"§[ \t]?({NUM})|\bfacts[ \t]+({NUM})"
+                    rf"|original-implementation(?:\.md)?,?[ \t]+section[ \t]+({NUM})", re.I)
 #: What may follow a cited number: an item, a range end, one more dotted number, a quoted name.
 ITEM = re.compile(r",?[ \t]*items?[ \t]+(\d+)", re.I)
 RANGE = re.compile(r"[ \t]*[-–][ \t]*(\d+\.\d+)(?![.\d])")
