@@ -191,6 +191,44 @@ def _resolve(dotted: str) -> str | None:
     return None
 
 
+def _defined_names() -> set[str]:
+    """Every name the library defines or uses as a key: functions and their arguments, classes, assigned names
+    and attributes, identifier-like string constants; plus the keys of the parameter files."""
+    names: set[str] = set()
+    for path in (ROOT / "sarl_lib").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                names.add(node.name)
+            elif isinstance(node, ast.arg):
+                names.add(node.arg)
+            elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+                names.add(node.id)
+            elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+                names.add(node.attr)
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value.isidentifier():
+                names.add(node.value)
+    for path in (ROOT / "params").rglob("*.yaml"):
+        names |= set(re.findall(r"^[ \t]*([A-Za-z_]\w*):", path.read_text(encoding="utf-8"), re.M))
+    return names
+
+
+def test_names_of_the_project_notes_exist(doc):
+    """Every identifier in a backtick span of a "For this project" note is defined in sarl_lib or params/."""
+    defined, problems = _defined_names(), []
+    for note in re.findall(r"^For this project:.*?(?=\n[ \t]*\n|\Z)", doc, re.S | re.M):
+        for span in re.findall(r"`([^`]+)`", note):
+            if "/" in span:
+                continue  # a path: test_names_and_paths_of_the_project_exist
+            span = re.sub(r"\bsarl_lib(?:\.\w+)+", " ", span)  # dotted names: resolved there too
+            span = re.sub(r"\"[^\"]*\"|'[^']*'", " ", span)
+            key = re.match(r"^\s*(\w+):\s", span)
+            for name in [key.group(1)] if key else re.findall(r"\b[A-Za-z_]\w*", span):
+                if name not in defined and name not in {"True", "False", "None"}:
+                    problems.append(f"{name} (in `{span.strip()}`)")
+    assert not problems, "names in docs/original-implementation.md that the project does not define:\n" + \
+        "\n".join(problems)
+
+
 def test_names_and_paths_of_the_project_exist(doc):
     """What the document's 'For this project' notes name in the repository is there."""
     problems = []
