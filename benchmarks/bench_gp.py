@@ -5,7 +5,7 @@ variances [vx1..4, vy1..4]), synthetic but shaped like the learner's data: means
 ~U(0, 0.02), ratings a smooth function of a few features (a viapoint term on segment 2's means; at D = 16
 also a viaplane term on segment 4's x mean and variance) plus noise of std 0.004. Fixed seed.
 
-All three fits use the same data, bounds (:meth:`sarl_lib.gp.Bounds.from_data`) and start (the original's
+All three fits use the same data, bounds (:meth:`sarl_lib.gp_search.Bounds.from_data`) and start (the original's
 data-driven rule). Times are medians over interleaved repeats, after one warm-up fit that also compiles
 the QP. Keys, per dimension (suffix ``_d8``/``_d16``) and once unsuffixed for the worse of the two (max
 for times, ratio and solves, min for the gap):
@@ -24,7 +24,7 @@ import warnings
 
 import numpy as np
 
-from sarl_lib import gp
+from sarl_lib import gp_search
 
 N_RATINGS = 60
 DIMS = (8, 16)
@@ -50,7 +50,7 @@ def _sklearn_fit(X: np.ndarray, y: np.ndarray):
     from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-    b, x0 = gp.Bounds.from_data(X, y), np.exp(gp.initial_log_params(X, y))
+    b, x0 = gp_search.Bounds.from_data(X, y), np.exp(gp_search.initial_log_params(X, y))
     lo, hi = np.exp(b.lower), np.exp(b.upper)
     kernel = (ConstantKernel(x0[-2] ** 2, (lo[-2] ** 2, hi[-2] ** 2))
               * RBF(x0[:-2], list(zip(lo[:-2], hi[:-2])))
@@ -68,8 +68,8 @@ def bench_dim(dim: int) -> dict[str, float]:
     """The six figures for one input dimension."""
     X, y = data(dim)
     fits = {
-        "ours": lambda: gp.fit(X, y, rng=np.random.default_rng(0), method="trust-region-cvxpy"),
-        "lbfgsb": lambda: gp.fit(X, y, rng=np.random.default_rng(0), method="lbfgsb"),
+        "ours": lambda: gp_search.fit(X, y, rng=np.random.default_rng(0), method="trust-region-cvxpy"),
+        "lbfgsb": lambda: gp_search.fit(X, y, rng=np.random.default_rng(0), method="lbfgsb"),
         "sklearn": lambda: _sklearn_fit(X, y),
     }
     times: dict[str, list[float]] = {k: [] for k in fits}

@@ -9,7 +9,7 @@ Two layouts, one interface:
   rates single segments.
 
 Models are immutable: :meth:`add` and :meth:`refit` return new models. Hyperparameters are fitted by
-:func:`sarl_lib.gp.fit`, re-initialised from the data before every fit (original code, facts §6.3).
+:func:`sarl_lib.gp_search.fit`, re-initialised from the data before every fit (original code, facts §6.3).
 For EPD, :meth:`hypothetical_returns` gives the returns of a batch after one more (hypothetical) rating
 with the hyperparameters held fixed, in closed form (thesis 4-4-1, 5-3).
 """
@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from sarl_lib import features, gp
+from sarl_lib import features, gp, gp_search
 
 N_SEGMENTS = 4
 GPMethod = Literal["trust-region-cvxpy", "lbfgsb"]
@@ -56,8 +56,8 @@ class SegmentGP:
     def refit(self, *, rng: np.random.Generator, method: GPMethod, n_restarts: int) -> "SegmentGP":
         """ML-II hyperparameters (bounded search, thesis 4-3-3) and the posterior at them."""
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", gp.HyperparameterBoundWarning)
-            fit = gp.fit(self.X, self.y, rng=rng, method=method, n_restarts=n_restarts)
+            warnings.simplefilter("ignore", gp_search.HyperparameterBoundWarning)
+            fit = gp_search.fit(self.X, self.y, rng=rng, method=method, n_restarts=n_restarts)
         post = gp.posterior(self.X, self.y, fit.log_params)
         return dataclasses.replace(self, post=post, at_bounds=tuple(fit.at_bounds))
 

@@ -33,7 +33,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from sarl_lib import epd, features, gp, pibb, reward_models, seeding, tasks
+from sarl_lib import epd, features, gp, gp_search, pibb, reward_models, seeding, tasks
 from sarl_lib.figures import trajectories as plotting
 
 #: Colours of the original's convergence plots (facts §7.3): reward model blue, true return red.
@@ -222,7 +222,7 @@ def gp_fit_figure(posteriors: Mapping[str, gp.Posterior], X_test: np.ndarray, y_
     against the noiseless true return for held-out rollouts (``X_test``, ``y_test``); the diagonal is a
     perfect model. Right: relevance of each input, log10(l_d / s_d) with s_d the spread (std, N-1) of
     input d over the rated points; the dotted lines are the bounds of the search box
-    (:data:`sarl_lib.gp.LENGTH_SCALE_RANGE`). A short length scale means the return varies along that input;
+    (:data:`sarl_lib.gp_search.LENGTH_SCALE_RANGE`). A short length scale means the return varies along that input;
     one at the upper bound means the GP ignores it (thesis 5-1-2: relevant segments get short ones).
 
     Parameters
@@ -257,7 +257,7 @@ def gp_fit_figure(posteriors: Mapping[str, gp.Posterior], X_test: np.ndarray, y_
         rel = np.log10(np.exp(post.log_params[:dim]) / spread)
         ax1.bar(pos + (i - 0.5 * (len(posteriors) - 1)) * width, rel, width=width, color=colours[i % len(colours)],
                 label=label)
-    for bound in np.log10(gp.LENGTH_SCALE_RANGE):
+    for bound in np.log10(gp_search.LENGTH_SCALE_RANGE):
         ax1.axhline(bound, color="0.3", ls=":", lw=1.0)
     ax1.axhline(0.0, color="0.6", lw=0.8)
     ax1.set_xticks(pos, names, rotation=45, ha="right", fontsize=8)
@@ -559,12 +559,12 @@ def segment_epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str
 # -------------------------------------------------------------------------------------------------------
 # Hyperparameter search: cvxpy trust region against L-BFGS-B (thesis 4-3-3)
 # -------------------------------------------------------------------------------------------------------
-def compare_searches(datasets: Mapping[str, tuple[np.ndarray, np.ndarray]], *, methods: Sequence[str] = gp.METHODS,
+def compare_searches(datasets: Mapping[str, tuple[np.ndarray, np.ndarray]], *, methods: Sequence[str] = gp_search.METHODS,
                      restarts: Sequence[int] = (0,), max_iter: int = 200, seed: int = 0):
     """Fit every dataset with every search method and number of restarts, from the same starts.
 
-    For each ``(X (n, D), y (n,))`` of ``datasets``, method and entry of ``restarts``, :func:`sarl_lib.gp.fit`
-    runs inside the same data-scaled box (:meth:`gp.Bounds.from_data`) from the same starts (the original's
+    For each ``(X (n, D), y (n,))`` of ``datasets``, method and entry of ``restarts``, :func:`sarl_lib.gp_search.fit`
+    runs inside the same data-scaled box (:meth:`gp_search.Bounds.from_data`) from the same starts (the original's
     data-driven one, plus random ones drawn from ``numpy.random.default_rng(seed)`` afresh per fit, so
     both methods see the same points). Bound warnings are collected in the result, not raised.
 
@@ -585,8 +585,8 @@ def compare_searches(datasets: Mapping[str, tuple[np.ndarray, np.ndarray]], *, m
             for n_restarts in restarts:
                 start = time.perf_counter()
                 with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", gp.HyperparameterBoundWarning)
-                    fit = gp.fit(X, y, rng=np.random.default_rng(seed), method=method, n_restarts=int(n_restarts),
+                    warnings.simplefilter("ignore", gp_search.HyperparameterBoundWarning)
+                    fit = gp_search.fit(X, y, rng=np.random.default_rng(seed), method=method, n_restarts=int(n_restarts),
                                  max_iter=max_iter)
                 seconds = time.perf_counter() - start
                 fits[(name, method, int(n_restarts))] = fit
@@ -599,28 +599,28 @@ def compare_searches(datasets: Mapping[str, tuple[np.ndarray, np.ndarray]], *, m
     return rows, fits
 
 
-def _hit_cap(fit: gp.FitResult, method: str, n_restarts: int, max_iter: int) -> bool | None:
+def _hit_cap(fit: gp_search.FitResult, method: str, n_restarts: int, max_iter: int) -> bool | None:
     """Whether a one-start trust-region fit stopped on the iteration cap (None when it cannot be told)."""
     if method != "trust-region-cvxpy" or n_restarts:
         return None
     return bool(fit.n_qp_solves >= max_iter)
 
 
-def bound_sides(X: np.ndarray, y: np.ndarray, fit: gp.FitResult, tol: float = 1e-6) -> dict[str, list[str]]:
+def bound_sides(X: np.ndarray, y: np.ndarray, fit: gp_search.FitResult, tol: float = 1e-6) -> dict[str, list[str]]:
     """Names (:func:`sarl_lib.gp.hyperparameter_names`) of the hyperparameters of ``fit`` on the lower and
-    on the upper side of the box :meth:`gp.Bounds.from_data` of ``X``, ``y``: ``{"lower": [...], "upper": [...]}``."""
-    bounds = gp.Bounds.from_data(X, y)
+    on the upper side of the box :meth:`gp_search.Bounds.from_data` of ``X``, ``y``: ``{"lower": [...], "upper": [...]}``."""
+    bounds = gp_search.Bounds.from_data(X, y)
     names = gp.hyperparameter_names(np.shape(X)[1])
     x = np.asarray(fit.log_params, float)
     return {"lower": [n for n, v, lo in zip(names, x, bounds.lower) if v - lo <= tol],
             "upper": [n for n, v, hi in zip(names, x, bounds.upper) if hi - v <= tol]}
 
 
-def hyperparameter_rows(X: np.ndarray, y: np.ndarray, fits: Mapping[str, gp.FitResult],
+def hyperparameter_rows(X: np.ndarray, y: np.ndarray, fits: Mapping[str, gp_search.FitResult],
                         input_names: Sequence[str] | None = None) -> list[dict[str, Any]]:
-    """One row per hyperparameter: name, the box of :meth:`gp.Bounds.from_data` and each fit's value, all
+    """One row per hyperparameter: name, the box of :meth:`gp_search.Bounds.from_data` and each fit's value, all
     as natural values (length scales in the units of the inputs, sigma_f and sigma_n in rating units)."""
-    bounds = gp.Bounds.from_data(X, y)
+    bounds = gp_search.Bounds.from_data(X, y)
     dim = np.shape(X)[1]
     names = list(gp.hyperparameter_names(dim))
     if input_names is not None:

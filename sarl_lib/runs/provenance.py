@@ -57,12 +57,12 @@ def versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str | None]:
 
 
 def cvxpy_solver() -> str | None:
-    """The solver the cvxpy trust-region search names explicitly (``sarl_lib.gp.QP_SOLVER``), if any."""
+    """The solver the cvxpy trust-region search names explicitly (``sarl_lib.boxqp.QP_SOLVER``), if any."""
     try:
-        from sarl_lib import gp
+        from sarl_lib import boxqp
     except ImportError:
         return None
-    return getattr(gp, "QP_SOLVER", None)
+    return getattr(boxqp, "QP_SOLVER", None)
 
 
 def collect(**extra: Any) -> dict[str, Any]:
