@@ -22,10 +22,11 @@ Shapes: ``theta`` is ``(2, n_basis)`` (row d = the weights of the DMP of tool co
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from sarl_lib import config
 
 __all__ = [
     "DMPConfig",
@@ -78,19 +79,13 @@ class DMPConfig:
     goal: tuple[float, float] = (0.5, 0.3)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n_basis, int) or isinstance(self.n_basis, bool) or self.n_basis < 2:
-            raise ValueError(f"n_basis must be an integer >= 2, got {self.n_basis!r}")
+        config.check_int("DMPConfig.n_basis", self.n_basis, 2)
         for name in ("alpha_z", "beta_z", "alpha_x", "duration", "dt"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+            config.check_real(f"DMPConfig.{name}", getattr(self, name), 0.0, low_open=True)
         if self.dt > self.duration:
-            raise ValueError(f"dt must not exceed duration, got dt={self.dt!r} > duration={self.duration!r}")
+            raise ValueError(f"DMPConfig.dt must not exceed duration, got dt={self.dt!r} > duration={self.duration!r}")
         for name in ("start", "goal"):
-            value = getattr(self, name)
-            if len(value) != 2 or not all(math.isfinite(v) for v in value):
-                raise ValueError(f"{name} must be two finite numbers (x, y), got {value!r}")
-            object.__setattr__(self, name, (float(value[0]), float(value[1])))
+            object.__setattr__(self, name, config.check_pair(f"DMPConfig.{name}", getattr(self, name)))
 
 
 def tau(cfg: DMPConfig) -> float:
@@ -106,9 +101,7 @@ def n_samples(cfg: DMPConfig) -> int:
 def _horizon(cfg: DMPConfig, horizon: int | None) -> int:
     if horizon is None:
         return n_samples(cfg)
-    if not isinstance(horizon, (int, np.integer)) or horizon < 2:
-        raise ValueError(f"horizon must be an integer >= 2 or None, got {horizon!r}")
-    return int(horizon)
+    return config.check_int("horizon", horizon, 2)
 
 
 def phase(cfg: DMPConfig, *, horizon: int | None = None) -> np.ndarray:

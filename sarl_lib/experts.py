@@ -41,7 +41,7 @@ class ExpertConfig:
 
     def __post_init__(self) -> None:
         config.check_literals(self)
-        config.check_positive("ExpertConfig.sigma", self.sigma, strict=False)
+        config.check_real("ExpertConfig.sigma", self.sigma, 0.0)
 
 
 def objective_segments(task: tasks.TaskConfig) -> tuple[int, ...]:

@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["N_SEGMENTS", "segment_features", "single_gp_inputs", "feature_names"]
+from sarl_lib.tasks import N_SEGMENTS
 
-#: Number of equidistant time segments (thesis 5-1-1; facts §6.1).
-N_SEGMENTS = 4
+__all__ = ["N_SEGMENTS", "segment_features", "single_gp_inputs", "feature_names"]
 
 
 def segment_features(traj: np.ndarray, variance: bool) -> np.ndarray:

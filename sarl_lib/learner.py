@@ -18,13 +18,11 @@ from dataclasses import dataclass, field
 from typing import Any, Generator, Literal
 
 import numpy as np
-from threadpoolctl import threadpool_limits
-
-from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks
+from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks, threads
 from sarl_lib.sim.arm import Arm, ArmConfig
 from sarl_lib.epd import expected_policy_divergence
 
-N_SEGMENTS = reward_models.N_SEGMENTS
+N_SEGMENTS = tasks.N_SEGMENTS
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,11 +55,10 @@ class LearnerConfig:
 
     def __post_init__(self) -> None:
         config.check_literals(self)
-        config.check_positive("LearnerConfig.tol", self.tol, strict=False)
-        if self.n_initial < 2:
-            raise ValueError(f"LearnerConfig.n_initial must be >= 2 (a GP needs data); got {self.n_initial}")
-        if self.gp_restarts < 0:
-            raise ValueError(f"LearnerConfig.gp_restarts must be >= 0; got {self.gp_restarts}")
+        config.check_real("LearnerConfig.tol", self.tol, 0.0)
+        config.check_int("LearnerConfig.n_initial", self.n_initial, 2)  # a GP needs data
+        config.check_int("LearnerConfig.gp_restarts", self.gp_restarts, 0)
+        config.check_int("LearnerConfig.seed", self.seed, 0)
 
     def to_dict(self) -> dict[str, Any]:
         return config.to_dict(self)
@@ -186,7 +183,7 @@ class Learner:
         # One BLAS thread: the hyperparameter search amplifies last-bit differences between thread
         # counts, and a session must replay identically whichever driver runs it.
         try:
-            with threadpool_limits(limits=1):
+            with threads.one_blas_thread():
                 query = self._loop_gen.send(rating)
         except StopIteration:
             self._pending, self._done = None, True

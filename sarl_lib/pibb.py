@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sarl_lib import config
+
 __all__ = [
     "PIBBConfig",
     "exploration_std",
@@ -39,19 +41,6 @@ __all__ = [
 
 #: Guard on the return range in the weight normalisation (facts §4.2).
 RANGE_EPS = 1e-20
-
-
-def _check_int(name: str, value: object, minimum: int) -> None:
-    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-
-
-def _check_real(name: str, value: object, low: float, high: float, low_open: bool) -> None:
-    ok = isinstance(value, (int, float, np.floating)) and not isinstance(value, bool) and math.isfinite(value)
-    ok = ok and (value > low if low_open else value >= low) and value <= high
-    if not ok:
-        bracket = "(" if low_open else "["
-        raise ValueError(f"{name} must be a finite number in {bracket}{low}, {high}], got {value!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -89,16 +78,14 @@ class PIBBConfig:
     n_updates: int = 49
 
     def __post_init__(self) -> None:
-        _check_int("n_first", self.n_first, 1)
-        _check_int("n_new", self.n_new, 1)
-        _check_int("n_reuse", self.n_reuse, 0)
-        _check_int("n_updates", self.n_updates, 0)
-        if self.n_reuse > self.n_first:
-            raise ValueError(f"n_reuse must not exceed n_first={self.n_first}, got {self.n_reuse!r}")
-        _check_real("std", self.std, 0.0, math.inf, low_open=True)
-        _check_real("anneal", self.anneal, 0.0, 1.0, low_open=True)
-        _check_real("min_anneal", self.min_anneal, 0.0, 1.0, low_open=False)
-        _check_real("h", self.h, 0.0, math.inf, low_open=False)
+        config.check_int("PIBBConfig.n_first", self.n_first, 1)
+        config.check_int("PIBBConfig.n_new", self.n_new, 1)
+        config.check_int("PIBBConfig.n_reuse", self.n_reuse, 0, self.n_first)
+        config.check_int("PIBBConfig.n_updates", self.n_updates, 0)
+        config.check_real("PIBBConfig.std", self.std, 0.0, low_open=True)
+        config.check_real("PIBBConfig.anneal", self.anneal, 0.0, 1.0, low_open=True)
+        config.check_real("PIBBConfig.min_anneal", self.min_anneal, 0.0, 1.0)
+        config.check_real("PIBBConfig.h", self.h, 0.0)
 
     def exploration_std(self, k: int) -> float:
         """Same as :func:`exploration_std` ``(self, k)``."""
@@ -111,7 +98,7 @@ def exploration_std(cfg: PIBBConfig, k: int) -> float:
     Algorithm 1 line 20 with the minimum annealing of Table 6-1; the clamp binds from k = 45 on for the
     defaults (0.95**45 ~ 0.0994), so the minimum std is 10 (facts §4.1).
     """
-    _check_int("k", k, 0)
+    config.check_int("k", k, 0)
     return cfg.std * max(cfg.min_anneal, cfg.anneal ** int(k))
 
 
@@ -145,7 +132,7 @@ def weights(returns: np.ndarray, h: float = 10.0) -> np.ndarray:
         when all returns are equal; the largest return gets the largest weight exp(h) times the smallest one.
     """
     returns = _check_returns(returns)
-    _check_real("h", h, 0.0, math.inf, low_open=False)
+    config.check_real("h", h, 0.0)
     cost = -returns
     span = cost.max() - cost.min()
     p = np.exp(-h * (cost - cost.min()) / (span + RANGE_EPS))
@@ -225,7 +212,7 @@ def select_reuse(returns: np.ndarray, n_reuse: int) -> np.ndarray:
     ndarray of int, shape (n_reuse,)
     """
     returns = _check_returns(returns)
-    _check_int("n_reuse", n_reuse, 0)
+    config.check_int("n_reuse", n_reuse, 0)
     if n_reuse > returns.size:
         raise ValueError(f"n_reuse must not exceed the batch size {returns.size}, got {n_reuse!r}")
     return np.argsort(-returns, kind="stable")[: int(n_reuse)]
@@ -252,7 +239,7 @@ def sample(theta: np.ndarray, n: int, std: float | np.ndarray, *, rng: np.random
     theta = np.asarray(theta, dtype=float)
     if theta.ndim != 1:
         raise ValueError(f"theta must be 1-D (P,), got shape {theta.shape}")
-    _check_int("n", n, 0)
+    config.check_int("n", n, 0)
     std = np.asarray(std, dtype=float)
     if std.shape not in ((), theta.shape) or not np.all(np.isfinite(std)) or np.any(std < 0):
         raise ValueError(f"std must be a finite non-negative scalar or have shape {theta.shape}, got {std!r}")

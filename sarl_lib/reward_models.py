@@ -23,8 +23,7 @@ from typing import Literal
 import numpy as np
 
 from sarl_lib import features, gp
-
-N_SEGMENTS = 4
+from sarl_lib.tasks import N_SEGMENTS
 GPMethod = Literal["trust-region-cvxpy", "lbfgsb"]
 
 

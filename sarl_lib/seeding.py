@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from sarl_lib import config
+
 #: Stream names, in a fixed order: the position is the spawn key, so never reorder, only append.
 STREAMS = ("exploration", "expert", "restarts", "rater")
 
 
 def trial_seed(master_seed: int, trial: int) -> int:
     """Integer seed of trial ``trial`` of an experiment whose master seed is ``master_seed``."""
-    if trial < 0:
-        raise ValueError(f"trial must be >= 0, got {trial}")
+    config.check_int("trial", trial, 0)
     seq = np.random.SeedSequence(entropy=int(master_seed), spawn_key=(int(trial),))
     return int(seq.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 

@@ -35,6 +35,8 @@ __all__ = [
     "PLANE_X",
     "PLANE_SAMPLES",
     "N_SAMPLES",
+    "DT",
+    "N_SEGMENTS",
     "SEGMENTS",
     "Task",
     "TaskConfig",
@@ -55,10 +57,14 @@ VIAPOINT_SAMPLE = 300
 PLANE_X = 0.5
 #: First and last 1-based sample of the viaplane, inclusive (the expert's 601..800, not the summary's 600..800).
 PLANE_SAMPLES = (601, 800)
-#: Samples per trajectory.
+#: Samples per trajectory (8 s at the sample time DT).
 N_SAMPLES = 800
+#: Sample time in seconds: sample k (1-based) is the state at t_k = k DT.
+DT = 0.01
+#: Number of equidistant time segments (thesis 5-1-1; facts §6.1).
+N_SEGMENTS = 4
 #: The four time segments as 1-based inclusive (first, last) samples: floor(800/4) = 200 each (facts §6.1).
-SEGMENTS = ((1, 200), (201, 400), (401, 600), (601, 800))
+SEGMENTS = tuple((s * (N_SAMPLES // N_SEGMENTS) + 1, (s + 1) * (N_SAMPLES // N_SEGMENTS)) for s in range(N_SEGMENTS))
 
 Task = Literal["viapoint", "viapoint_viaplane"]
 
@@ -88,10 +94,10 @@ class TaskConfig:
 
     def __post_init__(self) -> None:
         config.check_literals(self)
-        config.check_positive("TaskConfig.w_point", self.w_point, strict=False)
-        config.check_positive("TaskConfig.w_plane", self.w_plane, strict=False)
-        config.check_positive("TaskConfig.singularity_penalty", self.singularity_penalty, strict=False)
-        config.check_positive("TaskConfig.singularity_radius", self.singularity_radius)
+        config.check_real("TaskConfig.w_point", self.w_point, 0.0)
+        config.check_real("TaskConfig.w_plane", self.w_plane, 0.0)
+        config.check_real("TaskConfig.singularity_penalty", self.singularity_penalty, 0.0)
+        config.check_real("TaskConfig.singularity_radius", self.singularity_radius, 0.0, low_open=True)
 
 
 def _trajs(traj: np.ndarray) -> np.ndarray:

@@ -121,3 +121,15 @@ def test_config_validation():
         VIA.w_point = 2.0  # type: ignore[misc]
     with pytest.raises(ValueError, match="shape"):
         tasks.true_return(np.zeros((799, 2)), VIA)
+
+
+def test_task_constants_have_one_home():
+    """Samples, sample time and segments are defined in tasks only; the other modules use those objects."""
+    from sarl_lib import features, reward_models
+    from sarl_lib.figures import trajectories
+
+    # thesis 5-1-1 / facts §6.1: four blocks of 200 samples over 800 samples of 0.01 s
+    assert tasks.SEGMENTS == ((1, 200), (201, 400), (401, 600), (601, 800))
+    assert (tasks.N_SAMPLES, tasks.DT, tasks.N_SEGMENTS) == (800, 0.01, 4)
+    assert features.N_SEGMENTS is tasks.N_SEGMENTS and reward_models.N_SEGMENTS is tasks.N_SEGMENTS
+    assert trajectories.DT is tasks.DT and trajectories.N_SAMPLES is tasks.N_SAMPLES

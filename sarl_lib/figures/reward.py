@@ -33,7 +33,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from sarl_lib import epd, features, gp, pibb, reward_models, seeding, tasks
+from sarl_lib import epd, features, gp, pibb, reward_models, seeding, tasks, threads
 from sarl_lib.figures import trajectories as plotting
 
 #: Colours of the original's convergence plots (facts §7.3): reward model blue, true return red.
@@ -70,7 +70,7 @@ def rate(expert, trajs: np.ndarray, *, rng: np.random.Generator, segment: int | 
 # -------------------------------------------------------------------------------------------------------
 # Segments and features (thesis 5-1, 3-2)
 # -------------------------------------------------------------------------------------------------------
-def segment_bounds(dt: float = plotting.DT) -> list[tuple[float, float]]:
+def segment_bounds(dt: float = tasks.DT) -> list[tuple[float, float]]:
     """``[(t_first, t_last)]`` of the segments of :data:`sarl_lib.tasks.SEGMENTS`, in seconds.
 
     A segment spans from the time before its first sample to its last sample, so the four segments of
@@ -146,10 +146,10 @@ def return_vs_features_figure(trajs: np.ndarray, returns: np.ndarray, *, varianc
     feats = features.segment_features(np.asarray(trajs, float), variance)  # (n, 4, F)
     returns = np.asarray(returns, float)
     kinds = ("mean x", "mean y", "var x", "var y")[: feats.shape[-1]]
-    fig, axes = plt.subplots(len(kinds), features.N_SEGMENTS, figsize=(12.0, 2.6 * len(kinds)),
+    fig, axes = plt.subplots(len(kinds), tasks.N_SEGMENTS, figsize=(12.0, 2.6 * len(kinds)),
                              constrained_layout=True, sharey=True, squeeze=False)
     for f, kind in enumerate(kinds):
-        for s in range(features.N_SEGMENTS):
+        for s in range(tasks.N_SEGMENTS):
             ax, x = axes[f, s], feats[:, s, f]
             ax.scatter(x, returns, s=14, color=SEGMENT_COLOURS[s], edgecolor="k", lw=0.3)
             r = np.corrcoef(x, returns)[0, 1] if np.std(x) > 0 and np.std(returns) > 0 else float("nan")
@@ -404,9 +404,7 @@ def epd_walkthrough(cfg, expert) -> EPDWalkthrough:
     RuntimeError
         if the run makes no active query, or the rebuilt batch or a pass disagrees with the learner.
     """
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1):
+    with threads.one_blas_thread():
         return _walkthrough(cfg, expert)
 
 
@@ -534,7 +532,7 @@ def segment_epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str
     """EPD of every rollout segment of one pass (thesis 5-3, Alg. 3 line 11): a rollouts x segments map of
     log10 EPD, the cells above lambda_a outlined and the asked one marked. Needs a multi-GP walkthrough."""
     br = walk.rounds[round_index].breakdown
-    if br.epd.shape[1] != features.N_SEGMENTS:
+    if br.epd.shape[1] != tasks.N_SEGMENTS:
         raise ValueError(f"segment EPD needs a multi-GP walkthrough (EPD per segment); got shape {br.epd.shape}")
     K = len(walk.rollout_ids)
     fig, ax = plt.subplots(figsize=(8.0, 3.6), constrained_layout=True)
@@ -548,7 +546,7 @@ def segment_epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str
     ax.plot([j], [s], marker="*", color="white", mec="k", ms=16, linestyle="none",
             label=f"arg max: rollout {walk.rollout_ids[j]}, segment {s + 1} (EPD {br.epd[j, s]:.3g})")
     ax.set_xticks(np.arange(K), [f"{rid}{'*' if r else ''}" for rid, r in zip(walk.rollout_ids, walk.reused)], fontsize=8)
-    ax.set_yticks(np.arange(features.N_SEGMENTS), [f"segment {s + 1}" for s in range(features.N_SEGMENTS)])
+    ax.set_yticks(np.arange(tasks.N_SEGMENTS), [f"segment {s + 1}" for s in range(tasks.N_SEGMENTS)])
     ax.set_xlabel(f"rollout id (* reused); cyan: EPD > lambda_a = {walk.tol:g}")
     ax.legend(fontsize=8, loc="upper right")
     if title:
@@ -657,7 +655,7 @@ def convergence_figure(history: Sequence[Mapping[str, Any]], *, queries: Sequenc
     (a query of ``iteration`` i is in the model from entry i on).
     """
     k = np.array([h["iteration"] for h in history], float)
-    n_panels = features.N_SEGMENTS if segmented else 1
+    n_panels = tasks.N_SEGMENTS if segmented else 1
     fig, axes = plt.subplots(2 if segmented else 1, 2 if segmented else 1,
                              figsize=(12.0, 7.0) if segmented else (7.5, 4.2), constrained_layout=True,
                              squeeze=False, sharex=True)

@@ -16,10 +16,8 @@ import matplotlib.pyplot as plt
 from matplotlib.ticker import MaxNLocator
 import numpy as np
 
-from sarl_lib import paths
-
-DT = 0.01
-N_SAMPLES = 800
+from sarl_lib import paths, tasks
+from sarl_lib.tasks import DT, N_SAMPLES
 #: Colours of the original's summary plots: SARL results blue, the PI^BB ("RL") result red.
 COLOURS = {"sarl": "tab:blue", "rl": "tab:red", "reference": "black", "plane": "black", "grey": "0.75"}
 PANEL_LABELS = (("t [s]", "tool position x [m]"), ("t [s]", "tool position y [m]"),
@@ -29,12 +27,6 @@ PANEL_LABELS = (("t [s]", "tool position x [m]"), ("t [s]", "tool position y [m]
 def time_axis(n: int = N_SAMPLES, dt: float = DT) -> np.ndarray:
     """``(n,)`` times t_k = k dt of samples k = 1..n."""
     return dt * np.arange(1, n + 1)
-
-
-def _task_constants():
-    from sarl_lib import tasks
-
-    return tasks
 
 
 def three_panels(figsize=(13.0, 3.8)):
@@ -50,7 +42,6 @@ def three_panels(figsize=(13.0, 3.8)):
 def draw_task(axes, task: str, *, start=None, goal=None, dt: float = DT) -> None:
     """Viapoint '+' (t = 3 s) in every panel, the viaplane x = 0.5 over its samples for the viaplane task,
     and optionally the start and goal of the movement."""
-    tasks = _task_constants()
     vx, vy = tasks.VIAPOINT
     tv = tasks.VIAPOINT_SAMPLE * dt
     ref = dict(color=COLOURS["reference"], marker="+", markersize=14, mew=2, linestyle="none", zorder=5)
@@ -117,7 +108,6 @@ def task_figure(task: str, trajs: np.ndarray | None = None, *, label: str = "tra
 def detour_figure(trajs: np.ndarray, *, start, goal, title: str | None = None):
     """Thesis Fig. 1-1: final trajectories of PI^BB on the bare viapoint return, beside the straight path
     start -> viapoint -> goal (the shortest path that meets the task)."""
-    tasks = _task_constants()
     fig, axes = three_panels()
     draw_trajectories(axes, trajs, label="learned trajectories", color=COLOURS["rl"], lw=1.2, alpha=0.8)
     path = np.array([start, tasks.VIAPOINT, goal])
