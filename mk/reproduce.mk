@@ -38,7 +38,7 @@ endif
 # When this make started (for the wall time of the whole run).
 REPRODUCE_START := $(shell date +%s.%N)
 
-RUN_FILES := $(filter-out params/thesis_values.yaml,$(wildcard params/*.yaml)) \
+RUN_FILES := $(filter-out params/thesis_values.yaml params/thesis.yaml params/conclusions.yaml,$(wildcard params/*.yaml)) \
              $(filter-out params/profiles/%,$(wildcard params/*/*.yaml))
 RUN_STEMS := $(sort $(patsubst params/%.yaml,%,$(RUN_FILES)))
 CHAPTERS  := $(patsubst %,$(REPORT)/%.ipynb,$(RUN_STEMS))
@@ -78,7 +78,7 @@ $(GATHER): $(filter-out $(GATHER),$(CHAPTERS))
 # papermill writes the output notebook even when a cell fails; .DELETE_ON_ERROR (Makefile) removes it then.
 # Kernels started at the same moment can clash on a ZMQ port ("Address already in use"): retried once.
 .SECONDEXPANSION:
-$(REPORT)/%.ipynb: notebooks/$$(firstword $$(subst /, ,$$*)).ipynb $(REPORT)/params/%.yaml params/thesis_values.yaml \
+$(REPORT)/%.ipynb: notebooks/$$(firstword $$(subst /, ,$$*)).ipynb $(REPORT)/params/%.yaml params/thesis_values.yaml params/thesis.yaml \
                 $(LIB_SOURCES) | $(STAMP)
 	@mkdir -p $(@D) $(REPORT)/logs/$(*D)
 	@for attempt in 1 2; do \

@@ -49,7 +49,7 @@ def test_dask_cluster_gives_the_numbers_of_joblib_and_uses_the_cache(tmp_path):
         assert_same(a, c)
         assert_same(a, d)
     assert [t.n_computed for t in remote] == [2, 2, 2] and [t.n_cached for t in again] == [2, 2, 2]
-    assert len(list((tmp_path / "dask").glob("*.pkl"))) == 6
+    assert len(list((tmp_path / "dask").glob("*.trial"))) == 6
     # and the tables made from them are byte-identical
     texts = []
     for name, done in (("joblib", local), ("dask", remote)):

@@ -2,12 +2,11 @@
 from __future__ import annotations
 
 import dataclasses
-import pickle
-
 import numpy as np
 import pytest
 
 from sarl_lib import seeding
+from sarl_lib.runs import cache
 from sarl_lib.runs import trials as experiments
 
 CALLS: list[int] = []
@@ -48,8 +47,8 @@ def _reset(monkeypatch, request):
     # work may edit while the suite runs; a real edit rightly changes every key (tested below on a copy),
     # so the cache-behaviour tests pin the source hash.
     if not request.node.name.startswith("test_real"):
-        monkeypatch.setattr(experiments, "library_hash", lambda entry, *a, **k: "pinned-for-the-test")
-        monkeypatch.setattr(experiments, "stale_sources", lambda names, *a, **k: [])
+        monkeypatch.setattr(cache, "library_hash", lambda entry, *a, **k: "pinned-for-the-test")
+        monkeypatch.setattr(cache, "stale_sources", lambda names, *a, **k: [])
     CALLS.clear()
     FAIL_SEEDS.clear()
     yield
@@ -97,7 +96,7 @@ def test_interrupted_run_keeps_finished_trials(tmp_path):
     with pytest.raises(experiments.TrialError, match=r"trial 2 \(seed"):
         run(tmp_path)
     assert CALLS == seeds[:3]
-    assert len(list(tmp_path.glob("*.pkl"))) == 2
+    assert len(list(tmp_path.glob("*.trial"))) == 2
     assert not list(tmp_path.glob("*.tmp"))  # nothing half-written
     FAIL_SEEDS.clear()
     CALLS.clear()
@@ -163,22 +162,25 @@ def test_stale_sources_are_files_modified_after_the_process_started(tmp_path):
 
 
 def test_a_trial_run_with_stale_code_is_not_cached(tmp_path, monkeypatch):
-    monkeypatch.setattr(experiments, "stale_sources", lambda names, *a, **k: ["arm.py"])
+    monkeypatch.setattr(cache, "stale_sources", lambda names, *a, **k: ["arm.py"])
     with pytest.warns(RuntimeWarning, match=r"trials \[0, 1\] not cached: .*\(arm\.py\)"):
         stale = run(tmp_path, n_trials=2)
-    assert stale.n_computed == 2 and not list(tmp_path.glob("*.pkl"))
+    assert stale.n_computed == 2 and not list(tmp_path.glob("*.trial"))
 
 
 def test_unreadable_or_mismatched_entry_is_recomputed(tmp_path):
     first = run(tmp_path, n_trials=2)
-    (tmp_path / f"{first.keys[0]}.pkl").write_bytes(b"truncated")
-    entry = tmp_path / f"{first.keys[1]}.pkl"
-    data = pickle.loads(entry.read_bytes())
-    entry.write_bytes(pickle.dumps({**data, "inputs": {**data["inputs"], "seed": -1}}))
+    (tmp_path / f"{first.keys[0]}.trial").write_bytes(b"truncated")
+    entry = tmp_path / f"{first.keys[1]}.trial"
+    other = cache.key_inputs(FakeConfig(), None, fake_trial, "another-library")
+    entry.write_bytes(cache.entry_bytes(other, first.results[1]))  # valid checksum, other inputs
     CALLS.clear()
-    with pytest.warns(RuntimeWarning, match="ignoring"):
+    with pytest.warns(RuntimeWarning) as caught:
         again = run(tmp_path, n_trials=2)
     assert again.n_computed == 2 and len(CALLS) == 2
+    text = " ".join(str(w.message) for w in caught)
+    assert f"{first.keys[0]}.trial" in text and "bad header" in text
+    assert f"{first.keys[1]}.trial" in text and "inputs do not match" in text
 
 
 def test_summary_uses_n_minus_one():
@@ -237,3 +239,54 @@ def test_run_many_gives_each_experiment_what_run_trials_gives_it(tmp_path):
     assert CALLS == [] and [t.n_cached for t in again] == [3, 2]
     with pytest.raises(ValueError, match="n_trials"):
         experiments.Spec(FakeConfig(), None, 0, 7)
+
+
+def _same(a, b, where="result"):
+    """``a`` and ``b`` equal bit for bit, with the same types all the way down."""
+    assert type(a) is type(b), f"{where}: {type(a)} != {type(b)}"
+    if dataclasses.is_dataclass(a):
+        for f in dataclasses.fields(a):
+            _same(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, dict):
+        assert list(a) == list(b), where
+        for k in a:
+            _same(a[k], b[k], f"{where}[{k!r}]")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f"{where}[{i}]")
+    elif isinstance(a, (np.ndarray, np.generic)):
+        assert a.dtype == b.dtype and np.shape(a) == np.shape(b), where
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), where
+    elif isinstance(a, float) and a != a:
+        assert b != b, where
+    else:
+        assert a == b, where
+
+
+def test_real_trial_round_trips_through_the_cache_bit_for_bit(tmp_path):
+    from sarl_lib import experts, learner, pibb, tasks
+
+    task = tasks.TaskConfig(task="viapoint_viaplane")
+    cfg = learner.LearnerConfig(task=task, reward="multi", pibb=pibb.PIBBConfig(n_updates=2), seed=5)
+    expert = experts.make_expert(task, experts.ExpertConfig())
+    result = learner.run_trial(cfg, expert)
+    inputs = cache.key_inputs(cfg, expert, learner.run_trial, "h")
+    cache.store("k" * 64, inputs, result, tmp_path)
+    back = cache.load_cached("k" * 64, inputs, tmp_path)
+    _same(result, back)
+    assert experiments.trial_measures(back) == experiments.trial_measures(result)
+
+
+def test_codec_keeps_types_and_refuses_what_it_cannot_store():
+    from sarl_lib.runs import codec
+
+    value = {"t": (1, 2.5, np.float64(0.1), np.int64(3), True, None), 3: [np.zeros((2, 3), np.float32)],
+             "$": "x", "nan": float("nan"), "r": FakeResult(np.ones((800, 2)), 1.0, 2.0, 3, ({"a": 1},))}
+    tree, arrays = codec.encode(value)
+    _same(value, codec.decode(tree, arrays, modules=(FakeResult.__module__,)))
+    with pytest.raises(codec.CodecError, match="not from an allowed module"):
+        codec.decode(tree, arrays)
+    for bad in (object(), np.array([object()]), lambda: 0):
+        with pytest.raises(codec.CodecError, match="cannot store"):
+            codec.encode(bad)

@@ -6,6 +6,8 @@ Layout (all under ``params/``)::
     <notebook>/<run>.yaml     one of several runs of that notebook   -> report/<notebook>/<run>.ipynb
     profiles/<profile>.yaml   overrides shared by every run (e.g. quick: fewer trials and updates)
     thesis_values.yaml        the thesis's published numbers, by table (data, not parameters)
+    thesis.yaml               the experiment catalogue and the human-expert protocols (data)
+    conclusions.yaml          the thesis's conclusions and the thesis-vs-code decisions (data)
 
 A run file holds the thesis values under ``full:`` and, optionally, per-profile overrides for that run
 under the profile's name::
@@ -37,12 +39,12 @@ from typing import Any, Callable
 
 import yaml
 
-from sarl_lib import paths
+from sarl_lib import files, paths, thesis
 
 #: Keys the resolver sets itself; every notebook declares them and no run file may.
 RESERVED = ("profile",)
 #: Files under params/ that are not runs.
-NOT_RUNS = ("thesis_values.yaml", "profiles")
+NOT_RUNS = ("thesis_values.yaml", "thesis.yaml", "conclusions.yaml", "profiles")
 #: The block of a run file that holds the thesis values.
 FULL = "full"
 
@@ -94,19 +96,12 @@ def profiles(params_dir: Path | None = None) -> list[str]:
 
 
 def load_yaml(path: Path | str) -> dict[str, Any]:
-    """A YAML mapping from ``path`` (an empty file is an empty mapping); errors name the file."""
-    path = Path(path)
+    """A YAML mapping from ``path`` (:func:`sarl_lib.thesis.load_yaml`: UTF-8 only, no duplicate keys);
+    errors are :class:`ParamsError` naming the file."""
     try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ParamsError(f"{paths.relative(path)}: file not found") from None
-    except yaml.YAMLError as exc:
-        raise ParamsError(f"{paths.relative(path)}: not valid YAML: {exc}") from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ParamsError(f"{paths.relative(path)}: expected a mapping of key: value, got {type(data).__name__}")
-    return data
+        return thesis.load_yaml(path)
+    except thesis.DataFileError as exc:
+        raise ParamsError(str(exc)) from None
 
 
 def notebook_parameters(notebook: Path | str) -> dict[str, Any]:
@@ -175,10 +170,8 @@ def allowed_noises() -> tuple[str, ...]:
 
 
 def allowed_experiments() -> tuple[str, ...]:
-    """The chapter-6 experiments (:data:`sarl_lib.report.SECTIONS`)."""
-    from sarl_lib.report import core as report
-
-    return tuple(report.SECTIONS)
+    """The chapter-6 experiments (:data:`sarl_lib.thesis.SECTIONS`)."""
+    return tuple(thesis.SECTIONS)
 
 
 def _at_least(low: float) -> Callable[[Any], str | None]:
@@ -344,22 +337,17 @@ def resolve_all(profile: str, outdir: Path | str, params_dir: Path | None = None
 def _write_if_changed(output: Path, text: str) -> bool:
     if output.exists() and output.read_text() == text:
         return False
-    paths.ensure(output.parent)
-    tmp = output.with_name(output.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(output)
+    files.atomic_write(output, text)
     return True
 
 
 def thesis_values(table: str | None = None, params_dir: Path | None = None) -> dict[str, Any]:
-    """The thesis's published numbers (``params/thesis_values.yaml``), all or one table's."""
-    path = Path(params_dir or paths.PARAMS) / "thesis_values.yaml"
-    data = load_yaml(path)
-    if table is None:
-        return data
-    if table not in data:
-        raise ParamsError(f"{paths.relative(path)}: no table {table!r}; tables: {', '.join(data)}")
-    return data[table]
+    """The thesis's published numbers: :func:`sarl_lib.thesis.thesis_values` (kept here for the notebooks),
+    errors as :class:`ParamsError`."""
+    try:
+        return thesis.thesis_values(table, params_dir)
+    except thesis.DataFileError as exc:
+        raise ParamsError(str(exc)) from None
 
 
 def main(argv: list[str] | None = None) -> int:
