@@ -97,12 +97,12 @@ def test_resolves_with_profile_and_own_block(tree):
 @pytest.mark.parametrize("change, message", [
     (lambda f: {**f, "n_trails": 3}, r"demo\.yaml: unknown key 'n_trails'"),
     (lambda f: {k: v for k, v in f.items() if k != "w_plane"}, r"demo\.yaml: missing key 'w_plane'"),
-    (lambda f: {**f, "n_trials": -1}, r"demo\.yaml: n_trials = -1 must be >= 1"),
+    (lambda f: {**f, "n_trials": -1}, r"demo\.yaml: n_trials = -1 must be an integer in \[1, 10000\]"),
     (lambda f: {**f, "n_trials": 2.5}, r"demo\.yaml: n_trials = 2\.5 has type float"),
     (lambda f: {**f, "n_trials": True}, r"demo\.yaml: n_trials = True has type bool"),
     (lambda f: {**f, "task": "viaplane"}, r"demo\.yaml: task = 'viaplane' must be one of 'viapoint', 'viapoint_viaplane'"),
     (lambda f: {**f, "w_plane": "three"}, r"demo\.yaml: w_plane = 'three' has type str"),
-    (lambda f: {**f, "w_plane": -3.0}, r"demo\.yaml: w_plane = -3\.0 must be >= 0"),
+    (lambda f: {**f, "w_plane": -3.0}, r"demo\.yaml: w_plane = -3\.0 must be a finite number in \[0, 1000\]"),
     (lambda f: {**f, "flag": 1}, r"demo\.yaml: flag = 1 has type int"),
     (lambda f: {**f, "profile": "quick"}, r"demo\.yaml: key 'profile' is set by the resolver"),
 ])
@@ -159,7 +159,7 @@ def test_write_resolved_rewrites_only_on_change(tmp_path):
 def test_current_checks_the_kernel_namespace():
     ns = {"profile": "full", "master_seed": 1, "n_trials": 5, "n_updates": 49, "n_jobs": -1}
     assert params.current("ch1_introduction", ns) == ns
-    with pytest.raises(params.ParamsError, match=r"n_jobs = 0 must be -1 \(all cores\) or >= 1"):
+    with pytest.raises(params.ParamsError, match=r"n_jobs = 0 must be -1 \(all cores\) or an integer in \[1, 1024\]"):
         params.current("ch1_introduction", {**ns, "n_jobs": 0})
     with pytest.raises(params.ParamsError, match=r"parameter 'n_trials' is not defined"):
         params.current("ch1_introduction", {k: v for k, v in ns.items() if k != "n_trials"})
@@ -171,3 +171,91 @@ def test_thesis_values_cover_the_baseline_columns():
     assert t64["columns"]["pibb"]["viaplane_sse_mean"] == 1.70e-4
     with pytest.raises(params.ParamsError, match="no table 'table-9-9'"):
         params.thesis_values("table-9-9")
+
+
+# -- the checker is complete (issue: 21 of 43 malformed files passed) --------------------------------------
+def test_every_notebook_parameter_has_a_rule():
+    """Every non-boolean parameter of every notebook has a type and a range rule."""
+    from sarl_lib.runs import rules
+
+    for nb in sorted(paths.NOTEBOOKS.glob("*.ipynb")):
+        for key, default in params.notebook_parameters(nb).items():
+            assert isinstance(default, bool) or key in rules.RULES, f"{nb.name}: {key} has no rule"
+            assert rules.problem(key, default, default) is None, f"{nb.name}: default {key} = {default!r} refused"
+
+
+@pytest.mark.parametrize("key, value", [
+    ("n_trials", 10**12), ("n_jobs", 10**6), ("n_trials", 0), ("n_updates", float("inf")), ("w_plane", float("inf")),
+    ("w_plane", float("nan")), ("w_plane", -5.0), ("task", "bogus"), ("scheduler", "not an address"),
+    ("scheduler", "tcp://host:99999"), ("master_seed", -1),
+])
+def test_out_of_range_values_are_refused(tree, key, value):
+    full = {**tree["full"], key: value} if key in tree["full"] else None
+    if full is None:  # keys the demo notebook lacks: checked against the rule directly
+        from sarl_lib.runs import rules
+
+        assert rules.problem(key, value, value) is not None
+        return
+    with pytest.raises(params.ParamsError, match=rf"demo\.yaml: {key} = "):
+        tree["resolve"]({"full": full})
+
+
+def test_a_bad_full_value_is_refused_even_when_a_profile_hides_it(tree):
+    with pytest.raises(params.ParamsError, match=r"demo\.yaml: n_trials = 0 must be"):
+        tree["resolve"]({"full": {**tree["full"], "n_trials": 0}}, "quick")  # quick sets n_trials: 2
+
+
+def test_a_misspelt_profile_key_is_refused(tree, tmp_path):
+    (tmp_path / "params" / "profiles" / "quick.yaml").write_text("n_trails: 2\n")
+    with pytest.raises(params.ParamsError, match=r"quick\.yaml: unknown key 'n_trails'"):
+        tree["resolve"]({"full": tree["full"]}, "quick")
+
+
+def test_duplicate_keys_and_non_utf8_files_are_refused_by_name(tree, tmp_path):
+    path = tmp_path / "params" / "demo.yaml"
+    tree["resolve"]({"full": tree["full"]})
+    path.write_text("full:\n  n_trials: 20\n  n_trials: 3\n")
+    with pytest.raises(params.ParamsError, match=r"demo\.yaml: not valid YAML: .*duplicate key 'n_trials'"):
+        params.load_yaml(path)
+    path.write_bytes(b"full:\n  task: vi\xe0point\n")
+    with pytest.raises(params.ParamsError, match=r"demo\.yaml: not UTF-8"):
+        params.load_yaml(path)
+
+
+def _server(reply: bytes | None):
+    """A loopback TCP port: closed (reply None) or answering every connection with ``reply``."""
+    import socket
+    import threading
+
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    if reply is None:
+        sock.close()
+        return port, None
+    sock.listen()
+
+    def serve():
+        while True:
+            try:
+                conn, _ = sock.accept()
+            except OSError:
+                return
+            conn.sendall(reply)
+            conn.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    return port, sock
+
+
+@pytest.mark.parametrize("reply, message", [(None, "nothing answers"), (b"\xff" * 64, "(not a|no) dask scheduler")])
+def test_an_unreachable_or_foreign_scheduler_stops_naming_key_and_file(reply, message):
+    run = next(r for r in RUNS if r.stem == "ch2_policy_learning")
+    port, sock = _server(reply)
+    try:
+        values = {**params.resolve(run.params_file, "tiny"), "scheduler": f"tcp://127.0.0.1:{port}"}
+        with pytest.raises(params.ParamsError, match=rf"ch2_policy_learning\.yaml: scheduler = 'tcp://127\.0\.0\.1:{port}': {message}"):
+            params.check_schedulers({run: values}, timeout=3.0)
+    finally:
+        if sock:
+            sock.close()

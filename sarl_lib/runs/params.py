@@ -19,27 +19,31 @@ under the profile's name::
       n_updates: 15
 
 Resolving a run for profile P takes ``full``, then the keys of ``profiles/P.yaml`` that the run has (a
-profile is shared, so a key that one notebook lacks is skipped; every profile key must be used by some
-run, which the tests check), then the run's own ``P:`` block, and sets ``profile: P``. The result must
-match the notebook's ``parameters`` cell exactly (papermill only warns on unknown names): an unknown or a
-missing key raises :class:`ParamsError` naming the key and the file. Each value must have the type of the
-notebook's default (an int is accepted for a float) and pass the range rules of :data:`RULES`; a bad
-value raises :class:`ParamsError` (a ``ValueError``) naming the key, the value and the file.
+profile is shared, so a key that one notebook lacks is skipped; a key that no notebook has is refused), then
+the run's own ``P:`` block, and sets ``profile: P``. The result must match the notebook's ``parameters``
+cell exactly (papermill only warns on unknown names): an unknown or a missing key raises
+:class:`ParamsError` naming the key and the file. Each value must have the type of the notebook's default
+(an int is accepted for a float) and pass its rule in :data:`sarl_lib.runs.rules.RULES` (finite numbers
+within bounds, choices, addresses); the ``full`` block is checked on its own too, so a bad thesis value is
+refused even under a profile that overrides it. Files are read strictly (UTF-8, no duplicate keys;
+:func:`sarl_lib.thesis.load_yaml`). ``resolve-all`` checks every run under every profile and probes each
+``scheduler`` address before it writes anything, so a bad file stops ``make reproduce`` before any kernel
+starts, with a message naming the key, the value and the file.
 """
 from __future__ import annotations
 
 import argparse
+import functools
 import ast
-import fnmatch
 import sys
-import typing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import yaml
 
 from sarl_lib import files, paths, thesis
+from sarl_lib.runs import rules
 
 #: Keys the resolver sets itself; every notebook declares them and no run file may.
 RESERVED = ("profile",)
@@ -105,6 +109,18 @@ def load_yaml(path: Path | str) -> dict[str, Any]:
 
 
 def notebook_parameters(notebook: Path | str) -> dict[str, Any]:
+    """Names and default values of the notebook's ``parameters`` cell (see :func:`_notebook_parameters`);
+    read once per version of the file."""
+    notebook = Path(notebook)
+    try:
+        stat = notebook.stat()
+    except OSError:
+        raise ParamsError(f"{paths.relative(notebook)}: notebook not found") from None
+    return dict(_notebook_parameters(notebook.resolve(), stat.st_mtime_ns, stat.st_size))
+
+
+@functools.lru_cache(maxsize=64)
+def _notebook_parameters(notebook: Path, mtime_ns: int, size: int) -> dict[str, Any]:
     """Names and default values of the notebook's ``parameters`` cell (papermill.inspect_notebook).
 
     The cell must hold literals only (papermill injects its values after it and recomputes nothing), so
@@ -140,73 +156,9 @@ def _check_parameter_lines(nb, notebook: Path) -> None:
                                       "out of the comments)")
 
 
-def allowed_tasks() -> tuple[str, ...]:
-    """The task names :class:`sarl_lib.tasks.TaskConfig` accepts (read from its ``Literal``)."""
-    from sarl_lib import tasks
-
-    hint = typing.get_type_hints(tasks.TaskConfig)["task"]
-    return typing.get_args(hint)
-
-
-def allowed_rewards() -> tuple[str, ...]:
-    """The reward models :class:`sarl_lib.learner.LearnerConfig` accepts (read from its ``Literal``)."""
-    from sarl_lib import learner
-
-    return typing.get_args(typing.get_type_hints(learner.LearnerConfig)["reward"])
-
-
-def allowed_experts() -> tuple[str, ...]:
-    """The expert kinds :class:`sarl_lib.experts.ExpertConfig` accepts (read from its ``Literal``)."""
-    from sarl_lib import experts
-
-    return typing.get_args(typing.get_type_hints(experts.ExpertConfig)["kind"])
-
-
-def allowed_noises() -> tuple[str, ...]:
-    """The rating-noise kinds of :class:`sarl_lib.experts.ExpertConfig`."""
-    from sarl_lib import experts
-
-    return typing.get_args(typing.get_type_hints(experts.ExpertConfig)["noise"])
-
-
 def allowed_experiments() -> tuple[str, ...]:
     """The chapter-6 experiments (:data:`sarl_lib.thesis.SECTIONS`)."""
     return tuple(thesis.SECTIONS)
-
-
-def _at_least(low: float) -> Callable[[Any], str | None]:
-    return lambda v: None if v >= low else f"must be >= {low}"
-
-
-def _one_of(choices: Callable[[], tuple[str, ...]]) -> Callable[[Any], str | None]:
-    def check(v):
-        allowed = choices()
-        return None if v in allowed else f"must be one of {', '.join(map(repr, allowed))}"
-    return check
-
-
-def _n_jobs(v: int) -> str | None:
-    return None if v == -1 or v >= 1 else "must be -1 (all cores) or >= 1"
-
-
-#: Range rules by key pattern (fnmatch), applied after the type check; first match wins.
-RULES: dict[str, Callable[[Any], str | None]] = {
-    "n_jobs": _n_jobs,
-    "n_trials": _at_least(1),
-    "n_updates": _at_least(1),
-    "n_*": _at_least(0),
-    "*seed": _at_least(0),
-    "task": _one_of(allowed_tasks),
-    "*_task": _one_of(allowed_tasks),
-    "reward": _one_of(allowed_rewards),
-    "expert": _one_of(allowed_experts),
-    "noise_*": _one_of(allowed_noises),
-    "experiment": _one_of(allowed_experiments),
-    "w_*": _at_least(0),
-    "sigma*": _at_least(0),
-    "tol*": _at_least(0),
-    "profile": lambda v: None if v in profiles() else f"must be one of {', '.join(map(repr, profiles()))}",
-}
 
 
 def _type_name(value: Any) -> str:
@@ -224,18 +176,14 @@ def _same_type(value: Any, default: Any) -> bool:
 
 
 def check_value(key: str, value: Any, default: Any, where: str) -> Any:
-    """``value`` for ``key`` if it has the default's type and passes :data:`RULES`; else :class:`ParamsError`."""
+    """``value`` for ``key`` if it has the default's type and passes its rule (:data:`rules.RULES`: finite
+    numbers within bounds, one of the choices, an address); else :class:`ParamsError` naming key, value, file."""
     if not _same_type(value, default):
         raise ParamsError(f"{where}: {key} = {value!r} has type {_type_name(value)}; the notebook expects "
                           f"{_type_name(default)} (default {default!r})")
-    items = value if isinstance(value, list) else [value]
-    for pattern, rule in RULES.items():
-        if fnmatch.fnmatchcase(key, pattern):
-            for item in items:
-                problem = rule(item)
-                if problem:
-                    raise ParamsError(f"{where}: {key} = {item!r} {problem}")
-            break
+    problem = rules.problem(key, value, default)
+    if problem:
+        raise ParamsError(f"{where}: {key} = {value!r} {problem}")
     return float(value) if isinstance(default, float) and not isinstance(value, bool) else value
 
 
@@ -257,7 +205,10 @@ def resolve(params_file: Path | str, profile: str = FULL, *, notebook: Path | st
             params_dir: Path | None = None) -> dict[str, Any]:
     """The checked parameters of the run ``params_file`` under ``profile`` (see the module docstring).
 
-    ``notebook`` defaults to the notebook the file's place names; ``params_dir`` to ``params/``.
+    The ``full`` block is checked on its own first (a bad value there is refused even when the profile
+    overrides it), then every key of the profile file against the parameters of all notebooks (a misspelt
+    key is refused, not skipped), then the resolved set. ``notebook`` defaults to the notebook the file's
+    place names; ``params_dir`` to ``params/``.
     """
     params_file = Path(params_file)
     where = paths.relative(params_file)
@@ -273,13 +224,36 @@ def resolve(params_file: Path | str, profile: str = FULL, *, notebook: Path | st
     full = data.get(FULL)
     if not isinstance(full, dict):
         raise ParamsError(f"{where}: missing the {FULL!r} block (a mapping of parameter: value)")
+    for key, block in data.items():
+        if key != FULL and block is not None and not isinstance(block, dict):
+            raise ParamsError(f"{where}: block {key!r} must be a mapping of parameter: value")
+    nb = Path(notebook) if notebook else run_for(params_file, params_dir).notebook_path
     values = _overlay(full, full, where, skip_unknown=False)
+    check_against_notebook({**values, "profile": FULL}, nb, where)
     profile_file = Path(params_dir or paths.PARAMS) / "profiles" / f"{profile}.yaml"
-    values = _overlay(values, load_yaml(profile_file), paths.relative(profile_file), skip_unknown=True)
+    shared = load_yaml(profile_file)
+    _check_profile_keys(shared, profile_file, extra=[nb] if notebook else [])
+    values = _overlay(values, shared, paths.relative(profile_file), skip_unknown=True)
     values = _overlay(values, data.get(profile) or {}, f"{where} (block {profile!r})", skip_unknown=False)
     values["profile"] = profile
-    nb = Path(notebook) if notebook else run_for(params_file, params_dir).notebook_path
     return check_against_notebook(values, nb, where)
+
+
+def _check_profile_keys(shared: dict[str, Any], profile_file: Path, extra: list[Path]) -> None:
+    """Every key of a profile file must be a parameter of some notebook (or of ``extra`` notebooks)."""
+    known: set[str] = set()
+    for nb in [*sorted(paths.NOTEBOOKS.glob("*.ipynb")), *extra]:
+        try:
+            known |= set(notebook_parameters(nb))
+        except ParamsError:
+            continue  # a notebook without parameters takes no profile key
+    unknown = sorted(set(shared) - known)
+    if unknown:
+        raise ParamsError(f"{paths.relative(profile_file)}: unknown key {unknown[0]!r}: no notebook has such a "
+                          f"parameter (all unknown: {', '.join(unknown)})")
+    for key in RESERVED:
+        if key in shared:
+            raise ParamsError(f"{paths.relative(profile_file)}: key {key!r} is set by the resolver; remove it")
 
 
 def check_against_notebook(values: dict[str, Any], notebook: Path | str, where: str) -> dict[str, Any]:
@@ -324,14 +298,39 @@ def _resolved_text(params_file: Path, profile: str, values: dict[str, Any]) -> s
             + yaml.safe_dump(values, sort_keys=False))
 
 
-def resolve_all(profile: str, outdir: Path | str, params_dir: Path | None = None) -> list[str]:
-    """Resolve every run for ``profile`` and write ``<outdir>/<stem>.yaml`` for each, rewriting only the files
-    whose content changed (so Make rebuilds only those chapters). Every run is checked before anything is
-    written: one bad file stops all, naming the key and the file. Returns the stems rewritten."""
+def resolve_all(profile: str, outdir: Path | str, params_dir: Path | None = None, *,
+                probe: bool = True) -> list[str]:
+    """Check every run under every profile, then write ``<outdir>/<stem>.yaml`` for ``profile``, rewriting only
+    the files whose content changed (so Make rebuilds only those chapters). Nothing is written unless all
+    pass: one bad file stops all, naming the key and the file. With ``probe``, every ``scheduler`` address of
+    ``profile``'s runs must answer as a dask scheduler (:func:`rules.probe_scheduler`, a few seconds at most).
+    Returns the stems rewritten."""
     outdir = Path(outdir)
-    texts = {run.stem: _resolved_text(run.params_file, profile, resolve(run.params_file, profile, params_dir=params_dir))
-             for run in runs(params_dir)}
+    names = profiles(params_dir)
+    if profile not in names:
+        raise ParamsError(f"unknown profile {profile!r}; profiles: {', '.join(names)} (files params/profiles/*.yaml)")
+    chosen = {}
+    for run in runs(params_dir):
+        for name in names:
+            values = resolve(run.params_file, name, params_dir=params_dir)
+            if name == profile:
+                chosen[run] = values
+    if probe:
+        check_schedulers(chosen)
+    texts = {run.stem: _resolved_text(run.params_file, profile, values) for run, values in chosen.items()}
     return [stem for stem, text in texts.items() if _write_if_changed(outdir / f"{stem}.yaml", text)]
+
+
+def check_schedulers(resolved: dict[Run, dict[str, Any]], timeout: float = rules.PROBE_TIMEOUT) -> None:
+    """:class:`ParamsError` naming the key and the file unless every non-empty ``scheduler`` answers."""
+    answers: dict[str, str | None] = {}
+    for run, values in resolved.items():
+        address = values.get("scheduler") or ""
+        if address:
+            if address not in answers:
+                answers[address] = rules.probe_scheduler(address, timeout)
+            if answers[address]:
+                raise ParamsError(f"{paths.relative(run.params_file)}: scheduler = {address!r}: {answers[address]}")
 
 
 def _write_if_changed(output: Path, text: str) -> bool:
@@ -369,12 +368,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd == "resolve":
             write_resolved(args.params_file, args.profile, args.output)
         elif args.cmd == "resolve-all":
-            for stem in resolve_all(args.profile, args.outdir):
-                print(f"resolved {stem} ({args.profile})")
+            changed = resolve_all(args.profile, args.outdir)
+            print(f"parameters: {len(runs())} runs checked under {len(profiles())} profiles; "
+                  f"{len(changed)} resolved files for {args.profile!r} changed")
         elif args.cmd == "check":
             for run in runs():
                 for prof in args.profile or profiles():
                     resolve(run.params_file, prof)
+            check_schedulers({run: resolve(run.params_file, p) for run in runs() for p in args.profile or ["full"]})
         else:
             print(" ".join(r.stem for r in runs()))
     except ParamsError as exc:
