@@ -1,13 +1,14 @@
 # Chapter notebooks, executed by papermill into report/.
 #
-# A run is a parameter file (sarl_lib/params.py explains the layout):
+# A run is a parameter file (sarl_lib/runs/params.py explains the layout):
 #   params/<notebook>.yaml        -> report/<notebook>.ipynb
 #   params/<notebook>/<run>.yaml  -> report/<notebook>/<run>.ipynb   (one notebook run once per experiment:
 #                                    notebooks/ch6_experiments.ipynb with params/ch6_experiments/<experiment>.yaml)
 # Every run's parameters are first checked and resolved for $(PROFILE) against its notebook's parameters cell,
 # all in one process, into report/params/<stem>.yaml; a file is rewritten only when its content changes, so
 # switching PROFILE rebuilds the chapters and re-running the same profile does not. Every chapter also depends
-# on params/thesis_values.yaml, the thesis's numbers the notebooks print beside their own. Tables and figures
+# on params/thesis_values.yaml and params/thesis.yaml, the thesis's data the notebooks print beside their own
+# (params/conclusions.yaml too, when present: data, not runs). Tables and figures
 # land in report/tables and report/figures as by-products; the trial cache (.cache/trials) makes a rebuild
 # after a library edit that does not touch the simulation (plotting, tables) cheap.
 #
@@ -53,16 +54,23 @@ JOBS          ?= 2
 
 .PHONY: reproduce reproduce-notebooks check-params resolve-params
 
+# The report's command line (python -m sarl_lib.report; its core module while the package has no __main__).
+REPORT_CLI := sarl_lib.report$(if $(wildcard sarl_lib/report/__main__.py),,.core)
+
 reproduce: $(STAMP)
+	@mkdir -p $(REPORT)/logs && rm -rf $(REPORT)/logs/.status
 	@$(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
-	@$(PY) -m sarl_lib.report finish --started $(REPRODUCE_START) --profile $(PROFILE)
+	@$(PY) -m $(REPORT_CLI) finish --started $(REPRODUCE_START) --profile $(PROFILE) > $(REPORT)/logs/finish.log 2>&1 \
+	    || { tail -n 5 $(REPORT)/logs/finish.log; echo "error: finishing the report failed; log in $(REPORT)/logs/finish.log"; exit 1; }
+	@tail -n 1 $(REPORT)/logs/finish.log
+	@$(PY) -m sarl_lib.runs.execute summary --report $(REPORT) --profile $(PROFILE)
 
 reproduce-notebooks: $(CHAPTERS)
 
 # Fail fast: every run file checked for this profile before the first notebook starts, and the resolved files
 # written (only those that changed), in one process.
 resolve-params: $(STAMP)
-	@$(PY) -m sarl_lib.params resolve-all --profile $(PROFILE) --outdir $(REPORT)/params
+	@$(PY) -m sarl_lib.runs.params resolve-all --profile $(PROFILE) --outdir $(REPORT)/params
 check-params: resolve-params
 
 $(REPORT)/params/%.yaml: resolve-params ;
@@ -75,17 +83,13 @@ $(REPORT)/ch6_experiments/viapoint_computer.ipynb: | $(REPORT)/ch5_segmented_arl
 $(filter %_human.ipynb,$(CH6_RUNS)): $(SESSIONS)
 $(GATHER): $(filter-out $(GATHER),$(CHAPTERS))
 
-# papermill writes the output notebook even when a cell fails; .DELETE_ON_ERROR (Makefile) removes it then.
-# Kernels started at the same moment can clash on a ZMQ port ("Address already in use"): retried once.
+# Each notebook is executed by sarl_lib.runs.execute: papermill into a temporary file, moved into place only when
+# every cell succeeded (a failed or interrupted run leaves no target, so the next run rebuilds exactly those);
+# two lines on the terminal per notebook, everything else in $(REPORT)/logs/<stem>.log; a kernel that fails to
+# start on a ZMQ port clash ("Address already in use") is retried once.
 .SECONDEXPANSION:
-$(REPORT)/%.ipynb: notebooks/$$(firstword $$(subst /, ,$$*)).ipynb $(REPORT)/params/%.yaml params/thesis_values.yaml params/thesis.yaml \
-                $(LIB_SOURCES) | $(STAMP)
+$(REPORT)/%.ipynb: notebooks/$$(firstword $$(subst /, ,$$*)).ipynb $(REPORT)/params/%.yaml params/thesis_values.yaml \
+                params/thesis.yaml $(wildcard params/conclusions.yaml) $(LIB_SOURCES) | $(STAMP)
 	@mkdir -p $(@D) $(REPORT)/logs/$(*D)
-	@for attempt in 1 2; do \
-	    if $(PY) -m papermill -k python3 --cwd $(CURDIR) -f $(REPORT)/params/$*.yaml --log-output \
-	        --execution-timeout $(CELL_TIMEOUT) --start-timeout $(START_TIMEOUT) \
-	        $< $@ 2>&1 | tee $(REPORT)/logs/$*.log; then exit 0; fi; \
-	    if [ $$attempt = 1 ] && grep -q "Address already in use" $(REPORT)/logs/$*.log; then \
-	        echo "$@: ZMQ port clash, retrying once"; rm -f $@; continue; fi; \
-	    echo "error: $< failed; log in $(REPORT)/logs/$*.log"; exit 1; \
-	done
+	@$(PY) -m sarl_lib.runs.execute run --stem $* --notebook $< --params $(REPORT)/params/$*.yaml --output $@ \
+	    --log $(REPORT)/logs/$*.log --cwd $(CURDIR) --execution-timeout $(CELL_TIMEOUT) --start-timeout $(START_TIMEOUT)

@@ -99,3 +99,10 @@ def save_table(df: "pd.DataFrame", name: str, *, folder: Path | None = None, cap
     texts = {"csv": df.to_csv(index=False),
              "md": (f"{caption}\n\n" if caption else "") + markdown_table(df if markdown is None else markdown, digits)}
     return [files.atomic_write(folder / f"{name}.{suffix}", text) for suffix, text in texts.items()]
+
+
+def save_timings(df: "pd.DataFrame", name: str, *, folder: Path | None = None) -> Path:
+    """Write wall times ``df`` as ``<folder>/<name>-timings.csv`` (default ``report/logs``): timings differ
+    between runs, so they stay out of ``report/tables``, whose files two runs must give byte-identical."""
+    folder = Path(folder or paths.report_dir() / "logs")
+    return files.atomic_write(folder / f"{name}-timings.csv", df.to_csv(index=False))

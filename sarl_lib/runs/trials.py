@@ -42,7 +42,7 @@ from sarl_lib.runs.measures import (MEASURES, band_excursion, extended_summary, 
                                     viaplane_sse_summary)
 from sarl_lib.runs.parallel import TrialError  # noqa: F401
 from sarl_lib.runs.tables import (RESULT_ROWS, comparison_table, format_number, markdown_table,  # noqa: F401
-                                  save_table, table_6_1)
+                                  save_table, save_timings, table_6_1)
 
 #: Old name of :func:`sarl_lib.files.plain`, kept for callers outside this package until they switch.
 _plain = files.plain
