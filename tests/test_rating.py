@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sarl_lib import tasks
-from sarl_lib.rating import window as rating
+from sarl_lib.rating import launch as rating
 from sarl_lib.rating import sessions
 from sarl_lib.rating.sessions import SessionError
 

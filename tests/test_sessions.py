@@ -26,7 +26,7 @@ def _q(i, rollout=None, segment=None, iteration=0):
 def recorded(tmp_path):
     """A closed session file with 3 ratings, one undo, and one more rating (3 in effect)."""
     path = tmp_path / "alice.jsonl"
-    with Session.create(path, _cfg(), protocol="viapoint_single") as s:
+    with Session.create(path, _cfg(), protocol="viapoint_single", rater="alice") as s:
         s.log_rating(_q(0), 4.5)
         s.log_rating(_q(1), 7.0)
         s.log_rating(_q(2), 1.2)
@@ -61,7 +61,7 @@ def test_round_trip_header_events_and_effective_ratings(recorded):
     lines = recorded.read_text().splitlines()
     header = json.loads(lines[0])
     assert header["format"] == sessions.FORMAT == "sarl-rating-session"
-    assert header["version"] == sessions.VERSION == 1
+    assert header["version"] == sessions.VERSION == 2 and header["rater"] == "alice"
     assert header["config"] == _cfg().to_dict() and header["seed"] == 3
     assert header["session"] == "alice" and header["protocol"] == "viapoint_single"
     assert header["scale"] == {"low": 0.0, "high": 10.0, "step": 0.1}
@@ -255,7 +255,12 @@ def _rewrite(path, line_index, change):
 
 @pytest.mark.parametrize("change, error, needle", [
     (lambda h: h.update(format="something-else"), ForeignFileError, "format='something-else'"),
-    (lambda h: h.update(version=2), SessionError, "format version 2"),
+    (lambda h: h.update(version=3), SessionError, "format version 3"),
+    (lambda h: h.update(version=True), SessionError, "format version True"),
+    (lambda h: h.update(session="bob"), SessionError, "file name says session 'alice'.*header.*'bob'"),
+    (lambda h: h.update(created=20240101), SessionError, "created must be a string"),
+    (lambda h: h.update(rater=7), SessionError, "rater must be a name"),
+    (lambda h: h.pop("rater"), SessionError, "missing key.*rater"),
     (lambda h: h["config"].update(reward="bayesian"), SessionError, "config fails validation.*'bayesian'"),
     (lambda h: h["config"].update(colour="red"), SessionError, "config fails validation.*colour"),
     (lambda h: h["config"].pop("tol"), SessionError, "config fails validation.*tol"),
@@ -275,13 +280,21 @@ def test_bad_headers_are_refused_naming_the_problem(recorded, change, error, nee
 
 @pytest.mark.parametrize("line, change, needle", [
     (1, lambda e: e.update(rating=11.0), "line 2: rating 11.0 is outside the scale"),
-    (1, lambda e: e.update(rating=None), "line 2: a rating must be a number"),
+    (1, lambda e: e.update(rating=None), "line 2: rating must be a number; got None"),
     (2, lambda e: e.update(n=7), "line 3: event number n=7, expected 2"),
     (2, lambda e: e.update(query=5), "line 3: rating for query 5"),
     (2, lambda e: e.update(event="edit"), "line 3: unknown event 'edit'"),
     (2, lambda e: e.pop("rollout"), "line 3 .*missing key.*rollout"),
     (2, lambda e: e.update(segment=4), "line 3: segment must be null or 0..3"),
     (4, lambda e: e.update(undoes=1), "line 5: undo of event 1"),
+    (1, lambda e: e.update(n=True), "line 2: n must be an integer; got True"),
+    (1, lambda e: e.update(n=1.0), "line 2: n must be an integer; got 1.0"),
+    (2, lambda e: e.update(query=1.0), "line 3: query must be an integer; got 1.0"),
+    (2, lambda e: e.update(segment=False), "line 3: segment must be null or an integer"),
+    (1, lambda e: e.update(time=12), "line 2: time must be a string; got 12"),
+    (1, lambda e: e.update(time=None), "line 2: time must be a string; got None"),
+    (4, lambda e: e.update(reason=["x"]), "line 5: reason must be a string"),
+    (1, lambda e: e.update(rating="7"), "line 2: rating must be a number; got '7'"),
 ])
 def test_bad_events_are_refused_naming_line_and_value(recorded, line, change, needle):
     data = _rewrite(recorded, line, change)
@@ -362,3 +375,196 @@ def test_rating_scale_validation():
         RatingScale(0, 10, 0)
     assert RatingScale(-1, 9, 0.5).check(-1) == -1.0
     assert math.isclose(RatingScale().check(__import__("numpy").float64(2.5)), 2.5)
+
+
+def test_a_version_1_file_without_rater_is_still_read(recorded):
+    lines = recorded.read_text().splitlines()
+    header = json.loads(lines[0])
+    header.pop("rater")
+    header["version"] = 1
+    recorded.write_text("\n".join([json.dumps(header)] + lines[1:]) + "\n")
+    contents = sessions.read_session(recorded)
+    assert contents.header.rater == "" and contents.header.version == 1 and len(contents.effective) == 3
+
+
+# -- file-system faults: copies, non-regular files, kills during create, full disks ----------------------------
+def test_a_copied_session_file_is_refused_by_name(recorded):
+    copy = recorded.with_name("bob.jsonl")
+    copy.write_bytes(recorded.read_bytes())
+    with pytest.raises(SessionError, match="bob.jsonl: the file name says session 'bob'.*header.*'alice'"):
+        sessions.read_session(copy)
+    with pytest.raises(SessionError, match="file name says session 'bob'"):
+        Session.open(copy)
+
+
+def test_a_directory_named_like_a_session_is_refused_by_name(tmp_path):
+    (tmp_path / "d.jsonl").mkdir()
+    with pytest.raises(SessionError, match="d.jsonl is a directory, not a regular file: refused"):
+        sessions.read_session(tmp_path / "d.jsonl")
+    with pytest.raises(SessionError, match="is a directory"):
+        Session.open(tmp_path / "d.jsonl")
+
+
+def test_a_fifo_is_refused_without_reading_it(tmp_path):
+    import os
+
+    fifo = tmp_path / "f.jsonl"
+    os.mkfifo(fifo)
+    code = textwrap.dedent(f"""
+        from sarl_lib.rating import sessions
+        for readonly in (True, False):
+            try:
+                sessions.Session.open({str(fifo)!r}, readonly=readonly)
+            except sessions.SessionError as exc:
+                print("REFUSED", exc)
+    """)
+    # in a subprocess with a timeout: reading a FIFO would hang
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout
+    assert out.count("REFUSED") == 2 and "f.jsonl is a FIFO, not a regular file" in out
+
+
+def test_a_symlink_is_refused_and_its_target_untouched(recorded, tmp_path):
+    link = tmp_path / "carol.jsonl"
+    link.symlink_to(recorded)
+    before = recorded.read_bytes()
+    for readonly in (True, False):
+        with pytest.raises(SessionError, match="carol.jsonl is a symbolic link, not a regular file: refused"):
+            Session.open(link, readonly=readonly)
+    with pytest.raises(SessionError, match="symbolic link"):
+        Session.create(link, _cfg())
+    assert recorded.read_bytes() == before
+
+
+def test_a_symlink_swapped_in_after_the_check_is_not_followed(recorded, tmp_path, monkeypatch):
+    from sarl_lib.rating import reader
+
+    link = tmp_path / "dave.jsonl"
+    link.symlink_to(recorded)
+    monkeypatch.setattr(reader, "refuse_irregular", lambda path: None)  # as if the swap came after lstat
+    with pytest.raises(SessionError, match="dave.jsonl is not a regular file: refused"):
+        Session.open(link)
+
+
+def test_a_kill_during_create_leaves_no_session(tmp_path):
+    """SIGKILL while the header is being written (os.link stalls): no session file, the name stays free."""
+    import signal
+
+    code = textwrap.dedent(f"""
+        import os, sys, time
+        from sarl_lib.rating import sessions
+        real_link = os.link
+        def slow_link(*a, **k):
+            print("WRITTEN", flush=True)
+            time.sleep(60)
+        os.link = slow_link
+        sessions.Session.create({str(tmp_path / "eve.jsonl")!r}, sessions.manual_config("viapoint_single"))
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "WRITTEN"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    assert not (tmp_path / "eve.jsonl").exists()
+    assert [p.name.endswith(".creating") for p in tmp_path.iterdir()] == [True]  # hidden, not a session
+    with Session.create(tmp_path / "eve.jsonl", _cfg()) as s:  # the name is free; the stale file is removed
+        assert s.name == "eve"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["eve.jsonl"]
+
+
+def test_a_full_disk_is_reported_as_such_and_the_log_stays_intact(recorded, monkeypatch):
+    import errno
+
+    from sarl_lib import files
+    from sarl_lib.rating import log
+
+    s = Session.open(recorded)
+    before = recorded.read_bytes()
+    real_write = log.os.write
+
+    def full(fd, data):  # the kernel writes what fits, then the disk is full
+        return real_write(fd, data[:7])
+
+    monkeypatch.setattr(log.os, "write", full)
+    with pytest.raises(files.DiskFullError, match="disk full while appending to .*alice.jsonl"):
+        s.log_rating(_q(3), 1.0)
+    assert recorded.read_bytes() == before and len(s.events) == 5
+
+    def enospc(fd, data):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(log.os, "write", enospc)
+    with pytest.raises(files.DiskFullError, match="disk full"):
+        s.log_rating(_q(3), 1.0)
+    monkeypatch.setattr(log.os, "write", real_write)
+    s.log_rating(_q(3), 1.0)  # space again: the session goes on, no "changed on disk"
+    s.close()
+    assert [e.rating for e in sessions.read_session(recorded).effective] == [4.5, 7.0, 2.5, 1.0]
+
+
+# -- which sessions count: finished, once, regular files ------------------------------------------------------
+def _fake_finished(path, n=3, rater="", n_updates=2, protocol="viapoint_single"):
+    """A session file with ``n`` ratings and a done event (no learner: only the log's own rules)."""
+    with Session.create(path, _cfg(protocol, n_updates=n_updates), protocol=protocol, rater=rater) as s:
+        for i in range(n):
+            s.log_rating(_q(i), float(i))
+        s.log_done(n, 0.01, 0.0)
+    return path
+
+
+def test_only_finished_sessions_count_and_unfinished_ones_are_named(tmp_path):
+    from sarl_lib.rating import catalogue
+
+    _fake_finished(tmp_path / "alice.jsonl", rater="Alice")
+    _fake_finished(tmp_path / "bob.jsonl", rater="Bob", n_updates=3)
+    with Session.create(tmp_path / "carol.jsonl", _cfg(), protocol="viapoint_single", rater="Carol") as s:
+        s.log_rating(_q(0), 1.0)
+    _fake_finished(tmp_path / "dan.jsonl", protocol="viapoint_multi")
+    found, notes = catalogue.finished_sessions("viapoint_single", _cfg(seed=0), tmp_path)
+    assert [(e.path.name, e.rater) for e in found] == [("alice.jsonl", "Alice")]
+    assert notes == ["bob.jsonl (rater Bob): not used, recorded with other settings than this run: "
+                     "pibb.n_updates 3 (this run: 2)",
+                     "carol.jsonl (rater Carol): not used, unfinished (1 rating(s) so far)"]
+    assert [p.name for p in catalogue.finished_paths(tmp_path)] == ["alice.jsonl", "bob.jsonl", "dan.jsonl"]
+
+
+def test_a_copy_with_an_edited_name_is_counted_once_naming_both(tmp_path):
+    from sarl_lib.rating import catalogue
+
+    _fake_finished(tmp_path / "alice.jsonl")
+    lines = (tmp_path / "alice.jsonl").read_text().splitlines()
+    header = json.loads(lines[0])
+    header["session"] = "bob"
+    (tmp_path / "bob.jsonl").write_text("\n".join([json.dumps(header)] + lines[1:]) + "\n")
+    found, notes = catalogue.finished_sessions("viapoint_single", None, tmp_path)
+    assert [e.path.name for e in found] == ["alice.jsonl"]
+    assert len(notes) == 1 and notes[0].startswith("bob.jsonl") and "same session as alice.jsonl" in notes[0]
+    assert [p.name for p in catalogue.finished_paths(tmp_path)] == ["alice.jsonl"]
+
+
+def test_entries_that_are_not_regular_files_are_refused_by_name(tmp_path):
+    import os
+
+    from sarl_lib.rating import catalogue
+
+    target = _fake_finished(tmp_path / "real" / "alice.jsonl")
+    (tmp_path / "alice.jsonl").symlink_to(target)
+    (tmp_path / "dir.jsonl").mkdir()
+    os.mkfifo(tmp_path / "fifo.jsonl")
+    found, notes = catalogue.finished_sessions("viapoint_single", None, tmp_path)
+    assert found == []
+    assert [n.split(":")[0] for n in notes] == ["alice.jsonl", "dir.jsonl", "fifo.jsonl"]
+    assert "symbolic link" in notes[0] and "directory" in notes[1] and "FIFO" in notes[2]
+
+
+def test_publish_moves_a_finished_draft_into_ratings_and_never_overwrites(tmp_path):
+    from sarl_lib.rating import catalogue
+
+    draft = _fake_finished(tmp_path / "drafts" / "alice.jsonl")
+    s = Session.open(draft)
+    moved = catalogue.publish(draft, tmp_path)
+    assert moved == tmp_path / "alice.jsonl" and not draft.exists()
+    assert [e.path for e in catalogue.finished_sessions("viapoint_single", None, tmp_path)[0]] == [moved]
+    s.close()
+    _fake_finished(tmp_path / "drafts" / "alice.jsonl")
+    with pytest.raises(SessionError, match="exists already"):
+        catalogue.publish(tmp_path / "drafts" / "alice.jsonl", tmp_path)
+    assert (tmp_path / "drafts" / "alice.jsonl").exists()

@@ -526,27 +526,12 @@ def noiseless_rating(expert: Any, traj: np.ndarray, segment: int | None = None) 
 
 def recorded_sessions(protocol: str, cfg: Any, ratings_dir: Path | None = None) -> tuple[list[Path], list[str]]:
     """The finished rating sessions under ``ratings/`` of manual ``protocol`` whose learner config equals
-    ``cfg`` apart from the seed, and a note for each session of that protocol that was left out (other
-    settings, unreadable, unfinished). Reading never modifies a session file."""
-    from sarl_lib.rating import sessions
+    ``cfg`` apart from the seed, and a note for each session of that protocol that was left out (unfinished,
+    other settings, unreadable, a duplicate): :func:`sarl_lib.rating.catalogue.finished_sessions`."""
+    from sarl_lib.rating import catalogue
 
-    found, notes = [], []
-    for path in sorted(Path(ratings_dir or paths.RATINGS).glob("*.jsonl")):
-        try:
-            contents = sessions.read_session(path)
-        except sessions.SessionError as exc:
-            notes.append(f"{path.name}: not used ({exc})")
-            continue
-        header = contents.header
-        if header.protocol != protocol:
-            continue
-        if dataclasses.replace(header.learner_config(), seed=cfg.seed) != cfg:
-            notes.append(f"{path.name}: not used (recorded with other settings than this run, e.g. n_updates)")
-        elif sessions.final_done(contents.events) is None:
-            notes.append(f"{path.name}: not used (unfinished)")
-        else:
-            found.append(path)
-    return found, notes
+    found, notes = catalogue.finished_sessions(protocol, cfg, ratings_dir)
+    return [e.path for e in found], notes
 
 
 # -- tables ----------------------------------------------------------------------------------------------

@@ -1,0 +1,155 @@
+"""Which recorded sessions count: the finished sessions under ``ratings/``, per protocol and rater.
+
+Only a finished session saved to ``ratings/`` counts (thesis 6-1-2 human-expert runs). Sessions being
+rated, or started only to try the window, live in the drafts folder (:data:`DRAFTS`, ignored by git) until
+they finish; a session under ``ratings/`` that is unfinished (e.g. undone after it finished) is listed with
+the word "unfinished" and never used. Anything named ``*.jsonl`` there that is not a regular file
+(directory, FIFO, symbolic link) is refused by name and never followed or read; two files with the same
+session content (a copy whose header was edited to the new name) are counted once, with a note naming both.
+
+``python -m sarl_lib.rating.catalogue`` prints the finished sessions' paths, one a line (what ``make
+reproduce`` depends on, so an unfinished session never triggers a rebuild).
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sarl_lib import files, paths
+from sarl_lib.rating.reader import Contents, read_session, refuse_irregular
+from sarl_lib.rating.records import SessionError, final_done
+
+#: Where the rating window creates new sessions by default: ``ratings/drafts/`` (ignored by git, not read
+#: by ``make reproduce``). A finished session is moved from here to ``ratings/`` (:func:`publish`).
+DRAFTS: Path = paths.RATINGS / "drafts"
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One ``*.jsonl`` entry of a ratings folder.
+
+    Attributes
+    ----------
+    path : the file.
+    contents : its validated contents, or None when it was refused.
+    problem : why it does not count (unreadable, not a regular file, a duplicate), or None.
+    """
+
+    path: Path
+    contents: Contents | None
+    problem: str | None = None
+
+    @property
+    def finished(self) -> bool:
+        return self.contents is not None and final_done(self.contents.events) is not None
+
+    @property
+    def rater(self) -> str:
+        return self.contents.header.rater if self.contents else ""
+
+    def label(self) -> str:
+        """``<file> (rater <name>)`` for notes and tables."""
+        return f"{self.path.name} (rater {self.rater or 'not named'})"
+
+
+def content_key(contents: Contents) -> str:
+    """A digest of a session's content apart from its name: header (config, seed, rater, creation time) and
+    every event with its time. Two files with the same key are one session recorded once."""
+    header = {k: v for k, v in contents.header.to_json().items() if k != "session"}
+    events = [dataclasses.asdict(e) for e in contents.events]
+    text = json.dumps([header, events], sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def scan(ratings_dir: str | os.PathLike | None = None) -> list[Entry]:
+    """Every ``*.jsonl`` entry of ``ratings_dir`` (default ``ratings/``) in name order; never modifies one."""
+    folder = Path(ratings_dir or paths.RATINGS)
+    entries: list[Entry] = []
+    seen: dict[str, Path] = {}
+    for path in sorted(folder.glob("*.jsonl")):
+        try:
+            refuse_irregular(path)
+            contents = read_session(path)
+        except SessionError as exc:
+            entries.append(Entry(path, None, f"not used ({exc})"))
+            continue
+        key = content_key(contents)
+        if key in seen:
+            entries.append(Entry(path, contents, f"not used: the same session as {seen[key].name} (same header and "
+                                                 f"ratings), counted once as {seen[key].name}"))
+            continue
+        seen[key] = path
+        entries.append(Entry(path, contents))
+    return entries
+
+
+def _differences(stored: Any, cfg: Any) -> list[str]:
+    """Dotted config keys (apart from the seed) where the session's config differs from ``cfg``."""
+    from sarl_lib.rating.reader import flatten
+
+    a = flatten(dataclasses.replace(stored, seed=cfg.seed).to_dict())
+    b = flatten(cfg.to_dict())
+    return [f"{k} {a.get(k)!r} (this run: {b.get(k)!r})" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+
+
+def finished_sessions(protocol: str, cfg: Any = None, ratings_dir: str | os.PathLike | None = None
+                      ) -> tuple[list[Entry], list[str]]:
+    """The finished sessions of manual ``protocol`` under ``ratings_dir`` (default ``ratings/``) whose learner
+    config equals ``cfg`` apart from the seed (any config when ``cfg`` is None), and one note for every other
+    entry of that protocol or of no readable protocol: refused, duplicate, unfinished, other settings.
+
+    Returns ``(entries, notes)``; ``entry.path``, ``entry.rater`` and ``entry.label()`` name a session. The
+    human-expert tables take the mean and std over the returned sessions and list them.
+    """
+    found, notes = [], []
+    for entry in scan(ratings_dir):
+        if entry.contents is None:
+            notes.append(f"{entry.path.name}: {entry.problem}")
+            continue
+        if entry.contents.header.protocol != protocol:
+            continue
+        if entry.problem:
+            notes.append(f"{entry.label()}: {entry.problem}")
+            continue
+        why = [] if entry.finished else [f"unfinished ({len(entry.contents.effective)} rating(s) so far)"]
+        if cfg is not None:
+            diff = _differences(entry.contents.header.learner_config(), cfg)
+            if diff:
+                why.append("recorded with other settings than this run: " + ", ".join(diff[:3]))
+        if why:
+            notes.append(f"{entry.label()}: not used, " + "; ".join(why))
+        else:
+            found.append(entry)
+    return found, notes
+
+
+def finished_paths(ratings_dir: str | os.PathLike | None = None) -> list[Path]:
+    """The finished, counted sessions of every protocol (what ``make reproduce`` depends on)."""
+    return [e.path for e in scan(ratings_dir) if e.problem is None and e.finished]
+
+
+def publish(session_path: Path, ratings_dir: str | os.PathLike | None = None) -> Path:
+    """Move a finished session file from the drafts folder to ``ratings_dir`` (default ``ratings/``), keeping
+    its name; refuses to overwrite. The file keeps its inode, so an open session keeps its lock and handle.
+    Returns the new path."""
+    target = Path(ratings_dir or paths.RATINGS) / session_path.name
+    refuse_irregular(session_path)
+    try:
+        os.link(session_path, target, follow_symlinks=False)
+    except FileExistsError:
+        raise SessionError(f"{paths.relative(target)} exists already: the finished session stays at "
+                           f"{paths.relative(session_path)} (rename one of them by hand)") from None
+    os.unlink(session_path)
+    files.fsync_dir(target.parent)
+    files.fsync_dir(session_path.parent)
+    return target
+
+
+if __name__ == "__main__":  # pragma: no cover - used by mk/reproduce.mk
+    for p in finished_paths():
+        print(paths.relative(p))

@@ -1,0 +1,99 @@
+"""Entry points for the rating notebook: open (create or resume) a session's window, or a form to choose one."""
+from __future__ import annotations
+
+import html
+import time
+from pathlib import Path
+from typing import Callable
+
+import ipywidgets as widgets
+
+from sarl_lib import paths
+from sarl_lib.rating import sessions
+from sarl_lib.rating.sessions import RatingScale, Session, SessionError
+from sarl_lib.rating.window import RatingWindow
+
+def open_rating(session: str, protocol: str, *, seed: int = 0, n_updates: int | None = None,
+                ratings_dir: str | Path | None = None, scale: RatingScale = RatingScale(),
+                double_click_guard: float = 0.4, results_folder: str | Path | None = None,
+                clock: Callable[[], float] = time.monotonic) -> RatingWindow:
+    """Create session ``session`` for manual protocol ``protocol`` -- or resume it if its log exists.
+
+    Resuming refuses when the stored configuration differs from the one ``protocol``, ``seed`` and
+    ``n_updates`` give (pick a new session name for a new experiment).
+    """
+    path = sessions.session_path(session, ratings_dir)
+    cfg = sessions.manual_config(protocol, seed=seed, n_updates=n_updates)
+    if path.exists():
+        s = Session.open(path)
+        try:
+            _check_same_experiment(s, protocol, cfg, scale)
+        except SessionError:
+            s.close()
+            raise
+    else:
+        s = Session.create(path, cfg, protocol=protocol, scale=scale)
+    return RatingWindow(s, double_click_guard=double_click_guard, results_folder=results_folder, clock=clock)
+
+
+def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -> None:
+    """Refuse to resume ``s`` as a different experiment: protocol, seed, number of updates or scale.
+
+    The rest of the config is the session's own (stored in its header, used by the replay), even if the
+    library's defaults have changed since it was recorded.
+    """
+    h = s.header
+    stored = h.learner_config()
+    diffs = []
+    if h.protocol != protocol:
+        diffs.append(f"protocol {h.protocol!r} (asked: {protocol!r})")
+    if stored.seed != cfg.seed:
+        diffs.append(f"seed {stored.seed!r} (asked: {cfg.seed!r})")
+    if stored.pibb.n_updates != cfg.pibb.n_updates:
+        diffs.append(f"n_updates {stored.pibb.n_updates!r} (asked: {cfg.pibb.n_updates!r})")
+    if h.scale != scale:
+        diffs.append(f"scale {h.scale} (asked: {scale})")
+    if diffs:
+        raise SessionError(f"session {h.session!r} exists with a different experiment: " + "; ".join(diffs)
+                           + ". Resume it with its own settings, or choose a new session name")
+
+
+def launcher(*, ratings_dir: str | Path | None = None, n_updates: int | None = None,
+             double_click_guard: float = 0.4) -> widgets.VBox:
+    """A small form to choose the experiment (one of the six manual protocols) and a session name, then
+    open its rating window below (new, or resumed when the name exists)."""
+    options = [(p.title, p.name) for p in sessions.MANUAL_PROTOCOLS.values()]
+    protocol = widgets.Dropdown(options=options, description="Experiment", layout=widgets.Layout(width="640px"),
+                                style={"description_width": "90px"})
+    name = widgets.Text(value="", placeholder="e.g. alice-viapoint-single-1", description="Session",
+                        layout=widgets.Layout(width="420px"), style={"description_width": "90px"})
+    seed = widgets.BoundedIntText(value=0, min=0, max=2**31 - 1, description="Seed",
+                                  layout=widgets.Layout(width="200px"), style={"description_width": "90px"})
+    updates = widgets.BoundedIntText(value=n_updates or 49, min=1, max=500, description="Updates",
+                                     layout=widgets.Layout(width="200px"), style={"description_width": "90px"})
+    start = widgets.Button(description="Start / resume", button_style="primary", icon="play")
+    note = widgets.HTML()
+    area = widgets.Output()
+    existing = sorted(p.stem for p in Path(ratings_dir or paths.RATINGS).glob("*.jsonl"))
+    if existing:
+        note.value = "<span style='color:#666'>existing sessions: " + html.escape(", ".join(existing)) + "</span>"
+
+    def go(_b) -> None:
+        try:
+            window = open_rating(name.value.strip(), protocol.value, seed=seed.value, n_updates=updates.value,
+                                 ratings_dir=ratings_dir, double_click_guard=double_click_guard)
+        except (SessionError, ValueError) as exc:
+            note.value = f"<span style='color:#b00020'>Refused: {html.escape(str(exc))}</span>"
+            return
+        note.value = ""
+        area.outputs = ()
+        with area:
+            from IPython.display import display
+
+            display(window.widget)
+        form.window = window
+
+    start.on_click(go)
+    form = widgets.VBox([protocol, widgets.HBox([name, seed, updates]), start, note, area])
+    form.window = None
+    return form
