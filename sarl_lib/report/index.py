@@ -91,6 +91,14 @@ def _csv(path: Path):
 
 
 # -- the summary -------------------------------------------------------------------------------------------
+def short_measure(measure: str) -> str:
+    """"distance", "SSE" or "queries" for a measure of the thesis's tables (else the measure)."""
+    for word, short in (("distance", "distance"), ("SSE", "SSE"), ("queries", "queries")):
+        if word in measure:
+            return short
+    return measure
+
+
 def summary_facts(page: Page) -> dict[str, Any]:
     """The numbers of the summary: verdict counts, flagged cells, profile, trials, wall time, commit."""
     from sarl_lib.runs import provenance
@@ -100,11 +108,13 @@ def summary_facts(page: Page) -> dict[str, Any]:
     state = provenance.git_state()
     trials = {r["table"].replace("table-", "Table "): "/".join(str(r["methods"][m]["summary"]["n_trials"]) for m in METHODS)
               for r in page.records.values()}
-    by_table: dict[str, list[str]] = {}
+    by_table: dict[str, dict[str, list[str]]] = {}
     for _, f in flags.iterrows():
-        by_table.setdefault(f["table"].replace("table-", "Table "), []).append(f"{f['method']} {f['measure'][0].lower()}{f['measure'][1:]}")
+        cells = by_table.setdefault(f["table"].replace("table-", "Table "), {})
+        cells.setdefault(f["method"], []).append(short_measure(f["measure"]))
     return {"verdicts": verdict_counts(conclusions(page.records)) if page.records else {},
-            "n_flags": len(flags), "flags": {t: "; ".join(v) for t, v in by_table.items()},
+            "n_flags": len(flags),
+            "flags": {t: "; ".join(f"{m} {', '.join(v)}" for m, v in cells.items()) for t, cells in by_table.items()},
             "profiles": page.profiles, "trials": trials,
             "wall_time": runs[-1].get("wall_time_s") if runs else None,
             "commit": str(state["commit"] or "?")[:10], "dirty": bool(state["dirty"])}
