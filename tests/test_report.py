@@ -572,3 +572,11 @@ def test_what_the_reproduction_shows_counts_the_verdicts_and_the_computer_table_
     assert all(f"{n} {v}" in text for v, n in counts.items())
     n_computer = int(outside["table"].isin(["table-6-2", "table-6-4", "table-6-6"]).sum())
     assert f"{n_computer} reproduced mean(s) of the computer-expert Tables" in text and "SIMULATED" in text
+
+
+def test_short_measure_names_of_the_summary():
+    from sarl_lib.report.index import short_measure
+
+    assert [short_measure(m) for m in ("Average distance viapoint", "Distance viapoint", "SSE viaplane",
+                                        "Average number expert queries", "other")] == \
+        ["distance", "distance", "SSE", "queries", "other"]

@@ -94,7 +94,7 @@ def _csv(path: Path):
 def short_measure(measure: str) -> str:
     """"distance", "SSE" or "queries" for a measure of the thesis's tables (else the measure)."""
     for word, short in (("distance", "distance"), ("SSE", "SSE"), ("queries", "queries")):
-        if word in measure:
+        if word.lower() in measure.lower():
             return short
     return measure
 
