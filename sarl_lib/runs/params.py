@@ -240,20 +240,23 @@ def resolve(params_file: Path | str, profile: str = FULL, *, notebook: Path | st
 
 
 def _check_profile_keys(shared: dict[str, Any], profile_file: Path, extra: list[Path]) -> None:
-    """Every key of a profile file must be a parameter of some notebook (or of ``extra`` notebooks)."""
-    known: set[str] = set()
+    """Every key of a profile file must be a parameter of some notebook (or of ``extra`` notebooks), and its
+    value must pass that parameter's check; errors name the profile file."""
+    defaults: dict[str, Any] = {}
     for nb in [*sorted(paths.NOTEBOOKS.glob("*.ipynb")), *extra]:
         try:
-            known |= set(notebook_parameters(nb))
+            defaults = {**notebook_parameters(nb), **defaults}
         except ParamsError:
             continue  # a notebook without parameters takes no profile key
-    unknown = sorted(set(shared) - known)
+    where = paths.relative(profile_file)
+    unknown = sorted(set(shared) - set(defaults))
     if unknown:
-        raise ParamsError(f"{paths.relative(profile_file)}: unknown key {unknown[0]!r}: no notebook has such a "
-                          f"parameter (all unknown: {', '.join(unknown)})")
-    for key in RESERVED:
-        if key in shared:
-            raise ParamsError(f"{paths.relative(profile_file)}: key {key!r} is set by the resolver; remove it")
+        raise ParamsError(f"{where}: unknown key {unknown[0]!r}: no notebook has such a parameter "
+                          f"(all unknown: {', '.join(unknown)})")
+    for key, value in shared.items():
+        if key in RESERVED:
+            raise ParamsError(f"{where}: key {key!r} is set by the resolver; remove it")
+        check_value(key, value, defaults[key], where)
 
 
 def check_against_notebook(values: dict[str, Any], notebook: Path | str, where: str) -> dict[str, Any]:
