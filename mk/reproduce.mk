@@ -21,7 +21,12 @@
 #   - chapter 7 (the gathering notebook) depends on every other notebook: it reads the records, checks the
 #     thesis's conclusions and writes report/index.html;
 #   - `reproduce` finally records the run's wall time (report/logs/reproduce.jsonl), checks that all seven
-#     tables exist and rewrites the index page.
+#     tables exist and rewrites the index page (its output in report/logs/finish.log), then prints one line:
+#     where to look and the verdict counts of the conclusions.
+#
+# Output: one line per notebook when it starts and one when it ends, a status line of progress bars on a
+# terminal; the rest is in report/logs/<stem>.log. A failed or interrupted notebook leaves no target, so the
+# next `make reproduce` rebuilds exactly the notebooks that did not finish.
 #
 # Notebooks run JOBS at a time (default 2: one notebook's serial parts -- kernel start, figures, tables --
 # overlap with another's trials; each notebook's trials use all cores); JOBS=1 runs them one by one. The

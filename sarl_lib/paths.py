@@ -7,7 +7,7 @@ Two environment variables redirect the generated (never the committed) folders, 
 can execute the chapter notebooks without touching the real report or trial cache:
 
 - ``SARL_REPORT_DIR``: replaces ``report/`` (tables, figures, executed notebooks, provenance);
-- ``SARL_CACHE_DIR``: replaces ``.cache/trials`` (pickled trial results).
+- ``SARL_CACHE_DIR``: replaces ``.cache/trials`` (the trial cache, :mod:`sarl_lib.runs.cache`).
 
 They are read at call time (the functions below), so a test may set them after import.
 """
@@ -46,7 +46,7 @@ def figures_dir() -> Path:
 
 
 def cache_dir() -> Path:
-    """``.cache/trials`` (or ``$SARL_CACHE_DIR``): one pickle per finished trial."""
+    """``.cache/trials`` (or ``$SARL_CACHE_DIR``): one checked entry per finished trial (runs.cache)."""
     return Path(os.environ.get("SARL_CACHE_DIR") or ROOT / ".cache" / "trials")
 
 

@@ -377,6 +377,8 @@ def _demo_notebook(path: Path) -> Path:
 
 
 def _execute(tmp_path: Path, mode: str, wait: float, interrupt_after: float | None = None):
+    tmp_path = tmp_path / f"{mode}-{wait}"
+    tmp_path.mkdir()
     nb = _demo_notebook(tmp_path / "demo.ipynb")
     values = tmp_path / f"{mode}.yaml"
     values.write_text(f"mode: {mode}\nwait: {wait}\n")
@@ -401,7 +403,7 @@ def _execute(tmp_path: Path, mode: str, wait: float, interrupt_after: float | No
 @pytest.mark.slow
 def test_the_executor_leaves_no_target_when_interrupted_or_failed_and_stays_quiet(tmp_path):
     code, out, log, said = _execute(tmp_path, "ok", 0.0)
-    assert code == 0 and nbformat.read(out, as_version=4).cells[1].outputs, said
+    assert code == 0 and nbformat.read(out, as_version=4).cells[-1].outputs, said
     lines = said.strip().splitlines()
     assert len(lines) == 2 and lines[0].endswith("ch9 demo: started") and "ch9 demo: 3 trials," in lines[1], said
     text = log.read_text()
