@@ -48,6 +48,12 @@ def _rate_by_click(w, value):
     w.rate_button.click()
 
 
+def _rate_by_keys(w, text):
+    """Type ``text`` into the rating field and press Enter (the front end's "submit" message)."""
+    w.keys.value = text
+    w.keys._handle_custom_msg({"event": "submit"}, [])
+
+
 def test_a_new_session_shows_the_first_query(tmp_path):
     w = _window(tmp_path)
     assert w.query.index == 0 and w.query.iteration == 0 and w.query.segment is None
@@ -56,8 +62,9 @@ def test_a_new_session_shows_the_first_query(tmp_path):
     assert _shown_alt(w.plot) == "rating window, query 0"
     assert w.plot.outputs[0]["data"]["image/png"]  # a PNG is shown
     s = w.slider
-    assert (s.min, s.max, s.step, s.continuous_update) == (0.0, 10.0, 0.1, False)
-    assert w.undo_button.disabled and not w.rate_button.disabled
+    assert (s.max, s.step, s.continuous_update) == (10.0, 0.1, False) and s.value < 0.0  # at rest: not chosen
+    assert w.chosen is None and w.rate_button.disabled and w.undo_button.disabled  # nothing preset
+    assert "not chosen" in w.chosen_label.value
     assert _events(w.session.path) == []
 
 
@@ -70,7 +77,8 @@ def test_slider_and_click_log_the_rating_and_show_the_next_query(tmp_path):
         "rate", 0, first.rollout_id, None, 6.3)
     assert w.query.index == 1 and w.learner.ask().index == 1
     assert _shown_alt(w.plot) == "rating window, query 1" and w.shown["n_background"] == 1
-    assert "Query 2" in w.counters.value and "ratings in the log 1" in w.counters.value
+    assert "Query 2" in w.counters.value and "ratings in effect 1" in w.counters.value
+    assert w.chosen is None and w.rate_button.disabled  # the next query starts with no rating chosen
     assert "Saved: query 1 rated 6.3" in w.message_text
     assert not w.undo_button.disabled
 
@@ -81,7 +89,8 @@ def test_nan_from_the_slider_is_refused_and_nothing_logged(tmp_path):
     w.slider.value = float("nan")  # the FloatSlider accepts NaN (it only clamps numbers)
     assert math.isnan(w.slider.value)
     w.rate_button.click()
-    assert "Refused" in w.message_text and "nan" in w.message_text
+    assert w.chosen is None and w.rate_button.disabled
+    assert "Refused" in w.message_text and "choose a rating first" in w.message_text
     assert w.session.path.read_bytes() == before and w.query.index == 0
     with pytest.raises(SessionError, match="finite"):
         w.rate(float("inf"))
@@ -94,8 +103,9 @@ def test_values_outside_the_scale_are_refused(tmp_path, value):
     with pytest.raises(SessionError, match=f"rating {value!r} is outside the scale 0 ... 10"):
         w.rate(value)
     assert w.session.path.read_bytes() == before and w.query.index == 0
-    w.slider.value = value  # the slider itself clamps into its range
-    assert 0.0 <= w.slider.value <= 10.0
+    w.slider.value = value  # the slider clamps into its range; below the scale is its rest: none chosen
+    assert w.slider.min <= w.slider.value <= 10.0
+    assert w.chosen is None if value < 0 else w.chosen == 10.0
 
 
 def test_a_rating_for_a_query_that_is_not_pending_is_refused(tmp_path):
@@ -122,7 +132,7 @@ def test_undo_is_an_event_and_shows_the_query_again(tmp_path):
     events = _events(w.session.path)
     assert [e["event"] for e in events] == ["rate", "rate", "rate", "undo"]
     assert events[-1]["undoes"] == 3 and events[-1]["query"] == 2
-    assert w.query.index == 2 and w.learner.ask().index == 2 and w.slider.value == 7.5
+    assert w.query.index == 2 and w.learner.ask().index == 2 and w.chosen is None
     assert "Undone: query 3" in w.message_text and "(1 undone)" in w.counters.value
     w.undo_button.click()
     assert w.query.index == 1
@@ -183,7 +193,7 @@ def test_double_clicks_are_ignored(tmp_path):
     w = _window(tmp_path, double_click_guard=0.4, clock=lambda: now[0])
     now[0] += 0.1  # a second click that reached the kernel right after the query appeared
     _rate_by_click(w, 5.0)
-    assert "Click ignored" in w.message_text and _events(w.session.path) == []
+    assert "Ignored" in w.message_text and _events(w.session.path) == []
     now[0] += 0.1
     w.rate_button.click()  # a deliberate click: acts
     assert [e["rating"] for e in _events(w.session.path)] == [5.0] and w.query.index == 1
@@ -199,7 +209,7 @@ def test_a_failing_learner_keeps_the_rating_in_the_log_and_undo_recovers(tmp_pat
     _rate_by_click(w, 4.0)
     assert "RuntimeError: simulated failure" in w.message_text
     assert [e["rating"] for e in _events(w.session.path)] == [4.0]  # saved before the learner ran
-    assert w.rate_button.disabled and not w.undo_button.disabled
+    assert w.rate_button.disabled and w.zero_button.disabled and not w.undo_button.disabled
     w.undo_button.click()  # rebuilds a fresh learner from the log
     assert w.query.index == 0 and not w.rate_button.disabled
     _rate_by_click(w, 4.5)
@@ -247,6 +257,8 @@ def test_a_finished_session_shows_and_logs_its_results(finished):
         r.n_queries, r.viapoint_distance, r.viaplane_sse)
     # the progress panel was redrawn after each policy update (3 records: after 0, 1 and 2 updates)
     assert {f"learning progress after {k} record(s)" for k in (1, 2, 3)} <= progress_seen
+    assert w.session.path == folder / "done.jsonl" and not (folder / "drafts" / "done.jsonl").exists()
+    assert "saved to" in table and "counts in make reproduce" in table  # the finished draft was published
     saved = json.loads((folder / "results" / "done.json").read_text())
     assert saved["results"] == sessions.results_summary(r)
     assert w.rate_button.disabled
@@ -309,13 +321,93 @@ def test_the_rating_is_on_disk_before_the_learner_runs(tmp_path, monkeypatch):
 def test_the_launcher_opens_a_window_for_the_chosen_experiment(tmp_path):
     form = rating.launcher(ratings_dir=tmp_path, n_updates=2, double_click_guard=0.0)
     protocol, row, start, note, _ = form.children
-    name, seed, updates = row.children
+    name, rater, seed, updates = row.children
     protocol.value = "advancedx_multi"
     name.value = "bad name"
     start.click()
     assert form.window is None and "Refused" in note.value and "invalid session name" in note.value
-    name.value = "carol"
+    name.value, rater.value = "carol", "Carol"
     start.click()
     w = form.window
     assert w.session.header.protocol == "advancedx_multi" and w.cfg.tol == 0.03 and w.cfg.pibb.n_updates == 2
-    assert w.query.segment == 0 and (tmp_path / "carol.jsonl").exists()
+    assert w.query.segment == 0 and (tmp_path / "drafts" / "carol.jsonl").exists()  # a draft until finished
+    assert w.session.header.rater == "Carol" and not (tmp_path / "carol.jsonl").exists()
+
+
+# -- keyboard ------------------------------------------------------------------------------------------------
+def test_digits_and_enter_rate_n_rates_zero_u_undoes(tmp_path):
+    w = _window(tmp_path, protocol="viapoint_multi")
+    w.keys.value = "7."  # typing: each keystroke reaches the kernel
+    assert w.chosen == 7.0 and not w.rate_button.disabled and abs(w.slider.value - 7.0) < 1e-9
+    w.keys.value = "7.x"  # not a rating: none chosen
+    assert w.chosen is None and w.rate_button.disabled
+    _rate_by_keys(w, "6.5")
+    assert [e["rating"] for e in _events(w.session.path)] == [6.5] and w.query.index == 1
+    assert w.keys.value == "" and w.chosen is None
+    w.keys._handle_custom_msg({"event": "submit"}, [])  # Enter with nothing typed: refused, nothing logged
+    assert "choose a rating first" in w.message_text and len(_events(w.session.path)) == 1
+    w.keys.value = "n"  # segment 2 of rollout 0 ... the key rates 0 at once
+    assert [e["rating"] for e in _events(w.session.path)] == [6.5, 0.0] and w.query.index == 2
+    w.keys.value = "u"
+    assert [e["event"] for e in _events(w.session.path)] == ["rate", "rate", "undo"] and w.query.index == 1
+    assert w.keys.value == "" and "Undone: query 2" in w.message_text
+    w.zero_button.click()
+    assert [e.rating for e in w.session.effective] == [6.5, 0.0]
+
+
+def test_a_keyboard_session_replays_headless_to_the_same_learner_state(tmp_path):
+    w = _window(tmp_path, n_updates=1)
+    typed = 0
+    while w.query is not None:
+        r = expert_rating(w.query)
+        if typed == 3:
+            _rate_by_keys(w, "9")
+            w.keys.value = "u"  # one undo along the way
+        _rate_by_keys(w, f"{r:g}")
+        typed += 1
+    headless = sessions.replay(sessions.Session.open(w.session.path, readonly=True))
+    assert_same_learner(headless, w.learner)
+
+
+def assert_same_learner(a, b) -> None:
+    """Bit-for-bit equality of two learners' state: events, rated rollouts, policy, history, reward model."""
+    import dataclasses
+
+    def same(x, y, where):
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            assert np.array_equal(x, y) and np.asarray(x).dtype == np.asarray(y).dtype, where
+        elif dataclasses.is_dataclass(x) and not isinstance(x, type):
+            assert type(x) is type(y), where
+            for f in dataclasses.fields(x):
+                same(getattr(x, f.name), getattr(y, f.name), f"{where}.{f.name}")
+        elif isinstance(x, dict):
+            assert x.keys() == y.keys(), where
+            for k in x:
+                same(x[k], y[k], f"{where}[{k!r}]")
+        elif isinstance(x, (list, tuple)):
+            assert len(x) == len(y), where
+            for i, (u, v) in enumerate(zip(x, y)):
+                same(u, v, f"{where}[{i}]")
+        else:
+            assert x == y or (x != x and y != y), f"{where}: {x!r} != {y!r}"
+
+    assert a.events == b.events
+    for name in ("rated", "history", "theta", "model", "n_rollouts"):
+        same(getattr(a, name), getattr(b, name), name)
+    same(a.ask(), b.ask(), "pending query")
+    if a.ask() is not None:
+        assert np.array_equal(a.ask().traj, b.ask().traj)
+
+
+def test_undo_with_the_memo_equals_a_fresh_replay_bit_for_bit(tmp_path):
+    from sarl_lib.learner import Learner
+
+    w = _window(tmp_path, protocol="viapoint_multi", n_updates=1)
+    while w.query is not None and w.query.iteration == 0 or (w.query is not None and w.query.index < 34):
+        _rate_by_click(w, expert_rating(w.query))
+    assert w.memo.misses > 0
+    hits = w.memo.hits
+    w.undo_button.click()
+    assert w.memo.hits > hits  # the replay took rollouts and fits from the memo
+    fresh = Learner.replay(w.cfg, [e.rating for e in w.session.effective])  # no memo: computed anew
+    assert_same_learner(w.learner, fresh)

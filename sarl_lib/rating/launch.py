@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import html
+import os
 import time
 from pathlib import Path
 from typing import Callable
@@ -13,18 +14,23 @@ from sarl_lib.rating import sessions
 from sarl_lib.rating.sessions import RatingScale, Session, SessionError
 from sarl_lib.rating.window import RatingWindow
 
-def open_rating(session: str, protocol: str, *, seed: int = 0, n_updates: int | None = None,
-                ratings_dir: str | Path | None = None, scale: RatingScale = RatingScale(),
+def open_rating(session: str, protocol: str, *, seed: int = 0, n_updates: int | None = None, rater: str = "",
+                ratings_dir: str | Path | None = None, draft: bool = True, scale: RatingScale = RatingScale(),
                 double_click_guard: float = 0.4, results_folder: str | Path | None = None,
                 clock: Callable[[], float] = time.monotonic) -> RatingWindow:
-    """Create session ``session`` for manual protocol ``protocol`` -- or resume it if its log exists.
+    """Create session ``session`` for manual protocol ``protocol`` rated by ``rater`` -- or resume it.
 
-    Resuming refuses when the stored configuration differs from the one ``protocol``, ``seed`` and
-    ``n_updates`` give (pick a new session name for a new experiment).
+    ``ratings_dir`` (default ``ratings/``) holds the finished sessions that count. A new session is rated in
+    its drafts folder ``<ratings_dir>/drafts`` (ignored by git and by ``make reproduce``) and moved to
+    ``ratings_dir`` when it finishes; ``draft=False`` rates directly in ``ratings_dir``. An existing session
+    of that name (finished, or a draft) is resumed; resuming refuses when the stored configuration differs
+    from the one ``protocol``, ``seed`` and ``n_updates`` give (pick a new session name for a new experiment).
     """
-    path = sessions.session_path(session, ratings_dir)
+    folder = Path(ratings_dir or paths.RATINGS)
+    final, drafted = sessions.session_path(session, folder), sessions.session_path(session, folder / "drafts")
+    path = next((p for p in (final, drafted) if os.path.lexists(p)), None)
     cfg = sessions.manual_config(protocol, seed=seed, n_updates=n_updates)
-    if path.exists():
+    if path is not None:
         s = Session.open(path)
         try:
             _check_same_experiment(s, protocol, cfg, scale)
@@ -32,8 +38,9 @@ def open_rating(session: str, protocol: str, *, seed: int = 0, n_updates: int | 
             s.close()
             raise
     else:
-        s = Session.create(path, cfg, protocol=protocol, scale=scale)
-    return RatingWindow(s, double_click_guard=double_click_guard, results_folder=results_folder, clock=clock)
+        s = Session.create(drafted if draft else final, cfg, protocol=protocol, scale=scale, rater=rater)
+    return RatingWindow(s, double_click_guard=double_click_guard, results_folder=results_folder, clock=clock,
+                        publish_to=folder)
 
 
 def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -> None:
@@ -66,7 +73,9 @@ def launcher(*, ratings_dir: str | Path | None = None, n_updates: int | None = N
     protocol = widgets.Dropdown(options=options, description="Experiment", layout=widgets.Layout(width="640px"),
                                 style={"description_width": "90px"})
     name = widgets.Text(value="", placeholder="e.g. alice-viapoint-single-1", description="Session",
-                        layout=widgets.Layout(width="420px"), style={"description_width": "90px"})
+                        layout=widgets.Layout(width="360px"), style={"description_width": "90px"})
+    rater = widgets.Text(value="", placeholder="your name", description="Rater",
+                         layout=widgets.Layout(width="260px"), style={"description_width": "50px"})
     seed = widgets.BoundedIntText(value=0, min=0, max=2**31 - 1, description="Seed",
                                   layout=widgets.Layout(width="200px"), style={"description_width": "90px"})
     updates = widgets.BoundedIntText(value=n_updates or 49, min=1, max=500, description="Updates",
@@ -74,14 +83,16 @@ def launcher(*, ratings_dir: str | Path | None = None, n_updates: int | None = N
     start = widgets.Button(description="Start / resume", button_style="primary", icon="play")
     note = widgets.HTML()
     area = widgets.Output()
-    existing = sorted(p.stem for p in Path(ratings_dir or paths.RATINGS).glob("*.jsonl"))
+    folder = Path(ratings_dir or paths.RATINGS)
+    existing = [f"{p.stem}{' (draft)' if p.parent.name == 'drafts' else ''}"
+                for p in sorted(folder.glob("*.jsonl")) + sorted((folder / "drafts").glob("*.jsonl"))]
     if existing:
         note.value = "<span style='color:#666'>existing sessions: " + html.escape(", ".join(existing)) + "</span>"
 
     def go(_b) -> None:
         try:
             window = open_rating(name.value.strip(), protocol.value, seed=seed.value, n_updates=updates.value,
-                                 ratings_dir=ratings_dir, double_click_guard=double_click_guard)
+                                 rater=rater.value, ratings_dir=ratings_dir, double_click_guard=double_click_guard)
         except (SessionError, ValueError) as exc:
             note.value = f"<span style='color:#b00020'>Refused: {html.escape(str(exc))}</span>"
             return
@@ -94,6 +105,6 @@ def launcher(*, ratings_dir: str | Path | None = None, n_updates: int | None = N
         form.window = window
 
     start.on_click(go)
-    form = widgets.VBox([protocol, widgets.HBox([name, seed, updates]), start, note, area])
+    form = widgets.VBox([protocol, widgets.HBox([name, rater, seed, updates]), start, note, area])
     form.window = None
     return form

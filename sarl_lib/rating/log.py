@@ -185,6 +185,13 @@ class Session:
                                                     f"again") from None
         raise exc
 
+    def moved(self, path: Path) -> None:
+        """The session's file was moved (same file, new name, e.g. published from the drafts folder)."""
+        if _OPEN.get(self.path.resolve()) is self:
+            del _OPEN[self.path.resolve()]
+        self.path = Path(path)
+        _OPEN[self.path.resolve()] = self
+
     def close(self) -> None:
         """Release the file and its lock (idempotent). The log on disk is complete after every append."""
         if self._fd is not None:

@@ -8,10 +8,8 @@ import io
 from typing import Any
 
 import numpy as np
-from matplotlib import patheffects
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Ellipse, Patch
 from matplotlib.ticker import MaxNLocator
 
 from sarl_lib import tasks
@@ -80,66 +78,6 @@ def draw_references(axes, task: str) -> None:
         ax_xy.axvline(tasks.PLANE_X, color=CYAN, lw=4, alpha=0.45, zorder=1)
 
 
-def _label_sample(segment: int | None) -> int:
-    """0-based sample at which the background ratings are written: the viapoint sample 300 for a whole
-    trajectory (where the rollouts differ most; the original used 300, or 500 in its advanced windows), the
-    segment's middle for a segment query (as the original)."""
-    if segment is not None:
-        first, last = tasks.SEGMENTS[segment]
-        return (first + last) // 2 - 1
-    return tasks.VIAPOINT_SAMPLE - 1
-
-
-def _greys(ratings: list[float]) -> list[str]:
-    """Grey per background rollout: light for its lowest rating, darker for higher ones."""
-    if not ratings:
-        return []
-    lo, hi = min(ratings), max(ratings)
-    span = hi - lo if hi > lo else 1.0
-    return [str(round(0.80 - 0.45 * (r - lo) / span, 3)) for r in ratings]
-
-
-def spread(values, gap: float, low: float = 0.0, high: float = 1.0) -> np.ndarray:
-    """Positions as close to ``values`` as a forward and a backward pass allow, at least ``gap`` apart and
-    within [low, high] (the gap shrinks when that many do not fit): label de-overlapping along one axis,
-    order preserved."""
-    values = np.asarray(values, float)
-    n = len(values)
-    if n == 0:
-        return values.copy()
-    gap = min(gap, (high - low) / (n - 1)) if n > 1 else gap
-    order = np.argsort(values, kind="stable")
-    y = np.clip(values[order], low, high)
-    for i in range(1, n):
-        y[i] = max(y[i], y[i - 1] + gap)
-    y[-1] = min(y[-1], high)
-    for i in range(n - 2, -1, -1):
-        y[i] = min(y[i], y[i + 1] - gap)
-    out = np.empty(n)
-    out[order] = y
-    return out
-
-
-def _label_ratings(ax, xs: np.ndarray, ys: np.ndarray, texts: list[str], dx: float) -> None:
-    """Write ``texts`` next to the points (xs, ys) (data), shifted right by ``dx`` (axes fraction) and spread
-    vertically so that no two labels overlap; a thin leader joins each label to its point. Call after the
-    axes' limits are final."""
-    if not texts:
-        return
-    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
-    fx = (np.asarray(xs) - x0) / (x1 - x0)
-    fy = (np.asarray(ys) - y0) / (y1 - y0)
-    ty = spread(fy, gap=0.042, low=0.02, high=0.98)
-    fx_text = np.minimum(fx + dx, 0.985)
-    fx_text = np.where(fx + dx > 0.985, fx - dx, fx_text)
-    stroke = [patheffects.withStroke(linewidth=2.4, foreground="white")]
-    for x, y, tx, tyy, text in zip(fx, fy, fx_text, ty, texts):
-        ax.annotate(text, (x, y), xycoords="axes fraction", xytext=(tx, tyy), textcoords="axes fraction",
-                    fontsize=7.5, color="0.25", va="center", ha="left" if tx > x else "right", zorder=11,
-                    path_effects=stroke,
-                    arrowprops=dict(arrowstyle="-", color="0.6", lw=0.5, shrinkA=0, shrinkB=1))
-
-
 def _finish_limits(axes, xy_points: np.ndarray) -> None:
     """Fix every panel's limits so labels can be placed: the time panels to their data, the x-y panel to a
     square around ``xy_points (m, 2)`` (equal scales)."""
@@ -157,127 +95,31 @@ def _finish_limits(axes, xy_points: np.ndarray) -> None:
     ax_xy.set_aspect("equal", adjustable="box")
 
 
-def _xy_focus(traj: np.ndarray, segment: int | None, background, task: str) -> np.ndarray:
-    """Points the x-y panel must show: everything for a whole trajectory; for a segment query only that
-    segment of the rollouts, and the reference that lies in it (the viapoint in segment 2, the plane in 4)."""
-    sl = slice(None) if segment is None else _segment_span(segment)[2]
-    pts = [traj[sl]] + [bg[sl] for bg, _ in background]
-    if segment is None or segment == tasks.segment_of(tasks.VIAPOINT_SAMPLE):
-        pts.append(np.array([tasks.VIAPOINT]))
-    return np.concatenate(pts)
-
-
-def rating_figure(traj: np.ndarray, segment: int | None, background: list[tuple[np.ndarray, float]], *,
-                  task: str, variance: bool, title: str) -> Figure:
-    """The rating window's figure for one query (thesis Fig. 6-1 whole trajectory, Fig. 6-2 one segment).
-
-    Parameters
-    ----------
-    traj : ndarray (800, 2), the rollout to rate.
-    segment : 0-based segment to rate, or None for the whole trajectory.
-    background : (trajectory (800, 2), rating) of the rollouts rated earlier (for this segment).
-    task : "viapoint" or "viapoint_viaplane".
-    variance : the reward model uses segment variances: draw the spread (mean +- std).
-    title : the figure's title.
-    """
-    fig, axes = _three_panels()
-    ax_xt, ax_yt, ax_xy = axes
-    t = time_axis(len(traj))
-    sl = slice(None) if segment is None else _segment_span(segment)[2]
-    if segment is not None:
-        t0, t1, _ = _segment_span(segment)
-        for ax in (ax_xt, ax_yt):
-            ax.axvspan(t0 - DT, t1, color=RED, alpha=0.07, lw=0, zorder=0)
-    for (bg, rating), grey in zip(background, _greys([r for _, r in background])):
-        for ax, xs, ys in ((ax_xt, t, bg[:, 0]), (ax_yt, t, bg[:, 1]), (ax_xy, bg[:, 0], bg[:, 1])):
-            if segment is not None:  # outside the segment to rate, the earlier rollouts only faintly
-                ax.plot(xs, ys, color="0.88", lw=0.7, zorder=1)
-            ax.plot(xs[sl], ys[sl], color=grey, lw=0.9, zorder=2)
-    if segment is None:
-        for ax, xs, ys in ((ax_xt, t, traj[:, 0]), (ax_yt, t, traj[:, 1]), (ax_xy, traj[:, 0], traj[:, 1])):
-            ax.plot(xs, ys, color=RED, lw=2.6, zorder=6)
-        p = traj[tasks.VIAPOINT_SAMPLE - 1]
-        ax_xy.plot([p[0]], [p[1]], "o", color=RED, mec=BLACK, mew=0.9, ms=7, zorder=10)
-        for ax, d in ((ax_xt, 0), (ax_yt, 1)):
-            ax.plot([tasks.VIAPOINT_SAMPLE * DT], [p[d]], "o", color=RED, mec=BLACK, mew=0.9, ms=6, zorder=10)
-    else:
-        for ax, xs, ys in ((ax_xt, t, traj[:, 0]), (ax_yt, t, traj[:, 1]), (ax_xy, traj[:, 0], traj[:, 1])):
-            ax.plot(xs, ys, color=BLACK, lw=1.0, zorder=5)
-            ax.plot(xs[sl], ys[sl], color=RED, lw=3.0, zorder=6, solid_capstyle="round")
-    _draw_segment_features(axes, traj, segment, variance)
-    draw_references(axes, task)
-    _finish_limits(axes, _xy_focus(traj, segment, background, task))
-    if segment is not None:
-        ax_xy.set_title(f"x\u2013y, segment {segment + 1} (zoomed)", fontsize=9, color="0.35")
-    if background:
-        k = _label_sample(segment)
-        bgs = np.stack([bg for bg, _ in background])
-        texts = [f"{r:.1f}" for _, r in background]
-        _label_ratings(ax_xt, np.full(len(bgs), t[k]), bgs[:, k, 0], texts, dx=0.045)
-        _label_ratings(ax_yt, np.full(len(bgs), t[k]), bgs[:, k, 1], texts, dx=0.045)
-        _label_ratings(ax_xy, bgs[:, k, 0], bgs[:, k, 1], texts, dx=0.06)
-    fig.suptitle(title, fontsize=11.5, x=0.01, y=0.985, ha="left")
-    handles = _legend_handles(task, segment, variance, bool(background))
-    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), fontsize=8.5, frameon=False,
-               ncol=len(handles) if len(handles) <= 5 else (len(handles) + 1) // 2, columnspacing=1.4)
-    return fig
-
-
-def _draw_segment_features(axes, traj: np.ndarray, segment: int | None, variance: bool) -> None:
-    ax_xt, ax_yt, ax_xy = axes
-    mean, std = segment_stats(traj)
-    for s in range(len(tasks.SEGMENTS)) if segment is None else (segment,):
-        t0, t1, _ = _segment_span(s)
-        tc = (t0 + t1) / 2
-        for d, ax in enumerate((ax_xt, ax_yt)):
-            if variance:
-                ax.fill_between([t0, t1], mean[s, d] - std[s, d], mean[s, d] + std[s, d], color=BLUE, alpha=0.14,
-                                lw=0, zorder=4)
-            ax.plot([t0, t1], [mean[s, d]] * 2, color=BLUE, lw=1.8, zorder=7)
-            ax.plot([tc], [mean[s, d]], "D", color=BLUE, mec="white", mew=0.8, ms=7, zorder=8)
-        if variance:
-            ax_xy.add_patch(Ellipse((mean[s, 0], mean[s, 1]), 2 * std[s, 0], 2 * std[s, 1], facecolor=BLUE,
-                                    alpha=0.14, lw=0, zorder=4))
-        if segment is not None:
-            ax_xy.axvline(mean[s, 0], color=BLUE, lw=0.9, ls="--", alpha=0.7, zorder=4)
-            ax_xy.axhline(mean[s, 1], color=BLUE, lw=0.9, ls="--", alpha=0.7, zorder=4)
-        ax_xy.plot([mean[s, 0]], [mean[s, 1]], "D", color=BLUE, mec="white", mew=0.8, ms=7, zorder=8)
-        if segment is None:
-            ax_xy.annotate(f"S{s + 1}", (mean[s, 0], mean[s, 1]), xytext=(5, -10), textcoords="offset points",
-                           fontsize=8, color=BLUE, zorder=8)
-
-
-def _legend_handles(task: str, segment: int | None, variance: bool, background: bool) -> list:
-    h = []
-    if segment is None:
-        h.append(Line2D([], [], color=RED, lw=2.6, label="rollout to rate"))
-        h.append(Line2D([], [], color=RED, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s"))
-    else:
-        h.append(Line2D([], [], color=BLACK, lw=1.0, label="rollout"))
-        h.append(Line2D([], [], color=RED, lw=3.0, label=f"segment {segment + 1} to rate"))
-    if background:
-        h.append(Line2D([], [], color="0.55", lw=1.0, label="rated earlier, with rating (darker = higher)"))
-    h.append(Line2D([], [], color=BLUE, lw=1.8, marker="D", ms=6, mec="white", label="segment mean"))
-    if variance:
-        h.append(Patch(color=BLUE, alpha=0.2, label="segment mean \u00b1 std"))
-    h.append(Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)"))
-    if task == "viapoint_viaplane":
-        h.append(Line2D([], [], color=CYAN, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
-    return h
-
-
 def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], *, task: str,
-                    n_updates: int) -> Figure:
+                    n_updates: int, compact: bool = False) -> Figure:
     """Learning progress: the current noiseless rollout (x-y), the learning curve, the hand-coded measures.
 
-    ``history`` and ``rated`` are :attr:`Learner.history` and :attr:`Learner.rated`.
+    ``history`` and ``rated`` are :attr:`Learner.history` and :attr:`Learner.rated`. ``compact``: the
+    rollout and the learning curve only, small enough to sit beside the window's controls.
     """
-    fig = Figure(figsize=(11.0, 3.4), dpi=100)
-    ax_xy, ax_curve, ax_err = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.0, 1.3, 1.0)})
-    fig.subplots_adjust(left=0.06, right=0.99, top=0.9, bottom=0.15, wspace=0.3)
+    if compact:
+        fig = Figure(figsize=(5.6, 2.15), dpi=100)
+        ax_xy, ax_curve = fig.subplots(1, 2, gridspec_kw={"width_ratios": (1.0, 1.6)})
+        fig.subplots_adjust(left=0.11, right=0.99, top=0.88, bottom=0.2, wspace=0.38)
+    else:
+        fig = Figure(figsize=(11.0, 3.4), dpi=100)
+        ax_xy, ax_curve, ax_err = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.0, 1.3, 1.0)})
+        fig.subplots_adjust(left=0.06, right=0.99, top=0.9, bottom=0.15, wspace=0.3)
+        _progress_measures(ax_err, history, task, n_updates)
     _progress_rollouts(ax_xy, history, task, n_updates)
     _progress_curve(ax_curve, history, rated, n_updates)
-    _progress_measures(ax_err, history, task, n_updates)
+    if compact:
+        for ax in (ax_xy, ax_curve):
+            ax.title.set_fontsize(8)
+            ax.xaxis.label.set_fontsize(7.5)
+            ax.yaxis.label.set_fontsize(7.5)
+            ax.tick_params(labelsize=7)
+        ax_curve.set_xlabel("policy update (0 = initial)")
     return fig
 
 

@@ -9,6 +9,7 @@ from typing import Any
 
 from sarl_lib import paths
 from sarl_lib.rating.log import Session
+from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.reader import read_session
 from sarl_lib.rating.records import (DoneEvent, IncompleteSessionError, RateEvent, ReplayMismatchError,
                                      ReplayResultWarning, final_done)
@@ -24,18 +25,21 @@ def _check_queries(asked: list[dict[str, Any]], effective: list[RateEvent], wher
                 f"{q.get('iteration')}. The session was recorded with a different configuration or code version")
 
 
-def replay(session: Session):
+def replay(session: Session, memo: Memo | None = None):
     """The learner of ``session`` after its effective ratings (:meth:`Learner.replay`), queries checked.
 
-    Raises :class:`ReplayMismatchError` if a replayed query is not the recorded one (or the learner refuses
-    the ratings). An unfinished session is fine: the returned learner has its next query pending.
+    With ``memo`` (:class:`~sarl_lib.rating.memo.Memo`) the rollouts and GP fits it holds are not recomputed
+    (the result is the same bit for bit) and the new ones are added to it. Raises
+    :class:`ReplayMismatchError` if a replayed query is not the recorded one (or the learner refuses the
+    ratings). An unfinished session is fine: the returned learner has its next query pending.
     """
     from sarl_lib.learner import Learner
 
     where = paths.relative(session.path)
     effective = session.effective
+    memo = memo if memo is not None else Memo()
     try:
-        with one_blas_thread():
+        with one_blas_thread(), memo.active():
             learner = Learner.replay(session.learner_config(), [e.rating for e in effective])
     except ValueError as exc:
         raise ReplayMismatchError(f"{where}: the recorded ratings do not fit this learner: {exc}") from None

@@ -1,0 +1,93 @@
+"""Latency of the rating window, headless: a scripted 49-update session driven through the window's own
+callbacks (the rating field's keystrokes and its Enter message), rated by the simulated rater.
+
+* ``rating_next_ms_initial``: median time from Enter to the next query on display (its PNG in the plot
+  output) while the next query is another initial demonstration (it does not depend on the rating);
+* ``rating_next_ms_active``: the same median over the active queries (the GP refit, the EPD passes and,
+  when no rollout is above lambda_a, the policy update and the next batch's rollouts);
+  ``rating_active_share_gp_fit`` / ``rating_active_share_epd`` / ``rating_active_share_simulate``: the
+  shares of the active queries' total time spent in the GP fits, the EPD passes and the rollouts;
+* ``rating_undo_ms_end``: median time of Undo at the end of the session (the last rating taken back: a
+  replay of the whole log, memoised) over three undo / re-rate rounds.
+
+Protocol ``viapoint_single`` with 49 updates (``SARL_BENCH_RATING_PROTOCOL`` / ``_UPDATES`` change it).
+"""
+from __future__ import annotations
+
+import os
+import statistics
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+
+class _Timed:
+    """A callable that adds its wall time to ``self.seconds``."""
+
+    def __init__(self, fn) -> None:
+        self.fn, self.seconds = fn, 0.0
+
+    def __call__(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self.fn(*args, **kwargs)
+        finally:
+            self.seconds += time.perf_counter() - start
+
+
+def _enter(w, text: str) -> float:
+    """Type ``text`` and press Enter in the window's rating field; seconds until the next query is shown."""
+    w.keys.value = text
+    start = time.perf_counter()
+    w.keys._handle_custom_msg({"event": "submit"}, [])
+    return time.perf_counter() - start
+
+
+def run() -> dict:
+    from sarl_lib import learner as learner_module
+    from sarl_lib.experts import ExpertConfig, SimulatedHumanExpert
+    from sarl_lib.rating import launch
+
+    warnings.simplefilter("ignore")
+    protocol = os.environ.get("SARL_BENCH_RATING_PROTOCOL", "viapoint_single")
+    n_updates = int(os.environ.get("SARL_BENCH_RATING_UPDATES", "49"))
+    folder = Path(tempfile.mkdtemp(prefix="bench-rating-"))
+    w = launch.open_rating("bench", protocol, n_updates=n_updates, ratings_dir=folder, double_click_guard=0.0,
+                           results_folder=folder / "results")
+    rater = SimulatedHumanExpert(w.cfg.task, ExpertConfig(kind="simulated_human", sigma=0.3))
+    rng = np.random.default_rng(0)
+    epd = _Timed(learner_module.expected_policy_divergence)
+    learner_module.expected_policy_divergence = epd
+    initial, active, shares = [], [], {"fit": 0.0, "epd": 0.0, "simulate": 0.0}
+    try:
+        while (q := w.query) is not None:
+            before = (w.memo.seconds["fit"], epd.seconds, w.memo.seconds["simulate"])
+            seconds = _enter(w, f"{rater.rate(q, rng=rng):.1f}")
+            if q.iteration == 0 and w.query is not None and w.query.iteration == 0:
+                initial.append(seconds)
+            elif q.iteration > 0:
+                active.append(seconds)
+                for key, old, new in zip(("fit", "epd", "simulate"), before,
+                                         (w.memo.seconds["fit"], epd.seconds, w.memo.seconds["simulate"])):
+                    shares[key] += new - old
+        undo = []
+        for _ in range(3):
+            last = w.session.effective[-1].rating
+            start = time.perf_counter()
+            w.undo()
+            undo.append(time.perf_counter() - start)
+            _enter(w, f"{last:.1f}")
+    finally:
+        learner_module.expected_policy_divergence = epd.fn
+        w.session.close()
+    total = sum(active) or float("nan")
+    return {"rating_next_ms_initial": 1e3 * statistics.median(initial),
+            "rating_next_ms_active": 1e3 * statistics.median(active),
+            "rating_active_share_gp_fit": shares["fit"] / total,
+            "rating_active_share_epd": shares["epd"] / total,
+            "rating_active_share_simulate": shares["simulate"] / total,
+            "rating_undo_ms_end": 1e3 * statistics.median(undo),
+            "rating_bench_queries": len(w.session.effective)}

@@ -1,0 +1,89 @@
+"""Memoised pure steps of a session's learner, so that an undo (a replay of the log) recomputes nothing it has.
+
+Replaying the ratings is the source of truth for a session's state (:func:`sarl_lib.rating.replay.replay`),
+but a full 49-update replay simulates some 350 rollouts and refits the GP after every rating. Both steps are
+pure and deterministic: the rollouts of given DMP parameters (thesis Alg. 1 lines 5-8) and the ML-II fit of
+given data (thesis 4-3-3; with no random restarts it draws nothing from its generator). A :class:`Memo`
+keeps their results keyed by the exact bytes of their inputs, so a replay with the memo active returns the
+very arrays a fresh computation gives (bit for bit: the same inputs, the same deterministic code) and the
+window's undo costs the EPD passes and the bookkeeping only.
+
+The memo is installed for the duration of :meth:`Memo.active` by replacing the learner's simulator and the
+GP module's fit function with memoising wrappers (the learner takes no such hooks of its own yet); nothing
+else changes, and both are restored on exit.
+"""
+from __future__ import annotations
+
+import contextlib
+import time
+from typing import Any, Callable, Iterator
+
+import numpy as np
+
+
+class Memo:
+    """Cache of rollouts and GP fits of one session (see the module docstring).
+
+    Attributes
+    ----------
+    hits, misses : lookups answered from the cache / computed.
+    seconds : ``{"simulate": s, "fit": s}`` spent computing (misses only), for the bench's shares.
+    """
+
+    def __init__(self, max_entries: int = 20_000) -> None:
+        self._rollouts: dict[tuple, np.ndarray] = {}
+        self._fits: dict[tuple, Any] = {}
+        self.max_entries = int(max_entries)
+        self.hits = self.misses = 0
+        self.seconds = {"simulate": 0.0, "fit": 0.0}
+
+    def simulate(self, real: Callable, thetas: np.ndarray, cfg: Any) -> np.ndarray:
+        """``real(thetas, cfg)`` -- trajectories ``(n, 800, 2)`` of ``thetas (n, 2, n_basis)`` -- memoised."""
+        thetas = np.ascontiguousarray(thetas)
+        key = (cfg.arm, cfg.dmp, thetas.dtype.str, thetas.shape, thetas.tobytes())
+        found = self._rollouts.get(key)
+        if found is None:
+            start = time.perf_counter()
+            found = np.array(real(thetas, cfg))
+            self.seconds["simulate"] += time.perf_counter() - start
+            self._store(self._rollouts, key, found)
+        else:
+            self.hits += 1
+        return found.copy()
+
+    def fit(self, real: Callable, X: np.ndarray, y: np.ndarray, *, rng, method: str = "trust-region-cvxpy",
+            n_restarts: int = 0, **options: Any):
+        """``real(X, y, rng=..., ...)`` (:func:`sarl_lib.gp.fit`) memoised when it draws nothing from ``rng``
+        (no restarts) and uses the default box and iterations; any other call is passed through."""
+        if n_restarts != 0 or options:
+            return real(X, y, rng=rng, method=method, n_restarts=n_restarts, **options)
+        X, y = np.ascontiguousarray(X), np.ascontiguousarray(y)
+        key = (method, X.dtype.str, X.shape, X.tobytes(), y.dtype.str, y.tobytes())
+        found = self._fits.get(key)
+        if found is None:
+            start = time.perf_counter()
+            found = real(X, y, rng=rng, method=method, n_restarts=0)
+            self.seconds["fit"] += time.perf_counter() - start
+            self._store(self._fits, key, found)
+        else:
+            self.hits += 1
+        return found
+
+    def _store(self, table: dict, key: tuple, value: Any) -> None:
+        self.misses += 1
+        if len(table) >= self.max_entries:  # a bound, never reached by a 49-update session (about 400)
+            table.pop(next(iter(table)))
+        table[key] = value
+
+    @contextlib.contextmanager
+    def active(self) -> Iterator["Memo"]:
+        """Within this context the learner's rollouts and the GP fits go through this memo."""
+        from sarl_lib import gp, learner
+
+        real_simulate, real_fit = learner.simulate, gp.fit
+        learner.simulate = lambda thetas, cfg: self.simulate(real_simulate, thetas, cfg)
+        gp.fit = lambda X, y, **kw: self.fit(real_fit, X, y, **kw)
+        try:
+            yield self
+        finally:
+            learner.simulate, gp.fit = real_simulate, real_fit

@@ -1,0 +1,112 @@
+"""The rating window's text and widgets: the question, the counters, the key hint, the controls, PNG outputs."""
+from __future__ import annotations
+
+import base64
+import html
+
+import ipywidgets as widgets
+
+from sarl_lib import tasks
+from sarl_lib.rating.plots import DT, RED, _segment_span
+from sarl_lib.rating.records import RatingScale
+
+#: Keys of the keyboard field: digits (and '.') type a rating, Enter rates it, these act at once.
+KEY_UNDO, KEY_ZERO = "u", "n"
+
+
+def question(task: str, segment: int | None) -> str:
+    """What the expert is asked (HTML), for a whole trajectory or one segment of the ``task``."""
+    point = "pass the viapoint <b>+</b> at t = 3 s"
+    plane = "stay on the viaplane x = 0.5 m (<span style='color:#00a0b4'><b>cyan</b></span>) from 6 to 8 s"
+    if segment is None:
+        goal = point if task == "viapoint" else f"{point} and {plane}"
+        return f"How well does the <span style='color:{RED}'><b>red rollout</b></span> {goal}?"
+    red = f"<span style='color:{RED}'><b>segment {segment + 1}</b></span>"
+    if segment == tasks.segment_of(tasks.VIAPOINT_SAMPLE):
+        return f"How well does the red {red} {point}?"
+    if task == "viapoint_viaplane" and segment == tasks.segment_of(tasks.PLANE_SAMPLES[0]):
+        return f"How well does the red {red} {plane}?"
+    return (f"The red {red} holds no objective of this task: press <b>{KEY_ZERO}</b> (or the <i>0: no "
+            f"objective</i> button) to rate it 0, as the thesis's expert did, or rate it as you judge.")
+
+
+def query_title(q) -> str:
+    """The figure title of query ``q`` (1-based number, what to rate, the rollout's id)."""
+    if q.segment is None:
+        what = f"rate the whole trajectory (rollout id {q.rollout_id})"
+    else:
+        t0, t1, _ = _segment_span(q.segment)
+        what = f"rate segment {q.segment + 1} (t = {t0 - DT:.0f}\u2013{t1:.0f} s) (rollout id {q.rollout_id})"
+    return f"Query {q.index + 1}: {what}"
+
+
+def counters_html(q, *, n_effective: int, n_undone: int, n_rollouts: int, n_initial: int, n_updates: int) -> str:
+    """One line: the query (1-based), where in the session it is, rollouts used, ratings in effect."""
+    if q is None:
+        head = f"<b>Finished</b> after {n_effective} queries"
+        where = f"{n_updates} of {n_updates} policy updates done"
+    else:
+        head = f"<b>Query {q.index + 1}</b> <span style='color:#777'>(index {q.index})</span>"
+        if q.iteration == 0:
+            per = 1 if q.segment is None else len(tasks.SEGMENTS)
+            where = (f"initial demonstrations ({q.index // per + 1} of {n_initial}"
+                     + (")" if q.segment is None else f", segment {q.segment + 1} of 4)")
+                     + f" &middot; iteration 0 of {n_updates}")
+        else:
+            where = f"iteration {q.iteration} of {n_updates}"
+    undone = f" ({n_undone} undone)" if n_undone else ""
+    return (f"<div style='font-size:13px'>{head} &middot; {where} &middot; rollouts used {n_rollouts} "
+            f"&middot; ratings in effect {n_effective}{undone}</div>")
+
+
+def key_hint(scale: RatingScale) -> str:
+    return (f"<span style='color:#555;font-size:12px'>Keys (in the rating field): type {scale.low:g}&ndash;"
+            f"{scale.high:g} then <b>Enter</b> = rate &middot; <b>{KEY_ZERO}</b> = 0 (no objective in this "
+            f"segment) &middot; <b>{KEY_UNDO}</b> = undo</span>")
+
+
+def chosen_html(value: float | None) -> str:
+    if value is None:
+        return "<span class='sarl-chosen' style='color:#999;font-size:13px'>rating: not chosen</span>"
+    return f"<span class='sarl-chosen' style='font-size:13px'>rating: <b>{value:.1f}</b></span>"
+
+
+def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
+    """The slider (no readout: its value counts only once the rater chose), the keyboard field and buttons.
+
+    The slider's range starts one step below the scale: its rest position there means "not chosen", so
+    any position on the scale, the low end included, is a change the window sees."""
+    small = {"description_width": "0px"}
+    return {
+        "slider": widgets.FloatSlider(value=scale.low - scale.step, min=scale.low - scale.step, max=scale.high,
+                                      step=scale.step, continuous_update=False, readout=False,
+                                      layout=widgets.Layout(width="330px"), style=small).add_class("sarl-slider"),
+        "keys": widgets.Text(value="", placeholder="type a rating, Enter", continuous_update=True,
+                             layout=widgets.Layout(width="150px")).add_class("sarl-keys"),
+        "chosen": widgets.HTML(chosen_html(None)),
+        "rate": widgets.Button(description="Rate", button_style="primary", icon="check", disabled=True,
+                               tooltip="Record the chosen rating (Enter in the rating field)",
+                               layout=widgets.Layout(width="90px")).add_class("sarl-rate"),
+        "zero": widgets.Button(description="0: no objective", tooltip=f"Rate 0 (key {KEY_ZERO})",
+                               layout=widgets.Layout(width="130px")).add_class("sarl-zero"),
+        "undo": widgets.Button(description="Undo", button_style="warning", icon="undo",
+                               tooltip=f"Take back the last rating (key {KEY_UNDO}; logged as an undo event)",
+                               layout=widgets.Layout(width="90px")).add_class("sarl-undo"),
+    }
+
+
+def show_png(out: widgets.Output, png: bytes, alt: str, width: int) -> None:
+    """Replace what ``out`` shows by one PNG in one assignment (``clear_output(wait=True)`` + display, no
+    flicker), displayed ``width`` px wide."""
+    out.outputs = ({"output_type": "display_data", "metadata": {"image/png": {"width": width}},
+                    "data": {"image/png": base64.b64encode(png).decode("ascii"), "text/plain": alt}},)
+
+
+def show_html(out: widgets.Output, text: str, plain: str) -> None:
+    out.outputs = ({"output_type": "display_data", "metadata": {}, "data": {"text/html": text, "text/plain": plain}},)
+
+
+def say_html(kind: str, text: str) -> str:
+    colour = {"ok": "#1b7f3b", "info": "#333", "busy": "#8a6d00", "warn": "#b35c00", "error": "#b00020"}[kind]
+    body = html.escape(text).replace("\n", "<br>")
+    return f"<div style='color:{colour};font-size:13px;white-space:pre-wrap'>{body}</div>"
