@@ -1,10 +1,11 @@
 """The rating notebook in a real browser: JupyterLab on loopback, Debian's chromium driven by Playwright.
 
-JupyterLab is started by ``make lab`` (on a free port, with a token, serving a temporary folder). Rates
-three queries by dragging the slider and clicking Rate, kills the kernel (a crash), lets JupyterLab
-restart it, runs the notebook again and checks -- on the log file, not on pixels -- that the three ratings
-are in the log and that the fourth query is shown. Saves a screenshot of the rating window to
-``report/figures/rating-window.png``.
+JupyterLab is started by ``make lab`` (on a free port, with a token, serving a temporary folder) and shown
+at 1366 x 768. With the keyboard only, rates five segment queries (digits + Enter, and the key for "0: no
+objective"), undoes one, kills the kernel (a crash), lets JupyterLab restart it, runs the notebook again and
+checks -- on the log file, not on pixels -- the log and the query shown, and that the window fits the
+screen. Saves screenshots of a segment query (``report/figures/rating-window-segment.png``) and of a
+variance-protocol query (``report/figures/rating-window-variance.png``).
 
 Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
 """
@@ -34,7 +35,10 @@ CHROMIUM = Path("/usr/bin/chromium")
 NOTEBOOK = paths.NOTEBOOKS / "rating.ipynb"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-RATINGS = (2.5, 7.0, 4.2)  # slider targets; the values actually set are read from the slider's readout
+#: What is typed for the five queries (segments 1-4 of rollout 0, segment 1 of rollout 1): "n" rates 0.
+KEYS = ("1.5", "7", "n", "n", "2.5")
+TYPED = (1.5, 7.0, 0.0, 0.0, 2.5)
+VIEWPORT = {"width": 1366, "height": 768}
 
 
 def _free_port() -> int:
@@ -78,15 +82,12 @@ def _kernel_pids(url: str, token: str) -> list[int]:
 
 @contextlib.contextmanager
 def _make_lab(root: Path, notebook: str):
-    """``make lab`` serving ``root`` (isolated Jupyter settings), opening ``notebook``; yields (url, token).
+    """``make lab`` serving ``root`` (isolated, empty Jupyter user settings), opening ``notebook``; yields
+    (url, token).
 
     ``-o .venv/.installed``: the test never rebuilds the environment (``make test`` has just checked it).
     """
-    port, token = _free_port(), secrets.token_hex(16)
-    settings = root / ".lab-settings" / "@jupyterlab" / "apputils-extension"
-    settings.mkdir(parents=True)
-    (settings / "notification.jupyterlab-settings").write_text(
-        json.dumps({"fetchNews": "false", "checkForUpdates": False}))
+    port, token = _free_port(), secrets.token_hex(16)  # empty user settings: make lab's overrides must hold
     env = dict(os.environ, JUPYTER_TOKEN=token, LAB_PORT=str(port), JUPYTERLAB_SETTINGS_DIR=str(root / ".lab-settings"),
                JUPYTERLAB_WORKSPACES_DIR=str(root / ".lab-workspaces"), JUPYTER_CONFIG_DIR=str(root / ".jupyter"),
                JUPYTER_RUNTIME_DIR=str(root / ".runtime"))
@@ -125,59 +126,70 @@ def _run_all(page) -> None:
     }""")
 
 
-def _drag_slider(page, window, target: float, low: float = 0.0, high: float = 10.0) -> float:
-    """Drag the rating slider's handle to about ``target``; return the value its readout shows afterwards."""
-    track = window.locator(".sarl-slider .noUi-target")
-    handle = window.locator(".sarl-slider .noUi-handle")
-    tb, hb = track.bounding_box(), handle.bounding_box()
-    x = tb["x"] + tb["width"] * (target - low) / (high - low)
-    y = hb["y"] + hb["height"] / 2
-    page.mouse.move(hb["x"] + hb["width"] / 2, y)
-    page.mouse.down()
-    page.mouse.move(x, y, steps=8)
-    page.mouse.up()
-    return float(window.locator(".sarl-slider .widget-readout").inner_text())
+def _prepare(tmp_path, name: str, protocol: str, file: str) -> None:
+    """The rating notebook with this test's parameters (a short session) injected, not executed."""
+    import papermill
+
+    papermill.execute_notebook(str(NOTEBOOK), str(tmp_path / file), prepare_only=True, kernel_name="python3",
+                               progress_bar=False, parameters={"session": name, "protocol": protocol, "n_updates": 1,
+                                                               "ratings_dir": str(tmp_path / "ratings")})
 
 
-def test_rate_three_queries_kill_the_kernel_and_resume(tmp_path):
+def _open(context, url: str, token: str, file: str):
+    page = context.new_page()
+    page.set_default_timeout(120_000)
+    page.goto(f"{url}/lab/tree/{file}?token={token}")
+    page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget "
+                           "&& window.jupyterapp.shell.currentWidget.sessionContext")
+    page.evaluate("window.jupyterapp.commands.execute('application:toggle-left-area')")  # room for the window
+    _run_all(page)
+    window = page.locator(".sarl-window").last
+    window.locator(".sarl-plot img").wait_for()
+    window.scroll_into_view_if_needed()
+    window.evaluate("el => el.scrollIntoView({block: 'start'})")
+    return page, window
+
+
+def _type(page, window, keys: str, enter: bool) -> None:
+    """Type into the rating field (clicked once, as a person would), Enter if asked."""
+    field = window.locator(".sarl-keys input")
+    field.click()
+    page.keyboard.type(keys)
+    if enter:
+        page.keyboard.press("Enter")
+
+
+def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
     if not CHROMIUM.exists():
         pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)")
-    import papermill
     from playwright.sync_api import expect, sync_playwright
 
     name = "browser-test"
-    ratings_dir = tmp_path / "ratings"
-    # The rating notebook with this test's parameters (a short session) injected, not executed.
-    papermill.execute_notebook(str(NOTEBOOK), str(tmp_path / "rating.ipynb"), prepare_only=True,
-                               kernel_name="python3", progress_bar=False,
-                               parameters={"session": name, "protocol": "viapoint_single", "n_updates": 2,
-                                           "ratings_dir": str(ratings_dir)})
-    log_path = sessions.session_path(name, ratings_dir)
-    shot = paths.ensure(paths.figures_dir()) / "rating-window.png"
+    _prepare(tmp_path, name, "viapoint_multi", "rating.ipynb")
+    _prepare(tmp_path, "browser-variance", "advancedx_var_single", "variance.ipynb")
+    log_path = sessions.session_path(name, tmp_path / "ratings" / "drafts")
+    figures = paths.ensure(paths.figures_dir())
 
     with _make_lab(tmp_path, "rating.ipynb") as (url, token), sync_playwright() as pw:
         context = pw.chromium.launch_persistent_context(
             str(tmp_path / "chromium-profile"), executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS,
-            viewport={"width": 1500, "height": 1150})
+            viewport=VIEWPORT)
         try:
-            page = context.new_page()
-            page.set_default_timeout(60_000)
-            page.goto(f"{url}/lab/tree/rating.ipynb?token={token}")
-            page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget "
-                                   "&& window.jupyterapp.shell.currentWidget.sessionContext")
-            _run_all(page)
-            window = page.locator(".sarl-window").last
+            page, window = _open(context, url, token, "rating.ipynb")
             expect(window.locator(".sarl-counters")).to_contain_text("Query 1 (index 0)")
-
-            rated = []
-            for i, target in enumerate(RATINGS):
-                rated.append(_drag_slider(page, window, target))
-                page.wait_for_timeout(600)  # a person's pace: beyond the window's double-click guard
-                window.locator("button.sarl-rate").click()
+            assert window.locator("button.sarl-rate").is_disabled()  # nothing preset
+            for i, keys in enumerate(KEYS):
+                page.wait_for_timeout(500)  # a person's pace: beyond the window's double-click guard
+                _type(page, window, keys, enter=keys != "n")
                 expect(window.locator(".sarl-counters")).to_contain_text(f"Query {i + 2} (index {i + 1})")
                 expect(window.locator(".sarl-message")).to_contain_text(f"Saved: query {i + 1} rated")
-            assert len(set(rated)) == 3 and all(abs(r - t) < 0.6 for r, t in zip(rated, RATINGS))
-            assert [e.rating for e in sessions.read_session(log_path).effective] == rated
+            page.wait_for_timeout(500)
+            _type(page, window, "u", enter=False)
+            expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
+            expect(window.locator(".sarl-message")).to_contain_text("Undone: query 5")
+            contents = sessions.read_session(log_path)
+            assert [e.event for e in contents.events] == ["rate"] * 5 + ["undo"]
+            assert [e.rating for e in contents.effective] == list(TYPED[:4])
 
             # A kernel crash: the server restarts the kernel; the ratings are already on disk.
             pids = _kernel_pids(url, token)
@@ -189,29 +201,37 @@ def test_rate_three_queries_kill_the_kernel_and_resume(tmp_path):
             page.wait_for_function(
                 "window.jupyterapp.shell.currentWidget.sessionContext.session?.kernel?.status === 'idle'")
             assert _kernel_pids(url, token) not in ([], pids)  # a new kernel process
-
             _run_all(page)
             window = page.locator(".sarl-window").last
-            expect(window.locator(".sarl-counters")).to_contain_text("Query 4 (index 3)")
-            expect(window.locator(".sarl-message")).to_contain_text(f"Resumed session '{name}': 3 rating(s)")
+            expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
+            expect(window.locator(".sarl-message")).to_contain_text(f"Resumed session '{name}': 4 rating(s)")
             window.locator(".sarl-plot img").wait_for()
-            window.screenshot(path=str(shot))
+            window.evaluate("el => el.scrollIntoView({block: 'start'})")
+            box = window.bounding_box()
+            assert box["height"] <= VIEWPORT["height"] - 110, box  # one screen inside JupyterLab's bars
+            window.screenshot(path=str(figures / "rating-window-segment.png"))
             shown = window.inner_text()
+            page.close()
+
+            page, window = _open(context, url, token, "variance.ipynb")
+            expect(window.locator(".sarl-counters")).to_contain_text("Query 1 (index 0)")
+            window.screenshot(path=str(figures / "rating-window-variance.png"))
+            assert page.locator(".Toastify__toast").count() == 0  # make lab turned the news toast off
         finally:
             context.close()
 
     contents = sessions.read_session(log_path)
-    assert [e.rating for e in contents.effective] == rated
-    assert [e.query for e in contents.effective] == [0, 1, 2]
-    assert [e.event for e in contents.events] == ["rate"] * 3  # the crash and the resume wrote nothing
-    assert shot.stat().st_size > 10_000
+    assert [e.rating for e in contents.effective] == list(TYPED[:4])
+    assert [e.event for e in contents.events] == ["rate"] * 5 + ["undo"]  # the crash and the resume wrote nothing
+    for shot in ("rating-window-segment.png", "rating-window-variance.png"):
+        assert (figures / shot).stat().st_size > 10_000
 
-    # The ratings given by hand in the browser replay headless to the learner state the window shows,
-    # and a learner fed the same ratings directly ends bit for bit where the replay does.
+    # The ratings typed in the browser replay headless to the learner state the window shows, and a learner
+    # fed the same ratings directly ends bit for bit where the replay does.
     replayed = sessions.replay(sessions.Session.open(log_path, readonly=True))
     pending = replayed.ask()
-    assert pending.index == 3
+    assert pending.index == 4
     assert f"Query {pending.index + 1} (index {pending.index})" in shown
     assert f"rollouts used {replayed.n_rollouts}" in shown
-    direct = Learner.replay(contents.header.learner_config(), rated)
+    direct = Learner.replay(contents.header.learner_config(), list(TYPED[:4]))
     assert direct.events == replayed.events and np.array_equal(direct.ask().traj, pending.traj)

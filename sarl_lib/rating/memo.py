@@ -9,7 +9,7 @@ very arrays a fresh computation gives (bit for bit: the same inputs, the same de
 window's undo costs the EPD passes and the bookkeeping only.
 
 The memo is installed for the duration of :meth:`Memo.active` by replacing the learner's simulator and the
-GP module's fit function with memoising wrappers (the learner takes no such hooks of its own yet); nothing
+GP search's fit function (:func:`sarl_lib.gp_search.fit`) with memoising wrappers (the learner takes no such hooks of its own yet); nothing
 else changes, and both are restored on exit.
 """
 from __future__ import annotations
@@ -53,7 +53,7 @@ class Memo:
 
     def fit(self, real: Callable, X: np.ndarray, y: np.ndarray, *, rng, method: str = "trust-region-cvxpy",
             n_restarts: int = 0, **options: Any):
-        """``real(X, y, rng=..., ...)`` (:func:`sarl_lib.gp.fit`) memoised when it draws nothing from ``rng``
+        """``real(X, y, rng=..., ...)`` (:func:`sarl_lib.gp_search.fit`) memoised when it draws nothing from ``rng``
         (no restarts) and uses the default box and iterations; any other call is passed through."""
         if n_restarts != 0 or options:
             return real(X, y, rng=rng, method=method, n_restarts=n_restarts, **options)
@@ -78,12 +78,12 @@ class Memo:
     @contextlib.contextmanager
     def active(self) -> Iterator["Memo"]:
         """Within this context the learner's rollouts and the GP fits go through this memo."""
-        from sarl_lib import gp, learner
+        from sarl_lib import gp_search, learner
 
-        real_simulate, real_fit = learner.simulate, gp.fit
+        real_simulate, real_fit = learner.simulate, gp_search.fit
         learner.simulate = lambda thetas, cfg: self.simulate(real_simulate, thetas, cfg)
-        gp.fit = lambda X, y, **kw: self.fit(real_fit, X, y, **kw)
+        gp_search.fit = lambda X, y, **kw: self.fit(real_fit, X, y, **kw)
         try:
             yield self
         finally:
-            learner.simulate, gp.fit = real_simulate, real_fit
+            learner.simulate, gp_search.fit = real_simulate, real_fit
