@@ -47,7 +47,7 @@ RESOLVED  := $(patsubst %,$(REPORT)/params/%.yaml,$(RUN_STEMS))
 GATHER    := $(REPORT)/ch7_conclusions.ipynb
 CH6_RUNS  := $(filter $(REPORT)/ch6_experiments/%,$(CHAPTERS))
 # Only finished sessions count (sarl_lib.rating.catalogue): an unfinished one never triggers a rebuild.
-SESSIONS  := $(shell $(PY) -m sarl_lib.rating.catalogue 2>/dev/null)
+SESSIONS  := $(if $(wildcard ratings/*.jsonl),$(shell $(PY) -m sarl_lib.rating.catalogue 2>/dev/null))
 # Kept after the build (Make would delete them as intermediates): they record what each chapter ran with.
 .SECONDARY: $(RESOLVED)
 

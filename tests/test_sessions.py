@@ -568,3 +568,12 @@ def test_publish_moves_a_finished_draft_into_ratings_and_never_overwrites(tmp_pa
     with pytest.raises(SessionError, match="exists already"):
         catalogue.publish(tmp_path / "drafts" / "alice.jsonl", tmp_path)
     assert (tmp_path / "drafts" / "alice.jsonl").exists()
+
+
+def test_make_reproduce_depends_on_the_finished_sessions_only(tmp_path):
+    _fake_finished(tmp_path / "alice.jsonl")
+    with Session.create(tmp_path / "bob.jsonl", _cfg(), protocol="viapoint_single") as s:  # unfinished
+        s.log_rating(_q(0), 1.0)
+    out = subprocess.run([sys.executable, "-m", "sarl_lib.rating.catalogue", str(tmp_path)], capture_output=True,
+                         text=True, timeout=300, check=True).stdout
+    assert [line.rsplit("/", 1)[-1] for line in out.split()] == ["alice.jsonl"]

@@ -150,6 +150,8 @@ def publish(session_path: Path, ratings_dir: str | os.PathLike | None = None) ->
     return target
 
 
-if __name__ == "__main__":  # pragma: no cover - used by mk/reproduce.mk
-    for p in finished_paths():
+if __name__ == "__main__":  # used by mk/reproduce.mk: python -m sarl_lib.rating.catalogue [folder]
+    import sys
+
+    for p in finished_paths(sys.argv[1] if len(sys.argv) > 1 else None):
         print(paths.relative(p))
