@@ -1,5 +1,5 @@
 """Latency of the rating window, headless: a scripted 49-update session driven through the window's own
-callbacks (the rating field's keystrokes and its Enter message), rated by the simulated rater.
+callbacks (the rating field's keystrokes and Enter), rated by the simulated rater.
 
 * ``rating_next_ms_initial``: median time from Enter to the next query on display (its PNG in the plot
   output) while the next query is another initial demonstration (it does not depend on the rating);
@@ -42,7 +42,7 @@ def _enter(w, text: str) -> float:
     """Type ``text`` and press Enter in the window's rating field; seconds until the next query is shown."""
     w.keys.value = text
     start = time.perf_counter()
-    w.keys._handle_custom_msg({"event": "submit"}, [])
+    w.keys.value = text + "\n"  # Enter
     return time.perf_counter() - start
 
 

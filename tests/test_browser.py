@@ -152,7 +152,7 @@ def _open(context, url: str, token: str, file: str):
 
 def _type(page, window, keys: str, enter: bool) -> None:
     """Type into the rating field (clicked once, as a person would), Enter if asked."""
-    field = window.locator(".sarl-keys input")
+    field = window.locator(".sarl-keys textarea")
     field.click()
     page.keyboard.type(keys)
     if enter:

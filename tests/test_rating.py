@@ -49,9 +49,9 @@ def _rate_by_click(w, value):
 
 
 def _rate_by_keys(w, text):
-    """Type ``text`` into the rating field and press Enter (the front end's "submit" message)."""
+    """Type ``text`` into the rating field and press Enter (a newline in the field's value)."""
     w.keys.value = text
-    w.keys._handle_custom_msg({"event": "submit"}, [])
+    w.keys.value = text + "\n"
 
 
 def test_a_new_session_shows_the_first_query(tmp_path):
@@ -211,7 +211,7 @@ def test_a_failing_learner_keeps_the_rating_in_the_log_and_undo_recovers(tmp_pat
     assert [e["rating"] for e in _events(w.session.path)] == [4.0]  # saved before the learner ran
     assert w.rate_button.disabled and w.zero_button.disabled and not w.undo_button.disabled
     w.undo_button.click()  # rebuilds a fresh learner from the log
-    assert w.query.index == 0 and not w.rate_button.disabled
+    assert w.query.index == 0 and not w.zero_button.disabled and w.rate_button.disabled  # open, none chosen
     _rate_by_click(w, 4.5)
     assert [e.rating for e in w.session.effective] == [4.5] and w.query.index == 1
 
@@ -298,7 +298,7 @@ def test_undo_after_the_end_reopens_the_last_query(tmp_path):
         _rate_by_click(w, expert_rating(w.query))
     n = len(w.session.effective)
     w.undo_button.click()
-    assert w.query.index == n - 1 and w.session.done is None and not w.rate_button.disabled
+    assert w.query.index == n - 1 and w.session.done is None and not w.zero_button.disabled and not w.slider.disabled
     _rate_by_click(w, 3.0)
     assert w.query is None and w.session.done.n_queries == n
     assert sessions.session_results(w.session.path).n_queries == n
@@ -344,7 +344,7 @@ def test_digits_and_enter_rate_n_rates_zero_u_undoes(tmp_path):
     _rate_by_keys(w, "6.5")
     assert [e["rating"] for e in _events(w.session.path)] == [6.5] and w.query.index == 1
     assert w.keys.value == "" and w.chosen is None
-    w.keys._handle_custom_msg({"event": "submit"}, [])  # Enter with nothing typed: refused, nothing logged
+    w.keys.value = "\n"  # Enter with nothing typed: refused, nothing logged
     assert "choose a rating first" in w.message_text and len(_events(w.session.path)) == 1
     w.keys.value = "n"  # segment 2 of rollout 0 ... the key rates 0 at once
     assert [e["rating"] for e in _events(w.session.path)] == [6.5, 0.0] and w.query.index == 2

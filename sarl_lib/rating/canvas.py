@@ -54,13 +54,13 @@ class QueryFigure:
     def __init__(self, task: str, variance: bool, low: float = 0.0, high: float = 10.0) -> None:
         self.task, self.variance = task, variance
         self.norm = Normalize(low, high)
-        self.fig, self.axes = _three_panels(figsize=(11.6, 3.25), bottom=0.25)
+        self.fig, self.axes = _three_panels(figsize=(11.6, 3.0), bottom=0.28)
         FigureCanvasAgg(self.fig)
-        self.fig.subplots_adjust(left=0.055, right=0.935, top=0.86, bottom=0.25, wspace=0.27)
+        self.fig.subplots_adjust(left=0.055, right=0.935, top=0.855, bottom=0.28, wspace=0.27)
         draw_references(self.axes, task)
         self._make_rollout_artists()
         self._make_feature_artists()
-        cax = self.fig.add_axes([0.948, 0.25, 0.009, 0.61])
+        cax = self.fig.add_axes([0.948, 0.28, 0.009, 0.575])
         bar = self.fig.colorbar(ScalarMappable(self.norm, GREYS), cax=cax)
         bar.set_label("earlier ratings", fontsize=8)
         bar.ax.tick_params(labelsize=7)

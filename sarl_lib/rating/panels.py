@@ -81,8 +81,11 @@ def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
         "slider": widgets.FloatSlider(value=scale.low - scale.step, min=scale.low - scale.step, max=scale.high,
                                       step=scale.step, continuous_update=False, readout=False,
                                       layout=widgets.Layout(width="330px"), style=small).add_class("sarl-slider"),
-        "keys": widgets.Text(value="", placeholder="type a rating, Enter", continuous_update=True,
-                             layout=widgets.Layout(width="150px")).add_class("sarl-keys"),
+        # A one-row text area: Enter puts a newline into the value itself, so the kernel sees the rating and
+        # the Enter in one ordered state update (a separate "submit" message can overtake typed characters
+        # still queued in the front end's state throttle).
+        "keys": widgets.Textarea(value="", placeholder="type a rating, Enter", continuous_update=True, rows=1,
+                                 layout=widgets.Layout(width="150px", height="30px")).add_class("sarl-keys"),
         "chosen": widgets.HTML(chosen_html(None)),
         "rate": widgets.Button(description="Rate", button_style="primary", icon="check", disabled=True,
                                tooltip="Record the chosen rating (Enter in the rating field)",

@@ -103,9 +103,9 @@ def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], 
     rollout and the learning curve only, small enough to sit beside the window's controls.
     """
     if compact:
-        fig = Figure(figsize=(5.6, 2.15), dpi=100)
+        fig = Figure(figsize=(5.6, 1.8), dpi=100)
         ax_xy, ax_curve = fig.subplots(1, 2, gridspec_kw={"width_ratios": (1.0, 1.6)})
-        fig.subplots_adjust(left=0.11, right=0.99, top=0.88, bottom=0.2, wspace=0.38)
+        fig.subplots_adjust(left=0.11, right=0.99, top=0.86, bottom=0.24, wspace=0.38)
     else:
         fig = Figure(figsize=(11.0, 3.4), dpi=100)
         ax_xy, ax_curve, ax_err = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.0, 1.3, 1.0)})

@@ -87,13 +87,13 @@ class RatingWindow:
         self._broken: str | None = None
         self._shown_at = -math.inf
         self._history_shown = -1
+        self._progress_cache: dict[int, bytes] = {}
         self._syncing = False
         self._build_widgets()
         self._show_current()
         n = len(session.effective)
         if n:
-            self._say("info", f"Resumed session {session.name!r}: {n} rating(s) replayed from "
-                              f"{paths.relative(session.path)}.")
+            self._say("info", f"Resumed session {session.name!r}: {n} rating(s) replayed from its log.")
 
     # -- widgets ------------------------------------------------------------------------------------------
     def _build_widgets(self) -> None:
@@ -112,7 +112,6 @@ class RatingWindow:
         self.undo_button.on_click(self._on_undo)
         self.slider.observe(self._on_slider, "value")
         self.keys.observe(self._on_keys, "value")
-        self.keys.on_msg(self._on_key_message)
         sc = self.scale
         ends = widgets.HTML(f"<span style='color:#666;font-size:12px'>{sc.low:g} = bad &hellip; {sc.high:g} = good"
                             f"</span>")
@@ -139,7 +138,8 @@ class RatingWindow:
         return (f"<div style='font-size:14px'><b>Rating session <code>{html.escape(h.session)}</code></b>{rater} "
                 f"&middot; {html.escape(what)} &middot; &lambda;<sub>a</sub> = {cfg.tol:g} &middot; seed {h.seed} "
                 f"<span style='font-size:11px;color:#777'>&middot; log: "
-                f"{html.escape(paths.relative(self.session.path))}</span></div>")
+                f"{html.escape(Path(self.session.path).parent.name + '/' + Path(self.session.path).name)}"
+                f"</span></div>")
 
     # -- choosing a rating --------------------------------------------------------------------------------------
     def choose(self, value: Any) -> float | None:
@@ -176,7 +176,8 @@ class RatingWindow:
     def _on_keys(self, change) -> None:
         if self._syncing:
             return
-        text = str(change["new"]).strip().lower()
+        raw = str(change["new"]).lower()
+        text, enter = raw.split("\n", 1)[0].strip(), "\n" in raw
         if panels.KEY_UNDO in text or panels.KEY_ZERO in text:
             self._reset_choice()
             self._guarded(self.undo if panels.KEY_UNDO in text else self.rate_zero)
@@ -191,9 +192,9 @@ class RatingWindow:
                 self.slider.value = self.chosen
             finally:
                 self._syncing = False
-
-    def _on_key_message(self, _widget, content, _buffers) -> None:
-        if isinstance(content, dict) and content.get("event") == "submit":  # Enter in the rating field
+        if enter:  # Enter in the rating field: rate what was typed (refused, and cleared, if nothing valid)
+            if self.chosen is None:
+                self._reset_choice()
             self._guarded(self.rate)
 
     # -- public actions -----------------------------------------------------------------------------------------
@@ -330,16 +331,25 @@ class RatingWindow:
         self.keys.focus()
 
     def _show_progress(self) -> None:
+        """The progress at the start of the current policy update: its ``k`` records and the ratings given
+        before it (iteration < k). A pure function of k and those ratings, so it is kept per k; an undo drops
+        the entries of later updates (their ratings may change)."""
         L = self.learner
-        if len(L.history) == self._history_shown:
+        k = len(L.history)
+        for later in [key for key in self._progress_cache if key > k]:
+            del self._progress_cache[later]
+        if k == self._history_shown:
             return
-        self._history_shown = len(L.history)
-        if not L.history:
+        self._history_shown = k
+        if not k:
             self.progress.outputs = ()
             return
-        fig = progress_figure(L.history, L.rated, task=self.task, n_updates=self.cfg.pibb.n_updates, compact=True)
-        panels.show_png(self.progress, figure_png(fig, scale=1.25), f"learning progress after "
-                        f"{len(L.history)} record(s)", PROGRESS_WIDTH)
+        if k not in self._progress_cache:
+            rated = [r for r in L.rated if r["iteration"] < k]
+            fig = progress_figure(L.history, rated, task=self.task, n_updates=self.cfg.pibb.n_updates, compact=True)
+            self._progress_cache[k] = figure_png(fig, scale=1.25)
+        panels.show_png(self.progress, self._progress_cache[k], f"learning progress after {k} record(s)",
+                        PROGRESS_WIDTH)
 
     def _draw_query(self, q) -> None:
         background = [(r["traj"], r["rating"]) for r in self.learner.rated if r["segment"] == q.segment]
