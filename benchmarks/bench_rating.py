@@ -8,7 +8,9 @@ callbacks (the rating field's keystrokes and Enter), rated by the simulated rate
   ``rating_active_share_gp_fit`` / ``rating_active_share_epd`` / ``rating_active_share_simulate``: the
   shares of the active queries' total time spent in the GP fits, the EPD passes and the rollouts;
 * ``rating_undo_ms_end``: median time of Undo at the end of the session (the last rating taken back: a
-  replay of the whole log, memoised) over three undo / re-rate rounds.
+  replay of the whole log, memoised) over three undo / re-rate rounds; ``rating_replay_ms_fresh``: a replay
+  of the same ratings without the memo (what Undo cost before), measured once in the same process, and
+  ``rating_undo_ratio`` = their quotient (comparable across machines of different load).
 
 Protocol ``viapoint_single`` with 49 updates (``SARL_BENCH_RATING_PROTOCOL`` / ``_UPDATES`` change it).
 """
@@ -80,6 +82,10 @@ def run() -> dict:
             w.undo()
             undo.append(time.perf_counter() - start)
             _enter(w, f"{last:.1f}")
+        ratings = [e.rating for e in w.session.effective][:-1]
+        start = time.perf_counter()
+        learner_module.Learner.replay(w.cfg, ratings)
+        fresh = time.perf_counter() - start
     finally:
         learner_module.expected_policy_divergence = epd.fn
         w.session.close()
@@ -90,4 +96,6 @@ def run() -> dict:
             "rating_active_share_epd": shares["epd"] / total,
             "rating_active_share_simulate": shares["simulate"] / total,
             "rating_undo_ms_end": 1e3 * statistics.median(undo),
+            "rating_replay_ms_fresh": 1e3 * fresh,
+            "rating_undo_ratio": statistics.median(undo) / fresh,
             "rating_bench_queries": len(w.session.effective)}
