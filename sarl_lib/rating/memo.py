@@ -9,8 +9,8 @@ very arrays a fresh computation gives (bit for bit: the same inputs, the same de
 window's undo costs the EPD passes and the bookkeeping only.
 
 The memo is installed for the duration of :meth:`Memo.active` by replacing the learner's simulator and the
-GP search's fit function (:func:`sarl_lib.gp_search.fit`) with memoising wrappers (the learner takes no such hooks of its own yet); nothing
-else changes, and both are restored on exit.
+GP search's fit function (:func:`sarl_lib.gp_search.fit`) with memoising wrappers (the learner takes no
+such hooks of its own yet); nothing else changes, and both are restored on exit.
 """
 from __future__ import annotations
 

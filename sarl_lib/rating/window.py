@@ -222,8 +222,9 @@ class RatingWindow:
         rating = self.scale.check(value)
         pending = self.learner.ask()
         if pending is None or pending.index != q.index:
-            raise SessionError(f"query index {q.index} is not pending (the learner waits for "
-                               f"{'nothing' if pending is None else f'query index {pending.index}'}); nothing was logged")
+            waits = "nothing" if pending is None else f"query index {pending.index}"
+            raise SessionError(f"query index {q.index} is not pending (the learner waits for {waits}); nothing "
+                               f"was logged")
         self.session.log_rating(q.describe(), rating)
         self._set_enabled(False)
         self._say("busy", f"Saved: query {q.index + 1} rated {rating:g}. {self._waiting_for(q)}")
@@ -240,7 +241,8 @@ class RatingWindow:
             self.session.log_undo(reason=f"refused by the learner: {exc}")
             self.learner = replay(self.session, self.memo)
             self._show_current()
-            raise SessionError(f"the learner refused rating {rating!r}: {exc}; it was taken back (undo event)") from None
+            raise SessionError(f"the learner refused rating {rating!r}: {exc}; it was taken back (undo "
+                               f"event)") from None
         except Exception as exc:
             self._broken = f"{type(exc).__name__}: {exc}"
             self._set_enabled(True)
