@@ -9,20 +9,28 @@ and the JupyterLab rating widget, whose button callback calls ``tell`` and then 
 
 Every ask and tell is an event in :attr:`Learner.events`; the learner is deterministic given its config
 (seed included) and the sequence of ratings, so replaying the ratings rebuilds the session exactly.
+What it did is kept as frozen records (:mod:`sarl_lib.records`): every rollout, every rating, every
+validation rollout and every policy update with its batch and query-loop passes.
+
+The simulator is passed in (``Learner(cfg, simulate=...)``); the default one runs the pybullet arm
+(:func:`simulate`), which is imported when the first rollout is simulated.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, Generator, Literal
+from typing import Any, Callable, Generator, Literal
 
 import numpy as np
+
 from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks, threads
-from sarl_lib.sim.arm import Arm, ArmConfig
 from sarl_lib.epd import expected_policy_divergence
+from sarl_lib.records import AcquisitionPass, RatedQuery, Rollout, Source, UpdateRecord, Validation
+from sarl_lib.sim.arm import ArmConfig
 
 N_SEGMENTS = tasks.N_SEGMENTS
+#: A simulator: DMP parameters ``thetas (n, 2, n_basis)`` and the config -> tool trajectories ``(n, 800, 2)``.
+Simulator = Callable[[np.ndarray, "LearnerConfig"], np.ndarray]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,44 +99,53 @@ class Query:
         return {"query": self.index, "rollout": self.rollout_id, "segment": self.segment, "iteration": self.iteration}
 
 
-@dataclass(frozen=True)
-class Rollout:
-    """An exploration rollout: its id, the perturbed parameters it ran with, its trajectory."""
-
-    id: int
-    theta: np.ndarray  # (2, n_basis)
-    traj: np.ndarray  # (800, 2)
-
-
-_ARMS: dict[ArmConfig, Arm] = {}
+_ARMS: dict = {}
 
 
 def simulate(thetas: np.ndarray, cfg: LearnerConfig) -> np.ndarray:
-    """Tool trajectories ``(n, 800, 2)`` of DMP parameters ``thetas (n, 2, n_basis)`` on the arm.
+    """Tool trajectories ``(n, 800, 2)`` of DMP parameters ``thetas (n, 2, n_basis)`` on the pybullet arm.
 
-    One pybullet client per process and arm configuration (reset between rollouts, never reconnected).
+    The default simulator of :class:`Learner`. One pybullet client per process and arm configuration
+    (reset between rollouts, never reconnected), created at the first call.
     """
     arm = _ARMS.get(cfg.arm)
     if arm is None:
+        from sarl_lib.sim.arm import Arm
+
         arm = _ARMS[cfg.arm] = Arm(cfg.arm)
     return arm.run_batch(dmp.rollout_batch(thetas, cfg.dmp))
 
 
-class Learner:
-    """Ask/tell shell over the learning loop. See the module docstring."""
+_DEFAULT_SIMULATOR = simulate
 
-    def __init__(self, cfg: LearnerConfig) -> None:
+
+class Learner:
+    """Ask/tell shell over the learning loop. See the module docstring.
+
+    Parameters
+    ----------
+    cfg : LearnerConfig
+    simulate : the simulator (:data:`Simulator`), default :func:`simulate` (the pybullet arm).
+
+    Records (append-only, frozen; :mod:`sarl_lib.records`): ``rollouts`` (id -> :class:`Rollout`),
+    ``queries`` (:class:`RatedQuery`, one per rating), ``history`` (:class:`Validation`, one per update
+    plus the final one), ``updates`` (:class:`UpdateRecord`, one per finished update), ``events``.
+    """
+
+    def __init__(self, cfg: LearnerConfig, *, simulate: Simulator | None = None) -> None:
         self.cfg = cfg
+        self._simulate = simulate if simulate is not None else _DEFAULT_SIMULATOR
         self.rng = seeding.streams(cfg.seed)
         self.theta = np.zeros((2, cfg.dmp.n_basis))
         self.model = None if cfg.reward == "true" else reward_models.empty_model(cfg.reward, cfg.variance_features)
         self.events: list[dict[str, Any]] = []
-        self.history: list[dict[str, Any]] = []
-        self.rated: list[dict[str, Any]] = []
-        self.n_rollouts = 0
+        self.rollouts: dict[int, Rollout] = {}
+        self._queries: list[RatedQuery] = []
+        self._history: list[Validation] = []
+        self._updates: list[UpdateRecord] = []
+        self._rated_keys: set[tuple[int, int | None]] = set()
         self._pending: Query | None = None
         self._done = False
-        self._ratings: list[float] = []
         self._loop_gen = self._loop()
         self._advance(None)
 
@@ -139,7 +156,28 @@ class Learner:
 
     @property
     def n_queries(self) -> int:
-        return len(self._ratings)
+        return len(self._queries)
+
+    @property
+    def n_rollouts(self) -> int:
+        return len(self.rollouts)
+
+    @property
+    def queries(self) -> tuple[RatedQuery, ...]:
+        return tuple(self._queries)
+
+    @property
+    def history(self) -> tuple[Validation, ...]:
+        return tuple(self._history)
+
+    @property
+    def updates(self) -> tuple[UpdateRecord, ...]:
+        return tuple(self._updates)
+
+    @property
+    def rated(self) -> list[dict[str, Any]]:
+        """The ratings as dicts with the rated rollout's ``traj`` (for the rating window)."""
+        return [{**q.as_dict(), "traj": self.rollouts[q.rollout].traj} for q in self._queries]
 
     def ask(self) -> Query | None:
         """The pending query, or None when learning is done. Asking twice returns the same query."""
@@ -160,19 +198,14 @@ class Learner:
             raise ValueError(
                 f"rating answers query {query_index}, but the pending query is {self._pending.index}"
             )
-        if isinstance(rating, bool) or not isinstance(rating, (int, float, np.floating, np.integer)):
-            raise ValueError(f"a rating must be a number; got {rating!r}")
-        if not math.isfinite(float(rating)):
-            raise ValueError(f"a rating must be finite; got {rating!r}")
-        rating = float(rating)
+        rating = _check_rating(rating)
         self.events.append({"event": "tell", "query": self._pending.index, "rating": rating})
-        self._ratings.append(rating)
         self._advance(rating)
 
     @classmethod
-    def replay(cls, cfg: LearnerConfig, ratings) -> "Learner":
+    def replay(cls, cfg: LearnerConfig, ratings, *, simulate: Simulator | None = None) -> "Learner":
         """Rebuild a learner by answering its queries with ``ratings``, in order."""
-        learner = cls(cfg)
+        learner = cls(cfg, simulate=simulate)
         for i, rating in enumerate(ratings):
             if learner.ask() is None:
                 raise ValueError(f"replay: {len(ratings)} ratings given but the session ended after {i}")
@@ -199,18 +232,16 @@ class Learner:
             yield from self._initial_demonstrations()
         reused: list[Rollout] = []
         for k in range(cfg.pibb.n_updates):  # line 4
-            self._record(k)
+            self._validate(k)
             n_new = cfg.pibb.n_first if k == 0 else cfg.pibb.n_new
-            batch = self._sample(n_new, pibb.exploration_std(cfg.pibb, k)) + reused  # lines 5-6
+            std = pibb.exploration_std(cfg.pibb, k)
+            batch = self._sample(n_new, std) + reused  # lines 5-6
+            passes: list[AcquisitionPass] = []
+            first_query = self.n_queries
             if self.model is not None:
-                yield from self._nominee_loop(batch, k)  # lines 8-17
-            returns = self._returns(batch)  # lines 19-20
-            thetas = np.stack([r.theta.ravel() for r in batch])
-            new_theta, diag = pibb.update(self.theta.ravel(), thetas, returns, cfg.pibb.h)  # line 21
-            self.history[-1]["update"] = diag
-            self.theta = new_theta.reshape(self.theta.shape)
-            reused = [batch[i] for i in pibb.select_reuse(returns, cfg.pibb.n_reuse)]
-        self._record(cfg.pibb.n_updates)
+                yield from self._nominee_loop(batch, k, passes)  # lines 8-17
+            reused = self._update(k, std, batch, len(reused), passes, first_query)  # lines 19-21
+        self._validate(cfg.pibb.n_updates)
 
     def _initial_demonstrations(self) -> Generator[Query, float, None]:
         """D_0: ``n_initial`` rollouts at theta_0 with the first exploration std, every one rated."""
@@ -219,45 +250,63 @@ class Learner:
         for rollout in demos:
             for segment in segments:
                 rating = yield self._query(rollout, segment, 0)
-                self._add(rollout, segment, rating, 0)
+                self._add(rollout, segment, rating, 0, None, "initial")
         self.model = self.model.refit(None, rng=self.rng["restarts"], method=self.cfg.gp_method,
                                       n_restarts=self.cfg.gp_restarts)
 
-    def _nominee_loop(self, batch: list[Rollout], k: int) -> Generator[Query, float, None]:
+    def _nominee_loop(self, batch: list[Rollout], k: int,
+                      passes: list[AcquisitionPass]) -> Generator[Query, float, None]:
         """Alg. 2/3 lines 8-17: query the arg-max-EPD rollout (segment) while it is new and above tol."""
         trajs = np.stack([r.traj for r in batch])
         while True:
             u = expected_policy_divergence(self.model, trajs, trajs, self.cfg.pibb.h)  # (K, S)
-            j, s = np.unravel_index(int(np.argmax(u)), u.shape)
-            segment = None if self.cfg.reward == "single" else int(s)
-            if self._in_demonstrations(batch[j].id, segment) or not u[j, s] > self.cfg.tol:
+            j, s = (int(i) for i in np.unravel_index(int(np.argmax(u)), u.shape))
+            segment = None if self.cfg.reward == "single" else s
+            if (batch[j].id, segment) in self._rated_keys:
+                decision = "already rated"
+            else:
+                decision = "asked" if u[j, s] > self.cfg.tol else "below threshold"
+            passes.append(AcquisitionPass(u, (j, s), decision, self.n_queries if decision == "asked" else None))
+            if decision != "asked":
                 return
             rating = yield self._query(batch[j], segment, k + 1)
-            self._add(batch[j], segment, rating, k + 1, epd=float(u[j, s]))
+            self._add(batch[j], segment, rating, k + 1, float(u[j, s]), "acquisition")
             self.model = self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
                                           n_restarts=self.cfg.gp_restarts)
+
+    def _update(self, k: int, std: float, batch: list[Rollout], n_reused: int, passes: list[AcquisitionPass],
+                first_query: int) -> list[Rollout]:
+        """Alg. 2/3 lines 19-21: returns of the batch, the PI^BB update, the rollouts reused next; recorded."""
+        returns = self._returns(batch)
+        thetas = np.stack([r.theta.ravel() for r in batch])
+        new_theta, diag = pibb.update(self.theta.ravel(), thetas, returns, self.cfg.pibb.h)
+        self.theta = new_theta.reshape(self.theta.shape)
+        kept = [batch[i] for i in pibb.select_reuse(returns, self.cfg.pibb.n_reuse)]
+        self._updates.append(UpdateRecord(
+            iteration=k, exploration_std=std, batch=tuple(r.id for r in batch),
+            reused=(False,) * (len(batch) - n_reused) + (True,) * n_reused, passes=tuple(passes),
+            queries=tuple(range(first_query, self.n_queries)), returns=returns, weights=diag["weights"],
+            entropy=diag["entropy"], ess=diag["ess"], step_norm=diag["step_norm"], kept=tuple(r.id for r in kept)))
+        return kept
 
     # -- helpers ---------------------------------------------------------------------------------------
     def _sample(self, n: int, std: float) -> list[Rollout]:
         """``n`` rollouts theta + eps, eps ~ N(0, std^2 I) (Alg. 1 lines 5-8)."""
         thetas = pibb.sample(self.theta.ravel(), n, std, rng=self.rng["exploration"])
         thetas = thetas.reshape(n, *self.theta.shape)
-        trajs = simulate(thetas, self.cfg)
+        trajs = self._simulate(thetas, self.cfg)
         out = [Rollout(self.n_rollouts + i, thetas[i], trajs[i]) for i in range(n)]
-        self.n_rollouts += n
+        self.rollouts.update((r.id, r) for r in out)
         return out
 
     def _query(self, rollout: Rollout, segment: int | None, iteration: int) -> Query:
         return Query(self.n_queries, rollout.id, segment, iteration, rollout.traj)
 
-    def _add(self, rollout: Rollout, segment, rating: float, iteration: int, epd: float | None = None) -> None:
+    def _add(self, rollout: Rollout, segment, rating: float, iteration: int, value: float | None,
+             source: Source) -> None:
         self.model = self.model.add(rollout.traj, rating, segment)
-        self.rated.append({"rollout": rollout.id, "segment": segment, "rating": rating,
-                           "iteration": iteration, "epd": epd, "traj": rollout.traj})
-
-    def _in_demonstrations(self, rollout_id: int, segment: int | None) -> bool:
-        """tau_+ in D (Alg. 2 line 12), or tau_+^(i) in D^(i) for the multi-GP model (Alg. 3 line 12)."""
-        return any(r["rollout"] == rollout_id and r["segment"] == segment for r in self.rated)
+        self._queries.append(RatedQuery(self.n_queries, rollout.id, segment, iteration, rating, value, source))
+        self._rated_keys.add((rollout.id, segment))
 
     def _returns(self, batch: list[Rollout]) -> np.ndarray:
         trajs = np.stack([r.traj for r in batch])
@@ -265,34 +314,38 @@ class Learner:
             return np.array([tasks.true_return(t, self.cfg.task) for t in trajs])
         return self.model.returns(trajs)
 
-    def _record(self, k: int) -> None:
+    def _validate(self, k: int) -> None:
         """The noiseless validation rollout of update ``k`` (thesis 6-1-1), scored by model and truth."""
-        traj = simulate(self.theta[None], self.cfg)[0]
-        entry: dict[str, Any] = {
-            "iteration": k,
-            "theta": self.theta.copy(),
-            "validation_traj": traj,
-            "true_return": float(tasks.true_return(traj, self.cfg.task)),
-            "true_segment_returns": np.asarray(tasks.true_segment_returns(traj, self.cfg.task), float),
-            "viapoint_distance": float(tasks.viapoint_distance(traj)),
-            "viaplane_sse": float(tasks.viaplane_sse(traj)),
-            "n_queries": self.n_queries,
-            "n_rollouts": self.n_rollouts,
-        }
+        traj = self._simulate(self.theta[None], self.cfg)[0]
+        scores: dict[str, Any] = {}
         if self.model is not None:
             mean, std = self.model.predict(traj[None])
-            entry["model_return"], entry["model_std"] = float(mean[0]), float(std[0])
+            scores["model_return"], scores["model_std"] = float(mean[0]), float(std[0])
             if isinstance(self.model, reward_models.MultiGPModel):
                 seg_mean, seg_std = self.model.segment_predict(traj[None])
-                entry["model_segment_returns"], entry["model_segment_std"] = seg_mean[0], seg_std[0]
-        self.history.append(entry)
+                scores["model_segment_returns"], scores["model_segment_std"] = seg_mean[0], seg_std[0]
+        self._history.append(Validation(
+            iteration=k, theta=self.theta.copy(), traj=traj, true_return=float(tasks.true_return(traj, self.cfg.task)),
+            true_segment_returns=np.asarray(tasks.true_segment_returns(traj, self.cfg.task), float),
+            viapoint_distance=float(tasks.viapoint_distance(traj)), viaplane_sse=float(tasks.viaplane_sse(traj)),
+            n_queries=self.n_queries, n_rollouts=self.n_rollouts, **scores))
+
+
+def _check_rating(rating: Any) -> float:
+    """``rating`` as a float; ``ValueError`` unless it is a finite number."""
+    if isinstance(rating, bool) or not isinstance(rating, (int, float, np.floating, np.integer)):
+        raise ValueError(f"a rating must be a number; got {rating!r}")
+    if not math.isfinite(float(rating)):
+        raise ValueError(f"a rating must be finite; got {rating!r}")
+    return float(rating)
 
 
 @dataclass(frozen=True)
 class TrialResult:
-    """Outcome of one learning run (the measures of thesis Tables 6-2 ... 6-7).
+    """Outcome of one learning run (the measures of thesis Tables 6-2 ... 6-7) and its records.
 
-    ``n_queries`` includes the initial demonstrations (8 single, 32 multi), as the thesis counts them.
+    ``n_queries`` includes the initial demonstrations (8 single, 32 multi), as the thesis counts them;
+    ``queries``, ``history`` and ``updates`` are the learner's records (:mod:`sarl_lib.records`).
     """
 
     config: dict[str, Any]
@@ -302,28 +355,28 @@ class TrialResult:
     n_queries: int
     n_initial_queries: int
     n_rollouts: int
-    queries: tuple[dict[str, Any], ...]
-    history: tuple[dict[str, Any], ...]
+    queries: tuple[RatedQuery, ...]
+    history: tuple[Validation, ...]
+    updates: tuple[UpdateRecord, ...] = ()
     model: Any = None
 
     @staticmethod
     def from_learner(learner: Learner) -> "TrialResult":
         if not learner.done:
             raise ValueError("the learner has not finished; answer its pending queries first")
-        final = learner.history[-1]["validation_traj"]
-        n_init = sum(1 for r in learner.rated if r["iteration"] == 0)
-        queries = tuple({k: v for k, v in r.items() if k != "traj"} for r in learner.rated)
+        final = learner.history[-1].traj
         return TrialResult(
             config=learner.cfg.to_dict(), final_traj=final,
             viapoint_distance=float(tasks.viapoint_distance(final)), viaplane_sse=float(tasks.viaplane_sse(final)),
-            n_queries=learner.n_queries, n_initial_queries=n_init, n_rollouts=learner.n_rollouts,
-            queries=queries, history=tuple(learner.history), model=learner.model,
+            n_queries=learner.n_queries, n_initial_queries=sum(q.source == "initial" for q in learner.queries),
+            n_rollouts=learner.n_rollouts, queries=learner.queries, history=learner.history,
+            updates=learner.updates, model=learner.model,
         )
 
 
-def run_trial(cfg: LearnerConfig, expert) -> TrialResult:
+def run_trial(cfg: LearnerConfig, expert, *, simulate: Simulator | None = None) -> TrialResult:
     """One run with an expert answering every query (``expert.rate(query, rng=...)``)."""
-    learner = Learner(cfg)
+    learner = Learner(cfg, simulate=simulate)
     rng = seeding.stream(cfg.seed, "expert")
     while (query := learner.ask()) is not None:
         learner.tell(expert.rate(query, rng=rng))

@@ -105,7 +105,7 @@ def test_replayed_log_gives_the_final_policy_bit_for_bit(reward):
     assert np.array_equal(original.theta, replayed.theta)
     assert original.events == replayed.events
     for a, b in zip(original.history, replayed.history):
-        assert np.array_equal(a["validation_traj"], b["validation_traj"])
+        assert np.array_equal(a.traj, b.traj)
 
 
 def test_replay_refuses_more_ratings_than_queries():
@@ -120,10 +120,10 @@ def test_queries_are_never_repeated_for_the_same_rollout_and_segment():
     cfg = small_config("multi", n_updates=4)
     learner = Learner(cfg)
     rate_all(learner, expert_for(cfg))
-    keys = [(r["rollout"], r["segment"]) for r in learner.rated]
+    keys = [(q.rollout, q.segment) for q in learner.queries]
     assert len(keys) == len(set(keys))
     # queries during learning were above the EPD threshold
-    assert all(r["epd"] > cfg.tol for r in learner.rated if r["iteration"] > 0)
+    assert all(q.value > cfg.tol for q in learner.queries if q.iteration > 0)
 
 
 def test_run_trial_counts_rollouts_and_queries_like_the_thesis():
@@ -142,7 +142,7 @@ def test_pibb_baseline_asks_nothing_and_improves_the_true_return():
     cfg = dataclasses.replace(small_config("true", n_updates=8), n_initial=8)
     result = run_trial(cfg, expert=None)
     assert result.n_queries == 0
-    returns = [h["true_return"] for h in result.history]
+    returns = [h.true_return for h in result.history]
     assert returns[-1] > returns[0]
 
 
@@ -164,3 +164,92 @@ def test_config_from_dict_refuses_a_missing_key():
     del data["pibb"]["h"]
     with pytest.raises(ValueError, match="missing key in LearnerConfig.pibb: h"):
         LearnerConfig.from_dict(data)
+
+
+def reference_only(thetas, cfg):
+    """A simulator without the arm: the DMP reference itself (the plant tracks it closely)."""
+    from sarl_lib import dmp
+
+    return dmp.rollout_batch(thetas, cfg.dmp)
+
+
+@pytest.mark.parametrize("reward", ["single", "multi"])
+def test_update_records_hold_the_batch_passes_queries_and_weights(reward):
+    cfg = small_config(reward, n_updates=4)
+    learner = Learner(cfg, simulate=reference_only)
+    rate_all(learner, expert_for(cfg))
+    updates, kept = learner.updates, ()
+    assert [u.iteration for u in updates] == list(range(cfg.pibb.n_updates))
+    assert [h.iteration for h in learner.history] == list(range(cfg.pibb.n_updates + 1))
+    for u in updates:
+        n_new = cfg.pibb.n_first if u.iteration == 0 else cfg.pibb.n_new
+        assert u.batch[n_new:] == kept and u.reused == (False,) * n_new + (True,) * len(kept)
+        assert set(u.batch[:n_new]) == set(range(min(u.batch[:n_new]), min(u.batch[:n_new]) + n_new))
+        np.testing.assert_array_equal(u.weights, pibb.weights(u.returns, cfg.pibb.h))
+        assert u.kept == tuple(u.batch[i] for i in pibb.select_reuse(u.returns, cfg.pibb.n_reuse))
+        assert u.passes and u.passes[-1].decision != "asked"
+        asked = [p.query for p in u.passes if p.decision == "asked"]
+        assert tuple(asked) == u.queries and all(learner.queries[i].iteration == u.iteration + 1 for i in asked)
+        for p in u.passes:  # the arg max of each pass, and the value the rated query carries
+            assert p.nominee == np.unravel_index(np.argmax(p.values), p.values.shape)
+            if p.query is not None:
+                assert learner.queries[p.query].value == p.values[p.nominee]
+        kept = u.kept
+    trajs = np.stack([learner.rollouts[i].traj for i in updates[-1].batch])
+    np.testing.assert_array_equal(updates[-1].returns, learner.model.returns(trajs))
+    assert [q.query for q in learner.queries] == list(range(learner.n_queries))
+
+
+def test_history_and_queries_answer_the_keys_of_the_dicts_they_replace():
+    cfg = small_config("single", n_updates=2)
+    learner = Learner(cfg, simulate=reference_only)
+    rate_all(learner, expert_for(cfg))
+    h, q = learner.history[-1], learner.queries[-1]
+    assert h["validation_traj"] is h.traj and h["true_return"] == h.true_return and "model_segment_returns" not in h
+    assert dict(q) == {"rollout": q.rollout, "segment": None, "rating": q.rating, "iteration": q.iteration,
+                       "epd": q.value}
+    assert learner.rated[-1]["traj"] is learner.rollouts[q.rollout].traj
+    baseline = Learner(small_config("true", n_updates=1), simulate=reference_only)
+    assert "model_return" not in baseline.history[0] and baseline.history[0].get("model_return") is None
+
+
+def test_a_simulator_passed_in_is_the_only_one_used_and_runs_with_one_blas_thread():
+    from threadpoolctl import threadpool_info
+
+    seen = []
+
+    def spy(thetas, cfg):
+        seen.append({p["internal_api"]: p["num_threads"] for p in threadpool_info()})
+        return reference_only(thetas, cfg)
+
+    cfg = small_config("single", n_updates=2)
+    learner = Learner(cfg, simulate=spy)
+    rate_all(learner, expert_for(cfg))
+    # D_0, then per update its batch and its validation rollout, and the final validation rollout
+    assert len(seen) == 1 + 2 * cfg.pibb.n_updates + 1
+    assert all(n == 1 for pools in seen for n in pools.values()) and any(seen)
+    np.testing.assert_array_equal(learner.history[-1].traj, reference_only(learner.theta[None], cfg)[0])
+
+
+def test_the_learner_never_touches_pybullet_when_given_a_simulator():
+    """pybullet replaced by a module that fails on any use: a run with a simulator passed in never uses it."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        import sys, types
+        class Trap(types.ModuleType):
+            def __getattr__(self, name):
+                raise AssertionError(f"pybullet.{name} used")
+        sys.modules["pybullet"] = Trap("pybullet")
+        from sarl_lib import dmp, pibb, tasks
+        from sarl_lib.learner import LearnerConfig, run_trial
+        from sarl_lib.experts import ComputerExpert, ExpertConfig
+        cfg = LearnerConfig(task=tasks.TaskConfig(task="viapoint"), n_initial=3, pibb=pibb.PIBBConfig(n_updates=1))
+        r = run_trial(cfg, ComputerExpert(cfg.task, ExpertConfig()), simulate=lambda t, c: dmp.rollout_batch(t, c.dmp))
+        print(r.n_rollouts)
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["13"]

@@ -17,6 +17,7 @@ from sarl_lib import epd, features, gp, pibb, seeding, tasks
 from sarl_lib.figures import reward as rp
 from sarl_lib.experts import ComputerExpert, ExpertConfig
 from sarl_lib.learner import Learner, LearnerConfig, run_trial
+from sarl_lib.records import RatedQuery, Validation
 from sarl_lib.reward_models import MultiGPModel, SingleGPModel
 
 H = 10.0
@@ -59,11 +60,17 @@ def multi(data):
     for i, traj in enumerate(demos[:10]):
         for s in range(4):
             model = model.add(traj, ratings[i] if s == VIA_SEG else 0.0, s)
-            queries.append({"rollout": i, "segment": s, "iteration": 0})
+            queries.append(rated(len(queries), i, s, 0))
     for i, traj in enumerate(demos[10:], start=10):
         model = model.add(traj, ratings[i], VIA_SEG)
-        queries.append({"rollout": i, "segment": VIA_SEG, "iteration": i - 8})
+        queries.append(rated(len(queries), i, VIA_SEG, i - 8))
     return model.refit(None, rng=np.random.default_rng(0), method="lbfgsb"), queries
+
+
+def rated(query, rollout, segment, iteration, rating=0.0):
+    """A :class:`RatedQuery` record (initial at iteration 0, chosen by EPD after)."""
+    return RatedQuery(query, rollout, segment, iteration, rating, None if iteration == 0 else 0.5,
+                      "initial" if iteration == 0 else "acquisition")
 
 
 def lines_at_x(ax, x):
@@ -253,13 +260,18 @@ def test_epd_walkthrough_follows_the_learner(reward):
     expert = ComputerExpert(cfg.task, ExpertConfig(sigma=0.004))
     walk = rp.epd_walkthrough(cfg, expert)
     trial = run_trial(cfg, expert)
-    learner_asked = [(q["rollout"], q["segment"]) for q in trial.queries if q["iteration"] == walk.update + 1]
+    learner_asked = [(q.rollout, q.segment) for q in trial.queries if q.iteration == walk.update + 1]
     ours = [(walk.rollout_ids[r.asked], r.segment) for r in walk.rounds if r.asked is not None]
     assert ours == learner_asked and ours
     assert walk.rounds[-1].asked is None and walk.rounds[-1].reason in ("below threshold", "already rated")
     n_batch = cfg.pibb.n_first if walk.update == 0 else cfg.pibb.n_new + cfg.pibb.n_reuse
     assert len(walk.rollout_ids) == len(walk.batch) == n_batch
     np.testing.assert_allclose(walk.true_returns, true_r(walk.batch))
+    record = trial.updates[walk.update]  # the walkthrough shows the learner's own record of that update
+    assert (walk.rollout_ids, walk.reused) == (record.batch, record.reused)
+    assert [r.reason for r in walk.rounds] == [p.decision for p in record.passes]
+    for r, p in zip(walk.rounds, record.passes):
+        np.testing.assert_allclose(r.breakdown.epd, p.values, rtol=1e-9, atol=1e-15)
 
 
 def test_epd_walkthrough_refuses_a_run_without_active_queries():
@@ -281,40 +293,61 @@ def test_exploration_rollouts_are_the_learners_initial_demonstrations():
 
 # -- convergence, surfaces, trajectories -------------------------------------------------------------------------
 def fake_history(n, segmented):
-    """History entries with the fields the convergence figure reads."""
+    """Validation records with made-up scores (the trajectory is not drawn by the convergence figure)."""
     rng = np.random.default_rng(1)
     out = []
     for k in range(n):
         seg = rng.normal(0, 0.01, 4)
-        entry = {"iteration": k, "model_return": float(seg.sum()), "model_std": 0.002, "true_return": float(seg.sum() - 0.001),
-                 "true_segment_returns": seg - 0.001}
-        if segmented:
-            entry["model_segment_returns"], entry["model_segment_std"] = seg, np.full(4, 0.001)
-        out.append(entry)
+        extra = dict(model_segment_returns=seg, model_segment_std=np.full(4, 0.001)) if segmented else {}
+        out.append(Validation(iteration=k, theta=np.zeros((2, 20)), traj=np.zeros((800, 2)),
+                              true_return=float(seg.sum() - 0.001), true_segment_returns=seg - 0.001,
+                              viapoint_distance=0.1, viaplane_sse=0.1, n_queries=0, n_rollouts=0,
+                              model_return=float(seg.sum()), model_std=0.002, **extra))
     return out
 
 
 def test_convergence_figure_single_panel_with_band_and_query_ticks():
     history = fake_history(6, segmented=False)
-    queries = [{"iteration": 0, "segment": None}] * 3 + [{"iteration": 2, "segment": None}, {"iteration": 4, "segment": None}]
+    queries = [rated(i, i, None, it) for i, it in enumerate((0, 0, 0, 2, 4))]
     fig = rp.convergence_figure(history, queries=queries)
     (ax,) = fig.axes
     assert len([c for c in ax.collections if isinstance(c, PolyCollection)]) == 1
     model, true, ticks = ax.get_lines()
-    np.testing.assert_allclose(model.get_ydata(), [h["model_return"] for h in history])
-    np.testing.assert_allclose(true.get_ydata(), [h["true_return"] for h in history])
+    np.testing.assert_allclose(model.get_ydata(), [h.model_return for h in history])
+    np.testing.assert_allclose(true.get_ydata(), [h.true_return for h in history])
     np.testing.assert_allclose(ticks.get_xdata(), [2, 4])  # active queries only, at their iteration
     close_all()
 
 
 def test_convergence_figure_segmented_has_a_panel_per_segment():
     history = fake_history(5, segmented=True)
-    queries = [{"iteration": 3, "segment": VIA_SEG}]
+    queries = [rated(0, 0, VIA_SEG, 3)]
     fig = rp.convergence_figure(history, queries=queries, segmented=True)
     assert len(fig.axes) == 4
     for s, ax in enumerate(fig.axes):
-        np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), [h["model_segment_returns"][s] for h in history])
+        np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), [h.model_segment_returns[s] for h in history])
         assert len(ax.get_lines()) == (3 if s == VIA_SEG else 2)
+    close_all()
+
+
+@pytest.mark.parametrize("segmented", [False, True])
+def test_convergence_figure_draws_a_given_reference_and_the_ratings(segmented):
+    """The human-expert variant: another reference under its own label, and every rating at its iteration."""
+    history = fake_history(5, segmented)
+    ref = np.arange(5 * (4 if segmented else 1), dtype=float).reshape((5, 4) if segmented else (5,))
+    queries = [rated(i, i, VIA_SEG if segmented else None, it, rating=0.1 * i) for i, it in enumerate((0, 0, 2, 3))]
+    fig = rp.convergence_figure(history, queries=queries, segmented=segmented, reference=ref,
+                                reference_label="expert return", show_ratings=True, ratings_label="ratings")
+    ax = fig.axes[VIA_SEG if segmented else 0]
+    line = next(l for l in ax.get_lines() if l.get_label() == "expert return")
+    np.testing.assert_array_equal(line.get_ydata(), ref[:, VIA_SEG] if segmented else ref)
+    (scatter,) = [c for c in ax.collections if c.get_label() == "ratings (4)"]
+    np.testing.assert_allclose(scatter.get_offsets(), [[0, 0.0], [0, 0.1], [2, 0.2], [3, 0.3]])
+    assert all("true return" not in l.get_label() for a in fig.axes for l in a.get_lines())
+    fig = rp.convergence_figure(history, queries=queries, segmented=segmented, reference=None)
+    assert all(len(a.get_lines()) <= 2 for a in fig.axes)  # model mean and query ticks only
+    with pytest.raises(ValueError, match="shape"):
+        rp.convergence_figure(history, segmented=segmented, reference=np.zeros(3))
     close_all()
 
 

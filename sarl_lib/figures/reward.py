@@ -35,6 +35,7 @@ from matplotlib.ticker import MaxNLocator
 
 from sarl_lib import epd, features, gp, pibb, reward_models, seeding, tasks, threads
 from sarl_lib.figures import trajectories as plotting
+from sarl_lib.records import RatedQuery, Validation
 
 #: Colours of the original's convergence plots (facts §7.3): reward model blue, true return red.
 MODEL_COLOUR = plotting.COLOURS["sarl"]
@@ -47,16 +48,16 @@ SEGMENT_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
 # -------------------------------------------------------------------------------------------------------
 # Rollouts and ratings
 # -------------------------------------------------------------------------------------------------------
-def exploration_rollouts(cfg, n: int) -> np.ndarray:
+def exploration_rollouts(cfg, n: int, *, simulate=None) -> np.ndarray:
     """The first ``n`` rollouts ``(n, 800, 2)`` a learner with ``cfg`` draws: theta_0 = 0 plus exploration
     noise of the first update's std, from the exploration stream of ``cfg.seed`` (Alg. 2 line 2). The first
     ``cfg.n_initial`` of them are that learner's initial demonstrations D_0 (the stream is filled in order)."""
-    from sarl_lib.learner import simulate
+    from sarl_lib import learner
 
     shape = (2, cfg.dmp.n_basis)
     rng = seeding.stream(cfg.seed, "exploration")
     thetas = pibb.sample(np.zeros(int(np.prod(shape))), int(n), pibb.exploration_std(cfg.pibb, 0), rng=rng)
-    return simulate(thetas.reshape(int(n), *shape), cfg)
+    return (simulate or learner.simulate)(thetas.reshape(int(n), *shape), cfg)
 
 
 def rate(expert, trajs: np.ndarray, *, rng: np.random.Generator, segment: int | None = None) -> np.ndarray:
@@ -359,60 +360,24 @@ class EPDWalkthrough:
     h: float
 
 
-def _rebuild_batch(learner, cfg, update: int) -> tuple[list[int], list[bool], np.ndarray]:
-    """Ids, reuse flags and trajectories of the learner's batch of ``update``, before any active query.
-
-    Valid only while no active query has been made: the model is then the one fitted on D_0 throughout,
-    so the batches follow from the exploration stream, the recorded thetas and PI^BB's reuse rule
-    (Alg. 2 lines 5-6, 19-21): D_0 is drawn first, then batch j = n_j new samples around theta_j plus
-    the ``n_reuse`` best of batch j - 1 under the model.
-    """
-    from sarl_lib.learner import simulate
-
-    rng = seeding.stream(cfg.seed, "exploration")
-    shape = (2, cfg.dmp.n_basis)
-    pibb.sample(np.zeros(np.prod(shape)), cfg.n_initial, pibb.exploration_std(cfg.pibb, 0), rng=rng)
-    next_id, reused = cfg.n_initial, []
-    for j in range(update + 1):
-        n_new = cfg.pibb.n_first if j == 0 else cfg.pibb.n_new
-        theta = learner.history[j]["theta"].ravel()
-        thetas = pibb.sample(theta, n_new, pibb.exploration_std(cfg.pibb, j), rng=rng)
-        new = [(next_id + i, False, traj) for i, traj in enumerate(simulate(thetas.reshape(n_new, *shape), cfg))]
-        next_id += n_new
-        batch = new + [(rid, True, traj) for rid, _, traj in reused]
-        if j < update:
-            returns = learner.model.returns(np.stack([b[2] for b in batch]))
-            reused = [batch[i] for i in pibb.select_reuse(returns, cfg.pibb.n_reuse)]
-    return [b[0] for b in batch], [b[1] for b in batch], np.stack([b[2] for b in batch])
-
-
-def epd_walkthrough(cfg, expert) -> EPDWalkthrough:
+def epd_walkthrough(cfg, expert, *, simulate=None) -> EPDWalkthrough:
     """The learner's first active query, pass by pass (thesis Alg. 2 / Alg. 3 lines 8-17).
 
     Runs :class:`sarl_lib.learner.Learner` with ``expert`` (rating stream as :func:`~sarl_lib.learner.run_trial`)
-    through D_0 up to its first query with ``iteration >= 1``, rebuilds the batch that query comes from
-    (:func:`_rebuild_batch`), and then follows the learner through that update's query loop: every pass
-    gets an :class:`EPDBreakdown` under the model the learner held at that moment. Each pass is checked
-    against the learner (same rollout and segment asked, same EPD value); a mismatch raises RuntimeError,
-    so the figure always shows what the learner did.
-
-    Runs with one BLAS thread (as :mod:`sarl_lib.experiments` runs trials), so the passes are those of the
-    cached learning run of the same config whatever the kernel's thread setting.
+    through D_0 and the update of its first query with ``iteration >= 1``, keeping the (immutable) model it
+    held at each pass of that update's query loop. The batch, the reuse flags and the passes come from the
+    learner's own record of the update (:class:`sarl_lib.records.UpdateRecord`); every pass gets an
+    :class:`EPDBreakdown` under its model, checked against the EPD values the learner recorded (a mismatch
+    raises RuntimeError), so the figure always shows what the learner did.
 
     Raises
     ------
     RuntimeError
-        if the run makes no active query, or the rebuilt batch or a pass disagrees with the learner.
+        if the run makes no active query, or a breakdown disagrees with the learner's record.
     """
-    with threads.one_blas_thread():
-        return _walkthrough(cfg, expert)
-
-
-def _walkthrough(cfg, expert) -> EPDWalkthrough:
-    """:func:`epd_walkthrough` without the thread limit."""
     from sarl_lib.learner import Learner
 
-    learner = Learner(cfg)
+    learner = Learner(cfg, simulate=simulate)
     rng = seeding.stream(cfg.seed, "expert")
     query = learner.ask()
     while query is not None and query.iteration == 0:
@@ -420,36 +385,34 @@ def _walkthrough(cfg, expert) -> EPDWalkthrough:
         query = learner.ask()
     if query is None:
         raise RuntimeError("the run made no active query: every EPD stayed at or below lambda_a")
-    update = query.iteration - 1
-    ids, reused, batch = _rebuild_batch(learner, cfg, update)
-    if query.rollout_id not in ids or not np.array_equal(batch[ids.index(query.rollout_id)], query.traj):
-        raise RuntimeError(f"the rebuilt batch of update {update} does not hold the learner's query {query.describe()}")
+    update, models = query.iteration - 1, []
+    while query is not None and query.iteration == update + 1:
+        models.append(learner.model)
+        learner.tell(expert.rate(query, rng=rng))
+        query = learner.ask()
+    models.append(learner.model)  # the model of the pass that ended the loop
+    return _walkthrough(learner, learner.updates[update], models)
+
+
+def _walkthrough(learner, record, models) -> EPDWalkthrough:
+    """:class:`EPDWalkthrough` of update ``record`` from the learner's records and the model of each pass."""
+    cfg = learner.cfg
+    batch = np.stack([learner.rollouts[i].traj for i in record.batch])
     rounds = []
-    while True:
-        br = epd_breakdown(learner.model, batch, cfg.pibb.h)
-        j, s = br.nominee()
-        segment = None if cfg.reward == "single" else s
-        asking = query is not None and query.iteration == update + 1
-        if asking:
-            if (ids[j], segment) != (query.rollout_id, query.segment):
-                raise RuntimeError(f"pass {len(rounds)}: EPD picks rollout {ids[j]} segment {segment}, the learner "
-                                   f"asked {query.describe()}")
-            rating = float(expert.rate(query, rng=rng))
-            learner.tell(rating)
-            recorded = learner.rated[-1]["epd"]
-            if not np.isclose(recorded, br.epd[j, s], rtol=1e-9, atol=1e-15):
-                raise RuntimeError(f"pass {len(rounds)}: EPD {br.epd[j, s]} here, {recorded} in the learner")
-            rounds.append(EPDRound(br, j, segment, "asked", rating))
-            query = learner.ask()
-            continue
-        in_d = any(r["rollout"] == ids[j] and r["segment"] == segment for r in learner.rated)
-        reason = "already rated" if in_d else "below threshold"
-        if not in_d and br.epd[j, s] > cfg.tol:
-            raise RuntimeError(f"pass {len(rounds)}: EPD {br.epd[j, s]:.4g} > lambda_a but the learner asked nothing")
-        rounds.append(EPDRound(br, None, None, reason, None))
-        break
+    for i, (done, model) in enumerate(zip(record.passes, models)):
+        with threads.one_blas_thread():
+            br = epd_breakdown(model, batch, cfg.pibb.h)
+        if br.nominee() != done.nominee or not np.allclose(br.epd, done.values, rtol=1e-9, atol=1e-15):
+            raise RuntimeError(f"pass {i}: the breakdown (arg max {br.nominee()}) disagrees with the learner's "
+                               f"record (arg max {done.nominee})")
+        asked = done.decision == "asked"
+        j, s = done.nominee
+        rating = learner.queries[done.query].rating if asked else None
+        rounds.append(EPDRound(br, j if asked else None, (None if cfg.reward == "single" else s) if asked else None,
+                               done.decision, rating))
     true = np.asarray(tasks.true_return(batch, cfg.task), float)
-    return EPDWalkthrough(update, tuple(ids), tuple(reused), batch, true, tuple(rounds), cfg.tol, cfg.pibb.h)
+    return EPDWalkthrough(record.iteration, record.batch, record.reused, batch, true, tuple(rounds), cfg.tol,
+                          cfg.pibb.h)
 
 
 def epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str | None = None):
@@ -642,42 +605,62 @@ def _band(ax, x, mean, std, *, label_mean: str, label_std: str) -> None:
     ax.plot(x, mean, color=MODEL_COLOUR, lw=1.6, label=label_mean)
 
 
-def convergence_figure(history: Sequence[Mapping[str, Any]], *, queries: Sequence[Mapping[str, Any]] | None = None,
-                       segmented: bool = False, ylim: tuple[float, float] | None = None, title: str | None = None):
-    """Return of the validation rollout under the reward model (± predictive std) and the true return,
-    per policy update (thesis Figs. 6-5 / 6-6, the original's ``convergence_*`` figures, facts §7.3).
+def _reference_values(history: Sequence[Validation], reference, segmented: bool) -> np.ndarray | None:
+    """``(n,)`` or ``(n, 4)`` reference values of :func:`convergence_figure` (None: no reference line)."""
+    if reference is None:
+        return None
+    if isinstance(reference, str):
+        if reference != "true":
+            raise ValueError(f"reference must be 'true', an array or None; got {reference!r}")
+        return np.array([h.true_segment_returns if segmented else h.true_return for h in history], float)
+    values = np.asarray(reference, float)
+    if values.shape != ((len(history), tasks.N_SEGMENTS) if segmented else (len(history),)):
+        raise ValueError(f"reference has shape {values.shape}; need one value per history entry"
+                         f"{' and segment' if segmented else ''}")
+    return values
+
+
+def convergence_figure(history: Sequence[Validation], *, queries: Sequence[RatedQuery] | None = None,
+                       segmented: bool = False, reference="true", reference_label: str = "true return",
+                       show_ratings: bool = False, ratings_label: str = "expert ratings",
+                       ylim: tuple[float, float] | None = None, title: str | None = None):
+    """Return of the validation rollout under the reward model (± predictive std) against a reference, per
+    policy update (thesis Figs. 6-5 / 6-6, the original's ``convergence_*`` figures, facts §7.3).
 
     ``history`` is :attr:`sarl_lib.learner.TrialResult.history` (one entry per update k, recorded before
     the update's sampling, plus the final one). With ``segmented`` (multi GP) there is one panel per
-    segment (``model_segment_returns`` / ``model_segment_std`` against ``true_segment_returns``);
-    otherwise one panel with ``model_return`` / ``model_std`` against ``true_return``. ``queries``
-    (:attr:`TrialResult.queries`) marks each active query at the first entry whose model contains it
-    (a query of ``iteration`` i is in the model from entry i on).
+    segment, otherwise one panel for the whole return. ``queries`` (:attr:`TrialResult.queries`) marks each
+    active query at the first entry whose model contains it (a query of ``iteration`` i is in the model
+    from entry i on).
+
+    Parameters
+    ----------
+    reference : "true" (the hand-coded return of each validation rollout, from ``history``), an array
+        ``(n_entries,)`` / ``(n_entries, 4)`` of other values (e.g. an expert's noise-free rating of each
+        validation rollout: the human-expert figures 6-10, 6-11, 6-20, 6-21, 6-29, 6-30), or None for no
+        reference line (a person's session).
+    reference_label : legend label of the reference line.
+    show_ratings, ratings_label : scatter each rating of ``queries`` at its ``iteration`` (in its segment's
+        panel), as the original's manual plots.
     """
-    k = np.array([h["iteration"] for h in history], float)
-    n_panels = tasks.N_SEGMENTS if segmented else 1
+    k = np.array([h.iteration for h in history], float)
+    ref = _reference_values(history, reference, segmented)
     fig, axes = plt.subplots(2 if segmented else 1, 2 if segmented else 1,
                              figsize=(12.0, 7.0) if segmented else (7.5, 4.2), constrained_layout=True,
                              squeeze=False, sharex=True)
     axes = axes.ravel()
-    for p in range(n_panels):
+    for p in range(tasks.N_SEGMENTS if segmented else 1):
         ax = axes[p]
+        keys = ("model_segment_returns", "model_segment_std") if segmented else ("model_return", "model_std")
+        mean, std = (np.array([getattr(h, key) for h in history], float) for key in keys)
         if segmented:
-            mean = np.array([h["model_segment_returns"][p] for h in history], float)
-            std = np.array([h["model_segment_std"][p] for h in history], float)
-            true = np.array([h["true_segment_returns"][p] for h in history], float)
+            mean, std = mean[:, p], std[:, p]
             ax.set_title(f"segment {p + 1}", fontsize=10)
-        else:
-            mean = np.array([h["model_return"] for h in history], float)
-            std = np.array([h["model_std"] for h in history], float)
-            true = np.array([h["true_return"] for h in history], float)
         _band(ax, k, mean, std, label_mean="reward model return", label_std="std reward model return")
-        ax.plot(k, true, color=TRUE_COLOUR, lw=1.6, label="true return")
-        active = [q for q in (queries or ()) if q["iteration"] > 0 and (not segmented or q["segment"] == p)]
-        if active:
-            its = np.array([q["iteration"] for q in active], float)
-            ax.plot(its, np.full(len(its), 0.02), "|", color="k", ms=10, mew=1.2, transform=ax.get_xaxis_transform(),
-                    label=f"active query ({len(active)})")
+        if ref is not None:
+            ax.plot(k, ref[:, p] if segmented else ref, color=TRUE_COLOUR, lw=1.6, label=reference_label)
+        mine = [q for q in (queries or ()) if not segmented or q.segment == p]
+        _mark_queries(ax, mine, ratings_label if show_ratings else None)
         if ylim is not None:
             ax.set_ylim(*ylim)
         ax.set_ylabel("return")
@@ -689,6 +672,28 @@ def convergence_figure(history: Sequence[Mapping[str, Any]], *, queries: Sequenc
     if title:
         fig.suptitle(title)
     return fig
+
+
+def _mark_queries(ax, queries: Sequence[RatedQuery], ratings_label: str | None) -> None:
+    """Ticks at the iterations of the active queries; with ``ratings_label`` every rating as a circle."""
+    active = [q for q in queries if q.iteration > 0]
+    if active:
+        its = np.array([q.iteration for q in active], float)
+        ax.plot(its, np.full(len(its), 0.02), "|", color="k", ms=10, mew=1.2, transform=ax.get_xaxis_transform(),
+                label=f"active query ({len(active)})")
+    if ratings_label is not None and queries:
+        ax.scatter([q.iteration for q in queries], [q.rating for q in queries], s=16, facecolors="none",
+                   edgecolors="k", linewidths=0.8, zorder=4, label=f"{ratings_label} ({len(queries)})")
+
+
+def expert_convergence_figure(history: Sequence[Validation], queries: Sequence[RatedQuery], *, segmented: bool,
+                              expert_returns: np.ndarray | None, reference_label: str, ratings_label: str,
+                              title: str | None = None):
+    """:func:`convergence_figure` of a human-expert run: the model against ``expert_returns`` (None: no
+    reference line), with the expert's ratings scattered (thesis Figs. 6-10, 6-11, 6-20, 6-21, 6-29, 6-30)."""
+    return convergence_figure(history, queries=queries, segmented=segmented, reference=expert_returns,
+                              reference_label=reference_label, show_ratings=True, ratings_label=ratings_label,
+                              title=title)
 
 
 # -------------------------------------------------------------------------------------------------------
@@ -705,7 +710,7 @@ def surface_grid(X: np.ndarray, steps: int = 100) -> tuple[np.ndarray, np.ndarra
 
 
 def reward_surfaces_figure(model: reward_models.MultiGPModel, *, task: str = "viapoint",
-                           queries: Sequence[Mapping[str, Any]] | None = None, steps: int = 100,
+                           queries: Sequence[RatedQuery] | None = None, steps: int = 100,
                            title: str | None = None):
     """Each segment GP's posterior mean over a grid of (mean x, mean y), with the rated rollouts
     (thesis Fig. 6-7; facts §7.3: grid [min - range, max + range] of the rated points, step range / 100,
@@ -731,7 +736,7 @@ def reward_surfaces_figure(model: reward_models.MultiGPModel, *, task: str = "vi
         image = ax.imshow(mean, origin="lower", aspect="auto", cmap="viridis", interpolation="nearest",
                           extent=(gx[0] - step_x / 2, gx[-1] + step_x / 2, gy[0] - step_y / 2, gy[-1] + step_y / 2))
         fig.colorbar(image, ax=ax, label="GP mean (segment return)")
-        its = [q["iteration"] for q in (queries or ()) if q["segment"] == s]
+        its = [q.iteration for q in (queries or ()) if q.segment == s]
         active = np.array(its, float) > 0 if len(its) == len(g.X) else np.zeros(len(g.X), bool)
         ax.plot(g.X[~active, 0], g.X[~active, 1], "o", mfc="none", mec=RATED_COLOUR, ms=6, mew=1.2,
                 linestyle="none", label=f"initial demonstrations ({int((~active).sum())})")
@@ -773,5 +778,5 @@ __all__: Sequence[str] = (
     "exploration_rollouts", "rate", "segment_bounds", "segmentation_figure", "return_vs_features_figure", "correlations", "linear_r2", "model_layout",
     "gp_fit_figure", "EPDBreakdown", "epd_breakdown", "EPDRound", "EPDWalkthrough", "epd_walkthrough", "epd_figure",
     "segment_epd_figure", "compare_searches", "bound_sides", "hyperparameter_rows",
-    "convergence_figure", "surface_grid", "reward_surfaces_figure", "trajectories_figure",
+    "convergence_figure", "expert_convergence_figure", "surface_grid", "reward_surfaces_figure", "trajectories_figure",
 )

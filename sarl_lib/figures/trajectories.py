@@ -173,46 +173,6 @@ def learning_curves(panels: Mapping[str, Mapping[str, np.ndarray]], *, ylabel: s
     return fig
 
 
-def expert_convergence_figure(history: Sequence[Mapping], queries: Sequence[Mapping], *, segmented: bool,
-                              expert_returns: np.ndarray | None, reference_label: str, ratings_label: str,
-                              title: str | None = None):
-    """The convergence plot of a human-expert run (thesis Figs. 6-10, 6-11, 6-20, 6-21, 6-29, 6-30): the
-    model's return of each validation rollout ± its predictive std against the *expert's* return, with the
-    expert's ratings scattered at the update from which they are in the model (the original's manual
-    plots, facts §7.3).
-
-    Drawn by :func:`sarl_lib.reward_plots.convergence_figure` with the reference line replaced:
-    ``expert_returns`` is ``(n_entries,)`` (whole trajectories) or ``(n_entries, 4)`` (per segment) -- e.g.
-    the simulated rater's noise-free rating of each validation rollout -- or None when there is none (a
-    person's session), in which case no reference line is drawn.
-    """
-    from sarl_lib.figures import reward as reward_plots
-
-    history = [dict(h) for h in history]
-    for i, h in enumerate(history):
-        if expert_returns is None:
-            h["true_return"], h["true_segment_returns"] = np.nan, np.full(4, np.nan)
-        elif segmented:
-            h["true_segment_returns"] = np.asarray(expert_returns[i], float)
-        else:
-            h["true_return"] = float(expert_returns[i])
-    fig = reward_plots.convergence_figure(history, queries=queries, segmented=segmented, title=title)
-    panels = fig.axes[:4] if segmented else fig.axes[:1]
-    for p, ax in enumerate(panels):
-        for line in ax.get_lines():
-            if line.get_label() == "true return":
-                if expert_returns is None:
-                    line.remove()
-                else:
-                    line.set_label(reference_label)
-        rated = [q for q in queries if not segmented or q["segment"] == p]
-        if rated:
-            ax.scatter([q["iteration"] for q in rated], [q["rating"] for q in rated], s=16, facecolors="none",
-                       edgecolors="k", linewidths=0.8, zorder=4, label=f"{ratings_label} ({len(rated)})")
-        ax.legend(fontsize=7, loc="center right")
-    return fig
-
-
 def merged_legend(axes) -> None:
     """One legend in the last panel with the labelled artists of all ``axes`` (first label wins)."""
     handles, labels = [], []
@@ -244,4 +204,4 @@ def close(fig) -> None:
 
 __all__: Sequence[str] = ("time_axis", "three_panels", "draw_task", "draw_trajectories", "draw_mean_std",
                           "task_figure", "detour_figure", "trajectory_summary", "learning_curves",
-                          "expert_convergence_figure", "save", "close")
+                          "save", "close")

@@ -1,0 +1,185 @@
+"""What the learner did, as frozen records: the one account figures and reports read.
+
+The learner (:mod:`sarl_lib.learner`) appends one record per event of the thesis's Algorithms 2 / 3 and
+never changes a record afterwards:
+
+* :class:`Rollout` -- an exploration rollout (Alg. 1 lines 5-8): its id, parameters and trajectory;
+* :class:`RatedQuery` -- a rating the expert gave, with how the rated rollout (segment) was chosen;
+* :class:`AcquisitionPass` -- one pass of the query loop over a batch (Alg. 2 / 3 lines 10-17): the
+  acquisition value of every rollout (segment), the arg max and what the loop did with it;
+* :class:`Validation` -- the noiseless rollout of the policy mean before an update and after the last one
+  (thesis 6-1-1), scored by the reward model and by the hand-coded return;
+* :class:`UpdateRecord` -- one policy update (Alg. 2 / 3 lines 4-21): the batch (rollout ids, which were
+  reused), its passes, its queries, the returns and PI^BB weights the update used, and the rollouts kept.
+
+Shapes: a trajectory is ``(800, 2)``; ``theta`` is ``(2, n_basis)``; a batch of K rollouts has returns and
+weights ``(K,)`` and acquisition values ``(K, S)`` with S = 1 (whole trajectories) or 4 (segments).
+
+:class:`Validation` and :class:`RatedQuery` replace dicts; for callers that still index them by key
+(``h["true_return"]``, ``dict(q)``) they answer the keys of those dicts (``validation_traj`` for ``traj``;
+a model value that does not exist, as for the PI^BB baseline, is an absent key).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+#: How a rated rollout (segment) was chosen: an initial demonstration (D_0), the arg max of the
+#: acquisition function, a random draw from the batch, or a rating the expert volunteered.
+Source = Literal["initial", "acquisition", "random", "volunteered"]
+#: What a pass of the query loop did with its arg max.
+Decision = Literal["asked", "below threshold", "already rated"]
+
+
+class _ByKey:
+    """Read-only access by the keys of the dict a record replaces (``KEYS``: key -> attribute)."""
+
+    KEYS: ClassVar[dict[str, str]] = {}
+    #: Attributes whose key is absent when the value is None.
+    OPTIONAL: ClassVar[frozenset[str]] = frozenset()
+
+    def as_dict(self) -> dict[str, Any]:
+        """The record as the dict it replaces (same keys, same values)."""
+        out = {}
+        for key, attr in self.KEYS.items():
+            value = getattr(self, attr)
+            if not (value is None and attr in self.OPTIONAL):
+                out[key] = value
+        return out
+
+    def keys(self):
+        return self.as_dict().keys()
+
+    def items(self):
+        return self.as_dict().items()
+
+    def __getitem__(self, key: str) -> Any:
+        return self.as_dict()[key]
+
+    def __contains__(self, key: object) -> bool:
+        return key in self.as_dict()
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self.as_dict().get(key, default)
+
+
+@dataclass(frozen=True, eq=False)
+class Rollout:
+    """An exploration rollout: its id (0, 1, ... in simulation order), its parameters, its trajectory."""
+
+    id: int
+    theta: np.ndarray  # (2, n_basis)
+    traj: np.ndarray  # (800, 2)
+
+
+@dataclass(frozen=True)
+class RatedQuery(_ByKey):
+    """A rating the learner received.
+
+    Attributes
+    ----------
+    query : 0-based number of the rating in the session (the :class:`~sarl_lib.learner.Query` index).
+    rollout : id of the rated rollout; segment : 0-based segment rated, or None for the whole trajectory.
+    iteration : 0 for the initial demonstrations, k + 1 for a rating during policy update k.
+    rating : the expert's value.
+    value : the acquisition value (EPD, unless the learner was configured otherwise) of the rated rollout
+        (segment) when it was chosen; None for D_0, a random query and a volunteered rating. Key "epd".
+    source : how it was chosen (:data:`Source`).
+    """
+
+    KEYS: ClassVar[dict[str, str]] = {"rollout": "rollout", "segment": "segment", "rating": "rating",
+                                      "iteration": "iteration", "epd": "value"}
+
+    query: int
+    rollout: int
+    segment: int | None
+    iteration: int
+    rating: float
+    value: float | None
+    source: Source
+
+
+@dataclass(frozen=True, eq=False)
+class AcquisitionPass:
+    """One pass of the query loop over the batch (Alg. 2 / 3 lines 10-17).
+
+    Attributes
+    ----------
+    values : ndarray (K, S), the acquisition value (EPD, thesis 4-4-1 / 5-3) of every batch rollout (segment)
+        under the model of this pass, after any segment weights.
+    nominee : (j, s), batch index and segment index of the arg max (line 11).
+    decision : "asked", "below threshold" (line 12: not above lambda_a) or "already rated" (in D).
+    query : index of the query asked (None unless ``decision`` is "asked").
+    """
+
+    values: np.ndarray
+    nominee: tuple[int, int]
+    decision: Decision
+    query: int | None
+
+
+@dataclass(frozen=True, eq=False)
+class Validation(_ByKey):
+    """The noiseless rollout of the policy mean theta_k (thesis 6-1-1), recorded before update k's sampling
+    (and once after the last update), scored by the hand-coded return and the reward model.
+
+    ``model_*`` are None for the PI^BB baseline (no model); ``model_segment_*`` (4,) only for the multi GP.
+    ``n_queries`` and ``n_rollouts`` count what the learner had used when it was recorded.
+    """
+
+    KEYS: ClassVar[dict[str, str]] = {
+        "iteration": "iteration", "theta": "theta", "validation_traj": "traj", "true_return": "true_return",
+        "true_segment_returns": "true_segment_returns", "viapoint_distance": "viapoint_distance",
+        "viaplane_sse": "viaplane_sse", "n_queries": "n_queries", "n_rollouts": "n_rollouts",
+        "model_return": "model_return", "model_std": "model_std",
+        "model_segment_returns": "model_segment_returns", "model_segment_std": "model_segment_std"}
+    OPTIONAL: ClassVar[frozenset[str]] = frozenset(
+        {"model_return", "model_std", "model_segment_returns", "model_segment_std"})
+
+    iteration: int
+    theta: np.ndarray
+    traj: np.ndarray
+    true_return: float
+    true_segment_returns: np.ndarray
+    viapoint_distance: float
+    viaplane_sse: float
+    n_queries: int
+    n_rollouts: int
+    model_return: float | None = None
+    model_std: float | None = None
+    model_segment_returns: np.ndarray | None = None
+    model_segment_std: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class UpdateRecord:
+    """One policy update k (Alg. 2 / 3 lines 4-21).
+
+    Attributes
+    ----------
+    iteration : 0-based update k (its queries have ``iteration`` k + 1; its validation is ``history[k]``).
+    exploration_std : std of the new samples (Alg. 1 line 20 annealing).
+    batch : rollout ids of the batch, the new rollouts first, then the reused ones (PI^BB reuse, facts §4.1).
+    reused : (K,) whether each rollout of ``batch`` was reused from the previous batch.
+    passes : the passes of the query loop, the last one the pass that ended it (empty without a model).
+    queries : indices (:attr:`RatedQuery.query`) of the ratings received during this update.
+    returns : ndarray (K,), the returns the update used (model returns, or the hand-coded ones for PI^BB).
+    weights : ndarray (K,), their PI^BB weights (Alg. 1 lines 13-15); entropy, ess, step_norm: see
+        :func:`sarl_lib.pibb.update`.
+    kept : ids of the rollouts reused in the next batch, best first.
+    """
+
+    iteration: int
+    exploration_std: float
+    batch: tuple[int, ...]
+    reused: tuple[bool, ...]
+    passes: tuple[AcquisitionPass, ...]
+    queries: tuple[int, ...]
+    returns: np.ndarray
+    weights: np.ndarray
+    entropy: float
+    ess: float
+    step_norm: float
+    kept: tuple[int, ...]
