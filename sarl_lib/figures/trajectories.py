@@ -17,9 +17,8 @@ from matplotlib.ticker import MaxNLocator
 import numpy as np
 
 from sarl_lib import paths, tasks
+from sarl_lib.figures.style import COLOURS, MODEL_COLOUR, TRUE_COLOUR
 from sarl_lib.tasks import DT, N_SAMPLES
-#: Colours of the original's summary plots: SARL results blue, the PI^BB ("RL") result red.
-COLOURS = {"sarl": "tab:blue", "rl": "tab:red", "reference": "black", "plane": "black", "grey": "0.75"}
 PANEL_LABELS = (("t [s]", "tool position x [m]"), ("t [s]", "tool position y [m]"),
                 ("tool position x [m]", "tool position y [m]"))
 
@@ -173,6 +172,21 @@ def learning_curves(panels: Mapping[str, Mapping[str, np.ndarray]], *, ylabel: s
     return fig
 
 
+def trajectories_figure(trajs: Mapping[str, np.ndarray], task: str = "viapoint", *, title: str | None = None):
+    """The final noiseless rollout of each run (``label -> (800, 2)``) in the x-t, y-t and x-y panels, with
+    the task's references (one run each, so no band: compare thesis Figs. 6-3 / 6-4 for 20 runs)."""
+    fig, axes = three_panels()
+    colours = [MODEL_COLOUR, "tab:green", TRUE_COLOUR, "tab:purple"]
+    for i, (label, traj) in enumerate(trajs.items()):
+        draw_trajectories(axes, traj, label=label, color=colours[i % len(colours)], lw=1.6)
+    draw_task(axes, task)
+    axes[2].set_aspect("equal", adjustable="datalim")
+    merged_legend(axes)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
 def merged_legend(axes) -> None:
     """One legend in the last panel with the labelled artists of all ``axes`` (first label wins)."""
     handles, labels = [], []
@@ -203,5 +217,5 @@ def close(fig) -> None:
 
 
 __all__: Sequence[str] = ("time_axis", "three_panels", "draw_task", "draw_trajectories", "draw_mean_std",
-                          "task_figure", "detour_figure", "trajectory_summary", "learning_curves",
+                          "task_figure", "detour_figure", "trajectory_summary", "learning_curves", "trajectories_figure",
                           "save", "close")
