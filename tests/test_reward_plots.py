@@ -341,7 +341,7 @@ def test_convergence_figure_draws_a_given_reference_and_the_ratings(segmented):
     ax = fig.axes[VIA_SEG if segmented else 0]
     line = next(l for l in ax.get_lines() if l.get_label() == "expert return")
     np.testing.assert_array_equal(line.get_ydata(), ref[:, VIA_SEG] if segmented else ref)
-    (scatter,) = [c for c in ax.collections if c.get_label() == "ratings (4)"]
+    (scatter,) = [c for c in ax.collections if c.get_label() == "ratings"]
     np.testing.assert_allclose(scatter.get_offsets(), [[0, 0.0], [0, 0.1], [2, 0.2], [3, 0.3]])
     assert all("true return" not in l.get_label() for a in fig.axes for l in a.get_lines())
     fig = rp.convergence_figure(history, queries=queries, segmented=segmented, reference=None)
@@ -381,7 +381,7 @@ def test_reward_surface_is_the_segment_gp_mean(multi):
     model, _ = multi
     fig = rp.reward_surfaces_figure(model, steps=5)
     g = model.gps[VIA_SEG]
-    panel = next(ax for ax in fig.axes if ax.get_title() == f"segment {VIA_SEG + 1}")
+    panel = next(ax for ax in fig.axes if ax.get_title().startswith(f"segment {VIA_SEG + 1}:"))
     image = panel.images[0]
     gx, gy = rp.surface_grid(g.X, 5)
     XX, YY = np.meshgrid(gx, gy)

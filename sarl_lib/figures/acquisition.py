@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from sarl_lib import epd, pibb, reward_models, seeding, tasks, threads
+from sarl_lib.figures import style
 from sarl_lib.figures.style import MODEL_COLOUR, TRUE_COLOUR
 
 
@@ -170,7 +171,7 @@ def epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str | None 
     """
     br = walk.rounds[round_index].breakdown
     ticks = [f"{rid}{'*' if r else ''}" for rid, r in zip(walk.rollout_ids, walk.reused)]
-    fig, axes = plt.subplots(2, 2, figsize=(12.5, 8.0), constrained_layout=True)
+    fig, axes = style.subplots(2, 2, height=8.0)
     _batch_panel(axes[0, 0], walk, br.nominee()[0])
     _model_panel(axes[0, 1], walk, br, ticks)
     _weights_panel(axes[1, 0], walk, br, ticks)
@@ -184,17 +185,17 @@ def _batch_panel(ax, walk: EPDWalkthrough, j: int) -> None:
     """(a) of :func:`epd_figure`: the batch in the x-y plane, nominee ``j`` highlighted, reused rollouts dashed."""
     K = len(walk.rollout_ids)
     for k in range(K):
-        ax.plot(walk.batch[k, :, 0], walk.batch[k, :, 1], color=MODEL_COLOUR if k == j else "0.65",
+        ax.plot(walk.batch[k, :, 0], walk.batch[k, :, 1], color=MODEL_COLOUR if k == j else style.NEUTRAL,
                 lw=2.0 if k == j else 0.9, ls="--" if walk.reused[k] else "-", zorder=3 if k == j else 2,
                 label=f"nominee: rollout {walk.rollout_ids[j]}" if k == j else None)
     vx, vy = tasks.VIAPOINT
-    ax.plot([vx], [vy], color="k", marker="+", ms=14, mew=2, linestyle="none", label="viapoint")
+    ax.plot([vx], [vy], color=style.VIAPOINT_COLOUR, marker="+", ms=14, mew=2, linestyle="none", label="viapoint")
     ax.set_xlabel("tool position x [m]")
     ax.set_ylabel("tool position y [m]")
-    ax.set_title(f"(a) batch of update {walk.update} ({K} rollouts; dashed: reused)", fontsize=9)
+    ax.set_title(f"(a) batch of update {walk.update} ({K} rollouts; dashed: reused)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    style.legend_outside(ax)
 
 
 def _model_panel(ax, walk: EPDWalkthrough, br: EPDBreakdown, ticks) -> None:
@@ -203,27 +204,27 @@ def _model_panel(ax, walk: EPDWalkthrough, br: EPDBreakdown, ticks) -> None:
     ax.errorbar(x, br.mean, yerr=br.std, fmt="o", color=MODEL_COLOUR, capsize=3, label="model return, mean ± std")
     ax.plot(x, walk.true_returns, "x", color=TRUE_COLOUR, ms=8, mew=2, label="true return (noiseless)")
     ax.plot([j], [br.mean[j]], "o", ms=13, mfc="none", mec="k", label="nominee")
-    ax.set_xticks(x, ticks, fontsize=8)
+    ax.set_xticks(x, ticks)
     ax.set_xlabel("rollout id (* reused)")
     ax.set_ylabel("return")
-    ax.set_title("(b) reward model over the batch", fontsize=9)
+    ax.set_title("(b) reward model over the batch")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    style.legend_outside(ax)
 
 
 def _weights_panel(ax, walk: EPDWalkthrough, br: EPDBreakdown, ticks) -> None:
     """(c) of :func:`epd_figure`: current PI^BB weights and those after a sigma-point rating of the nominee."""
     x, (j, s), w = np.arange(len(ticks)), br.nominee(), 0.27
-    ax.bar(x - w, br.current, width=w, color="0.6", label="P~ current model")
-    ax.bar(x, br.sigma_weights[j, s, 0], width=w, color="tab:green", label="P* rating mu + sigma")
-    ax.bar(x + w, br.sigma_weights[j, s, 1], width=w, color="tab:orange", label="P* rating mu - sigma")
-    ax.set_xticks(x, ticks, fontsize=8)
+    ax.bar(x - w, br.current, width=w, color=style.NEUTRAL, label="P~ current model")
+    ax.bar(x, br.sigma_weights[j, s, 0], width=w, color=style.SEGMENT_COLOURS[0], label="P* rating mu + sigma")
+    ax.bar(x + w, br.sigma_weights[j, s, 1], width=w, color=style.SEGMENT_COLOURS[1], label="P* rating mu - sigma")
+    ax.set_xticks(x, ticks)
     ax.set_xlabel("rollout id (* reused)")
     ax.set_ylabel("PI^BB weight")
     seg = "" if br.epd.shape[1] == 1 else f", segment {s + 1}"
-    ax.set_title(f"(c) weights if rollout {walk.rollout_ids[j]}{seg} were rated at its sigma points", fontsize=9)
+    ax.set_title(f"(c) weights if rollout {walk.rollout_ids[j]}{seg} were rated at its sigma points")
     ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=8)
+    style.legend_outside(ax)
 
 
 def _passes_panel(ax, walk: EPDWalkthrough, round_index: int, ticks) -> None:
@@ -239,15 +240,15 @@ def _passes_panel(ax, walk: EPDWalkthrough, round_index: int, ticks) -> None:
             ax.plot([r.asked], [best[i][r.asked]], marker="v", color="k", ms=8, linestyle="none",
                     label="asked" if i == 0 else None)
     ax.axhline(walk.tol, color="k", ls="--", lw=1.2, label=f"lambda_a = {walk.tol:g}")
-    ax.set_yscale("log")
+    style.log_axis(ax, "y")
     positive = np.concatenate([b[b > 0] for b in best] + [np.array([walk.tol])])
     ax.set_ylim(bottom=positive.min() / 3.0, top=max(positive.max(), walk.tol) * 3.0)
-    ax.set_xticks(x, ticks, fontsize=8)
+    ax.set_xticks(x, ticks)
     ax.set_xlabel("rollout id (* reused)")
     ax.set_ylabel("EPD  E[KL(P* || P~)]")
-    ax.set_title("(d) EPD per rollout and pass (asked: arg max above lambda_a)", fontsize=9)
+    ax.set_title("(d) EPD per rollout and pass (asked: arg max above lambda_a)")
     ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=8, loc="lower right")
+    style.legend_outside(ax)
 
 
 def segment_epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str | None = None):
@@ -257,7 +258,7 @@ def segment_epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str
     if br.epd.shape[1] != tasks.N_SEGMENTS:
         raise ValueError(f"segment EPD needs a multi-GP walkthrough (EPD per segment); got shape {br.epd.shape}")
     K = len(walk.rollout_ids)
-    fig, ax = plt.subplots(figsize=(8.0, 3.6), constrained_layout=True)
+    fig, ax = style.subplots(1, 1, height=3.6)
     values = np.log10(np.maximum(br.epd.T, 1e-300))
     floor = np.log10(br.epd[br.epd > 0].min()) if np.any(br.epd > 0) else -12.0
     image = ax.imshow(np.maximum(values, floor), aspect="auto", cmap="magma", origin="lower")
@@ -267,10 +268,10 @@ def segment_epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str
     j, s = br.nominee()
     ax.plot([j], [s], marker="*", color="white", mec="k", ms=16, linestyle="none",
             label=f"arg max: rollout {walk.rollout_ids[j]}, segment {s + 1} (EPD {br.epd[j, s]:.3g})")
-    ax.set_xticks(np.arange(K), [f"{rid}{'*' if r else ''}" for rid, r in zip(walk.rollout_ids, walk.reused)], fontsize=8)
+    ax.set_xticks(np.arange(K), [f"{rid}{'*' if r else ''}" for rid, r in zip(walk.rollout_ids, walk.reused)])
     ax.set_yticks(np.arange(tasks.N_SEGMENTS), [f"segment {s + 1}" for s in range(tasks.N_SEGMENTS)])
     ax.set_xlabel(f"rollout id (* reused); cyan: EPD > lambda_a = {walk.tol:g}")
-    ax.legend(fontsize=8, loc="upper right")
+    style.legend_outside(ax)
     if title:
         fig.suptitle(title)
     return fig

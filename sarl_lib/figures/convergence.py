@@ -8,18 +8,20 @@ from __future__ import annotations
 
 from typing import Sequence
 
-import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
 from sarl_lib import gp, reward_models, tasks
-from sarl_lib.figures.style import MODEL_COLOUR, RATED_COLOUR, TRUE_COLOUR
+from sarl_lib.figures import style
+from sarl_lib.figures.style import METHOD_COLOURS, RATED_COLOUR
 from sarl_lib.records import RatedQuery, Validation
 
 
-def _band(ax, x, mean, std, *, label_mean: str, label_std: str) -> None:
-    ax.fill_between(x, mean - std, mean + std, color=MODEL_COLOUR, alpha=0.25, lw=0, label=label_std)
-    ax.plot(x, mean, color=MODEL_COLOUR, lw=1.6, label=label_mean)
+def _band(ax, x, mean, std, colour: str, *, band: bool) -> None:
+    """Model mean (and, with ``band``, ± its predictive std) in the model's colour."""
+    if band:
+        ax.fill_between(x, mean - std, mean + std, color=colour, alpha=0.25, lw=0, label="std reward model return")
+    ax.plot(x, mean, color=colour, lw=1.6, label="reward model return")
 
 
 def _reference_values(history: Sequence[Validation], reference, segmented: bool) -> np.ndarray | None:
@@ -62,45 +64,67 @@ def convergence_figure(history: Sequence[Validation], *, queries: Sequence[Rated
     """
     k = np.array([h.iteration for h in history], float)
     ref = _reference_values(history, reference, segmented)
-    fig, axes = plt.subplots(2 if segmented else 1, 2 if segmented else 1,
-                             figsize=(12.0, 7.0) if segmented else (7.5, 4.2), constrained_layout=True,
-                             squeeze=False, sharex=True)
+    n_panels = tasks.N_SEGMENTS if segmented else 1
+    fig, axes = style.subplots(2 if segmented else 1, 2 if segmented else 1, height=7.0 if segmented else 4.2,
+                               squeeze=False, sharex=True)
     axes = axes.ravel()
-    for p in range(tasks.N_SEGMENTS if segmented else 1):
-        ax = axes[p]
-        keys = ("model_segment_returns", "model_segment_std") if segmented else ("model_return", "model_std")
-        mean, std = (np.array([getattr(h, key) for h in history], float) for key in keys)
-        if segmented:
-            mean, std = mean[:, p], std[:, p]
-            ax.set_title(f"segment {p + 1}", fontsize=10)
-        _band(ax, k, mean, std, label_mean="reward model return", label_std="std reward model return")
-        if ref is not None:
-            ax.plot(k, ref[:, p] if segmented else ref, color=TRUE_COLOUR, lw=1.6, label=reference_label)
-        mine = [q for q in (queries or ()) if not segmented or q.segment == p]
-        _mark_queries(ax, mine, ratings_label if show_ratings else None)
+    colour = METHOD_COLOURS["multi" if segmented else "single"]
+    keys = ("model_segment_returns", "model_segment_std") if segmented else ("model_return", "model_std")
+    means, stds = (np.array([getattr(h, key) for h in history], float).reshape(len(history), n_panels) for key in keys)
+    refs = None if ref is None else ref.reshape(len(history), n_panels)
+    panel_queries = [[q for q in (queries or ()) if not segmented or q.segment == p] for p in range(n_panels)]
+    flat = [_flat(panel_queries[p], None if refs is None else refs[:, p]) for p in range(n_panels)]
+    for p, ax in enumerate(axes[:n_panels]):
+        _band(ax, k, means[:, p], stds[:, p], colour, band=not flat[p])
+        if refs is not None:
+            ax.plot(k, refs[:, p], color=style.REFERENCE_COLOUR, lw=1.6, label=reference_label)
+        n_active = _mark_queries(ax, panel_queries[p], ratings_label if show_ratings else None)
+        ax.set_title(f"{f'segment {p + 1}: ' if segmented else ''}{n_active} active quer{'y' if n_active == 1 else 'ies'}"
+                     + (" (every rating equal: no band)" if flat[p] else ""))
         if ylim is not None:
             ax.set_ylim(*ylim)
         ax.set_ylabel("return")
         ax.grid(alpha=0.3)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        ax.legend(fontsize=7, loc="center right")
+    _flat_limits(axes[:n_panels], flat, means, refs)
     for ax in axes[-2:] if segmented else axes:
         ax.set_xlabel("policy update (validation rollout)")
+    style.figure_legend(fig, axes[:n_panels])
     if title:
         fig.suptitle(title)
     return fig
 
 
-def _mark_queries(ax, queries: Sequence[RatedQuery], ratings_label: str | None) -> None:
-    """Ticks at the iterations of the active queries; with ``ratings_label`` every rating as a circle."""
+def _flat(queries: Sequence[RatedQuery], ref: np.ndarray | None) -> bool:
+    """Whether a panel's ratings are all equal (and its reference constant): a GP fitted to them has a
+    near-zero predictive std that would fill the panel as a band on a ~1e-6 axis."""
+    ratings = np.array([q.rating for q in queries], float)
+    return ratings.size > 0 and np.ptp(ratings) == 0 and (ref is None or np.ptp(ref) == 0)
+
+
+def _flat_limits(axes, flat: Sequence[bool], means: np.ndarray, refs: np.ndarray | None) -> None:
+    """Give the flat panels the y-range of the others (centred on their own mean), not a ~1e-6 axis."""
+    values = [means[:, p] if refs is None else np.concatenate([means[:, p], refs[:, p]])
+              for p in range(len(flat)) if not flat[p]]
+    half = max([0.5 * float(np.ptp(v)) for v in values] + [1e-3])
+    for p, ax in enumerate(axes):
+        if flat[p]:
+            centre = float(np.mean(means[:, p]))
+            ax.set_ylim(centre - half, centre + half)
+
+
+def _mark_queries(ax, queries: Sequence[RatedQuery], ratings_label: str | None) -> int:
+    """Ticks at the iterations of the active queries; with ``ratings_label`` every rating as a circle.
+    Returns the number of active queries."""
     active = [q for q in queries if q.iteration > 0]
     if active:
         its = np.array([q.iteration for q in active], float)
         ax.plot(its, np.full(len(its), 0.02), "|", color="k", ms=10, mew=1.2, transform=ax.get_xaxis_transform(),
-                label=f"active query ({len(active)})")
+                label="active query")
     if ratings_label is not None and queries:
         ax.scatter([q.iteration for q in queries], [q.rating for q in queries], s=16, facecolors="none",
-                   edgecolors="k", linewidths=0.8, zorder=4, label=f"{ratings_label} ({len(queries)})")
+                   edgecolors=style.RATED_COLOUR, linewidths=0.9, zorder=4, label=ratings_label)
+    return len(active)
 
 
 def expert_convergence_figure(history: Sequence[Validation], queries: Sequence[RatedQuery], *, segmented: bool,
@@ -130,14 +154,14 @@ def reward_surfaces_figure(model: reward_models.MultiGPModel, *, task: str = "vi
     (thesis Fig. 6-7; facts §7.3: grid [min - range, max + range] of the rated points, step range / 100,
     variance features set to 0, flat view with a colour bar).
 
-    Rated rollouts are red circles: open for the initial demonstrations D_0, filled for the active queries
+    Rated rollouts are circles in the rated colour: open for the initial demonstrations D_0, filled for the active queries
     (``queries`` = :attr:`TrialResult.queries`, in rating order, tells them apart; without it all are open).
     The viapoint '+' is drawn in the segment that holds its sample; for the viaplane task the plane
     x = 0.5 m is dashed in the segment of the plane samples.
     """
     if not isinstance(model, reward_models.MultiGPModel):
         raise ValueError(f"reward surfaces need a MultiGPModel (one 2-D input per segment); got {type(model).__name__}")
-    fig, axes = plt.subplots(2, 2, figsize=(11.5, 9.0), constrained_layout=True)
+    fig, axes = style.subplots(2, 2, height=9.0)
     via_seg = tasks.segment_of(tasks.VIAPOINT_SAMPLE)
     plane_seg = tasks.segment_of(tasks.PLANE_SAMPLES[0])
     for s, (ax, g) in enumerate(zip(axes.ravel(), model.gps)):
@@ -153,18 +177,19 @@ def reward_surfaces_figure(model: reward_models.MultiGPModel, *, task: str = "vi
         its = [q.iteration for q in (queries or ()) if q.segment == s]
         active = np.array(its, float) > 0 if len(its) == len(g.X) else np.zeros(len(g.X), bool)
         ax.plot(g.X[~active, 0], g.X[~active, 1], "o", mfc="none", mec=RATED_COLOUR, ms=6, mew=1.2,
-                linestyle="none", label=f"initial demonstrations ({int((~active).sum())})")
+                linestyle="none", label="initial demonstrations")
         if active.any():
             ax.plot(g.X[active, 0], g.X[active, 1], "o", color=RATED_COLOUR, mec="k", ms=6, linestyle="none",
-                    label=f"active queries ({int(active.sum())})")
+                    label="active queries")
         if s == via_seg:
-            ax.plot(*tasks.VIAPOINT, marker="+", color="k", ms=16, mew=2.5, linestyle="none", label="viapoint")
+            ax.plot(*tasks.VIAPOINT, marker="+", color=style.VIAPOINT_COLOUR, ms=16, mew=2.5, linestyle="none",
+                    label="viapoint")
         if task == "viapoint_viaplane" and s == plane_seg:
-            ax.axvline(tasks.PLANE_X, color="k", ls="--", lw=1.2, label="viaplane x = 0.5")
-        ax.set_title(f"segment {s + 1}", fontsize=10)
+            ax.axvline(tasks.PLANE_X, color=style.VIAPLANE_COLOUR, ls="--", lw=1.5, label="viaplane x = 0.5")
+        ax.set_title(f"segment {s + 1}: {int((~active).sum())} initial, {int(active.sum())} active ratings")
         ax.set_xlabel(f"mean x of segment {s + 1} [m]")
         ax.set_ylabel(f"mean y of segment {s + 1} [m]")
-        ax.legend(fontsize=7, loc="upper right")
+    style.figure_legend(fig, axes.ravel())
     if title:
         fig.suptitle(title)
     return fig

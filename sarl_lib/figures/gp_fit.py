@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from sarl_lib import features, gp, reward_models
 from sarl_lib.figures.segments import input_spread
+from sarl_lib.figures import style
 from sarl_lib.figures.style import MODEL_COLOUR
 
 
@@ -54,8 +54,8 @@ def gp_fit_figure(posteriors: Mapping[str, gp.Posterior], X_test: np.ndarray, y_
     posteriors : label -> Posterior (e.g. one per search method), all on the same rated data
     X_test : ndarray (m, D);  y_test : ndarray (m,)
     """
-    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(12.5, 4.4), constrained_layout=True)
-    colours = [MODEL_COLOUR, "tab:green", "tab:purple", "tab:brown"]
+    fig, (ax0, ax1) = style.subplots(1, 2, height=4.4)
+    colours = [MODEL_COLOUR, *style.SEGMENT_COLOURS[1:]]
     lo_all, hi_all = [], []
     for i, (label, post) in enumerate(posteriors.items()):
         c = colours[i % len(colours)]
@@ -70,7 +70,7 @@ def gp_fit_figure(posteriors: Mapping[str, gp.Posterior], X_test: np.ndarray, y_
     ax0.set_xlabel("rating (rated) / true return (held out)")
     ax0.set_ylabel("GP predictive mean ± std")
     ax0.grid(alpha=0.3)
-    ax0.legend(fontsize=7)
+    style.legend_outside(ax0)
     first = next(iter(posteriors.values()))
     dim = first.X.shape[1]
     names = list(input_names) if input_names is not None else [f"x{d + 1}" for d in range(dim)]
@@ -84,11 +84,11 @@ def gp_fit_figure(posteriors: Mapping[str, gp.Posterior], X_test: np.ndarray, y_
     for bound in np.log10(gp.LENGTH_SCALE_RANGE):
         ax1.axhline(bound, color="0.3", ls=":", lw=1.0)
     ax1.axhline(0.0, color="0.6", lw=0.8)
-    ax1.set_xticks(pos, names, rotation=45, ha="right", fontsize=8)
+    ax1.set_xticks(pos, names, rotation=45, ha="right")
     ax1.set_ylabel("log10(length scale / input spread)")
-    ax1.set_title("relevance of each input (low = relevant; dotted: search bounds)", fontsize=9)
+    ax1.set_title("relevance of each input (low = relevant; dotted: search bounds)")
     ax1.grid(alpha=0.3, axis="y")
-    ax1.legend(fontsize=8)
+    style.legend_outside(ax1)
     if title:
         fig.suptitle(title)
     return fig

@@ -13,11 +13,11 @@ from __future__ import annotations
 
 from typing import Sequence
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from sarl_lib import features, pibb, seeding, tasks
 from sarl_lib.figures import trajectories as plotting
+from sarl_lib.figures import style
 from sarl_lib.figures.style import SEGMENT_COLOURS
 
 
@@ -72,11 +72,11 @@ def segmentation_figure(trajs: np.ndarray, *, labels: Sequence[str] | None = Non
     fig, axes = plotting.three_panels()
     for ax in axes[:2]:
         for t0, _ in bounds[1:]:
-            ax.axvline(t0, color="0.4", ls="--", lw=1.0)
+            ax.axvline(t0, **style.SEGMENT_BORDER)
         for s, (t0, t1) in enumerate(bounds):
             ax.axvspan(t0, t1, color=SEGMENT_COLOURS[s], alpha=0.06, lw=0)
             ax.text(0.5 * (t0 + t1), 1.0, f"segment {s + 1}", transform=ax.get_xaxis_transform(), ha="center",
-                    va="bottom", fontsize=8)
+                    va="bottom")
     for i, traj in enumerate(trajs):
         name = labels[i] if labels is not None else None
         line = dict(color="0.25", lw=1.2, alpha=0.9)
@@ -117,17 +117,16 @@ def return_vs_features_figure(trajs: np.ndarray, returns: np.ndarray, *, varianc
     feats = features.segment_features(np.asarray(trajs, float), variance)  # (n, 4, F)
     returns = np.asarray(returns, float)
     kinds = ("mean x", "mean y", "var x", "var y")[: feats.shape[-1]]
-    fig, axes = plt.subplots(len(kinds), tasks.N_SEGMENTS, figsize=(12.0, 2.6 * len(kinds)),
-                             constrained_layout=True, sharey=True, squeeze=False)
+    fig, axes = style.subplots(len(kinds), tasks.N_SEGMENTS, height=2.6 * len(kinds), sharey=True, squeeze=False)
     for f, kind in enumerate(kinds):
         for s in range(tasks.N_SEGMENTS):
             ax, x = axes[f, s], feats[:, s, f]
             ax.scatter(x, returns, s=14, color=SEGMENT_COLOURS[s], edgecolor="k", lw=0.3)
             r = np.corrcoef(x, returns)[0, 1] if np.std(x) > 0 and np.std(returns) > 0 else float("nan")
-            ax.set_title(f"segment {s + 1}: r = {r:+.2f}", fontsize=9)
-            ax.set_xlabel(f"{kind} of segment {s + 1} [m{'^2' if kind.startswith('var') else ''}]", fontsize=8)
+            ax.set_title(f"segment {s + 1}: r = {r:+.2f}")
+            ax.set_xlabel(f"{kind} of segment {s + 1} [m{'^2' if kind.startswith('var') else ''}]")
             ax.grid(alpha=0.3)
-        axes[f, 0].set_ylabel(ylabel, fontsize=8)
+        axes[f, 0].set_ylabel(ylabel)
     if title:
         fig.suptitle(title)
     return fig

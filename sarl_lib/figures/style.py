@@ -1,11 +1,109 @@
-"""One figure style for the report: the colour of each method and task element, shared by every figure."""
+"""One figure style for the whole report: a fixed colour per method and per task element, one font scale,
+legends outside the data, log axes without crowded minor labels.
+
+Every figure function of :mod:`sarl_lib.figures` (and the rating window) takes its colours from here and
+makes its figure with :func:`subplots`, so every figure is :data:`WIDTH` inches wide: the report shows
+figures at one width, so one width and one set of font sizes give one apparent font size whether a figure
+has one panel or four.
+
+Colours are the Okabe-Ito palette (distinguishable with the common colour-vision deficiencies):
+
+* methods (:data:`METHOD_COLOURS`): PI^BB on the hand-coded return vermillion, the single GP blue, the multi
+  GP bluish green, the thesis's values grey; :func:`method_of` tells a method from a legend label;
+* elements: the viapoint and the reference return black, the viaplane orange, segment borders grey dashed,
+  the rated rollouts reddish purple.
+"""
 from __future__ import annotations
 
-#: Colours of the original's summary plots: SARL results blue, the PI^BB ("RL") result red.
-COLOURS = {"sarl": "tab:blue", "rl": "tab:red", "reference": "black", "plane": "black", "grey": "0.75"}
-#: Colours of the original's convergence plots (facts §7.3): reward model blue, true return red.
-MODEL_COLOUR = COLOURS["sarl"]
-TRUE_COLOUR = COLOURS["rl"]
-#: Rated rollouts in the reward surfaces: red circles (thesis Fig. 6-7).
-RATED_COLOUR = "red"
-SEGMENT_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
+from typing import Literal
+
+import matplotlib as mpl
+import matplotlib.pyplot as plt
+from matplotlib.ticker import NullFormatter
+
+Method = Literal["pibb", "single", "multi", "thesis"]
+
+#: One colour per method, in every figure.
+METHOD_COLOURS: dict[str, str] = {"pibb": "#D55E00", "single": "#0072B2", "multi": "#009E73", "thesis": "#7F7F7F"}
+#: Task and model elements.
+VIAPOINT_COLOUR = "#000000"
+VIAPLANE_COLOUR = "#E69F00"
+SEGMENT_BORDER = dict(color="#7F7F7F", ls="--", lw=1.0)
+REFERENCE_COLOUR = "#000000"  # the true (or the expert's) return the model is compared with
+RATED_COLOUR = "#CC79A7"
+NEUTRAL = "#999999"  # context: other rollouts, current weights
+#: The four time segments (segmentation figures): a sequence that none of the method colours is part of.
+SEGMENT_COLOURS = ("#56B4E9", "#F0A830", "#8C6BB1", "#A6761D")
+#: Kept for callers that index by role: SARL (the single GP's colour), RL (PI^BB), the references.
+COLOURS = {"sarl": METHOD_COLOURS["single"], "rl": METHOD_COLOURS["pibb"], "reference": REFERENCE_COLOUR,
+           "plane": VIAPLANE_COLOUR, "grey": "0.75"}
+#: Model colour of the reward-model figures when the model's layout is not known.
+MODEL_COLOUR = METHOD_COLOURS["single"]
+TRUE_COLOUR = REFERENCE_COLOUR
+
+#: Width of every figure in inches, and the height of one row of panels.
+WIDTH = 12.0
+ROW_HEIGHT = 3.8
+#: Font sizes (points) for figures of :data:`WIDTH`.
+RC = {"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10, "xtick.labelsize": 9, "ytick.labelsize": 9,
+      "legend.fontsize": 8.5, "figure.titlesize": 11.5, "legend.framealpha": 0.9, "axes.grid": False}
+
+
+def apply() -> None:
+    """Set the report's font sizes in matplotlib's rcParams (idempotent; :func:`subplots` calls it)."""
+    mpl.rcParams.update(RC)
+
+
+def subplots(nrows: int = 1, ncols: int = 1, *, height: float | None = None, **kwargs):
+    """``plt.subplots`` at the report's width and font sizes, with constrained layout.
+
+    ``height`` defaults to :data:`ROW_HEIGHT` per row; other keyword arguments go to ``plt.subplots``.
+    """
+    apply()
+    kwargs.setdefault("constrained_layout", True)
+    return plt.subplots(nrows, ncols, figsize=(WIDTH, height or ROW_HEIGHT * nrows), **kwargs)
+
+
+def method_of(label: str) -> Method | None:
+    """The method a legend label names ("PI^BB ...", "... single GP ...", "... multi GP ...", "thesis ..."),
+    or None."""
+    text = label.lower()
+    for method, keys in (("thesis", ("thesis",)), ("pibb", ("pi^bb", "pibb", " rl")), ("multi", ("multi",)),
+                         ("single", ("single",))):
+        if any(k in text for k in keys):
+            return method  # type: ignore[return-value]
+    return None
+
+
+def method_colour(label: str, default: str = NEUTRAL) -> str:
+    """The colour of the method ``label`` names (:func:`method_of`), ``default`` for none."""
+    method = method_of(label)
+    return METHOD_COLOURS[method] if method else default
+
+
+def log_axis(ax, axis: Literal["x", "y"] = "y") -> None:
+    """Log scale on ``axis`` with labels on the decades only (no crowded minor tick labels)."""
+    (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
+    (ax.yaxis if axis == "y" else ax.xaxis).set_minor_formatter(NullFormatter())
+
+
+def legend_outside(ax, **kwargs) -> None:
+    """The legend of ``ax`` to the right of its data area (constrained layout makes room for it)."""
+    kwargs.setdefault("loc", "upper left")
+    kwargs.setdefault("bbox_to_anchor", (1.01, 1.0))
+    kwargs.setdefault("borderaxespad", 0.0)
+    ax.legend(**kwargs)
+
+
+def figure_legend(fig, axes, **kwargs) -> None:
+    """One legend for the labelled artists of all ``axes`` (first label wins), outside the panels on the
+    right of the figure."""
+    handles, labels = [], []
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    if handles:
+        kwargs.setdefault("loc", "outside right upper")
+        fig.legend(handles, labels, **kwargs)

@@ -1,0 +1,105 @@
+"""One figure style: each method and task element has its colour in every figure (read off the returned
+figures' artists), flat segments get no band, log axes label their decades only."""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from matplotlib.colors import to_hex
+from matplotlib.collections import PolyCollection
+from matplotlib.ticker import NullFormatter
+
+from sarl_lib import tasks
+from sarl_lib.figures import reward as rp
+from sarl_lib.figures import style
+from sarl_lib.figures import trajectories as plotting
+from sarl_lib.records import RatedQuery, Validation
+
+M = style.METHOD_COLOURS
+VIA_SEG = tasks.segment_of(tasks.VIAPOINT_SAMPLE)
+
+
+def trajs(n, shift=0.0):
+    t = np.linspace(0.0, 1.0, tasks.N_SAMPLES)
+    base = np.stack([0.5 * t + shift, 0.5 - 0.2 * t], axis=1)
+    return base[None] + np.random.default_rng(0).normal(0, 0.01, (n, 1, 2))
+
+
+def colours_of(ax):
+    """``{label: hex colour}`` of the labelled lines of ``ax``."""
+    return {l.get_label(): to_hex(l.get_color()) for l in ax.get_lines() if not l.get_label().startswith("_")}
+
+
+def teardown_function():
+    plt.close("all")
+
+
+def test_the_methods_have_distinct_fixed_colours_and_labels_name_them():
+    assert len(set(M.values())) == 4 and set(M) == {"pibb", "single", "multi", "thesis"}
+    assert [style.method_of(x) for x in ("PI^BB RL (20 trials)", "SARL single GP (3 trials)",
+                                         "SARL multi GP, SIMULATED rater", "thesis (final)", "trajectory")] == [
+        "pibb", "single", "multi", "thesis", None]
+    assert not {style.VIAPOINT_COLOUR, style.VIAPLANE_COLOUR, style.RATED_COLOUR} & set(M.values())
+
+
+def test_trajectory_summary_and_single_runs_draw_each_method_in_its_colour():
+    groups = {"SARL multi GP (2 trials)": trajs(2), "PI^BB RL (2 trials)": trajs(2, 0.05),
+              "SARL single GP (2 trials)": trajs(2, 0.1)}
+    fig = plotting.trajectory_summary(groups, "viapoint_viaplane")
+    for ax in fig.axes:
+        lines = colours_of(ax)
+        assert lines["average SARL multi GP (2 trials)"] == M["multi"].lower()
+        assert lines["average PI^BB RL (2 trials)"] == M["pibb"].lower()
+        assert lines["average SARL single GP (2 trials)"] == M["single"].lower()
+    assert colours_of(fig.axes[0])["reference viapoint"] == style.VIAPOINT_COLOUR.lower()
+    assert colours_of(fig.axes[0])["reference viaplane"] == style.VIAPLANE_COLOUR.lower()
+    fig = rp.trajectories_figure({"single GP": trajs(1)[0], "multi GP": trajs(1, 0.1)[0]})
+    assert {"single GP": M["single"].lower(), "multi GP": M["multi"].lower()}.items() <= colours_of(fig.axes[0]).items()
+
+
+def test_learning_curves_colour_by_method_with_the_thesis_reference_and_decade_labels_only():
+    panels = {"viapoint distance [m]": {"SARL single GP": np.abs(np.random.default_rng(1).normal(0.1, 0.02, (3, 6))),
+                                        "PI^BB RL": np.full((1, 6), 0.05)}}
+    fig = plotting.learning_curves(panels, reference={"viapoint distance [m]": 0.02})
+    (ax,) = fig.axes
+    lines = colours_of(ax)
+    assert lines["average SARL single GP (3 trials)"] == M["single"].lower()
+    assert lines["average PI^BB RL (1 trials)"] == M["pibb"].lower()
+    assert lines["thesis (final)"] == M["thesis"].lower()
+    bands = [c for c in ax.collections if isinstance(c, PolyCollection)]
+    assert [c.get_label() for c in bands] == ["std SARL single GP"]  # one trial: no band
+    assert isinstance(ax.yaxis.get_minor_formatter(), NullFormatter)
+    assert ax.get_legend() is None and fig.legends  # the legend sits outside the panels
+
+
+def history(n):
+    seg = np.array([0.0, -0.02, 0.0, 0.0])
+    return [Validation(iteration=k, theta=np.zeros((2, 20)), traj=np.zeros((800, 2)), true_return=-0.02,
+                       true_segment_returns=seg, viapoint_distance=0.1, viaplane_sse=0.1, n_queries=0, n_rollouts=0,
+                       model_return=-0.02 + 0.001 * k, model_std=0.003, model_segment_returns=seg + 0.001 * k,
+                       model_segment_std=np.array([1e-6, 0.003, 1e-6, 1e-6])) for k in range(n)]
+
+
+@pytest.mark.parametrize("segmented", [False, True])
+def test_convergence_model_line_has_the_colour_of_its_layout(segmented):
+    fig = rp.convergence_figure(history(4), segmented=segmented)
+    for ax in fig.axes:
+        lines = colours_of(ax)
+        assert lines["reward model return"] == M["multi" if segmented else "single"].lower()
+        assert lines["true return"] == style.REFERENCE_COLOUR.lower()
+
+
+def test_a_segment_whose_ratings_are_all_equal_gets_no_band_and_a_readable_axis():
+    queries = [RatedQuery(i, i, s, 0, -0.02 - 0.01 * i if s == VIA_SEG else 0.0, None, "initial")
+               for i in range(3) for s in range(4)]
+    fig = rp.convergence_figure(history(4), queries=queries, segmented=True)
+    for s, ax in enumerate(fig.axes[:4]):
+        bands = [c for c in ax.collections if isinstance(c, PolyCollection)]
+        assert len(bands) == (1 if s == VIA_SEG else 0)
+        if s != VIA_SEG:
+            low, high = ax.get_ylim()
+            assert high - low > 1e-3  # not the ~1e-6 range of the flat GP's std
