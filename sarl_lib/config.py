@@ -77,11 +77,27 @@ def check_literals(obj: Any) -> None:
             check_choice(f"{type(obj).__name__}.{field.name}", getattr(obj, field.name), get_args(hint))
 
 
+#: Field metadata of an option added after configurations were stored, whose default is the behaviour from
+#: before it existed (see :func:`added`).
+ADDED = "added_with_neutral_default"
+
+
+def added(default: Any) -> Any:
+    """A dataclass field for an option added later whose ``default`` reproduces the behaviour from before
+    it existed: :func:`to_dict` leaves it out while it has that default and :func:`from_dict` accepts a
+    stored config without it, so stored configs (session files, records) keep their meaning and their
+    bytes. Never change such a default."""
+    return dataclasses.field(default=default, metadata={ADDED: True})
+
+
 def to_dict(obj: Any) -> dict[str, Any]:
-    """Plain JSON-able dict of a (nested) config dataclass; tuples become lists."""
+    """Plain JSON-able dict of a (nested) config dataclass; tuples become lists; options added later
+    (:func:`added`) only when they differ from their neutral default."""
     out: dict[str, Any] = {}
     for field in dataclasses.fields(obj):
         value = getattr(obj, field.name)
+        if field.metadata.get(ADDED) and value == field.default:
+            continue
         if dataclasses.is_dataclass(value):
             value = to_dict(value)
         elif isinstance(value, tuple):
@@ -91,10 +107,11 @@ def to_dict(obj: Any) -> dict[str, Any]:
 
 
 def from_dict(cls: type, data: Any, where: str = "") -> Any:
-    """Rebuild config dataclass ``cls`` from ``data``, strictly: every field must be given.
+    """Rebuild config dataclass ``cls`` from ``data``, strictly: every field must be given, except an
+    option added later with its neutral default (:func:`added`).
 
     A stored configuration (a session file, a cached trial) must not change meaning when a default
-    changes, so no default is filled in here.
+    changes, so no other default is filled in here.
 
     Raises
     ------
@@ -112,6 +129,8 @@ def from_dict(cls: type, data: Any, where: str = "") -> Any:
     kwargs = {}
     for name, field in fields.items():
         if name not in data:
+            if field.metadata.get(ADDED):
+                continue
             raise ValueError(f"missing key in {where}: {name}")
         kwargs[name] = _convert(hints[name], data[name], f"{where}.{name}")
     return cls(**kwargs)

@@ -49,6 +49,21 @@ def objective_segments(task: tasks.TaskConfig) -> tuple[int, ...]:
     return (1,) if task.task == "viapoint" else (1, 3)
 
 
+def objective_weights(task: tasks.TaskConfig, floor: float = 0.1) -> tuple[float, ...]:
+    """Per-segment weights of the acquisition values (thesis 7-3, "expert-weighted segments"): 1 where the
+    task's objective has a term (:func:`objective_segments`), ``floor`` elsewhere."""
+    config.check_real("floor", floor, 0.0, 1.0, low_open=True)
+    return tuple(1.0 if s in objective_segments(task) else float(floor) for s in range(tasks.N_SEGMENTS))
+
+
+def worst_segment(trajs: np.ndarray, task: tasks.TaskConfig) -> tuple[int, int]:
+    """``(rollout index, segment)`` of the lowest true segment return among ``trajs (K, 800, 2)``: the
+    segment a computer expert volunteers a rating for (thesis 7-3, "expert interrupts")."""
+    returns = np.asarray(tasks.true_segment_returns(trajs, task), float)  # (K, 4)
+    j, s = np.unravel_index(int(np.argmin(returns)), returns.shape)
+    return int(j), int(s)
+
+
 @dataclass(frozen=True)
 class ComputerExpert:
     """Noisy hand-coded return (thesis 6-1-1): R_E = R_true + noise."""

@@ -25,7 +25,7 @@ import numpy as np
 
 from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks, threads
 from sarl_lib.epd import expected_policy_divergence
-from sarl_lib.records import AcquisitionPass, RatedQuery, Rollout, Source, UpdateRecord, Validation
+from sarl_lib.records import AcquisitionPass, RatedQuery, Rollout, Source, TrialResult, UpdateRecord, Validation
 from sarl_lib.sim.arm import ArmConfig
 
 N_SEGMENTS = tasks.N_SEGMENTS
@@ -46,7 +46,18 @@ class LearnerConfig:
     tol : EPD threshold lambda_a (Alg. 2/3 line 12).
     n_initial : initial demonstrations D_0, rated whole (single) or per segment (multi).
     gp_method, gp_restarts : hyperparameter search (see :func:`sarl_lib.gp.fit`).
+    gp_max_iter : iterations per start of the search (None: :func:`sarl_lib.gp.fit`'s default).
     seed : the trial's seed; spawned into named streams (:mod:`sarl_lib.seeding`).
+    acquisition : how the query loop picks a rollout (segment) of the batch: "epd" (thesis 4-4-1 / 5-3, while
+        the largest value exceeds ``tol``), or, as baselines with a budget of ``queries_per_update`` queries
+        per update (stochastically rounded from the ``acquisition`` stream), "random" (uniform over the
+        unrated rollouts / segments) or "max_variance" (largest predictive std, uncertainty sampling).
+    queries_per_update : the budget of "random" and "max_variance" (match it to EPD's mean count).
+    random_segment_fraction : each pass of the query loop asks, with this probability (``acquisition``
+        stream), a uniformly drawn unrated rollout segment of the batch instead (thesis 7-3, "random segment
+        queries", like exploration noise); 0 leaves the loop as the thesis's.
+    segment_weights : one weight per segment multiplying the acquisition values before the arg max and the
+        threshold (thesis 7-3, "expert-weighted segments"; :func:`sarl_lib.experts.objective_weights`), or None.
     """
 
     task: tasks.TaskConfig = tasks.TaskConfig(task="viapoint")
@@ -60,13 +71,31 @@ class LearnerConfig:
     gp_method: reward_models.GPMethod = "trust-region-cvxpy"
     gp_restarts: int = 0
     seed: int = 0
+    # options added after sessions were recorded: their defaults are the thesis's loop (config.added)
+    gp_max_iter: int | None = config.added(None)
+    acquisition: Literal["epd", "random", "max_variance"] = config.added("epd")
+    queries_per_update: float = config.added(1.0)
+    random_segment_fraction: float = config.added(0.0)
+    segment_weights: tuple[float, ...] | None = config.added(None)
 
     def __post_init__(self) -> None:
         config.check_literals(self)
         config.check_real("LearnerConfig.tol", self.tol, 0.0)
         config.check_int("LearnerConfig.n_initial", self.n_initial, 2)  # a GP needs data
         config.check_int("LearnerConfig.gp_restarts", self.gp_restarts, 0)
+        if self.gp_max_iter is not None:
+            config.check_int("LearnerConfig.gp_max_iter", self.gp_max_iter, 1)
         config.check_int("LearnerConfig.seed", self.seed, 0)
+        config.check_real("LearnerConfig.queries_per_update", self.queries_per_update, 0.0)
+        config.check_real("LearnerConfig.random_segment_fraction", self.random_segment_fraction, 0.0, 1.0)
+        if self.segment_weights is not None:
+            n = N_SEGMENTS if self.reward == "multi" else 1
+            weights = tuple(config.check_real(f"LearnerConfig.segment_weights[{i}]", w, 0.0, low_open=True)
+                            for i, w in enumerate(self.segment_weights))
+            if len(weights) != n:
+                raise ValueError(f"LearnerConfig.segment_weights needs {n} weight(s) for reward={self.reward!r}; "
+                                 f"got {self.segment_weights!r}")
+            object.__setattr__(self, "segment_weights", weights)
 
     def to_dict(self) -> dict[str, Any]:
         return config.to_dict(self)
@@ -144,6 +173,7 @@ class Learner:
         self._history: list[Validation] = []
         self._updates: list[UpdateRecord] = []
         self._rated_keys: set[tuple[int, int | None]] = set()
+        self._n_asked = 0
         self._pending: Query | None = None
         self._done = False
         self._loop_gen = self._loop()
@@ -202,14 +232,53 @@ class Learner:
         self.events.append({"event": "tell", "query": self._pending.index, "rating": rating})
         self._advance(rating)
 
+    def volunteer(self, rollout_id: int, segment: int | None, rating: float) -> None:
+        """Add a rating the expert volunteers for ``segment`` of rollout ``rollout_id`` (thesis 7-3, "expert
+        interrupts"), outside the acquisition function.
+
+        Allowed while a query of a policy update is pending (between ``ask`` and ``tell``, iteration >= 1),
+        for a simulated rollout and a (rollout, segment) not rated yet (segment None for the single GP). The
+        rating goes into the model at once and that GP's hyperparameters are refitted; the pending query
+        stays pending. Logged as ``{"event": "volunteer", "query": <pending index>, "rollout", "segment",
+        "rating"}`` and replayed by :meth:`replay` (``volunteered=``).
+
+        Raises
+        ------
+        ValueError
+            at any other point, for an unknown rollout, a segment the model does not rate, a (rollout,
+            segment) already rated, or a rating that is not a finite number; the state is then unchanged.
+        """
+        pending = self._pending
+        if pending is None or pending.iteration == 0:
+            raise ValueError("a rating can be volunteered only while a query of a policy update is pending")
+        if rollout_id not in self.rollouts:
+            raise ValueError(f"unknown rollout {rollout_id!r}; rollouts 0..{self.n_rollouts - 1} were simulated")
+        if (segment is not None) if self.cfg.reward == "single" else segment not in range(N_SEGMENTS):
+            raise ValueError(f"segment {segment!r} cannot be rated by the {self.cfg.reward} model")
+        if (rollout_id, segment) in self._rated_keys:
+            raise ValueError(f"rollout {rollout_id}, segment {segment} is rated already")
+        rating = _check_rating(rating)
+        self.events.append({"event": "volunteer", "query": pending.index, "rollout": rollout_id, "segment": segment,
+                            "rating": rating})
+        with threads.one_blas_thread():
+            self._add(self.rollouts[rollout_id], segment, rating, pending.iteration, None, "volunteered")
+            self.model = self._refit(segment)
+
     @classmethod
-    def replay(cls, cfg: LearnerConfig, ratings, *, simulate: Simulator | None = None) -> "Learner":
-        """Rebuild a learner by answering its queries with ``ratings``, in order."""
+    def replay(cls, cfg: LearnerConfig, ratings, *, volunteered=(), simulate: Simulator | None = None) -> "Learner":
+        """Rebuild a learner by answering its queries with ``ratings``, in order; each of ``volunteered``
+        (the "volunteer" events of the log) is volunteered again while its query is pending."""
         learner = cls(cfg, simulate=simulate)
+        extra = list(volunteered)
         for i, rating in enumerate(ratings):
             if learner.ask() is None:
                 raise ValueError(f"replay: {len(ratings)} ratings given but the session ended after {i}")
+            while extra and extra[0]["query"] == learner.ask().index:
+                e = extra.pop(0)
+                learner.volunteer(e["rollout"], e["segment"], e["rating"])
             learner.tell(rating)
+        if extra:
+            raise ValueError(f"replay: volunteered rating(s) for queries never asked: {extra}")
         return learner
 
     def _advance(self, rating: float | None) -> None:
@@ -251,28 +320,73 @@ class Learner:
             for segment in segments:
                 rating = yield self._query(rollout, segment, 0)
                 self._add(rollout, segment, rating, 0, None, "initial")
-        self.model = self.model.refit(None, rng=self.rng["restarts"], method=self.cfg.gp_method,
-                                      n_restarts=self.cfg.gp_restarts)
+        self.model = self._refit(None)
 
     def _nominee_loop(self, batch: list[Rollout], k: int,
                       passes: list[AcquisitionPass]) -> Generator[Query, float, None]:
-        """Alg. 2/3 lines 8-17: query the arg-max-EPD rollout (segment) while it is new and above tol."""
+        """Alg. 2/3 lines 8-17: query the arg-max-EPD rollout (segment) while it is new and above tol
+        (or a baseline acquisition, or a random segment: :class:`LearnerConfig`)."""
         trajs = np.stack([r.traj for r in batch])
+        budget = None if self.cfg.acquisition == "epd" else self._budget()
         while True:
-            u = expected_policy_divergence(self.model, trajs, trajs, self.cfg.pibb.h)  # (K, S)
-            j, s = (int(i) for i in np.unravel_index(int(np.argmax(u)), u.shape))
-            segment = None if self.cfg.reward == "single" else s
-            if (batch[j].id, segment) in self._rated_keys:
-                decision = "already rated"
-            else:
-                decision = "asked" if u[j, s] > self.cfg.tol else "below threshold"
-            passes.append(AcquisitionPass(u, (j, s), decision, self.n_queries if decision == "asked" else None))
-            if decision != "asked":
+            done = self._pass(batch, trajs, budget, passes)
+            passes.append(done)
+            if done.query is None:
                 return
+            j, s = done.nominee
+            segment = None if self.cfg.reward == "single" else s
+            value = float(done.values[j, s]) if done.decision == "asked" else None
             rating = yield self._query(batch[j], segment, k + 1)
-            self._add(batch[j], segment, rating, k + 1, float(u[j, s]), "acquisition")
-            self.model = self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
-                                          n_restarts=self.cfg.gp_restarts)
+            self._add(batch[j], segment, rating, k + 1, value, "acquisition" if value is not None else "random")
+            self.model = self._refit(segment)
+
+    def _pass(self, batch: list[Rollout], trajs: np.ndarray, budget: int | None,
+              passes: list[AcquisitionPass]) -> AcquisitionPass:
+        """One pass of the query loop: the acquisition values of the batch and what the loop does with them."""
+        cfg, rng = self.cfg, self.rng["acquisition"]
+        u = self._acquisition_values(trajs)  # (K, S)
+        rated = np.array([[(r.id, None if cfg.reward == "single" else s) in self._rated_keys
+                           for s in range(u.shape[1])] for r in batch])
+        if cfg.random_segment_fraction > 0 and rng.random() < cfg.random_segment_fraction and not rated.all():
+            free = np.argwhere(~rated)
+            j, s = (int(i) for i in free[int(rng.integers(len(free)))])
+            return AcquisitionPass(u, (j, s), "random", self._n_asked)
+        j, s = (int(i) for i in np.unravel_index(int(np.argmax(u)), u.shape))
+        if budget is not None:  # the baselines: a fixed number of queries, never a rated one twice
+            if sum(p.decision == "asked" for p in passes) >= budget or rated.all():
+                return AcquisitionPass(u, (j, s), "budget spent", None)
+            masked = np.where(rated, -np.inf, u + (rng.random(u.shape) if cfg.acquisition == "random" else 0.0))
+            j, s = (int(i) for i in np.unravel_index(int(np.argmax(masked)), u.shape))
+            return AcquisitionPass(u, (j, s), "asked", self._n_asked)
+        if rated[j, s]:
+            return AcquisitionPass(u, (j, s), "already rated", None)
+        if not u[j, s] > cfg.tol:
+            return AcquisitionPass(u, (j, s), "below threshold", None)
+        return AcquisitionPass(u, (j, s), "asked", self._n_asked)
+
+    def _acquisition_values(self, trajs: np.ndarray) -> np.ndarray:
+        """``(K, S)`` acquisition values of the batch: EPD (thesis 4-4-1 / 5-3), the predictive std, or 0
+        (random), times the segment weights if any."""
+        if self.cfg.acquisition == "epd":
+            u = expected_policy_divergence(self.model, trajs, trajs, self.cfg.pibb.h)
+        elif self.cfg.acquisition == "max_variance":
+            u = (self.model.segment_predict(trajs)[1] if isinstance(self.model, reward_models.MultiGPModel)
+                 else self.model.predict(trajs)[1][:, None])
+        else:
+            u = np.zeros((len(trajs), N_SEGMENTS if self.cfg.reward == "multi" else 1))
+        if self.cfg.segment_weights is not None:
+            u = u * np.asarray(self.cfg.segment_weights)
+        return u
+
+    def _budget(self) -> int:
+        """Queries of this update for the baselines: ``queries_per_update`` stochastically rounded."""
+        whole, frac = divmod(self.cfg.queries_per_update, 1.0)
+        return int(whole) + int(self.rng["acquisition"].random() < frac)
+
+    def _refit(self, segment: int | None):
+        """The model with the hyperparameters of GP ``segment`` (all with None) refitted (Alg. 2/3 line 15)."""
+        return self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
+                                n_restarts=self.cfg.gp_restarts, max_iter=self.cfg.gp_max_iter)
 
     def _update(self, k: int, std: float, batch: list[Rollout], n_reused: int, passes: list[AcquisitionPass],
                 first_query: int) -> list[Rollout]:
@@ -300,12 +414,14 @@ class Learner:
         return out
 
     def _query(self, rollout: Rollout, segment: int | None, iteration: int) -> Query:
-        return Query(self.n_queries, rollout.id, segment, iteration, rollout.traj)
+        self._n_asked += 1
+        return Query(self._n_asked - 1, rollout.id, segment, iteration, rollout.traj)
 
     def _add(self, rollout: Rollout, segment, rating: float, iteration: int, value: float | None,
              source: Source) -> None:
         self.model = self.model.add(rollout.traj, rating, segment)
-        self._queries.append(RatedQuery(self.n_queries, rollout.id, segment, iteration, rating, value, source))
+        index = None if source == "volunteered" else self._n_asked - 1
+        self._queries.append(RatedQuery(index, rollout.id, segment, iteration, rating, value, source))
         self._rated_keys.add((rollout.id, segment))
 
     def _returns(self, batch: list[Rollout]) -> np.ndarray:
@@ -338,40 +454,6 @@ def _check_rating(rating: Any) -> float:
     if not math.isfinite(float(rating)):
         raise ValueError(f"a rating must be finite; got {rating!r}")
     return float(rating)
-
-
-@dataclass(frozen=True)
-class TrialResult:
-    """Outcome of one learning run (the measures of thesis Tables 6-2 ... 6-7) and its records.
-
-    ``n_queries`` includes the initial demonstrations (8 single, 32 multi), as the thesis counts them;
-    ``queries``, ``history`` and ``updates`` are the learner's records (:mod:`sarl_lib.records`).
-    """
-
-    config: dict[str, Any]
-    final_traj: np.ndarray
-    viapoint_distance: float
-    viaplane_sse: float
-    n_queries: int
-    n_initial_queries: int
-    n_rollouts: int
-    queries: tuple[RatedQuery, ...]
-    history: tuple[Validation, ...]
-    updates: tuple[UpdateRecord, ...] = ()
-    model: Any = None
-
-    @staticmethod
-    def from_learner(learner: Learner) -> "TrialResult":
-        if not learner.done:
-            raise ValueError("the learner has not finished; answer its pending queries first")
-        final = learner.history[-1].traj
-        return TrialResult(
-            config=learner.cfg.to_dict(), final_traj=final,
-            viapoint_distance=float(tasks.viapoint_distance(final)), viaplane_sse=float(tasks.viaplane_sse(final)),
-            n_queries=learner.n_queries, n_initial_queries=sum(q.source == "initial" for q in learner.queries),
-            n_rollouts=learner.n_rollouts, queries=learner.queries, history=learner.history,
-            updates=learner.updates, model=learner.model,
-        )
 
 
 def run_trial(cfg: LearnerConfig, expert, *, simulate: Simulator | None = None) -> TrialResult:

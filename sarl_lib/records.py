@@ -9,6 +9,7 @@ never changes a record afterwards:
   acquisition value of every rollout (segment), the arg max and what the loop did with it;
 * :class:`Validation` -- the noiseless rollout of the policy mean before an update and after the last one
   (thesis 6-1-1), scored by the reward model and by the hand-coded return;
+* :class:`TrialResult` -- the outcome of a finished run with its records (what trials cache).
 * :class:`UpdateRecord` -- one policy update (Alg. 2 / 3 lines 4-21): the batch (rollout ids, which were
   reused), its passes, its queries, the returns and PI^BB weights the update used, and the rollouts kept.
 
@@ -26,11 +27,13 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
+from sarl_lib.tasks import viaplane_sse, viapoint_distance
+
 #: How a rated rollout (segment) was chosen: an initial demonstration (D_0), the arg max of the
 #: acquisition function, a random draw from the batch, or a rating the expert volunteered.
 Source = Literal["initial", "acquisition", "random", "volunteered"]
 #: What a pass of the query loop did with its arg max.
-Decision = Literal["asked", "below threshold", "already rated"]
+Decision = Literal["asked", "below threshold", "already rated", "random", "budget spent"]
 
 
 class _ByKey:
@@ -80,7 +83,8 @@ class RatedQuery(_ByKey):
 
     Attributes
     ----------
-    query : 0-based number of the rating in the session (the :class:`~sarl_lib.learner.Query` index).
+    query : index of the :class:`~sarl_lib.learner.Query` it answers (0-based ask number); None for a
+        volunteered rating.
     rollout : id of the rated rollout; segment : 0-based segment rated, or None for the whole trajectory.
     iteration : 0 for the initial demonstrations, k + 1 for a rating during policy update k.
     rating : the expert's value.
@@ -92,7 +96,7 @@ class RatedQuery(_ByKey):
     KEYS: ClassVar[dict[str, str]] = {"rollout": "rollout", "segment": "segment", "rating": "rating",
                                       "iteration": "iteration", "epd": "value"}
 
-    query: int
+    query: int | None
     rollout: int
     segment: int | None
     iteration: int
@@ -109,9 +113,10 @@ class AcquisitionPass:
     ----------
     values : ndarray (K, S), the acquisition value (EPD, thesis 4-4-1 / 5-3) of every batch rollout (segment)
         under the model of this pass, after any segment weights.
-    nominee : (j, s), batch index and segment index of the arg max (line 11).
-    decision : "asked", "below threshold" (line 12: not above lambda_a) or "already rated" (in D).
-    query : index of the query asked (None unless ``decision`` is "asked").
+    nominee : (j, s), batch index and segment index of the arg max (line 11), or of the random draw.
+    decision : "asked", "below threshold" (line 12: not above lambda_a) or "already rated" (in D); "random"
+        (a random segment query, ``random_segment_fraction``) or "budget spent" (the baselines' budget).
+    query : index of the query asked (None when the pass asked nothing).
     """
 
     values: np.ndarray
@@ -164,7 +169,7 @@ class UpdateRecord:
     batch : rollout ids of the batch, the new rollouts first, then the reused ones (PI^BB reuse, facts §4.1).
     reused : (K,) whether each rollout of ``batch`` was reused from the previous batch.
     passes : the passes of the query loop, the last one the pass that ended it (empty without a model).
-    queries : indices (:attr:`RatedQuery.query`) of the ratings received during this update.
+    queries : positions in ``Learner.queries`` of the ratings received during this update (asked or volunteered).
     returns : ndarray (K,), the returns the update used (model returns, or the hand-coded ones for PI^BB).
     weights : ndarray (K,), their PI^BB weights (Alg. 1 lines 13-15); entropy, ess, step_norm: see
         :func:`sarl_lib.pibb.update`.
@@ -183,3 +188,38 @@ class UpdateRecord:
     ess: float
     step_norm: float
     kept: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """Outcome of one learning run (the measures of thesis Tables 6-2 ... 6-7) and its records.
+
+    ``n_queries`` includes the initial demonstrations (8 single, 32 multi), as the thesis counts them;
+    ``queries``, ``history`` and ``updates`` are the learner's records (:mod:`sarl_lib.records`).
+    """
+
+    config: dict[str, Any]
+    final_traj: np.ndarray
+    viapoint_distance: float
+    viaplane_sse: float
+    n_queries: int
+    n_initial_queries: int
+    n_rollouts: int
+    queries: tuple[RatedQuery, ...]
+    history: tuple[Validation, ...]
+    updates: tuple[UpdateRecord, ...] = ()
+    model: Any = None
+
+    @staticmethod
+    def from_learner(learner) -> "TrialResult":
+        """The result of a finished :class:`sarl_lib.learner.Learner` (its records, not its rollouts)."""
+        if not learner.done:
+            raise ValueError("the learner has not finished; answer its pending queries first")
+        final = learner.history[-1].traj
+        return TrialResult(
+            config=learner.cfg.to_dict(), final_traj=final,
+            viapoint_distance=float(viapoint_distance(final)), viaplane_sse=float(viaplane_sse(final)),
+            n_queries=learner.n_queries, n_initial_queries=sum(q.source == "initial" for q in learner.queries),
+            n_rollouts=learner.n_rollouts, queries=learner.queries, history=learner.history,
+            updates=learner.updates, model=learner.model,
+        )

@@ -52,11 +52,14 @@ class SegmentGP:
         """Append one rated point; the posterior is kept (stale) until :meth:`refit`."""
         return dataclasses.replace(self, X=np.vstack([self.X, x[None]]), y=np.append(self.y, rating))
 
-    def refit(self, *, rng: np.random.Generator, method: GPMethod, n_restarts: int) -> "SegmentGP":
-        """ML-II hyperparameters (bounded search, thesis 4-3-3) and the posterior at them."""
+    def refit(self, *, rng: np.random.Generator, method: GPMethod, n_restarts: int,
+              max_iter: int | None = None) -> "SegmentGP":
+        """ML-II hyperparameters (bounded search, thesis 4-3-3) and the posterior at them; ``max_iter``
+        caps the search's iterations per start (None: the search's default)."""
+        cap = {} if max_iter is None else {"max_iter": max_iter}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", gp.HyperparameterBoundWarning)
-            fit = gp.fit(self.X, self.y, rng=rng, method=method, n_restarts=n_restarts)
+            fit = gp.fit(self.X, self.y, rng=rng, method=method, n_restarts=n_restarts, **cap)
         post = gp.posterior(self.X, self.y, fit.log_params)
         return dataclasses.replace(self, post=post, at_bounds=tuple(fit.at_bounds))
 
@@ -100,8 +103,10 @@ class SingleGPModel:
             raise ValueError("the single-GP model takes ratings of whole trajectories (segment=None)")
         return dataclasses.replace(self, gp=self.gp.add(self.inputs(traj[None])[0], rating))
 
-    def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0) -> "SingleGPModel":
-        return dataclasses.replace(self, gp=self.gp.refit(rng=rng, method=method, n_restarts=n_restarts))
+    def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0,
+              max_iter: int | None = None) -> "SingleGPModel":
+        return dataclasses.replace(self, gp=self.gp.refit(rng=rng, method=method, n_restarts=n_restarts,
+                                                          max_iter=max_iter))
 
     def predict(self, trajs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Model return mean and std ``(n,)`` of trajectories ``(n, 800, 2)``."""
@@ -146,10 +151,11 @@ class MultiGPModel:
         gps = tuple(g.add(x, rating) if s == segment else g for s, g in enumerate(self.gps))
         return dataclasses.replace(self, gps=gps)
 
-    def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0) -> "MultiGPModel":
+    def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0,
+              max_iter: int | None = None) -> "MultiGPModel":
         """Refit GP ``segment`` (thesis Alg. 3 line 15), or all of them when ``segment`` is None."""
         gps = tuple(
-            g.refit(rng=rng, method=method, n_restarts=n_restarts) if segment in (None, s) else g
+            g.refit(rng=rng, method=method, n_restarts=n_restarts, max_iter=max_iter) if segment in (None, s) else g
             for s, g in enumerate(self.gps)
         )
         return dataclasses.replace(self, gps=gps)

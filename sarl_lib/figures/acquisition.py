@@ -152,7 +152,7 @@ def _walkthrough(learner, record, models) -> EPDWalkthrough:
                                f"record (arg max {done.nominee})")
         asked = done.decision == "asked"
         j, s = done.nominee
-        rating = learner.queries[done.query].rating if asked else None
+        rating = next(q.rating for q in learner.queries if q.query == done.query) if asked else None
         rounds.append(EPDRound(br, j if asked else None, (None if cfg.reward == "single" else s) if asked else None,
                                done.decision, rating))
     true = np.asarray(tasks.true_return(batch, cfg.task), float)
