@@ -45,8 +45,8 @@ class LearnerConfig:
     variance_features : add each segment's variance of x and y to the features (thesis 6-5).
     tol : EPD threshold lambda_a (Alg. 2/3 line 12).
     n_initial : initial demonstrations D_0, rated whole (single) or per segment (multi).
-    gp_method, gp_restarts : hyperparameter search (see :func:`sarl_lib.gp.fit`).
-    gp_max_iter : iterations per start of the search (None: :func:`sarl_lib.gp.fit`'s default).
+    gp_method, gp_restarts : hyperparameter search (see :func:`sarl_lib.gp_search.fit`).
+    gp_max_iter : iterations per start of the search (None: :func:`sarl_lib.gp_search.fit`'s default).
     seed : the trial's seed; spawned into named streams (:mod:`sarl_lib.seeding`).
     acquisition : how the query loop picks a rollout (segment) of the batch: "epd" (thesis 4-4-1 / 5-3, while
         the largest value exceeds ``tol``), or, as baselines with a budget of ``queries_per_update`` queries

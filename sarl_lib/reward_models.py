@@ -9,7 +9,7 @@ Two layouts, one interface:
   rates single segments.
 
 Models are immutable: :meth:`add` and :meth:`refit` return new models. Hyperparameters are fitted by
-:func:`sarl_lib.gp.fit`, re-initialised from the data before every fit (original code, facts §6.3).
+:func:`sarl_lib.gp_search.fit`, re-initialised from the data before every fit (original code, facts §6.3).
 For EPD, :meth:`hypothetical_returns` gives the returns of a batch after one more (hypothetical) rating
 with the hyperparameters held fixed, in closed form (thesis 4-4-1, 5-3).
 """
@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from sarl_lib import features, gp
+from sarl_lib import features, gp, gp_search
 from sarl_lib.tasks import N_SEGMENTS
 GPMethod = Literal["trust-region-cvxpy", "lbfgsb"]
 
@@ -58,8 +58,8 @@ class SegmentGP:
         caps the search's iterations per start (None: the search's default)."""
         cap = {} if max_iter is None else {"max_iter": max_iter}
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", gp.HyperparameterBoundWarning)
-            fit = gp.fit(self.X, self.y, rng=rng, method=method, n_restarts=n_restarts, **cap)
+            warnings.simplefilter("ignore", gp_search.HyperparameterBoundWarning)
+            fit = gp_search.fit(self.X, self.y, rng=rng, method=method, n_restarts=n_restarts, **cap)
         post = gp.posterior(self.X, self.y, fit.log_params)
         return dataclasses.replace(self, post=post, at_bounds=tuple(fit.at_bounds))
 

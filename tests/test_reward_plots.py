@@ -13,7 +13,7 @@ from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.container import BarContainer, ErrorbarContainer
 from matplotlib.lines import Line2D
 
-from sarl_lib import epd, features, gp, pibb, seeding, tasks
+from sarl_lib import epd, features, gp, gp_search, pibb, seeding, tasks
 from sarl_lib.figures import reward as rp
 from sarl_lib.experts import ComputerExpert, ExpertConfig
 from sarl_lib.learner import Learner, LearnerConfig, run_trial
@@ -154,7 +154,7 @@ def test_gp_fit_figure_draws_both_sets_per_posterior_and_one_bar_per_input(singl
     heights = [p.get_height() for p in relevance.containers[0]]
     np.testing.assert_allclose(heights, expected)
     bound_lines = [ln for ln in relevance.get_lines() if ln.get_linestyle() == ":"]
-    assert sorted(ln.get_ydata()[0] for ln in bound_lines) == pytest.approx(np.log10(gp.LENGTH_SCALE_RANGE))
+    assert sorted(ln.get_ydata()[0] for ln in bound_lines) == pytest.approx(np.log10(gp_search.LENGTH_SCALE_RANGE))
     close_all()
 
 
@@ -165,9 +165,9 @@ def test_compare_searches_fits_every_combination_from_the_same_starts(data):
     rows, fits = rp.compare_searches(datasets, restarts=(0, 2), max_iter=100, seed=3)
     assert len(rows) == len(fits) == 2 * 2 * 2
     for name in datasets:
-        lmls = [fits[(name, m, 0)].lml for m in gp.METHODS]
+        lmls = [fits[(name, m, 0)].lml for m in gp_search.METHODS]
         assert abs(lmls[0] - lmls[1]) < 1e-3  # a 2-D problem: both searches reach the same optimum
-        for m in gp.METHODS:
+        for m in gp_search.METHODS:
             assert fits[(name, m, 2)].lml >= fits[(name, m, 0)].lml - 1e-9  # the first start is among the three
     for row in rows:
         assert row["hit_cap"] is None if (row["method"] == "lbfgsb" or row["starts"] > 1) else isinstance(row["hit_cap"], bool)
