@@ -76,7 +76,7 @@ def segmentation_figure(trajs: np.ndarray, *, labels: Sequence[str] | None = Non
         for s, (t0, t1) in enumerate(bounds):
             ax.axvspan(t0, t1, color=SEGMENT_COLOURS[s], alpha=0.06, lw=0)
             ax.text(0.5 * (t0 + t1), 1.0, f"segment {s + 1}", transform=ax.get_xaxis_transform(), ha="center",
-                    va="bottom")
+                    va="bottom", fontsize="small")
     for i, traj in enumerate(trajs):
         name = labels[i] if labels is not None else None
         line = dict(color="0.25", lw=1.2, alpha=0.9)

@@ -10,8 +10,8 @@ Colours are the Okabe-Ito palette (distinguishable with the common colour-vision
 
 * methods (:data:`METHOD_COLOURS`): PI^BB on the hand-coded return vermillion, the single GP blue, the multi
   GP bluish green, the thesis's values grey; :func:`method_of` tells a method from a legend label;
-* elements: the viapoint and the reference return black, the viaplane orange, segment borders grey dashed,
-  the rated rollouts reddish purple.
+* elements: the viapoint and the reference return black, the viaplane reddish purple, segment borders grey
+  dashed, the rated rollouts orange.
 """
 from __future__ import annotations
 
@@ -27,10 +27,10 @@ Method = Literal["pibb", "single", "multi", "thesis"]
 METHOD_COLOURS: dict[str, str] = {"pibb": "#D55E00", "single": "#0072B2", "multi": "#009E73", "thesis": "#7F7F7F"}
 #: Task and model elements.
 VIAPOINT_COLOUR = "#000000"
-VIAPLANE_COLOUR = "#E69F00"
+VIAPLANE_COLOUR = "#CC79A7"
 SEGMENT_BORDER = dict(color="#7F7F7F", ls="--", lw=1.0)
 REFERENCE_COLOUR = "#000000"  # the true (or the expert's) return the model is compared with
-RATED_COLOUR = "#CC79A7"
+RATED_COLOUR = "#E69F00"
 NEUTRAL = "#999999"  # context: other rollouts, current weights
 #: The four time segments (segmentation figures): a sequence that none of the method colours is part of.
 SEGMENT_COLOURS = ("#56B4E9", "#F0A830", "#8C6BB1", "#A6761D")
