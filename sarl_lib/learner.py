@@ -174,6 +174,7 @@ class Learner:
         self._updates: list[UpdateRecord] = []
         self._rated_keys: set[tuple[int, int | None]] = set()
         self._n_asked = 0
+        self._batch: tuple[int, ...] = ()
         self._pending: Query | None = None
         self._done = False
         self._loop_gen = self._loop()
@@ -203,6 +204,12 @@ class Learner:
     @property
     def updates(self) -> tuple[UpdateRecord, ...]:
         return tuple(self._updates)
+
+    @property
+    def current_batch(self) -> tuple[int, ...]:
+        """Rollout ids of the batch of the policy update in progress (new first, then reused); () outside
+        an update. Its record (:attr:`updates`) is appended when the update finishes."""
+        return self._batch
 
     @property
     def rated(self) -> list[dict[str, Any]]:
@@ -305,11 +312,13 @@ class Learner:
             n_new = cfg.pibb.n_first if k == 0 else cfg.pibb.n_new
             std = pibb.exploration_std(cfg.pibb, k)
             batch = self._sample(n_new, std) + reused  # lines 5-6
+            self._batch = tuple(r.id for r in batch)
             passes: list[AcquisitionPass] = []
             first_query = self.n_queries
             if self.model is not None:
                 yield from self._nominee_loop(batch, k, passes)  # lines 8-17
             reused = self._update(k, std, batch, len(reused), passes, first_query)  # lines 19-21
+            self._batch = ()
         self._validate(cfg.pibb.n_updates)
 
     def _initial_demonstrations(self) -> Generator[Query, float, None]:

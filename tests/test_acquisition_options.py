@@ -117,7 +117,8 @@ def test_a_volunteered_rating_is_logged_and_replayed_bit_for_bit(reward):
         if reward == "single":
             rid, seg = candidates[-1], None
         else:
-            ids = sorted(learner.rollouts)[-10:]
+            ids = learner.current_batch
+            assert len(ids) == 10 and q.rollout_id in ids  # n_first = 10; later n_new + n_reuse = 10
             j, seg = worst_segment(np.stack([learner.rollouts[i].traj for i in ids]), task)
             rid = ids[j]
             if (rid, seg) in {(r.rollout, r.segment) for r in learner.queries}:
@@ -129,6 +130,8 @@ def test_a_volunteered_rating_is_logged_and_replayed_bit_for_bit(reward):
         assert learner.ask() is q  # the pending query stays pending
 
     original = run(cfg, volunteer_at=volunteer)
+    assert original.current_batch == ()
+    assert original.updates[0].batch and set(original.updates[-1].batch) <= set(original.rollouts)
     (event,) = [e for e in original.events if e["event"] == "volunteer"]
     assert [q.source for q in original.queries].count("volunteered") == 1
     ratings = [e["rating"] for e in original.events if e["event"] == "tell"]
