@@ -1,8 +1,17 @@
-"""Rollout time of the pybullet arm against the analytic arm (same plant, controller and sub-steps).
+"""Rollout time of the pybullet arm against the analytic arm and against pybullet's own stepping.
 
-``rollout_ms``: median wall time of ``Arm.run`` on an 800-sample reference (IK, 800 control periods,
-FK); ``rollout_ms_analytic``: the same for ``AnalyticArm.run`` (plain-float semi-implicit Euler, the
-scheme pybullet uses), measured interleaved in the same process; ``rollout_ratio`` = their quotient.
+All timings are medians over interleaved repeats in this process, on one pybullet client, of the CPU time of
+this thread (``time.thread_time``): on an idle machine that is the wall time; on a shared one it leaves out
+the time slices other processes take (wall-time medians there measure the scheduler, not the code).
+
+* ``rollout_ms``: ``Arm.run`` on an 800-sample reference (IK, 800 control periods, FK);
+* ``rollout_ms_analytic``: ``AnalyticArm.run`` on it (plain-float semi-implicit Euler, the scheme pybullet
+  uses); ``rollout_ratio`` = rollout_ms / rollout_ms_analytic;
+* ``rollout_floor_ms``: the rollout's 800 ``stepSimulation`` calls alone (``Arm.step_only``), the floor no
+  Python around pybullet can go below; ``rollout_floor_ratio`` = rollout_ms / rollout_floor_ms (target
+  <= 1.3);
+* ``rollout_floor_ratio_batch10``: the same for ``Arm.run_batch`` of 10 references (a PI^BB batch) against
+  10 floors.
 """
 from __future__ import annotations
 
@@ -11,9 +20,10 @@ import time
 
 import numpy as np
 
-from sarl_lib.sim.arm import AnalyticArm, Arm, ArmConfig
+from sarl_lib.sim import AnalyticArm, Arm, ArmConfig
 
 N_REPEATS = 50
+BATCH = 10
 
 
 def spring_damper_reference(n=800, dt=0.01, start=(0.0, 0.5), goal=(0.5, 0.3)):
@@ -26,23 +36,35 @@ def spring_damper_reference(n=800, dt=0.01, start=(0.0, 0.5), goal=(0.5, 0.3)):
     return np.array(out)
 
 
-def _seconds(fn, ref):
-    start = time.perf_counter()
-    fn(ref)
-    return time.perf_counter() - start
+def _batch_reference(ref):
+    """BATCH references near ``ref`` (a slow sine bump of a few cm each): ndarray (BATCH, 800, 2)."""
+    t = np.linspace(0.0, np.pi, len(ref))[:, None]
+    amp = np.random.default_rng(0).uniform(-0.03, 0.03, size=(BATCH, 1, 2))
+    return ref[None] + amp * np.sin(t)[None]
+
+
+def _seconds(fn, *args):
+    start = time.thread_time()
+    fn(*args)
+    return time.thread_time() - start
 
 
 def run() -> dict:
     cfg = ArmConfig()
     ref = spring_damper_reference()
+    batch = _batch_reference(ref)
     analytic = AnalyticArm(cfg)
     with Arm(cfg) as pb:
-        pb.run(ref), analytic.run(ref)  # warm-up
-        times_pb, times_an = [], []
+        calls = {"pb": (pb.run, ref), "analytic": (analytic.run, ref), "floor": (pb.step_only,),
+                 "batch": (pb.run_batch, batch)}
+        for fn, *args in calls.values():  # warm-up
+            fn(*args)
+        times = {name: [] for name in calls}
         for _ in range(N_REPEATS):
-            times_pb.append(_seconds(pb.run, ref))
-            times_an.append(_seconds(analytic.run, ref))
-    rollout_ms = 1e3 * statistics.median(times_pb)
-    rollout_ms_analytic = 1e3 * statistics.median(times_an)
-    return {"rollout_ms": rollout_ms, "rollout_ms_analytic": rollout_ms_analytic,
-            "rollout_ratio": rollout_ms / rollout_ms_analytic}
+            for name, (fn, *args) in calls.items():
+                times[name].append(_seconds(fn, *args))
+    ms = {name: 1e3 * statistics.median(t) for name, t in times.items()}
+    return {"rollout_ms": ms["pb"], "rollout_ms_analytic": ms["analytic"],
+            "rollout_ratio": ms["pb"] / ms["analytic"], "rollout_floor_ms": ms["floor"],
+            "rollout_floor_ratio": ms["pb"] / ms["floor"],
+            "rollout_floor_ratio_batch10": ms["batch"] / (BATCH * ms["floor"])}

@@ -1,19 +1,21 @@
-"""Tests of sarl_lib.arm: kinematics, IK, dynamics, controller, pybullet plant vs the analytic plant, and the
+"""Tests of sarl_lib.sim: kinematics, IK, dynamics, controller, pybullet plant vs the analytic plant, and the
 original's verification numbers (facts §10.1)."""
 from __future__ import annotations
 
+import json
 import math
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pybullet
 import pytest
 
-from sarl_lib.sim import arm as arm
-from sarl_lib.sim.arm import AnalyticArm, Arm, ArmConfig
+from sarl_lib.sim import AnalyticArm, Arm, ArmConfig, dynamics, floor, kinematics, runlog
 
 VIAPOINT = np.array([0.3, 0.6])
-CORRECT_GRAVITY = arm.gravity_torque
+CORRECT_GRAVITY = dynamics.gravity_torque
 
 
 def dmp_theta0(n=800, dt=0.01, start=(0.0, 0.5), goal=(0.5, 0.3)):
@@ -50,9 +52,9 @@ def pb_arm():
 
 def test_config_defaults_match_the_original():
     cfg = ArmConfig()
-    k = arm.plant_constants(cfg)
+    k = dynamics.plant_constants(cfg)
     assert (k.alpha, k.beta, k.delta) == pytest.approx((0.2075, 0.0625, 0.04125), abs=1e-15)  # facts §1.1
-    np.testing.assert_allclose(arm.forward_kinematics(cfg.start_joint), [0.0, 0.5], atol=1e-15)  # facts §1.3
+    np.testing.assert_allclose(kinematics.forward_kinematics(cfg.start_joint), [0.0, 0.5], atol=1e-15)  # facts §1.3
     assert (cfg.kp, cfg.kd, cfg.dt, cfg.n_samples, cfg.damping) == (0.1, 1.0, 0.01, 800, (3e-5, 3e-5))
 
 
@@ -92,43 +94,43 @@ def test_jacobian_matches_finite_differences():
     for j in range(2):
         dq = np.zeros(2)
         dq[j] = eps
-        fd = (arm.forward_kinematics(q + dq) - arm.forward_kinematics(q - dq)) / (2 * eps)
-        np.testing.assert_allclose(arm.jacobian(q)[:, :, j], fd, atol=1e-9)
+        fd = (kinematics.forward_kinematics(q + dq) - kinematics.forward_kinematics(q - dq)) / (2 * eps)
+        np.testing.assert_allclose(kinematics.jacobian(q)[:, :, j], fd, atol=1e-9)
 
 
 def test_forward_kinematics_known_poses():
-    np.testing.assert_allclose(arm.forward_kinematics([[0.0, 0.0], [np.pi / 2, -np.pi / 2]]),
+    np.testing.assert_allclose(kinematics.forward_kinematics([[0.0, 0.0], [np.pi / 2, -np.pi / 2]]),
                                [[1.0, 0.0], [0.5, 0.5]], atol=1e-15)
 
 
 def test_analytic_ik_round_trips_exactly():
     q = random_joints(500, np.random.default_rng(2))
-    tool = arm.forward_kinematics(q)
-    q_ik = np.vstack([arm.ik_analytic(t[None], qi) for t, qi in zip(tool, q)])  # seeded at the answer
+    tool = kinematics.forward_kinematics(q)
+    q_ik = np.vstack([kinematics.ik_analytic(t[None], qi) for t, qi in zip(tool, q)])  # seeded at the answer
     np.testing.assert_allclose(q_ik, q, atol=1e-12)
-    np.testing.assert_allclose(arm.forward_kinematics(arm.ik_analytic(tool, q[0])), tool, atol=1e-12)
+    np.testing.assert_allclose(kinematics.forward_kinematics(kinematics.ik_analytic(tool, q[0])), tool, atol=1e-12)
 
 
 def test_analytic_ik_stays_on_the_start_branch_and_is_continuous():
     ref = dmp_theta0()
-    q = arm.ik_analytic(ref[1:], ArmConfig().start_joint)
+    q = kinematics.ik_analytic(ref[1:], ArmConfig().start_joint)
     assert np.all(q[:, 1] > 0.0)  # elbow branch of q2 = 2 pi / 3
     assert np.max(np.abs(np.diff(q, axis=0))) < 0.01
     np.testing.assert_allclose(q[0], ArmConfig().start_joint, atol=1e-12)  # the DMP's ref[1] is its start
     # a seed shifted by 2 pi gives the same pose, unwrapped next to the seed
-    shifted = arm.ik_analytic(ref[1:], np.add(ArmConfig().start_joint, (2 * np.pi, 0.0)))
+    shifted = kinematics.ik_analytic(ref[1:], np.add(ArmConfig().start_joint, (2 * np.pi, 0.0)))
     np.testing.assert_allclose(shifted - q, np.tile([2 * np.pi, 0.0], (len(q), 1)), atol=1e-12)
 
 
 def test_analytic_ik_clips_unreachable_points_to_the_boundary():
-    q = arm.ik_analytic(np.array([[0.0, 2.0]]), (0.5, 1.0))
+    q = kinematics.ik_analytic(np.array([[0.0, 2.0]]), (0.5, 1.0))
     np.testing.assert_allclose(q, [[np.pi / 2, 0.0]], atol=1e-12)
 
 
 def test_one_mm_ik_is_within_one_mm_and_a_staircase():
     ref = dmp_theta0()
-    q = arm.ik_jacobian_1mm(ref[1:], ArmConfig().start_joint)
-    err = np.linalg.norm(arm.forward_kinematics(q) - ref[1:], axis=1)
+    q = kinematics.ik_jacobian_1mm(ref[1:], ArmConfig().start_joint)
+    err = np.linalg.norm(kinematics.forward_kinematics(q) - ref[1:], axis=1)
     assert err.max() <= 1e-3
     assert err.max() > 5e-4  # the tolerance is 1 mm, not exact (facts §1.6)
     stays = np.all(np.diff(q, axis=0) == 0.0, axis=1).mean()
@@ -136,31 +138,31 @@ def test_one_mm_ik_is_within_one_mm_and_a_staircase():
 
 
 def test_one_mm_ik_gets_stuck_out_of_reach():
-    with pytest.raises(arm.IKStuckError, match="ik stuck"):
-        arm.ik_jacobian_1mm(np.array([[1.5, 0.0]]), ArmConfig().start_joint)
+    with pytest.raises(kinematics.IKStuckError, match="ik stuck"):
+        kinematics.ik_jacobian_1mm(np.array([[1.5, 0.0]]), ArmConfig().start_joint)
 
 
 @pytest.mark.parametrize("ik", ["analytic", "jacobian_1mm"])
 def test_joint_reference_backward_differences(ik):
     cfg = ArmConfig(ik=ik)
     ref = dmp_theta0()
-    q, qd, qdd = arm.joint_reference(ref, cfg)
+    q, qd, qdd = kinematics.joint_reference(ref, cfg)
     assert q.shape == qd.shape == qdd.shape == (800, 2)
     np.testing.assert_array_equal(q[0], cfg.start_joint)
     np.testing.assert_array_equal(qd[0], 0.0)
     np.testing.assert_array_equal(qdd[0], 0.0)
     np.testing.assert_allclose(qd[1:], np.diff(q, axis=0) / 0.01, rtol=1e-15)
     np.testing.assert_allclose(qdd[1:], np.diff(qd, axis=0) / 0.01, rtol=1e-15)
-    assert np.linalg.norm(arm.forward_kinematics(q) - ref, axis=1).max() <= (1e-3 if ik != "analytic" else 1e-12)
+    assert np.linalg.norm(kinematics.forward_kinematics(q) - ref, axis=1).max() <= (1e-3 if ik != "analytic" else 1e-12)
 
 
 def test_joint_reference_refuses_bad_shapes_and_nan():
     with pytest.raises(ValueError, match="shape"):
-        arm.joint_reference(np.zeros((799, 2)), ArmConfig())
+        kinematics.joint_reference(np.zeros((799, 2)), ArmConfig())
     bad = dmp_theta0()
     bad[5, 0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
-        arm.joint_reference(bad, ArmConfig())
+        kinematics.joint_reference(bad, ArmConfig())
 
 
 # ----------------------------------------------------------------------------------------- dynamics
@@ -181,28 +183,28 @@ def lagrangian_terms(q, qd, cfg):
 
 def test_mass_matrix_and_gravity_follow_from_the_energies():
     cfg = ArmConfig(masses=(0.7, 0.4), cogs=(0.2, 0.3), inertias=(0.02, 0.005))
-    k = arm.plant_constants(cfg)
+    k = dynamics.plant_constants(cfg)
     rng = np.random.default_rng(3)
     for q, qd in zip(random_joints(10, rng), rng.normal(size=(10, 2))):
-        m11, m12, m22 = arm.mass_matrix(q[1], k)
+        m11, m12, m22 = dynamics.mass_matrix(q[1], k)
         kinetic, _ = lagrangian_terms(q, qd, cfg)
         assert 0.5 * qd @ np.array([[m11, m12], [m12, m22]]) @ qd == pytest.approx(kinetic, rel=1e-12)
         grad = [(lagrangian_terms(q + d, qd, cfg)[1] - lagrangian_terms(q - d, qd, cfg)[1]) / 2e-6
                 for d in np.eye(2) * 1e-6]
-        np.testing.assert_allclose(arm.gravity_torque(q[0], q[1], k), grad, atol=1e-8)
+        np.testing.assert_allclose(dynamics.gravity_torque(q[0], q[1], k), grad, atol=1e-8)
 
 
 def test_equations_of_motion_match_pybullet_inverse_dynamics(pb_arm):
     """pybullet's own M(q) and inverse dynamics (which leaves out joint damping) vs facts §1.2."""
-    k = arm.plant_constants(pb_arm.cfg)
+    k = dynamics.plant_constants(pb_arm.cfg)
     rng = np.random.default_rng(4)
     for q, qd, qdd in zip(random_joints(10, rng), rng.normal(size=(10, 2)), rng.normal(size=(10, 2))):
         q, qd, qdd = q.tolist(), qd.tolist(), qdd.tolist()
-        m11, m12, m22 = arm.mass_matrix(q[1], k)
+        m11, m12, m22 = dynamics.mass_matrix(q[1], k)
         pb_m = pybullet.calculateMassMatrix(pb_arm._body, q, physicsClientId=pb_arm._cid)
         np.testing.assert_allclose(pb_m, [[m11, m12], [m12, m22]], atol=1e-14)
-        c11, c12, c21, c22 = arm.coriolis_matrix(q[0], q[1], qd[0], qd[1], k)
-        g1, g2 = arm.gravity_torque(q[0], q[1], k)
+        c11, c12, c21, c22 = dynamics.coriolis_matrix(q[0], q[1], qd[0], qd[1], k)
+        g1, g2 = dynamics.gravity_torque(q[0], q[1], k)
         tau = [m11 * qdd[0] + m12 * qdd[1] + (c11 - k.b1) * qd[0] + c12 * qd[1] + g1,
                m12 * qdd[0] + m22 * qdd[1] + c21 * qd[0] + (c22 - k.b2) * qd[1] + g2]
         pb_tau = pybullet.calculateInverseDynamics(pb_arm._body, q, qd, qdd, physicsClientId=pb_arm._cid)
@@ -210,19 +212,19 @@ def test_equations_of_motion_match_pybullet_inverse_dynamics(pb_arm):
 
 
 def test_controller_quirk_changes_only_c12():
-    k = arm.plant_constants(ArmConfig())
-    right = arm.coriolis_matrix(0.3, 1.2, 0.5, -0.7, k)
-    quirk = arm.coriolis_matrix(0.3, 1.2, 0.5, -0.7, k, quirk=True)
+    k = dynamics.plant_constants(ArmConfig())
+    right = dynamics.coriolis_matrix(0.3, 1.2, 0.5, -0.7, k)
+    quirk = dynamics.coriolis_matrix(0.3, 1.2, 0.5, -0.7, k, quirk=True)
     assert right[0] == quirk[0] and right[2:] == quirk[2:]
     assert quirk[1] == pytest.approx(-0.0625 * math.sin(0.3) * (0.5 - 0.7), rel=1e-15)
 
 
 def test_controller_holds_the_start_pose_with_gravity_alone():
     cfg = ArmConfig()
-    k = arm.plant_constants(cfg)
+    k = dynamics.plant_constants(cfg)
     q1, q2 = cfg.start_joint
-    u = arm.control_torque(q1, q2, 0.0, 0.0, (q1, q2), (0.0, 0.0), (0.0, 0.0), k, cfg.kp, cfg.kd, False)
-    assert u == arm.gravity_torque(q1, q2, k)
+    u = dynamics.control_torque(q1, q2, 0.0, 0.0, (q1, q2), (0.0, 0.0), (0.0, 0.0), k, cfg.kp, cfg.kd, False)
+    assert u == dynamics.gravity_torque(q1, q2, k)
 
 
 # ------------------------------------------------------------------------------------ plants compared
@@ -247,10 +249,26 @@ def test_pybullet_equals_the_symplectic_euler_reference(quirk, ik):
     assert np.max(np.abs(full.tool - undamped)) > 1e-8  # the test would see a lost damping term
 
 
+@pytest.mark.parametrize("quirk", [False, True])
+def test_pybullet_loop_applies_exactly_the_controller_of_dynamics(quirk):
+    """The pybullet loop writes the controller inline for speed; at every period the torque it applied must
+    be dynamics.control_torque at the state it had measured, bit for bit (the same floats, same order)."""
+    cfg = ArmConfig(controller_quirk=quirk)
+    k = dynamics.plant_constants(cfg)
+    with Arm(cfg) as a:
+        full = a.run_full(dmp_theta0())
+    _, qd_ref, qdd_ref = kinematics.joint_reference(dmp_theta0(), cfg)
+    q = np.vstack([cfg.start_joint, full.q[:-1]]).tolist()  # state measured before period i
+    qd = np.vstack([np.zeros(2), full.qd[:-1]]).tolist()
+    expected = [dynamics.control_torque(*qi, *qdi, r, rd, rdd, k, cfg.kp, cfg.kd, quirk)
+                for qi, qdi, r, rd, rdd in zip(q, qd, full.joint_ref.tolist(), qd_ref.tolist(), qdd_ref.tolist())]
+    np.testing.assert_array_equal(full.torque, np.array(expected))
+
+
 def test_pybullet_urdf_follows_a_non_default_config():
     """Link lengths, CoGs, masses, inertias and damping all reach pybullet (same 1e-12 m bound as above)."""
     lengths = (0.6, 0.4)
-    start = tuple(arm.ik_analytic(np.array([[0.0, 0.5]]), (0.5, 2.0), lengths=lengths)[0].tolist())
+    start = tuple(kinematics.ik_analytic(np.array([[0.0, 0.5]]), (0.5, 2.0), lengths=lengths)[0].tolist())
     cfg = ArmConfig(lengths=lengths, cogs=(0.2, 0.3), masses=(0.7, 0.4), inertias=(0.02, 0.005),
                     damping=(1e-3, 2e-3), gravity=9.0, start_joint=start, kp=0.5, kd=2.0, substeps=4)
     ref = min_jerk()
@@ -270,11 +288,21 @@ def test_euler_discretisation_error_is_first_order_and_small_at_the_default():
     assert err[8] <= 5e-4
 
 
+def test_default_substeps_deviation_per_coordinate_and_as_a_distance():
+    """ArmConfig.substeps: at 4 sub-steps every coordinate stays within the original IK's 1 mm of the RK4
+    path (0.87 mm), but the largest distance does not (1.03 mm); at 8 both do."""
+    ref = dmp_theta0()
+    exact = AnalyticArm(ArmConfig(substeps=16), integrator="rk4").run(ref)
+    dev = {n: AnalyticArm(ArmConfig(substeps=n)).run(ref) - exact for n in (4, 8)}
+    assert np.max(np.abs(dev[4])) < 1e-3 < np.max(np.linalg.norm(dev[4], axis=1))
+    assert np.max(np.linalg.norm(dev[8], axis=1)) < 1e-3
+
+
 def test_tip_link_is_where_forward_kinematics_says(pb_arm):
     pb_arm.run(min_jerk())
     state = pybullet.getJointStates(pb_arm._body, [0, 1], physicsClientId=pb_arm._cid)
     tip = pybullet.getLinkState(pb_arm._body, 2, computeForwardKinematics=True, physicsClientId=pb_arm._cid)[4]
-    np.testing.assert_allclose(tip[:2], arm.forward_kinematics([state[0][0], state[1][0]]), atol=1e-14)
+    np.testing.assert_allclose(tip[:2], kinematics.forward_kinematics([state[0][0], state[1][0]]), atol=1e-14)
     assert tip[2] == 0.0  # the arm stays in the x-y plane
 
 
@@ -299,6 +327,24 @@ def test_rollouts_are_bit_identical_across_calls_and_instances(pb_arm):
     np.testing.assert_array_equal(pb_arm.run_batch(np.stack([other, ref]))[1], first)
     with pickle.loads(pickle.dumps(pb_arm)) as copy:
         np.testing.assert_array_equal(copy.run(ref), first)
+
+
+def test_a_batch_gives_each_rollout_what_it_gets_alone():
+    """IK and FK run vectorised over a batch; the numbers must not depend on it (both plants)."""
+    rng = np.random.default_rng(7)
+    refs = np.stack([min_jerk(goal=g) for g in rng.uniform([0.3, 0.1], [0.6, 0.5], size=(4, 2))] + [dmp_theta0()])
+    analytic = AnalyticArm(ArmConfig(controller_quirk=True))
+    with Arm(ArmConfig(controller_quirk=True)) as a:
+        for plant in (a, analytic):
+            batch = plant.run_batch(refs)
+            for ref, tool in zip(refs, batch):
+                np.testing.assert_array_equal(tool, plant.run(ref))
+                np.testing.assert_array_equal(tool, plant.run_full(ref).tool)
+
+
+def test_importing_the_learner_does_not_import_pybullet():
+    code = "import sys, sarl_lib.sim, sarl_lib.learner; sys.exit('pybullet' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
 
 def test_closed_arm_refuses_to_run_and_close_is_idempotent():
@@ -328,7 +374,7 @@ def original_gravity(q1, q2, k):
 def test_original_theta0_rollout_is_reproduced(monkeypatch):
     """With the original's gravity bug (plant and controller), C~ quirk, 1 mm IK and RK4, the analytic arm
     gives facts §10.1 digit for digit: this pins IK, controller, sample indexing and integration."""
-    monkeypatch.setattr(arm, "gravity_torque", original_gravity)
+    monkeypatch.setattr(dynamics, "gravity_torque", original_gravity)
     cfg = ArmConfig(controller_quirk=True, ik="jacobian_1mm", substeps=2)
     ref = dmp_theta0()
     tool = AnalyticArm(cfg, integrator="rk4").run(ref)
@@ -356,3 +402,60 @@ def test_pybullet_theta0_viapoint_error_is_close_to_the_original(pb_arm):
     tool = pb_arm.run(dmp_theta0())
     assert np.linalg.norm(tool[299] - VIAPOINT) == pytest.approx(math.sqrt(0.0578), abs=1e-3)
     assert np.max(np.linalg.norm(tool, axis=1)) < 0.9  # no singularity penalty (facts §10.1: 0.582)
+
+
+# ------------------------------------------------------------------ the floor and the rollouts of a run
+
+
+def test_rollouts_are_counted_in_the_run_log_only_when_one_is_set(tmp_path, monkeypatch):
+    log = tmp_path / "rollouts.jsonl"
+    monkeypatch.delenv(runlog.LOG_ENV, raising=False)
+    with Arm(ArmConfig()) as a:
+        a.run(min_jerk())
+        assert not log.exists()
+        runlog.write_start(log, floor_per_rollout_s=0.005, workers=2)
+        monkeypatch.setenv(runlog.LOG_ENV, str(log))
+        a.run_batch(np.stack([min_jerk(), dmp_theta0(), min_jerk()]))
+        a.run_full(dmp_theta0())
+        AnalyticArm(ArmConfig()).run(min_jerk())  # not pybullet: not counted
+    events = [json.loads(line) for line in log.read_text().splitlines()]
+    assert [e["event"] for e in events] == ["start", "rollouts", "rollouts"]
+    assert [e["n"] for e in events[1:]] == [3, 1]
+
+
+def test_run_summary_is_rollouts_times_floor_over_workers(tmp_path):
+    log = tmp_path / "rollouts.jsonl"
+    head = runlog.write_start(log, floor_per_rollout_s=0.006, workers=2)
+    for n in (10, 10, 1):
+        runlog.count_rollouts(n, path=log)
+    with log.open("a") as fh:
+        fh.write("not json\n")
+    out = runlog.run_summary(log, started=head["time"] - 5.0, wall_time_s=0.189)
+    assert out["rollouts_simulated"] == 21
+    assert out["floor_s"] == pytest.approx(21 * 0.006 / 2, abs=5e-4)  # rounded to 1 ms
+    assert out["floor_ratio"] == pytest.approx(0.189 / (21 * 0.006 / 2), abs=5e-4)
+    assert runlog.run_summary(log, started=head["time"] + 60.0, wall_time_s=1.0)["floor_s"] is None  # stale log
+    assert runlog.run_summary(tmp_path / "missing.jsonl", started=0.0, wall_time_s=1.0)["floor_ratio"] is None
+
+
+def test_floor_start_line_times_the_stepping_alone(tmp_path):
+    rec = floor.start_log(tmp_path / "logs" / "rollouts.jsonl")
+    assert rec["floor_per_rollout_s"] > 0.0 and rec["workers"] >= 1 and rec["stepping_calls"] == 800
+    assert json.loads((tmp_path / "logs" / "rollouts.jsonl").read_text()) == rec
+
+
+def test_step_only_is_the_plant_stepped_from_the_start_with_no_torque():
+    """step_only(n) is n stepSimulation calls from the start state and nothing else: the arm falls freely,
+    as the analytic plant's own Euler steps with zero torque say (to rounding; few steps, the double
+    pendulum amplifies rounding)."""
+    cfg = ArmConfig()
+    analytic = AnalyticArm(cfg)
+    (q1, q2), qd1, qd2 = cfg.start_joint, 0.0, 0.0
+    for _ in range(50):
+        q1, q2, qd1, qd2 = analytic._step_euler(q1, q2, qd1, qd2, 0.0, 0.0)
+    with Arm(cfg) as a:
+        a.run(min_jerk())  # whatever ran before, step_only starts from the start state
+        a.step_only(50)
+        (p1, v1, _, _), (p2, v2, _, _) = pybullet.getJointStates(a._body, [0, 1], physicsClientId=a._cid)
+    np.testing.assert_allclose([p1, p2, v1, v2], [q1, q2, qd1, qd2], rtol=0, atol=1e-12)
+    assert abs(p1 - cfg.start_joint[0]) > 1e-3  # it did move

@@ -1,0 +1,85 @@
+"""The rollouts a run simulated, counted where they are simulated, for the run's pybullet floor.
+
+Only what was simulated counts (a trial read from the cache costs nothing), wherever it was simulated
+(trial workers, a notebook's own rollouts).  The design:
+
+- ``make reproduce`` first runs ``python -m sarl_lib.sim.floor start <log>``, which times one rollout's
+  ``stepSimulation`` calls alone in a fresh process, before anything else of the run starts, and (re)writes
+  the run's log ``report/logs/rollouts.jsonl`` with one ``{"event": "start", ...}`` line
+  (:func:`write_start`); it then runs the notebooks with ``SARL_ROLLOUT_LOG=<log>`` in their environment,
+  which the papermill kernels and the trial workers they start inherit;
+- every pybullet :class:`~sarl_lib.sim.arm.Arm`, in whichever process, appends one
+  ``{"event": "rollouts", "n": N, "pid": P}`` line per batch it simulated (:func:`count_rollouts`: one
+  ``O_APPEND`` write of a short line, atomic between processes, about 10 us against ~10 ms per rollout;
+  nothing happens when the variable is unset, as in tests and benchmarks);
+- at the end, :func:`run_summary` (called by ``sarl_lib.runs.provenance.record_reproduce``) adds the
+  lines up into the floor fields of the run's record in ``report/logs/reproduce.jsonl``:
+  ``floor_s = rollouts_simulated x floor_per_rollout_s / workers`` and ``floor_ratio = wall / floor_s``.
+
+Trials on remote dask workers are counted only if those workers have the variable.  The analytic plant
+is not counted: it is not pybullet.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+LOG_ENV = "SARL_ROLLOUT_LOG"
+_EMPTY = {"rollouts_simulated": None, "floor_per_rollout_s": None, "workers": None, "floor_s": None,
+          "floor_ratio": None}
+
+
+def write_start(path, *, floor_per_rollout_s, workers, **extra):
+    """(Re)write the run's log at ``path`` with its start line (the floor of one rollout in seconds, the
+    workers, the time, ``extra`` fields); returns the line as a dict."""
+    rec = {"event": "start", "time": time.time(), "floor_per_rollout_s": float(floor_per_rollout_s),
+           "workers": int(workers), **extra}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(rec) + "\n")
+    return rec
+
+
+def count_rollouts(n, path=None):
+    """Append that ``n`` rollouts were simulated to the run's log (``$SARL_ROLLOUT_LOG``; no-op if unset)."""
+    path = path or os.environ.get(LOG_ENV)
+    if not path or n <= 0:
+        return
+    line = json.dumps({"event": "rollouts", "n": int(n), "pid": os.getpid()}) + "\n"
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, line.encode())
+    finally:
+        os.close(fd)
+
+
+def read_log(path):
+    """The records of a run's log, in order; unreadable lines are skipped, a missing log gives []."""
+    try:
+        lines = Path(path).read_text().splitlines()
+    except OSError:
+        return []
+    records = []
+    for line in lines:
+        try:
+            records.append(json.loads(line))
+        except ValueError:
+            continue
+    return records
+
+
+def run_summary(path, started, wall_time_s):
+    """The floor fields of the run that started at ``started`` (epoch seconds) and took ``wall_time_s``:
+    ``rollouts_simulated``, ``floor_per_rollout_s``, ``workers``, ``floor_s`` and ``floor_ratio``; all None
+    when the log has no start line of this run, ``floor_ratio`` None when nothing was simulated."""
+    records = read_log(path)
+    head = records[0] if records and records[0].get("event") == "start" else None
+    if head is None or head.get("time", 0.0) < started - 1.0:  # no log, or one left by an earlier run
+        return dict(_EMPTY)
+    rollouts = sum(int(r.get("n", 0)) for r in records[1:] if r.get("event") == "rollouts")
+    floor_s = rollouts * head["floor_per_rollout_s"] / head["workers"]
+    return {"rollouts_simulated": rollouts, "floor_per_rollout_s": round(head["floor_per_rollout_s"], 6),
+            "workers": head["workers"], "floor_s": round(floor_s, 3),
+            "floor_ratio": round(wall_time_s / floor_s, 3) if floor_s > 0 else None}
