@@ -3,7 +3,9 @@
 Both runs build into a scratch report folder with a scratch trial cache (``REPORT=``, ``SARL_CACHE_DIR``), so the
 real ``report/`` and ``.cache/`` are untouched. ``reproduce_quick_s``: the cold run; ``reproduce_quick_nochange_s``:
 the same command again (Make finds nothing to do: the issue's goal for the full profile is <= 30 s);
-``reproduce_quick_trials``: the trials the cold run computed. The full profile's times are in
+``reproduce_quick_trials``: the trials the cold run computed; ``reproduce_quick_floor_ratio``: the cold run's
+wall time over its pybullet floor (rollouts it simulated x one rollout's stepping alone / workers, as recorded
+in its ``logs/reproduce.jsonl``; :mod:`sarl_lib.sim.runlog`). The full profile's figures are in
 ``report/logs/reproduce.jsonl`` after a ``make reproduce``.
 """
 from __future__ import annotations
@@ -33,4 +35,5 @@ def run() -> dict[str, float]:
         again = _make(report, cache)
         runs = [json.loads(line) for line in (report / "logs" / "reproduce.jsonl").read_text().splitlines()]
     return {"reproduce_quick_s": round(cold, 1), "reproduce_quick_nochange_s": round(again, 1),
-            "reproduce_quick_trials": runs[0]["trials_computed"]}
+            "reproduce_quick_trials": runs[0]["trials_computed"],
+            "reproduce_quick_floor_ratio": runs[0].get("floor_ratio")}

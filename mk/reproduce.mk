@@ -19,8 +19,8 @@
 #     sessions ratings/*.jsonl;
 #   - chapter 7 (the gathering notebook) depends on every other notebook: it reads the records, checks the
 #     thesis's conclusions and writes report/index.html;
-#   - `reproduce` finally records the run's wall time (report/logs/reproduce.jsonl), checks that all seven
-#     tables exist and rewrites the index page.
+#   - `reproduce` finally records the run's wall time and its pybullet floor (report/logs/reproduce.jsonl),
+#     checks that all seven tables exist and rewrites the index page.
 #
 # Notebooks run JOBS at a time (default 2: one notebook's serial parts -- kernel start, figures, tables --
 # overlap with another's trials; each notebook's trials use all cores); JOBS=1 runs them one by one. The
@@ -53,8 +53,11 @@ JOBS          ?= 2
 
 .PHONY: reproduce reproduce-notebooks check-params resolve-params
 
+# The run's pybullet floor is timed first, in its own process, and the notebooks count the rollouts they
+# simulate into the run's log (sarl_lib/sim/runlog.py); `finish` turns both into floor_ratio.
 reproduce: $(STAMP)
-	@$(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
+	@$(PY) -m sarl_lib.sim.floor start $(REPORT)/logs/rollouts.jsonl
+	@SARL_ROLLOUT_LOG=$(abspath $(REPORT))/logs/rollouts.jsonl $(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
 	@$(PY) -m sarl_lib.report finish --started $(REPRODUCE_START) --profile $(PROFILE)
 
 reproduce-notebooks: $(CHAPTERS)

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from sarl_lib import paths
+from sarl_lib.sim.runlog import run_summary
 
 #: Distributions whose versions are recorded.
 PACKAGES = ("numpy", "scipy", "cvxpy", "pybullet", "matplotlib", "pandas", "papermill", "joblib", "dask")
@@ -119,7 +120,8 @@ def start(chapter: str, parameters: dict[str, Any]) -> Provenance:
 
 def record_reproduce(started: float, profile: str, report: Path | None = None) -> dict[str, Any]:
     """The record of one ``make reproduce`` that started at ``started`` (seconds since the epoch): its wall time,
-    the notebooks it (re)built, the trials they computed or read from the cache, commit and lock hash.
+    the notebooks it (re)built, the trials they computed or read from the cache, commit and lock hash, and the
+    run's pybullet floor (:func:`floor_fields`).
 
     Appended as one JSON line to ``report/logs/reproduce.jsonl`` (every run, so a cold full run's time is kept
     after later no-change runs) and written as ``report/reproduce.provenance.json`` (the latest).
@@ -141,6 +143,7 @@ def record_reproduce(started: float, profile: str, report: Path | None = None) -
            "wall_time_s": round(time.time() - started, 1), "cpu_count": os.cpu_count(),
            "notebooks": len(notebooks), "notebooks_rebuilt": [p.relative_to(report).as_posix() for p in rebuilt],
            "trials_computed": computed, "trials_cached": cached}
+    rec.update(floor_fields(report, started, rec["wall_time_s"]))
     logs = paths.ensure(report / "logs")
     with (logs / "reproduce.jsonl").open("a") as fh:
         fh.write(json.dumps(rec, sort_keys=True) + "\n")
@@ -149,6 +152,12 @@ def record_reproduce(started: float, profile: str, report: Path | None = None) -
     tmp.write_text(json.dumps(rec, indent=2) + "\n")
     os.replace(tmp, final)
     return rec
+
+
+def floor_fields(report: Path, started: float, wall_time_s: float) -> dict[str, Any]:
+    """The run's pybullet floor (``rollouts_simulated``, ``floor_per_rollout_s``, ``workers``, ``floor_s``,
+    ``floor_ratio``) from its rollout log ``report/logs/rollouts.jsonl`` (:mod:`sarl_lib.sim.runlog`)."""
+    return run_summary(Path(report) / "logs" / "rollouts.jsonl", started, wall_time_s)
 
 
 def reproduce_runs(report: Path | None = None) -> list[dict[str, Any]]:
