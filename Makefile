@@ -19,11 +19,12 @@ export MPLBACKEND := Agg
 
 LIB_SOURCES := $(wildcard sarl_lib/*.py sarl_lib/*/*.py sarl_lib/*/*.urdf) pyproject.toml environment.lock
 
-.PHONY: help venv test reproduce bench lab lock clean
+.PHONY: help venv test test-fast reproduce bench lab lock clean
 
 help:
 	@echo "make reproduce [PROFILE=quick|full]  rebuild every table and figure into report/"
 	@echo "make test                           run the test suite (library, notebooks, browser)"
+	@echo "make test-fast                      the tests that need neither notebook runs nor the browser"
 	@echo "make bench                          print name: value benchmark lines"
 	@echo "make lab                            JupyterLab with the rating notebook"
 	@echo "make lock                           recompile environment.lock from requirements.in"
@@ -52,6 +53,10 @@ lock: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# Everything but the tests marked slow (notebook runs, many rollouts) or browser (headless Chromium).
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow and not browser"
 
 bench: $(STAMP)
 	$(PY) -m benchmarks
