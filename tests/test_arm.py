@@ -7,6 +7,7 @@ import math
 import pickle
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pybullet
@@ -459,3 +460,15 @@ def test_step_only_is_the_plant_stepped_from_the_start_with_no_torque():
         (p1, v1, _, _), (p2, v2, _, _) = pybullet.getJointStates(a._body, [0, 1], physicsClientId=a._cid)
     np.testing.assert_allclose([p1, p2, v1, v2], [q1, q2, qd1, qd2], rtol=0, atol=1e-12)
     assert abs(p1 - cfg.start_joint[0]) > 1e-3  # it did move
+
+
+def test_the_reproduce_record_carries_the_floor_fields(tmp_path):
+    from sarl_lib.runs import provenance
+
+    started = time.time() - 2.0
+    runlog.write_start(tmp_path / "logs" / "rollouts.jsonl", floor_per_rollout_s=0.004, workers=2)
+    runlog.count_rollouts(300, path=tmp_path / "logs" / "rollouts.jsonl")
+    rec = provenance.record_reproduce(started, "tiny", report=tmp_path)
+    assert rec["rollouts_simulated"] == 300 and rec["workers"] == 2 and rec["floor_s"] == pytest.approx(0.6)
+    assert rec["floor_ratio"] == pytest.approx(rec["wall_time_s"] / 0.6, abs=1e-3)
+    assert json.loads((tmp_path / "logs" / "reproduce.jsonl").read_text())["floor_ratio"] == rec["floor_ratio"]
