@@ -20,7 +20,7 @@
 #     sessions ratings/*.jsonl;
 #   - chapter 7 (the gathering notebook) depends on every other notebook: it reads the records, checks the
 #     thesis's conclusions and writes report/index.html;
-#   - `reproduce` finally records the run's wall time (report/logs/reproduce.jsonl), checks that all seven
+#   - `reproduce` finally records the run's wall time and its pybullet floor (report/logs/reproduce.jsonl), checks that all seven
 #     tables exist and rewrites the index page (its output in report/logs/finish.log), then prints one line:
 #     where to look and the verdict counts of the conclusions.
 #
@@ -63,9 +63,12 @@ JOBS          ?= 2
 # The report's command line (python -m sarl_lib.report; its core module while the package has no __main__).
 REPORT_CLI := sarl_lib.report$(if $(wildcard sarl_lib/report/__main__.py),,.core)
 
+# The run's pybullet floor is timed first, in its own process, and the notebooks count the rollouts they
+# simulate into the run's log (sarl_lib/sim/runlog.py); `finish` turns both into floor_ratio.
 reproduce: $(STAMP)
 	@mkdir -p $(REPORT)/logs && rm -rf $(REPORT)/logs/.status
-	@$(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
+	@$(PY) -m sarl_lib.sim.floor start $(REPORT)/logs/rollouts.jsonl
+	@SARL_ROLLOUT_LOG=$(abspath $(REPORT))/logs/rollouts.jsonl $(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
 	@$(PY) -m $(REPORT_CLI) finish --started $(REPRODUCE_START) --profile $(PROFILE) > $(REPORT)/logs/finish.log 2>&1 \
 	    || { tail -n 5 $(REPORT)/logs/finish.log; echo "error: finishing the report failed; log in $(REPORT)/logs/finish.log"; exit 1; }
 	@tail -n 1 $(REPORT)/logs/finish.log
