@@ -25,7 +25,7 @@ from sarl_lib.report.prose import discrepancy_table, why_different
 from sarl_lib.report.records import (METHOD_LABELS, METHODS, SOURCE_LABELS, THESIS_COLUMNS, column_label,
                                      experiment_record, load_records, method_record, results_dir, save_record,
                                      typical_trial)
-from sarl_lib.report.sections import SECTIONS, Section
+from sarl_lib.thesis import SECTIONS, Section
 from sarl_lib.report.tables import (BASELINE_ROWS, FLAG, Column, Row, all_flagged, beside_thesis, details_table,
                                     flag_status, flagged, in_thesis_stds, marked_table, method_column, results_table,
                                     save_results_table, table_caption, thesis_rows, versus_thesis)

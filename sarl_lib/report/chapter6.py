@@ -3,7 +3,7 @@
 the figures (:func:`draw_trajectories`, :func:`draw_convergence`, :func:`draw_reward_surfaces`,
 :func:`draw_learning_curves`) and :func:`run_shows` (the "what this run shows" text).
 
-The task and the variance features come from the experiment (:data:`~sarl_lib.report.sections.SECTIONS`),
+The task and the variance features come from the experiment (:data:`~sarl_lib.thesis.SECTIONS`),
 not from the parameters; they are written into the record's parameters as before.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 
 import sarl_lib.report.records as rec
 import sarl_lib.report.tables as tables
-from sarl_lib.report.sections import SECTIONS, Section
+from sarl_lib.thesis import SECTIONS, Section
 from sarl_lib.runs import params
 from sarl_lib.runs import trials as experiments
 

@@ -7,7 +7,7 @@ from typing import Any, Mapping
 
 import sarl_lib.report.prose as prose
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
-from sarl_lib.report.sections import SECTIONS
+from sarl_lib.thesis import SECTIONS
 
 COMPUTER_TABLES = ("table-6-2", "table-6-4", "table-6-6")
 

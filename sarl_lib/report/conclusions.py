@@ -16,7 +16,7 @@ import numpy as np
 
 import sarl_lib.report.prose as prose
 from sarl_lib.report.records import SARL, mean, sources, values
-from sarl_lib.report.sections import SECTIONS
+from sarl_lib.thesis import SECTIONS
 from sarl_lib.runs import trials as experiments
 
 COMPUTER = ("viapoint_computer", "viaplane_computer", "viaplane_var_computer")

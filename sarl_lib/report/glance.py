@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from sarl_lib.report.records import METHOD_LABELS, METHODS, THESIS_COLUMNS, number
-from sarl_lib.report.sections import SECTIONS
+from sarl_lib.thesis import SECTIONS
 from sarl_lib.runs import params
 
 NAME = "replication-at-a-glance"

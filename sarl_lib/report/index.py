@@ -23,7 +23,7 @@ import sarl_lib.report.prose as prose
 from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
-from sarl_lib.report.sections import SECTIONS
+from sarl_lib.thesis import SECTIONS
 from sarl_lib.report.tables import FLAG, all_flagged, reproduced_column, results_table, table_caption
 from sarl_lib.runs import params
 

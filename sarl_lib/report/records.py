@@ -19,7 +19,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sarl_lib import files, paths
-from sarl_lib.report.sections import SECTIONS
+from sarl_lib.thesis import SECTIONS
 from sarl_lib.runs import trials as experiments
 
 METHODS = ("single", "multi", "pibb")
