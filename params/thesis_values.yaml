@@ -117,7 +117,7 @@ table-6-7:
     pibb: {viapoint_distance: 1.68e-2, viaplane_sse: 1.70e-4, n_initial_queries: 0, n_queries: 0}
 
 original-figures:
-  caption: "Numbers about the original MATLAB implementation, not printed in the thesis (reference/original-implementation.md section 10.1): read from its committed result figures, and from a re-implementation of its model with one of its bugs corrected."
+  caption: "Numbers about the original MATLAB implementation, not printed in the thesis (docs/original-implementation.md §10.1): read from its committed result figures, and from a re-implementation of its model with one of its bugs corrected."
   initial_viapoint_sq_distance: 0.05777642   # -R_true of the initial noiseless rollout (theta = 0), every viapoint run
   initial_viaplane_sse: 0.025039             # plane term, samples 601..800, of the same rollout
   # the original's model with its factor-2 gravity term on joint 2 corrected (facts 10.1, sensitivity):
