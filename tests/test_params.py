@@ -259,3 +259,38 @@ def test_an_unreachable_or_foreign_scheduler_stops_naming_key_and_file(reply, me
     finally:
         if sock:
             sock.close()
+
+
+# -- the thesis's data files ---------------------------------------------------------------------------------
+def test_the_catalogue_covers_the_chapter_6_runs_and_agrees_with_them():
+    from sarl_lib import thesis
+
+    ch6 = {r.name: params.resolve(r.params_file, "full") for r in RUNS if r.notebook == "ch6_experiments"}
+    assert set(ch6) == set(thesis.SECTIONS)
+    for name, values in ch6.items():
+        sec = thesis.SECTIONS[name]
+        assert (values["experiment"], values["task"], values["variance_features"]) == (name, sec.task,
+                                                                                       sec.variance_features)
+        assert values["use_sessions"] is sec.human
+    assert [s.table for s in thesis.SECTIONS.values()] == [f"table-6-{n}" for n in range(2, 8)]
+
+
+def test_the_report_and_the_rating_window_use_the_catalogue_of_thesis_yaml():
+    import dataclasses
+
+    from sarl_lib import thesis
+    from sarl_lib.rating import sessions
+    from sarl_lib.report import core
+
+    for theirs, ours in ((core.SECTIONS, thesis.SECTIONS), (sessions.MANUAL_PROTOCOLS, thesis.MANUAL_PROTOCOLS)):
+        assert [dataclasses.asdict(v) for v in theirs.values()] == [dataclasses.asdict(v) for v in ours.values()]
+
+
+def test_thesis_yaml_is_checked_field_by_field(tmp_path):
+    from sarl_lib import thesis
+
+    text = (paths.PARAMS / "thesis.yaml").read_text()
+    (tmp_path / "thesis.yaml").write_text(text.replace("    first_figure: 3\n", "", 1))
+    with pytest.raises(thesis.DataFileError, match=r"thesis\.yaml: experiments\.viapoint_computer must have "
+                                                   r"exactly the fields .*missing \['first_figure'\]"):
+        thesis.sections(tmp_path)
