@@ -269,20 +269,20 @@ def test_the_catalogue_covers_the_chapter_6_runs_and_agrees_with_them():
     assert set(ch6) == set(thesis.SECTIONS)
     for name, values in ch6.items():
         sec = thesis.SECTIONS[name]
-        assert (values["experiment"], values["task"], values["variance_features"]) == (name, sec.task,
-                                                                                       sec.variance_features)
-        assert values["use_sessions"] is sec.human
+        assert values["experiment"] == name
+        for key in ("task", "variance_features"):  # when a run still names them, they are the catalogue's
+            assert values.get(key, getattr(sec, key)) == getattr(sec, key)
+        assert values.get("use_sessions", sec.human) is sec.human
     assert [s.table for s in thesis.SECTIONS.values()] == [f"table-6-{n}" for n in range(2, 8)]
 
 
 def test_the_report_and_the_rating_window_use_the_catalogue_of_thesis_yaml():
     import dataclasses
 
-    from sarl_lib import thesis
+    from sarl_lib import report, thesis
     from sarl_lib.rating import sessions
-    from sarl_lib.report import core
 
-    for theirs, ours in ((core.SECTIONS, thesis.SECTIONS), (sessions.MANUAL_PROTOCOLS, thesis.MANUAL_PROTOCOLS)):
+    for theirs, ours in ((report.SECTIONS, thesis.SECTIONS), (sessions.MANUAL_PROTOCOLS, thesis.MANUAL_PROTOCOLS)):
         assert [dataclasses.asdict(v) for v in theirs.values()] == [dataclasses.asdict(v) for v in ours.values()]
 
 

@@ -33,8 +33,9 @@ from typing import Any, TextIO
 from sarl_lib import files, paths
 from sarl_lib.runs import params
 
-#: Seconds between two plain progress lines of one notebook when stderr is not a terminal.
-PLAIN_INTERVAL = 120.0
+#: Seconds between two plain progress lines of one notebook when stderr is not a terminal (a line is printed
+#: only when trials finished since the last one).
+PLAIN_INTERVAL = 300.0
 #: Width of a progress bar in characters.
 BAR = 12
 
@@ -110,7 +111,7 @@ def _watch(console: Console, progress: Path, stop: threading.Event) -> None:
         done, total = read_progress(progress)
         if console.tty:
             console.status(done, total)
-        elif total and (done, total) != last and time.monotonic() - last_plain >= PLAIN_INTERVAL:
+        elif done and (done, total) != last and time.monotonic() - last_plain >= PLAIN_INTERVAL:
             console.line(f"      {console.name}: {done}/{total} trials")
             last_plain, last = time.monotonic(), (done, total)
 
