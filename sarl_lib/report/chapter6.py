@@ -3,7 +3,7 @@
 the figures (:func:`draw_trajectories`, :func:`draw_convergence`, :func:`draw_reward_surfaces`,
 :func:`draw_learning_curves`) and :func:`run_shows` (the "what this run shows" text).
 
-The task and the variance features come from the experiment (:data:`sarl_lib.thesis.SECTIONS`),
+The task and the variance features come from the experiment (:data:`~sarl_lib.thesis.SECTIONS`),
 not from the parameters; they are written into the record's parameters as before.
 """
 from __future__ import annotations
