@@ -13,7 +13,7 @@ What it did is kept as frozen records (:mod:`sarl_lib.records`): every rollout, 
 validation rollout and every policy update with its batch and query-loop passes.
 
 The simulator is passed in (``Learner(cfg, simulate=...)``); the default one runs the pybullet arm
-(:func:`simulate`), which is imported when the first rollout is simulated.
+(:func:`simulate`; :mod:`sarl_lib.sim` imports pybullet when the first arm is built).
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ import numpy as np
 from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks, threads
 from sarl_lib.epd import expected_policy_divergence
 from sarl_lib.records import AcquisitionPass, RatedQuery, Rollout, Source, TrialResult, UpdateRecord, Validation
-from sarl_lib.sim.arm import ArmConfig
+from sarl_lib.sim import Arm, ArmConfig
 
 N_SEGMENTS = tasks.N_SEGMENTS
 #: A simulator: DMP parameters ``thetas (n, 2, n_basis)`` and the config -> tool trajectories ``(n, 800, 2)``.
@@ -139,8 +139,6 @@ def simulate(thetas: np.ndarray, cfg: LearnerConfig) -> np.ndarray:
     """
     arm = _ARMS.get(cfg.arm)
     if arm is None:
-        from sarl_lib.sim.arm import Arm
-
         arm = _ARMS[cfg.arm] = Arm(cfg.arm)
     return arm.run_batch(dmp.rollout_batch(thetas, cfg.dmp))
 

@@ -232,24 +232,22 @@ def test_a_simulator_passed_in_is_the_only_one_used_and_runs_with_one_blas_threa
 
 
 def test_the_learner_never_touches_pybullet_when_given_a_simulator():
-    """pybullet replaced by a module that fails on any use: a run with a simulator passed in never uses it."""
+    """pybullet made unimportable: the learner imports and runs with a simulator passed in, and nothing it
+    imports loads pybullet."""
     import subprocess
     import sys
     import textwrap
 
     code = textwrap.dedent("""
-        import sys, types
-        class Trap(types.ModuleType):
-            def __getattr__(self, name):
-                raise AssertionError(f"pybullet.{name} used")
-        sys.modules["pybullet"] = Trap("pybullet")
+        import sys
+        sys.modules["pybullet"] = None  # any "import pybullet" now raises ImportError
         from sarl_lib import dmp, pibb, tasks
         from sarl_lib.learner import LearnerConfig, run_trial
         from sarl_lib.experts import ComputerExpert, ExpertConfig
         cfg = LearnerConfig(task=tasks.TaskConfig(task="viapoint"), n_initial=3, pibb=pibb.PIBBConfig(n_updates=1))
         r = run_trial(cfg, ComputerExpert(cfg.task, ExpertConfig()), simulate=lambda t, c: dmp.rollout_batch(t, c.dmp))
-        print(r.n_rollouts)
+        print(r.n_rollouts, sys.modules["pybullet"])
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["13"]
+    assert out.stdout.split() == ["13", "None"]
