@@ -39,6 +39,8 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic"
 KEYS = ("1.5", "7", "n", "n", "2.5")
 TYPED = (1.5, 7.0, 0.0, 0.0, 2.5)
 VIEWPORT = {"width": 1366, "height": 768}
+#: The rating window of the notebook on display (a notebook restored in a hidden tab has one too).
+SHOWN_WINDOW = ".jp-NotebookPanel:not(.lm-mod-hidden) .sarl-window"
 
 
 def _free_port() -> int:
@@ -141,9 +143,10 @@ def _open(context, url: str, token: str, file: str):
     page.goto(f"{url}/lab/tree/{file}?token={token}")
     page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget "
                            "&& window.jupyterapp.shell.currentWidget.sessionContext")
-    page.evaluate("window.jupyterapp.commands.execute('application:toggle-left-area')")  # room for the window
+    page.evaluate("""() => { const app = window.jupyterapp;  // room for the window: the side bar collapsed
+        if (!app.shell.leftCollapsed) { app.commands.execute('application:toggle-left-area'); } }""")
     _run_all(page)
-    window = page.locator(".sarl-window").last
+    window = page.locator(SHOWN_WINDOW).last
     window.locator(".sarl-plot img").wait_for()
     window.scroll_into_view_if_needed()
     window.evaluate("el => el.scrollIntoView({block: 'start'})")
@@ -202,7 +205,7 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
                 "window.jupyterapp.shell.currentWidget.sessionContext.session?.kernel?.status === 'idle'")
             assert _kernel_pids(url, token) not in ([], pids)  # a new kernel process
             _run_all(page)
-            window = page.locator(".sarl-window").last
+            window = page.locator(SHOWN_WINDOW).last
             expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
             expect(window.locator(".sarl-message")).to_contain_text(f"Resumed session '{name}': 4 rating(s)")
             window.locator(".sarl-plot img").wait_for()

@@ -60,15 +60,16 @@ def counters_html(q, *, n_effective: int, n_undone: int, n_rollouts: int, n_init
 
 
 def key_hint(scale: RatingScale) -> str:
-    return (f"<span style='color:#555;font-size:12px'>Keys (in the rating field): type {scale.low:g}&ndash;"
+    return (f"<span style='color:#555;font-size:12px;white-space:nowrap'>Keys in the field: {scale.low:g}&ndash;"
             f"{scale.high:g} then <b>Enter</b> = rate &middot; <b>{KEY_ZERO}</b> = 0 (no objective in this "
             f"segment) &middot; <b>{KEY_UNDO}</b> = undo</span>")
 
 
 def chosen_html(value: float | None) -> str:
     if value is None:
-        return "<span class='sarl-chosen' style='color:#999;font-size:13px'>rating: not chosen</span>"
-    return f"<span class='sarl-chosen' style='font-size:13px'>rating: <b>{value:.1f}</b></span>"
+        return ("<span class='sarl-chosen' style='color:#999;font-size:13px;white-space:nowrap'>rating: not "
+                "chosen</span>")
+    return f"<span class='sarl-chosen' style='font-size:13px;white-space:nowrap'>rating: <b>{value:.1f}</b></span>"
 
 
 def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
@@ -84,7 +85,7 @@ def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
         # A one-row text area: Enter puts a newline into the value itself, so the kernel sees the rating and
         # the Enter in one ordered state update (a separate "submit" message can overtake typed characters
         # still queued in the front end's state throttle).
-        "keys": widgets.Textarea(value="", placeholder="type a rating, Enter", continuous_update=True, rows=1,
+        "keys": widgets.Textarea(value="", placeholder="rating, Enter", continuous_update=True, rows=1,
                                  layout=widgets.Layout(width="150px", height="30px")).add_class("sarl-keys"),
         "chosen": widgets.HTML(chosen_html(None)),
         "rate": widgets.Button(description="Rate", button_style="primary", icon="check", disabled=True,

@@ -113,14 +113,14 @@ class RatingWindow:
         self.slider.observe(self._on_slider, "value")
         self.keys.observe(self._on_keys, "value")
         sc = self.scale
-        ends = widgets.HTML(f"<span style='color:#666;font-size:12px'>{sc.low:g} = bad &hellip; {sc.high:g} = good"
-                            f"</span>")
+        ends = widgets.HTML(f"<span style='color:#666;font-size:12px;white-space:nowrap'>{sc.low:g} = bad &hellip; "
+                            f"{sc.high:g} = good</span>")
         row = widgets.Layout(align_items="center")
         left = widgets.VBox([self.question, widgets.HBox([self.slider, ends, self.chosen_label], layout=row),
                              widgets.HBox([self.keys, self.rate_button, self.zero_button, self.undo_button],
                                           layout=row),
                              widgets.HTML(panels.key_hint(sc)), self.message],
-                            layout=widgets.Layout(width="590px"))
+                            layout=widgets.Layout(width="600px", margin="0 8px 0 0"))
         self.widget = widgets.VBox(
             [self.title, self.counters, self.plot, widgets.HBox([left, self.progress]), self.results],
             layout=widgets.Layout(border="1px solid #ddd", padding="4px 6px")).add_class("sarl-window")
