@@ -8,9 +8,10 @@ keeps their results keyed by the exact bytes of their inputs, so a replay with t
 very arrays a fresh computation gives (bit for bit: the same inputs, the same deterministic code) and the
 window's undo costs the EPD passes and the bookkeeping only.
 
-The memo is installed for the duration of :meth:`Memo.active` by replacing the learner's simulator and the
-GP search's fit function (:func:`sarl_lib.gp_search.fit`) with memoising wrappers (the learner takes no
-such hooks of its own yet); nothing else changes, and both are restored on exit.
+The rollouts go through the memo as the learner's simulator (``Learner(cfg, simulate=memo.simulator())``);
+the GP fits while :meth:`Memo.active` is entered, which replaces the GP search's fit function
+(:func:`sarl_lib.gp_search.fit`) by a memoising wrapper and restores it on exit (the learner takes no fit
+hook of its own).
 """
 from __future__ import annotations
 
@@ -75,15 +76,21 @@ class Memo:
             table.pop(next(iter(table)))
         table[key] = value
 
+    def simulator(self) -> Callable:
+        """The learner's default simulator (the pybullet arm) through this memo: pass as ``simulate=``."""
+        from sarl_lib import learner
+
+        real = learner.simulate
+        return lambda thetas, cfg: self.simulate(real, thetas, cfg)
+
     @contextlib.contextmanager
     def active(self) -> Iterator["Memo"]:
-        """Within this context the learner's rollouts and the GP fits go through this memo."""
-        from sarl_lib import gp_search, learner
+        """Within this context the GP fits go through this memo."""
+        from sarl_lib import gp_search
 
-        real_simulate, real_fit = learner.simulate, gp_search.fit
-        learner.simulate = lambda thetas, cfg: self.simulate(real_simulate, thetas, cfg)
+        real_fit = gp_search.fit
         gp_search.fit = lambda X, y, **kw: self.fit(real_fit, X, y, **kw)
         try:
             yield self
         finally:
-            learner.simulate, gp_search.fit = real_simulate, real_fit
+            gp_search.fit = real_fit

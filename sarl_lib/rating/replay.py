@@ -40,7 +40,8 @@ def replay(session: Session, memo: Memo | None = None):
     memo = memo if memo is not None else Memo()
     try:
         with one_blas_thread(), memo.active():
-            learner = Learner.replay(session.learner_config(), [e.rating for e in effective])
+            learner = Learner.replay(session.learner_config(), [e.rating for e in effective],
+                                     simulate=memo.simulator())
     except ValueError as exc:
         raise ReplayMismatchError(f"{where}: the recorded ratings do not fit this learner: {exc}") from None
     asked = [e for e in learner.events if e.get("event") == "ask"]
