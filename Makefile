@@ -41,7 +41,7 @@ $(STAMP): environment.lock pyproject.toml
 	@$(PY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r $(VENV)/uv.txt 2>&1 \
 	    | { grep -v "is ignored: it is neither a file nor a directory" || true; }
 	@echo "venv [3/4] environment.lock (uv pip sync, hashes required)"
-	@$(VENV)/bin/uv pip sync --quiet --python $(PY) --require-hashes environment.lock
+	@$(VENV)/bin/uv pip sync --quiet --compile-bytecode --python $(PY) --require-hashes environment.lock
 	@echo "venv [4/4] sarl_lib (editable) and the python3 kernel"
 	@$(VENV)/bin/uv pip install --quiet --python $(PY) --no-deps --no-build-isolation -e .
 	@$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (sarl)" >/dev/null
