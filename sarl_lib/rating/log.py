@@ -20,6 +20,16 @@ from sarl_lib.rating.records import (_EVENT_KEYS, DoneEvent, Event, Header, Rate
 _OPEN: "weakref.WeakValueDictionary[Path, Session]" = weakref.WeakValueDictionary()
 
 
+def _read_locked(fd: int, path: Path):
+    """Lock the open session file ``fd`` and read ``path`` under the lock; ``fd`` is closed on failure."""
+    try:
+        _lock(fd, path)
+        return read_session(path)
+    except BaseException:
+        os.close(fd)
+        raise
+
+
 class Session:
     """An open rating session: its validated contents, and (unless read-only) the right to append.
 
@@ -57,13 +67,7 @@ class Session:
                         created=_now(), sarl_version=_sarl_version(), rater=check_rater(rater))
         _create_exclusive(path, _dumps(header.to_json()))
         fd = open_regular(path, os.O_WRONLY | os.O_APPEND)
-        try:
-            _lock(fd, path)
-            contents = read_session(path)  # read under the lock
-        except BaseException:
-            os.close(fd)
-            raise
-        return cls._register(cls(path, contents, fd))
+        return cls._register(cls(path, _read_locked(fd, path), fd))
 
     @classmethod
     def open(cls, path: str | os.PathLike, *, readonly: bool = False) -> "Session":
@@ -79,13 +83,7 @@ class Session:
         previous = _OPEN.get(path.resolve())
         if previous is not None:
             previous._supersede()
-        try:
-            _lock(fd, path)
-            contents = read_session(path)  # read under the lock
-        except BaseException:
-            os.close(fd)
-            raise
-        return cls._register(cls(path, contents, fd))
+        return cls._register(cls(path, _read_locked(fd, path), fd))
 
     @classmethod
     def _register(cls, session: "Session") -> "Session":
