@@ -20,9 +20,8 @@ from typing import Any, Generator, Literal
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks
+from sarl_lib import acquisition, config, dmp, pibb, reward_models, seeding, tasks
 from sarl_lib.sim.arm import Arm, ArmConfig
-from sarl_lib.epd import expected_policy_divergence
 
 N_SEGMENTS = reward_models.N_SEGMENTS
 
@@ -54,9 +53,18 @@ class LearnerConfig:
     gp_method: reward_models.GPMethod = "trust-region-cvxpy"
     gp_restarts: int = 0
     seed: int = 0
+    # query choice (sarl_lib.acquisition.Rule; thesis 7-3): the defaults are the thesis's EPD rule
+    acquisition: Literal["epd", "random", "max_variance"] = "epd"
+    random_segment_fraction: float = 0.0
+    segment_weights: tuple[float, ...] | None = None
+    query_schedule: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         config.check_literals(self)
+        if self.segment_weights is not None:
+            object.__setattr__(self, "segment_weights", tuple(float(w) for w in self.segment_weights))
+        object.__setattr__(self, "query_schedule", tuple(int(n) for n in self.query_schedule))
+        acquisition.Rule.of(self)  # ValueError naming a bad acquisition setting
         config.check_positive("LearnerConfig.tol", self.tol, strict=False)
         if self.n_initial < 2:
             raise ValueError(f"LearnerConfig.n_initial must be >= 2 (a GP needs data); got {self.n_initial}")
@@ -130,6 +138,7 @@ class Learner:
         self.rated: list[dict[str, Any]] = []
         self.n_rollouts = 0
         self._pending: Query | None = None
+        self._batch: list[Rollout] = []
         self._done = False
         self._ratings: list[float] = []
         self._loop_gen = self._loop()
@@ -174,12 +183,16 @@ class Learner:
 
     @classmethod
     def replay(cls, cfg: LearnerConfig, ratings) -> "Learner":
-        """Rebuild a learner by answering its queries with ``ratings``, in order."""
+        """Rebuild a learner by answering its queries with ``ratings``, in order; a dict item (a logged
+        ``volunteer`` event) is replayed with :meth:`volunteer`."""
         learner = cls(cfg)
         for i, rating in enumerate(ratings):
             if learner.ask() is None:
                 raise ValueError(f"replay: {len(ratings)} ratings given but the session ended after {i}")
-            learner.tell(rating)
+            if isinstance(rating, dict):  # a volunteered rating: {"event": "volunteer", "rollout", "segment", "rating"}
+                learner.volunteer(rating["rollout"], rating["segment"], rating["rating"])
+            else:
+                learner.tell(rating)
         return learner
 
     def _advance(self, rating: float | None) -> None:
@@ -228,15 +241,17 @@ class Learner:
 
     def _nominee_loop(self, batch: list[Rollout], k: int) -> Generator[Query, float, None]:
         """Alg. 2/3 lines 8-17: query the arg-max-EPD rollout (segment) while it is new and above tol."""
-        trajs = np.stack([r.traj for r in batch])
+        trajs, rule, self._batch = np.stack([r.traj for r in batch]), acquisition.Rule.of(self.cfg), batch
         while True:
-            u = expected_policy_divergence(self.model, trajs, trajs, self.cfg.pibb.h)  # (K, S)
-            j, s = np.unravel_index(int(np.argmax(u)), u.shape)
-            segment = None if self.cfg.reward == "single" else int(s)
-            if self._in_demonstrations(batch[j].id, segment) or not u[j, s] > self.cfg.tol:
+            u = acquisition.values(rule.kind, self.model, trajs, self.cfg.pibb.h)  # (K, S)
+            pick = acquisition.select(u, self._rated_mask(batch, u.shape[1]), rule, update=k, rng=self.rng["acquisition"],
+                                      asked=sum(r["iteration"] == k + 1 and r["how"] != "volunteer" for r in self.rated))
+            if pick is None:
                 return
+            j, s, how = pick
+            segment = None if self.cfg.reward == "single" else int(s)
             rating = yield self._query(batch[j], segment, k + 1)
-            self._add(batch[j], segment, rating, k + 1, epd=float(u[j, s]))
+            self._add(batch[j], segment, rating, k + 1, epd=float(u[j, s]) if rule.kind == "epd" else None, how=how)
             self.model = self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
                                           n_restarts=self.cfg.gp_restarts)
 
@@ -253,10 +268,53 @@ class Learner:
     def _query(self, rollout: Rollout, segment: int | None, iteration: int) -> Query:
         return Query(self.n_queries, rollout.id, segment, iteration, rollout.traj)
 
-    def _add(self, rollout: Rollout, segment, rating: float, iteration: int, epd: float | None = None) -> None:
+    def _add(self, rollout: Rollout, segment, rating: float, iteration: int, epd: float | None = None,
+             how: str = "initial") -> None:
+        """Add a rating to the model and to :attr:`rated`; ``how``: "initial", "epd", "random",
+        "max_variance" (the acquisition that chose it) or "volunteer" (:meth:`volunteer`)."""
         self.model = self.model.add(rollout.traj, rating, segment)
         self.rated.append({"rollout": rollout.id, "segment": segment, "rating": rating,
-                           "iteration": iteration, "epd": epd, "traj": rollout.traj})
+                           "iteration": iteration, "epd": epd, "how": how, "traj": rollout.traj})
+
+    def _rated_mask(self, batch: list[Rollout], n_seg: int) -> np.ndarray:
+        """``(K, S)``: True where rollout j (segment s; S = 1: whole) of ``batch`` is already rated."""
+        seg = [None] if n_seg == 1 else list(range(n_seg))
+        return np.array([[self._in_demonstrations(r.id, s) for s in seg] for r in batch], bool)
+
+    @property
+    def batch(self) -> list[Rollout]:
+        """The rollouts of the current policy update (what the expert may volunteer a rating of)."""
+        return list(self._batch) if self._pending is not None else []
+
+    def volunteer(self, rollout_id: int, segment: int | None, rating: float) -> None:
+        """A rating the expert gives unasked (an "interrupt", thesis 7-3) while a query is pending: rollout
+        ``rollout_id`` of the current batch, whole (single GP, ``segment`` None) or one segment (multi GP).
+
+        The rating goes into the model at once (that GP refitted), is logged as
+        ``{"event": "volunteer", "rollout", "segment", "iteration", "rating"}`` and counted in
+        :attr:`n_volunteered`; the pending query stays pending. :meth:`replay` takes such events among the
+        ratings. Raises ValueError (state unchanged) for no pending query, a rollout not in the batch, a
+        bad segment, a pair already rated or pending, or a rating that is not a finite number.
+        """
+        pending = self._pending
+        rollout = next((r for r in self.batch if r.id == rollout_id), None)
+        ok_segment = segment is None if self.cfg.reward == "single" else segment in range(N_SEGMENTS)
+        if pending is None or rollout is None or not ok_segment:
+            raise ValueError(f"cannot volunteer a rating of rollout {rollout_id!r} segment {segment!r}: "
+                             + ("no query is pending" if pending is None else "not a rollout (segment) of the current batch"))
+        if self._in_demonstrations(rollout_id, segment) or (pending.rollout_id, pending.segment) == (rollout_id, segment):
+            raise ValueError(f"rollout {rollout_id} segment {segment} is already rated or pending")
+        if isinstance(rating, bool) or not isinstance(rating, (int, float, np.floating, np.integer)) or not math.isfinite(rating):
+            raise ValueError(f"a rating must be a finite number; got {rating!r}")
+        self.events.append({"event": "volunteer", "rollout": rollout_id, "segment": segment,
+                            "iteration": pending.iteration, "rating": float(rating)})
+        self._add(rollout, segment, float(rating), pending.iteration, how="volunteer")
+        self.model = self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
+                                      n_restarts=self.cfg.gp_restarts)
+
+    @property
+    def n_volunteered(self) -> int:
+        return sum(r["how"] == "volunteer" for r in self.rated)
 
     def _in_demonstrations(self, rollout_id: int, segment: int | None) -> bool:
         """tau_+ in D (Alg. 2 line 12), or tau_+^(i) in D^(i) for the multi-GP model (Alg. 3 line 12)."""

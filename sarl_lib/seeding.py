@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 #: Stream names, in a fixed order: the position is the spawn key, so never reorder, only append.
-STREAMS = ("exploration", "expert", "restarts", "rater")
+STREAMS = ("exploration", "expert", "restarts", "rater", "acquisition", "interrupt")
 
 
 def trial_seed(master_seed: int, trial: int) -> int:
