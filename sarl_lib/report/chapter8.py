@@ -1,0 +1,240 @@
+"""Chapter 8 in the report: its record, Tables 8-1 ... 8-3, the verdict sentences and the index page's section.
+
+The record ``report/results/ch8_beyond.json`` holds, per question (:data:`sarl_lib.runs.chapter8.QUESTIONS`)
+and group (the chapter-6 experiment and reward model it varies), every variant's per-trial measures
+(:func:`sarl_lib.runs.chapter8.trial_measures`) and summary. Tables ``report/tables/table-8-N.{csv,md}`` have
+one row per variant: mean ± std (N - 1) of the viapoint distance, the viaplane SSE (samples 600-800, as the
+thesis's tables), the expert ratings, the per-segment shares of the active queries and the focus share,
+and Welch tests (unequal variances, two-sided) of each measure against the group's thesis variant. Like the
+chapter-6 records, the record and tables hold only what the trials decide: equal trials give equal bytes.
+"""
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from sarl_lib import files, paths
+from sarl_lib.runs import chapter8 as ch8
+from sarl_lib.runs import trials as experiments
+
+RECORD = "ch8_beyond.json"
+#: Measures compared by Welch tests: (key in the trial measures, column label).
+TESTED = (("viapoint_distance", "viapoint distance"), ("viaplane_sse_summary", "viaplane SSE"),
+          ("n_ratings", "ratings"), ("focus_share", "focus share"))
+SIGNIFICANT = 0.05
+
+
+def welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
+    """Welch's t statistic and two-sided p-value of mean(a) - mean(b) (scipy, unequal variances); NaN when
+    either side has fewer than two values or both have zero variance."""
+    from scipy import stats
+
+    a, b = np.asarray([x for x in a if x is not None], float), np.asarray([x for x in b if x is not None], float)
+    if len(a) < 2 or len(b) < 2 or (a.var() == 0 and b.var() == 0):
+        return float("nan"), float("nan")
+    res = stats.ttest_ind(a, b, equal_var=False)
+    return float(res.statistic), float(res.pvalue)
+
+
+def welch_from_stats(mean: float, std: float, n: int, t_mean: float, t_std: float, t_n: int) -> tuple[float, float]:
+    """Welch's test of a summary against the thesis's published mean ± std over ``t_n`` trials."""
+    from scipy import stats
+
+    if n < 2 or not (std > 0 or t_std > 0):
+        return float("nan"), float("nan")
+    res = stats.ttest_ind_from_stats(mean, std, n, t_mean, t_std, t_n, equal_var=False)
+    return float(res.statistic), float(res.pvalue)
+
+
+def _ms(values: Sequence[Any]) -> tuple[float, float]:
+    vals = [v for v in values if v is not None]
+    return experiments.mean_std(vals) if vals else (float("nan"), float("nan"))
+
+
+def summary(trials: Sequence[Mapping[str, Any]]) -> dict[str, float]:
+    """Mean and std over trials of each measure of the tables; segment shares averaged over the trials that
+    asked active queries."""
+    out: dict[str, float] = {"n_trials": len(trials)}
+    for key in ("viapoint_distance", "viaplane_sse_summary", "n_ratings", "n_active_queries", "n_volunteered",
+                "n_random", "focus_share"):
+        out[f"{key}_mean"], out[f"{key}_std"] = _ms([t[key] for t in trials])
+    shares = [t["segment_shares"] for t in trials if t["segment_shares"] is not None]
+    for s in range(4):
+        out[f"share_{s + 1}"] = float(np.mean([x[s] for x in shares])) if shares else float("nan")
+    searches = sum(t["n_searches"] for t in trials)
+    out["searches_capped"] = sum(t["n_searches_capped"] for t in trials) / searches if searches else float("nan")
+    return out
+
+
+def build_record(variants: Sequence[ch8.Variant], trials: Mapping[str, Any], parameters: Mapping[str, Any],
+                 schedules: Mapping[str, Sequence[int]]) -> dict[str, Any]:
+    """The chapter-8 record from the variants and their trials (:func:`sarl_lib.runs.chapter8.run_variants`)."""
+    record: dict[str, Any] = {"parameters": dict(parameters), "schedules": {k: list(v) for k, v in schedules.items()},
+                              "questions": {}}
+    for v in variants:
+        q = record["questions"].setdefault(v.question, {"question": ch8.QUESTIONS[v.question], "groups": {}})
+        measures = [ch8.trial_measures(r) for r in trials[v.spec_name].results]
+        q["groups"].setdefault(v.group, {})[v.name] = {
+            "label": v.label, "config": v.cfg.to_dict(), "expert": experiments.config_dict(v.expert),
+            "trial_fn": experiments.function_name(v.trial_fn), "trials": measures, "summary": summary(measures)}
+    return record
+
+
+def save_record(record: Mapping[str, Any], folder: Path | None = None) -> Path:
+    from sarl_lib.report import core
+
+    folder = paths.ensure(Path(folder or core.results_dir()))
+    final = folder / RECORD
+    files.atomic_write(final, core.dumps(record))
+    return final
+
+
+def load_record(folder: Path | None = None) -> dict[str, Any] | None:
+    from sarl_lib.report import core
+
+    path = Path(folder or core.results_dir()) / RECORD
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str, Any] | None = None):
+    """Table 8-N: one row per (group, variant); Welch tests against the group's ``thesis`` variant, and for
+    the search question also against the thesis's published queries (``thesis``: mean, std, n)."""
+    import pandas as pd
+
+    rows = []
+    for group, variants in record["questions"][question]["groups"].items():
+        ref = variants.get("thesis")
+        for name, v in variants.items():
+            s = v["summary"]
+            row = {"experiment": group, "variant": v["label"], "trials": s["n_trials"]}
+            for key, label in (("viapoint_distance", "viapoint distance [m]"), ("viaplane_sse_summary", "viaplane SSE [m^2]"),
+                               ("n_ratings", "ratings"), ("focus_share", "focus share")):
+                row[f"{label} mean"], row[f"{label} std"] = s[f"{key}_mean"], s[f"{key}_std"]
+            row.update({"active queries mean": s["n_active_queries_mean"], "random mean": s["n_random_mean"],
+                        "volunteered mean": s["n_volunteered_mean"]})
+            row.update({f"share segment {k}": s[f"share_{k}"] for k in range(1, 5)})
+            for key, label in TESTED:
+                t, p = welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]]) if ref and name != "thesis" \
+                    else (float("nan"), float("nan"))
+                row[f"Welch t {label}"], row[f"Welch p {label}"] = t, p
+            if question == "search":
+                row["searches stopped by the cap"] = s["searches_capped"]
+                if thesis:
+                    row["Welch t ratings vs thesis"], row["Welch p ratings vs thesis"] = welch_from_stats(
+                        s["n_ratings_mean"], s["n_ratings_std"], s["n_trials"], thesis["mean"], thesis["std"], thesis["n"])
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def save_tables(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None = None,
+                folder: Path | None = None) -> list[Path]:
+    """Write ``table-8-N.{csv,md}`` for every question of the record."""
+    written = []
+    for question in record["questions"]:
+        n = ch8.TABLES[question]
+        caption = (f"Table 8-{n}: {ch8.QUESTIONS[question]} Mean and std (N - 1) over trials of the final noiseless "
+                   "rollout; ratings include the initial and the volunteered ones; shares are of the active queries; "
+                   "Welch tests (two-sided) against the group's thesis variant.")
+        df = question_table(record, question, thesis_search if question == "search" else None)
+        written += experiments.save_table(df, f"table-8-{n}", folder=folder, caption=caption)
+    return written
+
+
+# -- verdicts ---------------------------------------------------------------------------------------------------
+def _f(x: float, digits: int = 2) -> str:
+    return experiments.format_number(float(x), digits)
+
+
+def _pct(x: float) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{x:.0%}"
+
+
+def _change(v, ref, key, label, unit="") -> str:
+    t, p = welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
+    a, b = ref["summary"][f"{key}_mean"], v["summary"][f"{key}_mean"]
+    sig = "" if not math.isfinite(p) else (f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant"))
+    return f"{label} {_f(a)} → {_f(b)}{unit}{sig}"
+
+
+def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None = None) -> list[str]:
+    """One sentence per finding, every number from the record."""
+    out = []
+    qs = record["questions"]
+    for group, variants in qs.get("remedies", {}).get("groups", {}).items():
+        ref = variants["thesis"]
+        for name, v in variants.items():
+            if name == "thesis":
+                continue
+            a, b = ref["summary"]["focus_share_mean"], v["summary"]["focus_share_mean"]
+            _, p = welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
+            verb = "lower" if b < a and p < SIGNIFICANT else ("do not significantly lower" if b < a else "do not lower")
+            extra = v["summary"]["n_ratings_mean"] - ref["summary"]["n_ratings_mean"]
+            out.append(f"{group}: {v['label']} {verb} the focus share from {_pct(a)} to {_pct(b)}"
+                       + (f" (p = {p:.2g})" if math.isfinite(p) else "")
+                       + f", at {_f(extra)} {'more' if extra >= 0 else 'fewer'} ratings per trial; "
+                       + _change(v, ref, "viapoint_distance", "viapoint distance", " m") + "; "
+                       + _change(v, ref, "viaplane_sse_summary", "viaplane SSE", " m²") + ".")
+    for group, variants in qs.get("baselines", {}).get("groups", {}).items():
+        ref = variants["thesis"]
+        for name, v in variants.items():
+            if name == "thesis":
+                continue
+            t, p = welch([x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]])
+            a, b = ref["summary"]["viapoint_distance_mean"], v["summary"]["viapoint_distance_mean"]
+            if not math.isfinite(p):
+                verdict = "not testable (too few trials)"
+            elif p < SIGNIFICANT:
+                verdict = "EPD is more accurate" if a < b else "EPD is less accurate"
+            else:
+                verdict = "no significant difference"
+            out.append(f"{group}: at {_f(v['summary']['n_ratings_mean'])} ratings (EPD {_f(ref['summary']['n_ratings_mean'])}), "
+                       f"{v['label']} reaches a viapoint distance of {_f(b)} m against EPD's {_f(a)} m "
+                       f"(Welch p = {p:.2g}): {verdict}.")
+    for group, variants in qs.get("search", {}).get("groups", {}).items():
+        ref = variants["thesis"]
+        for name, v in variants.items():
+            if name == "thesis":
+                continue
+            s, r = v["summary"], ref["summary"]
+            text = (f"{group}: with the search stopped after {record['parameters'].get('gp_max_evals')} evaluations the "
+                    f"single GP needs {_f(s['n_ratings_mean'], 3)} ± {_f(s['n_ratings_std'], 3)} ratings (search to the "
+                    f"optimum {_f(r['n_ratings_mean'], 3)} ± {_f(r['n_ratings_std'], 3)}")
+            if thesis_search:
+                _, p = welch_from_stats(s["n_ratings_mean"], s["n_ratings_std"], s["n_trials"],
+                                        thesis_search["mean"], thesis_search["std"], thesis_search["n"])
+                inside = abs(s["n_ratings_mean"] - thesis_search["mean"]) <= thesis_search["std"]
+                moved = welch([x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]])[1]
+                explains = inside and math.isfinite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
+                text += (f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "
+                         f"the cap stopped {_pct(s['searches_capped'])} of the searches: the 100-evaluation search "
+                         + ("explains" if explains else "does not explain") + " Table 6-2's query count.")
+            else:
+                text += ")."
+            out.append(text)
+    return out
+
+
+def index_section(report: Path | None = None, thesis_search: Mapping[str, Any] | None = None) -> str:
+    """The index page's chapter-8 section (HTML): the verdicts and Tables 8-N; empty without a record."""
+    import pandas as pd
+
+    from sarl_lib.report import core
+
+    report = Path(report or paths.report_dir())
+    record = load_record(report / "results")
+    if record is None:
+        return ""
+    out = ["<h2>Chapter 8: beyond the thesis (Section 7-3's open questions)</h2>", "<ul>"]
+    out += [f"<li>{html.escape(v)}</li>" for v in verdicts(record, thesis_search)]
+    out.append("</ul>")
+    for question in record["questions"]:
+        csv = report / "tables" / f"table-8-{ch8.TABLES[question]}.csv"
+        if csv.exists():
+            out.append(f"<h3>Table 8-{ch8.TABLES[question]}: {html.escape(ch8.QUESTIONS[question])}</h3>"
+                       + core.html_table(pd.read_csv(csv)))
+    return "\n".join(out)
