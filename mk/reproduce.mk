@@ -73,6 +73,9 @@ $(REPORT)/ch2_policy_learning.ipynb: | $(REPORT)/ch1_introduction.ipynb
 $(CH6_RUNS): | $(REPORT)/ch2_policy_learning.ipynb
 $(REPORT)/ch6_experiments/viapoint_computer.ipynb: | $(REPORT)/ch5_segmented_arl.ipynb
 $(filter %_human.ipynb,$(CH6_RUNS)): $(SESSIONS)
+# chapter 8 reads the computer-expert runs' settings and reuses their trials (its thesis variants)
+$(REPORT)/ch8_beyond.ipynb: $(patsubst %,$(REPORT)/params/ch6_experiments/%.yaml,viapoint_computer viaplane_computer viaplane_var_computer) \
+                            | $(filter %_computer.ipynb,$(CH6_RUNS))
 $(GATHER): $(filter-out $(GATHER),$(CHAPTERS))
 
 # papermill writes the output notebook even when a cell fails; .DELETE_ON_ERROR (Makefile) removes it then.

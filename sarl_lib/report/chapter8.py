@@ -29,6 +29,17 @@ TESTED = (("viapoint_distance", "viapoint distance"), ("viaplane_sse_summary", "
 SIGNIFICANT = 0.05
 
 
+def thesis_search(thesis_all: Mapping[str, Any]) -> dict[str, float]:
+    """The thesis's single-GP query count of Table 6-2 (mean, std over n = 20 trials) from
+    ``thesis_values.yaml``: what question 3 tests against."""
+    col = thesis_all["table-6-2"]["columns"]["single_gp"]
+    return {"mean": float(col["n_queries_mean"]), "std": float(col["n_queries_std"]), "n": 20}
+
+
+#: Table stems this module writes (the index shows them in its chapter-8 section).
+TABLE_STEMS = tuple(f"table-8-{n}" for n in ch8.TABLES.values())
+
+
 def welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
     """Welch's t statistic and two-sided p-value of mean(a) - mean(b) (scipy, unequal variances); NaN when
     either side has fewer than two values or both have zero variance."""
@@ -219,18 +230,19 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
     return out
 
 
-def index_section(report: Path | None = None, thesis_search: Mapping[str, Any] | None = None) -> str:
+def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | None = None) -> str:
     """The index page's chapter-8 section (HTML): the verdicts and Tables 8-N; empty without a record."""
     import pandas as pd
 
     from sarl_lib.report import core
+    from sarl_lib.runs import params
 
     report = Path(report or paths.report_dir())
     record = load_record(report / "results")
     if record is None:
         return ""
     out = ["<h2>Chapter 8: beyond the thesis (Section 7-3's open questions)</h2>", "<ul>"]
-    out += [f"<li>{html.escape(v)}</li>" for v in verdicts(record, thesis_search)]
+    out += [f"<li>{html.escape(v)}</li>" for v in verdicts(record, thesis_search(thesis_all or params.thesis_values()))]
     out.append("</ul>")
     for question in record["questions"]:
         csv = report / "tables" / f"table-8-{ch8.TABLES[question]}.csv"
