@@ -201,3 +201,26 @@ def test_capped_search_bounds_the_likelihood_evaluations():
     np.testing.assert_array_equal(same.log_params, free.log_params)
     assert counts[-1] == (free.n_evals, False)
     assert gp.fit(X, y, rng=rng).n_evals == free.n_evals  # restored after the block
+
+
+@pytest.mark.slow
+def test_notebook_builds_the_tables_and_figures_on_the_tiny_profile(tmp_path, monkeypatch):
+    import pandas as pd
+    import papermill
+
+    from sarl_lib.runs import params
+
+    for var, sub in (("SARL_REPORT_DIR", "report"), ("SARL_CACHE_DIR", "cache")):
+        monkeypatch.setenv(var, str(tmp_path / sub))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    values = params.resolve(params.paths.PARAMS / "ch8_beyond.yaml", "tiny")
+    values |= {"remedy_experiments": ["viaplane_computer"], "random_fractions": [0.25]}  # fewer variants
+    (tmp_path / "cwd").mkdir()
+    papermill.execute_notebook(str(params.paths.NOTEBOOKS / "ch8_beyond.ipynb"), str(tmp_path / "out.ipynb"),
+                               parameters=values, kernel_name="python3", cwd=str(tmp_path / "cwd"),
+                               progress_bar=False, execution_timeout=1800)
+    tables = tmp_path / "report" / "tables"
+    rows = {n: len(pd.read_csv(tables / f"table-8-{n}.csv")) for n in (1, 2, 3)}
+    assert rows == {1: 4, 2: 6, 3: 2}  # thesis + random, weights, interrupts; 2 x 3 baselines; thesis + cap
+    figures = sorted(p.stem for p in (tmp_path / "report" / "figures").glob("fig-8-*.png"))
+    assert len(figures) == 8 and not list((tmp_path / "cwd").iterdir())
