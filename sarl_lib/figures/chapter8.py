@@ -17,6 +17,16 @@ def _colour(i: int):
     return plt.get_cmap("tab10")(i % 10)
 
 
+def _grid(n: int, height: float):
+    """``n`` panels, two per row; the unused last one is hidden. Returns (fig, flat list of n axes)."""
+    rows, cols = (n + 1) // 2, min(n, 2)
+    fig, axes = plt.subplots(rows, cols, figsize=(6.0 * cols, height * rows), constrained_layout=True, squeeze=False)
+    flat = list(axes.ravel())
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig, flat[:n]
+
+
 def mean_se(values: Sequence[float] | np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Mean and standard error (std with N - 1, over sqrt N; 0 for one value) along ``axis``."""
     a = np.asarray(values, float)
@@ -29,9 +39,8 @@ def accuracy_vs_ratings(panels: Mapping[str, Mapping[str, tuple[Sequence[float],
                         ylabel: str, title: str = "", log: bool = True):
     """One panel per title: for each variant label ``(ratings (n,), accuracy (n,))`` over its n trials, a
     point at the means with mean ± standard error bars on both axes."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.2), constrained_layout=True,
-                             squeeze=False)
-    for ax, (panel, variants) in zip(axes[0], panels.items()):
+    fig, axes = _grid(len(panels), 4.2)
+    for ax, (panel, variants) in zip(axes, panels.items()):
         for i, (label, (x, y)) in enumerate(variants.items()):
             (mx, sx), (my, sy) = mean_se(x), mean_se(y)
             ax.errorbar(mx, my, xerr=sx, yerr=sy, fmt="o", ms=6, capsize=3, color=_colour(i),
@@ -78,9 +87,8 @@ def segment_shares(panels: Mapping[str, Mapping[str, np.ndarray]], *, title: str
 def learning_curves(panels: Mapping[str, Mapping[str, np.ndarray]], *, ylabel: str = "validation rollout",
                     title: str = "", log: bool = True):
     """``panels[title][label] = (n_trials, n_points)``: mean ± standard error band per variant."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.0), constrained_layout=True,
-                             squeeze=False)
-    for ax, (panel, curves) in zip(axes[0], panels.items()):
+    fig, axes = _grid(len(panels), 4.0)
+    for ax, (panel, curves) in zip(axes, panels.items()):
         for i, (label, values) in enumerate(curves.items()):
             values = np.asarray(values, float)
             mean, se = mean_se(values)

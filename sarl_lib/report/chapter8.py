@@ -13,6 +13,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -48,7 +49,9 @@ def welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
     a, b = np.asarray([x for x in a if x is not None], float), np.asarray([x for x in b if x is not None], float)
     if len(a) < 2 or len(b) < 2 or (a.var() == 0 and b.var() == 0):
         return float("nan"), float("nan")
-    res = stats.ttest_ind(a, b, equal_var=False)
+    with warnings.catch_warnings():  # nearly equal samples: scipy warns of precision loss, the result stands
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = stats.ttest_ind(a, b, equal_var=False)
     return float(res.statistic), float(res.pvalue)
 
 
@@ -87,11 +90,11 @@ def build_record(variants: Sequence[ch8.Variant], trials: Mapping[str, Any], par
     """The chapter-8 record from the variants and their trials (:func:`sarl_lib.runs.chapter8.run_variants`)."""
     record: dict[str, Any] = {"parameters": dict(parameters), "schedules": {k: list(v) for k, v in schedules.items()},
                               "questions": {}}
-    for v in variants:
+    for position, v in enumerate(variants):
         q = record["questions"].setdefault(v.question, {"question": ch8.QUESTIONS[v.question], "groups": {}})
         measures = [ch8.trial_measures(r) for r in trials[v.spec_name].results]
         q["groups"].setdefault(v.group, {})[v.name] = {
-            "label": v.label, "config": v.cfg.to_dict(), "expert": experiments.config_dict(v.expert),
+            "label": v.label, "position": position, "config": v.cfg.to_dict(), "expert": experiments.config_dict(v.expert),
             "trial_fn": experiments.function_name(v.trial_fn), "trials": measures, "summary": summary(measures)}
     return record
 
@@ -112,6 +115,11 @@ def load_record(folder: Path | None = None) -> dict[str, Any] | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
+def ordered(variants: Mapping[str, Any]) -> list[tuple[str, Any]]:
+    """A group's variants in the order they were defined (a stored record has its keys sorted)."""
+    return sorted(variants.items(), key=lambda item: item[1]["position"])
+
+
 def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str, Any] | None = None):
     """Table 8-N: one row per (group, variant); Welch tests against the group's ``thesis`` variant, and for
     the search question also against the thesis's published queries (``thesis``: mean, std, n)."""
@@ -120,7 +128,7 @@ def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str
     rows = []
     for group, variants in record["questions"][question]["groups"].items():
         ref = variants.get("thesis")
-        for name, v in variants.items():
+        for name, v in ordered(variants):
             s = v["summary"]
             row = {"experiment": group, "variant": v["label"], "trials": s["n_trials"]}
             for key, label in (("viapoint_distance", "viapoint distance [m]"), ("viaplane_sse_summary", "viaplane SSE [m^2]"),
@@ -172,27 +180,32 @@ def _change(v, ref, key, label, unit="") -> str:
     return f"{label} {_f(a)} → {_f(b)}{unit}{sig}"
 
 
+def _focus(v, ref) -> str:
+    """"<label> lowers the focus share from A to B (p = ..), at M more ratings per trial" or its negation."""
+    a, b = ref["summary"]["focus_share_mean"], v["summary"]["focus_share_mean"]
+    _, p = welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
+    test = "" if not math.isfinite(p) else f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant")
+    extra = v["summary"]["n_ratings_mean"] - ref["summary"]["n_ratings_mean"]
+    cost = f"at {abs(extra):.1f} {'more' if extra >= 0 else 'fewer'} ratings per trial"
+    if math.isfinite(a) and math.isfinite(b) and b < a:
+        return f"{v['label']} lowers the focus share from {_pct(a)} to {_pct(b)}{test}, {cost}"
+    return f"{v['label']} does not lower the focus share ({_pct(a)} → {_pct(b)}{test}), {cost}"
+
+
 def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None = None) -> list[str]:
     """One sentence per finding, every number from the record."""
     out = []
     qs = record["questions"]
     for group, variants in qs.get("remedies", {}).get("groups", {}).items():
         ref = variants["thesis"]
-        for name, v in variants.items():
-            if name == "thesis":
-                continue
-            a, b = ref["summary"]["focus_share_mean"], v["summary"]["focus_share_mean"]
-            _, p = welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
-            verb = "lower" if b < a and p < SIGNIFICANT else ("do not significantly lower" if b < a else "do not lower")
-            extra = v["summary"]["n_ratings_mean"] - ref["summary"]["n_ratings_mean"]
-            out.append(f"{group}: {v['label']} {verb} the focus share from {_pct(a)} to {_pct(b)}"
-                       + (f" (p = {p:.2g})" if math.isfinite(p) else "")
-                       + f", at {_f(extra)} {'more' if extra >= 0 else 'fewer'} ratings per trial; "
-                       + _change(v, ref, "viapoint_distance", "viapoint distance", " m") + "; "
-                       + _change(v, ref, "viaplane_sse_summary", "viaplane SSE", " m²") + ".")
+        for name, v in ordered(variants):
+            if name != "thesis":
+                out.append(f"{group}: {_focus(v, ref)}; "
+                           + _change(v, ref, "viapoint_distance", "viapoint distance", " m") + "; "
+                           + _change(v, ref, "viaplane_sse_summary", "viaplane SSE", " m²") + ".")
     for group, variants in qs.get("baselines", {}).get("groups", {}).items():
         ref = variants["thesis"]
-        for name, v in variants.items():
+        for name, v in ordered(variants):
             if name == "thesis":
                 continue
             t, p = welch([x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]])
@@ -203,12 +216,12 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
                 verdict = "EPD is more accurate" if a < b else "EPD is less accurate"
             else:
                 verdict = "no significant difference"
-            out.append(f"{group}: at {_f(v['summary']['n_ratings_mean'])} ratings (EPD {_f(ref['summary']['n_ratings_mean'])}), "
+            out.append(f"{group}: at {v['summary']['n_ratings_mean']:.1f} ratings (EPD {ref['summary']['n_ratings_mean']:.1f}), "
                        f"{v['label']} reaches a viapoint distance of {_f(b)} m against EPD's {_f(a)} m "
                        f"(Welch p = {p:.2g}): {verdict}.")
     for group, variants in qs.get("search", {}).get("groups", {}).items():
         ref = variants["thesis"]
-        for name, v in variants.items():
+        for name, v in ordered(variants):
             if name == "thesis":
                 continue
             s, r = v["summary"], ref["summary"]
