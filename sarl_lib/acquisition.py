@@ -30,12 +30,12 @@ from typing import Any, Literal, Sequence
 
 import numpy as np
 
-from sarl_lib import config, tasks
+from sarl_lib import config, experts, tasks
 from sarl_lib.epd import expected_policy_divergence
 
 Kind = Literal["epd", "random", "max_variance"]
 KINDS: tuple[str, ...] = ("epd", "random", "max_variance")
-N_SEGMENTS = 4
+N_SEGMENTS = tasks.N_SEGMENTS
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -161,7 +161,7 @@ def computer_segment_weights(task: tasks.TaskConfig, floor: float) -> tuple[floa
     """The computer expert's segment weights ``(4,)``: 1 where its objective has a term (the viapoint in
     segment 2, the viaplane in segment 4; 0-based 1 and 3), ``floor`` elsewhere."""
     config.check_real("weight floor", floor, 0.0, 1.0)
-    on = (1,) if task.task == "viapoint" else (1, 3)
+    on = experts.objective_segments(task)
     return tuple(1.0 if s in on else float(floor) for s in range(N_SEGMENTS))
 
 

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sarl_lib import acquisition, gp, pibb, tasks
+from sarl_lib import acquisition, gp_search, pibb, tasks
 from sarl_lib.experts import ComputerExpert, ExpertConfig
 from sarl_lib.learner import Learner, LearnerConfig, run_trial
 from sarl_lib.runs import chapter8
@@ -190,17 +190,17 @@ def test_capped_search_bounds_the_likelihood_evaluations():
     rng = np.random.default_rng(4)
     X = rng.random((30, 8))
     y = np.sin(X @ rng.random(8)) + 0.01 * rng.standard_normal(30)
-    free = gp.fit(X, y, rng=rng)
+    free = gp_search.fit(X, y, rng=rng)
     counts = []
     with chapter8.capped_search(10, counts):
-        capped = gp.fit(X, y, rng=rng)
-    assert gp.fit is not None and capped.n_evals <= 10 < free.n_evals
+        capped = gp_search.fit(X, y, rng=rng)
+    assert capped.n_evals <= 10 < free.n_evals
     assert counts == [(capped.n_evals, True)]
     with chapter8.capped_search(free.n_evals + 50, counts):
-        same = gp.fit(X, y, rng=rng)
+        same = gp_search.fit(X, y, rng=rng)
     np.testing.assert_array_equal(same.log_params, free.log_params)
     assert counts[-1] == (free.n_evals, False)
-    assert gp.fit(X, y, rng=rng).n_evals == free.n_evals  # restored after the block
+    assert gp_search.fit(X, y, rng=rng).n_evals == free.n_evals  # restored after the block
 
 
 @pytest.mark.slow

@@ -26,7 +26,7 @@ from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
-from sarl_lib import acquisition, gp, seeding
+from sarl_lib import acquisition, gp_search, seeding
 from sarl_lib.learner import Learner, LearnerConfig, Query, TrialResult, run_trial
 from sarl_lib.runs import trials as experiments
 
@@ -75,20 +75,20 @@ class PlanResult(TrialResult):
 
 @contextlib.contextmanager
 def capped_search(max_evals: int, counts: list | None = None) -> Iterator[None]:
-    """Within the block, every :func:`sarl_lib.gp.fit` evaluates the likelihood at most ``max_evals`` times
+    """Within the block, every :func:`sarl_lib.gp_search.fit` evaluates the likelihood at most ``max_evals`` times
     (0: unchanged). ``counts`` gets ``(n_evals, capped)`` of every search.
 
     The trust-region search evaluates once at its start and once per step, so ``max_iter = max_evals - 1``
     steps bound it to ``max_evals`` evaluations (one start, no restarts; other settings are refused). This
     caps the project's bounded search, in its own code path, until the library's search takes a cap of its
-    own; it patches ``sarl_lib.gp.fit`` for the duration of the block in this process only.
+    own; it patches ``sarl_lib.gp_search.fit`` for the duration of the block in this process only.
     """
     if not max_evals:
         yield
         return
     if max_evals < 2:
         raise ValueError(f"gp_max_evals must be 0 (no cap) or >= 2; got {max_evals!r}")
-    original = gp.fit
+    original = gp_search.fit
 
     def fit(X, y, *, rng, method="trust-region-cvxpy", n_restarts=0, **kwargs):
         if method != "trust-region-cvxpy" or n_restarts:
@@ -99,11 +99,11 @@ def capped_search(max_evals: int, counts: list | None = None) -> Iterator[None]:
             counts.append((res.n_evals, res.n_qp_solves >= max_evals - 1))
         return res
 
-    gp.fit = fit
+    gp_search.fit = fit
     try:
         yield
     finally:
-        gp.fit = original
+        gp_search.fit = original
 
 
 def run_plan(cfg: LearnerConfig, plan: Plan) -> PlanResult:
