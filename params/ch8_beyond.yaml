@@ -13,5 +13,5 @@ full:
   baseline_experiment: viapoint_computer                          # questions 2 and 3
   random_fractions: [0.1, 0.25] # share of the active queries drawn at random (see the notebook)
   weight_floor: 0.1             # computer expert's weight of a segment without an objective term
-  interrupt_probability: 0.25   # per policy update in which the learner asks
+  interrupt_probability: 0.5    # per policy update in which the learner asks (it asks in few)
   gp_max_evals: 100             # the original's gpml minimize, length -100 (facts 6.3)

@@ -99,19 +99,19 @@ def build_record(variants: Sequence[ch8.Variant], trials: Mapping[str, Any], par
     return record
 
 
-def save_record(record: Mapping[str, Any], folder: Path | None = None) -> Path:
-    from sarl_lib.report import core
+def results_dir() -> Path:
+    """``report/results`` (the chapter-6 records' folder)."""
+    return paths.report_dir() / "results"
 
-    folder = paths.ensure(Path(folder or core.results_dir()))
-    final = folder / RECORD
-    files.atomic_write(final, core.dumps(record))
-    return final
+
+def save_record(record: Mapping[str, Any], folder: Path | None = None) -> Path:
+    """Write the record to ``<folder>/ch8_beyond.json`` (default ``report/results``), atomically, as
+    canonical JSON (sorted keys, NaN as null)."""
+    return files.atomic_write(Path(folder or results_dir()) / RECORD, files.dumps(record))
 
 
 def load_record(folder: Path | None = None) -> dict[str, Any] | None:
-    from sarl_lib.report import core
-
-    path = Path(folder or core.results_dir()) / RECORD
+    path = Path(folder or results_dir()) / RECORD
     return json.loads(path.read_text()) if path.exists() else None
 
 
@@ -247,7 +247,6 @@ def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | No
     """The index page's chapter-8 section (HTML): the verdicts and Tables 8-N; empty without a record."""
     import pandas as pd
 
-    from sarl_lib.report import core
     from sarl_lib.runs import params
 
     report = Path(report or paths.report_dir())
@@ -261,5 +260,5 @@ def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | No
         csv = report / "tables" / f"table-8-{ch8.TABLES[question]}.csv"
         if csv.exists():
             out.append(f"<h3>Table 8-{ch8.TABLES[question]}: {html.escape(ch8.QUESTIONS[question])}</h3>"
-                       + core.html_table(pd.read_csv(csv)))
+                       + pd.read_csv(csv).to_html(index=False, na_rep="", float_format=lambda x: experiments.format_number(x)))
     return "\n".join(out)

@@ -678,7 +678,8 @@ def discrepancy_table():
 
 # -- the index page ------------------------------------------------------------------------------------
 CHAPTER_TITLES = {1: "Introduction", 2: "Policy learning (PI^BB)", 3: "Reward learning", 4: "Active reward learning",
-                  5: "Segmented active reward learning", 6: "Experimental results", 7: "Conclusions"}
+                  5: "Segmented active reward learning", 6: "Experimental results", 7: "Conclusions",
+                  8: "Beyond the thesis"}
 
 _CSS = """body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}td,th{border:1px solid #ccc;padding:.25em .5em}
@@ -790,6 +791,8 @@ def write_index(report: Path | None = None, thesis_all: Mapping[str, Any] | None
     conc = tables_dir / "ch7-conclusions.csv"
     if conc.exists():
         out.append("<h2>Chapter 7: the thesis's conclusions, checked</h2>" + html_table(pd.read_csv(conc)))
+    from sarl_lib.report import chapter8  # chapter 8's verdicts and tables (its own module)
+    out.append(chapter8.index_section(report, thesis_all))
     out.append("<h2>Where the thesis and the original code differ, and what this project follows</h2>"
                + html_table(discrepancy_table()))
     out.append("<h2>Figures</h2>")
@@ -812,7 +815,7 @@ def write_index(report: Path | None = None, thesis_all: Mapping[str, Any] | None
         out.append(f"<figure><img src='figures/{html.escape(fig.name)}' alt='{html.escape(fig.stem)}'>"
                    f"<figcaption>{html.escape(label)}{link}</figcaption></figure>")
     out.append("<h2>Other tables</h2>")
-    skip = {"table-6-1"} | {r["table"] for r in records.values()} | {"ch7-conclusions"}
+    skip = {"table-6-1"} | {r["table"] for r in records.values()} | {"ch7-conclusions"} | set(chapter8.TABLE_STEMS)
     for csv in sorted(tables_dir.glob("*.csv"), key=lambda p: figure_chapter(p.stem)) if tables_dir.exists() else []:
         if csv.stem in skip:
             continue
