@@ -36,7 +36,7 @@ QUESTIONS = {
     "baselines": "Does EPD earn its keep: is it more accurate than random queries and maximum predictive "
                  "variance at equal numbers of queries (viapoint task)?",
     "search": "Does stopping the hyperparameter search after 100 likelihood evaluations, as the original did, "
-              "bring the single GP's query count of Table 6-2 (25.4 here) to the thesis's 20.5 ± 3.8?",
+              "bring the single GP's query count of Table 6-2 (above the thesis's in chapter 6) to the thesis's 20.5 ± 3.8?",
 }
 #: Table number (table-8-N) of each question.
 TABLES = {"remedies": 1, "baselines": 2, "search": 3}
