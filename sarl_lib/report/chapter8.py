@@ -86,9 +86,9 @@ def summary(trials: Sequence[Mapping[str, Any]]) -> dict[str, float]:
 
 
 def build_record(variants: Sequence[ch8.Variant], trials: Mapping[str, Any], parameters: Mapping[str, Any],
-                 schedules: Mapping[str, Sequence[int]]) -> dict[str, Any]:
+                 rates: Mapping[str, float]) -> dict[str, Any]:
     """The chapter-8 record from the variants and their trials (:func:`sarl_lib.runs.chapter8.run_variants`)."""
-    record: dict[str, Any] = {"parameters": dict(parameters), "schedules": {k: list(v) for k, v in schedules.items()},
+    record: dict[str, Any] = {"parameters": dict(parameters), "queries_per_update": {k: float(v) for k, v in rates.items()},
                               "questions": {}}
     for position, v in enumerate(variants):
         q = record["questions"].setdefault(v.question, {"question": ch8.QUESTIONS[v.question], "groups": {}})
@@ -235,7 +235,8 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
                 moved = welch([x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]])[1]
                 explains = inside and math.isfinite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
                 text += (f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "
-                         f"the cap stopped {_pct(s['searches_capped'])} of the searches: the 100-evaluation search "
+                         + (f"the cap stopped {_pct(s['searches_capped'])} of the searches: " if math.isfinite(s["searches_capped"]) else "")
+                         + "the 100-evaluation search "
                          + ("explains" if explains else "does not explain") + " Table 6-2's query count.")
             else:
                 text += ")."
@@ -253,7 +254,7 @@ def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | No
     record = load_record(report / "results")
     if record is None:
         return ""
-    out = ["<h2>Chapter 8: beyond the thesis (Section 7-3's open questions)</h2>", "<ul>"]
+    out = ["<ul>"]
     out += [f"<li>{html.escape(v)}</li>" for v in verdicts(record, thesis_search(thesis_all or params.thesis_values()))]
     out.append("</ul>")
     for question in record["questions"]:

@@ -6,27 +6,26 @@ Three questions, each a set of *variants* of a chapter-6 configuration run with 
    and without variance features): random segment queries at one or two fractions, the computer expert's
    segment weights, the computer expert's interrupts (volunteered ratings);
 2. acquisition baselines on the viapoint task, single and multi GP: random queries and maximum predictive
-   variance, each with EPD's mean number of queries per policy update (:func:`matched_schedule`);
+   variance, each with EPD's mean number of queries per policy update (:func:`matched_rate`);
 3. Table 6-2's single GP with the hyperparameter search capped at 100 likelihood evaluations, as the
-   original's gpml ``minimize`` (length -100, facts §6.3), against the search run to the optimum.
+   original's gpml ``minimize`` (length -100, facts §6.3): ``LearnerConfig.gp_max_iter = 99`` (the trust-region
+   search evaluates once at its start and once per step), against the search run to the optimum.
 
 The thesis's method (EPD, search to the optimum) is the ``"thesis"`` variant of every question: the very
 trials of chapter 6 (same config, expert, trial function and seeds: read from the trial cache).
 
-Variants that need more than :func:`sarl_lib.learner.run_trial` -- interrupts and the capped search -- run
-with :func:`run_plan`, whose expert is a :class:`Plan` (the computer expert plus what the trial does
-differently), so that those settings are part of each trial's cache key.
+Interrupts need more than :func:`sarl_lib.learner.run_trial`: they run with :func:`run_plan`, whose expert is
+a :class:`Plan` (the computer expert plus its interrupt probability), part of each trial's cache key.
 """
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from sarl_lib import acquisition, gp_search, seeding
+from sarl_lib import experts, seeding, tasks
 from sarl_lib.learner import Learner, LearnerConfig, Query, TrialResult, run_trial
 from sarl_lib.runs import trials as experiments
 
@@ -51,13 +50,11 @@ class Plan:
     ----------
     expert : the expert answering the learner's queries (a ComputerExpert).
     interrupt_probability : per policy update, the chance that the expert volunteers a rating of the
-        batch's worst segment (:func:`sarl_lib.acquisition.interrupt_choice`); 0 = never.
-    gp_max_evals : cap on likelihood evaluations per hyperparameter search (:func:`capped_search`); 0 = none.
+        batch's worst segment (:func:`interrupt_choice`); 0 = never.
     """
 
     expert: Any
     interrupt_probability: float = 0.0
-    gp_max_evals: int = 0
 
     def rate(self, query, *, rng: np.random.Generator) -> float:
         return self.expert.rate(query, rng=rng)
@@ -73,41 +70,8 @@ class PlanResult(TrialResult):
     n_searches_capped: int = 0
 
 
-@contextlib.contextmanager
-def capped_search(max_evals: int, counts: list | None = None) -> Iterator[None]:
-    """Within the block, every :func:`sarl_lib.gp_search.fit` evaluates the likelihood at most ``max_evals`` times
-    (0: unchanged). ``counts`` gets ``(n_evals, capped)`` of every search.
-
-    The trust-region search evaluates once at its start and once per step, so ``max_iter = max_evals - 1``
-    steps bound it to ``max_evals`` evaluations (one start, no restarts; other settings are refused). This
-    caps the project's bounded search, in its own code path, until the library's search takes a cap of its
-    own; it patches ``sarl_lib.gp_search.fit`` for the duration of the block in this process only.
-    """
-    if not max_evals:
-        yield
-        return
-    if max_evals < 2:
-        raise ValueError(f"gp_max_evals must be 0 (no cap) or >= 2; got {max_evals!r}")
-    original = gp_search.fit
-
-    def fit(X, y, *, rng, method="trust-region-cvxpy", n_restarts=0, **kwargs):
-        if method != "trust-region-cvxpy" or n_restarts:
-            raise ValueError(f"capped_search caps the trust-region search without restarts; got method={method!r}, "
-                             f"n_restarts={n_restarts!r}")
-        res = original(X, y, rng=rng, method=method, n_restarts=0, max_iter=max_evals - 1, **kwargs)
-        if counts is not None:
-            counts.append((res.n_evals, res.n_qp_solves >= max_evals - 1))
-        return res
-
-    gp_search.fit = fit
-    try:
-        yield
-    finally:
-        gp_search.fit = original
-
-
 def run_plan(cfg: LearnerConfig, plan: Plan) -> PlanResult:
-    """One trial of ``cfg`` answered by ``plan.expert``, with its interrupts and search cap.
+    """One trial of ``cfg`` answered by ``plan.expert``, with its interrupts.
 
     Interrupts: whenever the learner asks its first query of a policy update, the expert draws (stream
     ``interrupt``) whether to interrupt and, if so, volunteers its rating of the batch's worst unrated
@@ -115,15 +79,29 @@ def run_plan(cfg: LearnerConfig, plan: Plan) -> PlanResult:
     also comes from the ``interrupt`` stream, so the ratings of the asked queries are those of the plain
     run. The expert can only interrupt when the learner stops to ask, as a person in the rating window.
     """
-    counts: list = []
-    with capped_search(plan.gp_max_evals, counts):
-        if not plan.interrupt_probability:
-            res = run_trial(cfg, plan.expert)
-        else:
-            res = TrialResult.from_learner(_interrupted(cfg, plan))
+    res = run_trial(cfg, plan.expert) if not plan.interrupt_probability else TrialResult.from_learner(_interrupted(cfg, plan))
     fields = {f.name: getattr(res, f.name) for f in dataclasses.fields(TrialResult)}
-    return PlanResult(**fields, n_volunteered=sum(q.get("how") == "volunteer" for q in res.queries),
-                      n_searches=len(counts), n_searches_capped=sum(c for _, c in counts))
+    return PlanResult(**fields, n_volunteered=sum(getattr(q, "source", None) == "volunteered" for q in res.queries))
+
+
+def interrupt_choice(trajs: np.ndarray, task: tasks.TaskConfig, *, probability: float, segmented: bool,
+                     rng: np.random.Generator, rated: np.ndarray | None = None) -> tuple[int, int | None] | None:
+    """The computer expert's interrupt: with ``probability`` (one draw from ``rng``), the rollout index of
+    ``trajs (K, 800, 2)`` and the segment with the worst true segment return, skipping pairs marked in
+    ``rated (K, S)``; segment None when ``segmented`` is False (the worst whole trajectory). None when it
+    does not interrupt or every pair is rated."""
+    if not rng.random() < probability:
+        return None
+    if segmented:
+        worst = np.array([tasks.true_segment_returns(t, task) for t in trajs], float)
+    else:
+        worst = np.array([[tasks.true_return(t, task)] for t in trajs], float)
+    if rated is not None:
+        worst = np.where(np.asarray(rated, bool), np.inf, worst)
+    if not np.isfinite(worst).any():
+        return None
+    j, s = np.unravel_index(int(np.argmin(worst)), worst.shape)
+    return int(j), (int(s) if segmented else None)
 
 
 def _interrupted(cfg: LearnerConfig, plan: Plan) -> Learner:
@@ -133,12 +111,12 @@ def _interrupted(cfg: LearnerConfig, plan: Plan) -> Learner:
     while (query := learner.ask()) is not None:
         if query.iteration > seen:
             seen = query.iteration
-            batch = learner.batch
-            done = {(r["rollout"], r["segment"]) for r in learner.rated} | {(query.rollout_id, query.segment)}
+            batch = [learner.rollouts[i] for i in learner.current_batch]
+            done = {(q.rollout, q.segment) for q in learner.queries} | {(query.rollout_id, query.segment)}
             segs = range(4) if segmented else [None]
             rated = np.array([[(r.id, s) in done for s in segs] for r in batch], bool)
-            pick = acquisition.interrupt_choice(np.stack([r.traj for r in batch]), cfg.task, segmented=segmented,
-                                                probability=plan.interrupt_probability, rng=irng, rated=rated)
+            pick = interrupt_choice(np.stack([r.traj for r in batch]), cfg.task, segmented=segmented,
+                                    probability=plan.interrupt_probability, rng=irng, rated=rated)
             if pick is not None:
                 rollout = batch[pick[0]]
                 offer = Query(-1, rollout.id, pick[1], query.iteration, rollout.traj)
@@ -176,7 +154,7 @@ def remedy_variants(group: str, cfg: LearnerConfig, expert: Any, *, fractions: S
     for f in fractions:
         out.append(Variant("remedies", group, f"random{f:g}", f"EPD + {f:.0%} random segment queries",
                            dataclasses.replace(cfg, random_segment_fraction=float(f)), expert))
-    w = acquisition.computer_segment_weights(cfg.task, weight_floor)
+    w = experts.objective_weights(cfg.task, weight_floor)
     out.append(Variant("remedies", group, "weights", f"EPD x expert weights {list(w)}",
                        dataclasses.replace(cfg, segment_weights=w), expert))
     out.append(Variant("remedies", group, "interrupts", f"EPD + expert interrupts (p = {interrupt_probability:g} per update)",
@@ -184,40 +162,28 @@ def remedy_variants(group: str, cfg: LearnerConfig, expert: Any, *, fractions: S
     return out
 
 
-def baseline_variants(group: str, cfg: LearnerConfig, expert: Any, schedule: Sequence[int]) -> list[Variant]:
+def baseline_variants(group: str, cfg: LearnerConfig, expert: Any, per_update: float) -> list[Variant]:
     """Question 2 for one configuration: the thesis's EPD, random queries and maximum predictive variance,
-    the last two with ``schedule`` (queries per policy update, :func:`matched_schedule`)."""
-    sched = tuple(int(n) for n in schedule)
+    the last two with ``per_update`` queries per policy update (:func:`matched_rate`)."""
     what = "rollout and segment" if cfg.reward == "multi" else "rollout"
     return [Variant("baselines", group, "thesis", "EPD (thesis)", cfg, expert),
             Variant("baselines", group, "random", f"random {what}, EPD's query count",
-                    dataclasses.replace(cfg, acquisition="random", query_schedule=sched), expert),
+                    dataclasses.replace(cfg, acquisition="random", queries_per_update=float(per_update)), expert),
             Variant("baselines", group, "max_variance", f"maximum predictive variance, EPD's query count",
-                    dataclasses.replace(cfg, acquisition="max_variance", query_schedule=sched), expert)]
+                    dataclasses.replace(cfg, acquisition="max_variance", queries_per_update=float(per_update)), expert)]
 
 
 def search_variants(group: str, cfg: LearnerConfig, expert: Any, max_evals: int) -> list[Variant]:
     """Question 3: the thesis's method (search to the optimum) and the search capped at ``max_evals``."""
     return [Variant("search", group, "thesis", "search to the optimum (as chapter 6)", cfg, expert),
             Variant("search", group, f"cap{max_evals}", f"search stopped after {max_evals} likelihood evaluations",
-                    cfg, Plan(expert, gp_max_evals=int(max_evals)), run_plan)]
+                    dataclasses.replace(cfg, gp_max_iter=int(max_evals) - 1), expert)]
 
 
-def matched_schedule(results: Sequence[Any], n_updates: int) -> tuple[int, ...]:
-    """Queries per policy update ``(n_updates,)`` matching EPD's trials ``results``: the mean number of
-    active queries of each update over the trials, rounded by largest remainders so that the total is
-    the rounded mean of the trials' active queries."""
-    counts = np.zeros((len(results), n_updates))
-    for i, r in enumerate(results):
-        for q in r.queries:
-            if q["iteration"] > 0:
-                counts[i, q["iteration"] - 1] += 1
-    mean = counts.mean(axis=0)
-    total = int(round(float(counts.sum(axis=1).mean())))
-    base = np.floor(mean).astype(int)
-    order = np.argsort(-(mean - base), kind="stable")
-    base[order[: total - int(base.sum())]] += 1
-    return tuple(int(n) for n in base)
+def matched_rate(results: Sequence[Any], n_updates: int) -> float:
+    """Queries per policy update matching EPD's trials ``results``: their mean number of active queries over
+    ``n_updates`` (the learner rounds it stochastically per update, ``LearnerConfig.queries_per_update``)."""
+    return float(np.mean([sum(q["iteration"] > 0 for q in r.queries) for r in results])) / n_updates
 
 
 def run_variants(variants: Sequence[Variant], *, n_trials: int, master_seed: int, n_jobs: int = -1,
@@ -241,12 +207,12 @@ def trial_measures(result: Any) -> dict[str, Any]:
     the cap stopped, and the validation curves."""
     m = experiments.trial_measures(result)
     active = [q for q in result.queries if q["iteration"] > 0]
-    how = [q.get("how", "epd") for q in active]
+    how = [getattr(q, "source", None) for q in active]
     seg = m["active_by_segment"]
     total = sum(seg) if seg else 0
     m.update({
-        "n_volunteered": how.count("volunteer"), "n_random": how.count("random"),
-        "n_ratings": int(result.n_queries) + how.count("volunteer"),
+        "n_volunteered": how.count("volunteered"), "n_random": how.count("random"),
+        "n_ratings": int(result.n_queries) + how.count("volunteered"),
         "segment_shares": [c / total for c in seg] if total else None,
         "focus_share": max(seg) / total if total else None,
         "n_searches": int(getattr(result, "n_searches", 0)),
