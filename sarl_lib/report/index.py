@@ -252,9 +252,9 @@ def render_provenance(page: Page) -> Block:
 
 def render_chapter8(page: Page) -> Block:
     """Chapter 8's verdicts and Tables 8-N (:func:`sarl_lib.report.chapter8.index_section`)."""
-    from sarl_lib.report import chapter8
+    from sarl_lib.report.chapter8 import index_section
 
-    body = chapter8.index_section(page.report, page.thesis) or "<p>No chapter-8 record yet.</p>"
+    body = index_section(page.report, page.thesis) or "<p>No chapter-8 record yet.</p>"
     return Block("chapter8", "Chapter 8: beyond the thesis (Section 7-3's open questions)", Markup(body))
 
 
