@@ -16,9 +16,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from sarl_lib import paths
+from sarl_lib import paths, thesis
 
 FILE = "conclusions.yaml"
 #: What a discrepancy's ``follows`` may say.
@@ -63,9 +61,10 @@ def _entry(cls: type, value: Any, where: str, **extra: str):
 @functools.lru_cache(maxsize=4)
 def _load(path: Path) -> dict[str, Any]:
     where = paths.relative(path)
-    if not path.is_file():
-        raise ProseError(f"{where}: file not found")
-    data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    try:
+        data = thesis.load_yaml(path)  # strict: UTF-8, no key twice, a mapping
+    except thesis.DataFileError as exc:
+        raise ProseError(str(exc)) from None
     for block in ("numbers", "rule_without_person", "conclusions", "why_different", "discrepancies", "captions"):
         if block not in data:
             raise ProseError(f"{where}: missing the {block!r} block")
