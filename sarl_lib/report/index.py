@@ -260,9 +260,17 @@ def render_provenance(page: Page) -> Block:
     return Block("provenance", "Provenance", Markup("\n").join(body) or Markup("<p>No provenance records yet.</p>"))
 
 
+def render_chapter8(page: Page) -> Block:
+    """Chapter 8's verdicts and Tables 8-N (:func:`sarl_lib.report.chapter8.index_section`)."""
+    from sarl_lib.report.chapter8 import index_section
+
+    body = index_section(page.report, page.thesis) or "<p>No chapter-8 record yet.</p>"
+    return Block("chapter8", "Chapter 8: beyond the thesis (Section 7-3's open questions)", Markup(body))
+
+
 #: The sections of the page after the summary, in order.
-RENDERERS: tuple[Callable[[Page], Block], ...] = (render_chapter6, render_chapters, render_conclusions, render_flags,
-                                                  render_decisions, render_provenance)
+RENDERERS: tuple[Callable[[Page], Block], ...] = (render_chapter6, render_chapters, render_conclusions, render_chapter8,
+                                                  render_flags, render_decisions, render_provenance)
 
 
 def banner(profiles: list[str]) -> str:
