@@ -167,6 +167,8 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
         pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)")
     from playwright.sync_api import expect, sync_playwright
 
+    # Waits, not measurements (the latencies are make bench lines): a loaded machine may take seconds per query.
+    expect.set_options(timeout=60_000)
     name = "browser-test"
     _prepare(tmp_path, name, "viapoint_multi", "rating.ipynb")
     _prepare(tmp_path, "browser-variance", "advancedx_var_single", "variance.ipynb")
