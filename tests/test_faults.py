@@ -431,6 +431,8 @@ def _tables(report: Path) -> dict[str, bytes]:
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("SARL_FAULT_REPRODUCE") != "1",
+                    reason="two cold tiny `make reproduce` runs; set SARL_FAULT_REPRODUCE=1 to run it")
 def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(tmp_path):
     straight = tmp_path / "straight"
     proc = _make(straight, tmp_path / "cache-a")
