@@ -47,7 +47,7 @@ def draw_convergence(run: Run) -> list[str]:
                                                   title=f"Fig. 6-{number}: {LABEL[kind]} reward model vs the true return\n{what}")
         else:
             who = "simulated rater" if run.source[kind] == "simulated" else "human expert"
-            fig = plotting.expert_convergence_figure(
+            fig = reward_plots.expert_convergence_figure(
                 trial.history, trial.queries, segmented=segmented, expert_returns=_expert_reference(run, kind, trial),
                 reference_label=f"expert return ({who}, noise-free)", ratings_label=f"ratings ({who})",
                 title=f"Fig. 6-{number}: {LABEL[kind]} reward model vs the expert return\n"
