@@ -179,31 +179,6 @@ def test_damaged_and_malicious_cache_entries_are_detected_and_recomputed(tmp_pat
 
 
 # -- malformed parameter files ------------------------------------------------------------------------------------
-def _server(reply: bytes | None):
-    import socket
-    import threading
-
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    if reply is None:
-        sock.close()
-        return port, None
-    sock.listen()
-
-    def serve():
-        while True:
-            try:
-                conn, _ = sock.accept()
-            except OSError:
-                return
-            conn.sendall(reply)
-            conn.close()
-
-    threading.Thread(target=serve, daemon=True).start()
-    return port, sock
-
-
 CH6 = "ch6_experiments/viapoint_computer.yaml"
 CH2 = "ch2_policy_learning.yaml"
 CH4 = "ch4_active_reward_learning.yaml"
@@ -327,33 +302,29 @@ def malformed() -> list[tuple[str, object]]:
     return kinds
 
 
-def test_malformed_parameter_files_are_refused_before_anything_runs(tmp_path):
+def test_malformed_parameter_files_are_refused_before_anything_runs(tmp_path, tcp_endpoint):
     kinds = malformed()
-    closed, _ = _server(None)
-    foreign, sock = _server(b"\xff" * 64)
+    closed, foreign = tcp_endpoint(None), tcp_endpoint(b"\xff" * 64)
     kinds += [("scheduler: nothing listening", _set(CH2, "scheduler", f'"tcp://127.0.0.1:{closed}"')),
               ("scheduler: not a dask scheduler", _set(CH2, "scheduler", f'"tcp://127.0.0.1:{foreign}"'))]
     refused, failures = 0, []
-    try:
-        for i, (what, edit) in enumerate(kinds):
-            root = tmp_path / f"p{i}"
-            shutil.copytree(paths.PARAMS, root)
-            name = edit(root)
-            out = tmp_path / f"out{i}"
-            try:
-                params.resolve_all("tiny", out, params_dir=root)
-            except params.ParamsError as exc:
-                if name in str(exc) and not out.exists():
-                    refused += 1
-                    continue
-                failures.append(f"{what}: refused without naming {name} or after writing: {exc}")
+    for i, (what, edit) in enumerate(kinds):
+        root = tmp_path / f"p{i}"
+        shutil.copytree(paths.PARAMS, root)
+        name = edit(root)
+        out = tmp_path / f"out{i}"
+        try:
+            params.resolve_all("tiny", out, params_dir=root)
+        except params.ParamsError as exc:
+            if name in str(exc) and not out.exists():
+                refused += 1
                 continue
-            except Exception as exc:  # noqa: BLE001 -- a raw traceback is a failure of the checker
-                failures.append(f"{what}: raw {type(exc).__name__}: {exc}")
-                continue
-            failures.append(f"{what}: accepted")
-    finally:
-        sock.close()
+            failures.append(f"{what}: refused without naming {name} or after writing: {exc}")
+            continue
+        except Exception as exc:  # noqa: BLE001 -- a raw traceback is a failure of the checker
+            failures.append(f"{what}: raw {type(exc).__name__}: {exc}")
+            continue
+        failures.append(f"{what}: accepted")
     print(f"\n{len(kinds)} malformed parameter files tried, {refused} refused naming the file before any "
           "kernel (nothing written)")
     assert not failures, "\n".join(failures)

@@ -222,43 +222,13 @@ def test_duplicate_keys_and_non_utf8_files_are_refused_by_name(tree, tmp_path):
         params.load_yaml(path)
 
 
-def _server(reply: bytes | None):
-    """A loopback TCP port: closed (reply None) or answering every connection with ``reply``."""
-    import socket
-    import threading
-
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    if reply is None:
-        sock.close()
-        return port, None
-    sock.listen()
-
-    def serve():
-        while True:
-            try:
-                conn, _ = sock.accept()
-            except OSError:
-                return
-            conn.sendall(reply)
-            conn.close()
-
-    threading.Thread(target=serve, daemon=True).start()
-    return port, sock
-
-
 @pytest.mark.parametrize("reply, message", [(None, "nothing answers"), (b"\xff" * 64, "(not a|no) dask scheduler")])
-def test_an_unreachable_or_foreign_scheduler_stops_naming_key_and_file(reply, message):
+def test_an_unreachable_or_foreign_scheduler_stops_naming_key_and_file(reply, message, tcp_endpoint):
     run = next(r for r in RUNS if r.stem == "ch2_policy_learning")
-    port, sock = _server(reply)
-    try:
-        values = {**params.resolve(run.params_file, "tiny"), "scheduler": f"tcp://127.0.0.1:{port}"}
-        with pytest.raises(params.ParamsError, match=rf"ch2_policy_learning\.yaml: scheduler = 'tcp://127\.0\.0\.1:{port}': {message}"):
-            params.check_schedulers({run: values}, timeout=3.0)
-    finally:
-        if sock:
-            sock.close()
+    port = tcp_endpoint(reply)
+    values = {**params.resolve(run.params_file, "tiny"), "scheduler": f"tcp://127.0.0.1:{port}"}
+    with pytest.raises(params.ParamsError, match=rf"ch2_policy_learning\.yaml: scheduler = 'tcp://127\.0\.0\.1:{port}': {message}"):
+        params.check_schedulers({run: values}, timeout=3.0)
 
 
 # -- the thesis's data files ---------------------------------------------------------------------------------
