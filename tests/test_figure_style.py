@@ -103,3 +103,18 @@ def test_a_segment_whose_ratings_are_all_equal_gets_no_band_and_a_readable_axis(
         if s != VIA_SEG:
             low, high = ax.get_ylim()
             assert high - low > 1e-3  # not the ~1e-6 range of the flat GP's std
+
+
+def test_chapter_8_variants_take_their_method_colour_first_then_the_variant_colours():
+    from sarl_lib.figures import chapter8
+
+    rng = np.random.default_rng(3)
+    curves = {"viapoint_computer multi: viapoint distance [m]":
+              {"EPD (thesis)": rng.uniform(0.01, 0.1, (3, 5)), "random": rng.uniform(0.01, 0.1, (3, 5))},
+              "viapoint_computer single: viapoint distance [m]": {"EPD (thesis)": rng.uniform(0.01, 0.1, (3, 5))}}
+    fig = chapter8.learning_curves(curves)
+    multi, single = fig.axes[:2]
+    assert colours_of(multi) == {"EPD (thesis) (3)": M["multi"].lower(), "random (3)": style.VARIANT_COLOURS[0].lower()}
+    assert colours_of(single) == {"EPD (thesis) (3)": M["single"].lower()}
+    assert fig.get_size_inches()[0] == style.WIDTH and isinstance(multi.yaxis.get_minor_formatter(), NullFormatter)
+    assert not set(style.VARIANT_COLOURS) & set(M.values())

@@ -34,6 +34,9 @@ RATED_COLOUR = "#E69F00"
 NEUTRAL = "#999999"  # context: other rollouts, current weights
 #: The four time segments (segmentation figures): a sequence that none of the method colours is part of.
 SEGMENT_COLOURS = ("#56B4E9", "#F0A830", "#8C6BB1", "#A6761D")
+#: Variants of one method (chapter 8): the method's own variant (the thesis's) keeps the method colour, the
+#: others take these in order.
+VARIANT_COLOURS = ("#E69F00", "#56B4E9", "#CC79A7", "#000000", "#8C6BB1", "#A6761D")
 #: Kept for callers that index by role: SARL (the single GP's colour), RL (PI^BB), the references.
 COLOURS = {"sarl": METHOD_COLOURS["single"], "rl": METHOD_COLOURS["pibb"], "reference": REFERENCE_COLOUR,
            "plane": VIAPLANE_COLOUR, "grey": "0.75"}
