@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
@@ -551,6 +552,29 @@ def test_glance_points_pair_every_mean_with_the_thesiss_and_mark_the_simulated_r
     assert (first.thesis, first.thesis_std) == (1.5e-2, 1.21e-2)
     human = [p for p in distance if p.label.startswith("6-3 ")]
     assert [p.simulated for p in human] == [True, True, False] and np.isnan(human[0].thesis_std)
+    assert [p.method for p in distance[:3]] == ["single", "multi", "pibb"]
+
+
+def test_glance_figure_draws_each_method_in_its_report_colour_and_the_simulated_rows_hollow():
+    from matplotlib.colors import to_hex
+
+    from sarl_lib.figures import style
+    from sarl_lib.report import glance
+
+    fig = glance.glance_figure(all_records())
+    ax = fig.axes[0]  # viapoint distance
+    points = [l for l in ax.get_lines() if l.get_marker() in ("o", "s")]
+    ours = [l for l in points if l.get_marker() == "o"]
+    thesis = [l for l in points if l.get_marker() == "s"]
+    assert {to_hex(l.get_color()) for l in thesis} == {style.METHOD_COLOURS["thesis"].lower()}
+    by_label = {l.get_label(): to_hex(l.get_color()) for l in ours}
+    assert by_label == {f"reproduced: {lab}": style.METHOD_COLOURS[m].lower()
+                        for m, lab in (("single", "single GP"), ("multi", "multi GP"), ("pibb", "PI$^{BB}$ RL"))}
+    hollow = [l for l in ours if l.get_markerfacecolor() == "white"]
+    simulated = [p for p in glance.points(all_records())[glance.PANELS[0][0]] if p.simulated]
+    assert len(hollow) == len(simulated) == 6  # the two SARL rows of Tables 6-3, 6-5, 6-7: a simulated rater
+    assert fig.get_size_inches()[0] == style.WIDTH
+    plt.close(fig)
 
 
 def test_what_the_run_shows_quotes_the_record_and_the_thesis():

@@ -1,6 +1,9 @@
 """The "replication at a glance" figure: for every measure of Tables 6-2 ... 6-7, the reproduced mean ± std
 beside the thesis's mean ± std (a dot-and-whisker chart, one panel per kind of measure, log scale for the
-distances and sums of squares), simulated-rater rows marked."""
+distances and sums of squares), simulated-rater rows marked.
+
+Colours are the report's (:mod:`sarl_lib.figures.style`): each reproduced point in its method's colour, the
+thesis's grey; a row reproduced with the simulated rater in place of a person has a hollow point and a "*"."""
 from __future__ import annotations
 
 import math
@@ -8,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+from sarl_lib.figures import style
 from sarl_lib.report.records import METHOD_LABELS, METHODS, THESIS_COLUMNS, number
 from sarl_lib.thesis import SECTIONS
 from sarl_lib.runs import params
@@ -17,7 +21,7 @@ NAME = "replication-at-a-glance"
 PANELS = (("viapoint distance [m]", "viapoint_distance", "viapoint_distance", True),
           ("viaplane SSE, samples 600-800 [m²]", "viaplane_sse", "viaplane_sse_summary", True),
           ("expert queries (initial included)", "n_queries", "n_queries", False))
-OURS_COLOUR, THESIS_COLOUR, SIMULATED_COLOUR = "#1f77b4", "#555555", "#a15c00"
+THESIS_COLOUR = style.METHOD_COLOURS["thesis"]
 
 
 @dataclass(frozen=True)
@@ -31,6 +35,7 @@ class Point:
     thesis: float
     thesis_std: float
     simulated: bool
+    method: str = "single"  # pibb / single / multi: the colour of the reproduced point
 
 
 def _thesis(column: Mapping[str, Any], key: str) -> tuple[float, float]:
@@ -57,7 +62,8 @@ def points(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[str, An
                 if o == 0 and t == 0:
                     continue
                 label = METHOD_LABELS[method].replace("PI^BB", "PI$^{BB}$")
-                out[title].append(Point(f"{table.replace('table-', '')} {label}", o, os_, t, ts, m["source"] == "simulated"))
+                out[title].append(Point(f"{table.replace('table-', '')} {label}", o, os_, t, ts, m["source"] == "simulated",
+                                       method))
     return out
 
 
@@ -75,18 +81,15 @@ def _whisker(ax, y: float, mean: float, std: float, *, colour: str, marker: str,
 def _panel(ax, title: str, rows: list[Point], log: bool) -> None:
     for i, p in enumerate(rows):
         y = len(rows) - 1 - i
-        _whisker(ax, y + 0.17, p.ours, p.ours_std, colour=SIMULATED_COLOUR if p.simulated else OURS_COLOUR,
-                 marker="o", filled=True, log=log, label="reproduced mean ± std")
+        _whisker(ax, y + 0.17, p.ours, p.ours_std, colour=style.METHOD_COLOURS[p.method], marker="o",
+                 filled=not p.simulated, log=log, label=f"reproduced: {METHOD_LABELS[p.method]}".replace("PI^BB", "PI$^{BB}$"))
         _whisker(ax, y - 0.17, p.thesis, p.thesis_std, colour=THESIS_COLOUR, marker="s", filled=False, log=log,
                  label="thesis mean ± std")
     ax.set_yticks(range(len(rows)), [p.label + (" *" if p.simulated else "") for p in reversed(rows)], fontsize=9)
-    for tick, p in zip(ax.get_yticklabels(), reversed(rows)):
-        tick.set_color(SIMULATED_COLOUR if p.simulated else "black")
     ax.set_ylim(-0.7, len(rows) - 0.3)
     if log:
-        ax.set_xscale("log")
-    ax.set_title(title, fontsize=10)
-    ax.tick_params(axis="x", labelsize=9)
+        style.log_axis(ax, "x")
+    ax.set_title(title)
     ax.grid(axis="x", color="0.9", which="major")
     tables = [p.label.split(" ", 1)[0] for p in reversed(rows)]
     for y in range(len(rows)):  # alternate shading per table
@@ -96,23 +99,24 @@ def _panel(ax, title: str, rows: list[Point], log: bool) -> None:
 
 def glance_figure(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[str, Any] | None = None):
     """The figure (matplotlib), one panel per measure kind of :data:`PANELS` that has rows."""
-    import matplotlib.pyplot as plt
-
     data = {t: rows for t, rows in points(records, thesis_all).items() if rows}
     logs = {title: log for title, _, _, log in PANELS}
     n = max(1, len(data))
     height = 1.1 + 0.23 * max([len(r) for r in data.values()] or [1])
-    fig, axes = plt.subplots(1, n, figsize=(3.9 * n, height), squeeze=False, layout="constrained")
+    fig, axes = style.subplots(1, n, height=height, squeeze=False)
     for ax, (title, rows) in zip(axes[0], data.items()):
         _panel(ax, title, rows, logs[title])
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    keep = dict(zip(labels, handles))
+    keep: dict[str, Any] = {}
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            keep.setdefault(lab, h)
     if any(p.simulated for rows in data.values() for p in rows):
         from matplotlib.lines import Line2D
 
-        keep["reproduced with the SIMULATED rater (*)"] = Line2D([], [], marker="o", color=SIMULATED_COLOUR, linestyle="none")
-    fig.legend(keep.values(), keep.keys(), loc="outside lower center", ncols=3, fontsize=9, frameon=False)
-    fig.supylabel("thesis table, method", fontsize=9)
+        keep["hollow, *: reproduced with the SIMULATED rater"] = Line2D(
+            [], [], marker="o", color=style.NEUTRAL, markerfacecolor="white", markeredgewidth=1.4, linestyle="none")
+    fig.legend(keep.values(), keep.keys(), loc="outside lower center", ncols=min(len(keep), 5), frameon=False)
+    fig.supylabel("thesis table, method")
     return fig
 
 
