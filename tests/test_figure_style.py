@@ -118,3 +118,20 @@ def test_chapter_8_variants_take_their_method_colour_first_then_the_variant_colo
     assert colours_of(single) == {"EPD (thesis) (3)": M["single"].lower()}
     assert fig.get_size_inches()[0] == style.WIDTH and isinstance(multi.yaxis.get_minor_formatter(), NullFormatter)
     assert not set(style.VARIANT_COLOURS) & set(M.values())
+
+
+def test_the_rating_window_draws_in_the_report_colours():
+    from sarl_lib.rating.canvas import QueryFigure
+    from sarl_lib.rating.plots import final_figure
+
+    traj = trajs(1)[0]
+    q = QueryFigure("viapoint_viaplane", variance=True)
+    q.update(traj, None, [(trajs(1, 0.05)[0], 4.0)], "query 1")
+    lines = [l for ax in q.axes for l in ax.get_lines() if l.get_visible() and len(l.get_xdata())]
+    colours = {to_hex(l.get_color()) for l in lines}
+    assert style.RATED_COLOUR.lower() in colours and style.MODEL_COLOUR.lower() in colours
+    planes = [l for l in q.axes[2].get_lines() if to_hex(l.get_color()) == style.VIAPLANE_COLOUR.lower()]
+    assert planes, "the viaplane is drawn in its colour"
+    fig = final_figure(traj, task="viapoint_viaplane", title="final")
+    assert {to_hex(l.get_color()) for ax in fig.axes for l in ax.get_lines()} >= {
+        style.MODEL_COLOUR.lower(), style.VIAPOINT_COLOUR.lower()}

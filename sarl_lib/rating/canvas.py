@@ -9,14 +9,14 @@ leaves them, and every query restores it and draws its own artists on top before
 What it shows (facts §8, improved):
 
 * three panels, tool x-t, y-t and x-y (axis equal), segment borders at 2, 4, 6 s;
-* the rollout to rate as a thick red line -- or, for a segment query, the whole rollout in black with that
-  segment thick red on a shaded time band, the x-y panel zoomed on the segment;
+* the rollout to rate as a thick orange line -- or, for a segment query, the whole rollout in black with that
+  segment thick orange on a shaded time band, the x-y panel zoomed on the segment;
 * the rollouts rated earlier (for a segment query: rated for that segment) on a grey scale by their rating,
   with a colour bar of the session's rating scale (darker = higher), so every grey line can be read;
-* the segment means (the reward model's features) as blue lines with a diamond at the segment centre, and in
+* the segment means (the reward model's features) as lines in the model colour with a diamond at the segment centre, and in
   the x-y panel as diamonds; with variance features each segment's spread (mean +- one standard deviation:
   a band in the time panels, an ellipse in x-y), what the model sees besides the means (thesis 7-3);
-* the viapoint as a black '+' in all three panels, the viaplane x = 0.5 m (6.01-8 s) as a cyan line.
+* the viapoint as a black '+' in all three panels, the viaplane x = 0.5 m (6.01-8 s) as a line in the viaplane colour.
 """
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch, Rectangle
 
 from sarl_lib import tasks
-from sarl_lib.rating.plots import (BLACK, BLUE, CYAN, DT, RED, _segment_span, _three_panels, draw_references,
+from sarl_lib.rating.plots import (BLACK, FEATURE, PLANE, DT, TO_RATE, _segment_span, _three_panels, draw_references,
                                    segment_stats, time_axis)
 
 #: Earlier ratings on a grey scale: light for the scale's low end, dark for its high end.
@@ -87,44 +87,44 @@ class QueryFigure:
                    for ax in self.axes]
         self.span = []
         for ax in self.axes[:2]:
-            rect = Rectangle((0, 0), 0, 1, transform=ax.get_xaxis_transform(), color=RED, alpha=0.07, lw=0, zorder=0)
+            rect = Rectangle((0, 0), 0, 1, transform=ax.get_xaxis_transform(), color=TO_RATE, alpha=0.07, lw=0, zorder=0)
             self.span.append(ax.add_patch(rect))
-        self.full = [ax.plot([], [], color=RED, lw=2.6, zorder=6)[0] for ax in self.axes]
-        self.part = [ax.plot([], [], color=RED, lw=3.0, zorder=6, solid_capstyle="round")[0] for ax in self.axes]
-        self.p300 = [ax.plot([], [], "o", color=RED, mec=BLACK, mew=0.9, ms=6.5, zorder=10)[0] for ax in self.axes]
+        self.full = [ax.plot([], [], color=TO_RATE, lw=2.6, zorder=6)[0] for ax in self.axes]
+        self.part = [ax.plot([], [], color=TO_RATE, lw=3.0, zorder=6, solid_capstyle="round")[0] for ax in self.axes]
+        self.p300 = [ax.plot([], [], "o", color=TO_RATE, mec=BLACK, mew=0.9, ms=6.5, zorder=10)[0] for ax in self.axes]
 
     def _make_feature_artists(self) -> None:
         ax_xt, ax_yt, ax_xy = self.axes
         self.means, self.diamonds, self.bands = [], [], []
         for ax in (ax_xt, ax_yt):
-            self.means.append([ax.plot([], [], color=BLUE, lw=1.8, zorder=7)[0] for _ in range(N_SEG)])
-            self.diamonds.append([ax.plot([], [], "D", color=BLUE, mec="white", mew=0.8, ms=6.5, zorder=8)[0]
+            self.means.append([ax.plot([], [], color=FEATURE, lw=1.8, zorder=7)[0] for _ in range(N_SEG)])
+            self.diamonds.append([ax.plot([], [], "D", color=FEATURE, mec="white", mew=0.8, ms=6.5, zorder=8)[0]
                                   for _ in range(N_SEG)])
-            self.bands.append([ax.add_patch(Rectangle((0, 0), 0, 0, color=BLUE, alpha=0.16, lw=0, zorder=4))
+            self.bands.append([ax.add_patch(Rectangle((0, 0), 0, 0, color=FEATURE, alpha=0.16, lw=0, zorder=4))
                                for _ in range(N_SEG)])
-        self.xy_diamonds = [ax_xy.plot([], [], "D", color=BLUE, mec="white", mew=0.8, ms=6.5, zorder=8)[0]
+        self.xy_diamonds = [ax_xy.plot([], [], "D", color=FEATURE, mec="white", mew=0.8, ms=6.5, zorder=8)[0]
                             for _ in range(N_SEG)]
-        self.ellipses = [ax_xy.add_patch(Ellipse((0, 0), 0, 0, facecolor=BLUE, alpha=0.16, lw=0, zorder=4))
+        self.ellipses = [ax_xy.add_patch(Ellipse((0, 0), 0, 0, facecolor=FEATURE, alpha=0.16, lw=0, zorder=4))
                          for _ in range(N_SEG)]
         self.labels = [ax_xy.annotate(f"S{s + 1}", (0, 0), xytext=(5, -10), textcoords="offset points", fontsize=8,
-                                      color=BLUE, zorder=8) for s in range(N_SEG)]
-        self.cross = (ax_xy.axvline(0, color=BLUE, lw=0.9, ls="--", alpha=0.7, zorder=4),
-                      ax_xy.axhline(0, color=BLUE, lw=0.9, ls="--", alpha=0.7, zorder=4))
+                                      color=FEATURE, zorder=8) for s in range(N_SEG)]
+        self.cross = (ax_xy.axvline(0, color=FEATURE, lw=0.9, ls="--", alpha=0.7, zorder=4),
+                      ax_xy.axhline(0, color=FEATURE, lw=0.9, ls="--", alpha=0.7, zorder=4))
 
     def _legend(self, mode: str):
         if mode == "whole":
-            h = [Line2D([], [], color=RED, lw=2.6, label="rollout to rate"),
-                 Line2D([], [], color=RED, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s")]
+            h = [Line2D([], [], color=TO_RATE, lw=2.6, label="rollout to rate"),
+                 Line2D([], [], color=TO_RATE, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s")]
         else:
             h = [Line2D([], [], color=BLACK, lw=1.0, label="rollout"),
-                 Line2D([], [], color=RED, lw=3.0, label="segment to rate")]
+                 Line2D([], [], color=TO_RATE, lw=3.0, label="segment to rate")]
         h.append(Line2D([], [], color="0.5", lw=1.0, label="rated earlier (grey scale: colour bar)"))
-        h.append(Line2D([], [], color=BLUE, lw=1.8, marker="D", ms=6, mec="white", label="segment mean"))
+        h.append(Line2D([], [], color=FEATURE, lw=1.8, marker="D", ms=6, mec="white", label="segment mean"))
         if self.variance:
-            h.append(Patch(color=BLUE, alpha=0.25, label="segment mean \u00b1 std (variance features)"))
+            h.append(Patch(color=FEATURE, alpha=0.25, label="segment mean \u00b1 std (variance features)"))
         h.append(Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)"))
         if self.task == "viapoint_viaplane":
-            h.append(Line2D([], [], color=CYAN, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
+            h.append(Line2D([], [], color=PLANE, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
         legend = self.fig.legend(handles=h, loc="lower center", bbox_to_anchor=(0.49, 0.0), fontsize=8,
                                  frameon=False, ncol=len(h) if len(h) <= 6 else (len(h) + 1) // 2, columnspacing=1.3)
         legend.set_visible(False)
@@ -141,7 +141,7 @@ class QueryFigure:
         self._update_background(t, sl, background, whole)
         for i, (xs, ys) in enumerate(((t, traj[:, 0]), (t, traj[:, 1]), (traj[:, 0], traj[:, 1]))):
             self.full[i].set_data(xs, ys)
-            self.full[i].set(color=RED if whole else BLACK, lw=2.6 if whole else 1.0, zorder=6 if whole else 5)
+            self.full[i].set(color=TO_RATE if whole else BLACK, lw=2.6 if whole else 1.0, zorder=6 if whole else 5)
             self.part[i].set_data(xs[sl], ys[sl])
             self.part[i].set_visible(not whole)
         p = traj[tasks.VIAPOINT_SAMPLE - 1]

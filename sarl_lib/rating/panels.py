@@ -7,7 +7,7 @@ import html
 import ipywidgets as widgets
 
 from sarl_lib import tasks
-from sarl_lib.rating.plots import DT, RED, _segment_span
+from sarl_lib.rating.plots import DT, PLANE, TO_RATE, _segment_span
 from sarl_lib.rating.records import RatingScale
 
 #: Keys of the keyboard field: digits (and '.') type a rating, Enter rates it, these act at once.
@@ -17,11 +17,11 @@ KEY_UNDO, KEY_ZERO = "u", "n"
 def question(task: str, segment: int | None) -> str:
     """What the expert is asked (HTML), for a whole trajectory or one segment of the ``task``."""
     point = "pass the viapoint <b>+</b> at t = 3 s"
-    plane = "stay on the viaplane x = 0.5 m (<span style='color:#00a0b4'><b>cyan</b></span>) from 6 to 8 s"
+    plane = f"stay on the viaplane x = 0.5 m (<span style='color:{PLANE}'><b>purple</b></span>) from 6 to 8 s"
     if segment is None:
         goal = point if task == "viapoint" else f"{point} and {plane}"
-        return f"How well does the <span style='color:{RED}'><b>red rollout</b></span> {goal}?"
-    red = f"<span style='color:{RED}'><b>segment {segment + 1}</b></span>"
+        return f"How well does the <span style='color:{TO_RATE}'><b>orange rollout</b></span> {goal}?"
+    red = f"<span style='color:{TO_RATE}'><b>segment {segment + 1}</b></span>"
     if segment == tasks.segment_of(tasks.VIAPOINT_SAMPLE):
         return f"How well does the red {red} {point}?"
     if task == "viapoint_viaplane" and segment == tasks.segment_of(tasks.PLANE_SAMPLES[0]):

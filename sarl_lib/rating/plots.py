@@ -13,13 +13,16 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
 from sarl_lib import tasks
+from sarl_lib.figures import style
 
 DT = 0.01
-#: Colours: the rollout to rate red, features blue, references black / cyan (as the original windows).
-RED, BLUE, CYAN, BLACK = "#d62728", "#1f5fbf", "#00bcd4", "black"
+#: Colours, the report's (:mod:`sarl_lib.figures.style`): the rollout to rate in the rated-rollout colour,
+#: the segment features in the model colour, the viapoint black, the viaplane in its colour. (The original's
+#: windows drew them red, blue, black and cyan; the layout is theirs, the colours the report's.)
+TO_RATE, FEATURE, PLANE, BLACK = style.RATED_COLOUR, style.MODEL_COLOUR, style.VIAPLANE_COLOUR, style.VIAPOINT_COLOUR
 SEGMENT_EDGES = tuple(last * DT for _, last in tasks.SEGMENTS)
-#: Colours of the segments' ratings in the learning curve (none blue: blue is the reward model).
-SEGMENT_COLOURS = ("0.45", "#ff7f0e", "#2ca02c", "#9467bd")
+#: Colours of the segments' ratings in the learning curve (the report's segment colours).
+SEGMENT_COLOURS = style.SEGMENT_COLOURS
 
 
 def time_axis(n: int = tasks.N_SAMPLES) -> np.ndarray:
@@ -63,19 +66,19 @@ def _three_panels(figsize=(11.0, 4.1), bottom: float = 0.22):
 
 
 def draw_references(axes, task: str) -> None:
-    """The viapoint '+' in all three panels; the viaplane (cyan) for the viapoint/viaplane task (facts §8.3)."""
+    """The viapoint '+' in all three panels; the viaplane (its colour) for the viapoint/viaplane task (facts §8.3)."""
     ax_xt, ax_yt, ax_xy = axes
     t_v = tasks.VIAPOINT_SAMPLE * DT
     vx, vy = tasks.VIAPOINT
-    style = dict(marker="+", color=BLACK, ms=16, mew=2.6, ls="none", zorder=9)
-    ax_xt.plot([t_v], [vx], **style)
-    ax_yt.plot([t_v], [vy], **style)
-    ax_xy.plot([vx], [vy], **style)
+    cross = dict(marker="+", color=BLACK, ms=16, mew=2.6, ls="none", zorder=9)
+    ax_xt.plot([t_v], [vx], **cross)
+    ax_yt.plot([t_v], [vy], **cross)
+    ax_xy.plot([vx], [vy], **cross)
     if task == "viapoint_viaplane":
         first, last = tasks.PLANE_SAMPLES
-        ax_xt.plot([first * DT, last * DT], [tasks.PLANE_X] * 2, color=CYAN, lw=5, alpha=0.6, zorder=3,
+        ax_xt.plot([first * DT, last * DT], [tasks.PLANE_X] * 2, color=PLANE, lw=5, alpha=0.6, zorder=3,
                    solid_capstyle="butt")
-        ax_xy.axvline(tasks.PLANE_X, color=CYAN, lw=4, alpha=0.45, zorder=1)
+        ax_xy.axvline(tasks.PLANE_X, color=PLANE, lw=4, alpha=0.45, zorder=1)
 
 
 def _finish_limits(axes, xy_points: np.ndarray) -> None:
@@ -124,17 +127,17 @@ def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], 
 
 
 def _progress_rollouts(ax_xy, history: list[dict[str, Any]], task: str, n_updates: int) -> None:
-    """The noiseless rollouts of the updates so far in x-y, the latest in blue, with the references."""
+    """The noiseless rollouts of the updates so far in x-y, the latest in the feature colour, with the references."""
     n = len(history)
     for i, h in enumerate(history):
         traj = h["validation_traj"]
         last = i == n - 1
-        ax_xy.plot(traj[:, 0], traj[:, 1], color=BLUE if last else "0.7", lw=2.4 if last else 0.8,
+        ax_xy.plot(traj[:, 0], traj[:, 1], color=FEATURE if last else "0.7", lw=2.4 if last else 0.8,
                    alpha=1.0 if last else 0.3 + 0.5 * i / max(n - 1, 1), zorder=5 if last else 2)
     vx, vy = tasks.VIAPOINT
     ax_xy.plot([vx], [vy], marker="+", color=BLACK, ms=14, mew=2.4, ls="none", zorder=9)
     if task == "viapoint_viaplane":
-        ax_xy.axvline(tasks.PLANE_X, color=CYAN, lw=2.2, alpha=0.75, zorder=1)
+        ax_xy.axvline(tasks.PLANE_X, color=PLANE, lw=2.2, alpha=0.75, zorder=1)
     if history:
         pts = _reference_points(np.concatenate([h["validation_traj"] for h in history]), task)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -154,9 +157,9 @@ def _progress_curve(ax_curve, history: list[dict[str, Any]], rated: list[dict[st
     if history and "model_return" in history[0]:
         mean = np.array([h["model_return"] for h in history])
         std = np.array([h["model_std"] for h in history])
-        ax_curve.fill_between(its, mean - std, mean + std, color=BLUE, alpha=0.18, lw=0, label="\u00b1 std")
+        ax_curve.fill_between(its, mean - std, mean + std, color=FEATURE, alpha=0.18, lw=0, label="\u00b1 std")
         multi = any(r["segment"] is not None for r in rated)
-        ax_curve.plot(its, mean, color=BLUE, lw=1.8, marker="o", ms=3,
+        ax_curve.plot(its, mean, color=FEATURE, lw=1.8, marker="o", ms=3,
                       label="reward model return" + (" (sum of the 4 segment GPs)" if multi else ""))
     segs = sorted({r["segment"] for r in rated}, key=lambda s: -1 if s is None else s)
     for s in segs:
@@ -178,10 +181,10 @@ def _progress_measures(ax_err, history: list[dict[str, Any]], task: str, n_updat
     """The hand-coded task measures of each update's noiseless rollout (log scale)."""
     its = np.array([h["iteration"] for h in history], float)
     if history:
-        ax_err.semilogy(its, [max(h["viapoint_distance"], 1e-6) for h in history], color=RED, marker="o", ms=3,
+        ax_err.semilogy(its, [max(h["viapoint_distance"], 1e-6) for h in history], color=TO_RATE, marker="o", ms=3,
                         label="viapoint distance [m]")
         if task == "viapoint_viaplane":
-            ax_err.semilogy(its, [max(h["viaplane_sse"], 1e-8) for h in history], color=CYAN, marker="o", ms=3,
+            ax_err.semilogy(its, [max(h["viaplane_sse"], 1e-8) for h in history], color=PLANE, marker="o", ms=3,
                             label="viaplane SSE [m\u00b2]")
     ax_err.set_xlim(-0.5, max(n_updates, 1) + 0.5)
     ax_err.xaxis.set_major_locator(MaxNLocator(integer=True))
@@ -196,18 +199,18 @@ def final_figure(traj: np.ndarray, *, task: str, title: str) -> Figure:
     fig, axes = _three_panels((11.0, 3.9), bottom=0.2)
     t = time_axis(len(traj))
     for ax, xs, ys in zip(axes, (t, t, traj[:, 0]), (traj[:, 0], traj[:, 1], traj[:, 1])):
-        ax.plot(xs, ys, color=BLUE, lw=2.2, zorder=5)
+        ax.plot(xs, ys, color=FEATURE, lw=2.2, zorder=5)
     p = traj[tasks.VIAPOINT_SAMPLE - 1]
     for ax, xy in zip(axes, ((tasks.VIAPOINT_SAMPLE * DT, p[0]), (tasks.VIAPOINT_SAMPLE * DT, p[1]), p)):
-        ax.plot([xy[0]], [xy[1]], "o", color=BLUE, mec=BLACK, mew=0.9, ms=6, zorder=10)
+        ax.plot([xy[0]], [xy[1]], "o", color=FEATURE, mec=BLACK, mew=0.9, ms=6, zorder=10)
     draw_references(axes, task)
     _finish_limits(axes, _reference_points(traj, task))
     fig.suptitle(title, fontsize=11.5, x=0.01, y=0.985, ha="left")
-    handles = [Line2D([], [], color=BLUE, lw=2.2, label="final noiseless rollout"),
-               Line2D([], [], color=BLUE, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s"),
+    handles = [Line2D([], [], color=FEATURE, lw=2.2, label="final noiseless rollout"),
+               Line2D([], [], color=FEATURE, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s"),
                Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)")]
     if task == "viapoint_viaplane":
-        handles.append(Line2D([], [], color=CYAN, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
+        handles.append(Line2D([], [], color=PLANE, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
     fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), fontsize=8.5, frameon=False,
                ncol=len(handles))
     return fig
