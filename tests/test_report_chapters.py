@@ -1,0 +1,44 @@
+"""The numbers of the prose of chapter 1 (sarl_lib.report.chapter1), on small hand-built
+inputs whose answers are worked out here by hand."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sarl_lib import report
+
+approx = pytest.approx
+
+
+# -- chapter 1 ------------------------------------------------------------------------------------------------
+
+def test_detour_findings():
+    detour = pd.DataFrame({
+        "viapoint distance [m]": [0.001, 0.003, 0.002, 0.010],
+        "path / straight path via viapoint": [1.5, 2.0, 1.2, 3.0],
+        "height excursion before t = 3 s [m]": [0.0, 0.02, 0.01, 0.05],  # 0.01 is not "more than 1 cm"
+        "distance to goal at t = 8 s [m]": [0.01, 0.02, 0.03, 0.06],
+    })
+    # initial: at P = viapoint + (3, 4) mm for samples 1-400, then at P + (0.3, 0.4): one 0.5 m jump
+    initial = np.zeros((800, 2))
+    initial[:400] = (0.303, 0.604)
+    initial[400:] = (0.603, 1.004)
+    got = report.detour_findings(detour, initial, shortest=0.25)
+    assert got.n_runs == 4
+    assert got.median_viapoint_distance == approx(0.0025)
+    assert (got.median_ratio, got.max_ratio, got.shortest) == approx((1.75, 3.0, 0.25))
+    assert got.n_excursion == 2 and got.max_excursion == approx(0.05)
+    assert got.mean_goal_distance == approx(0.03)
+    assert got.initial_ratio == approx(2.0)
+    assert got.initial_viapoint_distance == approx(0.005)
+
+
+def test_initial_policy_findings():
+    original = {"initial_viapoint_sq_distance": 0.05, "initial_viaplane_sse": 0.02,
+                "initial_viaplane_sse_gravity_fixed": 0.04}
+    got = report.initial_policy_findings(0.051, 0.03, original)
+    assert got.viapoint == approx(0.02)  # 0.051 / 0.05 - 1
+    assert got.viaplane == approx(0.5)  # 0.03 / 0.02 - 1
+    assert got.viaplane_fixed == approx(0.25)  # |0.03 / 0.04 - 1|, below the original: the size only
+    assert got.original_viaplane_fixed == 0.04
