@@ -1,6 +1,8 @@
-"""The numbers of the prose of chapter 1 (sarl_lib.report.chapter1), on small hand-built
+"""The numbers of the prose of chapters 1-2 (sarl_lib.report.chapter1 ... chapter2), on small hand-built
 inputs whose answers are worked out here by hand."""
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pandas as pd
@@ -42,3 +44,30 @@ def test_initial_policy_findings():
     assert got.viaplane == approx(0.5)  # 0.03 / 0.02 - 1
     assert got.viaplane_fixed == approx(0.25)  # |0.03 / 0.04 - 1|, below the original: the size only
     assert got.original_viaplane_fixed == 0.04
+
+
+# -- chapter 2 ------------------------------------------------------------------------------------------------
+
+def test_baseline_findings():
+    summaries = {
+        "viapoint": {"viapoint_distance_mean": 0.004, "viapoint_distance_std": 0.003, "n_rollouts": 250},
+        "viapoint_viaplane": {"viapoint_distance_mean": 0.003, "viapoint_distance_std": 0.0,
+                              "viaplane_sse_summary_mean": 0.6, "viaplane_sse_summary_std": 0.2,
+                              "viaplane_sse_mean": 99.0, "viaplane_sse_std": 99.0},  # not the summary: unused
+    }
+    thesis = {
+        "table-6-2": {"columns": {"pibb": {"viapoint_distance_mean": 0.002, "viapoint_distance_std": 0.004}}},
+        "table-6-4": {"columns": {"pibb": {"viapoint_distance_mean": 0.003, "viapoint_distance_std": 0.0,
+                                           "viaplane_sse_mean": 0.4, "viaplane_sse_std": 0.4}}},
+    }
+    got = report.baseline_findings(summaries, thesis, n_trials=20)
+    vp = got.viapoint
+    assert (vp.mean, vp.std, vp.thesis_mean, vp.thesis_std) == (0.004, 0.003, 0.002, 0.004)
+    # s.e. = sqrt((0.003² + 0.004²) / 20) = 0.005 / sqrt(20)
+    assert vp.ratio == approx(2.0) and vp.z == approx(0.002 / (0.005 / math.sqrt(20)))
+    assert got.both_viapoint.ratio == approx(1.0) and math.isnan(got.both_viapoint.z)  # no spread on either side
+    sse = got.both_sse
+    assert (sse.mean, sse.thesis_mean) == (0.6, 0.4)
+    # s.e. = sqrt((0.04 + 0.16) / 20) = 0.1
+    assert sse.ratio == approx(1.5) and sse.z == approx(2.0)
+    assert got.n_rollouts == 250
