@@ -1,4 +1,4 @@
-"""The numbers of the prose of chapters 1-2 (sarl_lib.report.chapter1 ... chapter2), on small hand-built
+"""The numbers of the prose of chapters 1-3 (sarl_lib.report.chapter1 ... chapter3), on small hand-built
 inputs whose answers are worked out here by hand."""
 from __future__ import annotations
 
@@ -71,3 +71,31 @@ def test_baseline_findings():
     # s.e. = sqrt((0.04 + 0.16) / 20) = 0.1
     assert sse.ratio == approx(1.5) and sse.z == approx(2.0)
     assert got.n_rollouts == 250
+
+
+# -- chapter 3 ------------------------------------------------------------------------------------------------
+
+def test_feature_findings():
+    # eight rollouts, constant within each 200-sample segment; three orthogonal zero-mean patterns (Hadamard rows)
+    d_u = np.array([1, 1, 1, 1, -1, -1, -1, -1])
+    d_v = np.array([1, -1, 1, -1, 1, -1, 1, -1])
+    d_w = np.array([1, 1, -1, -1, 1, 1, -1, -1])
+    u, v, w = 0.3 + 0.05 * d_u, 0.6 + 0.01 * d_v, 0.3 + 0.01 * d_w
+    trajs = np.zeros((8, 800, 2))
+    trajs[:, :200] = (0.0, 0.5)
+    trajs[:, 200:400, 0], trajs[:, 200:400, 1] = u[:, None], v[:, None]  # segment 2 holds the viapoint sample
+    trajs[:, 400:, 0], trajs[:, 400:, 1] = 0.5, w[:, None]
+    returns = 2 * d_v - d_w + 0.5 * d_u  # linear in the features: R² = 1
+    norm = math.sqrt(4 + 1 + 0.25)  # corr(returns, pattern) = its weight / sqrt(sum of squared weights)
+    got = report.feature_findings(trajs, returns)
+    assert (got.min_distance, got.max_distance) == approx((math.hypot(0.05, 0.01),) * 2)
+    assert got.top_feature == "mean_y_2" and got.top_r == approx(2 / norm) and got.top_segment == 2
+    assert got.viapoint_segment == 2
+    assert got.r_mean_x == approx(0.5 / norm)
+    assert got.r_mean_y_min == approx(-1 / norm)
+    assert got.linear_r2 == approx(1.0)
+    assert got.below == 0.5  # v = 0.59 on half of them
+    # returns 1.5, -2.5, 3.5, -0.5, 0.5, -3.5, 2.5, -1.5: the 0.9 quantile is 2.8, only rollout 2 (u = 0.35) above it
+    assert (got.best_mean_x_min, got.best_mean_x_max) == approx((0.35, 0.35))
+    assert (got.mean_x_min, got.mean_x_max) == approx((0.25, 0.35))
+    assert got.viapoint_x == 0.3
