@@ -1,16 +1,19 @@
-"""The numbers of the prose of chapters 1-3 (sarl_lib.report.chapter1 ... chapter3), on small hand-built
+"""The numbers of the prose of chapters 1-4 (sarl_lib.report.chapter1 ... chapter4), on small hand-built
 inputs whose answers are worked out here by hand."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from sarl_lib import report
+from sarl_lib import gp, gp_search, report
+from sarl_lib.figures.acquisition import EPDBreakdown, EPDRound, EPDWalkthrough
 
 approx = pytest.approx
+TR, LB = "trust-region-cvxpy", "lbfgsb"
 
 
 # -- chapter 1 ------------------------------------------------------------------------------------------------
@@ -99,3 +102,92 @@ def test_feature_findings():
     assert (got.best_mean_x_min, got.best_mean_x_max) == approx((0.35, 0.35))
     assert (got.mean_x_min, got.mean_x_max) == approx((0.25, 0.35))
     assert got.viapoint_x == 0.3
+
+
+# -- chapter 4 ------------------------------------------------------------------------------------------------
+
+def test_bound_table_names_the_sides():
+    X, y = np.array([[0.0], [1.0], [3.0], [4.0], [7.0]]), np.array([0.1, -0.2, 0.3, 0.0, 0.5])
+    box = gp_search.Bounds.from_data(X, y)
+    mid = (box.lower + box.upper) / 2
+    on = np.array([box.upper[0], mid[1], box.lower[2]])
+    fits = {("a", TR, 0): SimpleNamespace(log_params=on), ("a", LB, 0): SimpleNamespace(log_params=mid)}
+    got = report.bound_table({"a": (X, y)}, fits)
+    assert got.to_dict("records") == [
+        {"dataset": "a", "method": TR, "on lower bound": "log_noise_std", "on upper bound": "log_length_scale[0]"},
+        {"dataset": "a", "method": LB, "on lower bound": "", "on upper bound": ""}]
+
+
+def test_search_findings():
+    rows = [("A", TR, 1, -1.0, 11, True), ("A", LB, 1, -1.5, 30, None),
+            ("B", TR, 1, -2.2, 7, False), ("B", LB, 1, -2.0, 25, None),
+            ("A", TR, 5, -0.9, 60, None), ("A", LB, 5, -0.95, 150, None),
+            ("B", TR, 5, -1.9, 40, None), ("B", LB, 5, -1.6, 120, None)]
+    search = pd.DataFrame(rows, columns=["dataset", "method", "starts", "lml", "n_evals", "hit_cap"])
+    sides = pd.DataFrame([("A", TR, "log_noise_std", "log_length_scale[0]"), ("A", LB, "", ""),
+                          ("B", TR, "", "log_length_scale[0], log_length_scale[1]"), ("B", LB, "log_noise_std", "")],
+                         columns=["dataset", "method", "on lower bound", "on upper bound"])
+    fits = {("A", TR, 0): SimpleNamespace(log_params=np.array([0.1, 2.0, -1.0])),
+            ("A", LB, 0): SimpleNamespace(log_params=np.array([0.2, 0.5, -1.1]))}
+    got = report.search_findings(search, sides, fits)
+    assert got.max_gap == approx(0.5) and got.max_gap_dataset == "A"
+    assert (got.n_higher, got.n_lower, got.n_datasets) == (1, 1, 2)
+    assert got.max_restart_gap == approx(0.3)
+    assert (got.n_capped, got.n_one_start) == (1, 2)
+    assert got.capped_differences == (("A", "log_signal_std", 2.0, 0.5),)
+    assert got.lbfgsb_evals == (25, 30) and got.trust_region_evals == (7, 11)
+    assert (got.n_long, got.n_fits, got.max_long) == (2, 4, 2)
+    assert got.noise_low == (("A", TR), ("B", LB))
+
+
+def test_fit_findings():
+    # two rated points so far apart that the kernel between them is exp(-200): each predicted on its own as
+    # sigma_f² / (sigma_f² + sigma_n²) * y = y / 4 with sigma_f = 1, sigma_n = sqrt(3)
+    X = np.array([[0.0, 0.0, 0.0], [1000.0, 10.0, 1.0]])
+    y = np.array([4.0, 8.0])
+    log_params = np.log([50.0, 5.0, 0.6, 1.0, math.sqrt(3)])
+    posts = {"m": gp.posterior(X, y, log_params)}
+    got = report.fit_findings(posts, X, np.array([2.0, 3.0]), ("a", "b", "c"), sigma_expert=0.012)
+    assert got.rmse["m"] == approx(1.0)  # predictions 1, 2 against 2, 3
+    assert (got.y_min, got.y_max) == (2.0, 3.0)
+    assert got.noise["m"] == approx(math.sqrt(3))
+    # spreads |diff| / sqrt(2) = 707, 7.07, 0.707: relative length scales 0.071, 0.71, 0.85 (raw: c, b shortest)
+    assert got.shortest["m"] == ("a", "b")
+    assert got.expert_noise_std == approx(0.012 / math.sqrt(12))
+
+
+def _walk(breakdowns, asked, reasons, *, ids, reused, tol=0.1, update=3):
+    rounds = tuple(EPDRound(b, a, None if a is None else 0, r, None if a is None else 0.0)
+                   for b, a, r in zip(breakdowns, asked, reasons))
+    K = len(ids)
+    return EPDWalkthrough(update, tuple(ids), tuple(reused), np.zeros((K, 800, 2)), np.zeros(K), rounds, tol, 10.0)
+
+
+def _breakdown(mean, std, current, epd, sigma_weights=None):
+    mean, std, epd = np.asarray(mean, float), np.asarray(std, float), np.asarray(epd, float)
+    K = len(mean)
+    epd = epd.reshape(K, -1)
+    sw = np.zeros((K, epd.shape[1], 2, K)) if sigma_weights is None else sigma_weights
+    return EPDBreakdown(mean, std, mean[:, None], std[:, None], np.asarray(current, float), sw, epd)
+
+
+def test_epd_findings():
+    sw = np.zeros((4, 1, 2, 4))
+    sw[2, 0, 0, 2], sw[2, 0, 1, 2] = 0.35, 0.1
+    first = _breakdown(mean=[0.0, -1.0, -0.5, -0.2], std=[0.1, 0.3, 0.5, 0.05], current=[0.4, 0.1, 0.2, 0.3],
+                       epd=[0.2, 0.05, 0.5, 0.01], sigma_weights=sw)
+    second = _breakdown([0.0] * 4, [0.1] * 4, [0.25] * 4, [0.08, 0.02, 0.0, 0.01])
+    walk = _walk([first, second], [2, None], ["asked", "below threshold"], ids=(10, 11, 12, 13),
+                 reused=(True, False, True, False))
+    got = report.epd_findings(walk)
+    assert (got.update, got.n_batch, got.n_reused, got.n_above, got.tol) == (3, 4, 2, 2, 0.1)
+    assert (got.nominee, got.nominee_epd, got.std_rank) == (12, 0.5, 1)
+    assert (got.weight, got.weight_rank, got.weight_plus, got.weight_minus) == (0.2, 3, 0.35, 0.1)
+    # ranks of EPD 3, 2, 4, 1 and of std 2, 3, 4, 1: sum d² = 2, rho = 1 - 6 * 2 / (4 * 15)
+    assert got.rho == approx(0.8)
+    assert (got.runner_up, got.runner_up_std, got.runner_up_weight, got.runner_up_epd) == (11, 0.3, 0.1, 0.05)
+    assert got.runner_up_can_be_min  # -1.0 - 0.3 below the others' lowest mean, -0.5
+    assert got.asked == (12,) and got.last_max_epd == 0.08 and got.last_reason == "below threshold"
+    higher = _breakdown([0.0, -0.1, -0.5, -0.2], first.std, first.current, first.epd[:, 0], sw)
+    assert not report.epd_findings(_walk([higher, second], [2, None], ["asked", "below threshold"],
+                                         ids=(10, 11, 12, 13), reused=(True,) * 4)).runner_up_can_be_min

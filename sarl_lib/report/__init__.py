@@ -17,6 +17,8 @@ The names below are the public ones the notebooks use.
 from sarl_lib.report.chapter1 import DetourFindings, InitialPolicyFindings, detour_findings, initial_policy_findings
 from sarl_lib.report.chapter2 import BaselineFindings, Versus, baseline_findings
 from sarl_lib.report.chapter3 import FeatureFindings, feature_findings
+from sarl_lib.report.chapter4 import (EPDFindings, FitFindings, SearchFindings, bound_table, epd_findings, fit_findings,
+                                      search_findings)
 from sarl_lib.report.chapter6 import Run, run_experiment, run_shows, typical, write_tables
 from sarl_lib.report.chapter6_figures import (draw_convergence, draw_figures, draw_learning_curves,
                                               draw_reward_surfaces, draw_trajectories)
