@@ -1,4 +1,4 @@
-"""The numbers of the prose of chapters 1-4 (sarl_lib.report.chapter1 ... chapter4), on small hand-built
+"""The numbers of the prose of chapters 1-5 (sarl_lib.report.chapter1 ... chapter5), on small hand-built
 inputs whose answers are worked out here by hand."""
 from __future__ import annotations
 
@@ -191,3 +191,45 @@ def test_epd_findings():
     higher = _breakdown([0.0, -0.1, -0.5, -0.2], first.std, first.current, first.epd[:, 0], sw)
     assert not report.epd_findings(_walk([higher, second], [2, None], ["asked", "below threshold"],
                                          ids=(10, 11, 12, 13), reused=(True,) * 4)).runner_up_can_be_min
+
+
+# -- chapter 5 ------------------------------------------------------------------------------------------------
+
+def test_segment_epd_findings():
+    epd = np.array([[0.0, 0.3, 0.0, 0.0], [0.01, 0.2, 0.7, 0.0], [0.0, 0.4, 0.1, 0.02]])
+    seg_std = np.array([[0.0, 0.5, 0.01, 0.0], [0.02, 0.3, 0.2, 0.0], [0.0, 0.6, 0.1, 0.03]])
+    first = EPDBreakdown(np.zeros(3), np.zeros(3), np.zeros((3, 4)), seg_std, np.ones(3) / 3, np.zeros((3, 4, 2, 3)), epd)
+    last = EPDBreakdown(np.zeros(3), np.zeros(3), np.zeros((3, 4)), seg_std, np.ones(3) / 3, np.zeros((3, 4, 2, 3)),
+                        np.full((3, 4), 0.05))
+    walk = _walk([first, first, last], [1, 2, None], ["asked", "asked", "below threshold"], ids=(7, 8, 9),
+                 reused=(False,) * 3, tol=0.1)
+    got = report.segment_epd_findings(walk)
+    assert got.segment_max_epd == (0.01, 0.4, 0.7, 0.02)
+    assert got.segment_max_std == (0.02, 0.6, 0.2, 0.03)
+    assert (got.segment, got.rollout, got.epd, got.tol) == (3, 8, 0.7, 0.1)
+    assert (got.n_asked, got.last_reason, got.last_max_epd) == (2, "below threshold", 0.05)
+
+
+def test_one_run_findings():
+    def q(iteration, segment=None):
+        return {"iteration": iteration, "segment": segment}
+
+    single = SimpleNamespace(viapoint_distance=0.01, n_queries=12, queries=[q(0)] * 8 + [q(3), q(4), q(9), q(20)],
+                             history=[{"model_return": -1.0, "true_return": -2.0},
+                                      {"model_return": -0.10, "true_return": -0.12}])
+    multi = SimpleNamespace(viapoint_distance=0.02, n_queries=35,
+                            queries=[q(0, s) for s in range(4) for _ in range(8)]
+                            + [q(2, 3), q(5, 1), q(7, 1)],  # segment 4 asked first
+                            history=[{"model_return": -0.3, "true_return": -0.25}])
+    columns = {"single_gp": {"viapoint_distance_mean": 0.006, "viapoint_distance_std": 0.002, "n_queries_mean": 12.5,
+                             "n_initial_queries": 8},
+               "multi_gp": {"viapoint_distance_mean": 0.03, "viapoint_distance_std": 0.005, "n_queries_mean": 34.75,
+                            "n_initial_queries": 32}}
+    got = report.one_run_findings({"single": single, "multi": multi}, columns, sigma_single=0.004)
+    s, m = got.single, got.multi
+    assert (s.viapoint_distance, s.z, s.n_queries, s.n_active) == (0.01, approx(2.0), 12, 4)
+    assert s.gap == approx(0.02)
+    assert (s.thesis_distance_mean, s.thesis_distance_std, s.thesis_queries, s.thesis_active) == (0.006, 0.002, 12.5, 4.5)
+    assert (m.z, m.n_queries, m.n_active, m.gap, m.thesis_active) == (approx(-2.0), 35, 3, approx(-0.05), 2.75)
+    assert got.segment_counts == ((2, 2), (4, 1))
+    assert got.single_noise_mean == 0.002

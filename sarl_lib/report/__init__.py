@@ -5,6 +5,8 @@ Modules, in the order ``make reproduce`` uses them:
 - :mod:`~sarl_lib.report.records`: a chapter-6 run's record (``report/results/<experiment>.json``);
 - :mod:`~sarl_lib.report.tables`: the one "ours beside the thesis" table (:func:`beside_thesis`), Tables
   6-2 ... 6-7 and their flags;
+- :mod:`~sarl_lib.report.chapter1` ... :mod:`~sarl_lib.report.chapter5`: the numbers of the prose of chapters
+  1-5 (their "What this run shows"), one small function per cell;
 - :mod:`~sarl_lib.report.chapter6`, :mod:`~sarl_lib.report.chapter6_figures`: the steps of one chapter-6 run;
 - :mod:`~sarl_lib.report.conclusions`: the thesis's conclusions as small checks, :func:`verdict_counts`;
 - :mod:`~sarl_lib.report.prose`: the prose that is data (``params/conclusions.yaml``);
@@ -19,6 +21,8 @@ from sarl_lib.report.chapter2 import BaselineFindings, Versus, baseline_findings
 from sarl_lib.report.chapter3 import FeatureFindings, feature_findings
 from sarl_lib.report.chapter4 import (EPDFindings, FitFindings, SearchFindings, bound_table, epd_findings, fit_findings,
                                       search_findings)
+from sarl_lib.report.chapter5 import (LearnerRun, OneRunFindings, SegmentEPDFindings, one_run_findings,
+                                      segment_epd_findings)
 from sarl_lib.report.chapter6 import Run, run_experiment, run_shows, typical, write_tables
 from sarl_lib.report.chapter6_figures import (draw_convergence, draw_figures, draw_learning_curves,
                                               draw_reward_surfaces, draw_trajectories)
