@@ -199,6 +199,38 @@ def test_double_clicks_are_ignored(tmp_path):
     assert [e["rating"] for e in _events(w.session.path)] == [5.0] and w.query.index == 1
 
 
+def test_keys_typed_the_moment_a_query_appears_are_taken_repeated_ones_are_not(tmp_path):
+    """The field is guarded by its text, not the clock: a text extending the one acted on was typed before
+    the browser got the emptied field (a repeated Enter or key); new typing acts at once."""
+    now = [100.0]
+    w = _window(tmp_path, protocol="viapoint_multi", double_click_guard=0.4, clock=lambda: now[0])
+    ratings = lambda: [e["rating"] for e in _events(w.session.path)]  # noqa: E731
+    _rate_by_keys(w, "6.5")  # 0 s after the query appeared: taken
+    assert ratings() == [6.5] and w.query.index == 1 and w.keys.value == ""
+    for stale in ("6.5\n\n", "6.5\n\nn"):  # a second Enter, then a key, sent before the field was emptied
+        w.keys.value = stale
+        assert "Ignored: keys typed before this query appeared" in w.message_text
+        assert ratings() == [6.5] and w.query.index == 1 and w.keys.value == "" and w.chosen is None
+    w.keys.value = "n"  # new typing (the same key as the one acted on): taken
+    assert ratings() == [6.5, 0.0] and w.query.index == 2
+    w.keys.value = "nn"  # a repeated key
+    assert ratings() == [6.5, 0.0] and "Ignored" in w.message_text
+    w.keys.value = "3"
+    now[0] += 1.0
+    w.rate_button.click()  # a click with "3" in the field ...
+    w.keys.value = "3\n"  # ... and an Enter after it, sent before the field was emptied
+    assert ratings() == [6.5, 0.0, 3.0] and w.query.index == 3
+    _rate_by_keys(w, "3")  # new typing after the click: taken at once
+    assert ratings() == [6.5, 0.0, 3.0, 3.0] and w.query.index == 4
+    now[0] += 1.0
+    w.zero_button.click()  # a click with the field empty: only the clock can tell a key sent just after it
+    _rate_by_keys(w, "5")
+    assert ratings() == [6.5, 0.0, 3.0, 3.0, 0.0] and "Ignored: this query appeared only" in w.message_text
+    now[0] += 1.0
+    w.keys.value = "5\n\n"  # Enter again, later: taken
+    assert ratings() == [6.5, 0.0, 3.0, 3.0, 0.0, 5.0]
+
+
 def test_a_failing_learner_keeps_the_rating_in_the_log_and_undo_recovers(tmp_path, monkeypatch):
     w = _window(tmp_path)
 

@@ -10,6 +10,13 @@ in this segment") and ``u`` undoes; the field has the focus whenever a query app
 mouse's way to the same choice. Nothing is preset: Rate stays disabled until the rater chose a value for
 this query (a rating is never one the rater did not give).
 
+Repeated input: a second click (or Enter) sent while the kernel still ran the first one waits in its queue
+and would act on the *next* query. The field's input is told apart by its text, not by the clock: the field
+sends its whole text and the window empties it when it acts, so a text that extends the one acted on was
+typed before the browser got the emptied field -- it is ignored, and a rating typed the moment the next
+query's field is back is always taken. Clicks carry no text: a click within ``double_click_guard`` seconds
+of the query appearing is ignored (as is a key action after a click made with the field empty).
+
 Fast: the query figure is a :class:`~sarl_lib.rating.canvas.QueryFigure` kept between queries (only its
 changing artists are redrawn), so a query that does not depend on the rating (the initial demonstrations)
 appears a few tens of milliseconds after Rate; and the learner's pure steps go through a
@@ -55,8 +62,9 @@ class RatingWindow:
     session : a writable :class:`~sarl_lib.rating.log.Session`.
     learner : the session's learner; by default rebuilt from the log (:func:`~sarl_lib.rating.replay.replay`),
         so a reopened session resumes at the query where it stopped.
-    double_click_guard : seconds after a new query appears during which Rate/Undo (click or key) is ignored
-        (a second click or Enter waits in the kernel's queue while the first one runs).
+    double_click_guard : seconds after a new query appears during which a click of Rate/0/Undo is ignored (a
+        second click waits in the kernel's queue while the first one runs); the rating field's keys are
+        guarded by their text instead (module docstring).
     clock : time source for the guard (tests pass a fake).
     results_folder : where :func:`~sarl_lib.rating.results.save_results` writes at the end.
     publish_to : when given, the finished session file is moved there (:func:`catalogue.publish`).
@@ -89,6 +97,8 @@ class RatingWindow:
         self._history_shown = -1
         self._progress_cache: dict[int, bytes] = {}
         self._syncing = False
+        #: the field's text the last action was taken on ("" after a click with the field empty; None: none)
+        self._acted_keys: str | None = None
         self._build_widgets()
         self._show_current()
         n = len(session.effective)
@@ -177,10 +187,16 @@ class RatingWindow:
         if self._syncing:
             return
         raw = str(change["new"]).lower()
+        if self._stale_keys(raw):
+            self._reset_choice()
+            self._say("warn", "Ignored: keys typed before this query appeared (a repeated Enter or key?). Type "
+                              "the rating again to rate it.")
+            return
         text, enter = raw.split("\n", 1)[0].strip(), "\n" in raw
+        clocked = self._acted_keys == ""
         if panels.KEY_UNDO in text or panels.KEY_ZERO in text:
             self._reset_choice()
-            self._guarded(self.undo if panels.KEY_UNDO in text else self.rate_zero)
+            self._guarded(self.undo if panels.KEY_UNDO in text else self.rate_zero, clocked=clocked, keys=raw)
             return
         try:
             value = float(text) if text else None
@@ -195,7 +211,18 @@ class RatingWindow:
         if enter:  # Enter in the rating field: rate what was typed (refused, and cleared, if nothing valid)
             if self.chosen is None:
                 self._reset_choice()
-            self._guarded(self.rate)
+            self._guarded(self.rate, clocked=clocked, keys=raw)
+
+    def _stale_keys(self, raw: str) -> bool:
+        """Whether the field's text ``raw`` extends the text the last action was taken on: then it was typed
+        before the browser received the emptied field (a repeated Enter or key meant for the query acted on).
+        Any other text is new typing for the shown query; from then on nothing is stale (messages keep order)."""
+        acted = self._acted_keys
+        if acted and raw.startswith(acted) and raw != acted:
+            return True
+        if acted:
+            self._acted_keys = None
+        return False
 
     # -- public actions -----------------------------------------------------------------------------------------
     def rate_zero(self) -> None:
@@ -275,21 +302,28 @@ class RatingWindow:
 
     # -- callbacks (never raise into the kernel: show the message) ---------------------------------------------
     def _on_rate(self, _button=None) -> None:
-        self._guarded(self.rate)
+        self._clicked(self.rate)
 
     def _on_zero(self, _button=None) -> None:
-        self._guarded(self.rate_zero)
+        self._clicked(self.rate_zero)
 
     def _on_undo(self, _button=None) -> None:
-        self._guarded(self.undo)
+        self._clicked(self.undo)
 
-    def _guarded(self, action: Callable[[], None]) -> None:
+    def _clicked(self, action: Callable[[], None]) -> None:
+        """A button's action: guarded by the clock; keys that extend the field's text now are stale after it."""
+        self._guarded(action, keys=str(self.keys.value).lower())
+
+    def _guarded(self, action: Callable[[], None], *, clocked: bool = True, keys: str) -> None:
+        """Run ``action`` (unless ``clocked`` and the query appeared less than the guard ago), taken on the
+        field's text ``keys``; show what it refused or what failed (never raises into the kernel)."""
         since = self.clock() - self._shown_at
-        if since < self.double_click_guard:
+        if clocked and since < self.double_click_guard:
             self._say("warn", f"Ignored: this query appeared only {since:.2f} s ago (a double click or a repeated "
                               f"key?). Act again to act on it.")
             self._shown_at = -math.inf
             return
+        self._acted_keys = keys
         try:
             action()
         except (SessionError, ValueError) as exc:
