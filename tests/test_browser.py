@@ -2,7 +2,7 @@
 
 JupyterLab is started by ``make lab`` (on a free port, with a token, serving a temporary folder) and shown
 at 1366 x 768. With the keyboard only, rates five segment queries (digits + Enter, and the key for "0: no
-objective"), undoes one, kills the kernel (a crash), lets JupyterLab restart it, runs the notebook again and
+objective"), each typed the moment the rating field is back, undoes one, kills the kernel (a crash), lets JupyterLab restart it, runs the notebook again and
 checks -- on the log file, not on pixels -- the log and the query shown, and that the window fits the
 screen. Saves screenshots of a segment query (``report/figures/rating-window-segment.png``) and of a
 variance-protocol query (``report/figures/rating-window-variance.png``).
@@ -114,18 +114,29 @@ def _make_lab(root: Path, notebook: str):
             proc.wait()
 
 
-def _run_all(page) -> None:
-    """Run every cell of the open notebook once its kernel is ready."""
-    page.evaluate("""async () => {
+def _run_all(page, file: str) -> None:
+    """Run every cell of notebook ``file`` once its kernel is ready: its own panel, made the current one (the
+    workspace may restore another notebook beside it, and the current widget can change while it loads).
+    Fails, naming what it waited for, after two minutes."""
+    page.evaluate("""async (file) => {
         const app = window.jupyterapp;
-        const panel = app.shell.currentWidget;
+        const deadline = Date.now() + 120000;
+        const wait = async (what, ok) => {
+            while (!ok()) {
+                if (Date.now() > deadline) { throw new Error(`${file}: waited 120 s for ${what}`); }
+                await new Promise(r => setTimeout(r, 100));
+            }
+        };
+        const find = () => [...app.shell.widgets('main')].find(w => w.context && w.context.path === file);
+        await wait('its notebook panel', () => find() !== undefined);
+        const panel = find();
         await panel.context.ready;
         await panel.sessionContext.ready;
-        while (!panel.sessionContext.session?.kernel || panel.sessionContext.session.kernel.status !== 'idle') {
-            await new Promise(r => setTimeout(r, 100));
-        }
+        await wait('an idle kernel', () => panel.sessionContext.session?.kernel?.status === 'idle');
+        app.shell.activateById(panel.id);
+        await wait('its panel to be the current one', () => app.shell.currentWidget === panel);
         await app.commands.execute('notebook:run-all-cells');
-    }""")
+    }""", file)
 
 
 def _prepare(tmp_path, name: str, protocol: str, file: str) -> None:
@@ -145,7 +156,7 @@ def _open(context, url: str, token: str, file: str):
                            "&& window.jupyterapp.shell.currentWidget.sessionContext")
     page.evaluate("""() => { const app = window.jupyterapp;  // room for the window: the side bar collapsed
         if (!app.shell.leftCollapsed) { app.commands.execute('application:toggle-left-area'); } }""")
-    _run_all(page)
+    _run_all(page, file)
     window = page.locator(SHOWN_WINDOW).last
     window.locator(".sarl-plot img").wait_for()
     window.scroll_into_view_if_needed()
@@ -162,8 +173,6 @@ def _type(page, window, keys: str, enter: bool) -> None:
         page.keyboard.press("Enter")
 
 
-@pytest.mark.xfail(strict=False, reason="known defect, open: in headless chromium a typed rating is sometimes not "
-                   "taken (the counter stays on the query), seen twice on a loaded machine")
 def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
     if not CHROMIUM.exists():
         pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)")
@@ -185,12 +194,10 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
             page, window = _open(context, url, token, "rating.ipynb")
             expect(window.locator(".sarl-counters")).to_contain_text("Query 1 (index 0)")
             assert window.locator("button.sarl-rate").is_disabled()  # nothing preset
-            for i, keys in enumerate(KEYS):
-                page.wait_for_timeout(500)  # a person's pace: beyond the window's double-click guard
+            for i, keys in enumerate(KEYS):  # typed the moment the field is back (the click waits for it)
                 _type(page, window, keys, enter=keys != "n")
                 expect(window.locator(".sarl-counters")).to_contain_text(f"Query {i + 2} (index {i + 1})")
                 expect(window.locator(".sarl-message")).to_contain_text(f"Saved: query {i + 1} rated")
-            page.wait_for_timeout(500)
             _type(page, window, "u", enter=False)
             expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
             expect(window.locator(".sarl-message")).to_contain_text("Undone: query 5")
@@ -208,7 +215,7 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
             page.wait_for_function(
                 "window.jupyterapp.shell.currentWidget.sessionContext.session?.kernel?.status === 'idle'")
             assert _kernel_pids(url, token) not in ([], pids)  # a new kernel process
-            _run_all(page)
+            _run_all(page, "rating.ipynb")
             window = page.locator(SHOWN_WINDOW).last
             expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
             expect(window.locator(".sarl-message")).to_contain_text(f"Resumed session '{name}': 4 rating(s)")
