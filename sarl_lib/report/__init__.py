@@ -14,9 +14,9 @@ Modules, in the order ``make reproduce`` uses them:
 
 The names below are the public ones the notebooks use.
 """
-from sarl_lib.report.chapter6 import Run, run_experiment, run_shows, typical, write_tables
+from sarl_lib.report.chapter6 import Run, rater_comparisons, rater_table, run_experiment, run_shows, typical, write_tables
 from sarl_lib.report.chapter6_figures import (draw_convergence, draw_figures, draw_learning_curves,
-                                              draw_reward_surfaces, draw_trajectories)
+                                              draw_rater_comparison, draw_reward_surfaces, draw_trajectories)
 from sarl_lib.report.chapter7 import check_pibb_design, gather, overview, reproduction_shows
 from sarl_lib.report.cli import REQUIRED_TABLES, finish, missing_tables, verdict_line
 from sarl_lib.report.conclusions import CHECKS, conclusions, verdict_counts, welch_t

@@ -8,7 +8,7 @@ not from the parameters; they are written into the record's parameters as before
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
@@ -31,7 +31,8 @@ class Run:
     Attributes: ``section``; ``parameters`` (as given); ``configs`` / ``experts`` per SARL method and the
     ``baseline_cfg``; ``source`` per method ("computer", "simulated", "human"); ``results`` (TrialResults per
     method), ``baseline`` (the PI^BB Trials), ``trials`` (every Trials computed or read here), ``notes``
-    (sessions not used) and the ``record`` (:func:`sarl_lib.report.records.experiment_record`)."""
+    (sessions not used), the ``record`` (:func:`sarl_lib.report.records.experiment_record`) and the recorded
+    ``sessions`` replayed per method (paths; no key where the computer expert or the simulated rater answered)."""
 
     section: Section
     parameters: Mapping[str, Any]
@@ -44,6 +45,7 @@ class Run:
     trials: tuple
     notes: tuple[str, ...]
     record: Mapping[str, Any]
+    sessions: Mapping[str, tuple] = field(default_factory=dict)
 
     @property
     def task(self) -> str:
@@ -127,7 +129,27 @@ def run_experiment(parameters: Mapping[str, Any], provenance: Any = None) -> Run
     recorded = {k: v for k, v in p.items() if k not in NOT_RECORDED}
     recorded.update(task=section.task, variance_features=section.variance_features)
     record = rec.experiment_record(section.experiment, recorded, methods)
-    return Run(section, p, configs, experts, baseline_cfg, source, results, baseline, tuple(done), tuple(notes), record)
+    return Run(section, p, configs, experts, baseline_cfg, source, results, baseline, tuple(done), tuple(notes), record,
+               {k: tuple(found[k]) for k in LABEL if found[k]})
+
+
+def rater_comparisons(run: Run, reference: str = "simulated_human") -> dict[str, list]:
+    """Per SARL method with recorded sessions, each session's ratings beside the noise-free ``reference``'s
+    (:func:`sarl_lib.rating.compare.compare_session`): "simulated_human" (the rater's scale) or "computer"."""
+    from sarl_lib.rating.compare import compare_session
+
+    return {k: [compare_session(f, reference) for f in files] for k, files in run.sessions.items()}
+
+
+def rater_table(comparisons: Mapping[str, list]):
+    """One row per method, session and segment (and "all"): ratings, Pearson and Spearman correlation with
+    the reference, mean absolute difference (a DataFrame; None without sessions)."""
+    import pandas as pd
+
+    rows = [{"method": LABEL[k], "session": c.session, "segment": r["group"], "ratings": r["n"],
+             "Pearson r": r["pearson"], "Spearman r": r["spearman"], "mean |rater - reference|": r["mean_abs_difference"]}
+            for k, comps in comparisons.items() for c in comps for r in c.per_segment()]
+    return pd.DataFrame(rows).set_index(["method", "session", "segment"]) if rows else None
 
 
 def details_caption(section: Section) -> str:

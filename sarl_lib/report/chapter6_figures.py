@@ -6,7 +6,7 @@ import numpy as np
 
 from sarl_lib.figures import reward as reward_plots
 from sarl_lib.figures import trajectories as plotting
-from sarl_lib.report.chapter6 import LABEL, Run, typical
+from sarl_lib.report.chapter6 import LABEL, Run, rater_comparisons, typical
 from sarl_lib.runs import trials as experiments
 
 
@@ -89,6 +89,24 @@ def draw_learning_curves(run: Run) -> list[str]:
     return [name]
 
 
+def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
+    """Per recorded session, its ratings against the noise-free simulated rater's of the same rollouts
+    (``comparisons``: :func:`~sarl_lib.report.chapter6.rater_comparisons`, computed when not given); none
+    where no session was recorded."""
+    from sarl_lib.figures.rater import rater_figure
+    from sarl_lib.rating.compare import REFERENCE_LABELS
+
+    names = []
+    for kind, comps in (rater_comparisons(run) if comparisons is None else comparisons).items():
+        for c in comps:
+            fig = rater_figure(c, reference_label=REFERENCE_LABELS[c.reference],
+                               same_scale=c.reference == "simulated_human")
+            names.append(f"ch6-{run.section.experiment}-rater-{kind}-{c.session}")
+            plotting.save(fig, names[-1])
+    return names
+
+
 def draw_figures(run: Run) -> list[str]:
     """Every figure of the experiment; returns their names."""
-    return [*draw_trajectories(run), *draw_convergence(run), *draw_reward_surfaces(run), *draw_learning_curves(run)]
+    return [*draw_trajectories(run), *draw_convergence(run), *draw_reward_surfaces(run), *draw_learning_curves(run),
+            *draw_rater_comparison(run)]
