@@ -272,16 +272,20 @@ class Learner:
     @classmethod
     def replay(cls, cfg: LearnerConfig, ratings, *, volunteered=(), simulate: Simulator | None = None) -> "Learner":
         """Rebuild a learner by answering its queries with ``ratings``, in order; each of ``volunteered``
-        (the "volunteer" events of the log) is volunteered again while its query is pending."""
+        (the "volunteer" events of the log) is volunteered again while its query is pending, those of the
+        query left pending after the last rating included."""
         learner = cls(cfg, simulate=simulate)
         extra = list(volunteered)
-        for i, rating in enumerate(ratings):
+        for i, rating in enumerate([*ratings, None]):
             if learner.ask() is None:
+                if rating is None:
+                    break
                 raise ValueError(f"replay: {len(ratings)} ratings given but the session ended after {i}")
             while extra and extra[0]["query"] == learner.ask().index:
                 e = extra.pop(0)
                 learner.volunteer(e["rollout"], e["segment"], e["rating"])
-            learner.tell(rating)
+            if rating is not None:
+                learner.tell(rating)
         if extra:
             raise ValueError(f"replay: volunteered rating(s) for queries never asked: {extra}")
         return learner

@@ -61,7 +61,7 @@ def test_round_trip_header_events_and_effective_ratings(recorded):
     lines = recorded.read_text().splitlines()
     header = json.loads(lines[0])
     assert header["format"] == sessions.FORMAT == "sarl-rating-session"
-    assert header["version"] == sessions.VERSION == 2 and header["rater"] == "alice"
+    assert header["version"] == sessions.VERSION == 3 and header["rater"] == "alice"
     assert header["config"] == _cfg().to_dict() and header["seed"] == 3
     assert header["session"] == "alice" and header["protocol"] == "viapoint_single"
     assert header["scale"] == {"low": 0.0, "high": 10.0, "step": 0.1}
@@ -255,7 +255,7 @@ def _rewrite(path, line_index, change):
 
 @pytest.mark.parametrize("change, error, needle", [
     (lambda h: h.update(format="something-else"), ForeignFileError, "format='something-else'"),
-    (lambda h: h.update(version=3), SessionError, "format version 3"),
+    (lambda h: h.update(version=4), SessionError, "format version 4"),
     (lambda h: h.update(version=True), SessionError, "format version True"),
     (lambda h: h.update(session="bob"), SessionError, "file name says session 'alice'.*header.*'bob'"),
     (lambda h: h.update(created=20240101), SessionError, "created must be a string"),

@@ -14,8 +14,8 @@ from sarl_lib import files, paths
 from sarl_lib.rating.protocols import MANUAL_PROTOCOLS
 from sarl_lib.rating.reader import OPEN_FLAGS, Contents, _dumps, open_regular, read_session, refuse_irregular
 from sarl_lib.rating.records import (_EVENT_KEYS, DoneEvent, Event, Header, RateEvent, RatingScale, SessionError,
-                                     UndoEvent, _now, _sarl_version, check_name, check_rater, display_path,
-                                     effective_ratings, final_done)
+                                     UndoEvent, VolunteerEvent, _now, _sarl_version, check_name, check_rater,
+                                     display_path, effective_ratings, effective_volunteered, final_done, in_effect)
 
 _OPEN: "weakref.WeakValueDictionary[Path, Session]" = weakref.WeakValueDictionary()
 
@@ -105,6 +105,11 @@ class Session:
         return effective_ratings(self.events)
 
     @property
+    def volunteered(self) -> list[VolunteerEvent]:
+        """The volunteered ratings in effect, in order (:meth:`Learner.replay`'s ``volunteered``)."""
+        return effective_volunteered(self.events)
+
+    @property
     def ratings(self) -> list[float]:
         """The effective ratings' values, in query order (what :meth:`Learner.replay` takes)."""
         return [e.rating for e in self.effective]
@@ -134,9 +139,25 @@ class Session:
         self._append(event, {k: getattr(event, k) for k in _EVENT_KEYS["rate"]})
         return event
 
+    def log_volunteer(self, pending: int, rollout: int, segment: int | None, rating: Any) -> VolunteerEvent:
+        """Append (and fsync) a rating volunteered for ``segment`` of rollout ``rollout`` while query index
+        ``pending`` is pending; refuses a rating off the session's scale or a query that is not the pending one
+        (whether the learner takes it is :meth:`Learner.volunteer`'s to say)."""
+        value = self.header.scale.check(rating)
+        if pending != len(self.effective):
+            raise SessionError(f"volunteered while query {pending!r} is pending, but the pending query is "
+                               f"{len(self.effective)}")
+        if segment is not None and (isinstance(segment, bool) or segment not in range(4)):
+            raise SessionError(f"segment must be None or 0..3; got {segment!r}")
+        event = VolunteerEvent(n=len(self.events) + 1, query=pending, rollout=int(rollout), segment=segment,
+                               rating=value, time=_now())
+        self._append(event, {k: getattr(event, k) for k in _EVENT_KEYS["volunteer"]})
+        return event
+
     def log_undo(self, reason: str = "expert") -> UndoEvent:
-        """Append (and fsync) an undo of the latest rating in effect; refuses when there is none."""
-        effective = self.effective
+        """Append (and fsync) an undo of the latest rating in effect (answered or volunteered); refuses when
+        there is none."""
+        effective = in_effect(self.events)
         if not effective:
             raise SessionError("nothing to undo: no rating is in effect")
         last = effective[-1]

@@ -40,8 +40,10 @@ def query_title(q) -> str:
     return f"Query {q.index + 1}: {what}"
 
 
-def counters_html(q, *, n_effective: int, n_undone: int, n_rollouts: int, n_initial: int, n_updates: int) -> str:
-    """One line: the query (1-based), where in the session it is, rollouts used, ratings in effect."""
+def counters_html(q, *, n_effective: int, n_undone: int, n_rollouts: int, n_initial: int, n_updates: int,
+                  n_volunteered: int = 0) -> str:
+    """One line: the query (1-based), where in the session it is, rollouts used, ratings in effect (answered,
+    and volunteered if any)."""
     if q is None:
         head = f"<b>Finished</b> after {n_effective} queries"
         where = f"{n_updates} of {n_updates} policy updates done"
@@ -54,7 +56,8 @@ def counters_html(q, *, n_effective: int, n_undone: int, n_rollouts: int, n_init
                      + f" &middot; iteration 0 of {n_updates}")
         else:
             where = f"iteration {q.iteration} of {n_updates}"
-    undone = f" ({n_undone} undone)" if n_undone else ""
+    undone = ((f" + {n_volunteered} volunteered" if n_volunteered else "")
+              + (f" ({n_undone} undone)" if n_undone else ""))
     return (f"<div style='font-size:13px'>{head} &middot; {where} &middot; rollouts used {n_rollouts} "
             f"&middot; ratings in effect {n_effective}{undone}</div>")
 

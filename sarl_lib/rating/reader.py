@@ -14,7 +14,8 @@ from sarl_lib.rating.protocols import MANUAL_PROTOCOLS
 from sarl_lib.rating.records import (_EVENT_KEYS, _HEADER_KEYS, _HEADER_KEYS_V1, FORMAT, NAME_PATTERN, READS,
                                      DamagedSessionError, check_rater, display_path,
                                      DoneEvent, Event, ForeignFileError, Header, RateEvent, RatingScale,
-                                     SessionError, UndoEvent, effective_ratings)
+                                     SessionError, UndoEvent, VolunteerEvent, effective_ratings,
+                                     effective_volunteered)
 
 
 def _reject_constant(token: str) -> float:
@@ -103,6 +104,10 @@ class Contents:
     @property
     def effective(self) -> list[RateEvent]:
         return effective_ratings(self.events)
+
+    @property
+    def volunteered(self) -> list[VolunteerEvent]:
+        return effective_volunteered(self.events)
 
 
 def read_session(path: str | os.PathLike, *, allow_damaged_tail: bool = False) -> Contents:
@@ -250,7 +255,7 @@ def _parse_header(obj: Any, where: str) -> Header:
 
 def _parse_events(records: list[tuple[int, Any]], header: Header, where: str) -> list[Event]:
     events: list[Event] = []
-    stack: list[RateEvent] = []
+    stack: list[RateEvent | VolunteerEvent] = []  # in effect
     for line_no, obj in records:
         bad = f"{where} line {line_no}"
         if not isinstance(obj, dict) or obj.get("event") not in _EVENT_KEYS:
@@ -264,8 +269,9 @@ def _parse_events(records: list[tuple[int, Any]], header: Header, where: str) ->
         if obj["n"] != len(events) + 1:
             raise SessionError(f"{bad}: event number n={obj['n']!r}, expected {len(events) + 1} "
                                f"(events must be numbered 1, 2, ... in file order)")
-        if obj["event"] == "rate":
-            e = _parse_rate(obj, header, len(stack), bad)
+        n_rated = sum(isinstance(s, RateEvent) for s in stack)
+        if obj["event"] in ("rate", "volunteer"):
+            e = (_parse_rate if obj["event"] == "rate" else _parse_volunteer)(obj, header, n_rated, bad)
             stack.append(e)
         elif obj["event"] == "undo":
             if not stack:
@@ -277,7 +283,7 @@ def _parse_events(records: list[tuple[int, Any]], header: Header, where: str) ->
                           time=obj["time"])
             stack.pop()
         else:
-            e = _parse_done(obj, len(stack), bad)
+            e = _parse_done(obj, n_rated, bad)
         events.append(e)
     return events
 
@@ -304,21 +310,36 @@ def _check_types(obj: dict[str, Any], bad: str) -> None:
             raise SessionError(f"{bad}: {key} must be {want}; got {value!r}")
 
 
-def _parse_rate(obj: dict[str, Any], header: Header, n_effective: int, bad: str) -> RateEvent:
+def _check_rating_fields(obj: dict[str, Any], header: Header, n_effective: int, bad: str) -> float:
+    """The checks a rate and a volunteer event share; returns the rating (on the session's scale)."""
     for key in ("query", "rollout", "iteration"):
-        if isinstance(obj[key], bool) or not isinstance(obj[key], int) or obj[key] < 0:
+        if key in obj and (isinstance(obj[key], bool) or not isinstance(obj[key], int) or obj[key] < 0):
             raise SessionError(f"{bad}: {key} must be an integer >= 0; got {obj[key]!r}")
     if obj["segment"] is not None and (isinstance(obj["segment"], bool) or obj["segment"] not in (0, 1, 2, 3)):
         raise SessionError(f"{bad}: segment must be null or 0..3; got {obj['segment']!r}")
     if obj["query"] != n_effective:
-        raise SessionError(f"{bad}: rating for query {obj['query']}, but {n_effective} rating(s) are in effect, "
-                           f"so the pending query was {n_effective}")
+        what = "rating for" if obj["event"] == "rate" else "volunteered rating while"
+        raise SessionError(f"{bad}: {what} query {obj['query']}, but {n_effective} rating(s) are in effect, so the "
+                           f"pending query was {n_effective}")
     try:
-        rating = header.scale.check(obj["rating"])
+        return header.scale.check(obj["rating"])
     except SessionError as exc:
         raise SessionError(f"{bad}: {exc}") from None
+
+
+def _parse_rate(obj: dict[str, Any], header: Header, n_effective: int, bad: str) -> RateEvent:
+    rating = _check_rating_fields(obj, header, n_effective, bad)
     return RateEvent(n=obj["n"], query=obj["query"], rollout=obj["rollout"], segment=obj["segment"],
                      iteration=obj["iteration"], rating=rating, time=obj["time"])
+
+
+def _parse_volunteer(obj: dict[str, Any], header: Header, n_effective: int, bad: str) -> VolunteerEvent:
+    if header.version < 3:
+        raise SessionError(f"{bad}: a volunteer event in a file of format version {header.version} (volunteered "
+                           f"ratings came with version 3)")
+    rating = _check_rating_fields(obj, header, n_effective, bad)
+    return VolunteerEvent(n=obj["n"], query=obj["query"], rollout=obj["rollout"], segment=obj["segment"],
+                          rating=rating, time=obj["time"])
 
 
 def _parse_done(obj: dict[str, Any], n_effective: int, bad: str) -> DoneEvent:

@@ -18,8 +18,8 @@ from typing import Any, Iterable
 from sarl_lib import paths
 
 FORMAT = "sarl-rating-session"
-#: The format version this module writes and reads.
-VERSION = 2
+#: The format version this module writes and reads (3: volunteered ratings, ``volunteer`` events).
+VERSION = 3
 #: Allowed session names (they become file names): letters, digits, ``_ . -``; no leading dot.
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
 
@@ -28,9 +28,10 @@ _HEADER_KEYS_V1 = ("format", "version", "session", "protocol", "seed", "scale", 
                    "sarl_version")
 _HEADER_KEYS = _HEADER_KEYS_V1 + ("rater",)
 #: The format versions this module reads.
-READS = (1, 2)
+READS = (1, 2, 3)
 _EVENT_KEYS = {
     "rate": ("n", "event", "query", "rollout", "segment", "iteration", "rating", "time"),
+    "volunteer": ("n", "event", "query", "rollout", "segment", "rating", "time"),
     "undo": ("n", "event", "undoes", "query", "reason", "time"),
     "done": ("n", "event", "n_queries", "viapoint_distance", "viaplane_sse", "time"),
 }
@@ -159,8 +160,31 @@ class RateEvent:
 
 
 @dataclass(frozen=True)
+class VolunteerEvent:
+    """The expert volunteered ``rating`` for ``segment`` of rollout ``rollout`` while query ``query`` was
+    pending (:meth:`~sarl_lib.learner.Learner.volunteer`; the query stays pending)."""
+
+    n: int
+    query: int
+    rollout: int
+    segment: int | None
+    rating: float
+    time: str
+    event: str = "volunteer"
+
+    def learner_event(self) -> dict[str, Any]:
+        """The learner's ``volunteer`` event of this rating (what :meth:`Learner.replay` takes)."""
+        return {"event": "volunteer", "query": self.query, "rollout": self.rollout, "segment": self.segment,
+                "rating": self.rating}
+
+    def describe(self) -> str:
+        what = "whole trajectory" if self.segment is None else f"segment {self.segment + 1}"
+        return f"volunteered rating of rollout {self.rollout} ({what}) at query {self.query}"
+
+
+@dataclass(frozen=True)
 class UndoEvent:
-    """Rating event ``undoes`` (answering query ``query``) is taken back."""
+    """Rating event ``undoes`` (a rate or a volunteer event, made at query ``query``) is taken back."""
 
     n: int
     undoes: int
@@ -182,18 +206,29 @@ class DoneEvent:
     event: str = "done"
 
 
-Event = RateEvent | UndoEvent | DoneEvent
+Event = RateEvent | VolunteerEvent | UndoEvent | DoneEvent
 
 
-def effective_ratings(events: Iterable[Event]) -> list[RateEvent]:
-    """The rate events still in effect: every undo takes back the latest one (pure; events in file order)."""
-    stack: list[RateEvent] = []
+def in_effect(events: Iterable[Event]) -> list[RateEvent | VolunteerEvent]:
+    """The rate and volunteer events still in effect: every undo takes back the latest one (pure; events
+    in file order)."""
+    stack: list[RateEvent | VolunteerEvent] = []
     for e in events:
-        if isinstance(e, RateEvent):
+        if isinstance(e, (RateEvent, VolunteerEvent)):
             stack.append(e)
         elif isinstance(e, UndoEvent):
             stack.pop()
     return stack
+
+
+def effective_ratings(events: Iterable[Event]) -> list[RateEvent]:
+    """The rate events still in effect (:func:`in_effect`), one per query answered, in order."""
+    return [e for e in in_effect(events) if isinstance(e, RateEvent)]
+
+
+def effective_volunteered(events: Iterable[Event]) -> list[VolunteerEvent]:
+    """The volunteer events still in effect (:func:`in_effect`), in order."""
+    return [e for e in in_effect(events) if isinstance(e, VolunteerEvent)]
 
 
 def final_done(events: Iterable[Event]) -> DoneEvent | None:

@@ -1,6 +1,7 @@
 """Replaying a session headless: the learner after its ratings, and the session's chapter-6 results."""
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import warnings
@@ -12,7 +13,7 @@ from sarl_lib.rating.log import Session
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.reader import read_session
 from sarl_lib.rating.records import (DoneEvent, IncompleteSessionError, RateEvent, ReplayMismatchError,
-                                     ReplayResultWarning, final_done)
+                                     ReplayResultWarning, VolunteerEvent, final_done)
 from sarl_lib.threads import one_blas_thread
 
 
@@ -26,22 +27,30 @@ def _check_queries(asked: list[dict[str, Any]], effective: list[RateEvent], wher
 
 
 def replay(session: Session, memo: Memo | None = None):
-    """The learner of ``session`` after its effective ratings (:meth:`Learner.replay`), queries checked.
+    """The learner of ``session`` after its effective ratings and volunteered ones (:meth:`Learner.replay`),
+    queries checked.
 
     With ``memo`` (:class:`~sarl_lib.rating.memo.Memo`) the rollouts and GP fits it holds are not recomputed
     (the result is the same bit for bit) and the new ones are added to it. Raises
     :class:`ReplayMismatchError` if a replayed query is not the recorded one (or the learner refuses the
     ratings). An unfinished session is fine: the returned learner has its next query pending.
     """
+    return _replayed(session.learner_config(), session.effective, session.volunteered, session.path, memo)
+
+
+def _replayed(cfg, effective: list[RateEvent], volunteered: list[VolunteerEvent], path,
+              memo: Memo | None | bool = None):
+    """The learner after ``effective`` and ``volunteered`` (memoised in ``memo``; a new Memo for None, none
+    for False), its queries checked against the recorded ones."""
     from sarl_lib.learner import Learner
 
-    where = paths.relative(session.path)
-    effective = session.effective
-    memo = memo if memo is not None else Memo()
+    where = paths.relative(path)
+    memo = Memo() if memo is None else memo
     try:
-        with one_blas_thread(), memo.active():
-            learner = Learner.replay(session.learner_config(), [e.rating for e in effective],
-                                     simulate=memo.simulator())
+        with one_blas_thread(), (memo.active() if memo else contextlib.nullcontext()):
+            learner = Learner.replay(cfg, [e.rating for e in effective],
+                                     volunteered=[e.learner_event() for e in volunteered],
+                                     simulate=memo.simulator() if memo else None)
     except ValueError as exc:
         raise ReplayMismatchError(f"{where}: the recorded ratings do not fit this learner: {exc}") from None
     asked = [e for e in learner.events if e.get("event") == "ask"]
@@ -52,64 +61,39 @@ def replay(session: Session, memo: Memo | None = None):
 def session_results(path: str | os.PathLike):
     """Replay the recorded session at ``path`` headless and return its :class:`~sarl_lib.learner.TrialResult`.
 
-    The replay drives :func:`~sarl_lib.learner.run_trial` with a :class:`~sarl_lib.experts.ReplayExpert`
-    of the effective ratings (thesis 6-1-2 human-expert runs, Tables 6-3, 6-5, 6-7). Refuses a damaged or
+    The replay is :func:`replay`'s: the effective ratings and the volunteered ones, every query checked
+    against the recorded one (thesis 6-1-2 human-expert runs, Tables 6-3, 6-5, 6-7). Refuses a damaged or
     foreign file, an unfinished session (:class:`IncompleteSessionError`), and a replay whose queries differ
     from the recorded ones (:class:`ReplayMismatchError`); warns (:class:`ReplayResultWarning`) if the
     results differ from those recorded in the done event.
     """
-    from sarl_lib.experts import ReplayExpert
-    from sarl_lib.learner import run_trial
+    from sarl_lib.learner import TrialResult
 
     path = Path(path)
     where = paths.relative(path)
     contents = read_session(path)
     effective = contents.effective
-    done = final_done(contents.events)
-    expert = _CheckingReplayExpert(effective, where)
-    try:
-        with one_blas_thread():
-            result = run_trial(contents.header.learner_config(), expert)
-    except _OutOfRatings as exc:
+    learner = _replayed(contents.header.learner_config(), effective, contents.volunteered, path, memo=False)
+    pending = learner.ask()
+    if pending is not None:
         raise IncompleteSessionError(
             f"{where} is unfinished: it has {len(effective)} rating(s) in effect and the learner then asks "
-            f"query {exc.query_index} (iteration {exc.iteration}); finish it in the rating notebook") from None
-    if expert.position != len(effective):
-        raise ReplayMismatchError(f"{where}: the learner finished after {expert.position} queries but the log has "
-                                  f"{len(effective)} ratings in effect")
+            f"query {pending.index} (iteration {pending.iteration}); finish it in the rating notebook")
+    result = TrialResult.from_learner(learner)
+    done = final_done(contents.events)
     if done is not None:
         _compare_done(done, result, where)
     return result
 
 
-class _OutOfRatings(Exception):
-    def __init__(self, query) -> None:
-        super().__init__(query.index)
-        self.query_index, self.iteration = query.index, query.iteration
-
-
-class _CheckingReplayExpert:
-    """A :class:`~sarl_lib.experts.ReplayExpert` that also checks each query is the recorded one."""
-
-    def __init__(self, effective: list[RateEvent], where: str) -> None:
-        from sarl_lib.experts import ReplayExpert
-
-        self.inner = ReplayExpert([e.rating for e in effective])
-        self.effective, self.where = effective, where
-
-    @property
-    def position(self) -> int:
-        return self.inner.position
-
-    def rate(self, query, *, rng=None) -> float:
-        if self.inner.position >= len(self.effective):
-            raise _OutOfRatings(query)
-        _check_queries([query.describe()], [self.effective[self.inner.position]], self.where)
-        return self.inner.rate(query, rng=rng)
+def answered_queries(result) -> int:
+    """The queries of ``result`` the expert answered (its ratings without the volunteered ones): what a
+    done event counts."""
+    return sum(q.source != "volunteered" for q in result.queries)
 
 
 def _compare_done(done: DoneEvent, result, where: str) -> None:
-    pairs = {"n_queries": (done.n_queries, result.n_queries),
+    pairs = {"n_queries": (done.n_queries, answered_queries(result)),
              "viapoint_distance": (done.viapoint_distance, result.viapoint_distance),
              "viaplane_sse": (done.viaplane_sse, result.viaplane_sse)}
     off = {k: v for k, v in pairs.items() if not math.isclose(v[0], v[1], rel_tol=1e-6, abs_tol=1e-12)}
@@ -130,6 +114,7 @@ def results_summary(result) -> dict[str, Any]:
         "n_initial_queries": int(result.n_initial_queries),
         "n_queries": int(result.n_queries),
         "n_queries_after_initial": int(result.n_queries - result.n_initial_queries),
+        "n_volunteered": int(result.n_queries - answered_queries(result)),
         "n_rollouts": int(result.n_rollouts),
         "queries_per_segment": per_segment,
     }

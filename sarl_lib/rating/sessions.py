@@ -3,21 +3,27 @@
 A session is its configuration, its seed and the sequence of ratings an expert gave. It lives in
 ``ratings/<session>.jsonl`` (:data:`sarl_lib.paths.RATINGS`; committed data, never regenerated):
 
-* **line 1, the header** -- ``{"format": "sarl-rating-session", "version": 1, "session": <name>,
+* **line 1, the header** -- ``{"format": "sarl-rating-session", "version": 3, "session": <name>,
   "protocol": <one of MANUAL_PROTOCOLS or "custom">, "seed": <int>, "scale": {"low", "high", "step"},
-  "config": LearnerConfig.to_dict(), "created": <UTC ISO time>, "sarl_version": <package version>}``;
+  "config": LearnerConfig.to_dict(), "created": <UTC ISO time>, "sarl_version": <package version>,
+  "rater": <name or "">}`` (version 1 had no rater, versions 1 and 2 no volunteer events; all three are read);
 * **then one event per line**, numbered ``n = 1, 2, ...`` in file order:
 
   - ``{"n", "event": "rate", "query", "rollout", "segment", "iteration", "rating", "time"}`` -- the expert
     rated query ``query`` (0-based index, see :class:`sarl_lib.learner.Query`);
-  - ``{"n", "event": "undo", "undoes": <n of a rate event>, "query", "reason", "time"}`` -- the last
-    effective rating is taken back. The log is never edited: an undo is a new line;
+  - ``{"n", "event": "volunteer", "query", "rollout", "segment", "rating", "time"}`` (format version 3) --
+    the expert volunteered a rating of ``segment`` of rollout ``rollout`` while query ``query`` was pending
+    (:meth:`sarl_lib.learner.Learner.volunteer`); that query stays pending;
+  - ``{"n", "event": "undo", "undoes": <n of a rate or volunteer event>, "query", "reason", "time"}`` -- the
+    last rating in effect (answered or volunteered) is taken back. The log is never edited: an undo is a new
+    line;
   - ``{"n", "event": "done", "n_queries", "viapoint_distance", "viaplane_sse", "time"}`` -- the learner
     finished; the results the expert saw, for checking a later replay against.
 
-The *effective* ratings are the rate events minus the undone ones (a stack: each undo takes back the
-latest rating still in effect). Replaying them (:meth:`sarl_lib.learner.Learner.replay`) rebuilds the
-learner query for query; :func:`replay` also checks that the replayed queries are the recorded ones.
+The *effective* ratings are the rate events minus the undone ones (a stack of rate and volunteer events:
+each undo takes back the latest one still in effect). Replaying them with the volunteer events in effect
+(:meth:`sarl_lib.learner.Learner.replay`) rebuilds the learner query for query; :func:`replay` also checks
+that the replayed queries are the recorded ones.
 
 Every line is written with one ``write`` and ``fsync``-ed before the caller goes on (so before the next
 query is shown). Damaged or foreign files are refused with a message that names the file, the line and the
@@ -36,13 +42,15 @@ from sarl_lib.rating.reader import Contents, flatten, read_session
 from sarl_lib.rating.records import (FORMAT, NAME_PATTERN, VERSION, DamagedSessionError, DoneEvent, Event,
                                      ForeignFileError, Header, IncompleteSessionError, RateEvent, RatingScale,
                                      ReplayMismatchError, ReplayResultWarning, SessionError, UndoEvent,
-                                     check_name, effective_ratings, final_done, session_path)
+                                     VolunteerEvent, check_name, effective_ratings, effective_volunteered,
+                                     final_done, in_effect, session_path)
 from sarl_lib.rating.replay import replay, results_summary, session_results
 from sarl_lib.threads import one_blas_thread
 
 __all__ = ["Contents", "DamagedSessionError", "DoneEvent", "Event", "FORMAT", "ForeignFileError", "Header",
            "IncompleteSessionError", "MANUAL_PROTOCOLS", "ManualProtocol", "NAME_PATTERN", "RateEvent",
            "RatingScale", "ReplayMismatchError", "ReplayResultWarning", "Session", "SessionError", "UndoEvent",
-           "VERSION", "check_name", "effective_ratings", "final_done", "flatten", "manual_config",
+           "VERSION", "VolunteerEvent", "check_name", "effective_ratings", "effective_volunteered", "final_done",
+           "flatten", "in_effect", "manual_config",
            "one_blas_thread", "read_session", "repair_tail", "replay", "results_summary", "session_path",
            "session_results"]

@@ -23,8 +23,10 @@ appears a few tens of milliseconds after Rate; and the learner's pure steps go t
 :class:`~sarl_lib.rating.memo.Memo`, so Undo -- a replay of the log, which stays the source of truth -- only
 recomputes what it has not computed before.
 
-Below the figure: the question, the controls, the key hint, messages, and the learning progress (current
-noiseless rollout, learning curve) redrawn after each policy update. At the end the session's results as in
+Below the figure: the question, the controls, the key hint, in a segment protocol the "rate a segment now"
+row (:mod:`sarl_lib.rating.volunteer`: a volunteered rating of a rollout of the current batch, logged and
+replayed like any other), messages, and the learning progress (current noiseless rollout, learning curve)
+redrawn after each policy update. At the end the session's results as in
 chapter 6; a session rated in the drafts folder is then moved to ``ratings/`` (only finished sessions count).
 """
 from __future__ import annotations
@@ -40,13 +42,13 @@ from typing import Any, Callable
 import ipywidgets as widgets
 
 from sarl_lib import paths
-from sarl_lib.rating import catalogue, panels
+from sarl_lib.rating import catalogue, panels, volunteer
 from sarl_lib.rating.canvas import QueryFigure
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.plots import figure_png, final_figure, progress_figure
 from sarl_lib.rating.protocols import MANUAL_PROTOCOLS
-from sarl_lib.rating.records import RatingScale, SessionError, UndoEvent
-from sarl_lib.rating.replay import replay, results_summary
+from sarl_lib.rating.records import RatingScale, RateEvent, SessionError, UndoEvent, in_effect
+from sarl_lib.rating.replay import answered_queries, replay, results_summary
 from sarl_lib.rating.results import final_title, results_table_html, save_results
 from sarl_lib.threads import one_blas_thread
 
@@ -117,9 +119,12 @@ class RatingWindow:
         self.message = widgets.HTML().add_class("sarl-message")
         self.progress = widgets.Output().add_class("sarl-progress")
         self.results = widgets.Output().add_class("sarl-results")
+        self.volunteer_row = volunteer.VolunteerRow() if self.cfg.reward == "multi" else None
         self.rate_button.on_click(self._on_rate)
         self.zero_button.on_click(self._on_zero)
         self.undo_button.on_click(self._on_undo)
+        if self.volunteer_row is not None:
+            self.volunteer_row.button.on_click(self._on_volunteer)
         self.slider.observe(self._on_slider, "value")
         self.keys.observe(self._on_keys, "value")
         sc = self.scale
@@ -129,7 +134,8 @@ class RatingWindow:
         left = widgets.VBox([self.question, widgets.HBox([self.slider, ends, self.chosen_label], layout=row),
                              widgets.HBox([self.keys, self.rate_button, self.zero_button, self.undo_button],
                                           layout=row),
-                             widgets.HTML(panels.key_hint(sc)), self.message],
+                             widgets.HTML(panels.key_hint(sc)),
+                             *([self.volunteer_row.widget] if self.volunteer_row else []), self.message],
                             layout=widgets.Layout(width="600px", margin="0 8px 0 0"))
         self.widget = widgets.VBox(
             [self.title, self.counters, self.plot, widgets.HBox([left, self.progress]), self.results],
@@ -260,6 +266,24 @@ class RatingWindow:
         self._say("ok", f"Saved: query {q.index + 1} rated {rating:g}."
                         + (f" Now query {self.query.index + 1}." if self.query is not None else ""))
 
+    def volunteer(self, rollout: Any, segment: Any, rating: Any) -> None:
+        """Volunteer ``rating`` for ``segment`` (0-based) of rollout ``rollout`` of the current batch, outside
+        the acquisition (:func:`sarl_lib.rating.volunteer.volunteer`: checked, logged and fsynced, then told to
+        the learner); the query shown stays pending. Raises :class:`SessionError` naming the problem (nothing
+        is logged then)."""
+        event = volunteer.volunteer(self, rollout, segment, rating)
+        self._draw_query(self.query)  # the segment's earlier ratings may have one more
+        self._show_counters()
+        self._say("ok", f"Saved: {event.describe()}, rated {event.rating:g}. Query {self.query.index + 1} is still "
+                        f"pending.")
+
+    def _on_volunteer(self, _button=None) -> None:
+        def act() -> None:
+            self.volunteer(*self.volunteer_row.values())
+            self.volunteer_row.rating.value = ""
+
+        self._clicked(act)
+
     def _tell(self, rating: float, q) -> None:
         try:
             with one_blas_thread(), self.memo.active():
@@ -287,18 +311,20 @@ class RatingWindow:
     def undo(self) -> None:
         """Take back the last rating in effect: log an undo event, rebuild the learner by replaying the log
         (memoised: nothing computed before is computed again), show that query again."""
-        effective = self.session.effective
+        effective = in_effect(self.session.events)
         if not effective:
             raise SessionError("nothing to undo: no rating is in effect")
         last = effective[-1]
+        what = f"query {last.query + 1}" if isinstance(last, RateEvent) else f"the {last.describe()}"
         self.session.log_undo()
         self._set_enabled(False)
-        self._say("busy", f"Undo of query {last.query + 1} (rating {last.rating:g}) saved; replaying "
-                          f"{len(effective) - 1} rating(s)\u2026")
+        self._say("busy", f"Undo of {what} (rating {last.rating:g}) saved; replaying {len(effective) - 1} "
+                          f"rating(s)\u2026")
         self.learner = replay(self.session, self.memo)
         self._broken = None
         self._show_current()
-        self._say("ok", f"Undone: query {last.query + 1} (was rated {last.rating:g}) is shown again.")
+        self._say("ok", f"Undone: {what} (was rated {last.rating:g})"
+                        + (" is shown again." if isinstance(last, RateEvent) else "; the same query is pending."))
 
     # -- callbacks (never raise into the kernel: show the message) ---------------------------------------------
     def _on_rate(self, _button=None) -> None:
@@ -341,8 +367,10 @@ class RatingWindow:
         open_query = on and self.query is not None and self._broken is None
         self.rate_button.disabled = not open_query or self.chosen is None
         self.zero_button.disabled = not open_query
-        self.undo_button.disabled = not on or not self.session.effective
+        self.undo_button.disabled = not on or not in_effect(self.session.events)
         self.slider.disabled = self.keys.disabled = not open_query
+        if self.volunteer_row is not None:
+            self.volunteer_row.refresh(self.learner, open_query)
 
     def _say(self, kind: str, text: str) -> None:
         self.message_text = text
@@ -353,9 +381,7 @@ class RatingWindow:
         L = self.learner
         self.query = q = L.ask()
         self._reset_choice()
-        self.counters.value = panels.counters_html(
-            q, n_effective=len(self.session.effective), n_rollouts=L.n_rollouts, n_initial=self.cfg.n_initial,
-            n_undone=sum(isinstance(e, UndoEvent) for e in self.session.events), n_updates=self.cfg.pibb.n_updates)
+        self._show_counters()
         if q is None:
             self._show_results()
         else:
@@ -365,6 +391,13 @@ class RatingWindow:
         self._set_enabled(True)
         self._shown_at = self.clock()
         self.keys.focus()
+
+    def _show_counters(self) -> None:
+        s = self.session
+        self.counters.value = panels.counters_html(
+            self.query, n_effective=len(s.effective), n_rollouts=self.learner.n_rollouts, n_initial=self.cfg.n_initial,
+            n_undone=sum(isinstance(e, UndoEvent) for e in s.events), n_updates=self.cfg.pibb.n_updates,
+            n_volunteered=len(s.volunteered))
 
     def _show_progress(self) -> None:
         """The progress at the start of the current policy update: its ``k`` records and the ratings given
@@ -403,7 +436,7 @@ class RatingWindow:
         self.result = result = TrialResult.from_learner(self.learner)
         summary = results_summary(result)
         if self.session.done is None:
-            self.session.log_done(result.n_queries, result.viapoint_distance, result.viaplane_sse)
+            self.session.log_done(answered_queries(result), result.viapoint_distance, result.viaplane_sse)
         where = self._publish()
         self.written = save_results(self.session.name, result, folder=self.results_folder)
         panels.show_html(self.results, "<h4 style='margin:4px 0'>Session results (thesis chapter 6)</h4>"
