@@ -80,6 +80,9 @@ def test_volunteered_rating_is_logged_and_replayed_bit_for_bit():
     plan = chapter8.Plan(expert(), interrupt_probability=1.0)
     res = chapter8.run_plan(cfg, plan)
     assert res.n_volunteered >= 1 and chapter8.trial_measures(res)["n_volunteered"] == res.n_volunteered
+    # every rating counted once: the asked queries plus the volunteered ones
+    asked = sum(getattr(q, "source", None) != "volunteered" for q in res.queries)
+    assert chapter8.trial_measures(res)["n_ratings"] == asked + res.n_volunteered == len(res.queries)
     learner = chapter8._interrupted(cfg, plan)
     vol = [e for e in learner.events if e["event"] == "volunteer"]
     assert len(vol) == res.n_volunteered

@@ -202,7 +202,8 @@ def run_variants(variants: Sequence[Variant], *, n_trials: int, master_seed: int
 # -- measures --------------------------------------------------------------------------------------------------
 def trial_measures(result: Any) -> dict[str, Any]:
     """Chapter 6's measures of a trial (:func:`sarl_lib.runs.trials.trial_measures`) and chapter 8's: every
-    expert rating (``n_ratings`` = queries + volunteered, initial ones included), how the active ones were
+    expert rating (``n_ratings``: every rating the learner used, asked and volunteered, initial ones included;
+    the learner's ``n_queries`` already counts the volunteered ones), how the active ones were
     chosen, each segment's share of them and the focus share (the most-queried segment's), the searches
     the cap stopped, and the validation curves."""
     m = experiments.trial_measures(result)
@@ -212,7 +213,7 @@ def trial_measures(result: Any) -> dict[str, Any]:
     total = sum(seg) if seg else 0
     m.update({
         "n_volunteered": how.count("volunteered"), "n_random": how.count("random"),
-        "n_ratings": int(result.n_queries) + how.count("volunteered"),
+        "n_ratings": int(result.n_queries),
         "segment_shares": [c / total for c in seg] if total else None,
         "focus_share": max(seg) / total if total else None,
         "n_searches": int(getattr(result, "n_searches", 0)),
