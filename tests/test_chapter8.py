@@ -112,3 +112,30 @@ def test_notebook_builds_the_tables_and_figures_on_the_tiny_profile(tmp_path, mo
     assert rows == {1: 4, 2: 6, 3: 2}  # thesis + random, weights, interrupts; 2 x 3 baselines; thesis + cap
     figures = sorted(p.stem for p in (tmp_path / "report" / "figures").glob("fig-8-*.png"))
     assert len(figures) == 8 and not list((tmp_path / "cwd").iterdir())
+
+
+def test_verdicts_read_a_stored_record_whose_undefined_shares_are_null(tmp_path):
+    """A record goes to disk with NaN as null (no searches counted: the capped share is undefined); the
+    verdicts of the record read back must not trip over the None, and say what they can."""
+    from sarl_lib.report import chapter8 as report8
+
+    def trial(n_ratings):
+        return {"viapoint_distance": 0.01 * n_ratings, "viaplane_sse_summary": None, "n_ratings": n_ratings,
+                "n_active_queries": n_ratings - 8, "n_volunteered": 0, "n_random": 0, "focus_share": None,
+                "segment_shares": None, "n_searches": 0, "n_searches_capped": 0}
+
+    def variant(label, position, ratings):
+        trials = [trial(n) for n in ratings]
+        return {"label": label, "position": position, "trials": trials, "summary": report8.summary(trials)}
+
+    group = {"thesis": variant("EPD (thesis)", 0, [24, 26, 27]), "cap100": variant("capped", 1, [20, 21, 23])}
+    record = {"parameters": {"gp_max_evals": 100},
+              "questions": {"search": {"question": "q", "groups": {"viapoint_computer single": group}}}}
+    assert np.isnan(group["cap100"]["summary"]["searches_capped"])
+    report8.save_record(record, tmp_path)
+    stored = report8.load_record(tmp_path)
+    assert stored["questions"]["search"]["groups"]["viapoint_computer single"]["cap100"]["summary"]["searches_capped"] is None
+    thesis = {"mean": 20.5, "std": 3.8, "n": 20}
+    (text,) = report8.verdicts(stored, thesis)
+    assert text == report8.verdicts(record, thesis)[0]  # the same words from the record in memory and on disk
+    assert "21.3 ± 1.53 ratings" in text and "the cap stopped" not in text and "Table 6-2's query count" in text

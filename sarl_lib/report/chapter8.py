@@ -165,18 +165,23 @@ def save_tables(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | No
 
 
 # -- verdicts ---------------------------------------------------------------------------------------------------
-def _f(x: float, digits: int = 2) -> str:
-    return experiments.format_number(float(x), digits)
+def _finite(x: Any) -> bool:
+    """A number that is not NaN or infinite (a stored record holds NaN as null: None is not finite)."""
+    return x is not None and math.isfinite(x)
 
 
-def _pct(x: float) -> str:
-    return "n/a" if x is None or not math.isfinite(x) else f"{x:.0%}"
+def _f(x: float | None, digits: int = 2) -> str:
+    return experiments.format_number(float(x), digits) if _finite(x) else "n/a"
+
+
+def _pct(x: float | None) -> str:
+    return f"{x:.0%}" if _finite(x) else "n/a"
 
 
 def _change(v, ref, key, label, unit="") -> str:
     t, p = welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
     a, b = ref["summary"][f"{key}_mean"], v["summary"][f"{key}_mean"]
-    sig = "" if not math.isfinite(p) else (f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant"))
+    sig = "" if not _finite(p) else (f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant"))
     return f"{label} {_f(a)} → {_f(b)}{unit}{sig}"
 
 
@@ -184,10 +189,10 @@ def _focus(v, ref) -> str:
     """"<label> lowers the focus share from A to B (p = ..), at M more ratings per trial" or its negation."""
     a, b = ref["summary"]["focus_share_mean"], v["summary"]["focus_share_mean"]
     _, p = welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
-    test = "" if not math.isfinite(p) else f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant")
+    test = "" if not _finite(p) else f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant")
     extra = v["summary"]["n_ratings_mean"] - ref["summary"]["n_ratings_mean"]
     cost = f"at {abs(extra):.1f} {'more' if extra >= 0 else 'fewer'} ratings per trial"
-    if math.isfinite(a) and math.isfinite(b) and b < a:
+    if _finite(a) and _finite(b) and b < a:
         return f"{v['label']} lowers the focus share from {_pct(a)} to {_pct(b)}{test}, {cost}"
     return f"{v['label']} does not lower the focus share ({_pct(a)} → {_pct(b)}{test}), {cost}"
 
@@ -210,7 +215,7 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
                 continue
             t, p = welch([x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]])
             a, b = ref["summary"]["viapoint_distance_mean"], v["summary"]["viapoint_distance_mean"]
-            if not math.isfinite(p):
+            if not _finite(p):
                 verdict = "not testable (too few trials)"
             elif p < SIGNIFICANT:
                 verdict = "EPD is more accurate" if a < b else "EPD is less accurate"
@@ -233,9 +238,9 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
                                         thesis_search["mean"], thesis_search["std"], thesis_search["n"])
                 inside = abs(s["n_ratings_mean"] - thesis_search["mean"]) <= thesis_search["std"]
                 moved = welch([x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]])[1]
-                explains = inside and math.isfinite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
+                explains = inside and _finite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
                 text += (f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "
-                         + (f"the cap stopped {_pct(s['searches_capped'])} of the searches: " if math.isfinite(s["searches_capped"]) else "")
+                         + (f"the cap stopped {_pct(s['searches_capped'])} of the searches: " if _finite(s["searches_capped"]) else "")
                          + "the 100-evaluation search "
                          + ("explains" if explains else "does not explain") + " Table 6-2's query count.")
             else:
