@@ -31,6 +31,7 @@ import nbformat
 import numpy as np
 import pytest
 
+from conftest import make_reproduce
 from sarl_lib import paths
 from sarl_lib.runs import cache, params
 from sarl_lib.runs import trials as experiments
@@ -382,6 +383,8 @@ def test_the_executor_leaves_no_target_when_interrupted_or_failed_and_stays_quie
     assert not list(out.parent.glob(".*partial*"))
     code, out, log, said = _execute(tmp_path, "fail", 0.0)
     assert code == 1 and not out.exists() and "FAILED" in said and "boom" in said
+    assert "notebook failed" in log.read_text() and "boom" in log.read_text(), "the traceback is in the log"
+    assert log.with_suffix(".failed.ipynb").exists(), "the cells run up to the failure are kept beside the log"
     code, out, log, said = _execute(tmp_path, "ok", 60.0, interrupt_after=1.0)
     assert code != 0 and not out.exists(), said
     assert not list(out.parent.glob(".*partial*")), "a half-run notebook was left behind"
@@ -389,31 +392,17 @@ def test_the_executor_leaves_no_target_when_interrupted_or_failed_and_stays_quie
 
 
 # -- make reproduce, interrupted and resumed ------------------------------------------------------------------
-def _make(report: Path, cache_dir: Path, **kw) -> subprocess.Popen:
-    env = {**os.environ, "SARL_CACHE_DIR": str(cache_dir)}
-    env.pop("SARL_REPORT_DIR", None)
-    return subprocess.Popen(["make", "--no-print-directory", "reproduce", "PROFILE=tiny", f"REPORT={report}"],
-                            cwd=paths.ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True, **kw)
-
-
 def _tables(report: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted((report / "tables").glob("*"))}
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(os.environ.get("SARL_FAULT_REPRODUCE") != "1",
-                    reason="two cold tiny `make reproduce` runs; set SARL_FAULT_REPRODUCE=1 to run it")
-def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(tmp_path):
-    straight = tmp_path / "straight"
-    proc = _make(straight, tmp_path / "cache-a")
-    said, _ = proc.communicate(timeout=7200)
-    assert proc.returncode == 0, said[-3000:]
-    lines = said.strip().splitlines()
+def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(tmp_path, tiny_report):
+    straight, lines = tiny_report.report, tiny_report.lines
     assert lines[-1].startswith("open ") and "index.html" in lines[-1]
     print(f"\nmake reproduce PROFILE=tiny printed {len(lines)} lines")
     resumed = tmp_path / "resumed"
-    proc = _make(resumed, tmp_path / "cache-b")
+    proc = make_reproduce(resumed, tmp_path / "cache-b")
     deadline = time.monotonic() + 3600
     while not (resumed / "ch2_policy_learning.ipynb").exists() and time.monotonic() < deadline:
         time.sleep(1)
@@ -425,9 +414,20 @@ def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(t
         assert not nb.name.startswith("."), f"partial notebook {nb}"
         assert all(c.get("outputs") is not None for c in nbformat.read(nb, as_version=4).cells if c.cell_type == "code")
     kept = sorted(p.relative_to(resumed).as_posix() for p in resumed.rglob("*.ipynb"))
-    proc = _make(resumed, tmp_path / "cache-b")
+    proc = make_reproduce(resumed, tmp_path / "cache-b")
     said, _ = proc.communicate(timeout=7200)
     assert proc.returncode == 0, said[-3000:]
     assert _tables(resumed) == _tables(straight)
     print(f"interrupted after {len(kept)} notebooks; the resumed run's {len(_tables(straight))} table files are "
           "byte-identical to the uninterrupted run's")
+
+
+def test_the_floor_step_of_make_reproduce_prints_one_line_and_no_pybullet_banner(tmp_path):
+    """pybullet prints its build time from C at import; the run's first step keeps it off the terminal."""
+    proc = subprocess.run([sys.executable, "-m", "sarl_lib.sim.floor", "start", str(tmp_path / "rollouts.jsonl")],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    lines = (proc.stdout + proc.stderr).strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("pybullet floor: "), lines
+    plain = subprocess.run([sys.executable, "-c", "import pybullet"], capture_output=True, text=True, timeout=120)
+    assert "build time" in plain.stdout  # the banner this guards against is real

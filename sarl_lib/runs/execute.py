@@ -4,7 +4,8 @@
 papermill on ``NB`` with the resolved parameters ``P`` into a temporary file beside ``OUT`` and moves it
 into place only when every cell succeeded. A failed or interrupted run (SIGINT to the process group, as
 Ctrl-C in Make sends, or SIGTERM) removes the temporary file and the old ``OUT``, so Make rebuilds exactly
-the notebooks that did not finish. A kernel that fails to start on a ZMQ port clash is retried once.
+the notebooks that did not finish; a failed one leaves its traceback in ``LOG`` and the cells it ran in
+``LOG`` with the suffix ``.failed.ipynb`` (beside the log, never a target). A kernel that fails to start on a ZMQ port clash is retried once.
 
 Output: two lines on the terminal per notebook, when it starts and when it ends
 (``[3/12] ch6 viaplane_computer: 40 trials, 38 s``), and, on a terminal, one status line with a progress
@@ -154,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     os.environ.update({"SARL_PROGRESS_FILE": str(progress.resolve()), "TQDM_DISABLE": "1"})
     values = params.load_yaml(args.params)
-    for stale in (output, tmp, progress):
+    for stale in (output, tmp, progress, log.with_suffix(".failed.ipynb")):
         stale.unlink(missing_ok=True)
     paths.ensure(output.parent)
     console.line(f"[{k}/{n}] {name}: started")
@@ -173,6 +174,9 @@ def run(args: argparse.Namespace) -> int:
                     tmp.unlink(missing_ok=True)
                     continue
                 outcome = f"FAILED ({type(exc).__name__}: {_first_line(exc)})"
+                print(f"notebook failed: {type(exc).__name__}\n{exc}", flush=True)  # the traceback, in the log
+                if tmp.exists():  # the executed cells up to the failure, beside the log (never a target)
+                    os.replace(tmp, log.with_suffix(".failed.ipynb"))
                 break
             os.replace(tmp, output)
             files.fsync_dir(output.parent)

@@ -53,10 +53,29 @@ def start_log(path, cfg=None):
                               substeps=cfg.substeps, repeats=REPEATS, workers=workers())
 
 
+def import_quietly():
+    """Import pybullet with file descriptor 1 on /dev/null: its build-time banner is written by C stdio at
+    import, below ``sys.stdout``, and would be the only stray line of a quiet ``make reproduce``."""
+    import ctypes
+
+    sys.stdout.flush()
+    saved, null = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        import pybullet  # noqa: F401
+
+        ctypes.CDLL(None).fflush(None)  # C stdio's buffer goes to /dev/null too, not out at exit
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(null)
+
+
 def main(argv):
     if len(argv) != 2 or argv[0] != "start":
         print("usage: python -m sarl_lib.sim.floor start <log.jsonl>", file=sys.stderr)
         return 2
+    import_quietly()
     rec = start_log(argv[1])
     print(f"pybullet floor: {1e3 * rec['floor_per_rollout_s']:.2f} ms per rollout "
           f"({rec['stepping_calls']} stepSimulation calls), {rec['workers']} workers")
