@@ -430,4 +430,4 @@ def test_the_floor_step_of_make_reproduce_prints_one_line_and_no_pybullet_banner
     lines = (proc.stdout + proc.stderr).strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pybullet floor: "), lines
     plain = subprocess.run([sys.executable, "-c", "import pybullet"], capture_output=True, text=True, timeout=120)
-    assert "build time" in plain.stdout  # the banner this guards against is real
+    assert "build time" in plain.stdout + plain.stderr  # the banner this guards against is real

@@ -54,20 +54,24 @@ def start_log(path, cfg=None):
 
 
 def import_quietly():
-    """Import pybullet with file descriptor 1 on /dev/null: its build-time banner is written by C stdio at
-    import, below ``sys.stdout``, and would be the only stray line of a quiet ``make reproduce``."""
+    """Import pybullet with file descriptors 1 and 2 on /dev/null: its build-time banner is written by C
+    stdio at import (to stderr), below ``sys.stdout`` and ``sys.stderr``, and would be the only stray line
+    of a quiet ``make reproduce``."""
     import ctypes
 
     sys.stdout.flush()
-    saved, null = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    sys.stderr.flush()
+    saved, null = (os.dup(1), os.dup(2)), os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(null, 1)
+        os.dup2(null, 2)
         import pybullet  # noqa: F401
 
-        ctypes.CDLL(None).fflush(None)  # C stdio's buffer goes to /dev/null too, not out at exit
+        ctypes.CDLL(None).fflush(None)  # C stdio's buffers go to /dev/null too, not out at exit
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in zip((1, 2), saved):
+            os.dup2(copy, fd)
+            os.close(copy)
         os.close(null)
 
 
