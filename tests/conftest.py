@@ -1,8 +1,12 @@
 """Fixtures shared by several test modules."""
 from __future__ import annotations
 
+import os
 import socket
+import subprocess
 import threading
+from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
@@ -39,3 +43,36 @@ def tcp_endpoint():
     yield make
     for sock in opened:
         sock.close()
+
+
+@dataclass(frozen=True)
+class Reproduced:
+    """A report built by ``make reproduce PROFILE=tiny REPORT=<report>``: where, its trial cache, and what
+    it printed."""
+
+    report: Path
+    cache: Path
+    lines: tuple[str, ...]
+
+
+def make_reproduce(report: Path, cache_dir: Path, profile: str = "tiny", **popen) -> subprocess.Popen:
+    """Start ``make reproduce PROFILE=<profile> REPORT=<report>`` of this checkout, with its own trial cache, in a
+    new process group (so a test can interrupt it as a terminal's Ctrl-C would); stdout and stderr together."""
+    from sarl_lib import paths
+
+    env = {**os.environ, "SARL_CACHE_DIR": str(cache_dir)}
+    env.pop("SARL_REPORT_DIR", None)
+    return subprocess.Popen(["make", "--no-print-directory", "reproduce", f"PROFILE={profile}", f"REPORT={report}"],
+                            cwd=paths.ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True, **popen)
+
+
+@pytest.fixture(scope="session")
+def tiny_report(tmp_path_factory) -> Reproduced:
+    """One cold ``make reproduce PROFILE=tiny`` per test session (a scratch report folder and trial cache),
+    shared by the report's browser test and the interrupted-run test."""
+    root = tmp_path_factory.mktemp("reproduce")
+    proc = make_reproduce(root / "report", root / "cache")
+    said, _ = proc.communicate(timeout=7200)
+    assert proc.returncode == 0, said[-3000:]
+    return Reproduced(root / "report", root / "cache", tuple(said.strip().splitlines()))

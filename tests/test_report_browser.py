@@ -1,9 +1,9 @@
 """The report's front page in a real browser: Debian's chromium driven by Playwright opens
-``report/index.html`` as ``make reproduce PROFILE=tiny`` left it (the test needs that report; it does not
-build it) and checks what a reader meets: every image loads, every contents link lands on a section, the
+``index.html`` of a report that ``make reproduce PROFILE=tiny`` built for this test session (the
+``tiny_report`` fixture of ``conftest.py``: a scratch report folder and trial cache) and checks what a reader meets: every image loads, every contents link lands on a section, the
 summary figure and the verdict counts are on the page and match the records, no table is wider than a
 1024 px window, and the non-full profile carries the banner. Saves a screenshot of the top of the page
-(1440 x 900) to ``report/figures/index-top.png``.
+(1440 x 900) to that report's ``figures/index-top.png``.
 
 Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
 """
@@ -16,7 +16,7 @@ import pytest
 
 from sarl_lib import paths, report
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]  # slow: it needs a tiny `make reproduce`
 
 CHROMIUM = Path("/usr/bin/chromium")
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
@@ -25,12 +25,11 @@ SCREENSHOT = "index-top.png"
 
 
 @pytest.fixture(scope="module")
-def index() -> Path:
-    page = paths.report_dir() / "index.html"
+def index(tiny_report) -> Path:
     if not CHROMIUM.exists():
         pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)")
-    if not page.exists() or not report.load_records(paths.report_dir() / "results"):
-        pytest.skip(f"no {paths.relative(page)} with chapter-6 records: run `make reproduce PROFILE=tiny` first")
+    page = tiny_report.report / "index.html"
+    assert page.exists() and report.load_records(tiny_report.report / "results")
     return page
 
 
@@ -82,10 +81,10 @@ def test_summary_figure_and_verdict_counts_are_on_the_top_screen(browser, index)
     for text in items.all_inner_texts():
         n, verdict = text.strip().split(" ", 1)
         shown[verdict] = int(n)
-    expected = report.verdict_counts(records=report.load_records(paths.report_dir() / "results"))
+    expected = report.verdict_counts(records=report.load_records(index.parent / "results"))
     assert shown == expected
     assert sum(shown.values()) == len(report.CHECKS)
-    folder = paths.ensure(paths.figures_dir())
+    folder = paths.ensure(index.parent / "figures")
     page.screenshot(path=str(folder / SCREENSHOT), clip={"x": 0, "y": 0, "width": 1440, "height": 900})
     assert (folder / SCREENSHOT).stat().st_size > 20_000
 
@@ -103,7 +102,7 @@ def test_no_table_overflows_a_1024_px_window(browser, index):
 
 
 def test_a_profile_other_than_full_says_so_on_every_page(browser, index):
-    profiles = {r["parameters"]["profile"] for r in report.load_records(paths.report_dir() / "results").values()}
+    profiles = {r["parameters"]["profile"] for r in report.load_records(index.parent / "results").values()}
     page = _open(browser, index, 1440)
     banner = page.locator(".banner")
     if profiles == {"full"}:
