@@ -5,17 +5,25 @@ variances [vx1..4, vy1..4]), synthetic but shaped like the learner's data: means
 ~U(0, 0.02), ratings a smooth function of a few features (a viapoint term on segment 2's means; at D = 16
 also a viaplane term on segment 4's x mean and variance) plus noise of std 0.004. Fixed seed.
 
-All three fits use the same data, bounds (:meth:`sarl_lib.gp_search.Bounds.from_data`) and start (the original's
-data-driven rule). Times are medians over interleaved repeats, after one warm-up fit that also compiles
-the QP. Keys, per dimension (suffix ``_d8``/``_d16``) and once unsuffixed for the worse of the two (max
-for times, ratio and solves, min for the gap):
+All three fits use the same data, bounds (:meth:`sarl_lib.gp_search.Bounds.from_data`) and start (the
+original's data-driven rule). Times are medians over interleaved repeats, after one warm-up fit that also
+compiles the QP; one BLAS thread, as in the trial workers. Keys, per dimension (suffix ``_d8``/``_d16``)
+and once unsuffixed for the worse of the two (max for times, ratio and solves, min for the gap):
 
 * ``gp_fit_ms``         our fit ("trust-region-cvxpy")
-* ``gp_qp_solves``      cvxpy QP solves in that fit (= trust-region steps)
+* ``gp_qp_solves``      cvxpy QP solves in that fit (only the steps the box or the trust region decides)
 * ``gp_fit_ms_lbfgsb``  scipy L-BFGS-B fit (``method="lbfgsb"``)
-* ``gp_fit_ratio``      gp_fit_ms / gp_fit_ms_lbfgsb (target <= 2)
-* ``gp_lml_gap``        our LML minus L-BFGS-B's (target >= -1e-4)
+* ``gp_fit_ratio``      gp_fit_ms / gp_fit_ms_lbfgsb (target <= 1.5)
+* ``gp_lml_gap``        our LML minus L-BFGS-B's (target >= -1e-6)
 * ``gp_fit_ms_sklearn`` scikit-learn's GaussianProcessRegressor.fit with the same kernel, bounds, start
+
+and once, over the fits of one recorded learner trial (single GP with variance features, D = 16, on the
+viapoint + viaplane task of Section 6-5-1, computer expert, the quick profile's 20 updates): the trial
+is run, the (X, y) of each of its GP fits are taken from its final model (the learner refits after the
+initial demonstrations and after every query, so fit k saw the first n_initial + k ratings) and refitted:
+
+* ``gp_fit_cap_hits``   fits that stop at the step cap (``FitResult.stop == "cap"``; target 0)
+* ``gp_fit_trial_fits`` how many fits that trial made
 """
 from __future__ import annotations
 
@@ -24,7 +32,7 @@ import warnings
 
 import numpy as np
 
-from sarl_lib import gp_search
+from sarl_lib import gp_search, pibb, seeding, tasks
 
 N_RATINGS = 60
 DIMS = (8, 16)
@@ -90,13 +98,46 @@ def bench_dim(dim: int) -> dict[str, float]:
     }
 
 
+TRIAL_UPDATES = 20  # the quick profile's n_updates
+
+
+def trial_fits() -> list[tuple[np.ndarray, np.ndarray]]:
+    """The (X, y) of every GP fit of one var-single learner trial (see the module docstring)."""
+    from threadpoolctl import threadpool_limits
+
+    from sarl_lib.experts import ExpertConfig, make_expert
+    from sarl_lib.learner import LearnerConfig, run_trial
+
+    task = tasks.TaskConfig(task="viapoint_viaplane", w_point=1.0, w_plane=2.0)
+    cfg = LearnerConfig(task=task, reward="single", variance_features=True, tol=0.01, n_initial=8,
+                        pibb=pibb.PIBBConfig(n_updates=TRIAL_UPDATES), seed=seeding.trial_seed(1, 0))
+    with threadpool_limits(limits=1):
+        result = run_trial(cfg, make_expert(task, ExpertConfig(kind="computer", sigma=0.004)))
+    X, y = result.model.gp.X, result.model.gp.y
+    return [(X[:n], y[:n]) for n in range(cfg.n_initial, len(y) + 1)]
+
+
+def bench_cap_hits() -> dict[str, float]:
+    """Refit a recorded trial's fits; count those that stop at the step cap."""
+    fits = trial_fits()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        stops = [gp_search.fit(X, y, rng=np.random.default_rng(0)).stop for X, y in fits]
+    return {"gp_fit_cap_hits": float(stops.count("cap")), "gp_fit_trial_fits": float(len(fits))}
+
+
 def run() -> dict[str, float]:
-    """Per-dimension figures (``_d8``, ``_d16``) and the worst case over the dimensions (unsuffixed)."""
-    per_dim = {dim: bench_dim(dim) for dim in DIMS}
+    """Per-dimension figures (``_d8``, ``_d16``), the worst case over the dimensions (unsuffixed) and the
+    step-cap hits over a recorded trial's fits."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):  # as the trial workers run (one BLAS thread each)
+        per_dim = {dim: bench_dim(dim) for dim in DIMS}
     out: dict[str, float] = {}
     for key in per_dim[DIMS[0]]:
         for dim in DIMS:
             out[f"{key}_d{dim}"] = per_dim[dim][key]
         worst = min if key == "gp_lml_gap" else max
         out[key] = worst(per_dim[dim][key] for dim in DIMS)
+    out.update(bench_cap_hits())
     return out

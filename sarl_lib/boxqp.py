@@ -112,13 +112,22 @@ class BoxQP:
                                          solver_opts=dict(self.options))
 
     def solve(self, g: np.ndarray, U: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """The minimiser d ``(n,)``; raises RuntimeError if the solver reports no solution.
+        """The minimiser d ``(n,)`` of g'd + 1/2 |U d|^2 over lo <= d <= hi (``U (n, n)``, any B = U'U
+        positive definite); raises RuntimeError if the solver reports no solution.
 
-        The objective is divided by c = max(|g|_inf, max_ij U_ij^2) first (same minimiser) so that the
-        solver sees data of order one whatever the scale of the likelihood.
+        The solver sees a scaled copy with data of order one whatever the scale of the likelihood and the
+        conditioning of B: with D = diag(B)^-1/2 (Jacobi scaling) and m = |D g|_inf, d = m D w where w
+        minimises (D g / m)'w + 1/2 |U D w|^2 over lo / (m D) <= w <= hi / (m D), a QP whose curvature
+        matrix has a unit diagonal and whose linear term has inf-norm 1 (same minimiser).
         """
-        c = max(float(np.max(np.abs(g))), float(np.max(U * U)), 1e-300)
-        raw = self._raw_solve(np.concatenate([g / c, U.ravel() / np.sqrt(c), lo, hi]))
+        scale = 1.0 / np.sqrt(np.maximum(np.einsum("ij,ij->j", U, U), 1e-300))
+        m = max(float(np.max(np.abs(g * scale))), 1e-300)
+        w = self._solve_scaled(g * scale / m, U * scale[None, :], lo / (m * scale), hi / (m * scale))
+        return np.clip(w * (m * scale), lo, hi)
+
+    def _solve_scaled(self, g: np.ndarray, U: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """The minimiser of the QP for data the caller has scaled (see :meth:`solve`)."""
+        raw = self._raw_solve(np.concatenate([g, U.ravel(), lo, hi]))
         if self._offset is None:
             self.problem.unpack_results(raw, self.chain, self.inverse)
             d = np.full(self.n, np.nan) if self.d.value is None else np.array(self.d.value)

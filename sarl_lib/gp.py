@@ -5,7 +5,8 @@ The GP is the one the original code used (facts §6.3): zero prior mean, squared
 
     log_params (D + 2,) = [log l_1, ..., log l_D, log sigma_f, log sigma_n]
 
-* :func:`lml` -- log marginal likelihood (Eq. 4-6) and its analytic gradient w.r.t. ``log_params``.
+* :func:`lml` -- log marginal likelihood (Eq. 4-6) and its analytic gradient w.r.t. ``log_params``;
+  :func:`lml_hessian` adds its exact Hessian (for the search's curvature model).
 * :func:`posterior`, :func:`predict`, :func:`cov` -- the posterior (Eqs. 4-3, 4-4) through a Cholesky
   factor; :func:`condition` adds one point with the hyperparameters fixed by a rank-one extension of the
   factor (O(n^2)); :func:`hypothetical_means` does the same for many candidates at once, in closed form.
@@ -22,7 +23,7 @@ from scipy.linalg import lapack
 
 __all__ = [
     "Posterior", "condition", "cov", "hyperparameter_names", "hypothetical_means", "kernel", "lml",
-    "posterior", "predict",
+    "lml_hessian", "posterior", "predict",
 ]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
@@ -87,6 +88,44 @@ def _cholesky(K: np.ndarray) -> np.ndarray | None:
 # ----------------------------------------------------------------------------------------------------------
 # Log marginal likelihood (thesis Eq. 4-6) and its gradient
 # ----------------------------------------------------------------------------------------------------------
+def _train_cov(X: np.ndarray, log_params: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """The training covariance, computed one way for the likelihood and the posterior alike.
+
+    Returns ``Z (n, D)`` = (X - mean of X) / l (centred: the sums of :func:`lml` are shift-invariant and
+    free of cancellation), ``Kf (n, n)`` = K(X, X) of Eq. 4-1 built from the distances of
+    :func:`_self_sq_dist` (exact-zero diagonal), and sigma_n. :func:`lml` and :func:`posterior` factorise
+    the same matrix Kf + sigma_n^2 I bit for bit, so they agree on where it is positive definite.
+    """
+    ls, sf, sn = _split(log_params)
+    Z = (X - X.mean(axis=0)) / ls
+    return Z, sf * sf * np.exp(-0.5 * _self_sq_dist(Z)), sn
+
+
+def _lml_terms(log_params: np.ndarray, X: np.ndarray, y: np.ndarray):
+    """Value, gradient and the intermediates the Hessian reuses, or None when K_y cannot be factorised.
+
+    Returns ``(value, grad (D + 2,), Z (n, D), Kf (n, n), sn, Kinv (n, n), alpha (n,), M (n, n))`` with
+    M = W .* Kf and W = alpha alpha' - K_y^-1 (see :func:`lml`).
+    """
+    if not np.all(np.isfinite(log_params)):
+        return None
+    Z, Kf, sn = _train_cov(X, log_params)
+    L = _cholesky(_add_noise(Kf, sn))
+    if L is None:
+        return None
+    alpha = _cho_solve(L, y)
+    value = -0.5 * float(y @ alpha) - float(np.log(np.diag(L)).sum()) - 0.5 * len(y) * _LOG_2PI
+    Kinv = _inverse_from_cholesky(L)
+    W = np.outer(alpha, alpha)
+    W -= Kinv
+    M = W * Kf
+    grad = np.empty(log_params.shape)
+    grad[:-2] = M.sum(1) @ (Z * Z) - np.einsum("id,id->d", Z, M @ Z)
+    grad[-2] = M.sum()
+    grad[-1] = sn * sn * np.trace(W)
+    return value, grad, Z, Kf, sn, Kinv, alpha, M
+
+
 def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
     """Log marginal likelihood (thesis Eq. 4-6) and its gradient w.r.t. ``log_params``.
 
@@ -107,25 +146,47 @@ def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np
     grad : ndarray (D + 2,), zeros in that case
     """
     log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
-    grad = np.zeros(log_params.shape)
-    if not np.all(np.isfinite(log_params)):
-        return -np.inf, grad
-    ls, sf, sn = _split(log_params)
-    Z = (X - X.mean(axis=0)) / ls  # centred: the derivative's sum below is shift-invariant, cancellation-free
-    Kf = sf * sf * np.exp(-0.5 * _self_sq_dist(Z))
-    L = _cholesky(_add_noise(Kf, sn))
-    if L is None:
-        return -np.inf, grad
-    alpha = _cho_solve(L, y)
-    value = -0.5 * float(y @ alpha) - float(np.log(np.diag(L)).sum()) - 0.5 * len(y) * _LOG_2PI
-    W = _inverse_from_cholesky(L)
-    W *= -1.0
-    W += np.outer(alpha, alpha)
-    M = W * Kf
-    grad[:-2] = M.sum(1) @ (Z * Z) - np.einsum("id,id->d", Z, M @ Z)
-    grad[-2] = M.sum()
-    grad[-1] = sn * sn * np.trace(W)
-    return value, grad
+    terms = _lml_terms(log_params, X, y)
+    return (-np.inf, np.zeros(log_params.shape)) if terms is None else terms[:2]
+
+
+def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """:func:`lml`, its gradient and its exact Hessian ``(D + 2, D + 2)`` w.r.t. ``log_params``.
+
+    Differentiating Eq. 5.9 of Rasmussen & Williams once more, with K_i = dK_y/d theta_i, A_i = K_y^-1 K_i
+    and b_i = K_i alpha:
+
+        d^2 log p / d theta_i d theta_j = 1/2 tr(W K_ij) - b_i' K_y^-1 b_j + 1/2 tr(A_i A_j),
+
+    where K_ij = d^2 K_y / d theta_i d theta_j: for two log length scales Kf .* D_i .* D_j - 2 delta_ij
+    Kf .* D_i (D_i the squared scaled differences of feature i), 2 K_i with log sigma_f, 4 Kf for
+    log sigma_f twice, 4 sigma_n^2 I for log sigma_n twice, 0 between log sigma_n and the others. The
+    term 1/2 tr(A_i A_j) alone is the Fisher information of the hyperparameters (positive semidefinite).
+    O(p n^3) for p = D + 2; a fraction of a millisecond at n = 60, D = 16. Returns ``(-inf, zeros, zeros)``
+    where :func:`lml` fails.
+    """
+    log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
+    p = len(log_params)
+    terms = _lml_terms(log_params, X, y)
+    if terms is None:
+        return -np.inf, np.zeros(p), np.zeros((p, p))
+    value, grad, Z, Kf, sn, Kinv, alpha, M = terms
+    n, D = Z.shape
+    Dsq = (Z.T[:, :, None] - Z.T[:, None, :]) ** 2  # (D, n, n)
+    Kd = np.empty((p, n, n))
+    np.multiply(Kf[None], Dsq, out=Kd[:D])
+    Kd[D] = 2.0 * Kf
+    Kd[D + 1] = np.diag(np.full(n, 2.0 * sn * sn))
+    A = Kinv @ Kd  # (p, n, n)
+    b = Kd @ alpha  # (p, n)
+    H = 0.5 * np.einsum("iab,jba->ij", A, A) - b @ Kinv @ b.T
+    MD = M[None] * Dsq
+    H[:D, :D] += 0.5 * np.einsum("iab,jab->ij", MD, Dsq) - 2.0 * np.diag(grad[:D])
+    H[:D, D] += 2.0 * grad[:D]
+    H[D, :D] += 2.0 * grad[:D]
+    H[D, D] += 2.0 * grad[D]
+    H[D + 1, D + 1] += 2.0 * grad[D + 1]
+    return value, grad, 0.5 * (H + H.T)
 
 
 def _cho_solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -191,7 +252,8 @@ def posterior(X: np.ndarray, y: np.ndarray, log_params: np.ndarray) -> Posterior
     Raises ``numpy.linalg.LinAlgError`` when K(X, X) + sigma_n^2 I is not numerically positive definite.
     """
     X, y, log_params = _as_data(X, y, log_params)
-    L = _cholesky(_add_noise(kernel(X, X, log_params), _split(log_params)[2]))
+    _, Kf, sn = _train_cov(X, log_params)
+    L = _cholesky(_add_noise(Kf, sn))
     if L is None:
         raise np.linalg.LinAlgError(f"K + sigma_n^2 I is not positive definite at log_params={log_params}")
     return Posterior(X, y, log_params, L, _cho_solve(L, y))

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Callable, Literal
+from typing import Callable, Literal, NamedTuple
 
 import numpy as np
+import scipy.linalg
 import scipy.optimize
 
 from sarl_lib import boxqp
-from sarl_lib.gp import _as_data, hyperparameter_names, lml
+from sarl_lib.gp import _as_data, hyperparameter_names, lml, lml_hessian
 
 __all__ = [
     "METHODS", "OPTIMISERS", "Bounds", "FitResult", "HyperparameterBoundWarning", "fit", "initial_log_params",
@@ -126,15 +127,22 @@ class Bounds:
 # ML-II search (thesis 4-3-3) inside the box
 # ----------------------------------------------------------------------------------------------------------
 Method = Literal["trust-region-cvxpy", "lbfgsb"]
-#: Stopping rules shared by both methods (scipy's L-BFGS-B defaults): relative decrease of -lml on an
-#: accepted step <= FTOL, or projected-gradient inf-norm <= GTOL.
+#: Stationarity: both searches stop when the projected gradient (inf-norm of P(x - g) - x, P the projection
+#: onto the box, g the gradient of -lml in log space) is <= GTOL (scipy's L-BFGS-B default pgtol). L-BFGS-B
+#: also stops on a relative decrease of -lml <= FTOL in one iteration (its default factr * eps); the trust
+#: region does not (a flat region is not an optimum) and otherwise stops only when no step can decrease
+#: -lml at working precision (radius below TR_RADIUS_MIN), at the step cap or at the evaluation budget.
 FTOL = 2.220446049250313e-09
 GTOL = 1e-5
 #: Trust-region constants (Nocedal & Wright Alg. 4.1): initial, largest and smallest radius (inf-norm, in
 #: log units) and the acceptance threshold eta.
 TR_RADIUS0, TR_RADIUS_MAX, TR_RADIUS_MIN, TR_ETA = 1.0, 10.0, 1e-9, 1e-4
-#: Curvature pairs kept by the quasi-Newton model (as L-BFGS-B's default m = 10).
-BFGS_MEMORY = 10
+#: Smallest curvature the model keeps, relative to the largest |eigenvalue| of the Hessian.
+EIG_FLOOR = 1e-8
+#: Why a search stopped (``FitResult.stop``): "gradient" (projected gradient <= GTOL), "decrease" (L-BFGS-B's
+#: relative-decrease rule), "step" (no decrease possible at working precision), "cap" (``max_iter`` steps),
+#: "max_evals" (evaluation budget spent), "failed" (lml not finite at the start, or a solver failure).
+STOPS = ("gradient", "decrease", "step", "cap", "max_evals", "failed")
 
 
 class HyperparameterBoundWarning(UserWarning):
@@ -149,11 +157,14 @@ class FitResult:
     ----------
     log_params : ndarray (D + 2,)   best point found (over all starts)
     lml : float                     its log marginal likelihood (Eq. 4-6)
-    n_evals : int                   lml evaluations, all starts
-    n_qp_solves : int               cvxpy QP solves (= trust-region steps), all starts; 0 for L-BFGS-B
+    n_evals : int                   likelihood evaluations, all starts (see :func:`fit` for the count)
+    n_qp_solves : int               cvxpy QP solves, all starts; 0 for L-BFGS-B
     at_bounds : tuple of str        names (:func:`hyperparameter_names`) of the entries on a bound
     method : str
     solver : str or None            QP solver of the trust-region steps (None for L-BFGS-B)
+    n_steps : int                   iterations, all starts (trust-region steps tried; L-BFGS-B iterations)
+    stop : str                      why the search from the best start stopped (one of :data:`STOPS`)
+    projected_gradient : float      inf-norm of the projected gradient of -lml at ``log_params``
     """
 
     log_params: np.ndarray
@@ -163,75 +174,127 @@ class FitResult:
     at_bounds: tuple[str, ...]
     method: str
     solver: str | None
+    n_steps: int = 0
+    stop: str = ""
+    projected_gradient: float = float("nan")
+
+
+class _BudgetSpent(Exception):
+    """Raised by :class:`_Objective` when a search asks for an evaluation past ``max_evals``."""
 
 
 class _Objective:
-    """f(x) = -lml(x) and its gradient, for the minimisers; counts evaluations and reports each point."""
+    """f(x) = -lml(x), its gradient (and Hessian), for the minimisers.
 
-    def __init__(self, X: np.ndarray, y: np.ndarray, callback: Callable[[np.ndarray], None] | None):
-        self.X, self.y, self.callback, self.n_evals = X, y, callback, 0
+    Counts evaluations (one per point: one factorisation of K_y), reports each point to ``callback`` and
+    raises :class:`_BudgetSpent` instead of evaluating past ``max_evals`` evaluations of one start.
+    """
 
-    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+    def __init__(self, X: np.ndarray, y: np.ndarray, callback: Callable[[np.ndarray], None] | None,
+                 max_evals: int | None = None):
+        self.X, self.y, self.callback, self.max_evals = X, y, callback, max_evals
+        self.n_evals, self.start_evals = 0, 0
+
+    def new_start(self) -> None:
+        self.start_evals = 0
+
+    def _count(self, x: np.ndarray) -> None:
+        if self.max_evals is not None and self.start_evals >= self.max_evals:
+            raise _BudgetSpent
         self.n_evals += 1
+        self.start_evals += 1
         if self.callback is not None:
             self.callback(np.array(x, dtype=float))
+
+    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        self._count(x)
         value, grad = lml(x, self.X, self.y)
         return -value, -grad
 
-
-class _DampedBFGS:
-    """Limited-memory damped BFGS model ``B (p, p)`` of the Hessian of f = -lml, kept positive definite.
-
-    B is rebuilt after every step from the last ``memory`` pairs (s, y) (step, gradient change): start
-    from B0 = (s'y / s's) I of the newest pair with s'y > 0 (the curvature along that step; ``scale`` I
-    before there is one) and apply, oldest first, the BFGS update with Powell's damping (Nocedal &
-    Wright Procedure 18.2): y is replaced by r = theta y + (1 - theta) B s, theta = 1 if s'y >= 0.2 s'Bs
-    else 0.8 s'Bs / (s'Bs - s'y), so that s'r >= 0.2 s'Bs > 0 and B stays positive definite.
-    Forgetting old pairs (as L-BFGS-B does) matters here: curvature met far from x misleads the steps
-    (with the full history the search took 4-5 times as many steps at D = 16 in our trials).
-    """
-
-    def __init__(self, p: int, scale: float, memory: int = BFGS_MEMORY):
-        self.memory, self.scale, self.pairs = memory, scale, []
-        self.B = np.eye(p) * scale
-
-    def update(self, s: np.ndarray, yv: np.ndarray) -> None:
-        """Add the pair (step ``s``, gradient change ``yv``) and rebuild B."""
-        self.pairs = (self.pairs + [(s, yv, float(s @ yv))])[-self.memory:]
-        curved = [(a, sy) for a, _, sy in self.pairs if sy > 0]
-        sigma = curved[-1][1] / float(curved[-1][0] @ curved[-1][0]) if curved else self.scale
-        B = np.eye(len(s)) * sigma
-        for a, b, sy in self.pairs:
-            B = _damped_bfgs_update(B, a, b, sy)
-        self.B = B
-
-    def factor(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(B, U)`` with B = U'U; if rounding has made B indefinite, the pairs are dropped and B is reset
-        to its mean eigenvalue times I."""
-        try:
-            return self.B, np.linalg.cholesky(self.B).T
-        except np.linalg.LinAlgError:
-            mean_eig = float(np.trace(self.B)) / len(self.B)
-            self.pairs, self.B = [], np.eye(len(self.B)) * (mean_eig if mean_eig > 0 else self.scale)
-            return self.B, np.linalg.cholesky(self.B).T
+    def with_hessian(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        self._count(x)
+        value, grad, hess = lml_hessian(x, self.X, self.y)
+        return -value, -grad, -hess
 
 
-def _damped_bfgs_update(B: np.ndarray, s: np.ndarray, yv: np.ndarray, sy: float) -> np.ndarray:
-    """One Powell-damped BFGS update of ``B (p, p)`` with ``sy = s'y`` (N&W Procedure 18.2):
-    B + r r' / s'r - B s s'B / s'Bs; B is returned unchanged if s'Bs ~ 0."""
-    Bs = B @ s
-    sBs = float(s @ Bs)
-    if not sBs > 1e-300:
-        return B
-    theta = 1.0 if sy >= 0.2 * sBs else 0.8 * sBs / (sBs - sy)
-    r = yv if theta == 1.0 else theta * yv + (1.0 - theta) * Bs
-    V = np.array([r, Bs])
-    return B + (V.T * np.array([1.0 / (theta * sy + (1.0 - theta) * sBs), -1.0 / sBs])) @ V
+class _Outcome(NamedTuple):
+    """What one search from one start returns."""
+
+    x: np.ndarray
+    f: float
+    n_qp: int
+    n_steps: int
+    stop: str
 
 
-def _projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
-    """inf-norm of P(x - g) - x, P the projection onto the box (first-order optimality measure)."""
+def projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
+    """inf-norm of P(x - g) - x, P the projection onto the box (first-order optimality measure; 0 exactly
+    at a stationary point of the box-constrained problem)."""
     return float(np.max(np.abs(bounds.clip(x - g) - x)))
+
+
+def curvature_model(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(B, U)``: the positive definite model B = U'U of the Hessian ``H (p, p)`` of f = -lml.
+
+    B = H where H is positive definite (Newton's model, exact near a maximum of the likelihood); otherwise
+    every eigenvalue lambda of H is replaced by max(|lambda|, EIG_FLOOR max |lambda|), so the model keeps the
+    size of the curvature in every direction and climbs out along the negative ones (the trust region
+    bounds the step). U is upper triangular.
+    """
+    try:
+        return H, np.linalg.cholesky(H).T
+    except np.linalg.LinAlgError:
+        lam, V = np.linalg.eigh(H)
+        top = float(np.max(np.abs(lam))) if np.all(np.isfinite(lam)) else 0.0
+        lam = np.maximum(np.abs(lam), max(EIG_FLOOR * top, 1e-300))
+        B = (V * lam) @ V.T
+        return B, np.linalg.qr(np.sqrt(lam)[:, None] * V.T, mode="r")
+
+
+def face_newton_step(g: np.ndarray, B: np.ndarray, lo: np.ndarray, hi: np.ndarray, eps: float) -> np.ndarray | None:
+    """The minimiser of g'd + 1/2 d'Bd over lo <= d <= hi (lo <= 0 <= hi) when the face the box is about to
+    hold decides it, else None (the caller then solves the QP).
+
+    The binding entries are those within ``eps`` of a bound (hi_i <= eps or lo_i >= -eps) that the gradient
+    pushes onto it (g_i < 0, resp. g_i > 0): they move onto the bound (the eps-active set of Bertsekas'
+    projected Newton method; ``eps`` must be below the region's radius so that the bound is the box's). The
+    rest take the Newton step d_F = -B_FF^-1 (g_F + B_FA d_A). The result is the exact minimiser of the
+    (convex) QP if it is feasible and the binding entries' multipliers (g + B d)_i still push outwards
+    (KKT conditions, sufficient for a convex QP).
+    """
+    up = (hi <= eps) & (g < 0.0)
+    down = (lo >= -eps) & (g > 0.0) & ~up
+    bind = up | down
+    d = np.where(up, hi, np.where(down, lo, 0.0))
+    free = ~bind
+    if np.any(free):
+        rhs = g[free] + B[np.ix_(free, bind)] @ d[bind]
+        try:
+            c = np.linalg.cholesky(B[np.ix_(free, free)])
+        except np.linalg.LinAlgError:
+            return None
+        d[free] = -scipy.linalg.cho_solve((c, True), rhs, check_finite=False)
+    if np.any(d < lo) or np.any(d > hi):
+        return None
+    mult = (g + B @ d)[bind]
+    return d if np.all(np.where(up[bind], mult <= 0.0, mult >= 0.0)) else None
+
+
+#: Largest distance to a bound at which an entry pushed onto it is moved onto it (see face_newton_step).
+ACTIVE_EPS = 1e-3
+
+
+def cauchy_step(g: np.ndarray, B: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A step along the projected steepest descent path, clip(-t g, lo, hi), with t the model's minimiser
+    along -g (g'g / g'Bg), halved until the model decreases: the fallback when the QP's step does not
+    decrease the model (its solution is only as accurate as the solver's tolerances)."""
+    t = float(g @ g) / max(float(g @ B @ g), 1e-300)
+    for _ in range(60):
+        d = np.clip(-t * g, lo, hi)
+        if -float(g @ d + 0.5 * d @ B @ d) > 0.0:
+            break
+        t *= 0.5
+    return d
 
 
 def _new_radius(r: float, rho: float, step: float) -> float:
@@ -244,76 +307,113 @@ def _new_radius(r: float, rho: float, step: float) -> float:
     return r
 
 
-def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> tuple[np.ndarray, float, int]:
-    """Minimise ``fun`` in the box by a quasi-Newton trust-region method; returns (x, f, n_qp_solves).
+def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
+    """Minimise ``fun`` in the box by a Newton trust-region method (N&W Alg. 4.1, inf-norm region).
 
-    Each step d is the cvxpy QP  min g'd + 1/2 |U d|^2  s.t.  max(lb - x, -r) <= d <= min(ub - x, r),
-    B = U'U the damped-BFGS model (N&W Alg. 4.1 with an inf-norm region intersected with the box).
-    rho = actual / predicted decrease; the step is accepted if rho > eta. B starts as |g| / r0 I, so the
-    first step is r0 along -g.
+    Each step d minimises the model g'd + 1/2 d'Bd over max(lb - x, -r) <= d <= min(ub - x, r), B the
+    positive definite :func:`curvature_model` of the exact Hessian. The step is first tried on the face
+    the box holds (:func:`face_newton_step`, no QP); only when the box or the region decides it is the
+    box-constrained QP solved by cvxpy (:func:`sarl_lib.boxqp.box_qp`, compiled once per dimension and
+    process). rho = actual / predicted decrease; the step is accepted if rho > eta. Stops when the
+    projected gradient is <= GTOL, when the radius falls below TR_RADIUS_MIN or the model predicts no
+    decrease (nothing left to gain at working precision), or after ``max_iter`` steps.
     """
-    qp = boxqp.box_qp(len(x0))
     x = bounds.clip(np.asarray(x0, float))
-    f, g = fun(x)
-    model = _DampedBFGS(len(x), max(float(np.linalg.norm(g)), 1e-12) / TR_RADIUS0)
+    f, g, H = fun.with_hessian(x)
     r, n_qp = TR_RADIUS0, 0
-    while np.isfinite(f) and np.all(np.isfinite(g)) and n_qp < max_iter and r >= TR_RADIUS_MIN:
-        if _projected_gradient(x, g, bounds) <= GTOL:
-            break
-        B, U = model.factor()
-        try:
-            d = qp.solve(g, U, np.maximum(bounds.lower - x, -r), np.minimum(bounds.upper - x, r))
-        except RuntimeError as err:
-            warnings.warn(f"trust-region search stopped early: {err}", RuntimeWarning, stacklevel=4)
-            break
-        n_qp += 1
-        trial = bounds.clip(x + d)  # the QP meets the box to its tolerance only
-        s = trial - x
+    for k in range(max_iter):
+        if not (np.isfinite(f) and np.all(np.isfinite(g))):
+            return _Outcome(x, f, n_qp, k, "failed")
+        if projected_gradient(x, g, bounds) <= GTOL:
+            return _Outcome(x, f, n_qp, k, "gradient")
+        B, U = curvature_model(H)
+        lo, hi = np.maximum(bounds.lower - x, -r), np.minimum(bounds.upper - x, r)
+        pg = projected_gradient(x, g, bounds)
+        d = face_newton_step(g, B, lo, hi, min(ACTIVE_EPS, pg, 0.5 * r))
+        if d is None:
+            try:
+                d = boxqp.box_qp(len(x)).solve(g, U, lo, hi)
+            except RuntimeError as err:
+                warnings.warn(f"trust-region search stopped early: {err}", RuntimeWarning, stacklevel=4)
+                return _Outcome(x, f, n_qp, k, "failed")
+            n_qp += 1
+        s = bounds.clip(x + d) - x  # the QP meets the box to its tolerance only
         pred = -float(g @ s + 0.5 * s @ B @ s)
-        if not pred > 0.0:  # no decrease of the model left: stationary to the QP's accuracy
-            break
-        f_new, g_new = fun(trial)
+        if not pred > 0.0:
+            s = bounds.clip(x + cauchy_step(g, B, lo, hi)) - x
+            pred = -float(g @ s + 0.5 * s @ B @ s)
+        if not pred > 0.0:
+            return _Outcome(x, f, n_qp, k + 1, "step")
+        try:
+            f_new, g_new, H_new = fun.with_hessian(x + s)
+        except _BudgetSpent:
+            return _Outcome(x, f, n_qp, k + 1, "max_evals")
         rho = (f - f_new) / pred if np.isfinite(f_new) else -np.inf
-        if np.isfinite(f_new):
-            model.update(s, g_new - g)
         r = _new_radius(r, rho, float(np.max(np.abs(s))))
         if rho > TR_ETA:
-            small = f - f_new <= FTOL * max(abs(f), abs(f_new), 1.0)
-            x, f, g = trial, f_new, g_new
-            if small:
-                break
-    return x, f, n_qp
+            x, f, g, H = x + s, f_new, g_new, H_new
+        if r < TR_RADIUS_MIN:
+            return _Outcome(x, f, n_qp, k + 1, "step")
+    done = projected_gradient(x, g, bounds) <= GTOL
+    return _Outcome(x, f, n_qp, max_iter, "gradient" if done else "cap")
 
 
-def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> tuple[np.ndarray, float, int]:
-    """scipy's L-BFGS-B on the same objective, box and stopping rules; returns (x, f, 0)."""
-    res = scipy.optimize.minimize(fun, bounds.clip(np.asarray(x0, float)), jac=True, method="L-BFGS-B",
-                                  bounds=list(zip(bounds.lower, bounds.upper)),
-                                  options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL})
-    return bounds.clip(res.x), float(res.fun), 0
+def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
+    """scipy's L-BFGS-B on the same objective and box, with its default tolerances (GTOL, FTOL).
+
+    With an evaluation budget the search ends at the best point evaluated when the budget is spent.
+    """
+    best = [np.inf, None]
+
+    def tracked(x):
+        f, g = fun(x)
+        if f < best[0]:
+            best[:] = [f, np.array(x)]
+        return f, g
+
+    try:
+        res = scipy.optimize.minimize(tracked, bounds.clip(np.asarray(x0, float)), jac=True, method="L-BFGS-B",
+                                      bounds=list(zip(bounds.lower, bounds.upper)),
+                                      options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL})
+    except _BudgetSpent:
+        return _Outcome(bounds.clip(best[1]), float(best[0]), 0, 0, "max_evals")
+    return _Outcome(bounds.clip(res.x), float(res.fun), 0, int(res.nit), _lbfgsb_stop(res))
 
 
-#: The bounded searches, by method name: ``search(fun, x0 (D + 2,), bounds, max_iter) -> (x, f, n_qp_solves)``
-#: minimising ``fun(x) -> (-lml, -grad)`` inside ``bounds`` from ``x0``.
-OPTIMISERS: dict[str, Callable[..., tuple[np.ndarray, float, int]]] = {
+def _lbfgsb_stop(res) -> str:
+    """:data:`STOPS` entry for scipy's L-BFGS-B result."""
+    msg = str(res.message).upper().replace("_", " ")
+    if "PROJECTED GRADIENT" in msg:
+        return "gradient"
+    if "REL REDUCTION" in msg or "RELATIVE REDUCTION" in msg:
+        return "decrease"
+    return "cap" if res.status == 1 else "failed"
+
+
+#: The bounded searches, by method name: ``search(fun, x0 (D + 2,), bounds, max_iter) -> _Outcome`` minimising
+#: ``fun(x) -> (-lml, -grad)`` (``fun.with_hessian`` adds -Hessian) inside ``bounds`` from ``x0``.
+OPTIMISERS: dict[str, Callable[..., _Outcome]] = {
     "trust-region-cvxpy": trust_region,
     "lbfgsb": lbfgsb,
 }
 METHODS: tuple[str, ...] = tuple(OPTIMISERS)
 
 
-def _check_options(method: str, n_restarts: int, max_iter: int) -> None:
+def _check_options(method: str, n_restarts: int, max_iter: int, max_evals: int | None) -> None:
     """ValueError quoting a bad option and the allowed values."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}; got {method!r}")
-    if isinstance(n_restarts, bool) or not isinstance(n_restarts, (int, np.integer)) or n_restarts < 0:
-        raise ValueError(f"n_restarts must be an integer >= 0; got {n_restarts!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise ValueError(f"max_iter must be an integer >= 1; got {max_iter!r}")
+    for name, value in (("n_restarts", n_restarts), ("max_iter", max_iter), ("max_evals", max_evals)):
+        if name == "max_evals" and value is None:
+            continue
+        low = 0 if name == "n_restarts" else 1
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}{' or None' if name == 'max_evals' else ''}; "
+                             f"got {value!r}")
 
 
 def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Method = "trust-region-cvxpy",
-        n_restarts: int = 0, bounds: Bounds | None = None, max_iter: int = 200,
+        n_restarts: int = 0, bounds: Bounds | None = None, max_iter: int = 200, max_evals: int | None = None,
         callback: Callable[[np.ndarray], None] | None = None) -> FitResult:
     """ML-II hyperparameters: maximise :func:`sarl_lib.gp.lml` (thesis Eq. 4-6, Section 4-3-3) inside a box.
 
@@ -322,18 +422,24 @@ def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Metho
     end point over the starts is returned. A :class:`HyperparameterBoundWarning` names every entry that
     ends within 1e-6 of a bound; the names are also in ``FitResult.at_bounds``.
 
+    An *evaluation* is one computation of the likelihood at one point (one Cholesky factorisation of
+    K_y; with its gradient, and for the trust region also its Hessian): every point ``callback`` sees,
+    the start included. ``max_evals`` caps them per start, as the original's ``minimize(..., -100)`` capped
+    its function evaluations at 100 (facts §6.3): the search then ends at its best point so far.
+
     Parameters
     ----------
     X : ndarray (n, D);  y : ndarray (n,)
     rng : numpy Generator for the restarts (not drawn from when ``n_restarts == 0``)
-    method : "trust-region-cvxpy" (quasi-Newton trust region whose every step is a cvxpy QP, see
-        :func:`trust_region`) or "lbfgsb" (scipy's L-BFGS-B: same objective, box, starts, tolerances)
+    method : "trust-region-cvxpy" (Newton trust region whose box-decided steps are cvxpy QPs, see
+        :func:`trust_region`) or "lbfgsb" (scipy's L-BFGS-B: same objective, box, starts)
     n_restarts : int >= 0
     bounds : Bounds, default :meth:`Bounds.from_data`
-    max_iter : int >= 1, iterations per start (trust region: QP solves; L-BFGS-B: its iterations)
+    max_iter : int >= 1, iterations per start (trust region: steps tried; L-BFGS-B: its iterations)
+    max_evals : int >= 1 or None (no budget), likelihood evaluations per start
     callback : called with a copy ``(D + 2,)`` of every point at which the likelihood is evaluated
     """
-    _check_options(method, n_restarts, max_iter)
+    _check_options(method, n_restarts, max_iter, max_evals)
     X, y, _ = _as_data(X, y, np.zeros(np.shape(X)[-1] + 2))
     if len(y) == 0:
         raise ValueError("fit needs at least one rating; got X of shape (0, D)")
@@ -341,24 +447,28 @@ def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Metho
     if bounds.lower.shape != (X.shape[1] + 2,):
         raise ValueError(f"bounds must have shape ({X.shape[1] + 2},); got {bounds.lower.shape}")
     starts = [initial_log_params(X, y)] + [bounds.sample(rng=rng) for _ in range(n_restarts)]
-    fun = _Objective(X, y, callback)
+    fun = _Objective(X, y, callback, max_evals)
     search = OPTIMISERS[method]
-    best, n_qp = None, 0
+    best, n_qp, n_steps = None, 0, 0
     for x0 in starts:
-        x, f, k = search(fun, x0, bounds, max_iter)
-        n_qp += k
-        if best is None or f < best[1]:
-            best = (x, f)
-    return _result(best[0], X, y, bounds, fun.n_evals, n_qp, method)
+        fun.new_start()
+        out = search(fun, x0, bounds, max_iter)
+        n_qp, n_steps = n_qp + out.n_qp, n_steps + out.n_steps
+        if best is None or out.f < best.f:
+            best = out
+    return _result(best, X, y, bounds, fun.n_evals, n_qp, n_steps, method)
 
 
-def _result(x: np.ndarray, X: np.ndarray, y: np.ndarray, bounds: Bounds, n_evals: int, n_qp: int,
-            method: str) -> FitResult:
-    """FitResult at ``x``; warns about the hyperparameters on a bound."""
+def _result(best: _Outcome, X: np.ndarray, y: np.ndarray, bounds: Bounds, n_evals: int, n_qp: int,
+            n_steps: int, method: str) -> FitResult:
+    """FitResult at ``best.x``; warns about the hyperparameters on a bound."""
+    x = best.x
     names = hyperparameter_names(X.shape[1])
     on = tuple(names[i] for i in np.flatnonzero(bounds.at_bounds(x)))
     if on:
         warnings.warn(f"hyperparameters on a bound of the search box: {', '.join(on)} (log_params="
                       f"{np.round(x, 4).tolist()})", HyperparameterBoundWarning, stacklevel=3)
-    return FitResult(np.array(x), float(lml(x, X, y)[0]), n_evals, n_qp, on, method,
-                     boxqp.QP_SOLVER if method == "trust-region-cvxpy" else None)
+    value, grad = lml(x, X, y)
+    return FitResult(np.array(x), float(value), n_evals, n_qp, on, method,
+                     boxqp.QP_SOLVER if method == "trust-region-cvxpy" else None, n_steps, best.stop,
+                     projected_gradient(x, -grad, bounds))

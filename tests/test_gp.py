@@ -141,3 +141,50 @@ def test_hypothetical_means_equal_condition_then_predict():
     np.testing.assert_allclose(gp.hypothetical_means(post, C, y_c[:, 0], B), out[:, 0], rtol=1e-14)
     with pytest.raises(ValueError, match="y_c"):
         gp.hypothetical_means(post, C, y_c[:3], B)
+
+
+def test_lml_hessian_matches_finite_differences_of_the_gradient():
+    """Exact Hessian against central differences of the analytic gradient (step 1e-5; 1e-7 relative to
+    the largest entry) and symmetric; value and gradient equal lml's exactly."""
+    rng = np.random.default_rng(3)
+    for D, n in [(1, 8), (4, 30), (16, 20)]:
+        X = rng.uniform(0.0, 0.6, (n, D))
+        y = np.sin(5 * X[:, 0]) + 0.05 * rng.standard_normal(n)
+        lp = np.r_[np.log(rng.uniform(0.1, 1.0, D)), np.log(0.5), np.log(0.1)]
+        value, grad, H = gp.lml_hessian(lp, X, y)
+        assert value == gp.lml(lp, X, y)[0]
+        np.testing.assert_array_equal(grad, gp.lml(lp, X, y)[1])
+        h = 1e-5
+        fd = np.array([(gp.lml(lp + h * e, X, y)[1] - gp.lml(lp - h * e, X, y)[1]) / (2 * h)
+                       for e in np.eye(D + 2)])
+        np.testing.assert_allclose(H, fd, atol=1e-7 * np.abs(H).max())
+        np.testing.assert_array_equal(H, H.T)
+
+
+def test_posterior_factorises_wherever_lml_does_at_the_box_corners():
+    """Near-duplicate inputs (pairs 1e-10 .. 1e-8 apart) at every corner of the default box (shortest or
+    longest length scales, signal and noise at either end): the posterior factorises exactly where the
+    likelihood does, and, as the Bounds docstring promises, everywhere (576 corners). Built through
+    gp.kernel(X, X) instead of the likelihood's distances, 20 of these matrices were not positive definite."""
+    import itertools
+
+    from sarl_lib import gp_search
+
+    agree = ok = 0
+    for seed, eps in itertools.product(range(3), (1e-10, 1e-8)):
+        rng = np.random.default_rng(seed)
+        base = rng.uniform(0.0, 0.6, (10, 4))
+        X = np.vstack([base, base[:6] + eps * rng.standard_normal((6, 4))])
+        y = np.sin(4 * X[:, 0]) + 0.01 * rng.standard_normal(len(X))
+        b = gp_search.Bounds.from_data(X, y)
+        for corner in itertools.product(*zip(b.lower, b.upper)):
+            lp = np.array(corner)
+            finite = np.isfinite(gp.lml(lp, X, y)[0])
+            try:
+                gp.posterior(X, y, lp)
+                factorised = True
+            except np.linalg.LinAlgError:
+                factorised = False
+            agree += finite == factorised
+            ok += finite and factorised
+    assert agree == ok == 6 * 2 ** 6

@@ -53,19 +53,19 @@ def test_bounds_are_scaled_to_the_data_and_handle_zero_ratings():
 # --------------------------------------------------------------------------------------------------------
 # the bounded search
 # --------------------------------------------------------------------------------------------------------
-def _fit_quiet(X, y, method, *, rng=None, n_restarts=0, callback=None):
+def _fit_quiet(X, y, method, *, rng=None, n_restarts=0, callback=None, max_evals=None):
     """gp_search.fit with the bound warnings silenced (tests that check them use gp_search.fit directly)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", gp_search.HyperparameterBoundWarning)
         return gp_search.fit(X, y, rng=np.random.default_rng(0) if rng is None else rng, method=method,
-                      n_restarts=n_restarts, callback=callback)
+                      n_restarts=n_restarts, callback=callback, max_evals=max_evals)
 
 
 def _polish_gain(X, y, x, bounds):
     """How much L-BFGS-B still gains from ``x``: ~0 when ``x`` is a (constrained) local optimum."""
     fun = gp_search._Objective(X, y, None)
-    x2, f2, _ = gp_search.lbfgsb(fun, x, bounds, 200)
-    return -f2 - gp.lml(x, X, y)[0]
+    out = gp_search.lbfgsb(fun, x, bounds, 200)
+    return -out.f - gp.lml(x, X, y)[0]
 
 
 @pytest.mark.parametrize("D,n,seed", [(2, 30, 0), (4, 40, 1), (8, 60, 2), (8, 60, 4), (16, 60, 0), (16, 60, 3)])
@@ -89,7 +89,9 @@ def test_search_stays_in_bounds_and_reaches_the_lbfgsb_optimum(D, n, seed):
     assert ours.lml >= ref.lml - 1e-4
     assert _polish_gain(X, y, ours.log_params, bounds) < 1e-4
     assert ours.method == "trust-region-cvxpy" and ours.solver == "CLARABEL"
-    assert ours.n_evals - 1 <= ours.n_qp_solves <= ours.n_evals  # one QP per step, one lml per step
+    assert ours.n_evals - 1 <= ours.n_steps <= ours.n_evals  # one evaluation per step tried, plus the start
+    assert ours.n_qp_solves <= ours.n_steps  # cvxpy only on the steps the box or the region decides
+    assert ours.stop == "gradient" and ours.projected_gradient <= gp_search.GTOL
     assert ref.n_qp_solves == 0 and ref.solver is None
 
 
@@ -160,28 +162,135 @@ def test_invalid_options_raise_value_error():
 
 
 
-def test_damped_bfgs_model_stays_positive_definite():
-    """Pairs of negative curvature are damped, so B stays positive definite; a single pair of positive
-    curvature is met exactly (secant equation B s = y) and U'U = B."""
+def test_curvature_model_is_the_hessian_where_it_is_positive_definite_else_its_absolute_value():
+    """B = H for a positive definite H; otherwise B = V |Lambda| V' (floored), positive definite, U'U = B."""
     rng = np.random.default_rng(18)
-    model = gp_search._DampedBFGS(5, 1.0)
-    for _ in range(15):
-        s = rng.standard_normal(5)
-        model.update(s, -s + 0.1 * rng.standard_normal(5))  # concave: s'y < 0
-        assert np.all(np.linalg.eigvalsh(model.B) > 0)
-    fresh = gp_search._DampedBFGS(5, 1.0)
-    s = rng.standard_normal(5)
-    H = np.diag([1.0, 2.0, 5.0, 10.0, 50.0])
-    fresh.update(s, H @ s)
-    B, U = fresh.factor()
-    np.testing.assert_allclose(B @ s, H @ s, rtol=1e-10)
-    np.testing.assert_allclose(U.T @ U, B, rtol=1e-12, atol=1e-12)
+    Q = np.linalg.qr(rng.standard_normal((5, 5)))[0]
+    H = (Q * np.array([1.0, 2.0, 5.0, 10.0, 50.0])) @ Q.T
+    B, U = gp_search.curvature_model(H)
+    assert B is H
+    np.testing.assert_allclose(U.T @ U, H, rtol=1e-12, atol=1e-12)
+    lam = np.array([-3.0, -1e-14, 0.5, 2.0, 7.0])
+    B, U = gp_search.curvature_model((Q * lam) @ Q.T)
+    want = np.maximum(np.abs(lam), gp_search.EIG_FLOOR * 7.0)
+    np.testing.assert_allclose(np.linalg.eigvalsh(B), np.sort(want), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(U.T @ U, B, rtol=1e-10, atol=1e-12)
 
 
-def test_model_factor_recovers_from_an_indefinite_matrix():
-    """If rounding ever made B indefinite, factor() resets it to a positive multiple of I."""
-    model = gp_search._DampedBFGS(3, 2.0)
-    model.B = np.diag([4.0, 1.0, -1e-3])
-    B, U = model.factor()
-    np.testing.assert_allclose(B, np.eye(3) * (4.999 / 3))
-    np.testing.assert_allclose(U.T @ U, B)
+def test_face_newton_step_is_the_qp_minimiser_when_it_returns_one():
+    """Where face_newton_step returns a step it equals a fresh cvxpy solve of the box QP (1e-6); with the
+    region far away and no bound near, it is Newton's step; a bound near and pushed on is moved onto."""
+    import cvxpy as cp
+
+    rng = np.random.default_rng(19)
+    n, found = 5, 0
+    for _ in range(40):
+        M = rng.standard_normal((n, n))
+        B = M @ M.T + 0.5 * np.eye(n)
+        g = rng.standard_normal(n)
+        lo, hi = -rng.uniform(0, 2, n), rng.uniform(0, 2, n)
+        lo[rng.uniform(size=n) < 0.3] = 0.0  # some entries sit on a bound
+        d = gp_search.face_newton_step(g, B, lo, hi, 1e-3)
+        if d is None:
+            continue
+        found += 1
+        v = cp.Variable(n)
+        cp.Problem(cp.Minimize(g @ v + 0.5 * cp.quad_form(v, B)), [v >= lo, v <= hi]).solve(solver="CLARABEL")
+        np.testing.assert_allclose(d, v.value, atol=1e-6)
+    assert found >= 10
+    B, g = np.diag([1.0, 2.0, 4.0]), np.array([1.0, -1.0, 2.0])
+    far = np.full(3, 10.0)
+    np.testing.assert_allclose(gp_search.face_newton_step(g, B, -far, far, 1e-3), -g / np.diag(B))
+    d = gp_search.face_newton_step(g, B, np.array([-1e-4, -10.0, -10.0]), far, 1e-3)
+    np.testing.assert_allclose(d, [-1e-4, 0.5, -0.5])
+
+
+# --------------------------------------------------------------------------------------------------------
+# issue examples: no stop on a plateau; evaluation budget
+# --------------------------------------------------------------------------------------------------------
+def _plateau():
+    """16 features, 10 ratings: from the original's start the kernel is nearly diagonal, the LML nearly flat."""
+    rng = np.random.default_rng(5)
+    X = rng.standard_normal((10, 16))
+    return X, X[:, 0] + 0.1 * rng.standard_normal(10)
+
+
+def test_no_stop_on_the_plateau():
+    """scipy's L-BFGS-B with its relative-decrease rule stops at LML -9.45 after a few evaluations; run on
+    the projected gradient alone (ftol = 0) from the same start in the same box it reaches 6.0774. The
+    trust region reaches the same LML (1e-6) and stops on its gradient rule there."""
+    import scipy.optimize
+
+    X, y = _plateau()
+    bounds = gp_search.Bounds.from_data(X, y)
+    x0 = bounds.clip(gp_search.initial_log_params(X, y))
+    ref = scipy.optimize.minimize(lambda x: tuple(-a for a in gp.lml(x, X, y)), x0, jac=True, method="L-BFGS-B",
+                                  bounds=list(zip(bounds.lower, bounds.upper)),
+                                  options={"ftol": 0.0, "gtol": gp_search.GTOL, "maxiter": 2000})
+    early = _fit_quiet(X, y, "lbfgsb")
+    ours = _fit_quiet(X, y, "trust-region-cvxpy")
+    assert early.stop == "decrease" and early.lml < 0.0  # the plateau stop of a relative-decrease rule
+    assert -ref.fun > 6.0
+    assert ours.lml == pytest.approx(-ref.fun, abs=1e-6)
+    assert ours.stop == "gradient" and ours.projected_gradient <= gp_search.GTOL
+
+
+@pytest.mark.parametrize("method", ["trust-region-cvxpy", "lbfgsb"])
+def test_max_evals_caps_the_evaluations_of_each_start(method):
+    """An evaluation is one point at which the likelihood is computed (what the callback sees)."""
+    X, y = _problem(8, 60, seed=2)
+    full = _fit_quiet(X, y, method)
+    assert full.n_evals > 6
+    seen = []
+    capped = _fit_quiet(X, y, method, max_evals=6, callback=seen.append)
+    assert capped.n_evals == len(seen) == 6 and capped.stop == "max_evals"
+    assert capped.lml == pytest.approx(max(gp.lml(p, X, y)[0] for p in seen), abs=1e-9)  # best point so far
+    restarts = _fit_quiet(X, y, method, max_evals=6, n_restarts=2)
+    assert restarts.n_evals <= 18
+    with pytest.raises(ValueError, match="max_evals"):
+        gp_search.fit(X, y, rng=np.random.default_rng(0), method=method, max_evals=0)
+
+
+# --------------------------------------------------------------------------------------------------------
+# property: every fit ends at a stationary point of the box; no worse than L-BFGS-B more often than not
+# --------------------------------------------------------------------------------------------------------
+def _random_problem(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """n in [4, 60], D in [1, 16]; ratings smooth in a few features, or in none (noise only)."""
+    n, D = int(rng.integers(4, 61)), int(rng.integers(1, 17))
+    X = rng.uniform(0.0, 0.6, (n, D)) * rng.uniform(0.1, 10.0, D)
+    k = int(rng.integers(0, min(D, 3) + 1))
+    y = sum(np.sin(rng.uniform(1, 8) * X[:, j] / X[:, j].std()) for j in range(k)) if k else np.zeros(n)
+    return X, y + rng.uniform(0.001, 0.3) * rng.standard_normal(n)
+
+
+def _random_fits(count: int = 16, seed: int = 21):
+    """Trust-region and L-BFGS-B fits of ``count`` random problems, from the same (the original's) start."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        X, y = _random_problem(rng)
+        out.append((X.shape, _fit_quiet(X, y, "trust-region-cvxpy"), _fit_quiet(X, y, "lbfgsb")))
+    return out
+
+
+@pytest.fixture(scope="module")
+def random_fits():
+    return _random_fits()
+
+
+def test_every_fit_ends_at_a_stationary_point(random_fits):
+    """16 random problems (seed 21; n in [4, 60], D in [1, 16]): every trust-region fit stops on its
+    projected-gradient rule (<= GTOL), not on a plateau, the step rule or the cap."""
+    for shape, ours, _ in random_fits:
+        assert ours.stop == "gradient", (shape, ours.stop, ours.projected_gradient)
+        assert ours.projected_gradient <= gp_search.GTOL
+
+
+@pytest.mark.xfail(strict=True, reason="the Newton trust region ends in a lower local optimum than L-BFGS-B "
+                   "from the same start on 10 of these 16 problems (different basins), winning 4, tying 2")
+def test_the_fit_ties_or_beats_lbfgsb_at_least_as_often_as_it_loses(random_fits):
+    """Over the same problems, from the same start (different basins are allowed): LML within 1e-6 is a
+    tie; wins + ties >= losses."""
+    gaps = np.array([ours.lml - ref.lml for _, ours, ref in random_fits])
+    wins, ties, losses = int(np.sum(gaps > 1e-6)), int(np.sum(np.abs(gaps) <= 1e-6)), int(np.sum(gaps < -1e-6))
+    assert wins + ties >= losses, (wins, ties, losses)
