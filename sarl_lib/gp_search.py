@@ -3,9 +3,12 @@
 * :func:`initial_log_params` -- the original's data-driven start (facts §6.3); :class:`Bounds` -- the
   documented data-scaled box.
 * :func:`fit` -- maximise :func:`sarl_lib.gp.lml` in the box with one of the searches of
-  :data:`OPTIMISERS` (method name -> function): a trust-region quasi-Newton method whose every step is a
-  box-constrained QP solved by cvxpy (:mod:`sarl_lib.boxqp`), or scipy's L-BFGS-B on the same objective,
-  bounds and starts.
+  :data:`OPTIMISERS` (method name -> function): a Newton trust-region method on the exact Hessian of the
+  LML (:func:`sarl_lib.gp.lml_hessian`) whose steps are box-constrained QPs, solved by cvxpy
+  (:mod:`sarl_lib.boxqp`) only where the box or the region decides them, or scipy's L-BFGS-B on the same
+  objective, bounds and starts. Both stop on the projected gradient (:data:`GTOL`); see :data:`STOPS`.
+
+Hyperparameters are ``log_params (D + 2,)`` = [log l_1..l_D, log sigma_f, log sigma_n] (:mod:`sarl_lib.gp`).
 """
 from __future__ import annotations
 
@@ -79,8 +82,9 @@ class Bounds:
     * l_d      in s_d * [1e-2, 1e2]   (shorter: white noise between neighbours; longer: the feature is
       irrelevant, the kernel varies by < 0.1 % across the data),
     * sigma_f  in s_y * [1e-3, 1e2]   (room for a zero-mean prior far from the ratings' mean),
-    * sigma_n  in s_y * [1e-4, 2]     (the floor keeps K + sigma_n^2 I factorisable: its condition number
-      stays below about n * (1e2 / 1e-4)^2; the noise cannot exceed the spread of the ratings).
+    * sigma_n  in s_y * [1e-4, 2]     (the floor keeps K + sigma_n^2 I factorisable -- for the likelihood
+      and the posterior alike, which factorise the same matrix: its condition number stays below about
+      n * (1e2 / 1e-4)^2; the noise cannot exceed the spread of the ratings).
 
     The degenerate all-zero ratings (std(y) = 0) get s_y = mean feature std, as the original's start. The
     original had no box, only a lower clamp at -10 applied after optimising (facts §6.3).
