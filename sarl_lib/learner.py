@@ -37,7 +37,7 @@ class LearnerConfig:
     variance_features : add each segment's variance of x and y to the features (thesis 6-5).
     tol : EPD threshold lambda_a (Alg. 2/3 line 12).
     n_initial : initial demonstrations D_0, rated whole (single) or per segment (multi).
-    gp_method, gp_restarts : hyperparameter search (see :func:`sarl_lib.gp.fit`).
+    gp_method, gp_restarts : hyperparameter search (see :func:`sarl_lib.gp_search.fit`).
     seed : the trial's seed; spawned into named streams (:mod:`sarl_lib.seeding`).
     """
 

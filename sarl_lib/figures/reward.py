@@ -601,7 +601,7 @@ def _hit_cap(fit: gp_search.FitResult, method: str, n_restarts: int, max_iter: i
     """Whether a one-start trust-region fit stopped on the iteration cap (None when it cannot be told)."""
     if method != "trust-region-cvxpy" or n_restarts:
         return None
-    return bool(fit.n_qp_solves >= max_iter)
+    return fit.stop == "cap"
 
 
 def bound_sides(X: np.ndarray, y: np.ndarray, fit: gp_search.FitResult, tol: float = 1e-6) -> dict[str, list[str]]:
