@@ -147,7 +147,7 @@ def test_gp_fit_figure_draws_both_sets_per_posterior_and_one_bar_per_input(singl
     heights = [p.get_height() for p in relevance.containers[0]]
     np.testing.assert_allclose(heights, expected)
     bound_lines = [ln for ln in relevance.get_lines() if ln.get_linestyle() == ":"]
-    assert sorted(ln.get_ydata()[0] for ln in bound_lines) == pytest.approx(np.log10(gp.LENGTH_SCALE_RANGE))
+    assert sorted(ln.get_ydata()[0] for ln in bound_lines) == pytest.approx(np.log10(gp_search.LENGTH_SCALE_RANGE))
     close_all()
 
 
@@ -164,7 +164,7 @@ def test_compare_searches_fits_every_combination_from_the_same_starts(data):
             assert fits[(name, m, 2)].lml >= fits[(name, m, 0)].lml - 1e-9  # the first start is among the three
     for row in rows:
         assert row["hit_cap"] is None if (row["method"] == "lbfgsb" or row["starts"] > 1) else isinstance(row["hit_cap"], bool)
-        assert row["n_qp_solves"] == 0 if row["method"] == "lbfgsb" else row["n_qp_solves"] >= 0
+        assert row["method"] != "lbfgsb" or row["n_qp_solves"] == 0  # the trust region may need no QP at all
 
 
 def test_bound_sides_and_hyperparameter_rows_agree_with_the_fit(data):
