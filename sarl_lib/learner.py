@@ -9,20 +9,28 @@ and the JupyterLab rating widget, whose button callback calls ``tell`` and then 
 
 Every ask and tell is an event in :attr:`Learner.events`; the learner is deterministic given its config
 (seed included) and the sequence of ratings, so replaying the ratings rebuilds the session exactly.
+What it did is kept as frozen records (:mod:`sarl_lib.records`): every rollout, every rating, every
+validation rollout and every policy update with its batch and query-loop passes.
+
+The simulator is passed in (``Learner(cfg, simulate=...)``); the default one runs the pybullet arm
+(:func:`simulate`), which is imported when the first rollout is simulated.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, Generator, Literal
+from typing import Any, Callable, Generator, Literal
 
 import numpy as np
+
 from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks, threads
-from sarl_lib.sim.arm import Arm, ArmConfig
 from sarl_lib.epd import expected_policy_divergence
+from sarl_lib.records import AcquisitionPass, RatedQuery, Rollout, Source, TrialResult, UpdateRecord, Validation
+from sarl_lib.sim.arm import ArmConfig
 
 N_SEGMENTS = tasks.N_SEGMENTS
+#: A simulator: DMP parameters ``thetas (n, 2, n_basis)`` and the config -> tool trajectories ``(n, 800, 2)``.
+Simulator = Callable[[np.ndarray, "LearnerConfig"], np.ndarray]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -38,7 +46,18 @@ class LearnerConfig:
     tol : EPD threshold lambda_a (Alg. 2/3 line 12).
     n_initial : initial demonstrations D_0, rated whole (single) or per segment (multi).
     gp_method, gp_restarts : hyperparameter search (see :func:`sarl_lib.gp_search.fit`).
+    gp_max_iter : iterations per start of the search (None: :func:`sarl_lib.gp_search.fit`'s default).
     seed : the trial's seed; spawned into named streams (:mod:`sarl_lib.seeding`).
+    acquisition : how the query loop picks a rollout (segment) of the batch: "epd" (thesis 4-4-1 / 5-3, while
+        the largest value exceeds ``tol``), or, as baselines with a budget of ``queries_per_update`` queries
+        per update (stochastically rounded from the ``acquisition`` stream), "random" (uniform over the
+        unrated rollouts / segments) or "max_variance" (largest predictive std, uncertainty sampling).
+    queries_per_update : the budget of "random" and "max_variance" (match it to EPD's mean count).
+    random_segment_fraction : each pass of the query loop asks, with this probability (``acquisition``
+        stream), a uniformly drawn unrated rollout segment of the batch instead (thesis 7-3, "random segment
+        queries", like exploration noise); 0 leaves the loop as the thesis's.
+    segment_weights : one weight per segment multiplying the acquisition values before the arg max and the
+        threshold (thesis 7-3, "expert-weighted segments"; :func:`sarl_lib.experts.objective_weights`), or None.
     """
 
     task: tasks.TaskConfig = tasks.TaskConfig(task="viapoint")
@@ -52,13 +71,31 @@ class LearnerConfig:
     gp_method: reward_models.GPMethod = "trust-region-cvxpy"
     gp_restarts: int = 0
     seed: int = 0
+    # options added after sessions were recorded: their defaults are the thesis's loop (config.added)
+    gp_max_iter: int | None = config.added(None)
+    acquisition: Literal["epd", "random", "max_variance"] = config.added("epd")
+    queries_per_update: float = config.added(1.0)
+    random_segment_fraction: float = config.added(0.0)
+    segment_weights: tuple[float, ...] | None = config.added(None)
 
     def __post_init__(self) -> None:
         config.check_literals(self)
         config.check_real("LearnerConfig.tol", self.tol, 0.0)
         config.check_int("LearnerConfig.n_initial", self.n_initial, 2)  # a GP needs data
         config.check_int("LearnerConfig.gp_restarts", self.gp_restarts, 0)
+        if self.gp_max_iter is not None:
+            config.check_int("LearnerConfig.gp_max_iter", self.gp_max_iter, 1)
         config.check_int("LearnerConfig.seed", self.seed, 0)
+        config.check_real("LearnerConfig.queries_per_update", self.queries_per_update, 0.0)
+        config.check_real("LearnerConfig.random_segment_fraction", self.random_segment_fraction, 0.0, 1.0)
+        if self.segment_weights is not None:
+            n = N_SEGMENTS if self.reward == "multi" else 1
+            weights = tuple(config.check_real(f"LearnerConfig.segment_weights[{i}]", w, 0.0, low_open=True)
+                            for i, w in enumerate(self.segment_weights))
+            if len(weights) != n:
+                raise ValueError(f"LearnerConfig.segment_weights needs {n} weight(s) for reward={self.reward!r}; "
+                                 f"got {self.segment_weights!r}")
+            object.__setattr__(self, "segment_weights", weights)
 
     def to_dict(self) -> dict[str, Any]:
         return config.to_dict(self)
@@ -91,44 +128,55 @@ class Query:
         return {"query": self.index, "rollout": self.rollout_id, "segment": self.segment, "iteration": self.iteration}
 
 
-@dataclass(frozen=True)
-class Rollout:
-    """An exploration rollout: its id, the perturbed parameters it ran with, its trajectory."""
-
-    id: int
-    theta: np.ndarray  # (2, n_basis)
-    traj: np.ndarray  # (800, 2)
-
-
-_ARMS: dict[ArmConfig, Arm] = {}
+_ARMS: dict = {}
 
 
 def simulate(thetas: np.ndarray, cfg: LearnerConfig) -> np.ndarray:
-    """Tool trajectories ``(n, 800, 2)`` of DMP parameters ``thetas (n, 2, n_basis)`` on the arm.
+    """Tool trajectories ``(n, 800, 2)`` of DMP parameters ``thetas (n, 2, n_basis)`` on the pybullet arm.
 
-    One pybullet client per process and arm configuration (reset between rollouts, never reconnected).
+    The default simulator of :class:`Learner`. One pybullet client per process and arm configuration
+    (reset between rollouts, never reconnected), created at the first call.
     """
     arm = _ARMS.get(cfg.arm)
     if arm is None:
+        from sarl_lib.sim.arm import Arm
+
         arm = _ARMS[cfg.arm] = Arm(cfg.arm)
     return arm.run_batch(dmp.rollout_batch(thetas, cfg.dmp))
 
 
-class Learner:
-    """Ask/tell shell over the learning loop. See the module docstring."""
+_DEFAULT_SIMULATOR = simulate
 
-    def __init__(self, cfg: LearnerConfig) -> None:
+
+class Learner:
+    """Ask/tell shell over the learning loop. See the module docstring.
+
+    Parameters
+    ----------
+    cfg : LearnerConfig
+    simulate : the simulator (:data:`Simulator`), default :func:`simulate` (the pybullet arm).
+
+    Records (append-only, frozen; :mod:`sarl_lib.records`): ``rollouts`` (id -> :class:`Rollout`),
+    ``queries`` (:class:`RatedQuery`, one per rating), ``history`` (:class:`Validation`, one per update
+    plus the final one), ``updates`` (:class:`UpdateRecord`, one per finished update), ``events``.
+    """
+
+    def __init__(self, cfg: LearnerConfig, *, simulate: Simulator | None = None) -> None:
         self.cfg = cfg
+        self._simulate = simulate if simulate is not None else _DEFAULT_SIMULATOR
         self.rng = seeding.streams(cfg.seed)
         self.theta = np.zeros((2, cfg.dmp.n_basis))
         self.model = None if cfg.reward == "true" else reward_models.empty_model(cfg.reward, cfg.variance_features)
         self.events: list[dict[str, Any]] = []
-        self.history: list[dict[str, Any]] = []
-        self.rated: list[dict[str, Any]] = []
-        self.n_rollouts = 0
+        self.rollouts: dict[int, Rollout] = {}
+        self._queries: list[RatedQuery] = []
+        self._history: list[Validation] = []
+        self._updates: list[UpdateRecord] = []
+        self._rated_keys: set[tuple[int, int | None]] = set()
+        self._n_asked = 0
+        self._batch: tuple[int, ...] = ()
         self._pending: Query | None = None
         self._done = False
-        self._ratings: list[float] = []
         self._loop_gen = self._loop()
         self._advance(None)
 
@@ -139,7 +187,34 @@ class Learner:
 
     @property
     def n_queries(self) -> int:
-        return len(self._ratings)
+        return len(self._queries)
+
+    @property
+    def n_rollouts(self) -> int:
+        return len(self.rollouts)
+
+    @property
+    def queries(self) -> tuple[RatedQuery, ...]:
+        return tuple(self._queries)
+
+    @property
+    def history(self) -> tuple[Validation, ...]:
+        return tuple(self._history)
+
+    @property
+    def updates(self) -> tuple[UpdateRecord, ...]:
+        return tuple(self._updates)
+
+    @property
+    def current_batch(self) -> tuple[int, ...]:
+        """Rollout ids of the batch of the policy update in progress (new first, then reused); () outside
+        an update. Its record (:attr:`updates`) is appended when the update finishes."""
+        return self._batch
+
+    @property
+    def rated(self) -> list[dict[str, Any]]:
+        """The ratings as dicts with the rated rollout's ``traj`` (for the rating window)."""
+        return [{**q.as_dict(), "traj": self.rollouts[q.rollout].traj} for q in self._queries]
 
     def ask(self) -> Query | None:
         """The pending query, or None when learning is done. Asking twice returns the same query."""
@@ -160,23 +235,57 @@ class Learner:
             raise ValueError(
                 f"rating answers query {query_index}, but the pending query is {self._pending.index}"
             )
-        if isinstance(rating, bool) or not isinstance(rating, (int, float, np.floating, np.integer)):
-            raise ValueError(f"a rating must be a number; got {rating!r}")
-        if not math.isfinite(float(rating)):
-            raise ValueError(f"a rating must be finite; got {rating!r}")
-        rating = float(rating)
+        rating = _check_rating(rating)
         self.events.append({"event": "tell", "query": self._pending.index, "rating": rating})
-        self._ratings.append(rating)
         self._advance(rating)
 
+    def volunteer(self, rollout_id: int, segment: int | None, rating: float) -> None:
+        """Add a rating the expert volunteers for ``segment`` of rollout ``rollout_id`` (thesis 7-3, "expert
+        interrupts"), outside the acquisition function.
+
+        Allowed while a query of a policy update is pending (between ``ask`` and ``tell``, iteration >= 1),
+        for a simulated rollout and a (rollout, segment) not rated yet (segment None for the single GP). The
+        rating goes into the model at once and that GP's hyperparameters are refitted; the pending query
+        stays pending. Logged as ``{"event": "volunteer", "query": <pending index>, "rollout", "segment",
+        "rating"}`` and replayed by :meth:`replay` (``volunteered=``).
+
+        Raises
+        ------
+        ValueError
+            at any other point, for an unknown rollout, a segment the model does not rate, a (rollout,
+            segment) already rated, or a rating that is not a finite number; the state is then unchanged.
+        """
+        pending = self._pending
+        if pending is None or pending.iteration == 0:
+            raise ValueError("a rating can be volunteered only while a query of a policy update is pending")
+        if rollout_id not in self.rollouts:
+            raise ValueError(f"unknown rollout {rollout_id!r}; rollouts 0..{self.n_rollouts - 1} were simulated")
+        if (segment is not None) if self.cfg.reward == "single" else segment not in range(N_SEGMENTS):
+            raise ValueError(f"segment {segment!r} cannot be rated by the {self.cfg.reward} model")
+        if (rollout_id, segment) in self._rated_keys:
+            raise ValueError(f"rollout {rollout_id}, segment {segment} is rated already")
+        rating = _check_rating(rating)
+        self.events.append({"event": "volunteer", "query": pending.index, "rollout": rollout_id, "segment": segment,
+                            "rating": rating})
+        with threads.one_blas_thread():
+            self._add(self.rollouts[rollout_id], segment, rating, pending.iteration, None, "volunteered")
+            self.model = self._refit(segment)
+
     @classmethod
-    def replay(cls, cfg: LearnerConfig, ratings) -> "Learner":
-        """Rebuild a learner by answering its queries with ``ratings``, in order."""
-        learner = cls(cfg)
+    def replay(cls, cfg: LearnerConfig, ratings, *, volunteered=(), simulate: Simulator | None = None) -> "Learner":
+        """Rebuild a learner by answering its queries with ``ratings``, in order; each of ``volunteered``
+        (the "volunteer" events of the log) is volunteered again while its query is pending."""
+        learner = cls(cfg, simulate=simulate)
+        extra = list(volunteered)
         for i, rating in enumerate(ratings):
             if learner.ask() is None:
                 raise ValueError(f"replay: {len(ratings)} ratings given but the session ended after {i}")
+            while extra and extra[0]["query"] == learner.ask().index:
+                e = extra.pop(0)
+                learner.volunteer(e["rollout"], e["segment"], e["rating"])
             learner.tell(rating)
+        if extra:
+            raise ValueError(f"replay: volunteered rating(s) for queries never asked: {extra}")
         return learner
 
     def _advance(self, rating: float | None) -> None:
@@ -199,18 +308,18 @@ class Learner:
             yield from self._initial_demonstrations()
         reused: list[Rollout] = []
         for k in range(cfg.pibb.n_updates):  # line 4
-            self._record(k)
+            self._validate(k)
             n_new = cfg.pibb.n_first if k == 0 else cfg.pibb.n_new
-            batch = self._sample(n_new, pibb.exploration_std(cfg.pibb, k)) + reused  # lines 5-6
+            std = pibb.exploration_std(cfg.pibb, k)
+            batch = self._sample(n_new, std) + reused  # lines 5-6
+            self._batch = tuple(r.id for r in batch)
+            passes: list[AcquisitionPass] = []
+            first_query = self.n_queries
             if self.model is not None:
-                yield from self._nominee_loop(batch, k)  # lines 8-17
-            returns = self._returns(batch)  # lines 19-20
-            thetas = np.stack([r.theta.ravel() for r in batch])
-            new_theta, diag = pibb.update(self.theta.ravel(), thetas, returns, cfg.pibb.h)  # line 21
-            self.history[-1]["update"] = diag
-            self.theta = new_theta.reshape(self.theta.shape)
-            reused = [batch[i] for i in pibb.select_reuse(returns, cfg.pibb.n_reuse)]
-        self._record(cfg.pibb.n_updates)
+                yield from self._nominee_loop(batch, k, passes)  # lines 8-17
+            reused = self._update(k, std, batch, len(reused), passes, first_query)  # lines 19-21
+            self._batch = ()
+        self._validate(cfg.pibb.n_updates)
 
     def _initial_demonstrations(self) -> Generator[Query, float, None]:
         """D_0: ``n_initial`` rollouts at theta_0 with the first exploration std, every one rated."""
@@ -219,45 +328,110 @@ class Learner:
         for rollout in demos:
             for segment in segments:
                 rating = yield self._query(rollout, segment, 0)
-                self._add(rollout, segment, rating, 0)
-        self.model = self.model.refit(None, rng=self.rng["restarts"], method=self.cfg.gp_method,
-                                      n_restarts=self.cfg.gp_restarts)
+                self._add(rollout, segment, rating, 0, None, "initial")
+        self.model = self._refit(None)
 
-    def _nominee_loop(self, batch: list[Rollout], k: int) -> Generator[Query, float, None]:
-        """Alg. 2/3 lines 8-17: query the arg-max-EPD rollout (segment) while it is new and above tol."""
+    def _nominee_loop(self, batch: list[Rollout], k: int,
+                      passes: list[AcquisitionPass]) -> Generator[Query, float, None]:
+        """Alg. 2/3 lines 8-17: query the arg-max-EPD rollout (segment) while it is new and above tol
+        (or a baseline acquisition, or a random segment: :class:`LearnerConfig`)."""
         trajs = np.stack([r.traj for r in batch])
+        budget = None if self.cfg.acquisition == "epd" else self._budget()
         while True:
-            u = expected_policy_divergence(self.model, trajs, trajs, self.cfg.pibb.h)  # (K, S)
-            j, s = np.unravel_index(int(np.argmax(u)), u.shape)
-            segment = None if self.cfg.reward == "single" else int(s)
-            if self._in_demonstrations(batch[j].id, segment) or not u[j, s] > self.cfg.tol:
+            done = self._pass(batch, trajs, budget, passes)
+            passes.append(done)
+            if done.query is None:
                 return
+            j, s = done.nominee
+            segment = None if self.cfg.reward == "single" else s
+            value = float(done.values[j, s]) if done.decision == "asked" else None
             rating = yield self._query(batch[j], segment, k + 1)
-            self._add(batch[j], segment, rating, k + 1, epd=float(u[j, s]))
-            self.model = self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
-                                          n_restarts=self.cfg.gp_restarts)
+            self._add(batch[j], segment, rating, k + 1, value, "acquisition" if value is not None else "random")
+            self.model = self._refit(segment)
+
+    def _pass(self, batch: list[Rollout], trajs: np.ndarray, budget: int | None,
+              passes: list[AcquisitionPass]) -> AcquisitionPass:
+        """One pass of the query loop: the acquisition values of the batch and what the loop does with them."""
+        cfg, rng = self.cfg, self.rng["acquisition"]
+        u = self._acquisition_values(trajs)  # (K, S)
+        rated = np.array([[(r.id, None if cfg.reward == "single" else s) in self._rated_keys
+                           for s in range(u.shape[1])] for r in batch])
+        if cfg.random_segment_fraction > 0 and rng.random() < cfg.random_segment_fraction and not rated.all():
+            free = np.argwhere(~rated)
+            j, s = (int(i) for i in free[int(rng.integers(len(free)))])
+            return AcquisitionPass(u, (j, s), "random", self._n_asked)
+        j, s = (int(i) for i in np.unravel_index(int(np.argmax(u)), u.shape))
+        if budget is not None:  # the baselines: a fixed number of queries, never a rated one twice
+            if sum(p.decision == "asked" for p in passes) >= budget or rated.all():
+                return AcquisitionPass(u, (j, s), "budget spent", None)
+            masked = np.where(rated, -np.inf, u + (rng.random(u.shape) if cfg.acquisition == "random" else 0.0))
+            j, s = (int(i) for i in np.unravel_index(int(np.argmax(masked)), u.shape))
+            return AcquisitionPass(u, (j, s), "asked", self._n_asked)
+        if rated[j, s]:
+            return AcquisitionPass(u, (j, s), "already rated", None)
+        if not u[j, s] > cfg.tol:
+            return AcquisitionPass(u, (j, s), "below threshold", None)
+        return AcquisitionPass(u, (j, s), "asked", self._n_asked)
+
+    def _acquisition_values(self, trajs: np.ndarray) -> np.ndarray:
+        """``(K, S)`` acquisition values of the batch: EPD (thesis 4-4-1 / 5-3), the predictive std, or 0
+        (random), times the segment weights if any."""
+        if self.cfg.acquisition == "epd":
+            u = expected_policy_divergence(self.model, trajs, trajs, self.cfg.pibb.h)
+        elif self.cfg.acquisition == "max_variance":
+            u = (self.model.segment_predict(trajs)[1] if isinstance(self.model, reward_models.MultiGPModel)
+                 else self.model.predict(trajs)[1][:, None])
+        else:
+            u = np.zeros((len(trajs), N_SEGMENTS if self.cfg.reward == "multi" else 1))
+        if self.cfg.segment_weights is not None:
+            u = u * np.asarray(self.cfg.segment_weights)
+        return u
+
+    def _budget(self) -> int:
+        """Queries of this update for the baselines: ``queries_per_update`` stochastically rounded."""
+        whole, frac = divmod(self.cfg.queries_per_update, 1.0)
+        return int(whole) + int(self.rng["acquisition"].random() < frac)
+
+    def _refit(self, segment: int | None):
+        """The model with the hyperparameters of GP ``segment`` (all with None) refitted (Alg. 2/3 line 15)."""
+        return self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
+                                n_restarts=self.cfg.gp_restarts, max_iter=self.cfg.gp_max_iter)
+
+    def _update(self, k: int, std: float, batch: list[Rollout], n_reused: int, passes: list[AcquisitionPass],
+                first_query: int) -> list[Rollout]:
+        """Alg. 2/3 lines 19-21: returns of the batch, the PI^BB update, the rollouts reused next; recorded."""
+        returns = self._returns(batch)
+        thetas = np.stack([r.theta.ravel() for r in batch])
+        new_theta, diag = pibb.update(self.theta.ravel(), thetas, returns, self.cfg.pibb.h)
+        self.theta = new_theta.reshape(self.theta.shape)
+        kept = [batch[i] for i in pibb.select_reuse(returns, self.cfg.pibb.n_reuse)]
+        self._updates.append(UpdateRecord(
+            iteration=k, exploration_std=std, batch=tuple(r.id for r in batch),
+            reused=(False,) * (len(batch) - n_reused) + (True,) * n_reused, passes=tuple(passes),
+            queries=tuple(range(first_query, self.n_queries)), returns=returns, weights=diag["weights"],
+            entropy=diag["entropy"], ess=diag["ess"], step_norm=diag["step_norm"], kept=tuple(r.id for r in kept)))
+        return kept
 
     # -- helpers ---------------------------------------------------------------------------------------
     def _sample(self, n: int, std: float) -> list[Rollout]:
         """``n`` rollouts theta + eps, eps ~ N(0, std^2 I) (Alg. 1 lines 5-8)."""
         thetas = pibb.sample(self.theta.ravel(), n, std, rng=self.rng["exploration"])
         thetas = thetas.reshape(n, *self.theta.shape)
-        trajs = simulate(thetas, self.cfg)
+        trajs = self._simulate(thetas, self.cfg)
         out = [Rollout(self.n_rollouts + i, thetas[i], trajs[i]) for i in range(n)]
-        self.n_rollouts += n
+        self.rollouts.update((r.id, r) for r in out)
         return out
 
     def _query(self, rollout: Rollout, segment: int | None, iteration: int) -> Query:
-        return Query(self.n_queries, rollout.id, segment, iteration, rollout.traj)
+        self._n_asked += 1
+        return Query(self._n_asked - 1, rollout.id, segment, iteration, rollout.traj)
 
-    def _add(self, rollout: Rollout, segment, rating: float, iteration: int, epd: float | None = None) -> None:
+    def _add(self, rollout: Rollout, segment, rating: float, iteration: int, value: float | None,
+             source: Source) -> None:
         self.model = self.model.add(rollout.traj, rating, segment)
-        self.rated.append({"rollout": rollout.id, "segment": segment, "rating": rating,
-                           "iteration": iteration, "epd": epd, "traj": rollout.traj})
-
-    def _in_demonstrations(self, rollout_id: int, segment: int | None) -> bool:
-        """tau_+ in D (Alg. 2 line 12), or tau_+^(i) in D^(i) for the multi-GP model (Alg. 3 line 12)."""
-        return any(r["rollout"] == rollout_id and r["segment"] == segment for r in self.rated)
+        index = None if source == "volunteered" else self._n_asked - 1
+        self._queries.append(RatedQuery(index, rollout.id, segment, iteration, rating, value, source))
+        self._rated_keys.add((rollout.id, segment))
 
     def _returns(self, batch: list[Rollout]) -> np.ndarray:
         trajs = np.stack([r.traj for r in batch])
@@ -265,65 +439,35 @@ class Learner:
             return np.array([tasks.true_return(t, self.cfg.task) for t in trajs])
         return self.model.returns(trajs)
 
-    def _record(self, k: int) -> None:
+    def _validate(self, k: int) -> None:
         """The noiseless validation rollout of update ``k`` (thesis 6-1-1), scored by model and truth."""
-        traj = simulate(self.theta[None], self.cfg)[0]
-        entry: dict[str, Any] = {
-            "iteration": k,
-            "theta": self.theta.copy(),
-            "validation_traj": traj,
-            "true_return": float(tasks.true_return(traj, self.cfg.task)),
-            "true_segment_returns": np.asarray(tasks.true_segment_returns(traj, self.cfg.task), float),
-            "viapoint_distance": float(tasks.viapoint_distance(traj)),
-            "viaplane_sse": float(tasks.viaplane_sse(traj)),
-            "n_queries": self.n_queries,
-            "n_rollouts": self.n_rollouts,
-        }
+        traj = self._simulate(self.theta[None], self.cfg)[0]
+        scores: dict[str, Any] = {}
         if self.model is not None:
             mean, std = self.model.predict(traj[None])
-            entry["model_return"], entry["model_std"] = float(mean[0]), float(std[0])
+            scores["model_return"], scores["model_std"] = float(mean[0]), float(std[0])
             if isinstance(self.model, reward_models.MultiGPModel):
                 seg_mean, seg_std = self.model.segment_predict(traj[None])
-                entry["model_segment_returns"], entry["model_segment_std"] = seg_mean[0], seg_std[0]
-        self.history.append(entry)
+                scores["model_segment_returns"], scores["model_segment_std"] = seg_mean[0], seg_std[0]
+        self._history.append(Validation(
+            iteration=k, theta=self.theta.copy(), traj=traj, true_return=float(tasks.true_return(traj, self.cfg.task)),
+            true_segment_returns=np.asarray(tasks.true_segment_returns(traj, self.cfg.task), float),
+            viapoint_distance=float(tasks.viapoint_distance(traj)), viaplane_sse=float(tasks.viaplane_sse(traj)),
+            n_queries=self.n_queries, n_rollouts=self.n_rollouts, **scores))
 
 
-@dataclass(frozen=True)
-class TrialResult:
-    """Outcome of one learning run (the measures of thesis Tables 6-2 ... 6-7).
-
-    ``n_queries`` includes the initial demonstrations (8 single, 32 multi), as the thesis counts them.
-    """
-
-    config: dict[str, Any]
-    final_traj: np.ndarray
-    viapoint_distance: float
-    viaplane_sse: float
-    n_queries: int
-    n_initial_queries: int
-    n_rollouts: int
-    queries: tuple[dict[str, Any], ...]
-    history: tuple[dict[str, Any], ...]
-    model: Any = None
-
-    @staticmethod
-    def from_learner(learner: Learner) -> "TrialResult":
-        if not learner.done:
-            raise ValueError("the learner has not finished; answer its pending queries first")
-        final = learner.history[-1]["validation_traj"]
-        n_init = sum(1 for r in learner.rated if r["iteration"] == 0)
-        queries = tuple({k: v for k, v in r.items() if k != "traj"} for r in learner.rated)
-        return TrialResult(
-            config=learner.cfg.to_dict(), final_traj=final,
-            viapoint_distance=float(tasks.viapoint_distance(final)), viaplane_sse=float(tasks.viaplane_sse(final)),
-            n_queries=learner.n_queries, n_initial_queries=n_init, n_rollouts=learner.n_rollouts,
-            queries=queries, history=tuple(learner.history), model=learner.model,
-        )
+def _check_rating(rating: Any) -> float:
+    """``rating`` as a float; ``ValueError`` unless it is a finite number."""
+    if isinstance(rating, bool) or not isinstance(rating, (int, float, np.floating, np.integer)):
+        raise ValueError(f"a rating must be a number; got {rating!r}")
+    if not math.isfinite(float(rating)):
+        raise ValueError(f"a rating must be finite; got {rating!r}")
+    return float(rating)
 
 
-def run_trial(cfg: LearnerConfig, expert) -> TrialResult:
+def run_trial(cfg: LearnerConfig, expert, *, simulate: Simulator | None = None) -> TrialResult:
     """One run with an expert answering every query (``expert.rate(query, rng=...)``)."""
-    learner = Learner(cfg)
+    learner = Learner(cfg, simulate=simulate)
     rng = seeding.stream(cfg.seed, "expert")
     while (query := learner.ask()) is not None:
         learner.tell(expert.rate(query, rng=rng))
