@@ -128,6 +128,10 @@ RULES: dict[str, Rule] = {
     "experiment": one_of(lambda: thesis.SECTIONS), "protocol": one_of(_protocols(manual_only=True)),
     "protocol_single": one_of(_protocols("single")), "protocol_multi": one_of(_protocols("multi")),
     "scheduler": scheduler_address, "session": _session_name, "ratings_dir": _folder,
+    # chapter 8
+    "remedy_experiments": one_of(lambda: thesis.SECTIONS), "baseline_experiment": one_of(lambda: thesis.SECTIONS),
+    "random_fractions": real(0.0, 0.95), "weight_floor": real(0.0, 1.0), "interrupt_probability": real(0.0, 1.0),
+    "gp_max_evals": integer(2, 100_000),
 }
 
 
