@@ -150,8 +150,32 @@ def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np
     return (-np.inf, np.zeros(log_params.shape)) if terms is None else terms[:2]
 
 
-def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+def sq_diffs(X: np.ndarray) -> np.ndarray:
+    """Squared differences ``(D, n, n)``: entry (d, i, j) = (x_id - x_jd)^2 for ``X (n, D)``.
+
+    Fixed by the data: a search computes them once and passes them to every :func:`lml_hessian`.
+    """
+    Xt = np.asarray(X, float).T
+    return (Xt[:, :, None] - Xt[:, None, :]) ** 2
+
+
+def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray,
+                sq: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray]:
     """:func:`lml`, its gradient and its exact Hessian ``(D + 2, D + 2)`` w.r.t. ``log_params``.
+
+    ``sq (D, n, n)`` are the :func:`sq_diffs` of X (computed here when not given). Returns
+    ``(-inf, zeros, zeros)`` where :func:`lml` fails; see :func:`hessian_from_terms` for the formula.
+    """
+    log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
+    p = len(log_params)
+    terms = _lml_terms(log_params, X, y)
+    if terms is None:
+        return -np.inf, np.zeros(p), np.zeros((p, p))
+    return terms[0], terms[1], hessian_from_terms(terms, log_params, sq_diffs(X) if sq is None else sq)
+
+
+def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: np.ndarray) -> np.ndarray:
+    """The exact LML Hessian ``(p, p)``, p = D + 2, from one factorisation's ``terms`` (``_lml_terms``).
 
     Differentiating Eq. 5.9 of Rasmussen & Williams once more, with K_i = dK_y/d theta_i, A_i = K_y^-1 K_i
     and b_i = K_i alpha:
@@ -159,34 +183,32 @@ def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[f
         d^2 log p / d theta_i d theta_j = 1/2 tr(W K_ij) - b_i' K_y^-1 b_j + 1/2 tr(A_i A_j),
 
     where K_ij = d^2 K_y / d theta_i d theta_j: for two log length scales Kf .* D_i .* D_j - 2 delta_ij
-    Kf .* D_i (D_i the squared scaled differences of feature i), 2 K_i with log sigma_f, 4 Kf for
-    log sigma_f twice, 4 sigma_n^2 I for log sigma_n twice, 0 between log sigma_n and the others. The
-    term 1/2 tr(A_i A_j) alone is the Fisher information of the hyperparameters (positive semidefinite).
-    O(p n^3) for p = D + 2; a fraction of a millisecond at n = 60, D = 16. Returns ``(-inf, zeros, zeros)``
-    where :func:`lml` fails.
+    Kf .* D_i (D_i = ``sq[i]`` / l_i^2, the squared scaled differences of feature i), 2 K_i with
+    log sigma_f, 4 Kf for log sigma_f twice, 4 sigma_n^2 I for log sigma_n twice, 0 between log sigma_n
+    and the others. The term 1/2 tr(A_i A_j) alone is the Fisher information of the hyperparameters
+    (positive semidefinite). Every sum over pairs is one matrix product: A_i' = K_i K_y^-1 for all i at
+    once, tr(A_i A_j) = <A_i', A_j>, and the K_ij sums are products of the flattened D_i.
     """
-    log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
-    p = len(log_params)
-    terms = _lml_terms(log_params, X, y)
-    if terms is None:
-        return -np.inf, np.zeros(p), np.zeros((p, p))
-    value, grad, Z, Kf, sn, Kinv, alpha, M = terms
-    n, D = Z.shape
-    Dsq = (Z.T[:, :, None] - Z.T[:, None, :]) ** 2  # (D, n, n)
+    _, grad, _, Kf, sn, Kinv, alpha, M = terms
+    p, n = len(log_params), len(alpha)
+    D = p - 2
+    Dsq = sq * np.exp(-2.0 * log_params[:D])[:, None, None]  # (D, n, n)
     Kd = np.empty((p, n, n))
     np.multiply(Kf[None], Dsq, out=Kd[:D])
-    Kd[D] = 2.0 * Kf
-    Kd[D + 1] = np.diag(np.full(n, 2.0 * sn * sn))
-    A = Kinv @ Kd  # (p, n, n)
-    b = Kd @ alpha  # (p, n)
-    H = 0.5 * np.einsum("iab,jba->ij", A, A) - b @ Kinv @ b.T
-    MD = M[None] * Dsq
-    H[:D, :D] += 0.5 * np.einsum("iab,jab->ij", MD, Dsq) - 2.0 * np.diag(grad[:D])
+    np.multiply(Kf, 2.0, out=Kd[D])
+    Kd[D + 1] = 0.0
+    Kd[D + 1].flat[:: n + 1] = 2.0 * sn * sn
+    At = (Kd.reshape(p * n, n) @ Kinv).reshape(p, n, n)  # A_i' = K_i K_y^-1 (K_i, K_y^-1 symmetric)
+    b = Kd.reshape(p * n, n) @ alpha  # (p n,) -> b_i = K_i alpha
+    b = b.reshape(p, n)
+    H = 0.5 * (At.reshape(p, n * n) @ At.transpose(0, 2, 1).reshape(p, n * n).T) - (b @ Kinv) @ b.T
+    Df = Dsq.reshape(D, n * n)
+    H[:D, :D] += 0.5 * ((Df * M.reshape(1, n * n)) @ Df.T) - 2.0 * np.diag(grad[:D])
     H[:D, D] += 2.0 * grad[:D]
     H[D, :D] += 2.0 * grad[:D]
     H[D, D] += 2.0 * grad[D]
     H[D + 1, D + 1] += 2.0 * grad[D + 1]
-    return value, grad, 0.5 * (H + H.T)
+    return 0.5 * (H + H.T)
 
 
 def _cho_solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:
