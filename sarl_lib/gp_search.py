@@ -4,9 +4,10 @@
   documented data-scaled box.
 * :func:`fit` -- maximise :func:`sarl_lib.gp.lml` in the box with one of the searches of
   :data:`OPTIMISERS` (method name -> function): a Newton trust-region method on the exact Hessian of the
-  LML (:func:`sarl_lib.gp.lml_hessian`) whose steps are box-constrained QPs, solved by cvxpy
-  (:mod:`sarl_lib.boxqp`) only where the box or the region decides them, or scipy's L-BFGS-B on the same
-  objective, bounds and starts. Both stop on the projected gradient (:data:`GTOL`); see :data:`STOPS`.
+  LML (:func:`sarl_lib.gp.hessian_from_terms`, from the factorisation that gave the value) whose steps
+  minimise its model in the box and the region, in numpy (:mod:`sarl_lib.tr_step`) where the face the box
+  holds decides them and as box-constrained QPs solved by cvxpy (:mod:`sarl_lib.boxqp`) where the box
+  does, or scipy's L-BFGS-B on the same objective, bounds and starts. Both stop on the projected gradient (:data:`GTOL`); see :data:`STOPS`.
 
 Hyperparameters are ``log_params (D + 2,)`` = [log l_1..l_D, log sigma_f, log sigma_n] (:mod:`sarl_lib.gp`).
 """
@@ -17,11 +18,11 @@ from dataclasses import dataclass
 from typing import Callable, Literal, NamedTuple
 
 import numpy as np
-import scipy.linalg
 import scipy.optimize
 
 from sarl_lib import boxqp
-from sarl_lib.gp import _as_data, hyperparameter_names, lml, lml_hessian
+from sarl_lib.gp import _as_data, _lml_terms, hessian_from_terms, hyperparameter_names, lml, sq_diffs
+from sarl_lib.tr_step import cauchy_step, curvature_model, region_step
 
 __all__ = [
     "METHODS", "OPTIMISERS", "Bounds", "FitResult", "HyperparameterBoundWarning", "fit", "initial_log_params",
@@ -138,11 +139,13 @@ Method = Literal["trust-region-cvxpy", "lbfgsb"]
 #: -lml at working precision (radius below TR_RADIUS_MIN), at the step cap or at the evaluation budget.
 FTOL = 2.220446049250313e-09
 GTOL = 1e-5
-#: Trust-region constants (Nocedal & Wright Alg. 4.1): initial, largest and smallest radius (inf-norm, in
+#: Trust-region constants (Nocedal & Wright Alg. 4.1): initial, largest and smallest radius (l2 norm, in
 #: log units) and the acceptance threshold eta.
 TR_RADIUS0, TR_RADIUS_MAX, TR_RADIUS_MIN, TR_ETA = 1.0, 10.0, 1e-9, 1e-4
-#: Smallest curvature the model keeps, relative to the largest |eigenvalue| of the Hessian.
-EIG_FLOOR = 1e-8
+#: Largest distance to a bound at which an entry pushed onto it is held there (tr_step.region_step).
+ACTIVE_EPS = 1e-3
+#: Relative size of a predicted decrease below which f's difference is taken from its gradients (_ratio).
+DECREASE_NOISE = 1e-8
 #: Why a search stopped (``FitResult.stop``): "gradient" (projected gradient <= GTOL), "decrease" (L-BFGS-B's
 #: relative-decrease rule), "step" (no decrease possible at working precision), "cap" (``max_iter`` steps),
 #: "max_evals" (evaluation budget spent), "failed" (lml not finite at the start, or a solver failure).
@@ -197,7 +200,7 @@ class _Objective:
     def __init__(self, X: np.ndarray, y: np.ndarray, callback: Callable[[np.ndarray], None] | None,
                  max_evals: int | None = None):
         self.X, self.y, self.callback, self.max_evals = X, y, callback, max_evals
-        self.n_evals, self.start_evals = 0, 0
+        self.n_evals, self.start_evals, self._sq = 0, 0, None
 
     def new_start(self) -> None:
         self.start_evals = 0
@@ -215,10 +218,20 @@ class _Objective:
         value, grad = lml(x, self.X, self.y)
         return -value, -grad
 
-    def with_hessian(self, x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    def with_terms(self, x: np.ndarray) -> tuple[float, np.ndarray, tuple | None]:
+        """f, its gradient and the factorisation's intermediates (None where lml fails) for :meth:`hessian`."""
         self._count(x)
-        value, grad, hess = lml_hessian(x, self.X, self.y)
-        return -value, -grad, -hess
+        terms = _lml_terms(np.asarray(x, float), self.X, self.y)
+        if terms is None:
+            return np.inf, np.zeros(len(x)), None
+        return -terms[0], -terms[1], terms
+
+    def hessian(self, x: np.ndarray, terms: tuple) -> np.ndarray:
+        """The Hessian ``(p, p)`` of f at ``x`` from :meth:`with_terms`' intermediates there (no new
+        factorisation, not counted); the squared differences of X are computed once per fit."""
+        if self._sq is None:
+            self._sq = sq_diffs(self.X)
+        return -hessian_from_terms(terms, np.asarray(x, float), self._sq)
 
 
 class _Outcome(NamedTuple):
@@ -237,125 +250,93 @@ def projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
     return float(np.max(np.abs(bounds.clip(x - g) - x)))
 
 
-def curvature_model(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(B, U)``: the positive definite model B = U'U of the Hessian ``H (p, p)`` of f = -lml.
-
-    B = H where H is positive definite (Newton's model, exact near a maximum of the likelihood); otherwise
-    every eigenvalue lambda of H is replaced by max(|lambda|, EIG_FLOOR max |lambda|), so the model keeps the
-    size of the curvature in every direction and climbs out along the negative ones (the trust region
-    bounds the step). U is upper triangular.
-    """
-    try:
-        return H, np.linalg.cholesky(H).T
-    except np.linalg.LinAlgError:
-        lam, V = np.linalg.eigh(H)
-        top = float(np.max(np.abs(lam))) if np.all(np.isfinite(lam)) else 0.0
-        lam = np.maximum(np.abs(lam), max(EIG_FLOOR * top, 1e-300))
-        B = (V * lam) @ V.T
-        return B, np.linalg.qr(np.sqrt(lam)[:, None] * V.T, mode="r")
-
-
-def face_newton_step(g: np.ndarray, B: np.ndarray, lo: np.ndarray, hi: np.ndarray, eps: float) -> np.ndarray | None:
-    """The minimiser of g'd + 1/2 d'Bd over lo <= d <= hi (lo <= 0 <= hi) when the face the box is about to
-    hold decides it, else None (the caller then solves the QP).
-
-    The binding entries are those within ``eps`` of a bound (hi_i <= eps or lo_i >= -eps) that the gradient
-    pushes onto it (g_i < 0, resp. g_i > 0): they move onto the bound (the eps-active set of Bertsekas'
-    projected Newton method; ``eps`` must be below the region's radius so that the bound is the box's). The
-    rest take the Newton step d_F = -B_FF^-1 (g_F + B_FA d_A). The result is the exact minimiser of the
-    (convex) QP if it is feasible and the binding entries' multipliers (g + B d)_i still push outwards
-    (KKT conditions, sufficient for a convex QP).
-    """
-    up = (hi <= eps) & (g < 0.0)
-    down = (lo >= -eps) & (g > 0.0) & ~up
-    bind = up | down
-    d = np.where(up, hi, np.where(down, lo, 0.0))
-    free = ~bind
-    if np.any(free):
-        rhs = g[free] + B[np.ix_(free, bind)] @ d[bind]
-        try:
-            c = np.linalg.cholesky(B[np.ix_(free, free)])
-        except np.linalg.LinAlgError:
-            return None
-        d[free] = -scipy.linalg.cho_solve((c, True), rhs, check_finite=False)
-    if np.any(d < lo) or np.any(d > hi):
-        return None
-    mult = (g + B @ d)[bind]
-    return d if np.all(np.where(up[bind], mult <= 0.0, mult >= 0.0)) else None
-
-
-#: Largest distance to a bound at which an entry pushed onto it is moved onto it (see face_newton_step).
-ACTIVE_EPS = 1e-3
-
-
-def cauchy_step(g: np.ndarray, B: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """A step along the projected steepest descent path, clip(-t g, lo, hi), with t the model's minimiser
-    along -g (g'g / g'Bg), halved until the model decreases: the fallback when the QP's step does not
-    decrease the model (its solution is only as accurate as the solver's tolerances)."""
-    t = float(g @ g) / max(float(g @ B @ g), 1e-300)
-    for _ in range(60):
-        d = np.clip(-t * g, lo, hi)
-        if -float(g @ d + 0.5 * d @ B @ d) > 0.0:
-            break
-        t *= 0.5
-    return d
-
-
 def _new_radius(r: float, rho: float, step: float) -> float:
-    """Trust-region radius update (N&W Alg. 4.1): shrink to step/4 if rho < 1/4; double (up to the
-    maximum) if rho > 3/4 and the step reached the region's edge; else keep."""
+    """Trust-region radius update (N&W Alg. 4.1): shrink to a quarter of the step (l2 length, at most r)
+    if rho < 1/4; double (up to the maximum) if rho > 3/4 and the step reached the region's edge; else
+    keep."""
     if rho < 0.25:
-        return 0.25 * step
+        return 0.25 * min(step, r)
     if rho > 0.75 and step >= 0.99 * r:
         return min(2.0 * r, TR_RADIUS_MAX)
     return r
 
 
-def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
-    """Minimise ``fun`` in the box by a Newton trust-region method (N&W Alg. 4.1, inf-norm region).
+def _ratio(f: float, f_new: float, g: np.ndarray, g_new: np.ndarray, s: np.ndarray, pred: float) -> float:
+    """rho = actual / predicted decrease of f over the step ``s``. Where the predicted decrease is below
+    the rounding noise of f (DECREASE_NOISE max(1, |f|)), the actual one is -1/2 (g + g_new)'s, the
+    trapezoidal rule on the gradients at both ends (exact for a quadratic; the approximate Armijo test of
+    Hager & Zhang 2005): the difference of two values of f there is rounding noise."""
+    if not np.isfinite(f_new):
+        return -np.inf
+    if abs(pred) <= DECREASE_NOISE * max(1.0, abs(f)):
+        return -0.5 * float((g + g_new) @ s) / pred
+    return (f - f_new) / pred
 
-    Each step d minimises the model g'd + 1/2 d'Bd over max(lb - x, -r) <= d <= min(ub - x, r), B the
-    positive definite :func:`curvature_model` of the exact Hessian. The step is first tried on the face
-    the box holds (:func:`face_newton_step`, no QP); only when the box or the region decides it is the
-    box-constrained QP solved by cvxpy (:func:`sarl_lib.boxqp.box_qp`, compiled once per dimension and
-    process). rho = actual / predicted decrease; the step is accepted if rho > eta. Stops when the
-    projected gradient is <= GTOL, when the radius falls below TR_RADIUS_MIN or the model predicts no
-    decrease (nothing left to gain at working precision), or after ``max_iter`` steps.
+
+def _step(g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds, r: float) -> tuple[np.ndarray, float, int]:
+    """``(s, pred, n_qp)``: the trust-region step ``s (p,)`` from ``x`` with gradient ``g`` and Hessian
+    ``H``, the decrease its model predicts and whether it took a QP (0 or 1).
+
+    :func:`sarl_lib.tr_step.region_step` (numpy, model H, l2 region) decides most steps; where the box
+    decides it, the box QP with the positive definite :func:`sarl_lib.tr_step.curvature_model` B over the
+    box and the inf-norm region of radius r is solved by cvxpy; a QP step that does not decrease its model
+    (solver tolerance) is replaced by :func:`sarl_lib.tr_step.cauchy_step`. Raises RuntimeError when the
+    QP solver fails.
+    """
+    lo_box, hi_box = bounds.lower - x, bounds.upper - x
+    eps = min(ACTIVE_EPS, projected_gradient(x, g, bounds), 0.5 * r)
+    d = region_step(g, H, lo_box, hi_box, r, eps)
+    if d is not None:
+        s = bounds.clip(x + d) - x
+        pred = -float(g @ s + 0.5 * s @ H @ s)
+        if pred > 0.0:
+            return s, pred, 0
+    B, U = curvature_model(H)
+    lo, hi = np.maximum(lo_box, -r), np.minimum(hi_box, r)
+    s = bounds.clip(x + boxqp.box_qp(len(x)).solve(g, U, lo, hi)) - x  # the QP meets the box to its tolerance
+    pred = -float(g @ s + 0.5 * s @ B @ s)
+    if not pred > 0.0:
+        s = bounds.clip(x + cauchy_step(g, B, lo, hi)) - x
+        pred = -float(g @ s + 0.5 * s @ B @ s)
+    return s, pred, 1
+
+
+def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
+    """Minimise ``fun`` in the box by a Newton trust-region method (N&W Alg. 4.1) on the exact Hessian.
+
+    Each step (:func:`_step`) minimises a quadratic model of f within the box and the region: in numpy
+    where the face the box holds decides it, else by the cvxpy box QP (:func:`sarl_lib.boxqp.box_qp`,
+    compiled once per dimension and process). rho = actual / predicted decrease; the step is accepted if
+    rho > eta, and the Hessian is computed only at accepted points (from the same factorisation). Stops
+    when the projected gradient is <= GTOL, when the radius falls below TR_RADIUS_MIN or the model
+    predicts no decrease (nothing left to gain at working precision), or after ``max_iter`` steps.
     """
     x = bounds.clip(np.asarray(x0, float))
-    f, g, H = fun.with_hessian(x)
+    f, g, terms = fun.with_terms(x)
+    H = fun.hessian(x, terms) if terms is not None else None
     r, n_qp = TR_RADIUS0, 0
     for k in range(max_iter):
         if not (np.isfinite(f) and np.all(np.isfinite(g))):
             return _Outcome(x, f, n_qp, k, "failed")
         if projected_gradient(x, g, bounds) <= GTOL:
             return _Outcome(x, f, n_qp, k, "gradient")
-        B, U = curvature_model(H)
-        lo, hi = np.maximum(bounds.lower - x, -r), np.minimum(bounds.upper - x, r)
-        pg = projected_gradient(x, g, bounds)
-        d = face_newton_step(g, B, lo, hi, min(ACTIVE_EPS, pg, 0.5 * r))
-        if d is None:
-            try:
-                d = boxqp.box_qp(len(x)).solve(g, U, lo, hi)
-            except RuntimeError as err:
-                warnings.warn(f"trust-region search stopped early: {err}", RuntimeWarning, stacklevel=4)
-                return _Outcome(x, f, n_qp, k, "failed")
-            n_qp += 1
-        s = bounds.clip(x + d) - x  # the QP meets the box to its tolerance only
-        pred = -float(g @ s + 0.5 * s @ B @ s)
-        if not pred > 0.0:
-            s = bounds.clip(x + cauchy_step(g, B, lo, hi)) - x
-            pred = -float(g @ s + 0.5 * s @ B @ s)
+        try:
+            s, pred, used = _step(g, H, x, bounds, r)
+        except RuntimeError as err:
+            warnings.warn(f"trust-region search stopped early: {err}", RuntimeWarning, stacklevel=4)
+            return _Outcome(x, f, n_qp, k, "failed")
+        n_qp += used
         if not pred > 0.0:
             return _Outcome(x, f, n_qp, k + 1, "step")
         try:
-            f_new, g_new, H_new = fun.with_hessian(x + s)
+            f_new, g_new, terms = fun.with_terms(x + s)
         except _BudgetSpent:
             return _Outcome(x, f, n_qp, k + 1, "max_evals")
-        rho = (f - f_new) / pred if np.isfinite(f_new) else -np.inf
-        r = _new_radius(r, rho, float(np.max(np.abs(s))))
+        rho = _ratio(f, f_new, g, g_new, s, pred)
+        r = _new_radius(r, rho, float(np.sqrt(s @ s)))
         if rho > TR_ETA:
-            x, f, g, H = x + s, f_new, g_new, H_new
+            x, f, g = x + s, f_new, g_new
+            H = fun.hessian(x, terms)  # only at accepted points
         if r < TR_RADIUS_MIN:
             return _Outcome(x, f, n_qp, k + 1, "step")
     done = projected_gradient(x, g, bounds) <= GTOL
@@ -395,7 +376,7 @@ def _lbfgsb_stop(res) -> str:
 
 
 #: The bounded searches, by method name: ``search(fun, x0 (D + 2,), bounds, max_iter) -> _Outcome`` minimising
-#: ``fun(x) -> (-lml, -grad)`` (``fun.with_hessian`` adds -Hessian) inside ``bounds`` from ``x0``.
+#: ``fun(x) -> (-lml, -grad)`` (``fun.with_terms`` and ``fun.hessian`` give the Hessian) inside ``bounds`` from ``x0``.
 OPTIMISERS: dict[str, Callable[..., _Outcome]] = {
     "trust-region-cvxpy": trust_region,
     "lbfgsb": lbfgsb,

@@ -10,7 +10,7 @@ import warnings
 import numpy as np
 import pytest
 
-from sarl_lib import gp, gp_search
+from sarl_lib import gp, gp_search, tr_step
 
 
 def _problem(D: int, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -167,42 +167,63 @@ def test_curvature_model_is_the_hessian_where_it_is_positive_definite_else_its_a
     rng = np.random.default_rng(18)
     Q = np.linalg.qr(rng.standard_normal((5, 5)))[0]
     H = (Q * np.array([1.0, 2.0, 5.0, 10.0, 50.0])) @ Q.T
-    B, U = gp_search.curvature_model(H)
+    B, U = tr_step.curvature_model(H)
     assert B is H
     np.testing.assert_allclose(U.T @ U, H, rtol=1e-12, atol=1e-12)
     lam = np.array([-3.0, -1e-14, 0.5, 2.0, 7.0])
-    B, U = gp_search.curvature_model((Q * lam) @ Q.T)
-    want = np.maximum(np.abs(lam), gp_search.EIG_FLOOR * 7.0)
+    B, U = tr_step.curvature_model((Q * lam) @ Q.T)
+    want = np.maximum(np.abs(lam), tr_step.EIG_FLOOR * 7.0)
     np.testing.assert_allclose(np.linalg.eigvalsh(B), np.sort(want), rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(U.T @ U, B, rtol=1e-10, atol=1e-12)
 
 
-def test_face_newton_step_is_the_qp_minimiser_when_it_returns_one():
-    """Where face_newton_step returns a step it equals a fresh cvxpy solve of the box QP (1e-6); with the
+def test_region_step_is_the_qp_minimiser_when_it_returns_one():
+    """Where region_step returns a step it is feasible and its model value is no higher than that of a fresh
+    cvxpy solve of the model over the box and the l2 region (1e-9; the steps agree to 1e-4, the accuracy of
+    the conic solver on the sphere), for positive definite models, some regions far, some binding; with the
     region far away and no bound near, it is Newton's step; a bound near and pushed on is moved onto."""
     import cvxpy as cp
 
     rng = np.random.default_rng(19)
-    n, found = 5, 0
-    for _ in range(40):
+    n, found, in_region = 5, 0, 0
+    for _ in range(60):
         M = rng.standard_normal((n, n))
         B = M @ M.T + 0.5 * np.eye(n)
         g = rng.standard_normal(n)
         lo, hi = -rng.uniform(0, 2, n), rng.uniform(0, 2, n)
         lo[rng.uniform(size=n) < 0.3] = 0.0  # some entries sit on a bound
-        d = gp_search.face_newton_step(g, B, lo, hi, 1e-3)
+        r = float(rng.choice([10.0, rng.uniform(0.1, 1.0)]))
+        d = tr_step.region_step(g, B, lo, hi, r, 1e-3)
         if d is None:
             continue
         found += 1
+        in_region += np.linalg.norm(d) > r * (1 - 1e-6)
         v = cp.Variable(n)
-        cp.Problem(cp.Minimize(g @ v + 0.5 * cp.quad_form(v, B)), [v >= lo, v <= hi]).solve(solver="CLARABEL")
-        np.testing.assert_allclose(d, v.value, atol=1e-6)
-    assert found >= 10
+        cp.Problem(cp.Minimize(g @ v + 0.5 * cp.quad_form(v, B)),
+                   [v >= lo, v <= hi, cp.norm(v, 2) <= r]).solve(solver="CLARABEL")
+        assert np.all(d >= lo) and np.all(d <= hi) and np.linalg.norm(d) <= r * (1 + 1e-9)
+        assert g @ d + 0.5 * d @ B @ d <= g @ v.value + 0.5 * v.value @ B @ v.value + 1e-9
+        np.testing.assert_allclose(d, v.value, atol=1e-4)
+    assert found >= 10 and in_region >= 3
     B, g = np.diag([1.0, 2.0, 4.0]), np.array([1.0, -1.0, 2.0])
     far = np.full(3, 10.0)
-    np.testing.assert_allclose(gp_search.face_newton_step(g, B, -far, far, 1e-3), -g / np.diag(B))
-    d = gp_search.face_newton_step(g, B, np.array([-1e-4, -10.0, -10.0]), far, 1e-3)
+    np.testing.assert_allclose(tr_step.region_step(g, B, -far, far, 100.0, 1e-3), -g / np.diag(B))
+    d = tr_step.region_step(g, B, np.array([-1e-4, -10.0, -10.0]), far, 100.0, 1e-3)
     np.testing.assert_allclose(d, [-1e-4, 0.5, -0.5])
+
+
+def test_shifted_step_solves_the_trust_region_subproblem_for_indefinite_models():
+    """Indefinite model (eigenvalues -2, 1, 3): the step has length r, mu >= 2 makes H + mu I positive
+    semidefinite and (H + mu I) d = -g (Moré & Sorensen's conditions of the global minimiser); with no
+    gradient along the lowest eigenvector (hard case) the step still has length r."""
+    lam = np.array([-2.0, 1.0, 3.0])
+    for c in (np.array([0.5, -1.0, 2.0]), np.array([0.0, 1e-3, -1e-3])):
+        mu, w = tr_step.shifted_step(lam, c, 0.7)
+        assert np.linalg.norm(w) == pytest.approx(0.7, rel=1e-6) and mu >= 2.0
+        if c[0] != 0.0:
+            np.testing.assert_allclose((lam + mu) * w, -c, rtol=1e-9, atol=1e-12)
+    mu, w = tr_step.shifted_step(np.array([1.0, 2.0]), np.array([0.1, 0.1]), 5.0)
+    assert mu == 0.0 and np.allclose(w, [-0.1, -0.05])
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -286,8 +307,6 @@ def test_every_fit_ends_at_a_stationary_point(random_fits):
         assert ours.projected_gradient <= gp_search.GTOL
 
 
-@pytest.mark.xfail(strict=True, reason="the Newton trust region ends in a lower local optimum than L-BFGS-B "
-                   "from the same start on 10 of these 16 problems (different basins), winning 4, tying 2")
 def test_the_fit_ties_or_beats_lbfgsb_at_least_as_often_as_it_loses(random_fits):
     """Over the same problems, from the same start (different basins are allowed): LML within 1e-6 is a
     tie; wins + ties >= losses."""
