@@ -187,23 +187,25 @@ def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: np.ndarray) -> 
     log sigma_f, 4 Kf for log sigma_f twice, 4 sigma_n^2 I for log sigma_n twice, 0 between log sigma_n
     and the others. The term 1/2 tr(A_i A_j) alone is the Fisher information of the hyperparameters
     (positive semidefinite). Every sum over pairs is one matrix product: A_i' = K_i K_y^-1 for all i at
-    once, tr(A_i A_j) = <A_i', A_j>, and the K_ij sums are products of the flattened D_i.
+    once, tr(A_i A_j) = <A_i', A_j>, and the K_ij sums are products of the flattened D_i; the factors
+    1 / l_i^2 of K_i and D_i are applied to the (p, p) results, so ``sq`` is used as it is.
     """
     _, grad, _, Kf, sn, Kinv, alpha, M = terms
     p, n = len(log_params), len(alpha)
     D = p - 2
-    Dsq = sq * np.exp(-2.0 * log_params[:D])[:, None, None]  # (D, n, n)
-    Kd = np.empty((p, n, n))
-    np.multiply(Kf[None], Dsq, out=Kd[:D])
-    np.multiply(Kf, 2.0, out=Kd[D])
-    Kd[D + 1] = 0.0
-    Kd[D + 1].flat[:: n + 1] = 2.0 * sn * sn
-    At = (Kd.reshape(p * n, n) @ Kinv).reshape(p, n, n)  # A_i' = K_i K_y^-1 (K_i, K_y^-1 symmetric)
-    b = Kd.reshape(p * n, n) @ alpha  # (p n,) -> b_i = K_i alpha
-    b = b.reshape(p, n)
-    H = 0.5 * (At.reshape(p, n * n) @ At.transpose(0, 2, 1).reshape(p, n * n).T) - (b @ Kinv) @ b.T
-    Df = Dsq.reshape(D, n * n)
-    H[:D, :D] += 0.5 * ((Df * M.reshape(1, n * n)) @ Df.T) - 2.0 * np.diag(grad[:D])
+    scale = np.r_[np.exp(-2.0 * log_params[:D]), 1.0, 1.0]  # K_i = scale_i E_i, E_d = Kf .* sq[d]
+    E = np.empty((p, n, n))
+    np.multiply(Kf[None], sq, out=E[:D])
+    np.multiply(Kf, 2.0, out=E[D])
+    E[D + 1] = 0.0
+    E[D + 1].flat[:: n + 1] = 2.0 * sn * sn
+    Et = (E.reshape(p * n, n) @ Kinv).reshape(p, n, n)  # A_i' / scale_i = E_i K_y^-1 (both symmetric)
+    b = (E.reshape(p * n, n) @ alpha).reshape(p, n)  # b_i / scale_i
+    H = 0.5 * (Et.reshape(p, n * n) @ Et.transpose(0, 2, 1).reshape(p, n * n).T) - (b @ Kinv) @ b.T
+    sqf = sq.reshape(D, n * n)
+    H[:D, :D] += 0.5 * ((sqf * M.reshape(1, n * n)) @ sqf.T)
+    H *= np.outer(scale, scale)
+    H[:D, :D] -= 2.0 * np.diag(grad[:D])
     H[:D, D] += 2.0 * grad[:D]
     H[D, :D] += 2.0 * grad[:D]
     H[D, D] += 2.0 * grad[D]
