@@ -22,7 +22,7 @@ import scipy.optimize
 
 from sarl_lib import boxqp
 from sarl_lib.gp import _as_data, _lml_terms, hessian_from_terms, hyperparameter_names, lml, sq_diffs
-from sarl_lib.tr_step import cauchy_step, curvature_model, region_step
+from sarl_lib.tr_step import cauchy_step, curvature_model, region_step, tail_step
 
 __all__ = [
     "METHODS", "OPTIMISERS", "Bounds", "FitResult", "HyperparameterBoundWarning", "fit", "initial_log_params",
@@ -309,17 +309,31 @@ def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int)
     compiled once per dimension and process). rho = actual / predicted decrease; the step is accepted if
     rho > eta, and the Hessian is computed only at accepted points (from the same factorisation). Stops
     when the projected gradient is <= GTOL, when the radius falls below TR_RADIUS_MIN or the model
-    predicts no decrease (nothing left to gain at working precision), or after ``max_iter`` steps.
+    predicts no decrease (nothing left to gain at working precision), or after ``max_iter`` steps. The
+    first time the projected gradient is <= GTOL, the entries still heading for a bound are tried on it
+    (:func:`sarl_lib.tr_step.tail_step`, one step, kept if f decreases; the search goes on from there if
+    the gradient rule no longer holds).
     """
     x = bounds.clip(np.asarray(x0, float))
     f, g, terms = fun.with_terms(x)
     H = fun.hessian(x, terms) if terms is not None else None
-    r, n_qp = TR_RADIUS0, 0
+    r, n_qp, tail_tried = TR_RADIUS0, 0, False
     for k in range(max_iter):
         if not (np.isfinite(f) and np.all(np.isfinite(g))):
             return _Outcome(x, f, n_qp, k, "failed")
         if projected_gradient(x, g, bounds) <= GTOL:
-            return _Outcome(x, f, n_qp, k, "gradient")
+            s = None if tail_tried else tail_step(g, H, bounds.lower - x, bounds.upper - x, ACTIVE_EPS)
+            if s is None:
+                return _Outcome(x, f, n_qp, k, "gradient")
+            tail_tried = True
+            try:
+                f_new, g_new, terms = fun.with_terms(bounds.clip(x + s))
+            except _BudgetSpent:
+                return _Outcome(x, f, n_qp, k + 1, "gradient")  # x met the gradient rule
+            if f_new < f:  # kept only if f decreases; the gradient rule is checked again
+                x, f, g = bounds.clip(x + s), f_new, g_new
+                H = fun.hessian(x, terms)
+            continue
         try:
             s, pred, used = _step(g, H, x, bounds, r)
         except RuntimeError as err:

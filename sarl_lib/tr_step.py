@@ -11,17 +11,20 @@ region of radius r. Most steps are decided here, without a QP:
   and the region: the box decides the step, and the caller solves the box QP (cvxpy, :mod:`sarl_lib.boxqp`)
   with the positive definite :func:`curvature_model`.
 * :func:`cauchy_step` -- the fallback when the QP's step does not decrease the model.
+* :func:`tail_step` -- at a stationary point, the entries still heading for a bound moved onto it.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["EIG_FLOOR", "cauchy_step", "curvature_model", "region_step", "shifted_step"]
+__all__ = ["EIG_FLOOR", "TAIL_STEP", "cauchy_step", "curvature_model", "region_step", "shifted_step", "tail_step"]
 
 #: Smallest curvature a model keeps, relative to the largest |eigenvalue| of the Hessian.
 EIG_FLOOR = 1e-8
 #: Rounds of :func:`region_step` (each moves the entries that cross the box onto their bounds).
 ROUNDS = 4
+#: Shortest Newton step (log units) towards a bound at which :func:`tail_step` moves an entry onto it.
+TAIL_STEP = 0.25
 #: Relative accuracy of |d| = r in :func:`shifted_step` (Newton's iterates converge quadratically).
 RADIUS_RTOL = 1e-10
 
@@ -121,3 +124,30 @@ def cauchy_step(g: np.ndarray, B: np.ndarray, lo: np.ndarray, hi: np.ndarray) ->
             break
         t *= 0.5
     return d
+
+
+def tail_step(g: np.ndarray, H: np.ndarray, lo: np.ndarray, hi: np.ndarray, eps: float) -> np.ndarray | None:
+    """The step ``(p,)`` that moves onto their bounds the entries whose Newton step still heads for one by
+    TAIL_STEP or more, the others staying; None if there are none or H is not positive definite on the
+    free entries (those not held by the eps-active rule of :func:`region_step`).
+
+    For a search that has met its gradient rule: in log space the likelihood approaches its bounds along
+    exponential tails (a length scale growing past the spread of its feature, the noise shrinking below
+    the resolution of the ratings), where f = c + a exp(-2 |u - u_bound|)-like, Newton's step stays about
+    1/2 whatever the gradient and convergence is linear; the gradient rule stops such an entry short of
+    the bound, by up to GTOL / 2 in f. The caller keeps the step only if f decreases.
+    """
+    held = ((hi <= eps) & (g < 0.0)) | ((lo >= -eps) & (g > 0.0))
+    free = ~held
+    if not np.any(free):
+        return None
+    try:
+        c = np.linalg.cholesky(H[np.ix_(free, free)])
+    except np.linalg.LinAlgError:
+        return None
+    d = np.zeros(len(g))
+    d[free] = -np.linalg.solve(c.T, np.linalg.solve(c, g[free]))
+    up, down = free & (d >= TAIL_STEP), free & (d <= -TAIL_STEP)
+    if not (np.any(up) or np.any(down)):
+        return None
+    return np.where(up, hi, np.where(down, lo, 0.0))
