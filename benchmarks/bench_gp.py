@@ -11,7 +11,7 @@ compiles the QP; one BLAS thread, as in the trial workers. Keys, per dimension (
 and once unsuffixed for the worse of the two (max for times, ratio and solves, min for the gap):
 
 * ``gp_fit_ms``         our fit ("trust-region-cvxpy")
-* ``gp_qp_solves``      cvxpy QP solves in that fit (only the steps the box or the trust region decides)
+* ``gp_qp_solves``      cvxpy QP solves in that fit (only the steps the box decides; the others are numpy)
 * ``gp_fit_ms_lbfgsb``  scipy L-BFGS-B fit (``method="lbfgsb"``)
 * ``gp_fit_ratio``      gp_fit_ms / gp_fit_ms_lbfgsb (target <= 1.5)
 * ``gp_lml_gap``        our LML minus L-BFGS-B's (target >= -1e-6)

@@ -6,7 +6,9 @@ The GP is the one the original code used (facts §6.3): zero prior mean, squared
     log_params (D + 2,) = [log l_1, ..., log l_D, log sigma_f, log sigma_n]
 
 * :func:`lml` -- log marginal likelihood (Eq. 4-6) and its analytic gradient w.r.t. ``log_params``;
-  :func:`lml_hessian` adds its exact Hessian (for the search's curvature model).
+  :func:`lml_hessian` adds its exact Hessian (for the search's curvature model). A search that wants the
+  Hessian only at some points calls :func:`lml_terms` (value, gradient and the factorisation's
+  intermediates) and then :func:`hessian_from_terms` with the :func:`sq_diffs` of X, computed once.
 * :func:`posterior`, :func:`predict`, :func:`cov` -- the posterior (Eqs. 4-3, 4-4) through a Cholesky
   factor; :func:`condition` adds one point with the hyperparameters fixed by a rank-one extension of the
   factor (O(n^2)); :func:`hypothetical_means` does the same for many candidates at once, in closed form.
@@ -22,8 +24,8 @@ import scipy.linalg
 from scipy.linalg import lapack
 
 __all__ = [
-    "Posterior", "condition", "cov", "hyperparameter_names", "hypothetical_means", "kernel", "lml",
-    "lml_hessian", "posterior", "predict",
+    "Posterior", "condition", "cov", "hessian_from_terms", "hyperparameter_names", "hypothetical_means", "kernel",
+    "lml", "lml_hessian", "lml_terms", "posterior", "predict", "sq_diffs",
 ]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
@@ -101,8 +103,9 @@ def _train_cov(X: np.ndarray, log_params: np.ndarray) -> tuple[np.ndarray, np.nd
     return Z, sf * sf * np.exp(-0.5 * _self_sq_dist(Z)), sn
 
 
-def _lml_terms(log_params: np.ndarray, X: np.ndarray, y: np.ndarray):
-    """Value, gradient and the intermediates the Hessian reuses, or None when K_y cannot be factorised.
+def lml_terms(log_params: np.ndarray, X: np.ndarray, y: np.ndarray):
+    """Value, gradient and the intermediates :func:`hessian_from_terms` reuses, or None when K_y cannot be
+    factorised (or a hyperparameter is not finite); ``log_params`` (D + 2,), ``X`` (n, D), ``y`` (n,), floats.
 
     Returns ``(value, grad (D + 2,), Z (n, D), Kf (n, n), sn, Kinv (n, n), alpha (n,), M (n, n))`` with
     M = W .* Kf and W = alpha alpha' - K_y^-1 (see :func:`lml`).
@@ -146,7 +149,7 @@ def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np
     grad : ndarray (D + 2,), zeros in that case
     """
     log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
-    terms = _lml_terms(log_params, X, y)
+    terms = lml_terms(log_params, X, y)
     return (-np.inf, np.zeros(log_params.shape)) if terms is None else terms[:2]
 
 
@@ -168,14 +171,14 @@ def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray,
     """
     log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
     p = len(log_params)
-    terms = _lml_terms(log_params, X, y)
+    terms = lml_terms(log_params, X, y)
     if terms is None:
         return -np.inf, np.zeros(p), np.zeros((p, p))
     return terms[0], terms[1], hessian_from_terms(terms, log_params, sq_diffs(X) if sq is None else sq)
 
 
 def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: np.ndarray) -> np.ndarray:
-    """The exact LML Hessian ``(p, p)``, p = D + 2, from one factorisation's ``terms`` (``_lml_terms``).
+    """The exact LML Hessian ``(p, p)``, p = D + 2, from one factorisation's ``terms`` (:func:`lml_terms`).
 
     Differentiating Eq. 5.9 of Rasmussen & Williams once more, with K_i = dK_y/d theta_i, A_i = K_y^-1 K_i
     and b_i = K_i alpha:

@@ -21,7 +21,7 @@ import numpy as np
 import scipy.optimize
 
 from sarl_lib import boxqp
-from sarl_lib.gp import _as_data, _lml_terms, hessian_from_terms, hyperparameter_names, lml, sq_diffs
+from sarl_lib.gp import _as_data, lml_terms, hessian_from_terms, hyperparameter_names, lml, sq_diffs
 from sarl_lib.tr_step import cauchy_step, curvature_model, region_step, tail_step
 
 __all__ = [
@@ -221,7 +221,7 @@ class _Objective:
     def with_terms(self, x: np.ndarray) -> tuple[float, np.ndarray, tuple | None]:
         """f, its gradient and the factorisation's intermediates (None where lml fails) for :meth:`hessian`."""
         self._count(x)
-        terms = _lml_terms(np.asarray(x, float), self.X, self.y)
+        terms = lml_terms(np.asarray(x, float), self.X, self.y)
         if terms is None:
             return np.inf, np.zeros(len(x)), None
         return -terms[0], -terms[1], terms

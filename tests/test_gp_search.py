@@ -226,6 +226,17 @@ def test_shifted_step_solves_the_trust_region_subproblem_for_indefinite_models()
     assert mu == 0.0 and np.allclose(w, [-0.1, -0.05])
 
 
+def test_tail_step_moves_only_the_entries_still_heading_for_a_bound():
+    """Newton's step (-g / diag H here) moves entry 0 by 0.5 towards its upper bound and entry 1 by 1e-6:
+    only entry 0 is moved, onto its bound; an entry held on a bound stays; None without such an entry or
+    where H is not positive definite on the free entries."""
+    H, lo, hi = np.diag([2.0, 1.0, 1.0]), np.full(3, -5.0), np.array([3.0, 5.0, 0.0])
+    g = np.array([-1.0, -1e-6, -2.0])  # entry 2 sits on its upper bound, pushed onto it
+    np.testing.assert_array_equal(tr_step.tail_step(g, H, lo, hi, 1e-3), [3.0, 0.0, 0.0])
+    assert tr_step.tail_step(np.array([-1e-3, -1e-6, -2.0]), H, lo, hi, 1e-3) is None
+    assert tr_step.tail_step(g, np.diag([2.0, -1.0, 1.0]), lo, hi, 1e-3) is None
+
+
 # --------------------------------------------------------------------------------------------------------
 # issue examples: no stop on a plateau; evaluation budget
 # --------------------------------------------------------------------------------------------------------
