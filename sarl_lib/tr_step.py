@@ -100,7 +100,11 @@ def region_step(g: np.ndarray, H: np.ndarray, lo: np.ndarray, hi: np.ndarray, r:
         if r_free2 <= 0.0:
             return None
         mu = 0.0
-        if np.any(free):
+        if not np.any(bind):  # the common case: nothing held, the whole model
+            lam, V = np.linalg.eigh(H)
+            mu, w = shifted_step(lam, V.T @ g, r)
+            d = V @ w
+        elif np.any(free):
             rhs = g[free] + H[np.ix_(free, bind)] @ d[bind]
             lam, V = np.linalg.eigh(H[np.ix_(free, free)])
             mu, w = shifted_step(lam, V.T @ rhs, float(np.sqrt(r_free2)))
