@@ -18,14 +18,15 @@ The ML-II search over ``log_params`` (thesis 4-3-3) is :func:`sarl_lib.gp_search
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
 from scipy.linalg import lapack
 
 __all__ = [
-    "Posterior", "condition", "cov", "hessian_from_terms", "hyperparameter_names", "hypothetical_means", "kernel",
-    "lml", "lml_hessian", "lml_terms", "posterior", "predict", "sq_diffs",
+    "Posterior", "SqDiffs", "condition", "cov", "hessian_from_terms", "hyperparameter_names",
+    "hypothetical_means", "kernel", "lml", "lml_hessian", "lml_terms", "posterior", "predict", "sq_diffs",
 ]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
@@ -153,20 +154,32 @@ def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np
     return (-np.inf, np.zeros(log_params.shape)) if terms is None else terms[:2]
 
 
-def sq_diffs(X: np.ndarray) -> np.ndarray:
-    """Squared differences ``(D, n, n)``: entry (d, i, j) = (x_id - x_jd)^2 for ``X (n, D)``.
+class SqDiffs(NamedTuple):
+    """Squared differences of the inputs ``X (n, D)``, fixed by the data (a search computes them once).
 
-    Fixed by the data: a search computes them once and passes them to every :func:`lml_hessian`.
+    full : ndarray (D, n, n)   entry (d, i, j) = (x_id - x_jd)^2
+    upper : ndarray (D, m)     the same for the m = n (n - 1) / 2 pairs i < j (the diagonal is 0)
+    pairs : tuple of two ndarray (m,)   those pairs' (i, j)
     """
+
+    full: np.ndarray
+    upper: np.ndarray
+    pairs: tuple[np.ndarray, np.ndarray]
+
+
+def sq_diffs(X: np.ndarray) -> SqDiffs:
+    """The :class:`SqDiffs` of ``X (n, D)``."""
     Xt = np.asarray(X, float).T
-    return (Xt[:, :, None] - Xt[:, None, :]) ** 2
+    full = (Xt[:, :, None] - Xt[:, None, :]) ** 2
+    pairs = np.triu_indices(Xt.shape[1], 1)
+    return SqDiffs(full, np.ascontiguousarray(full[:, pairs[0], pairs[1]]), pairs)
 
 
 def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray,
-                sq: np.ndarray | None = None) -> tuple[float, np.ndarray, np.ndarray]:
+                sq: SqDiffs | None = None) -> tuple[float, np.ndarray, np.ndarray]:
     """:func:`lml`, its gradient and its exact Hessian ``(D + 2, D + 2)`` w.r.t. ``log_params``.
 
-    ``sq (D, n, n)`` are the :func:`sq_diffs` of X (computed here when not given). Returns
+    ``sq`` are the :func:`sq_diffs` of X (computed here when not given). Returns
     ``(-inf, zeros, zeros)`` where :func:`lml` fails; see :func:`hessian_from_terms` for the formula.
     """
     log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
@@ -177,7 +190,7 @@ def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray,
     return terms[0], terms[1], hessian_from_terms(terms, log_params, sq_diffs(X) if sq is None else sq)
 
 
-def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: np.ndarray) -> np.ndarray:
+def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: SqDiffs) -> np.ndarray:
     """The exact LML Hessian ``(p, p)``, p = D + 2, from one factorisation's ``terms`` (:func:`lml_terms`).
 
     Differentiating Eq. 5.9 of Rasmussen & Williams once more, with K_i = dK_y/d theta_i, A_i = K_y^-1 K_i
@@ -186,27 +199,27 @@ def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: np.ndarray) -> 
         d^2 log p / d theta_i d theta_j = 1/2 tr(W K_ij) - b_i' K_y^-1 b_j + 1/2 tr(A_i A_j),
 
     where K_ij = d^2 K_y / d theta_i d theta_j: for two log length scales Kf .* D_i .* D_j - 2 delta_ij
-    Kf .* D_i (D_i = ``sq[i]`` / l_i^2, the squared scaled differences of feature i), 2 K_i with
+    Kf .* D_i (D_i = ``sq.full[i]`` / l_i^2, the squared scaled differences of feature i), 2 K_i with
     log sigma_f, 4 Kf for log sigma_f twice, 4 sigma_n^2 I for log sigma_n twice, 0 between log sigma_n
     and the others. The term 1/2 tr(A_i A_j) alone is the Fisher information of the hyperparameters
     (positive semidefinite). Every sum over pairs is one matrix product: A_i' = K_i K_y^-1 for all i at
-    once, tr(A_i A_j) = <A_i', A_j>, and the K_ij sums are products of the flattened D_i; the factors
-    1 / l_i^2 of K_i and D_i are applied to the (p, p) results, so ``sq`` is used as it is.
+    once, tr(A_i A_j) = <A_i', A_j>, and the K_ij sums are products of the D_i over the pairs i < j (all
+    are symmetric with a zero diagonal); the factors 1 / l_i^2 of K_i and D_i are applied to the (p, p)
+    results, so ``sq`` is used as it is.
     """
     _, grad, _, Kf, sn, Kinv, alpha, M = terms
     p, n = len(log_params), len(alpha)
     D = p - 2
     scale = np.r_[np.exp(-2.0 * log_params[:D]), 1.0, 1.0]  # K_i = scale_i E_i, E_d = Kf .* sq[d]
     E = np.empty((p, n, n))
-    np.multiply(Kf[None], sq, out=E[:D])
+    np.multiply(Kf[None], sq.full, out=E[:D])
     np.multiply(Kf, 2.0, out=E[D])
     E[D + 1] = 0.0
     E[D + 1].flat[:: n + 1] = 2.0 * sn * sn
     Et = (E.reshape(p * n, n) @ Kinv).reshape(p, n, n)  # A_i' / scale_i = E_i K_y^-1 (both symmetric)
     b = (E.reshape(p * n, n) @ alpha).reshape(p, n)  # b_i / scale_i
     H = 0.5 * (Et.reshape(p, n * n) @ Et.transpose(0, 2, 1).reshape(p, n * n).T) - (b @ Kinv) @ b.T
-    sqf = sq.reshape(D, n * n)
-    H[:D, :D] += 0.5 * ((sqf * M.reshape(1, n * n)) @ sqf.T)
+    H[:D, :D] += (sq.upper * M[sq.pairs][None, :]) @ sq.upper.T  # 1/2 sum over all pairs = sum over i < j
     H *= np.outer(scale, scale)
     H[:D, :D] -= 2.0 * np.diag(grad[:D])
     H[:D, D] += 2.0 * grad[:D]
