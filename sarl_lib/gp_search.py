@@ -7,7 +7,8 @@
   LML (:func:`sarl_lib.gp.hessian_from_terms`, from the factorisation that gave the value) whose steps
   minimise its model in the box and the region, in numpy (:mod:`sarl_lib.tr_step`) where the face the box
   holds decides them and as box-constrained QPs solved by cvxpy (:mod:`sarl_lib.boxqp`) where the box
-  does, or scipy's L-BFGS-B on the same objective, bounds and starts. Both stop on the projected gradient (:data:`GTOL`); see :data:`STOPS`.
+  does, or scipy's L-BFGS-B on the same objective, bounds and starts. Both stop on the projected gradient
+  (:data:`GTOL`); see :data:`STOPS`.
 
 Hyperparameters are ``log_params (D + 2,)`` = [log l_1..l_D, log sigma_f, log sigma_n] (:mod:`sarl_lib.gp`).
 """
@@ -21,7 +22,7 @@ import numpy as np
 import scipy.optimize
 
 from sarl_lib import boxqp
-from sarl_lib.gp import _as_data, lml_terms, hessian_from_terms, hyperparameter_names, lml, sq_diffs
+from sarl_lib.gp import _as_data, hessian_from_terms, hyperparameter_names, lml, lml_terms, sq_diffs
 from sarl_lib.tr_step import cauchy_step, curvature_model, region_step, tail_step
 
 __all__ = [
@@ -273,7 +274,8 @@ def _ratio(f: float, f_new: float, g: np.ndarray, g_new: np.ndarray, s: np.ndarr
     return (f - f_new) / pred
 
 
-def _step(g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds, r: float) -> tuple[np.ndarray, float, int]:
+def _step(g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds,
+          r: float) -> tuple[np.ndarray, float, int]:
     """``(s, pred, n_qp)``: the trust-region step ``s (p,)`` from ``x`` with gradient ``g`` and Hessian
     ``H``, the decrease its model predicts and whether it took a QP (0 or 1).
 
@@ -390,7 +392,8 @@ def _lbfgsb_stop(res) -> str:
 
 
 #: The bounded searches, by method name: ``search(fun, x0 (D + 2,), bounds, max_iter) -> _Outcome`` minimising
-#: ``fun(x) -> (-lml, -grad)`` (``fun.with_terms`` and ``fun.hessian`` give the Hessian) inside ``bounds`` from ``x0``.
+#: ``fun(x) -> (-lml, -grad)`` (``fun.with_terms`` and ``fun.hessian`` add the Hessian) inside ``bounds`` from
+#: ``x0``.
 OPTIMISERS: dict[str, Callable[..., _Outcome]] = {
     "trust-region-cvxpy": trust_region,
     "lbfgsb": lbfgsb,

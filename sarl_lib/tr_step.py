@@ -79,8 +79,9 @@ def shifted_step(lam: np.ndarray, c: np.ndarray, r: float) -> tuple[float, np.nd
 
 def region_step(g: np.ndarray, H: np.ndarray, lo: np.ndarray, hi: np.ndarray, r: float,
                 eps: float) -> np.ndarray | None:
-    """The minimiser d ``(p,)`` of g'd + 1/2 d'Hd over lo <= d <= hi and |d|_2 <= r when the face the box
-    holds decides it, else None (the caller then solves the box QP).
+    """The step d ``(p,)`` that minimises g'd + 1/2 d'Hd over lo <= d <= hi and |d|_2 <= r on the face the
+    box holds, when that face decides it (the minimiser itself for a positive definite H), else None (the
+    caller then solves the box QP).
 
     The entries within ``eps`` of a bound (hi_i <= eps or lo_i >= -eps) that the gradient pushes onto it
     (g_i < 0, resp. g_i > 0) move onto it (``eps`` below the radius, so that the bound is the box's). The
