@@ -317,24 +317,25 @@ def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int)
     the gradient rule no longer holds).
     """
     x = bounds.clip(np.asarray(x0, float))
-    f, g, terms = fun.with_terms(x)
-    H = fun.hessian(x, terms) if terms is not None else None
-    r, n_qp, tail_tried = TR_RADIUS0, 0, False
+    f, g, at_x = fun.with_terms(x)
+    H, r, n_qp, tail_tried = None, TR_RADIUS0, 0, False
     for k in range(max_iter):
         if not (np.isfinite(f) and np.all(np.isfinite(g))):
             return _Outcome(x, f, n_qp, k, "failed")
-        if projected_gradient(x, g, bounds) <= GTOL:
-            s = None if tail_tried else tail_step(g, H, bounds.lower - x, bounds.upper - x, ACTIVE_EPS)
+        stationary = projected_gradient(x, g, bounds) <= GTOL
+        if stationary and tail_tried:
+            return _Outcome(x, f, n_qp, k, "gradient")
+        H = fun.hessian(x, at_x) if H is None else H  # only at accepted points, when a step needs it
+        if stationary:
+            s, tail_tried = tail_step(g, H, bounds.lower - x, bounds.upper - x, ACTIVE_EPS), True
             if s is None:
                 return _Outcome(x, f, n_qp, k, "gradient")
-            tail_tried = True
             try:
                 f_new, g_new, terms = fun.with_terms(bounds.clip(x + s))
             except _BudgetSpent:
                 return _Outcome(x, f, n_qp, k + 1, "gradient")  # x met the gradient rule
             if f_new < f:  # kept only if f decreases; the gradient rule is checked again
-                x, f, g = bounds.clip(x + s), f_new, g_new
-                H = fun.hessian(x, terms)
+                x, f, g, at_x, H = bounds.clip(x + s), f_new, g_new, terms, None
             continue
         try:
             s, pred, used = _step(g, H, x, bounds, r)
@@ -351,8 +352,7 @@ def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int)
         rho = _ratio(f, f_new, g, g_new, s, pred)
         r = _new_radius(r, rho, float(np.sqrt(s @ s)))
         if rho > TR_ETA:
-            x, f, g = x + s, f_new, g_new
-            H = fun.hessian(x, terms)  # only at accepted points
+            x, f, g, at_x, H = x + s, f_new, g_new, terms, None
         if r < TR_RADIUS_MIN:
             return _Outcome(x, f, n_qp, k + 1, "step")
     done = projected_gradient(x, g, bounds) <= GTOL
