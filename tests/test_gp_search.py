@@ -179,9 +179,10 @@ def test_curvature_model_is_the_hessian_where_it_is_positive_definite_else_its_a
 
 def test_region_step_is_the_qp_minimiser_when_it_returns_one():
     """Where region_step returns a step it is feasible and its model value is no higher than that of a fresh
-    cvxpy solve of the model over the box and the l2 region (1e-9; the steps agree to 1e-4, the accuracy of
-    the conic solver on the sphere), for positive definite models, some regions far, some binding; with the
-    region far away and no bound near, it is Newton's step; a bound near and pushed on is moved onto."""
+    cvxpy solve of the model over the box and the l2 region (1e-9); the steps agree to 1e-6, or to 1e-4 on
+    the region's sphere (the conic solver's accuracy there); positive definite models, some regions far,
+    some binding. With the region far away and no bound near, it is Newton's step; a bound near and pushed
+    on is moved onto."""
     import cvxpy as cp
 
     rng = np.random.default_rng(19)
@@ -197,13 +198,14 @@ def test_region_step_is_the_qp_minimiser_when_it_returns_one():
         if d is None:
             continue
         found += 1
-        in_region += np.linalg.norm(d) > r * (1 - 1e-6)
+        on_sphere = np.linalg.norm(d) > r * (1 - 1e-6)
+        in_region += on_sphere
         v = cp.Variable(n)
         cp.Problem(cp.Minimize(g @ v + 0.5 * cp.quad_form(v, B)),
                    [v >= lo, v <= hi, cp.norm(v, 2) <= r]).solve(solver="CLARABEL")
         assert np.all(d >= lo) and np.all(d <= hi) and np.linalg.norm(d) <= r * (1 + 1e-9)
         assert g @ d + 0.5 * d @ B @ d <= g @ v.value + 0.5 * v.value @ B @ v.value + 1e-9
-        np.testing.assert_allclose(d, v.value, atol=1e-4)
+        np.testing.assert_allclose(d, v.value, atol=1e-4 if on_sphere else 1e-6)
     assert found >= 10 and in_region >= 3
     B, g = np.diag([1.0, 2.0, 4.0]), np.array([1.0, -1.0, 2.0])
     far = np.full(3, 10.0)
