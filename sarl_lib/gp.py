@@ -5,7 +5,10 @@ The GP is the one the original code used (facts §6.3): zero prior mean, squared
 
     log_params (D + 2,) = [log l_1, ..., log l_D, log sigma_f, log sigma_n]
 
-* :func:`lml` -- log marginal likelihood (Eq. 4-6) and its analytic gradient w.r.t. ``log_params``.
+* :func:`lml` -- log marginal likelihood (Eq. 4-6) and its analytic gradient w.r.t. ``log_params``;
+  :func:`lml_hessian` adds its exact Hessian (for the search's curvature model). A search that wants the
+  Hessian only at some points calls :func:`lml_terms` (value, gradient and the factorisation's
+  intermediates) and then :func:`hessian_from_terms` with the :func:`sq_diffs` of X, computed once.
 * :func:`posterior`, :func:`predict`, :func:`cov` -- the posterior (Eqs. 4-3, 4-4) through a Cholesky
   factor; :func:`condition` adds one point with the hyperparameters fixed by a rank-one extension of the
   factor (O(n^2)); :func:`hypothetical_means` does the same for many candidates at once, in closed form.
@@ -15,14 +18,15 @@ The ML-II search over ``log_params`` (thesis 4-3-3) is :func:`sarl_lib.gp_search
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
 from scipy.linalg import lapack
 
 __all__ = [
-    "Posterior", "condition", "cov", "hyperparameter_names", "hypothetical_means", "kernel", "lml",
-    "posterior", "predict",
+    "Posterior", "SqDiffs", "condition", "cov", "hessian_from_terms", "hyperparameter_names",
+    "hypothetical_means", "kernel", "lml", "lml_hessian", "lml_terms", "posterior", "predict", "sq_diffs",
 ]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
@@ -87,6 +91,45 @@ def _cholesky(K: np.ndarray) -> np.ndarray | None:
 # ----------------------------------------------------------------------------------------------------------
 # Log marginal likelihood (thesis Eq. 4-6) and its gradient
 # ----------------------------------------------------------------------------------------------------------
+def _train_cov(X: np.ndarray, log_params: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """The training covariance, computed one way for the likelihood and the posterior alike.
+
+    Returns ``Z (n, D)`` = (X - mean of X) / l (centred: the sums of :func:`lml` are shift-invariant and
+    free of cancellation), ``Kf (n, n)`` = K(X, X) of Eq. 4-1 built from the distances of
+    :func:`_self_sq_dist` (exact-zero diagonal), and sigma_n. :func:`lml` and :func:`posterior` factorise
+    the same matrix Kf + sigma_n^2 I bit for bit, so they agree on where it is positive definite.
+    """
+    ls, sf, sn = _split(log_params)
+    Z = (X - X.mean(axis=0)) / ls
+    return Z, sf * sf * np.exp(-0.5 * _self_sq_dist(Z)), sn
+
+
+def lml_terms(log_params: np.ndarray, X: np.ndarray, y: np.ndarray):
+    """Value, gradient and the intermediates :func:`hessian_from_terms` reuses, or None when K_y cannot be
+    factorised (or a hyperparameter is not finite); ``log_params`` (D + 2,), ``X`` (n, D), ``y`` (n,), floats.
+
+    Returns ``(value, grad (D + 2,), Z (n, D), Kf (n, n), sn, Kinv (n, n), alpha (n,), M (n, n))`` with
+    M = W .* Kf and W = alpha alpha' - K_y^-1 (see :func:`lml`).
+    """
+    if not np.all(np.isfinite(log_params)):
+        return None
+    Z, Kf, sn = _train_cov(X, log_params)
+    L = _cholesky(_add_noise(Kf, sn))
+    if L is None:
+        return None
+    alpha = _cho_solve(L, y)
+    value = -0.5 * float(y @ alpha) - float(np.log(np.diag(L)).sum()) - 0.5 * len(y) * _LOG_2PI
+    Kinv = _inverse_from_cholesky(L)
+    W = np.outer(alpha, alpha)
+    W -= Kinv
+    M = W * Kf
+    grad = np.empty(log_params.shape)
+    grad[:-2] = M.sum(1) @ (Z * Z) - np.einsum("id,id->d", Z, M @ Z)
+    grad[-2] = M.sum()
+    grad[-1] = sn * sn * np.trace(W)
+    return value, grad, Z, Kf, sn, Kinv, alpha, M
+
+
 def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
     """Log marginal likelihood (thesis Eq. 4-6) and its gradient w.r.t. ``log_params``.
 
@@ -107,25 +150,83 @@ def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np
     grad : ndarray (D + 2,), zeros in that case
     """
     log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
-    grad = np.zeros(log_params.shape)
-    if not np.all(np.isfinite(log_params)):
-        return -np.inf, grad
-    ls, sf, sn = _split(log_params)
-    Z = (X - X.mean(axis=0)) / ls  # centred: the derivative's sum below is shift-invariant, cancellation-free
-    Kf = sf * sf * np.exp(-0.5 * _self_sq_dist(Z))
-    L = _cholesky(_add_noise(Kf, sn))
-    if L is None:
-        return -np.inf, grad
-    alpha = _cho_solve(L, y)
-    value = -0.5 * float(y @ alpha) - float(np.log(np.diag(L)).sum()) - 0.5 * len(y) * _LOG_2PI
-    W = _inverse_from_cholesky(L)
-    W *= -1.0
-    W += np.outer(alpha, alpha)
-    M = W * Kf
-    grad[:-2] = M.sum(1) @ (Z * Z) - np.einsum("id,id->d", Z, M @ Z)
-    grad[-2] = M.sum()
-    grad[-1] = sn * sn * np.trace(W)
-    return value, grad
+    terms = lml_terms(log_params, X, y)
+    return (-np.inf, np.zeros(log_params.shape)) if terms is None else terms[:2]
+
+
+class SqDiffs(NamedTuple):
+    """Squared differences of the inputs ``X (n, D)``, fixed by the data (a search computes them once).
+
+    full : ndarray (D, n, n)   entry (d, i, j) = (x_id - x_jd)^2
+    upper : ndarray (D, m)     the same for the m = n (n - 1) / 2 pairs i < j (the diagonal is 0)
+    pairs : tuple of two ndarray (m,)   those pairs' (i, j)
+    """
+
+    full: np.ndarray
+    upper: np.ndarray
+    pairs: tuple[np.ndarray, np.ndarray]
+
+
+def sq_diffs(X: np.ndarray) -> SqDiffs:
+    """The :class:`SqDiffs` of ``X (n, D)``."""
+    Xt = np.asarray(X, float).T
+    full = (Xt[:, :, None] - Xt[:, None, :]) ** 2
+    pairs = np.triu_indices(Xt.shape[1], 1)
+    return SqDiffs(full, np.ascontiguousarray(full[:, pairs[0], pairs[1]]), pairs)
+
+
+def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray,
+                sq: SqDiffs | None = None) -> tuple[float, np.ndarray, np.ndarray]:
+    """:func:`lml`, its gradient and its exact Hessian ``(D + 2, D + 2)`` w.r.t. ``log_params``.
+
+    ``sq`` are the :func:`sq_diffs` of X (computed here when not given). Returns
+    ``(-inf, zeros, zeros)`` where :func:`lml` fails; see :func:`hessian_from_terms` for the formula.
+    """
+    log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
+    p = len(log_params)
+    terms = lml_terms(log_params, X, y)
+    if terms is None:
+        return -np.inf, np.zeros(p), np.zeros((p, p))
+    return terms[0], terms[1], hessian_from_terms(terms, log_params, sq_diffs(X) if sq is None else sq)
+
+
+def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: SqDiffs) -> np.ndarray:
+    """The exact LML Hessian ``(p, p)``, p = D + 2, from one factorisation's ``terms`` (:func:`lml_terms`).
+
+    Differentiating Eq. 5.9 of Rasmussen & Williams once more, with K_i = dK_y/d theta_i, A_i = K_y^-1 K_i
+    and b_i = K_i alpha:
+
+        d^2 log p / d theta_i d theta_j = 1/2 tr(W K_ij) - b_i' K_y^-1 b_j + 1/2 tr(A_i A_j),
+
+    where K_ij = d^2 K_y / d theta_i d theta_j: for two log length scales Kf .* D_i .* D_j - 2 delta_ij
+    Kf .* D_i (D_i = ``sq.full[i]`` / l_i^2, the squared scaled differences of feature i), 2 K_i with
+    log sigma_f, 4 Kf for log sigma_f twice, 4 sigma_n^2 I for log sigma_n twice, 0 between log sigma_n
+    and the others. The term 1/2 tr(A_i A_j) alone is the Fisher information of the hyperparameters
+    (positive semidefinite). Every sum over pairs is one matrix product: A_i' = K_i K_y^-1 for all i at
+    once, tr(A_i A_j) = <A_i', A_j>, and the K_ij sums are products of the D_i over the pairs i < j (all
+    are symmetric with a zero diagonal); the factors 1 / l_i^2 of K_i and D_i are applied to the (p, p)
+    results, so ``sq`` is used as it is.
+    """
+    _, grad, _, Kf, sn, Kinv, alpha, M = terms
+    p, n = len(log_params), len(alpha)
+    D = p - 2
+    scale = np.r_[np.exp(-2.0 * log_params[:D]), 1.0, 1.0]  # K_i = scale_i E_i, E_d = Kf .* sq[d]
+    E = np.empty((p, n, n))
+    np.multiply(Kf[None], sq.full, out=E[:D])
+    np.multiply(Kf, 2.0, out=E[D])
+    E[D + 1] = 0.0
+    E[D + 1].flat[:: n + 1] = 2.0 * sn * sn
+    Et = (E.reshape(p * n, n) @ Kinv).reshape(p, n, n)  # A_i' / scale_i = E_i K_y^-1 (both symmetric)
+    b = (E.reshape(p * n, n) @ alpha).reshape(p, n)  # b_i / scale_i
+    H = 0.5 * (Et.reshape(p, n * n) @ Et.transpose(0, 2, 1).reshape(p, n * n).T) - (b @ Kinv) @ b.T
+    H[:D, :D] += (sq.upper * M[sq.pairs][None, :]) @ sq.upper.T  # 1/2 sum over all pairs = sum over i < j
+    H *= np.outer(scale, scale)
+    H[:D, :D] -= 2.0 * np.diag(grad[:D])
+    H[:D, D] += 2.0 * grad[:D]
+    H[D, :D] += 2.0 * grad[:D]
+    H[D, D] += 2.0 * grad[D]
+    H[D + 1, D + 1] += 2.0 * grad[D + 1]
+    return 0.5 * (H + H.T)
 
 
 def _cho_solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -191,7 +292,8 @@ def posterior(X: np.ndarray, y: np.ndarray, log_params: np.ndarray) -> Posterior
     Raises ``numpy.linalg.LinAlgError`` when K(X, X) + sigma_n^2 I is not numerically positive definite.
     """
     X, y, log_params = _as_data(X, y, log_params)
-    L = _cholesky(_add_noise(kernel(X, X, log_params), _split(log_params)[2]))
+    _, Kf, sn = _train_cov(X, log_params)
+    L = _cholesky(_add_noise(Kf, sn))
     if L is None:
         raise np.linalg.LinAlgError(f"K + sigma_n^2 I is not positive definite at log_params={log_params}")
     return Posterior(X, y, log_params, L, _cho_solve(L, y))

@@ -3,21 +3,27 @@
 * :func:`initial_log_params` -- the original's data-driven start (facts §6.3); :class:`Bounds` -- the
   documented data-scaled box.
 * :func:`fit` -- maximise :func:`sarl_lib.gp.lml` in the box with one of the searches of
-  :data:`OPTIMISERS` (method name -> function): a trust-region quasi-Newton method whose every step is a
-  box-constrained QP solved by cvxpy (:mod:`sarl_lib.boxqp`), or scipy's L-BFGS-B on the same objective,
-  bounds and starts.
+  :data:`OPTIMISERS` (method name -> function): a Newton trust-region method on the exact Hessian of the
+  LML (:func:`sarl_lib.gp.hessian_from_terms`, from the factorisation that gave the value) whose steps
+  minimise its model in the box and the region, in numpy (:mod:`sarl_lib.tr_step`) where the face the box
+  holds decides them and as box-constrained QPs solved by cvxpy (:mod:`sarl_lib.boxqp`) where the box
+  does, or scipy's L-BFGS-B on the same objective, bounds and starts. Both stop on the projected gradient
+  (:data:`GTOL`); see :data:`STOPS`.
+
+Hyperparameters are ``log_params (D + 2,)`` = [log l_1..l_D, log sigma_f, log sigma_n] (:mod:`sarl_lib.gp`).
 """
 from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Callable, Literal
+from typing import Callable, Literal, NamedTuple
 
 import numpy as np
 import scipy.optimize
 
 from sarl_lib import boxqp
-from sarl_lib.gp import _as_data, hyperparameter_names, lml
+from sarl_lib.gp import _as_data, hessian_from_terms, hyperparameter_names, lml, lml_terms, sq_diffs
+from sarl_lib.tr_step import cauchy_step, curvature_model, region_step, tail_step
 
 __all__ = [
     "METHODS", "OPTIMISERS", "Bounds", "FitResult", "HyperparameterBoundWarning", "fit", "initial_log_params",
@@ -78,8 +84,9 @@ class Bounds:
     * l_d      in s_d * [1e-2, 1e2]   (shorter: white noise between neighbours; longer: the feature is
       irrelevant, the kernel varies by < 0.1 % across the data),
     * sigma_f  in s_y * [1e-3, 1e2]   (room for a zero-mean prior far from the ratings' mean),
-    * sigma_n  in s_y * [1e-4, 2]     (the floor keeps K + sigma_n^2 I factorisable: its condition number
-      stays below about n * (1e2 / 1e-4)^2; the noise cannot exceed the spread of the ratings).
+    * sigma_n  in s_y * [1e-4, 2]     (the floor keeps K + sigma_n^2 I factorisable -- for the likelihood
+      and the posterior alike, which factorise the same matrix: its condition number stays below about
+      n * (1e2 / 1e-4)^2; the noise cannot exceed the spread of the ratings).
 
     The degenerate all-zero ratings (std(y) = 0) get s_y = mean feature std, as the original's start. The
     original had no box, only a lower clamp at -10 applied after optimising (facts §6.3).
@@ -126,15 +133,24 @@ class Bounds:
 # ML-II search (thesis 4-3-3) inside the box
 # ----------------------------------------------------------------------------------------------------------
 Method = Literal["trust-region-cvxpy", "lbfgsb"]
-#: Stopping rules shared by both methods (scipy's L-BFGS-B defaults): relative decrease of -lml on an
-#: accepted step <= FTOL, or projected-gradient inf-norm <= GTOL.
+#: Stationarity: both searches stop when the projected gradient (inf-norm of P(x - g) - x, P the projection
+#: onto the box, g the gradient of -lml in log space) is <= GTOL (scipy's L-BFGS-B default pgtol). L-BFGS-B
+#: also stops on a relative decrease of -lml <= FTOL in one iteration (its default factr * eps); the trust
+#: region does not (a flat region is not an optimum) and otherwise stops only when no step can decrease
+#: -lml at working precision (radius below TR_RADIUS_MIN), at the step cap or at the evaluation budget.
 FTOL = 2.220446049250313e-09
 GTOL = 1e-5
-#: Trust-region constants (Nocedal & Wright Alg. 4.1): initial, largest and smallest radius (inf-norm, in
+#: Trust-region constants (Nocedal & Wright Alg. 4.1): initial, largest and smallest radius (l2 norm, in
 #: log units) and the acceptance threshold eta.
 TR_RADIUS0, TR_RADIUS_MAX, TR_RADIUS_MIN, TR_ETA = 1.0, 10.0, 1e-9, 1e-4
-#: Curvature pairs kept by the quasi-Newton model (as L-BFGS-B's default m = 10).
-BFGS_MEMORY = 10
+#: Largest distance to a bound at which an entry pushed onto it is held there (tr_step.region_step).
+ACTIVE_EPS = 1e-3
+#: Relative size of a predicted decrease below which f's difference is taken from its gradients (_ratio).
+DECREASE_NOISE = 1e-8
+#: Why a search stopped (``FitResult.stop``): "gradient" (projected gradient <= GTOL), "decrease" (L-BFGS-B's
+#: relative-decrease rule), "step" (no decrease possible at working precision), "cap" (``max_iter`` steps),
+#: "max_evals" (evaluation budget spent), "failed" (lml not finite at the start, or a solver failure).
+STOPS = ("gradient", "decrease", "step", "cap", "max_evals", "failed")
 
 
 class HyperparameterBoundWarning(UserWarning):
@@ -149,11 +165,14 @@ class FitResult:
     ----------
     log_params : ndarray (D + 2,)   best point found (over all starts)
     lml : float                     its log marginal likelihood (Eq. 4-6)
-    n_evals : int                   lml evaluations, all starts
-    n_qp_solves : int               cvxpy QP solves (= trust-region steps), all starts; 0 for L-BFGS-B
+    n_evals : int                   likelihood evaluations, all starts (see :func:`fit` for the count)
+    n_qp_solves : int               cvxpy QP solves, all starts; 0 for L-BFGS-B
     at_bounds : tuple of str        names (:func:`hyperparameter_names`) of the entries on a bound
     method : str
     solver : str or None            QP solver of the trust-region steps (None for L-BFGS-B)
+    n_steps : int                   iterations, all starts (trust-region steps tried; L-BFGS-B iterations)
+    stop : str                      why the search from the best start stopped (one of :data:`STOPS`)
+    projected_gradient : float      inf-norm of the projected gradient of -lml at ``log_params``
     """
 
     log_params: np.ndarray
@@ -163,157 +182,240 @@ class FitResult:
     at_bounds: tuple[str, ...]
     method: str
     solver: str | None
+    n_steps: int = 0
+    stop: str = ""
+    projected_gradient: float = float("nan")
+
+
+class _BudgetSpent(Exception):
+    """Raised by :class:`_Objective` when a search asks for an evaluation past ``max_evals``."""
 
 
 class _Objective:
-    """f(x) = -lml(x) and its gradient, for the minimisers; counts evaluations and reports each point."""
+    """f(x) = -lml(x), its gradient (and Hessian), for the minimisers.
 
-    def __init__(self, X: np.ndarray, y: np.ndarray, callback: Callable[[np.ndarray], None] | None):
-        self.X, self.y, self.callback, self.n_evals = X, y, callback, 0
+    Counts evaluations (one per point: one factorisation of K_y), reports each point to ``callback`` and
+    raises :class:`_BudgetSpent` instead of evaluating past ``max_evals`` evaluations of one start.
+    """
 
-    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+    def __init__(self, X: np.ndarray, y: np.ndarray, callback: Callable[[np.ndarray], None] | None,
+                 max_evals: int | None = None):
+        self.X, self.y, self.callback, self.max_evals = X, y, callback, max_evals
+        self.n_evals, self.start_evals, self._sq = 0, 0, None
+
+    def new_start(self) -> None:
+        self.start_evals = 0
+
+    def _count(self, x: np.ndarray) -> None:
+        if self.max_evals is not None and self.start_evals >= self.max_evals:
+            raise _BudgetSpent
         self.n_evals += 1
+        self.start_evals += 1
         if self.callback is not None:
             self.callback(np.array(x, dtype=float))
+
+    def __call__(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        self._count(x)
         value, grad = lml(x, self.X, self.y)
         return -value, -grad
 
+    def with_terms(self, x: np.ndarray) -> tuple[float, np.ndarray, tuple | None]:
+        """f, its gradient and the factorisation's intermediates (None where lml fails) for :meth:`hessian`."""
+        self._count(x)
+        terms = lml_terms(np.asarray(x, float), self.X, self.y)
+        if terms is None:
+            return np.inf, np.zeros(len(x)), None
+        return -terms[0], -terms[1], terms
 
-class _DampedBFGS:
-    """Limited-memory damped BFGS model ``B (p, p)`` of the Hessian of f = -lml, kept positive definite.
-
-    B is rebuilt after every step from the last ``memory`` pairs (s, y) (step, gradient change): start
-    from B0 = (s'y / s's) I of the newest pair with s'y > 0 (the curvature along that step; ``scale`` I
-    before there is one) and apply, oldest first, the BFGS update with Powell's damping (Nocedal &
-    Wright Procedure 18.2): y is replaced by r = theta y + (1 - theta) B s, theta = 1 if s'y >= 0.2 s'Bs
-    else 0.8 s'Bs / (s'Bs - s'y), so that s'r >= 0.2 s'Bs > 0 and B stays positive definite.
-    Forgetting old pairs (as L-BFGS-B does) matters here: curvature met far from x misleads the steps
-    (with the full history the search took 4-5 times as many steps at D = 16 in our trials).
-    """
-
-    def __init__(self, p: int, scale: float, memory: int = BFGS_MEMORY):
-        self.memory, self.scale, self.pairs = memory, scale, []
-        self.B = np.eye(p) * scale
-
-    def update(self, s: np.ndarray, yv: np.ndarray) -> None:
-        """Add the pair (step ``s``, gradient change ``yv``) and rebuild B."""
-        self.pairs = (self.pairs + [(s, yv, float(s @ yv))])[-self.memory:]
-        curved = [(a, sy) for a, _, sy in self.pairs if sy > 0]
-        sigma = curved[-1][1] / float(curved[-1][0] @ curved[-1][0]) if curved else self.scale
-        B = np.eye(len(s)) * sigma
-        for a, b, sy in self.pairs:
-            B = _damped_bfgs_update(B, a, b, sy)
-        self.B = B
-
-    def factor(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(B, U)`` with B = U'U; if rounding has made B indefinite, the pairs are dropped and B is reset
-        to its mean eigenvalue times I."""
-        try:
-            return self.B, np.linalg.cholesky(self.B).T
-        except np.linalg.LinAlgError:
-            mean_eig = float(np.trace(self.B)) / len(self.B)
-            self.pairs, self.B = [], np.eye(len(self.B)) * (mean_eig if mean_eig > 0 else self.scale)
-            return self.B, np.linalg.cholesky(self.B).T
+    def hessian(self, x: np.ndarray, terms: tuple) -> np.ndarray:
+        """The Hessian ``(p, p)`` of f at ``x`` from :meth:`with_terms`' intermediates there (no new
+        factorisation, not counted); the squared differences of X are computed once per fit."""
+        if self._sq is None:
+            self._sq = sq_diffs(self.X)
+        return -hessian_from_terms(terms, np.asarray(x, float), self._sq)
 
 
-def _damped_bfgs_update(B: np.ndarray, s: np.ndarray, yv: np.ndarray, sy: float) -> np.ndarray:
-    """One Powell-damped BFGS update of ``B (p, p)`` with ``sy = s'y`` (N&W Procedure 18.2):
-    B + r r' / s'r - B s s'B / s'Bs; B is returned unchanged if s'Bs ~ 0."""
-    Bs = B @ s
-    sBs = float(s @ Bs)
-    if not sBs > 1e-300:
-        return B
-    theta = 1.0 if sy >= 0.2 * sBs else 0.8 * sBs / (sBs - sy)
-    r = yv if theta == 1.0 else theta * yv + (1.0 - theta) * Bs
-    V = np.array([r, Bs])
-    return B + (V.T * np.array([1.0 / (theta * sy + (1.0 - theta) * sBs), -1.0 / sBs])) @ V
+class _Outcome(NamedTuple):
+    """What one search from one start returns."""
+
+    x: np.ndarray
+    f: float
+    n_qp: int
+    n_steps: int
+    stop: str
 
 
-def _projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
-    """inf-norm of P(x - g) - x, P the projection onto the box (first-order optimality measure)."""
+def projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
+    """inf-norm of P(x - g) - x, P the projection onto the box (first-order optimality measure; 0 exactly
+    at a stationary point of the box-constrained problem)."""
     return float(np.max(np.abs(bounds.clip(x - g) - x)))
 
 
 def _new_radius(r: float, rho: float, step: float) -> float:
-    """Trust-region radius update (N&W Alg. 4.1): shrink to step/4 if rho < 1/4; double (up to the
-    maximum) if rho > 3/4 and the step reached the region's edge; else keep."""
+    """Trust-region radius update (N&W Alg. 4.1): shrink to a quarter of the step (l2 length, at most r)
+    if rho < 1/4; double (up to the maximum) if rho > 3/4 and the step reached the region's edge; else
+    keep."""
     if rho < 0.25:
-        return 0.25 * step
+        return 0.25 * min(step, r)
     if rho > 0.75 and step >= 0.99 * r:
         return min(2.0 * r, TR_RADIUS_MAX)
     return r
 
 
-def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> tuple[np.ndarray, float, int]:
-    """Minimise ``fun`` in the box by a quasi-Newton trust-region method; returns (x, f, n_qp_solves).
+def _ratio(f: float, f_new: float, g: np.ndarray, g_new: np.ndarray, s: np.ndarray, pred: float) -> float:
+    """rho = actual / predicted decrease of f over the step ``s``. Where the predicted decrease is below
+    the rounding noise of f (DECREASE_NOISE max(1, |f|)), the actual one is -1/2 (g + g_new)'s, the
+    trapezoidal rule on the gradients at both ends (exact for a quadratic; the approximate Armijo test of
+    Hager & Zhang 2005): the difference of two values of f there is rounding noise."""
+    if not np.isfinite(f_new):
+        return -np.inf
+    if abs(pred) <= DECREASE_NOISE * max(1.0, abs(f)):
+        return -0.5 * float((g + g_new) @ s) / pred
+    return (f - f_new) / pred
 
-    Each step d is the cvxpy QP  min g'd + 1/2 |U d|^2  s.t.  max(lb - x, -r) <= d <= min(ub - x, r),
-    B = U'U the damped-BFGS model (N&W Alg. 4.1 with an inf-norm region intersected with the box).
-    rho = actual / predicted decrease; the step is accepted if rho > eta. B starts as |g| / r0 I, so the
-    first step is r0 along -g.
+
+def _step(g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds,
+          r: float) -> tuple[np.ndarray, float, int]:
+    """``(s, pred, n_qp)``: the trust-region step ``s (p,)`` from ``x`` with gradient ``g`` and Hessian
+    ``H``, the decrease its model predicts and whether it took a QP (0 or 1).
+
+    :func:`sarl_lib.tr_step.region_step` (numpy, model H, l2 region) decides most steps; where the box
+    decides it, the box QP with the positive definite :func:`sarl_lib.tr_step.curvature_model` B over the
+    box and the inf-norm region of radius r is solved by cvxpy; a QP step that does not decrease its model
+    (solver tolerance) is replaced by :func:`sarl_lib.tr_step.cauchy_step`. Raises RuntimeError when the
+    QP solver fails.
     """
-    qp = boxqp.box_qp(len(x0))
+    lo_box, hi_box = bounds.lower - x, bounds.upper - x
+    eps = min(ACTIVE_EPS, projected_gradient(x, g, bounds), 0.5 * r)
+    d = region_step(g, H, lo_box, hi_box, r, eps)
+    if d is not None:
+        s = bounds.clip(x + d) - x
+        pred = -float(g @ s + 0.5 * s @ H @ s)
+        if pred > 0.0:
+            return s, pred, 0
+    B, U = curvature_model(H)
+    lo, hi = np.maximum(lo_box, -r), np.minimum(hi_box, r)
+    s = bounds.clip(x + boxqp.box_qp(len(x)).solve(g, U, lo, hi)) - x  # the QP meets the box to its tolerance
+    pred = -float(g @ s + 0.5 * s @ B @ s)
+    if not pred > 0.0:
+        s = bounds.clip(x + cauchy_step(g, B, lo, hi)) - x
+        pred = -float(g @ s + 0.5 * s @ B @ s)
+    return s, pred, 1
+
+
+def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
+    """Minimise ``fun`` in the box by a Newton trust-region method (N&W Alg. 4.1) on the exact Hessian.
+
+    Each step (:func:`_step`) minimises a quadratic model of f within the box and the region: in numpy
+    where the face the box holds decides it, else by the cvxpy box QP (:func:`sarl_lib.boxqp.box_qp`,
+    compiled once per dimension and process). rho = actual / predicted decrease; the step is accepted if
+    rho > eta, and the Hessian is computed only at accepted points (from the same factorisation). Stops
+    when the projected gradient is <= GTOL, when the radius falls below TR_RADIUS_MIN or the model
+    predicts no decrease (nothing left to gain at working precision), or after ``max_iter`` steps. The
+    first time the projected gradient is <= GTOL, the entries still heading for a bound are tried on it
+    (:func:`sarl_lib.tr_step.tail_step`, one step, kept if f decreases; the search goes on from there if
+    the gradient rule no longer holds).
+    """
     x = bounds.clip(np.asarray(x0, float))
-    f, g = fun(x)
-    model = _DampedBFGS(len(x), max(float(np.linalg.norm(g)), 1e-12) / TR_RADIUS0)
-    r, n_qp = TR_RADIUS0, 0
-    while np.isfinite(f) and np.all(np.isfinite(g)) and n_qp < max_iter and r >= TR_RADIUS_MIN:
-        if _projected_gradient(x, g, bounds) <= GTOL:
-            break
-        B, U = model.factor()
+    f, g, at_x = fun.with_terms(x)
+    H, r, n_qp, tail_tried = None, TR_RADIUS0, 0, False
+    for k in range(max_iter):
+        if not (np.isfinite(f) and np.all(np.isfinite(g))):
+            return _Outcome(x, f, n_qp, k, "failed")
+        stationary = projected_gradient(x, g, bounds) <= GTOL
+        if stationary and tail_tried:
+            return _Outcome(x, f, n_qp, k, "gradient")
+        H = fun.hessian(x, at_x) if H is None else H  # only at accepted points, when a step needs it
+        if stationary:
+            s, tail_tried = tail_step(g, H, bounds.lower - x, bounds.upper - x, ACTIVE_EPS), True
+            if s is None:
+                return _Outcome(x, f, n_qp, k, "gradient")
+            try:
+                f_new, g_new, terms = fun.with_terms(bounds.clip(x + s))
+            except _BudgetSpent:
+                return _Outcome(x, f, n_qp, k + 1, "gradient")  # x met the gradient rule
+            if f_new < f:  # kept only if f decreases; the gradient rule is checked again
+                x, f, g, at_x, H = bounds.clip(x + s), f_new, g_new, terms, None
+            continue
         try:
-            d = qp.solve(g, U, np.maximum(bounds.lower - x, -r), np.minimum(bounds.upper - x, r))
+            s, pred, used = _step(g, H, x, bounds, r)
         except RuntimeError as err:
             warnings.warn(f"trust-region search stopped early: {err}", RuntimeWarning, stacklevel=4)
-            break
-        n_qp += 1
-        trial = bounds.clip(x + d)  # the QP meets the box to its tolerance only
-        s = trial - x
-        pred = -float(g @ s + 0.5 * s @ B @ s)
-        if not pred > 0.0:  # no decrease of the model left: stationary to the QP's accuracy
-            break
-        f_new, g_new = fun(trial)
-        rho = (f - f_new) / pred if np.isfinite(f_new) else -np.inf
-        if np.isfinite(f_new):
-            model.update(s, g_new - g)
-        r = _new_radius(r, rho, float(np.max(np.abs(s))))
+            return _Outcome(x, f, n_qp, k, "failed")
+        n_qp += used
+        if not pred > 0.0:
+            return _Outcome(x, f, n_qp, k + 1, "step")
+        try:
+            f_new, g_new, terms = fun.with_terms(x + s)
+        except _BudgetSpent:
+            return _Outcome(x, f, n_qp, k + 1, "max_evals")
+        rho = _ratio(f, f_new, g, g_new, s, pred)
+        r = _new_radius(r, rho, float(np.sqrt(s @ s)))
         if rho > TR_ETA:
-            small = f - f_new <= FTOL * max(abs(f), abs(f_new), 1.0)
-            x, f, g = trial, f_new, g_new
-            if small:
-                break
-    return x, f, n_qp
+            x, f, g, at_x, H = x + s, f_new, g_new, terms, None
+        if r < TR_RADIUS_MIN:
+            return _Outcome(x, f, n_qp, k + 1, "step")
+    done = projected_gradient(x, g, bounds) <= GTOL
+    return _Outcome(x, f, n_qp, max_iter, "gradient" if done else "cap")
 
 
-def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> tuple[np.ndarray, float, int]:
-    """scipy's L-BFGS-B on the same objective, box and stopping rules; returns (x, f, 0)."""
-    res = scipy.optimize.minimize(fun, bounds.clip(np.asarray(x0, float)), jac=True, method="L-BFGS-B",
-                                  bounds=list(zip(bounds.lower, bounds.upper)),
-                                  options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL})
-    return bounds.clip(res.x), float(res.fun), 0
+def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
+    """scipy's L-BFGS-B on the same objective and box, with its default tolerances (GTOL, FTOL).
+
+    With an evaluation budget the search ends at the best point evaluated when the budget is spent.
+    """
+    best = [np.inf, None]
+
+    def tracked(x):
+        f, g = fun(x)
+        if f < best[0]:
+            best[:] = [f, np.array(x)]
+        return f, g
+
+    try:
+        res = scipy.optimize.minimize(tracked, bounds.clip(np.asarray(x0, float)), jac=True, method="L-BFGS-B",
+                                      bounds=list(zip(bounds.lower, bounds.upper)),
+                                      options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL})
+    except _BudgetSpent:
+        return _Outcome(bounds.clip(best[1]), float(best[0]), 0, 0, "max_evals")
+    return _Outcome(bounds.clip(res.x), float(res.fun), 0, int(res.nit), _lbfgsb_stop(res))
 
 
-#: The bounded searches, by method name: ``search(fun, x0 (D + 2,), bounds, max_iter) -> (x, f, n_qp_solves)``
-#: minimising ``fun(x) -> (-lml, -grad)`` inside ``bounds`` from ``x0``.
-OPTIMISERS: dict[str, Callable[..., tuple[np.ndarray, float, int]]] = {
+def _lbfgsb_stop(res) -> str:
+    """:data:`STOPS` entry for scipy's L-BFGS-B result."""
+    msg = str(res.message).upper().replace("_", " ")
+    if "PROJECTED GRADIENT" in msg:
+        return "gradient"
+    if "REL REDUCTION" in msg or "RELATIVE REDUCTION" in msg:
+        return "decrease"
+    return "cap" if res.status == 1 else "failed"
+
+
+#: The bounded searches, by method name: ``search(fun, x0 (D + 2,), bounds, max_iter) -> _Outcome`` minimising
+#: ``fun(x) -> (-lml, -grad)`` (``fun.with_terms`` and ``fun.hessian`` add the Hessian) inside ``bounds`` from
+#: ``x0``.
+OPTIMISERS: dict[str, Callable[..., _Outcome]] = {
     "trust-region-cvxpy": trust_region,
     "lbfgsb": lbfgsb,
 }
 METHODS: tuple[str, ...] = tuple(OPTIMISERS)
 
 
-def _check_options(method: str, n_restarts: int, max_iter: int) -> None:
+def _check_options(method: str, n_restarts: int, max_iter: int, max_evals: int | None) -> None:
     """ValueError quoting a bad option and the allowed values."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}; got {method!r}")
-    if isinstance(n_restarts, bool) or not isinstance(n_restarts, (int, np.integer)) or n_restarts < 0:
-        raise ValueError(f"n_restarts must be an integer >= 0; got {n_restarts!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise ValueError(f"max_iter must be an integer >= 1; got {max_iter!r}")
+    for name, value in (("n_restarts", n_restarts), ("max_iter", max_iter), ("max_evals", max_evals)):
+        if name == "max_evals" and value is None:
+            continue
+        low = 0 if name == "n_restarts" else 1
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}{' or None' if name == 'max_evals' else ''}; "
+                             f"got {value!r}")
 
 
 def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Method = "trust-region-cvxpy",
-        n_restarts: int = 0, bounds: Bounds | None = None, max_iter: int = 200,
+        n_restarts: int = 0, bounds: Bounds | None = None, max_iter: int = 200, max_evals: int | None = None,
         callback: Callable[[np.ndarray], None] | None = None) -> FitResult:
     """ML-II hyperparameters: maximise :func:`sarl_lib.gp.lml` (thesis Eq. 4-6, Section 4-3-3) inside a box.
 
@@ -322,18 +424,24 @@ def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Metho
     end point over the starts is returned. A :class:`HyperparameterBoundWarning` names every entry that
     ends within 1e-6 of a bound; the names are also in ``FitResult.at_bounds``.
 
+    An *evaluation* is one computation of the likelihood at one point (one Cholesky factorisation of
+    K_y; with its gradient, and for the trust region also its Hessian): every point ``callback`` sees,
+    the start included. ``max_evals`` caps them per start, as the original's ``minimize(..., -100)`` capped
+    its function evaluations at 100 (facts §6.3): the search then ends at its best point so far.
+
     Parameters
     ----------
     X : ndarray (n, D);  y : ndarray (n,)
     rng : numpy Generator for the restarts (not drawn from when ``n_restarts == 0``)
-    method : "trust-region-cvxpy" (quasi-Newton trust region whose every step is a cvxpy QP, see
-        :func:`trust_region`) or "lbfgsb" (scipy's L-BFGS-B: same objective, box, starts, tolerances)
+    method : "trust-region-cvxpy" (Newton trust region whose box-decided steps are cvxpy QPs, see
+        :func:`trust_region`) or "lbfgsb" (scipy's L-BFGS-B: same objective, box, starts)
     n_restarts : int >= 0
     bounds : Bounds, default :meth:`Bounds.from_data`
-    max_iter : int >= 1, iterations per start (trust region: QP solves; L-BFGS-B: its iterations)
+    max_iter : int >= 1, iterations per start (trust region: steps tried; L-BFGS-B: its iterations)
+    max_evals : int >= 1 or None (no budget), likelihood evaluations per start
     callback : called with a copy ``(D + 2,)`` of every point at which the likelihood is evaluated
     """
-    _check_options(method, n_restarts, max_iter)
+    _check_options(method, n_restarts, max_iter, max_evals)
     X, y, _ = _as_data(X, y, np.zeros(np.shape(X)[-1] + 2))
     if len(y) == 0:
         raise ValueError("fit needs at least one rating; got X of shape (0, D)")
@@ -341,24 +449,28 @@ def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Metho
     if bounds.lower.shape != (X.shape[1] + 2,):
         raise ValueError(f"bounds must have shape ({X.shape[1] + 2},); got {bounds.lower.shape}")
     starts = [initial_log_params(X, y)] + [bounds.sample(rng=rng) for _ in range(n_restarts)]
-    fun = _Objective(X, y, callback)
+    fun = _Objective(X, y, callback, max_evals)
     search = OPTIMISERS[method]
-    best, n_qp = None, 0
+    best, n_qp, n_steps = None, 0, 0
     for x0 in starts:
-        x, f, k = search(fun, x0, bounds, max_iter)
-        n_qp += k
-        if best is None or f < best[1]:
-            best = (x, f)
-    return _result(best[0], X, y, bounds, fun.n_evals, n_qp, method)
+        fun.new_start()
+        out = search(fun, x0, bounds, max_iter)
+        n_qp, n_steps = n_qp + out.n_qp, n_steps + out.n_steps
+        if best is None or out.f < best.f:
+            best = out
+    return _result(best, X, y, bounds, fun.n_evals, n_qp, n_steps, method)
 
 
-def _result(x: np.ndarray, X: np.ndarray, y: np.ndarray, bounds: Bounds, n_evals: int, n_qp: int,
-            method: str) -> FitResult:
-    """FitResult at ``x``; warns about the hyperparameters on a bound."""
+def _result(best: _Outcome, X: np.ndarray, y: np.ndarray, bounds: Bounds, n_evals: int, n_qp: int,
+            n_steps: int, method: str) -> FitResult:
+    """FitResult at ``best.x``; warns about the hyperparameters on a bound."""
+    x = best.x
     names = hyperparameter_names(X.shape[1])
     on = tuple(names[i] for i in np.flatnonzero(bounds.at_bounds(x)))
     if on:
         warnings.warn(f"hyperparameters on a bound of the search box: {', '.join(on)} (log_params="
                       f"{np.round(x, 4).tolist()})", HyperparameterBoundWarning, stacklevel=3)
-    return FitResult(np.array(x), float(lml(x, X, y)[0]), n_evals, n_qp, on, method,
-                     boxqp.QP_SOLVER if method == "trust-region-cvxpy" else None)
+    value, grad = lml(x, X, y)
+    return FitResult(np.array(x), float(value), n_evals, n_qp, on, method,
+                     boxqp.QP_SOLVER if method == "trust-region-cvxpy" else None, n_steps, best.stop,
+                     projected_gradient(x, -grad, bounds))

@@ -171,7 +171,7 @@ def test_compare_searches_fits_every_combination_from_the_same_starts(data):
             assert fits[(name, m, 2)].lml >= fits[(name, m, 0)].lml - 1e-9  # the first start is among the three
     for row in rows:
         assert row["hit_cap"] is None if (row["method"] == "lbfgsb" or row["starts"] > 1) else isinstance(row["hit_cap"], bool)
-        assert (row["n_qp_solves"] == 0) == (row["method"] == "lbfgsb")
+        assert row["method"] != "lbfgsb" or row["n_qp_solves"] == 0  # the trust region may need no QP at all
 
 
 def test_bound_sides_and_hyperparameter_rows_agree_with_the_fit(data):
