@@ -47,6 +47,8 @@ class LearnerConfig:
     n_initial : initial demonstrations D_0, rated whole (single) or per segment (multi).
     gp_method, gp_restarts : hyperparameter search (see :func:`sarl_lib.gp_search.fit`).
     gp_max_iter : iterations per start of the search (None: :func:`sarl_lib.gp_search.fit`'s default).
+    gp_max_evals : likelihood evaluations per start of the search (None: no cap; the original capped its
+        searches at 100, facts §6.3).
     seed : the trial's seed; spawned into named streams (:mod:`sarl_lib.seeding`).
     acquisition : how the query loop picks a rollout (segment) of the batch: "epd" (thesis 4-4-1 / 5-3, while
         the largest value exceeds ``tol``), or, as baselines with a budget of ``queries_per_update`` queries
@@ -73,6 +75,7 @@ class LearnerConfig:
     seed: int = 0
     # options added after sessions were recorded: their defaults are the thesis's loop (config.added)
     gp_max_iter: int | None = config.added(None)
+    gp_max_evals: int | None = config.added(None)
     acquisition: Literal["epd", "random", "max_variance"] = config.added("epd")
     queries_per_update: float = config.added(1.0)
     random_segment_fraction: float = config.added(0.0)
@@ -85,6 +88,8 @@ class LearnerConfig:
         config.check_int("LearnerConfig.gp_restarts", self.gp_restarts, 0)
         if self.gp_max_iter is not None:
             config.check_int("LearnerConfig.gp_max_iter", self.gp_max_iter, 1)
+        if self.gp_max_evals is not None:
+            config.check_int("LearnerConfig.gp_max_evals", self.gp_max_evals, 2)
         config.check_int("LearnerConfig.seed", self.seed, 0)
         config.check_real("LearnerConfig.queries_per_update", self.queries_per_update, 0.0)
         config.check_real("LearnerConfig.random_segment_fraction", self.random_segment_fraction, 0.0, 1.0)
@@ -170,6 +175,7 @@ class Learner:
         self._queries: list[RatedQuery] = []
         self._history: list[Validation] = []
         self._updates: list[UpdateRecord] = []
+        self._search_stops: list[str] = []
         self._rated_keys: set[tuple[int, int | None]] = set()
         self._n_asked = 0
         self._batch: tuple[int, ...] = ()
@@ -202,6 +208,12 @@ class Learner:
     @property
     def updates(self) -> tuple[UpdateRecord, ...]:
         return tuple(self._updates)
+
+    @property
+    def search_stops(self) -> tuple[str, ...]:
+        """Why each hyperparameter search so far stopped, one entry per GP refitted
+        (:data:`sarl_lib.gp_search.STOPS`; "max_evals" where ``gp_max_evals`` ended it)."""
+        return tuple(self._search_stops)
 
     @property
     def current_batch(self) -> tuple[int, ...]:
@@ -396,8 +408,12 @@ class Learner:
 
     def _refit(self, segment: int | None):
         """The model with the hyperparameters of GP ``segment`` (all with None) refitted (Alg. 2/3 line 15)."""
-        return self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
-                                n_restarts=self.cfg.gp_restarts, max_iter=self.cfg.gp_max_iter)
+        model = self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
+                                 n_restarts=self.cfg.gp_restarts, max_iter=self.cfg.gp_max_iter,
+                                 max_evals=self.cfg.gp_max_evals)
+        gps = (model.gp,) if hasattr(model, "gp") else [g for s, g in enumerate(model.gps) if segment in (None, s)]
+        self._search_stops.extend(g.stop for g in gps)
+        return model
 
     def _update(self, k: int, std: float, batch: list[Rollout], n_reused: int, passes: list[AcquisitionPass],
                 first_query: int) -> list[Rollout]:

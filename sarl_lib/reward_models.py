@@ -43,6 +43,7 @@ class SegmentGP:
     y: np.ndarray
     post: gp.Posterior | None = None
     at_bounds: tuple[str, ...] = ()
+    stop: str = ""  # why the last hyperparameter search stopped (gp_search.STOPS; "" before the first)
 
     @staticmethod
     def empty(dim: int) -> "SegmentGP":
@@ -53,15 +54,16 @@ class SegmentGP:
         return dataclasses.replace(self, X=np.vstack([self.X, x[None]]), y=np.append(self.y, rating))
 
     def refit(self, *, rng: np.random.Generator, method: GPMethod, n_restarts: int,
-              max_iter: int | None = None) -> "SegmentGP":
+              max_iter: int | None = None, max_evals: int | None = None) -> "SegmentGP":
         """ML-II hyperparameters (bounded search, thesis 4-3-3) and the posterior at them; ``max_iter``
-        caps the search's iterations per start (None: the search's default)."""
-        cap = {} if max_iter is None else {"max_iter": max_iter}
+        caps the search's iterations per start (None: the search's default), ``max_evals`` its likelihood
+        evaluations per start (None: no cap; facts §6.3's original capped them at 100)."""
+        cap = {"max_evals": max_evals} if max_iter is None else {"max_iter": max_iter, "max_evals": max_evals}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", gp_search.HyperparameterBoundWarning)
             fit = gp_search.fit(self.X, self.y, rng=rng, method=method, n_restarts=n_restarts, **cap)
         post = gp.posterior(self.X, self.y, fit.log_params)
-        return dataclasses.replace(self, post=post, at_bounds=tuple(fit.at_bounds))
+        return dataclasses.replace(self, post=post, at_bounds=tuple(fit.at_bounds), stop=fit.stop)
 
     def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Predictive mean and std (noise included, as the original's EPD) at ``X (m, D)``."""
@@ -104,9 +106,9 @@ class SingleGPModel:
         return dataclasses.replace(self, gp=self.gp.add(self.inputs(traj[None])[0], rating))
 
     def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0,
-              max_iter: int | None = None) -> "SingleGPModel":
+              max_iter: int | None = None, max_evals: int | None = None) -> "SingleGPModel":
         return dataclasses.replace(self, gp=self.gp.refit(rng=rng, method=method, n_restarts=n_restarts,
-                                                          max_iter=max_iter))
+                                                          max_iter=max_iter, max_evals=max_evals))
 
     def predict(self, trajs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Model return mean and std ``(n,)`` of trajectories ``(n, 800, 2)``."""
@@ -152,10 +154,11 @@ class MultiGPModel:
         return dataclasses.replace(self, gps=gps)
 
     def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0,
-              max_iter: int | None = None) -> "MultiGPModel":
+              max_iter: int | None = None, max_evals: int | None = None) -> "MultiGPModel":
         """Refit GP ``segment`` (thesis Alg. 3 line 15), or all of them when ``segment`` is None."""
         gps = tuple(
-            g.refit(rng=rng, method=method, n_restarts=n_restarts, max_iter=max_iter) if segment in (None, s) else g
+            g.refit(rng=rng, method=method, n_restarts=n_restarts, max_iter=max_iter, max_evals=max_evals)
+            if segment in (None, s) else g
             for s, g in enumerate(self.gps)
         )
         return dataclasses.replace(self, gps=gps)

@@ -38,7 +38,7 @@ def test_default_options_are_left_out_of_stored_configs_and_old_configs_still_lo
     cfg = tiny()
     data = cfg.to_dict()
     assert not {"acquisition", "random_segment_fraction", "segment_weights", "queries_per_update",
-                "gp_max_iter"} & set(data)
+                "gp_max_iter", "gp_max_evals"} & set(data)
     assert LearnerConfig.from_dict(data) == cfg
     other = tiny(acquisition="max_variance", random_segment_fraction=0.2, segment_weights=(1, 0.1, 1, 0.1))
     assert other.segment_weights == (1.0, 0.1, 1.0, 0.1)
@@ -155,3 +155,16 @@ def test_a_search_cap_reaches_the_hyperparameter_search():
     capped, free = run(tiny("single", gp_max_iter=1)), run(tiny("single"))
     assert capped.history[1].model_return != free.history[1].model_return
     assert capped.updates[0].passes[0].values.tolist() != free.updates[0].passes[0].values.tolist()
+
+
+def test_an_evaluation_budget_ends_searches_and_the_learner_says_which():
+    """gp_max_evals = 3 ends every search of a first fit (the data-driven start is never stationary);
+    without it no search stops on the budget. One stop per GP refitted."""
+    capped, free = run(tiny("single", gp_max_evals=3)), run(tiny("single"))
+    assert capped.search_stops and free.search_stops
+    assert capped.search_stops.count("max_evals") >= 1 and "max_evals" not in free.search_stops
+    assert capped.history[-1].model_return != free.history[-1].model_return
+    multi = run(tiny("multi"))
+    assert len(multi.search_stops) >= 4  # the four segment GPs fitted on the initial ratings, then one per query
+    with pytest.raises(ValueError, match="gp_max_evals"):
+        tiny("single", gp_max_evals=1)

@@ -79,9 +79,21 @@ def run_plan(cfg: LearnerConfig, plan: Plan) -> PlanResult:
     also comes from the ``interrupt`` stream, so the ratings of the asked queries are those of the plain
     run. The expert can only interrupt when the learner stops to ask, as a person in the rating window.
     """
-    res = run_trial(cfg, plan.expert) if not plan.interrupt_probability else TrialResult.from_learner(_interrupted(cfg, plan))
+    learner = _interrupted(cfg, plan) if plan.interrupt_probability else _answered(cfg, plan.expert)
+    res = TrialResult.from_learner(learner)
     fields = {f.name: getattr(res, f.name) for f in dataclasses.fields(TrialResult)}
-    return PlanResult(**fields, n_volunteered=sum(getattr(q, "source", None) == "volunteered" for q in res.queries))
+    stops = learner.search_stops
+    return PlanResult(**fields, n_volunteered=sum(getattr(q, "source", None) == "volunteered" for q in res.queries),
+                      n_searches=len(stops), n_searches_capped=stops.count("max_evals"))
+
+
+def _answered(cfg: LearnerConfig, expert: Any) -> Learner:
+    """:func:`sarl_lib.learner.run_trial`'s loop (the same streams, so the same trial), keeping the learner."""
+    learner = Learner(cfg)
+    rng = seeding.stream(cfg.seed, "expert")
+    while (query := learner.ask()) is not None:
+        learner.tell(expert.rate(query, rng=rng))
+    return learner
 
 
 def interrupt_choice(trajs: np.ndarray, task: tasks.TaskConfig, *, probability: float, segmented: bool,
@@ -174,10 +186,14 @@ def baseline_variants(group: str, cfg: LearnerConfig, expert: Any, per_update: f
 
 
 def search_variants(group: str, cfg: LearnerConfig, expert: Any, max_evals: int) -> list[Variant]:
-    """Question 3: the thesis's method (search to the optimum) and the search capped at ``max_evals``."""
+    """Question 3: the thesis's method (search to the optimum, chapter 6's trials) and the search stopped
+    after ``max_evals`` likelihood evaluations per start (``LearnerConfig.gp_max_evals``: the original's
+    budget of facts §6.3 on this project's bounded search), run by :func:`run_plan` so the searches the
+    budget ended are counted."""
+    capped = dataclasses.replace(cfg, gp_max_evals=int(max_evals))
     return [Variant("search", group, "thesis", "search to the optimum (as chapter 6)", cfg, expert),
             Variant("search", group, f"cap{max_evals}", f"search stopped after {max_evals} likelihood evaluations",
-                    dataclasses.replace(cfg, gp_max_iter=int(max_evals) - 1), expert)]
+                    capped, Plan(expert), run_plan)]
 
 
 def matched_rate(results: Sequence[Any], n_updates: int) -> float:
