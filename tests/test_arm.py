@@ -343,6 +343,59 @@ def test_a_batch_gives_each_rollout_what_it_gets_alone():
                 np.testing.assert_array_equal(tool, plant.run_full(ref).tool)
 
 
+def loop_of_commit_020e48d(arm, columns):
+    """``Arm._simulate`` as it was at commit 020e48d, verbatim but for the names: the reference the loop's
+    speed-ups are held to, bit for bit."""
+    arm.reset()
+    pb, cfg, k, cid, body = arm._pb, arm.cfg, arm._k, arm._cid, arm._body
+    alpha, beta, delta, b1, b2, g1, g2 = k.alpha, k.beta, k.delta, k.b1, k.b2, k.g1, k.g2
+    kp, kd, quirk, cos, sin = cfg.kp, cfg.kd, cfg.controller_quirk, math.cos, math.sin
+    set_torques, step, get_states = pb.setJointMotorControlArray, pb.stepSimulation, pb.getJointStates
+    joints, torque_mode, unused = [0, 1], pb.TORQUE_CONTROL, (0.0, 0.0)
+    (q1, q2), qd1, qd2 = cfg.start_joint, 0.0, 0.0
+    out = []
+    for r1, r2, rd1, rd2, rdd1, rdd2 in zip(*columns):
+        bc2, bs2 = beta * cos(q2), beta * sin(q2)
+        bs12 = beta * sin(q1) if quirk else bs2
+        m12, g2q = delta + bc2, g2 * cos(q1 + q2)
+        u1 = ((alpha + 2.0 * bc2) * rdd1 + m12 * rdd2 + (-bs2 * qd2 + b1) * rd1 + (-bs12 * (qd1 + qd2)) * rd2
+              + (g1 * cos(q1) + g2q) + kp * (r1 - q1) + kd * (rd1 - qd1))
+        u2 = m12 * rdd1 + delta * rdd2 + (bs2 * qd1) * rd1 + b2 * rd2 + g2q + kp * (r2 - q2) + kd * (rd2 - qd2)
+        set_torques(body, joints, torque_mode, unused, unused, (u1, u2), unused, unused, cid)
+        step(cid)
+        (q1, qd1, _, _), (q2, qd2, _, _) = get_states(body, joints, cid)
+        out += (q1, q2, qd1, qd2, u1, u2)
+    return out
+
+
+def rollout_of_commit_020e48d(arm, ref):
+    """One rollout (IK, loop, FK) as commit 020e48d computed it: (record (800, 6), tool (800, 2))."""
+    q_ref, qd_ref, qdd_ref = kinematics.joint_reference(ref, arm.cfg)
+    columns = np.concatenate([q_ref, qd_ref, qdd_ref], axis=-1).T.tolist()
+    record = np.array(loop_of_commit_020e48d(arm, columns)).reshape(-1, 6)
+    return record, kinematics.forward_kinematics(record[:, 0:2], lengths=arm.cfg.lengths)
+
+
+@pytest.mark.parametrize("cfg", [
+    ArmConfig(), ArmConfig(controller_quirk=True, ik="jacobian_1mm"), ArmConfig(substeps=8, kp=0.5, kd=2.0),
+    ArmConfig(lengths=(0.6, 0.4), cogs=(0.2, 0.3), masses=(0.7, 0.4), inertias=(0.02, 0.005),
+              damping=(1e-3, 2e-3), gravity=9.0, start_joint=(0.848062, 2.168203), controller_quirk=True)])
+def test_rollouts_are_bit_for_bit_those_of_the_loop_before_its_speed_ups(cfg):
+    """The fast loop (and the record and FK around it) changed only how the same floats are computed:
+    q, qd, torque and tool equal those of commit 020e48d's loop bit for bit, alone and in a batch."""
+    rng = np.random.default_rng(11)
+    refs = np.stack([min_jerk(goal=g) for g in rng.uniform([0.3, 0.1], [0.6, 0.5], size=(3, 2))] + [dmp_theta0()])
+    refs[:, :, 1] += 0.02 * np.sin(np.linspace(0.0, 9.0, 800))  # wiggles, so qd and qdd change sign
+    with Arm(cfg) as a:
+        batch = a.run_batch(refs)
+        for ref, tool in zip(refs, batch):
+            record, old_tool = rollout_of_commit_020e48d(a, ref)
+            full = a.run_full(ref)
+            for new, old in [(full.q, record[:, 0:2]), (full.qd, record[:, 2:4]), (full.torque, record[:, 4:6]),
+                             (full.tool, old_tool), (tool, old_tool)]:
+                np.testing.assert_array_equal(new, old)
+
+
 def test_importing_the_learner_does_not_import_pybullet():
     code = "import sys, sarl_lib.sim, sarl_lib.learner; sys.exit('pybullet' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
