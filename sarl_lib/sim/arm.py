@@ -19,8 +19,9 @@ The closed loop (:meth:`Arm._simulate`) is the part of a rollout that cannot be 
 period one controller evaluation and three pybullet calls (set the torques, step, read the joint states).
 It is written for speed, and every choice keeps the numbers bit for bit: the controller is
 :func:`sarl_lib.sim.dynamics.control_torque` written out inline, term for term in the same order (so the
-same roundings; M22 = delta and C22 = b2 substituted, which are the same floats); pybullet functions are
-bound to locals and called positionally (keyword parsing costs more than the call); the reference is read
+same roundings; M22 = delta and C22 = b2 substituted, which are the same floats; the signs of C11 and C12
+folded into the sums, as (-a) b + c == c - a b exactly); pybullet functions are bound to locals and called
+positionally with tuples (keyword parsing costs more than the call); the reference is read
 through ``zip`` over six float lists (which reuses its tuple); the record is a flat list extended once per
 period and turned into an array once per rollout.  What is left besides ``stepSimulation`` is the two
 other pybullet calls (about a quarter of the stepping time; their C side builds the command and copies the
@@ -107,7 +108,7 @@ class Arm(Plant):
         pb.setPhysicsEngineParameter(numSubSteps=cfg.substeps, physicsClientId=cid)
         for link in (-1, 0, 1, 2):
             pb.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
-        pb.setJointMotorControlArray(body, list(JOINTS), pb.VELOCITY_CONTROL, forces=[0.0, 0.0],
+        pb.setJointMotorControlArray(body, JOINTS, pb.VELOCITY_CONTROL, forces=[0.0, 0.0],
                                      physicsClientId=cid)
         masses = [pb.getDynamicsInfo(body, j, physicsClientId=cid)[0] for j in (0, 1, 2)]
         if masses != [*cfg.masses, 0.0]:
@@ -144,16 +145,17 @@ class Arm(Plant):
         alpha, beta, delta, b1, b2, g1, g2 = k.alpha, k.beta, k.delta, k.b1, k.b2, k.g1, k.g2
         kp, kd, quirk, cos, sin = cfg.kp, cfg.kd, cfg.controller_quirk, math.cos, math.sin
         set_torques, step, get_states = pb.setJointMotorControlArray, pb.stepSimulation, pb.getJointStates
-        joints, torque_mode, unused = list(JOINTS), pb.TORQUE_CONTROL, (0.0, 0.0)
+        joints, torque_mode, unused = JOINTS, pb.TORQUE_CONTROL, (0.0, 0.0)
         (q1, q2), qd1, qd2 = cfg.start_joint, 0.0, 0.0
         out = []
         for r1, r2, rd1, rd2, rdd1, rdd2 in zip(*columns):
             bc2, bs2 = beta * cos(q2), beta * sin(q2)  # M = [[alpha + 2 bc2, delta + bc2], [., delta]]
             bs12 = beta * sin(q1) if quirk else bs2
             m12, g2q = delta + bc2, g2 * cos(q1 + q2)
-            u1 = ((alpha + 2.0 * bc2) * rdd1 + m12 * rdd2 + (-bs2 * qd2 + b1) * rd1 + (-bs12 * (qd1 + qd2)) * rd2
+            # c11 rd1 + c12 rd2 with the signs folded in: (-a) b + c == c - a b exactly, so no negations
+            u1 = ((alpha + 2.0 * bc2) * rdd1 + m12 * rdd2 + (b1 - bs2 * qd2) * rd1 - bs12 * (qd1 + qd2) * rd2
                   + (g1 * cos(q1) + g2q) + kp * (r1 - q1) + kd * (rd1 - qd1))
-            u2 = m12 * rdd1 + delta * rdd2 + (bs2 * qd1) * rd1 + b2 * rd2 + g2q + kp * (r2 - q2) + kd * (rd2 - qd2)
+            u2 = m12 * rdd1 + delta * rdd2 + bs2 * qd1 * rd1 + b2 * rd2 + g2q + kp * (r2 - q2) + kd * (rd2 - qd2)
             # positional: body, joints, mode, target positions, target velocities, forces, kp, kd, client
             set_torques(body, joints, torque_mode, unused, unused, (u1, u2), unused, unused, cid)
             step(cid)

@@ -70,9 +70,10 @@ class Plant:
         ndarray (n, n_samples, N_RECORD) of (q1, q2, qd1, qd2, u1, u2) per period."""
         n, n_samples = q_ref.shape[:2]
         columns = np.concatenate([q_ref, qd_ref, qdd_ref], axis=-1).transpose(0, 2, 1).tolist()
-        out = np.empty((n, n_samples * N_RECORD))
-        for i, cols in enumerate(columns):
-            out[i] = self._simulate(cols)
+        count = n_samples * N_RECORD
+        out = np.empty((n, count))
+        for i, cols in enumerate(columns):  # fromiter with a count: the cheapest float list -> array
+            out[i] = np.fromiter(self._simulate(cols), float, count)
         self._simulated(n)
         return out.reshape(n, n_samples, N_RECORD)
 
