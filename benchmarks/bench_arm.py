@@ -11,7 +11,11 @@ the time slices other processes take (wall-time medians there measure the schedu
   Python around pybullet can go below; ``rollout_floor_ratio`` = rollout_ms / rollout_floor_ms (target
   <= 1.3);
 * ``rollout_floor_ratio_batch10``: the same for ``Arm.run_batch`` of 10 references (a PI^BB batch) against
-  10 floors.
+  10 floors;
+* ``rollout_calls_ms``: the rollout's 800 control periods of pybullet calls alone (``Arm.calls_only``: set
+  zero torques, step, read the joint states), the floor of any closed loop through pybullet's Python API;
+  ``rollout_calls_floor_ratio`` = rollout_calls_ms / rollout_floor_ms is the part of
+  ``rollout_floor_ratio`` no Python around the calls can remove (see :mod:`sarl_lib.sim.arm`).
 """
 from __future__ import annotations
 
@@ -56,7 +60,7 @@ def run() -> dict:
     analytic = AnalyticArm(cfg)
     with Arm(cfg) as pb:
         calls = {"pb": (pb.run, ref), "analytic": (analytic.run, ref), "floor": (pb.step_only,),
-                 "batch": (pb.run_batch, batch)}
+                 "batch": (pb.run_batch, batch), "calls": (pb.calls_only,)}
         for fn, *args in calls.values():  # warm-up
             fn(*args)
         times = {name: [] for name in calls}
@@ -67,4 +71,5 @@ def run() -> dict:
     return {"rollout_ms": ms["pb"], "rollout_ms_analytic": ms["analytic"],
             "rollout_ratio": ms["pb"] / ms["analytic"], "rollout_floor_ms": ms["floor"],
             "rollout_floor_ratio": ms["pb"] / ms["floor"],
-            "rollout_floor_ratio_batch10": ms["batch"] / (BATCH * ms["floor"])}
+            "rollout_floor_ratio_batch10": ms["batch"] / (BATCH * ms["floor"]),
+            "rollout_calls_ms": ms["calls"], "rollout_calls_floor_ratio": ms["calls"] / ms["floor"]}

@@ -515,6 +515,17 @@ def test_step_only_is_the_plant_stepped_from_the_start_with_no_torque():
     assert abs(p1 - cfg.start_joint[0]) > 1e-3  # it did move
 
 
+def test_calls_only_steps_like_step_only_and_reads_the_state():
+    """calls_only adds zero torques and state reads around the same steps: the same state, bit for bit."""
+    with Arm(ArmConfig()) as a:
+        states = []
+        for fn in (a.step_only, a.calls_only):
+            a.run(min_jerk())
+            fn(50)
+            states.append(pybullet.getJointStates(a._body, [0, 1], physicsClientId=a._cid))
+    assert states[0] == states[1] and states[0][0][0] != ArmConfig().start_joint[0]
+
+
 def test_the_reproduce_record_carries_the_floor_fields(tmp_path):
     from sarl_lib.runs import provenance
 

@@ -17,15 +17,36 @@ its gravity feed-forward is the correct one, because the plant's gravity is corr
 
 The closed loop (:meth:`Arm._simulate`) is the part of a rollout that cannot be vectorised: per control
 period one controller evaluation and three pybullet calls (set the torques, step, read the joint states).
-It is written for speed, and every choice keeps the numbers bit for bit: the controller is
+It is written for speed, and every choice keeps the numbers bit for bit (tests/test_arm.py holds the
+rollouts to a verbatim copy of the earlier loop): the controller is
 :func:`sarl_lib.sim.dynamics.control_torque` written out inline, term for term in the same order (so the
 same roundings; M22 = delta and C22 = b2 substituted, which are the same floats; the signs of C11 and C12
 folded into the sums, as (-a) b + c == c - a b exactly); pybullet functions are bound to locals and called
-positionally with tuples (keyword parsing costs more than the call); the reference is read
-through ``zip`` over six float lists (which reuses its tuple); the record is a flat list extended once per
-period and turned into an array once per rollout.  What is left besides ``stepSimulation`` is the two
-other pybullet calls (about a quarter of the stepping time; their C side builds the command and copies the
-state) and about 40 float operations.
+positionally with tuples (keyword parsing costs more than the call); the reference is read through ``zip``
+over six float lists (which reuses its tuple); the record is a flat list extended once per period and
+turned into an array once per rollout (``np.fromiter`` with a count).
+
+Where the time of ``Arm.run`` goes (the benchmark's 800-sample reference; thread CPU time, medians of 150
+paired repeats on a shared 2-core machine, pybullet 3.2.7, CPython 3.11), against its floor, the 800
+``stepSimulation`` calls alone (:meth:`Arm.step_only`, 17.7 ms, 22 us a call):
+
+- the two other pybullet calls, 6.3 us per period (:meth:`Arm.calls_only`: floor ratio 1.29 with nothing
+  else): about 2 us to set the torques and 4.5-5 us to read the states, nearly all on their C side (each
+  call builds and submits a command; the read copies the state and builds, per joint, a 4-tuple holding a
+  6-tuple of reaction forces);
+- the controller and the loop's bookkeeping, about 2.3 us per period (+0.11): 42 float operations and 4
+  libm calls (1-1.8 us on fixed floats), unpacking the reference and the states, extending the record;
+- IK, the reference columns, the record array and FK, about 1.2 ms per rollout (+0.07; 0.55, 0.2, 0.3 and
+  0.2 ms).
+
+So ``rollout_floor_ratio`` is about 1.29 + 0.11 + 0.07 (measured 1.42-1.74 as the machine's load varies),
+and 1.3 is out of reach as long as a period needs a set and a read: those two calls alone take it there.
+Measured and not kept: several arms in one client (one ``stepSimulation`` of 10 arms costs 1.28 times 10
+single steps: the step is work per body, not overhead per call); ``setJointMotorControl2`` per joint
+(+1 us), keyword arguments (+0.5-2 us), ``getJointState`` per joint (+1.5 us), ``getJointStatesMultiDof``
+(+0.3 us); leaving out ``physicsClientId``, possible only on a process's client 0 and which also drops the
+two unused gain tuples, saves about 0.3 us per period for a second copy of the loop; reading delta rdd2
+and b2 rd2 from precomputed columns saves about 25 ns per period.
 """
 from __future__ import annotations
 
@@ -133,6 +154,19 @@ class Arm(Plant):
         step, cid = self._pb.stepSimulation, self._cid
         for _ in range(self.cfg.n_samples if n_steps is None else n_steps):
             step(cid)
+
+    def calls_only(self, n_steps=None):
+        """What :meth:`step_only` does plus, per step, the two other pybullet calls of a control period
+        (zero torques set before the step, the joint states read after it) and nothing else: the floor of
+        any closed loop through pybullet's Python API, which the benchmark times (same physics: zero torque)."""
+        self.reset()
+        pb, cid, body, joints, zero = self._pb, self._cid, self._body, JOINTS, (0.0, 0.0)
+        set_torques, step, get_states = pb.setJointMotorControlArray, pb.stepSimulation, pb.getJointStates
+        mode = pb.TORQUE_CONTROL
+        for _ in range(self.cfg.n_samples if n_steps is None else n_steps):
+            set_torques(body, joints, mode, zero, zero, zero, zero, zero, cid)
+            step(cid)
+            get_states(body, joints, cid)
 
     def _simulated(self, n):
         count_rollouts(n)
