@@ -31,7 +31,7 @@ paired repeats on a shared 2-core machine, pybullet 3.2.7, CPython 3.11), agains
 ``stepSimulation`` calls alone (:meth:`Arm.step_only`, 17.7 ms, 22 us a call):
 
 - the two other pybullet calls, 6.3 us per period (:meth:`Arm.calls_only`: floor ratio 1.29 with nothing
-  else): about 2 us to set the torques and 4.5-5 us to read the states, nearly all on their C side (each
+  else; 1.23-1.34 in single benchmark runs): about 2 us to set the torques and 4.5-5 us to read the states, nearly all on their C side (each
   call builds and submits a command; the read copies the state and builds, per joint, a 4-tuple holding a
   6-tuple of reaction forces);
 - the controller and the loop's bookkeeping, about 2.3 us per period (+0.11): 42 float operations and 4
