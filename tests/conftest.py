@@ -1,6 +1,7 @@
 """Fixtures shared by several test modules."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import socket
 import subprocess
@@ -8,6 +9,7 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 
@@ -76,3 +78,26 @@ def tiny_report(tmp_path_factory) -> Reproduced:
     said, _ = proc.communicate(timeout=7200)
     assert proc.returncode == 0, said[-3000:]
     return Reproduced(root / "report", root / "cache", tuple(said.strip().splitlines()))
+
+
+def assert_identical(a, b, where="result"):
+    """``a`` and ``b`` equal bit for bit, with the same types all the way down."""
+    assert type(a) is type(b), f"{where}: {type(a)} != {type(b)}"
+    if dataclasses.is_dataclass(a):
+        for f in dataclasses.fields(a):
+            assert_identical(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, dict):
+        assert list(a) == list(b), where
+        for k in a:
+            assert_identical(a[k], b[k], f"{where}[{k!r}]")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_identical(x, y, f"{where}[{i}]")
+    elif isinstance(a, (np.ndarray, np.generic)):
+        assert a.dtype == b.dtype and np.shape(a) == np.shape(b), where
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), where
+    elif isinstance(a, float) and a != a:
+        assert b != b, where
+    else:
+        assert a == b, where

@@ -5,6 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
+from conftest import assert_identical
+
 from sarl_lib import seeding
 from sarl_lib.runs import cache
 from sarl_lib.runs import trials as experiments
@@ -241,29 +243,6 @@ def test_run_many_gives_each_experiment_what_run_trials_gives_it(tmp_path):
         experiments.Spec(FakeConfig(), None, 0, 7)
 
 
-def _same(a, b, where="result"):
-    """``a`` and ``b`` equal bit for bit, with the same types all the way down."""
-    assert type(a) is type(b), f"{where}: {type(a)} != {type(b)}"
-    if dataclasses.is_dataclass(a):
-        for f in dataclasses.fields(a):
-            _same(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
-    elif isinstance(a, dict):
-        assert list(a) == list(b), where
-        for k in a:
-            _same(a[k], b[k], f"{where}[{k!r}]")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), where
-        for i, (x, y) in enumerate(zip(a, b)):
-            _same(x, y, f"{where}[{i}]")
-    elif isinstance(a, (np.ndarray, np.generic)):
-        assert a.dtype == b.dtype and np.shape(a) == np.shape(b), where
-        assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), where
-    elif isinstance(a, float) and a != a:
-        assert b != b, where
-    else:
-        assert a == b, where
-
-
 def test_real_trial_round_trips_through_the_cache_bit_for_bit(tmp_path):
     from sarl_lib import experts, learner, pibb, tasks
 
@@ -274,7 +253,7 @@ def test_real_trial_round_trips_through_the_cache_bit_for_bit(tmp_path):
     inputs = cache.key_inputs(cfg, expert, learner.run_trial, "h")
     cache.store("k" * 64, inputs, result, tmp_path)
     back = cache.load_cached("k" * 64, inputs, tmp_path)
-    _same(result, back)
+    assert_identical(result, back)
     assert experiments.trial_measures(back) == experiments.trial_measures(result)
 
 
@@ -284,7 +263,7 @@ def test_codec_keeps_types_and_refuses_what_it_cannot_store():
     value = {"t": (1, 2.5, np.float64(0.1), np.int64(3), True, None), 3: [np.zeros((2, 3), np.float32)],
              "$": "x", "nan": float("nan"), "r": FakeResult(np.ones((800, 2)), 1.0, 2.0, 3, ({"a": 1},))}
     tree, arrays = codec.encode(value)
-    _same(value, codec.decode(tree, arrays, modules=(FakeResult.__module__,)))
+    assert_identical(value, codec.decode(tree, arrays, modules=(FakeResult.__module__,)))
     with pytest.raises(codec.CodecError, match="not from an allowed module"):
         codec.decode(tree, arrays)
     for bad in (object(), np.array([object()]), lambda: 0):

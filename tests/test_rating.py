@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import assert_identical
+
 from sarl_lib import tasks
 from sarl_lib.rating import launch as rating
 from sarl_lib.rating import sessions
@@ -403,30 +405,10 @@ def test_a_keyboard_session_replays_headless_to_the_same_learner_state(tmp_path)
 
 def assert_same_learner(a, b) -> None:
     """Bit-for-bit equality of two learners' state: events, rated rollouts, policy, history, reward model."""
-    import dataclasses
-
-    def same(x, y, where):
-        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
-            assert np.array_equal(x, y) and np.asarray(x).dtype == np.asarray(y).dtype, where
-        elif dataclasses.is_dataclass(x) and not isinstance(x, type):
-            assert type(x) is type(y), where
-            for f in dataclasses.fields(x):
-                same(getattr(x, f.name), getattr(y, f.name), f"{where}.{f.name}")
-        elif isinstance(x, dict):
-            assert x.keys() == y.keys(), where
-            for k in x:
-                same(x[k], y[k], f"{where}[{k!r}]")
-        elif isinstance(x, (list, tuple)):
-            assert len(x) == len(y), where
-            for i, (u, v) in enumerate(zip(x, y)):
-                same(u, v, f"{where}[{i}]")
-        else:
-            assert x == y or (x != x and y != y), f"{where}: {x!r} != {y!r}"
-
     assert a.events == b.events
     for name in ("rated", "history", "theta", "model", "n_rollouts"):
-        same(getattr(a, name), getattr(b, name), name)
-    same(a.ask(), b.ask(), "pending query")
+        assert_identical(getattr(a, name), getattr(b, name), name)
+    assert_identical(a.ask(), b.ask(), "pending query")
     if a.ask() is not None:
         assert np.array_equal(a.ask().traj, b.ask().traj)
 
