@@ -58,7 +58,7 @@ class SegmentGP:
         """ML-II hyperparameters (bounded search, thesis 4-3-3) and the posterior at them; ``max_iter``
         caps the search's iterations per start (None: the search's default), ``max_evals`` its likelihood
         evaluations per start (None: no cap; facts §6.3's original capped them at 100)."""
-        cap = {"max_evals": max_evals} if max_iter is None else {"max_iter": max_iter, "max_evals": max_evals}
+        cap = {k: v for k, v in (("max_iter", max_iter), ("max_evals", max_evals)) if v is not None}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", gp_search.HyperparameterBoundWarning)
             fit = gp_search.fit(self.X, self.y, rng=rng, method=method, n_restarts=n_restarts, **cap)

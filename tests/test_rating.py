@@ -419,9 +419,11 @@ def test_undo_with_the_memo_equals_a_fresh_replay_bit_for_bit(tmp_path):
     w = _window(tmp_path, protocol="viapoint_multi", n_updates=1)
     while w.query is not None and w.query.iteration == 0 or (w.query is not None and w.query.index < 34):
         _rate_by_click(w, expert_rating(w.query))
-    assert w.memo.misses > 0
-    hits = w.memo.hits
+    assert w.memo.misses["simulate"] > 0 and w.memo.misses["fit"] > 0
+    hits = dict(w.memo.hits)
     w.undo_button.click()
-    assert w.memo.hits > hits  # the replay took rollouts and fits from the memo
+    # the replay took rollouts and fits from the memo (a search option the memo does not key on, passed by the
+    # learner, would send every fit past it)
+    assert w.memo.hits["simulate"] > hits["simulate"] and w.memo.hits["fit"] > hits["fit"]
     fresh = Learner.replay(w.cfg, [e.rating for e in w.session.effective])  # no memo: computed anew
     assert_same_learner(w.learner, fresh)

@@ -27,7 +27,7 @@ class Memo:
 
     Attributes
     ----------
-    hits, misses : lookups answered from the cache / computed.
+    hits, misses : ``{"simulate": n, "fit": n}`` lookups answered from the cache / computed.
     seconds : ``{"simulate": s, "fit": s}`` spent computing (misses only), for the bench's shares.
     """
 
@@ -35,7 +35,8 @@ class Memo:
         self._rollouts: dict[tuple, np.ndarray] = {}
         self._fits: dict[tuple, Any] = {}
         self.max_entries = int(max_entries)
-        self.hits = self.misses = 0
+        self.hits = {"simulate": 0, "fit": 0}
+        self.misses = {"simulate": 0, "fit": 0}
         self.seconds = {"simulate": 0.0, "fit": 0.0}
 
     def simulate(self, real: Callable, thetas: np.ndarray, cfg: Any) -> np.ndarray:
@@ -47,9 +48,9 @@ class Memo:
             start = time.perf_counter()
             found = np.array(real(thetas, cfg))
             self.seconds["simulate"] += time.perf_counter() - start
-            self._store(self._rollouts, key, found)
+            self._store(self._rollouts, key, found, "simulate")
         else:
-            self.hits += 1
+            self.hits["simulate"] += 1
         return found.copy()
 
     def fit(self, real: Callable, X: np.ndarray, y: np.ndarray, *, rng, method: str = "trust-region-cvxpy",
@@ -65,13 +66,13 @@ class Memo:
             start = time.perf_counter()
             found = real(X, y, rng=rng, method=method, n_restarts=0)
             self.seconds["fit"] += time.perf_counter() - start
-            self._store(self._fits, key, found)
+            self._store(self._fits, key, found, "fit")
         else:
-            self.hits += 1
+            self.hits["fit"] += 1
         return found
 
-    def _store(self, table: dict, key: tuple, value: Any) -> None:
-        self.misses += 1
+    def _store(self, table: dict, key: tuple, value: Any, kind: str) -> None:
+        self.misses[kind] += 1
         if len(table) >= self.max_entries:  # a bound, never reached by a 49-update session (about 400)
             table.pop(next(iter(table)))
         table[key] = value
