@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import signal
 import socket
 import subprocess
 import threading
@@ -57,16 +58,24 @@ class Reproduced:
     lines: tuple[str, ...]
 
 
+def default_sigint() -> None:
+    """``preexec_fn`` of a child a test interrupts with SIGINT: the default action, as under a terminal. A
+    test run started in the background of a shell without job control inherits SIGINT ignored (POSIX), and
+    an ignored SIGINT stays ignored across exec, so the child would never see the test's Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def make_reproduce(report: Path, cache_dir: Path, profile: str = "tiny", **popen) -> subprocess.Popen:
     """Start ``make reproduce PROFILE=<profile> REPORT=<report>`` of this checkout, with its own trial cache, in a
-    new process group (so a test can interrupt it as a terminal's Ctrl-C would); stdout and stderr together."""
+    new process group with SIGINT at its default (so a test can interrupt it as a terminal's Ctrl-C would);
+    stdout and stderr together."""
     from sarl_lib import paths
 
     env = {**os.environ, "SARL_CACHE_DIR": str(cache_dir)}
     env.pop("SARL_REPORT_DIR", None)
     return subprocess.Popen(["make", "--no-print-directory", "reproduce", f"PROFILE={profile}", f"REPORT={report}"],
                             cwd=paths.ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True, **popen)
+                            start_new_session=True, preexec_fn=default_sigint, **popen)
 
 
 @pytest.fixture(scope="session")

@@ -31,7 +31,7 @@ import nbformat
 import numpy as np
 import pytest
 
-from conftest import make_reproduce
+from conftest import default_sigint, make_reproduce
 from sarl_lib import paths
 from sarl_lib.runs import cache, params
 from sarl_lib.runs import trials as experiments
@@ -361,7 +361,7 @@ def _execute(tmp_path: Path, mode: str, wait: float, interrupt_after: float | No
            "--params", str(values), "--output", str(out), "--log", str(log)]
     env = {**os.environ, "SARL_REPORT_DIR": str(tmp_path / "report")}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=default_sigint)
     if interrupt_after is not None:
         deadline = time.monotonic() + 300
         while "cell output" not in (log.read_text() if log.exists() else "") and time.monotonic() < deadline:
