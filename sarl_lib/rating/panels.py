@@ -21,12 +21,12 @@ def question(task: str, segment: int | None) -> str:
     if segment is None:
         goal = point if task == "viapoint" else f"{point} and {plane}"
         return f"How well does the <span style='color:{TO_RATE}'><b>orange rollout</b></span> {goal}?"
-    red = f"<span style='color:{TO_RATE}'><b>segment {segment + 1}</b></span>"
+    seg = f"<span style='color:{TO_RATE}'><b>segment {segment + 1}</b></span>"
     if segment == tasks.segment_of(tasks.VIAPOINT_SAMPLE):
-        return f"How well does the red {red} {point}?"
+        return f"How well does the orange {seg} {point}?"
     if task == "viapoint_viaplane" and segment == tasks.segment_of(tasks.PLANE_SAMPLES[0]):
-        return f"How well does the red {red} {plane}?"
-    return (f"The red {red} holds no objective of this task: press <b>{KEY_ZERO}</b> (or the <i>0: no "
+        return f"How well does the orange {seg} {plane}?"
+    return (f"The orange {seg} holds no objective of this task: press <b>{KEY_ZERO}</b> (or the <i>0: no "
             f"objective</i> button) to rate it 0, as the thesis's expert did, or rate it as you judge.")
 
 
