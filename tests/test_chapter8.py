@@ -139,3 +139,24 @@ def test_verdicts_read_a_stored_record_whose_undefined_shares_are_null(tmp_path)
     (text,) = report8.verdicts(stored, thesis)
     assert text == report8.verdicts(record, thesis)[0]  # the same words from the record in memory and on disk
     assert "21.3 ± 1.53 ratings" in text and "the cap stopped" not in text and "Table 6-2's query count" in text
+
+
+def test_the_index_table_is_compact_and_keeps_the_numbers():
+    """The index page's Table 8-N: measures as mean ± std, the four Welch p-values in one column."""
+    import pandas as pd
+
+    from sarl_lib.report import chapter8 as report8
+
+    df = pd.DataFrame([{"experiment": "viapoint_computer multi", "variant": "EPD (thesis)", "trials": 20,
+                        "viapoint distance [m] mean": 0.0181, "viapoint distance [m] std": 0.011,
+                        "viaplane SSE [m^2] mean": float("nan"), "viaplane SSE [m^2] std": float("nan"),
+                        "ratings mean": 40.9, "ratings std": 3.8, "focus share mean": 0.6, "focus share std": 0.2,
+                        "Welch p viapoint distance": float("nan"), "Welch p viaplane SSE": float("nan"),
+                        "Welch p ratings": 0.0123, "Welch p focus share": 0.5, "share segment 1": 0.1}])
+    out = report8.compact_table(df)
+    assert list(out.columns) == ["experiment, variant", "trials", "viapoint distance [m]", "viaplane SSE [m²]",
+                                 "ratings", "focus share", "Welch p: distance / SSE / ratings / focus"]
+    row = out.iloc[0]
+    assert row["experiment, variant"] == "viapoint_computer multi: EPD (thesis)" and row["trials"] == 20
+    assert row["viapoint distance [m]"] == "0.0181 ± 0.0110" and row["viaplane SSE [m²]"] == ""
+    assert row["ratings"] == "40.9 ± 3.80" and row["Welch p: distance / SSE / ratings / focus"] == "– / – / 0.012 / 0.5"

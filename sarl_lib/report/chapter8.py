@@ -249,10 +249,42 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
     return out
 
 
-def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | None = None) -> str:
-    """The index page's chapter-8 section (HTML): the verdicts and Tables 8-N; empty without a record."""
+#: The index page's compact Table 8-N: (heading, the CSV's mean column); the std column is the same name
+#: with "std". The CSV and Markdown files keep every column.
+COMPACT = (("viapoint distance [m]", "viapoint distance [m] mean"), ("viaplane SSE [m²]", "viaplane SSE [m^2] mean"),
+           ("ratings", "ratings mean"), ("focus share", "focus share mean"))
+#: Welch p-values against the group's thesis variant, shown in one column in this order.
+COMPACT_P = ("viapoint distance", "viaplane SSE", "ratings", "focus share")
+
+
+def compact_table(df):
+    """Table 8-N narrowed for the index page (a 1024 px window): experiment and variant, trials, each measure
+    as "mean ± std", and the Welch p-values against the thesis variant in one column."""
     import pandas as pd
 
+    def pm(row, mean_col):
+        m, sd = row.get(mean_col), row.get(mean_col.replace(" mean", " std"))
+        if m is None or not _finite(m):
+            return ""
+        return f"{experiments.format_number(m)} ± {experiments.format_number(sd)}" if _finite(sd) else experiments.format_number(m)
+
+    rows = []
+    for _, row in df.iterrows():
+        out = {"experiment, variant": f"{row['experiment']}: {row['variant']}", "trials": int(row["trials"])}
+        out.update({head: pm(row, col) for head, col in COMPACT})
+        ps = [row.get(f"Welch p {k}") for k in COMPACT_P]
+        out["Welch p: distance / SSE / ratings / focus"] = " / ".join(
+            f"{p:.2g}" if _finite(p) else "–" for p in ps)
+        rows.append(out)
+    return pd.DataFrame(rows)
+
+
+def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | None = None) -> str:
+    """The index page's chapter-8 section (HTML): the verdicts and, per question, the compact Table 8-N
+    (:func:`compact_table`) with links to the full table's CSV and Markdown files; empty without a record."""
+    import pandas as pd
+
+    from sarl_lib.report.html import html_table
     from sarl_lib.runs import params
 
     report = Path(report or paths.report_dir())
@@ -263,8 +295,11 @@ def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | No
     out += [f"<li>{html.escape(v)}</li>" for v in verdicts(record, thesis_search(thesis_all or params.thesis_values()))]
     out.append("</ul>")
     for question in record["questions"]:
-        csv = report / "tables" / f"table-8-{ch8.TABLES[question]}.csv"
+        name = f"table-8-{ch8.TABLES[question]}"
+        csv = report / "tables" / f"{name}.csv"
         if csv.exists():
             out.append(f"<h3>Table 8-{ch8.TABLES[question]}: {html.escape(ch8.QUESTIONS[question])}</h3>"
-                       + pd.read_csv(csv).to_html(index=False, na_rep="", float_format=lambda x: experiments.format_number(x)))
+                       + html_table(compact_table(pd.read_csv(csv)))
+                       + f"<p>Every column: <a href='tables/{name}.csv'>{name}.csv</a>, "
+                         f"<a href='tables/{name}.md'>{name}.md</a>.</p>")
     return "\n".join(out)
