@@ -411,8 +411,7 @@ class Learner:
         model = self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
                                  n_restarts=self.cfg.gp_restarts, max_iter=self.cfg.gp_max_iter,
                                  max_evals=self.cfg.gp_max_evals)
-        gps = (model.gp,) if hasattr(model, "gp") else [g for s, g in enumerate(model.gps) if segment in (None, s)]
-        self._search_stops.extend(g.stop for g in gps)
+        self._search_stops.extend(g.stop for g in model.fitted(segment))
         return model
 
     def _update(self, k: int, std: float, batch: list[Rollout], n_reused: int, passes: list[AcquisitionPass],

@@ -110,6 +110,10 @@ class SingleGPModel:
         return dataclasses.replace(self, gp=self.gp.refit(rng=rng, method=method, n_restarts=n_restarts,
                                                           max_iter=max_iter, max_evals=max_evals))
 
+    def fitted(self, segment: int | None) -> tuple[SegmentGP, ...]:
+        """The GP(s) that :meth:`refit` with this ``segment`` refits: the one GP."""
+        return (self.gp,)
+
     def predict(self, trajs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Model return mean and std ``(n,)`` of trajectories ``(n, 800, 2)``."""
         return self.gp.predict(self.inputs(trajs))
@@ -162,6 +166,10 @@ class MultiGPModel:
             for s, g in enumerate(self.gps)
         )
         return dataclasses.replace(self, gps=gps)
+
+    def fitted(self, segment: int | None) -> tuple[SegmentGP, ...]:
+        """The GP(s) that :meth:`refit` with this ``segment`` refits: GP ``segment``, all with None."""
+        return tuple(g for s, g in enumerate(self.gps) if segment in (None, s))
 
     def segment_predict(self, trajs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-segment mean and std, each ``(n, 4)``."""

@@ -35,7 +35,7 @@ class Point:
     thesis: float
     thesis_std: float
     simulated: bool
-    method: str = "single"  # pibb / single / multi: the colour of the reproduced point
+    method: str  # pibb / single / multi: the colour of the reproduced point
 
 
 def _thesis(column: Mapping[str, Any], key: str) -> tuple[float, float]:
