@@ -84,7 +84,8 @@ def test_kills_at_random_moments_lose_no_acknowledged_rating(tmp_path, capsys):
             assert n in logged, f"acknowledged event {n} lost after kill {k + 1}"
             e = logged[n]
             assert (e.event, e.rating if kind == "rate" else e.undoes) == (kind, value), (n, e)
-    recovered = sum(1 for n in acknowledged if n in {e.n for e in sessions.read_session(path).events})
+    final = {e.n for e in sessions.read_session(path).events}  # read once: the log holds thousands of events
+    recovered = sum(1 for n in acknowledged if n in final)
     ratings = sum(1 for kind, _ in acknowledged.values() if kind == "rate")
     with capsys.disabled():
         print(f"\n{n_kills} kills, {len(acknowledged)} events acknowledged ({ratings} ratings), {recovered} "
