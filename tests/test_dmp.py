@@ -112,6 +112,29 @@ def test_rollout_batch_is_bit_identical_to_rollout():
     assert np.array_equal(dmp.rollout_batch(thetas[2:5], CFG), batch[2:5])
 
 
+def array_form_integrate(f: np.ndarray, cfg: dmp.DMPConfig) -> np.ndarray:
+    """The transformation system as elementwise operations on the (n, 2) state, one sample at a time: the
+    form ``dmp.integrate`` had before it ran on Python floats."""
+    t, g = dmp.tau(cfg), np.asarray(cfg.goal)
+    y = np.empty_like(f)
+    y_prev = np.broadcast_to(np.asarray(cfg.start), f[:, 0].shape).copy()
+    z_prev = np.zeros_like(y_prev)
+    y[:, 0] = y_prev
+    for k in range(1, f.shape[1]):
+        zd = t * (cfg.alpha_z * (cfg.beta_z * (g - y_prev) - z_prev) + f[:, k])
+        y_prev = y_prev + cfg.dt * t * z_prev
+        z_prev = z_prev + cfg.dt * zd
+        y[:, k] = y_prev
+    return y
+
+
+@pytest.mark.parametrize("n, scale", [(1, 100.0), (6, 1e4), (3, 1e-3)])
+def test_integrate_is_bit_identical_to_the_array_form(n, scale):
+    cfg = dataclasses.replace(CFG, start=(0.1, 0.45), goal=(0.4, 0.35))
+    f = dmp.forcing(np.random.default_rng(n).normal(0.0, scale, (n, 2, 20)), cfg)
+    assert dmp.integrate(f, cfg).tobytes() == array_form_integrate(f, cfg).tobytes()
+
+
 def test_fit_inverts_rollout():
     theta = np.random.default_rng(5).normal(0.0, 100.0, (2, 20))
     np.testing.assert_allclose(dmp.fit(dmp.rollout(theta, CFG), CFG), theta, rtol=0, atol=1e-6)
