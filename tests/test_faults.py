@@ -68,16 +68,29 @@ def _entries_complete(folder: Path) -> int:
     return len(found)
 
 
+def _count(folder: Path) -> int:
+    return len(list(folder.glob(f"*{cache.SUFFIX}"))) if folder.exists() else 0
+
+
 def test_kills_during_a_trial_run_never_leave_half_an_entry(tmp_path):
+    """Each kill is placed by the run's progress, not by the clock (a fast machine finishes 12 trials in the
+    time a fixed sleep waits): after start-up, after 0-2 more entries have landed, 0-30 ms into the next trial
+    (a trial draws and writes 4 MB: the kill lands in its computation or in its write)."""
     script = tmp_path / "fault_trial.py"
     script.write_text(TRIAL_SCRIPT)
-    folder, rng, n_trials = tmp_path / "cache", random.Random(9), 12
+    folder, rng, n_trials, rounds = tmp_path / "cache", random.Random(9), 60, 8
     env = {**os.environ, "PYTHONPATH": str(paths.ROOT)}
     kills = 0
-    for _ in range(8):
+    for k in range(rounds):
         proc = subprocess.Popen([PY, str(script), str(folder), str(n_trials)], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(rng.uniform(0.5, 4.0))
+        if k == 0:  # during start-up
+            time.sleep(rng.uniform(0.0, 0.5))
+        else:
+            target, deadline = _count(folder) + rng.randint(0, 2), time.monotonic() + 300
+            while _count(folder) < target and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.002)
+            time.sleep(rng.uniform(0.0, 0.03))
         if proc.poll() is None:
             proc.send_signal(signal.SIGKILL)
             kills += 1
@@ -89,7 +102,7 @@ def test_kills_during_a_trial_run_never_leave_half_an_entry(tmp_path):
     leftovers = list(folder.glob(".*.tmp"))
     print(f"\n{kills} kills during a trial run; {kept} entries on disk after them, all complete; resumed run "
           f"completed {n_trials}; {len(leftovers)} temporary files left (never read)")
-    assert kills >= 1
+    assert kills == rounds and kept < n_trials
 
 
 # -- damaged and malicious cache entries -----------------------------------------------------------------------
