@@ -495,7 +495,44 @@ def test_run_summary_is_rollouts_times_floor_over_workers(tmp_path):
 def test_floor_start_line_times_the_stepping_alone(tmp_path):
     rec = floor.start_log(tmp_path / "logs" / "rollouts.jsonl")
     assert rec["floor_per_rollout_s"] > 0.0 and rec["workers"] >= 1 and rec["stepping_calls"] == 800
+    assert rec["repeats"] >= floor.REPEATS and rec["floor_per_rollout_s"] <= rec["median_s"]
     assert json.loads((tmp_path / "logs" / "rollouts.jsonl").read_text()) == rec
+
+
+def test_the_floor_is_the_fastest_repeat_over_at_least_min_seconds():
+    """A fake clock: each step_only 'takes' the next of the given durations; the timing goes on until both
+    REPEATS repeats and MIN_SECONDS have passed, and the floor is the fastest repeat."""
+
+    class Clock:
+        def __init__(self):
+            self.now = 0.0
+
+        def __call__(self):
+            return self.now
+
+    clock, durations = Clock(), iter([0.5] + [0.01, 0.3, 0.004, 0.2] * 100)
+
+    class FakeArm:
+        def step_only(self):
+            clock.now += next(durations)
+
+    times = floor.stepping_times(FakeArm(), repeats=3, min_seconds=2.0, clock=clock)
+    assert len(times) > 3 and sum(times) >= 2.0 and sum(times[:-1]) < 2.0  # 3 repeats would be 0.314 s
+    assert floor.stepping_seconds(FakeArm(), repeats=3, min_seconds=0.0, clock=clock) == pytest.approx(0.004)
+
+
+def test_the_run_floor_is_the_lower_of_the_start_and_end_timings(tmp_path):
+    log = tmp_path / "rollouts.jsonl"
+    head = runlog.write_start(log, floor_per_rollout_s=0.0115, workers=2)  # a noisy start
+    runlog.count_rollouts(1000, path=log)
+    runlog.write_end(log, floor_per_rollout_s=0.0064)
+    out = runlog.run_summary(log, started=head["time"] - 1.0, wall_time_s=8.0)
+    assert out["floor_per_rollout_s"] == 0.0064 and out["floor_per_rollout_start_s"] == 0.0115
+    assert out["floor_s"] == pytest.approx(3.2) and out["floor_ratio"] == pytest.approx(2.5)
+    rec = floor.end_log(log)
+    assert rec["event"] == "end" and json.loads(log.read_text().splitlines()[-1]) == rec
+    assert runlog.run_summary(log, started=head["time"] - 1.0, wall_time_s=8.0)["floor_per_rollout_end_s"] == round(
+        rec["floor_per_rollout_s"], 6)
 
 
 def test_step_only_is_the_plant_stepped_from_the_start_with_no_torque():

@@ -6,8 +6,15 @@ A rollout's floor is its ``n_samples`` ``stepSimulation`` calls with nothing aro
 run (Python around the physics, GP searches, notebooks, figures) is from the physics alone on all cores.
 How the rollouts of a run are counted and the fields recorded: :mod:`sarl_lib.sim.runlog`.
 
+The floor is a lower bound, so it is timed as one: the *fastest* of many stepping-only rollouts run for at
+least :data:`MIN_SECONDS` (a deterministic CPU-bound loop is only ever slowed down by what else the machine
+does), once before the run's first notebook and once after its last; the run's floor is the lower of the
+two.  A single short median misleads on a shared machine: 21 repeats (0.14 s) once read 11.5 ms where the
+same loop takes 6.4 ms, and made a run look 1.4x its floor when it was 2.5x.
+
 ``python -m sarl_lib.sim.floor start <log.jsonl>`` (the first step of ``make reproduce``) times the floor in
-a fresh process, before anything else of the run starts, and (re)writes the run's log with it.
+a fresh process, before anything else of the run starts, and (re)writes the run's log with it;
+``python -m sarl_lib.sim.floor end <log.jsonl>`` (after the last notebook) times it again and appends it.
 """
 from __future__ import annotations
 
@@ -16,23 +23,30 @@ import statistics
 import sys
 import time
 
-from sarl_lib.sim.runlog import write_start
+from sarl_lib.sim.runlog import write_end, write_start
 from sarl_lib.sim.arm import Arm, ArmConfig
 
-#: Timed repeats of the stepping-only rollout at the start of a run (after one warm-up), median taken.
+#: At least this many timed repeats of the stepping-only rollout (after one warm-up) ...
 REPEATS = 21
+#: ... and at least this many seconds of them.
+MIN_SECONDS = 1.0
 
 
-def stepping_seconds(arm, repeats=REPEATS, clock=time.perf_counter):
-    """Median seconds of ``arm.step_only()`` (one rollout's ``stepSimulation`` calls alone) over
-    ``repeats`` timed runs after one warm-up."""
+def stepping_times(arm, repeats=REPEATS, min_seconds=MIN_SECONDS, clock=time.perf_counter):
+    """Seconds of each ``arm.step_only()`` (one rollout's ``stepSimulation`` calls alone) over at least
+    ``repeats`` timed runs and ``min_seconds`` of them, after one warm-up; a list of floats."""
     arm.step_only()
-    times = []
-    for _ in range(repeats):
+    times, begun = [], clock()
+    while len(times) < repeats or clock() - begun < min_seconds:
         start = clock()
         arm.step_only()
         times.append(clock() - start)
-    return statistics.median(times)
+    return times
+
+
+def stepping_seconds(arm, repeats=REPEATS, min_seconds=MIN_SECONDS, clock=time.perf_counter):
+    """The floor of one rollout: the fastest of :func:`stepping_times`."""
+    return min(stepping_times(arm, repeats, min_seconds, clock))
 
 
 def workers():
@@ -43,14 +57,25 @@ def workers():
         return os.cpu_count() or 1
 
 
+def _timed(cfg):
+    cfg = cfg or ArmConfig()
+    with Arm(cfg) as arm:
+        times = stepping_times(arm)
+    return cfg, {"floor_per_rollout_s": min(times), "median_s": statistics.median(times), "repeats": len(times)}
+
+
 def start_log(path, cfg=None):
     """Time the floor of one rollout of ``cfg`` (default ArmConfig) and (re)write the run's log at
     ``path`` with its start line (:func:`~sarl_lib.sim.runlog.write_start`); returns that line as a dict."""
-    cfg = cfg or ArmConfig()
-    with Arm(cfg) as arm:
-        seconds = stepping_seconds(arm)
-    return write_start(path, floor_per_rollout_s=seconds, stepping_calls=cfg.n_samples,
-                              substeps=cfg.substeps, repeats=REPEATS, workers=workers())
+    cfg, timed = _timed(cfg)
+    return write_start(path, **timed, stepping_calls=cfg.n_samples, substeps=cfg.substeps, workers=workers())
+
+
+def end_log(path, cfg=None):
+    """Time the floor again after the run and append it to the run's log at ``path``
+    (:func:`~sarl_lib.sim.runlog.write_end`); returns that line as a dict."""
+    _, timed = _timed(cfg)
+    return write_end(path, **timed)
 
 
 def import_quietly():
@@ -76,13 +101,14 @@ def import_quietly():
 
 
 def main(argv):
-    if len(argv) != 2 or argv[0] != "start":
-        print("usage: python -m sarl_lib.sim.floor start <log.jsonl>", file=sys.stderr)
+    if len(argv) != 2 or argv[0] not in ("start", "end"):
+        print("usage: python -m sarl_lib.sim.floor start|end <log.jsonl>", file=sys.stderr)
         return 2
     import_quietly()
-    rec = start_log(argv[1])
-    print(f"pybullet floor: {1e3 * rec['floor_per_rollout_s']:.2f} ms per rollout "
-          f"({rec['stepping_calls']} stepSimulation calls), {rec['workers']} workers")
+    rec = (start_log if argv[0] == "start" else end_log)(argv[1])
+    if argv[0] == "start":
+        print(f"pybullet floor: {1e3 * rec['floor_per_rollout_s']:.2f} ms per rollout "
+              f"({rec['stepping_calls']} stepSimulation calls, fastest of {rec['repeats']}), {rec['workers']} workers")
     return 0
 
 

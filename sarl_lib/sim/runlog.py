@@ -12,6 +12,8 @@ Only what was simulated counts (a trial read from the cache costs nothing), wher
   ``{"event": "rollouts", "n": N, "pid": P}`` line per batch it simulated (:func:`count_rollouts`: one
   ``O_APPEND`` write of a short line, atomic between processes, about 10 us against ~10 ms per rollout;
   nothing happens when the variable is unset, as in tests and benchmarks);
+- after the last notebook, ``python -m sarl_lib.sim.floor end <log>`` times the floor again and appends an
+  ``{"event": "end", ...}`` line (:func:`write_end`): the run's floor is the lower of the two timings;
 - at the end, :func:`run_summary` (called by ``sarl_lib.runs.provenance.record_reproduce``) adds the
   lines up into the floor fields of the run's record in ``report/logs/reproduce.jsonl``:
   ``floor_s = rollouts_simulated x floor_per_rollout_s / workers`` and ``floor_ratio = wall / floor_s``.
@@ -27,8 +29,8 @@ import time
 from pathlib import Path
 
 LOG_ENV = "SARL_ROLLOUT_LOG"
-_EMPTY = {"rollouts_simulated": None, "floor_per_rollout_s": None, "workers": None, "floor_s": None,
-          "floor_ratio": None}
+_EMPTY = {"rollouts_simulated": None, "floor_per_rollout_s": None, "floor_per_rollout_start_s": None,
+          "floor_per_rollout_end_s": None, "workers": None, "floor_s": None, "floor_ratio": None}
 
 
 def write_start(path, *, floor_per_rollout_s, workers, **extra):
@@ -39,6 +41,15 @@ def write_start(path, *, floor_per_rollout_s, workers, **extra):
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(rec) + "\n")
+    return rec
+
+
+def write_end(path, *, floor_per_rollout_s, **extra):
+    """Append the floor timed again after the run (``{"event": "end", ...}``) to the run's log at ``path``;
+    returns the line as a dict."""
+    rec = {"event": "end", "time": time.time(), "floor_per_rollout_s": float(floor_per_rollout_s), **extra}
+    with Path(path).open("a") as fh:
+        fh.write(json.dumps(rec) + "\n")
     return rec
 
 
@@ -72,14 +83,20 @@ def read_log(path):
 
 def run_summary(path, started, wall_time_s):
     """The floor fields of the run that started at ``started`` (epoch seconds) and took ``wall_time_s``:
-    ``rollouts_simulated``, ``floor_per_rollout_s``, ``workers``, ``floor_s`` and ``floor_ratio``; all None
-    when the log has no start line of this run, ``floor_ratio`` None when nothing was simulated."""
+    ``rollouts_simulated``, ``floor_per_rollout_s`` (the lower of the start and end timings, when the log has
+    an end line; both are kept as ``floor_per_rollout_start_s`` and ``floor_per_rollout_end_s``), ``workers``,
+    ``floor_s`` and ``floor_ratio``; all None when the log has no start line of this run, ``floor_ratio`` None
+    when nothing was simulated."""
     records = read_log(path)
     head = records[0] if records and records[0].get("event") == "start" else None
     if head is None or head.get("time", 0.0) < started - 1.0:  # no log, or one left by an earlier run
         return dict(_EMPTY)
     rollouts = sum(int(r.get("n", 0)) for r in records[1:] if r.get("event") == "rollouts")
-    floor_s = rollouts * head["floor_per_rollout_s"] / head["workers"]
-    return {"rollouts_simulated": rollouts, "floor_per_rollout_s": round(head["floor_per_rollout_s"], 6),
+    ends = [r["floor_per_rollout_s"] for r in records[1:] if r.get("event") == "end"]
+    per_rollout = min([head["floor_per_rollout_s"], *ends])
+    floor_s = rollouts * per_rollout / head["workers"]
+    return {"rollouts_simulated": rollouts, "floor_per_rollout_s": round(per_rollout, 6),
+            "floor_per_rollout_start_s": round(head["floor_per_rollout_s"], 6),
+            "floor_per_rollout_end_s": round(ends[-1], 6) if ends else None,
             "workers": head["workers"], "floor_s": round(floor_s, 3),
             "floor_ratio": round(wall_time_s / floor_s, 3) if floor_s > 0 else None}
