@@ -6,12 +6,14 @@ import pkgutil
 import sys
 
 import benchmarks
+from sarl_lib.sim.floor import import_quietly
 
 
 def main(argv: list[str]) -> int:
     names = sorted(m.name for m in pkgutil.iter_modules(benchmarks.__path__) if m.name.startswith("bench_"))
     if argv:
         names = [n for n in names if any(a in n for a in argv)]
+    import_quietly()  # pybullet's build banner is not a name: value line
     for name in names:
         results = importlib.import_module(f"benchmarks.{name}").run()
         for key, value in results.items():

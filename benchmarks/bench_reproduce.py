@@ -23,9 +23,12 @@ from sarl_lib import paths
 def _make(report: Path, cache: Path) -> float:
     env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")}
     start = time.perf_counter()
-    subprocess.run(["make", "-s", "reproduce", "PROFILE=quick", f"REPORT={report}", f"SARL_CACHE_DIR={cache}"],
-                   cwd=paths.ROOT, env=env, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    proc = subprocess.run(["make", "-s", "reproduce", "PROFILE=quick", f"REPORT={report}", f"SARL_CACHE_DIR={cache}"],
+                          cwd=paths.ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    seconds = time.perf_counter() - start
+    if proc.returncode != 0:  # the run's own lines only when it failed: the bench prints name: value lines
+        raise RuntimeError(f"make reproduce PROFILE=quick failed ({proc.returncode}):\n{proc.stdout[-3000:]}")
+    return seconds
 
 
 def run() -> dict[str, float]:
