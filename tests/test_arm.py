@@ -510,14 +510,18 @@ def test_the_floor_is_the_fastest_repeat_over_at_least_min_seconds():
         def __call__(self):
             return self.now
 
-    clock, durations = Clock(), iter([0.5] + [0.01, 0.3, 0.004, 0.2] * 100)
+    clock = Clock()
 
-    class FakeArm:
+    class FakeArm:  # the first call is the warm-up
+        def __init__(self):
+            self.durations = iter([0.5] + [0.01, 0.3, 0.004, 0.2] * 100)
+
         def step_only(self):
-            clock.now += next(durations)
+            clock.now += next(self.durations)
 
     times = floor.stepping_times(FakeArm(), repeats=3, min_seconds=2.0, clock=clock)
     assert len(times) > 3 and sum(times) >= 2.0 and sum(times[:-1]) < 2.0  # 3 repeats would be 0.314 s
+    assert 0.5 not in times  # the warm-up is not timed
     assert floor.stepping_seconds(FakeArm(), repeats=3, min_seconds=0.0, clock=clock) == pytest.approx(0.004)
 
 

@@ -93,10 +93,11 @@ def run_summary(path, started, wall_time_s):
         return dict(_EMPTY)
     rollouts = sum(int(r.get("n", 0)) for r in records[1:] if r.get("event") == "rollouts")
     ends = [r["floor_per_rollout_s"] for r in records[1:] if r.get("event") == "end"]
-    per_rollout = min([head["floor_per_rollout_s"], *ends])
+    end = ends[-1] if ends else None
+    per_rollout = head["floor_per_rollout_s"] if end is None else min(head["floor_per_rollout_s"], end)
     floor_s = rollouts * per_rollout / head["workers"]
     return {"rollouts_simulated": rollouts, "floor_per_rollout_s": round(per_rollout, 6),
             "floor_per_rollout_start_s": round(head["floor_per_rollout_s"], 6),
-            "floor_per_rollout_end_s": round(ends[-1], 6) if ends else None,
+            "floor_per_rollout_end_s": None if end is None else round(end, 6),
             "workers": head["workers"], "floor_s": round(floor_s, 3),
             "floor_ratio": round(wall_time_s / floor_s, 3) if floor_s > 0 else None}
