@@ -155,24 +155,30 @@ def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np
 
 
 class SqDiffs(NamedTuple):
-    """Squared differences of the inputs ``X (n, D)``, fixed by the data (a search computes them once).
+    """What a search computes once per data set ``X (n, D)`` for :func:`hessian_from_terms`.
 
     full : ndarray (D, n, n)   entry (d, i, j) = (x_id - x_jd)^2
     upper : ndarray (D, m)     the same for the m = n (n - 1) / 2 pairs i < j (the diagonal is 0)
     pairs : tuple of two ndarray (m,)   those pairs' (i, j)
+    work : ndarray (2, D + 2, n, n)   scratch that every :func:`hessian_from_terms` call overwrites (so one
+        SqDiffs serves one search at a time). Allocating these 0.3-0.5 MB afresh in every call cost more
+        than the matrix products that fill them (each new block is page-faulted in on first touch: 0.5 ms
+        against 0.2 ms per Hessian at D = 8, n = 60).
     """
 
     full: np.ndarray
     upper: np.ndarray
     pairs: tuple[np.ndarray, np.ndarray]
+    work: np.ndarray
 
 
 def sq_diffs(X: np.ndarray) -> SqDiffs:
     """The :class:`SqDiffs` of ``X (n, D)``."""
     Xt = np.asarray(X, float).T
+    D, n = Xt.shape
     full = (Xt[:, :, None] - Xt[:, None, :]) ** 2
-    pairs = np.triu_indices(Xt.shape[1], 1)
-    return SqDiffs(full, np.ascontiguousarray(full[:, pairs[0], pairs[1]]), pairs)
+    pairs = np.triu_indices(n, 1)
+    return SqDiffs(full, np.ascontiguousarray(full[:, pairs[0], pairs[1]]), pairs, np.empty((2, D + 2, n, n)))
 
 
 def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray,
@@ -210,15 +216,19 @@ def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: SqDiffs) -> np.
     _, grad, _, Kf, sn, Kinv, alpha, M = terms
     p, n = len(log_params), len(alpha)
     D = p - 2
-    scale = np.r_[np.exp(-2.0 * log_params[:D]), 1.0, 1.0]  # K_i = scale_i E_i, E_d = Kf .* sq[d]
-    E = np.empty((p, n, n))
+    scale = np.ones(p)
+    np.exp(-2.0 * log_params[:D], out=scale[:D])  # K_i = scale_i E_i, E_d = Kf .* sq[d]
+    if sq.work.shape != (2, p, n, n):
+        raise ValueError(f"sq is for D = {sq.work.shape[1] - 2}, n = {sq.work.shape[2]}; got D = {D}, n = {n}")
+    E, Et = sq.work  # each (p, n, n), overwritten
     np.multiply(Kf[None], sq.full, out=E[:D])
     np.multiply(Kf, 2.0, out=E[D])
     E[D + 1] = 0.0
     E[D + 1].flat[:: n + 1] = 2.0 * sn * sn
-    Et = (E.reshape(p * n, n) @ Kinv).reshape(p, n, n)  # A_i' / scale_i = E_i K_y^-1 (both symmetric)
+    np.matmul(E.reshape(p * n, n), Kinv, out=Et.reshape(p * n, n))  # A_i' / scale_i = E_i K_y^-1
     b = (E.reshape(p * n, n) @ alpha).reshape(p, n)  # b_i / scale_i
-    H = 0.5 * (Et.reshape(p, n * n) @ Et.transpose(0, 2, 1).reshape(p, n * n).T) - (b @ Kinv) @ b.T
+    np.copyto(E, Et.transpose(0, 2, 1))  # E is free again: it takes the transposes A_i / scale_i
+    H = 0.5 * (Et.reshape(p, n * n) @ E.reshape(p, n * n).T) - (b @ Kinv) @ b.T
     H[:D, :D] += (sq.upper * M[sq.pairs][None, :]) @ sq.upper.T  # 1/2 sum over all pairs = sum over i < j
     H *= np.outer(scale, scale)
     H[:D, :D] -= 2.0 * np.diag(grad[:D])

@@ -243,6 +243,7 @@ class _Outcome(NamedTuple):
     n_qp: int
     n_steps: int
     stop: str
+    g: np.ndarray | None = None  #: gradient of f at x when the search has it (else _result evaluates it)
 
 
 def projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
@@ -274,10 +275,11 @@ def _ratio(f: float, f_new: float, g: np.ndarray, g_new: np.ndarray, s: np.ndarr
     return (f - f_new) / pred
 
 
-def _step(g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds,
-          r: float) -> tuple[np.ndarray, float, int]:
-    """``(s, pred, n_qp)``: the trust-region step ``s (p,)`` from ``x`` with gradient ``g`` and Hessian
-    ``H``, the decrease its model predicts and whether it took a QP (0 or 1).
+def _step(g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds, r: float,
+          pg: float) -> tuple[np.ndarray, float, int]:
+    """``(s, pred, n_qp)``: the trust-region step ``s (p,)`` from ``x`` with gradient ``g``, Hessian ``H``
+    and projected gradient ``pg`` (:func:`projected_gradient`), the decrease its model predicts and whether
+    it took a QP (0 or 1).
 
     :func:`sarl_lib.tr_step.region_step` (numpy, model H, l2 region) decides most steps; where the box
     decides it, the box QP with the positive definite :func:`sarl_lib.tr_step.curvature_model` B over the
@@ -286,7 +288,7 @@ def _step(g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds,
     QP solver fails.
     """
     lo_box, hi_box = bounds.lower - x, bounds.upper - x
-    eps = min(ACTIVE_EPS, projected_gradient(x, g, bounds), 0.5 * r)
+    eps = min(ACTIVE_EPS, pg, 0.5 * r)
     d = region_step(g, H, lo_box, hi_box, r, eps)
     if d is not None:
         s = bounds.clip(x + d) - x
@@ -321,42 +323,43 @@ def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int)
     H, r, n_qp, tail_tried = None, TR_RADIUS0, 0, False
     for k in range(max_iter):
         if not (np.isfinite(f) and np.all(np.isfinite(g))):
-            return _Outcome(x, f, n_qp, k, "failed")
-        stationary = projected_gradient(x, g, bounds) <= GTOL
+            return _Outcome(x, f, n_qp, k, "failed", g)
+        pg = projected_gradient(x, g, bounds)
+        stationary = pg <= GTOL
         if stationary and tail_tried:
-            return _Outcome(x, f, n_qp, k, "gradient")
+            return _Outcome(x, f, n_qp, k, "gradient", g)
         H = fun.hessian(x, at_x) if H is None else H  # only at accepted points, when a step needs it
         if stationary:
             s, tail_tried = tail_step(g, H, bounds.lower - x, bounds.upper - x, ACTIVE_EPS), True
             if s is None:
-                return _Outcome(x, f, n_qp, k, "gradient")
+                return _Outcome(x, f, n_qp, k, "gradient", g)
             try:
                 f_new, g_new, terms = fun.with_terms(bounds.clip(x + s))
             except _BudgetSpent:
-                return _Outcome(x, f, n_qp, k + 1, "gradient")  # x met the gradient rule
+                return _Outcome(x, f, n_qp, k + 1, "gradient", g)  # x met the gradient rule
             if f_new < f:  # kept only if f decreases; the gradient rule is checked again
                 x, f, g, at_x, H = bounds.clip(x + s), f_new, g_new, terms, None
             continue
         try:
-            s, pred, used = _step(g, H, x, bounds, r)
+            s, pred, used = _step(g, H, x, bounds, r, pg)
         except RuntimeError as err:
             warnings.warn(f"trust-region search stopped early: {err}", RuntimeWarning, stacklevel=4)
-            return _Outcome(x, f, n_qp, k, "failed")
+            return _Outcome(x, f, n_qp, k, "failed", g)
         n_qp += used
         if not pred > 0.0:
-            return _Outcome(x, f, n_qp, k + 1, "step")
+            return _Outcome(x, f, n_qp, k + 1, "step", g)
         try:
             f_new, g_new, terms = fun.with_terms(x + s)
         except _BudgetSpent:
-            return _Outcome(x, f, n_qp, k + 1, "max_evals")
+            return _Outcome(x, f, n_qp, k + 1, "max_evals", g)
         rho = _ratio(f, f_new, g, g_new, s, pred)
         r = _new_radius(r, rho, float(np.sqrt(s @ s)))
         if rho > TR_ETA:
             x, f, g, at_x, H = x + s, f_new, g_new, terms, None
         if r < TR_RADIUS_MIN:
-            return _Outcome(x, f, n_qp, k + 1, "step")
+            return _Outcome(x, f, n_qp, k + 1, "step", g)
     done = projected_gradient(x, g, bounds) <= GTOL
-    return _Outcome(x, f, n_qp, max_iter, "gradient" if done else "cap")
+    return _Outcome(x, f, n_qp, max_iter, "gradient" if done else "cap", g)
 
 
 def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
@@ -364,12 +367,12 @@ def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _O
 
     With an evaluation budget the search ends at the best point evaluated when the budget is spent.
     """
-    best = [np.inf, None]
+    best = [np.inf, None, None]
 
     def tracked(x):
         f, g = fun(x)
         if f < best[0]:
-            best[:] = [f, np.array(x)]
+            best[:] = [f, np.array(x), g]
         return f, g
 
     try:
@@ -377,8 +380,11 @@ def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _O
                                       bounds=list(zip(bounds.lower, bounds.upper)),
                                       options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL})
     except _BudgetSpent:
-        return _Outcome(bounds.clip(best[1]), float(best[0]), 0, 0, "max_evals")
-    return _Outcome(bounds.clip(res.x), float(res.fun), 0, int(res.nit), _lbfgsb_stop(res))
+        x = bounds.clip(best[1])
+        return _Outcome(x, float(best[0]), 0, 0, "max_evals", best[2] if np.array_equal(x, best[1]) else None)
+    x = bounds.clip(res.x)
+    known = best[1] is not None and np.array_equal(x, best[1]) and float(res.fun) == best[0]
+    return _Outcome(x, float(res.fun), 0, int(res.nit), _lbfgsb_stop(res), best[2] if known else None)
 
 
 def _lbfgsb_stop(res) -> str:
@@ -470,7 +476,7 @@ def _result(best: _Outcome, X: np.ndarray, y: np.ndarray, bounds: Bounds, n_eval
     if on:
         warnings.warn(f"hyperparameters on a bound of the search box: {', '.join(on)} (log_params="
                       f"{np.round(x, 4).tolist()})", HyperparameterBoundWarning, stacklevel=3)
-    value, grad = lml(x, X, y)
+    value, grad = lml(x, X, y) if best.g is None else (-best.f, -best.g)  # the search's own figures at x
     return FitResult(np.array(x), float(value), n_evals, n_qp, on, method,
                      boxqp.QP_SOLVER if method == "trust-region-cvxpy" else None, n_steps, best.stop,
                      projected_gradient(x, -grad, bounds))

@@ -161,6 +161,24 @@ def test_lml_hessian_matches_finite_differences_of_the_gradient():
         np.testing.assert_array_equal(H, H.T)
 
 
+def test_hessian_scratch_reuse_changes_no_bit_and_a_mismatched_scratch_is_refused():
+    """One SqDiffs serves a whole search: its scratch is overwritten by every Hessian, so a Hessian after
+    others at other points (and data sizes) must equal, bit for bit, one computed with a fresh SqDiffs;
+    a SqDiffs of other data (D or n) is a ValueError, not a silently wrong Hessian."""
+    rng = np.random.default_rng(11)
+    X, y = _problem(6, 25, 4)
+    shared = gp.sq_diffs(X)
+    points = [_random_log_params(6, s) + rng.normal(0.0, 0.3, 8) for s in range(5)]
+    for lp in points + points[::-1]:
+        terms = gp.lml_terms(lp, X, y)
+        np.testing.assert_array_equal(gp.hessian_from_terms(terms, lp, shared),
+                                      gp.hessian_from_terms(terms, lp, gp.sq_diffs(X)))
+    with pytest.raises(ValueError, match="sq is for D = 6, n = 25"):
+        gp.hessian_from_terms(gp.lml_terms(points[0][:7], X[:, :5], y), points[0][:7], shared)
+    with pytest.raises(ValueError, match="sq is for D = 6, n = 25"):
+        gp.hessian_from_terms(gp.lml_terms(points[0], X[:20], y[:20]), points[0], shared)
+
+
 def test_posterior_factorises_wherever_lml_does_at_the_box_corners():
     """Near-duplicate inputs (pairs 1e-10 .. 1e-8 apart) at every corner of the default box (shortest or
     longest length scales, signal and noise at either end): the posterior factorises exactly where the

@@ -326,3 +326,19 @@ def test_the_fit_ties_or_beats_lbfgsb_at_least_as_often_as_it_loses(random_fits)
     gaps = np.array([ours.lml - ref.lml for _, ours, ref in random_fits])
     wins, ties, losses = int(np.sum(gaps > 1e-6)), int(np.sum(np.abs(gaps) <= 1e-6)), int(np.sum(gaps < -1e-6))
     assert wins + ties >= losses, (wins, ties, losses)
+
+
+@pytest.mark.parametrize("method", gp_search.METHODS)
+@pytest.mark.parametrize("max_evals", [None, 5])
+def test_reported_lml_and_projected_gradient_are_those_at_the_returned_point(method, max_evals):
+    """FitResult.lml and .projected_gradient are taken from the search's own evaluation at the point it
+    returns (not recomputed): they must equal, exactly, lml and the projected gradient evaluated afresh
+    there; with restarts and with an evaluation budget too."""
+    rng = np.random.default_rng(8)
+    for _ in range(6):
+        X, y = _random_problem(rng)
+        res = _fit_quiet(X, y, method, n_restarts=1, max_evals=max_evals)
+        value, grad = gp.lml(res.log_params, X, y)
+        assert res.lml == value
+        assert res.projected_gradient == gp_search.projected_gradient(res.log_params, -grad,
+                                                                      gp_search.Bounds.from_data(X, y))
