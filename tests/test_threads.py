@@ -1,0 +1,43 @@
+"""sarl_lib.threads: one BLAS thread inside the context, the caller's limits restored after it, and the
+per-process controller rebuilt once modules were imported since it was built.
+
+``make test`` exports OMP_NUM_THREADS=1, under which one thread is what BLAS uses anyway; so the pools are
+first raised to two threads here (threadpoolctl), and the context must bring them down to one.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import scipy.linalg  # noqa: F401  (its OpenBLAS is one of the pools the context must pin)
+from threadpoolctl import threadpool_info, threadpool_limits
+
+from sarl_lib import threads
+
+
+def _blas_threads() -> set[int]:
+    return {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}
+
+
+def test_one_thread_inside_the_context_and_the_callers_limits_after_it():
+    with threadpool_limits(limits=2, user_api="blas"):
+        assert _blas_threads() == {2}
+        with threads.one_blas_thread():
+            assert _blas_threads() == {1}
+            np.linalg.cholesky(np.eye(3))
+        assert _blas_threads() == {2}
+        with threads.one_blas_thread():  # the cached controller, second time
+            assert _blas_threads() == {1}
+        assert _blas_threads() == {2}
+
+
+def test_the_controller_is_reused_until_a_module_is_imported():
+    with threads.one_blas_thread():
+        pass
+    first = threads._current_controller()
+    assert threads._current_controller() is first
+    sys.modules["_sarl_test_dummy_module"] = type(sys)("_sarl_test_dummy_module")
+    try:
+        assert threads._current_controller() is not first
+    finally:
+        del sys.modules["_sarl_test_dummy_module"]
