@@ -15,20 +15,25 @@ from threadpoolctl import threadpool_info, threadpool_limits
 from sarl_lib import threads
 
 
-def _blas_threads() -> set[int]:
-    return {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}
+def _blas_threads() -> dict[str, int]:
+    """Threads per loaded BLAS library (by file)."""
+    return {p["filepath"]: p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}
 
 
 def test_one_thread_inside_the_context_and_the_callers_limits_after_it():
+    """Every BLAS that the caller runs with two threads (numpy's and scipy's at least; a library that
+    other tests loaded and that does not take a second thread is left out) has one inside the context
+    and two again after it."""
     with threadpool_limits(limits=2, user_api="blas"):
-        assert _blas_threads() == {2}
-        with threads.one_blas_thread():
-            assert _blas_threads() == {1}
-            np.linalg.cholesky(np.eye(3))
-        assert _blas_threads() == {2}
-        with threads.one_blas_thread():  # the cached controller, second time
-            assert _blas_threads() == {1}
-        assert _blas_threads() == {2}
+        before = _blas_threads()
+        raised = {path for path, n in before.items() if n == 2}
+        assert len(raised) >= 2, before  # numpy's and scipy's OpenBLAS
+        for _ in range(2):  # the second time with the cached controller
+            with threads.one_blas_thread():
+                inside = _blas_threads()
+                assert all(inside[path] == 1 for path in raised), inside
+                np.linalg.cholesky(np.eye(3))
+            assert _blas_threads() == before
 
 
 def test_the_controller_is_reused_until_a_module_is_imported():
