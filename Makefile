@@ -24,7 +24,7 @@ LIB_SOURCES := $(wildcard sarl_lib/*.py sarl_lib/*/*.py sarl_lib/*/*.urdf) pypro
 help:
 	@echo "make reproduce [PROFILE=quick|full]  rebuild every table and figure into report/"
 	@echo "make test                           run the test suite (library, notebooks, browser)"
-	@echo "make test-fast                      the tests that need neither notebook runs nor the browser"
+	@echo "make test-fast                      all but notebook runs, kill-and-restart fault runs and the browser"
 	@echo "make bench                          print name: value benchmark lines"
 	@echo "make lab                            JupyterLab with the rating notebook"
 	@echo "make lock                           recompile environment.lock from requirements.in"
@@ -54,7 +54,8 @@ lock: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-# Everything but the tests marked slow (notebook runs, many rollouts) or browser (headless Chromium).
+# Everything but the tests marked slow (notebook runs, many rollouts, kill-and-restart fault runs) or browser
+# (headless Chromium).
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow and not browser"
 

@@ -72,6 +72,7 @@ def _count(folder: Path) -> int:
     return len(list(folder.glob(f"*{cache.SUFFIX}"))) if folder.exists() else 0
 
 
+@pytest.mark.slow
 def test_kills_during_a_trial_run_never_leave_half_an_entry(tmp_path):
     """Each kill is placed by the run's progress, not by the clock (a fast machine finishes 12 trials in the
     time a fixed sleep waits): after start-up, after 0-2 more entries have landed, 0-30 ms into the next trial
@@ -316,6 +317,7 @@ def malformed() -> list[tuple[str, object]]:
     return kinds
 
 
+@pytest.mark.slow
 def test_malformed_parameter_files_are_refused_before_anything_runs(tmp_path, tcp_endpoint):
     kinds = malformed()
     closed, foreign = tcp_endpoint(None), tcp_endpoint(b"\xff" * 64)

@@ -50,6 +50,7 @@ def _acknowledged(out: str) -> dict[int, tuple[str, float]]:
     return acks
 
 
+@pytest.mark.slow
 def test_kills_at_random_moments_lose_no_acknowledged_rating(tmp_path, capsys):
     n_kills = int(os.environ.get("SARL_FAULT_KILLS", "12"))
     rng = random.Random(20240601)
