@@ -63,9 +63,9 @@ JOBS          ?= 2
 # The report's command line (python -m sarl_lib.report; its core module while the package has no __main__).
 REPORT_CLI := sarl_lib.report$(if $(wildcard sarl_lib/report/__main__.py),,.core)
 
-# The run's pybullet floor is timed first, in its own process, and again after the last notebook (the lower of
-# the two counts); the notebooks count the rollouts they simulate into the run's log (sarl_lib/sim/runlog.py);
-# `finish` turns them into floor_ratio.
+# The run's pybullet floor is timed first, in its own process, briefly again by each notebook's executor before
+# its kernel starts, and again after the last notebook (the lowest counts); the notebooks count the rollouts
+# they simulate into the run's log (sarl_lib/sim/runlog.py); `finish` turns them into floor_ratio.
 reproduce: $(STAMP)
 	@mkdir -p $(REPORT)/logs && rm -rf $(REPORT)/logs/.status
 	@$(PY) -m sarl_lib.sim.floor start $(REPORT)/logs/rollouts.jsonl

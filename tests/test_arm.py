@@ -539,6 +539,30 @@ def test_the_run_floor_is_the_lower_of_the_start_and_end_timings(tmp_path):
         rec["floor_per_rollout_s"], 6)
 
 
+def test_the_run_floor_is_the_lowest_of_start_samples_and_end(tmp_path, monkeypatch):
+    """A host slowed at both ends of a run must not make the run look closer to its floor: an in-run sample
+    lower than the start and end timings is the floor; samples are counted and their lowest kept; a sample
+    is written only where a run log is set, by the executor of every notebook as by hand."""
+    log = tmp_path / "rollouts.jsonl"
+    head = runlog.write_start(log, floor_per_rollout_s=0.0088, workers=2)
+    runlog.count_rollouts(1000, path=log)
+    runlog.write_sample(log, floor_per_rollout_s=0.0070)
+    runlog.write_sample(log, floor_per_rollout_s=0.0064)
+    runlog.count_rollouts(1000, path=log)
+    runlog.write_end(log, floor_per_rollout_s=0.0087)
+    out = runlog.run_summary(log, started=head["time"] - 1.0, wall_time_s=16.0)
+    assert out["floor_per_rollout_s"] == 0.0064 and out["floor_per_rollout_samples_s"] == 0.0064
+    assert out["floor_samples"] == 2 and out["rollouts_simulated"] == 2000
+    assert out["floor_s"] == pytest.approx(6.4) and out["floor_ratio"] == pytest.approx(2.5)
+    monkeypatch.delenv(runlog.LOG_ENV, raising=False)
+    assert floor.sample_log() is None and len(log.read_text().splitlines()) == 6
+    monkeypatch.setenv(runlog.LOG_ENV, str(log))
+    rec = floor.sample_log(seconds=0.05)
+    assert rec["event"] == "sample" and rec["floor_per_rollout_s"] > 0.0 and rec["repeats"] >= 5
+    assert json.loads(log.read_text().splitlines()[-1]) == rec
+    assert runlog.run_summary(log, started=head["time"] - 1.0, wall_time_s=16.0)["floor_samples"] == 3
+
+
 def test_step_only_is_the_plant_stepped_from_the_start_with_no_torque():
     """step_only(n) is n stepSimulation calls from the start state and nothing else: the arm falls freely,
     as the analytic plant's own Euler steps with zero torque say (to rounding; few steps, the double

@@ -8,8 +8,8 @@ How the rollouts of a run are counted and the fields recorded: :mod:`sarl_lib.si
 
 The floor is a lower bound, so it is timed as one: the *fastest* of many stepping-only rollouts run for at
 least :data:`MIN_SECONDS` (a deterministic CPU-bound loop is only ever slowed down by what else the machine
-does), once before the run's first notebook and once after its last; the run's floor is the lower of the
-two.  A single short median misleads on a shared machine: 21 repeats (0.14 s) once read 11.5 ms where the
+does), once before the run's first notebook and once after its last, and for :data:`SAMPLE_SECONDS` before
+each notebook (:func:`sample_log`); the run's floor is the lowest of them.  A single short median misleads on a shared machine: 21 repeats (0.14 s) once read 11.5 ms where the
 same loop takes 6.4 ms, and made a run look 1.4x its floor when it was 2.5x.
 
 ``python -m sarl_lib.sim.floor start <log.jsonl>`` (the first step of ``make reproduce``) times the floor in
@@ -23,7 +23,7 @@ import statistics
 import sys
 import time
 
-from sarl_lib.sim.runlog import write_end, write_start
+from sarl_lib.sim.runlog import LOG_ENV, write_end, write_sample, write_start
 from sarl_lib.sim.arm import Arm, ArmConfig
 
 #: At least this many timed repeats of the stepping-only rollout (after one warm-up) ...
@@ -76,6 +76,23 @@ def end_log(path, cfg=None):
     (:func:`~sarl_lib.sim.runlog.write_end`); returns that line as a dict."""
     _, timed = _timed(cfg)
     return write_end(path, **timed)
+
+
+#: Seconds of repeats of one in-run sample (:func:`sample_log`): short, since each notebook waits for it.
+SAMPLE_SECONDS = 0.3
+
+
+def sample_log(path=None, cfg=None, seconds=SAMPLE_SECONDS):
+    """Time a short sample of the floor (the fastest of ``seconds`` of repeats) and append it to the run's
+    log at ``path`` (default ``$SARL_ROLLOUT_LOG``; nothing happens when neither is set); returns the line
+    as a dict, or None."""
+    path = path or os.environ.get(LOG_ENV)
+    if not path:
+        return None
+    cfg = cfg or ArmConfig()
+    with Arm(cfg) as arm:
+        times = stepping_times(arm, repeats=5, min_seconds=seconds)
+    return write_sample(path, floor_per_rollout_s=min(times), repeats=len(times))
 
 
 def import_quietly():
