@@ -367,7 +367,7 @@ def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _O
 
     With an evaluation budget the search ends at the best point evaluated when the budget is spent.
     """
-    best = [np.inf, None, None]
+    best = [np.inf, None, None]  # f, x, g of the best point evaluated
 
     def tracked(x):
         f, g = fun(x)
@@ -375,16 +375,17 @@ def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _O
             best[:] = [f, np.array(x), g]
         return f, g
 
+    def outcome(x, f, n_steps, stop):  # with the gradient the search saw at x when x is its best point
+        known = best[1] is not None and np.array_equal(x, best[1]) and f == best[0]
+        return _Outcome(x, f, 0, n_steps, stop, best[2] if known else None)
+
     try:
         res = scipy.optimize.minimize(tracked, bounds.clip(np.asarray(x0, float)), jac=True, method="L-BFGS-B",
                                       bounds=list(zip(bounds.lower, bounds.upper)),
                                       options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL})
     except _BudgetSpent:
-        x = bounds.clip(best[1])
-        return _Outcome(x, float(best[0]), 0, 0, "max_evals", best[2] if np.array_equal(x, best[1]) else None)
-    x = bounds.clip(res.x)
-    known = best[1] is not None and np.array_equal(x, best[1]) and float(res.fun) == best[0]
-    return _Outcome(x, float(res.fun), 0, int(res.nit), _lbfgsb_stop(res), best[2] if known else None)
+        return outcome(bounds.clip(best[1]), float(best[0]), 0, "max_evals")
+    return outcome(bounds.clip(res.x), float(res.fun), int(res.nit), _lbfgsb_stop(res))
 
 
 def _lbfgsb_stop(res) -> str:

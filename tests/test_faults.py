@@ -437,6 +437,21 @@ def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(t
           "byte-identical to the uninterrupted run's")
 
 
+def test_a_reproduce_times_its_floor_before_every_notebook_and_counts_the_lowest(tiny_report):
+    """The run's log holds the start timing, one sample per notebook (written by each notebook's executor)
+    and the end timing; the run's record counts the samples and takes the lowest of all as its floor."""
+    from sarl_lib.sim import runlog
+
+    records = runlog.read_log(tiny_report.report / "logs" / "rollouts.jsonl")
+    notebooks = [nb for nb in tiny_report.report.rglob("*.ipynb") if not nb.name.startswith(".")]
+    samples = [r["floor_per_rollout_s"] for r in records if r["event"] == "sample"]
+    assert records[0]["event"] == "start" and records[-1]["event"] == "end"
+    assert len(samples) == len(notebooks) >= 13 and all(t > 0.0 for t in samples)
+    run = json.loads((tiny_report.report / "logs" / "reproduce.jsonl").read_text().splitlines()[-1])
+    lowest = min([records[0]["floor_per_rollout_s"], records[-1]["floor_per_rollout_s"], *samples])
+    assert run["floor_samples"] == len(samples) and run["floor_per_rollout_s"] == round(lowest, 6)
+
+
 def test_the_floor_step_of_make_reproduce_prints_one_line_and_no_pybullet_banner(tmp_path):
     """pybullet prints its build time from C at import; the run's first step keeps it off the terminal."""
     proc = subprocess.run([sys.executable, "-m", "sarl_lib.sim.floor", "start", str(tmp_path / "rollouts.jsonl")],

@@ -9,8 +9,9 @@ How the rollouts of a run are counted and the fields recorded: :mod:`sarl_lib.si
 The floor is a lower bound, so it is timed as one: the *fastest* of many stepping-only rollouts run for at
 least :data:`MIN_SECONDS` (a deterministic CPU-bound loop is only ever slowed down by what else the machine
 does), once before the run's first notebook and once after its last, and for :data:`SAMPLE_SECONDS` before
-each notebook (:func:`sample_log`); the run's floor is the lowest of them.  A single short median misleads on a shared machine: 21 repeats (0.14 s) once read 11.5 ms where the
-same loop takes 6.4 ms, and made a run look 1.4x its floor when it was 2.5x.
+each notebook (:func:`sample_log`); the run's floor is the lowest of them.  A single short median misleads
+on a shared machine: 21 repeats (0.14 s) once read 11.5 ms where the same loop takes 6.4 ms, and made a run
+look 1.4x its floor when it was 2.5x.
 
 ``python -m sarl_lib.sim.floor start <log.jsonl>`` (the first step of ``make reproduce``) times the floor in
 a fresh process, before anything else of the run starts, and (re)writes the run's log with it;
