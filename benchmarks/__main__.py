@@ -1,4 +1,5 @@
 """Print every benchmark's ``name: value`` lines (``python -m benchmarks [substring ...]``)."""
+
 from __future__ import annotations
 
 import importlib

@@ -17,6 +17,7 @@ the time slices other processes take (wall-time medians there measure the schedu
   ``rollout_calls_floor_ratio`` = rollout_calls_ms / rollout_floor_ms is the part of
   ``rollout_floor_ratio`` no Python around the calls can remove (see :mod:`sarl_lib.sim.arm`).
 """
+
 from __future__ import annotations
 
 import statistics
@@ -59,8 +60,13 @@ def run() -> dict:
     batch = _batch_reference(ref)
     analytic = AnalyticArm(cfg)
     with Arm(cfg) as pb:
-        calls = {"pb": (pb.run, ref), "analytic": (analytic.run, ref), "floor": (pb.step_only,),
-                 "batch": (pb.run_batch, batch), "calls": (pb.calls_only,)}
+        calls = {
+            "pb": (pb.run, ref),
+            "analytic": (analytic.run, ref),
+            "floor": (pb.step_only,),
+            "batch": (pb.run_batch, batch),
+            "calls": (pb.calls_only,),
+        }
         for fn, *args in calls.values():  # warm-up
             fn(*args)
         times = {name: [] for name in calls}
@@ -68,8 +74,13 @@ def run() -> dict:
             for name, (fn, *args) in calls.items():
                 times[name].append(_seconds(fn, *args))
     ms = {name: 1e3 * statistics.median(t) for name, t in times.items()}
-    return {"rollout_ms": ms["pb"], "rollout_ms_analytic": ms["analytic"],
-            "rollout_ratio": ms["pb"] / ms["analytic"], "rollout_floor_ms": ms["floor"],
-            "rollout_floor_ratio": ms["pb"] / ms["floor"],
-            "rollout_floor_ratio_batch10": ms["batch"] / (BATCH * ms["floor"]),
-            "rollout_calls_ms": ms["calls"], "rollout_calls_floor_ratio": ms["calls"] / ms["floor"]}
+    return {
+        "rollout_ms": ms["pb"],
+        "rollout_ms_analytic": ms["analytic"],
+        "rollout_ratio": ms["pb"] / ms["analytic"],
+        "rollout_floor_ms": ms["floor"],
+        "rollout_floor_ratio": ms["pb"] / ms["floor"],
+        "rollout_floor_ratio_batch10": ms["batch"] / (BATCH * ms["floor"]),
+        "rollout_calls_ms": ms["calls"],
+        "rollout_calls_floor_ratio": ms["calls"] / ms["floor"],
+    }

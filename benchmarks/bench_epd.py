@@ -5,6 +5,7 @@ the same quantity computed by conditioning each segment GP on each sigma point f
 (:func:`sarl_lib.gp.condition`, rank-one) and re-predicting, in the same process; ``epd_batch_ratio`` is
 their ratio.
 """
+
 from __future__ import annotations
 
 import time

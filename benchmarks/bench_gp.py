@@ -25,6 +25,7 @@ initial demonstrations and after every query, so fit k saw the first n_initial +
 * ``gp_fit_cap_hits``   fits that stop at the step cap (``FitResult.stop == "cap"``; target 0)
 * ``gp_fit_trial_fits`` how many fits that trial made
 """
+
 from __future__ import annotations
 
 import time
@@ -60,9 +61,9 @@ def _sklearn_fit(X: np.ndarray, y: np.ndarray):
 
     b, x0 = gp_search.Bounds.from_data(X, y), np.exp(gp_search.initial_log_params(X, y))
     lo, hi = np.exp(b.lower), np.exp(b.upper)
-    kernel = (ConstantKernel(x0[-2] ** 2, (lo[-2] ** 2, hi[-2] ** 2))
-              * RBF(x0[:-2], list(zip(lo[:-2], hi[:-2])))
-              + WhiteKernel(x0[-1] ** 2, (lo[-1] ** 2, hi[-1] ** 2)))
+    kernel = ConstantKernel(x0[-2] ** 2, (lo[-2] ** 2, hi[-2] ** 2)) * RBF(
+        x0[:-2], list(zip(lo[:-2], hi[:-2]))
+    ) + WhiteKernel(x0[-1] ** 2, (lo[-1] ** 2, hi[-1] ** 2))
     return GaussianProcessRegressor(kernel, alpha=0.0, normalize_y=False, n_restarts_optimizer=0).fit(X, y)
 
 
@@ -109,8 +110,15 @@ def trial_fits() -> list[tuple[np.ndarray, np.ndarray]]:
     from sarl_lib.learner import LearnerConfig, run_trial
 
     task = tasks.TaskConfig(task="viapoint_viaplane", w_point=1.0, w_plane=2.0)
-    cfg = LearnerConfig(task=task, reward="single", variance_features=True, tol=0.01, n_initial=8,
-                        pibb=pibb.PIBBConfig(n_updates=TRIAL_UPDATES), seed=seeding.trial_seed(1, 0))
+    cfg = LearnerConfig(
+        task=task,
+        reward="single",
+        variance_features=True,
+        tol=0.01,
+        n_initial=8,
+        pibb=pibb.PIBBConfig(n_updates=TRIAL_UPDATES),
+        seed=seeding.trial_seed(1, 0),
+    )
     with threadpool_limits(limits=1):
         result = run_trial(cfg, make_expert(task, ExpertConfig(kind="computer", sigma=0.004)))
     X, y = result.model.gp.X, result.model.gp.y

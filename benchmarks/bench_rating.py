@@ -14,6 +14,7 @@ callbacks (the rating field's keystrokes and Enter), rated by the simulated rate
 
 Protocol ``viapoint_single`` with 49 updates (``SARL_BENCH_RATING_PROTOCOL`` / ``_UPDATES`` change it).
 """
+
 from __future__ import annotations
 
 import os
@@ -57,8 +58,14 @@ def run() -> dict:
     protocol = os.environ.get("SARL_BENCH_RATING_PROTOCOL", "viapoint_single")
     n_updates = int(os.environ.get("SARL_BENCH_RATING_UPDATES", "49"))
     folder = Path(tempfile.mkdtemp(prefix="bench-rating-"))
-    w = launch.open_rating("bench", protocol, n_updates=n_updates, ratings_dir=folder, double_click_guard=0.0,
-                           results_folder=folder / "results")
+    w = launch.open_rating(
+        "bench",
+        protocol,
+        n_updates=n_updates,
+        ratings_dir=folder,
+        double_click_guard=0.0,
+        results_folder=folder / "results",
+    )
     rater = SimulatedHumanExpert(w.cfg.task, ExpertConfig(kind="simulated_human", sigma=0.3))
     rng = np.random.default_rng(0)
     epd = _Timed(learner_module.expected_policy_divergence)
@@ -72,8 +79,11 @@ def run() -> dict:
                 initial.append(seconds)
             elif q.iteration > 0:
                 active.append(seconds)
-                for key, old, new in zip(("fit", "epd", "simulate"), before,
-                                         (w.memo.seconds["fit"], epd.seconds, w.memo.seconds["simulate"])):
+                for key, old, new in zip(
+                    ("fit", "epd", "simulate"),
+                    before,
+                    (w.memo.seconds["fit"], epd.seconds, w.memo.seconds["simulate"]),
+                ):
                     shares[key] += new - old
         undo = []
         for _ in range(3):
@@ -90,12 +100,14 @@ def run() -> dict:
         learner_module.expected_policy_divergence = epd.fn
         w.session.close()
     total = sum(active) or float("nan")
-    return {"rating_next_ms_initial": 1e3 * statistics.median(initial),
-            "rating_next_ms_active": 1e3 * statistics.median(active),
-            "rating_active_share_gp_fit": shares["fit"] / total,
-            "rating_active_share_epd": shares["epd"] / total,
-            "rating_active_share_simulate": shares["simulate"] / total,
-            "rating_undo_ms_end": 1e3 * statistics.median(undo),
-            "rating_replay_ms_fresh": 1e3 * fresh,
-            "rating_undo_ratio": statistics.median(undo) / fresh,
-            "rating_bench_queries": len(w.session.effective)}
+    return {
+        "rating_next_ms_initial": 1e3 * statistics.median(initial),
+        "rating_next_ms_active": 1e3 * statistics.median(active),
+        "rating_active_share_gp_fit": shares["fit"] / total,
+        "rating_active_share_epd": shares["epd"] / total,
+        "rating_active_share_simulate": shares["simulate"] / total,
+        "rating_undo_ms_end": 1e3 * statistics.median(undo),
+        "rating_replay_ms_fresh": 1e3 * fresh,
+        "rating_undo_ratio": statistics.median(undo) / fresh,
+        "rating_bench_queries": len(w.session.effective),
+    }

@@ -8,6 +8,7 @@ wall time over its pybullet floor (rollouts it simulated x one rollout's steppin
 in its ``logs/reproduce.jsonl``; :mod:`sarl_lib.sim.runlog`). The full profile's figures are in
 ``report/logs/reproduce.jsonl`` after a ``make reproduce``.
 """
+
 from __future__ import annotations
 
 import json
@@ -23,8 +24,14 @@ from sarl_lib import paths
 def _make(report: Path, cache: Path) -> float:
     env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")}
     start = time.perf_counter()
-    proc = subprocess.run(["make", "-s", "reproduce", "PROFILE=quick", f"REPORT={report}", f"SARL_CACHE_DIR={cache}"],
-                          cwd=paths.ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.run(
+        ["make", "-s", "reproduce", "PROFILE=quick", f"REPORT={report}", f"SARL_CACHE_DIR={cache}"],
+        cwd=paths.ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     seconds = time.perf_counter() - start
     if proc.returncode != 0:  # the run's own lines only when it failed: the bench prints name: value lines
         raise RuntimeError(f"make reproduce PROFILE=quick failed ({proc.returncode}):\n{proc.stdout[-3000:]}")
@@ -37,6 +44,9 @@ def run() -> dict[str, float]:
         cold = _make(report, cache)
         again = _make(report, cache)
         runs = [json.loads(line) for line in (report / "logs" / "reproduce.jsonl").read_text().splitlines()]
-    return {"reproduce_quick_s": round(cold, 1), "reproduce_quick_nochange_s": round(again, 1),
-            "reproduce_quick_trials": runs[0]["trials_computed"],
-            "reproduce_quick_floor_ratio": runs[0].get("floor_ratio")}
+    return {
+        "reproduce_quick_s": round(cold, 1),
+        "reproduce_quick_nochange_s": round(again, 1),
+        "reproduce_quick_trials": runs[0]["trials_computed"],
+        "reproduce_quick_floor_ratio": runs[0].get("floor_ratio"),
+    }

@@ -4,6 +4,7 @@
 :meth:`BoxQP.solve` re-solves it for new data through the compiled solver data. The solver is named
 explicitly (:data:`QP_SOLVER`): cvxpy's default changes between releases.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -43,11 +44,16 @@ class BoxQP:
             raise ValueError(f"QP solver must be one of {', '.join(map(repr, _QP_OPTIONS))}; got {solver!r}")
         self.n, self.solver, self.options = n, solver, _QP_OPTIONS[solver]
         self.d = cp.Variable(n, name="d")
-        self.params = (cp.Parameter(n, name="g"), cp.Parameter((n, n), name="U"),
-                       cp.Parameter(n, name="lo"), cp.Parameter(n, name="hi"))
+        self.params = (
+            cp.Parameter(n, name="g"),
+            cp.Parameter((n, n), name="U"),
+            cp.Parameter(n, name="lo"),
+            cp.Parameter(n, name="hi"),
+        )
         g, U, lo, hi = self.params
-        self.problem = cp.Problem(cp.Minimize(g @ self.d + 0.5 * cp.sum_squares(U @ self.d)),
-                                  [self.d >= lo, self.d <= hi])
+        self.problem = cp.Problem(
+            cp.Minimize(g @ self.d + 0.5 * cp.sum_squares(U @ self.d)), [self.d >= lo, self.d <= hi]
+        )
         if not self.problem.is_dpp():
             raise RuntimeError("the trust-region QP is not DPP")
         self._compile()
@@ -56,13 +62,18 @@ class BoxQP:
     def _data_at(self, p: np.ndarray) -> tuple[dict, dict[str, np.ndarray]]:
         """cvxpy's solver data at parameter values ``p`` and its numeric blocks as dense arrays."""
         n = self.n
-        for param, a, b in zip(self.params, (0, n, n + n * n, 2 * n + n * n),
-                               (n, n + n * n, 2 * n + n * n, 3 * n + n * n)):
+        for param, a, b in zip(
+            self.params, (0, n, n + n * n, 2 * n + n * n), (n, n + n * n, 2 * n + n * n, 3 * n + n * n)
+        ):
             param.value = p[a:b].reshape(param.shape)
-        data, self.chain, self.inverse = self.problem.get_problem_data(self.solver,
-                                                                       solver_opts=dict(self.options))
-        blocks = {k: (v.toarray() if hasattr(v, "toarray") else np.asarray(v, float))
-                  for k, v in data.items() if hasattr(v, "toarray") or isinstance(v, np.ndarray)}
+        data, self.chain, self.inverse = self.problem.get_problem_data(
+            self.solver, solver_opts=dict(self.options)
+        )
+        blocks = {
+            k: (v.toarray() if hasattr(v, "toarray") else np.asarray(v, float))
+            for k, v in data.items()
+            if hasattr(v, "toarray") or isinstance(v, np.ndarray)
+        }
         return data, blocks
 
     def _compile(self) -> None:
@@ -94,13 +105,14 @@ class BoxQP:
         rng = np.random.default_rng(0)
         n = self.n
         U = np.triu(rng.standard_normal((n, n))) + 3 * np.eye(n)
-        raw = self._raw_solve(np.concatenate([rng.standard_normal(n), U.ravel(), -0.1 * np.ones(n),
-                                              0.1 * np.ones(n)]))
+        raw = self._raw_solve(
+            np.concatenate([rng.standard_normal(n), U.ravel(), -0.1 * np.ones(n), 0.1 * np.ones(n)])
+        )
         self.problem.unpack_results(raw, self.chain, self.inverse)
         x = _primal(raw)
         for inv in self.inverse:
             offset = getattr(inv, "var_offsets", {}).get(self.d.id)
-            if offset is not None and np.allclose(x[offset:offset + n], self.d.value, rtol=0, atol=1e-12):
+            if offset is not None and np.allclose(x[offset : offset + n], self.d.value, rtol=0, atol=1e-12):
                 return int(offset)
         return None  # not found: fall back to unpack_results on every solve
 
@@ -108,8 +120,9 @@ class BoxQP:
         """Write the parameter-dependent data for ``p`` and call the solver through cvxpy."""
         for values, idx, coef, const in self._gathers:
             values[:] = coef * p[idx] + const
-        return self.chain.solve_via_data(self.problem, dict(self._data), warm_start=True, verbose=False,
-                                         solver_opts=dict(self.options))
+        return self.chain.solve_via_data(
+            self.problem, dict(self._data), warm_start=True, verbose=False, solver_opts=dict(self.options)
+        )
 
     def solve(self, g: np.ndarray, U: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """The minimiser d ``(n,)`` of g'd + 1/2 |U d|^2 over lo <= d <= hi (``U (n, n)``, any B = U'U
@@ -132,10 +145,11 @@ class BoxQP:
             self.problem.unpack_results(raw, self.chain, self.inverse)
             d = np.full(self.n, np.nan) if self.d.value is None else np.array(self.d.value)
         else:
-            d = _primal(raw)[self._offset:self._offset + self.n]
+            d = _primal(raw)[self._offset : self._offset + self.n]
         if d.shape != (self.n,) or not np.all(np.isfinite(d)) or _status(raw) not in _SOLVED:
-            raise RuntimeError(f"{self.solver} returned no solution to the trust-region QP "
-                               f"(status {_status(raw)})")
+            raise RuntimeError(
+                f"{self.solver} returned no solution to the trust-region QP (status {_status(raw)})"
+            )
         return d
 
 

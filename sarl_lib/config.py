@@ -5,6 +5,7 @@ dataclasses. :func:`to_dict` turns one into JSON-able types; :func:`from_dict` r
 with a message naming the key and where it sits, any key it does not know, any required key that is
 missing and any value of the wrong kind.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -33,8 +34,15 @@ def _is_real(value: Any) -> bool:
     return not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
 
 
-def check_real(name: str, value: Any, low: float = -math.inf, high: float = math.inf, *,
-               low_open: bool = False, high_open: bool = False) -> float:
+def check_real(
+    name: str,
+    value: Any,
+    low: float = -math.inf,
+    high: float = math.inf,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> float:
     """``value`` as a finite float in the interval from ``low`` to ``high`` (closed unless ``low_open`` /
     ``high_open``); ``ValueError`` naming ``name``, the interval and the value otherwise."""
     ok = _is_real(value) and math.isfinite(value)
@@ -56,8 +64,9 @@ def check_int(name: str, value: Any, low: int | None = None, high: int | None = 
     return int(value)
 
 
-def check_pair(name: str, value: Any, low: float = -math.inf, high: float = math.inf, *,
-               low_open: bool = False) -> tuple[float, float]:
+def check_pair(
+    name: str, value: Any, low: float = -math.inf, high: float = math.inf, *, low_open: bool = False
+) -> tuple[float, float]:
     """``value`` as a tuple of two finite floats, each in the interval (see :func:`check_real`)."""
     try:
         items = tuple(value)
@@ -146,7 +155,9 @@ def _convert(hint: Any, value: Any, where: str) -> Any:
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ValueError(f"{where} must be a list, got {value!r}")
-        return tuple(float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in value)
+        return tuple(
+            float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v for v in value
+        )
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f"{where} must be a number, got {value!r}")

@@ -20,6 +20,7 @@ With ``theta = 0`` this gives the reference (0.3393, 0.3643) at sample 300 and (
 Shapes: ``theta`` is ``(2, n_basis)`` (row d = the weights of the DMP of tool coordinate d); a trajectory is
 ``(n_samples, 2)`` with ``n_samples = round(duration / dt)`` = 800; a batch is ``(n, n_samples, 2)``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -83,7 +84,9 @@ class DMPConfig:
         for name in ("alpha_z", "beta_z", "alpha_x", "duration", "dt"):
             config.check_real(f"DMPConfig.{name}", getattr(self, name), 0.0, low_open=True)
         if self.dt > self.duration:
-            raise ValueError(f"DMPConfig.dt must not exceed duration, got dt={self.dt!r} > duration={self.duration!r}")
+            raise ValueError(
+                f"DMPConfig.dt must not exceed duration, got dt={self.dt!r} > duration={self.duration!r}"
+            )
         for name in ("start", "goal"):
             object.__setattr__(self, name, config.check_pair(f"DMPConfig.{name}", getattr(self, name)))
 

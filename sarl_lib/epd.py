@@ -6,6 +6,7 @@ rating with the hyperparameters held fixed, recompute the returns of the current
 weights P*, and average the two divergences KL(P* || P~) from the current weights P~ (thesis 4-4-1, last
 equation). In the per-segment version only that segment's GP is altered (thesis 5-3).
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -9,6 +9,7 @@
 
 All experts share one method, ``rate(query, *, rng) -> float``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass

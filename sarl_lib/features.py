@@ -8,6 +8,7 @@ The multi-GP model (thesis 5-2) gives segment s's GP the row ``segment_features(
 model (thesis 5-1-2, Fig. 5-2) concatenates all segments feature-major with :func:`single_gp_inputs`, as the
 original (facts §6.2).
 """
+
 from __future__ import annotations
 
 import numpy as np

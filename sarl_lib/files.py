@@ -6,6 +6,7 @@ the temporary file is renamed over the target and the folder is fsynced, so a re
 the new one, never a part. A failure removes the temporary file and re-raises; ``ENOSPC`` is reported as a
 full disk naming the file.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -55,7 +56,9 @@ def atomic_write(path: Path | str, data: bytes | str) -> Path:
         with _suppress_missing():
             os.unlink(tmp)
         if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
-            raise DiskFullError(exc.errno, f"disk full while writing {path}; the file was not changed") from exc
+            raise DiskFullError(
+                exc.errno, f"disk full while writing {path}; the file was not changed"
+            ) from exc
         raise
     fsync_dir(path.parent)
     return path

@@ -15,6 +15,7 @@ The GP is the one the original code used (facts §6.3): zero prior mean, squared
 
 The ML-II search over ``log_params`` (thesis 4-3-3) is :func:`sarl_lib.gp_search.fit`.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,8 +26,20 @@ import scipy.linalg
 from scipy.linalg import lapack
 
 __all__ = [
-    "Posterior", "SqDiffs", "condition", "cov", "hessian_from_terms", "hyperparameter_names",
-    "hypothetical_means", "kernel", "lml", "lml_hessian", "lml_terms", "posterior", "predict", "sq_diffs",
+    "Posterior",
+    "SqDiffs",
+    "condition",
+    "cov",
+    "hessian_from_terms",
+    "hyperparameter_names",
+    "hypothetical_means",
+    "kernel",
+    "lml",
+    "lml_hessian",
+    "lml_terms",
+    "posterior",
+    "predict",
+    "sq_diffs",
 ]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
@@ -181,8 +194,9 @@ def sq_diffs(X: np.ndarray) -> SqDiffs:
     return SqDiffs(full, np.ascontiguousarray(full[:, pairs[0], pairs[1]]), pairs, np.empty((2, D + 2, n, n)))
 
 
-def lml_hessian(log_params: np.ndarray, X: np.ndarray, y: np.ndarray,
-                sq: SqDiffs | None = None) -> tuple[float, np.ndarray, np.ndarray]:
+def lml_hessian(
+    log_params: np.ndarray, X: np.ndarray, y: np.ndarray, sq: SqDiffs | None = None
+) -> tuple[float, np.ndarray, np.ndarray]:
     """:func:`lml`, its gradient and its exact Hessian ``(D + 2, D + 2)`` w.r.t. ``log_params``.
 
     ``sq`` are the :func:`sq_diffs` of X (computed here when not given). Returns
@@ -219,7 +233,9 @@ def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: SqDiffs) -> np.
     scale = np.ones(p)
     np.exp(-2.0 * log_params[:D], out=scale[:D])  # K_i = scale_i E_i, E_d = Kf .* sq[d]
     if sq.work.shape != (2, p, n, n):
-        raise ValueError(f"sq is for D = {sq.work.shape[1] - 2}, n = {sq.work.shape[2]}; got D = {D}, n = {n}")
+        raise ValueError(
+            f"sq is for D = {sq.work.shape[1] - 2}, n = {sq.work.shape[2]}; got D = {D}, n = {n}"
+        )
     E, Et = sq.work  # each (p, n, n), overwritten
     np.multiply(Kf[None], sq.full, out=E[:D])
     np.multiply(Kf, 2.0, out=E[D])
@@ -313,8 +329,9 @@ def _as_data(X, y, log_params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Validated float copies of ``X (n, D)``, ``y (n,)``, ``log_params (D + 2,)``."""
     X, y, log_params = (np.asarray(a, dtype=float) for a in (X, y, log_params))
     if X.ndim != 2 or y.shape != (len(X),) or log_params.shape != (X.shape[1] + 2,):
-        raise ValueError(f"expected X (n, D), y (n,), log_params (D+2,); got {X.shape}, {y.shape}, "
-                         f"{log_params.shape}")
+        raise ValueError(
+            f"expected X (n, D), y (n,), log_params (D+2,); got {X.shape}, {y.shape}, {log_params.shape}"
+        )
     return X, y, log_params
 
 

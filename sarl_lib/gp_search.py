@@ -12,6 +12,7 @@
 
 Hyperparameters are ``log_params (D + 2,)`` = [log l_1..l_D, log sigma_f, log sigma_n] (:mod:`sarl_lib.gp`).
 """
+
 from __future__ import annotations
 
 import warnings
@@ -26,7 +27,13 @@ from sarl_lib.gp import _as_data, hessian_from_terms, hyperparameter_names, lml,
 from sarl_lib.tr_step import cauchy_step, curvature_model, region_step, tail_step
 
 __all__ = [
-    "METHODS", "OPTIMISERS", "Bounds", "FitResult", "HyperparameterBoundWarning", "fit", "initial_log_params",
+    "METHODS",
+    "OPTIMISERS",
+    "Bounds",
+    "FitResult",
+    "HyperparameterBoundWarning",
+    "fit",
+    "initial_log_params",
 ]
 
 
@@ -110,10 +117,16 @@ class Bounds:
         """The documented data-scaled box (see the class docstring) for ``X (n, D)``, ``y (n,)``."""
         X, y = np.asarray(X, float), np.asarray(y, float)
         sx, sy = np.log(_feature_scales(X)), np.log(_rating_scale(X, y))
-        lo = np.r_[sx + np.log(LENGTH_SCALE_RANGE[0]), sy + np.log(SIGNAL_STD_RANGE[0]),
-                   sy + np.log(NOISE_STD_RANGE[0])]
-        hi = np.r_[sx + np.log(LENGTH_SCALE_RANGE[1]), sy + np.log(SIGNAL_STD_RANGE[1]),
-                   sy + np.log(NOISE_STD_RANGE[1])]
+        lo = np.r_[
+            sx + np.log(LENGTH_SCALE_RANGE[0]),
+            sy + np.log(SIGNAL_STD_RANGE[0]),
+            sy + np.log(NOISE_STD_RANGE[0]),
+        ]
+        hi = np.r_[
+            sx + np.log(LENGTH_SCALE_RANGE[1]),
+            sy + np.log(SIGNAL_STD_RANGE[1]),
+            sy + np.log(NOISE_STD_RANGE[1]),
+        ]
         return Bounds(lo, hi)
 
     def clip(self, log_params: np.ndarray) -> np.ndarray:
@@ -198,8 +211,13 @@ class _Objective:
     raises :class:`_BudgetSpent` instead of evaluating past ``max_evals`` evaluations of one start.
     """
 
-    def __init__(self, X: np.ndarray, y: np.ndarray, callback: Callable[[np.ndarray], None] | None,
-                 max_evals: int | None = None):
+    def __init__(
+        self,
+        X: np.ndarray,
+        y: np.ndarray,
+        callback: Callable[[np.ndarray], None] | None,
+        max_evals: int | None = None,
+    ):
         self.X, self.y, self.callback, self.max_evals = X, y, callback, max_evals
         self.n_evals, self.start_evals, self._sq = 0, 0, None
 
@@ -275,8 +293,9 @@ def _ratio(f: float, f_new: float, g: np.ndarray, g_new: np.ndarray, s: np.ndarr
     return (f - f_new) / pred
 
 
-def _step(g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds, r: float,
-          pg: float) -> tuple[np.ndarray, float, int]:
+def _step(
+    g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds, r: float, pg: float
+) -> tuple[np.ndarray, float, int]:
     """``(s, pred, n_qp)``: the trust-region step ``s (p,)`` from ``x`` with gradient ``g``, Hessian ``H``
     and projected gradient ``pg`` (:func:`projected_gradient`), the decrease its model predicts and whether
     it took a QP (0 or 1).
@@ -380,9 +399,14 @@ def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _O
         return _Outcome(x, f, 0, n_steps, stop, best[2] if known else None)
 
     try:
-        res = scipy.optimize.minimize(tracked, bounds.clip(np.asarray(x0, float)), jac=True, method="L-BFGS-B",
-                                      bounds=list(zip(bounds.lower, bounds.upper)),
-                                      options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL})
+        res = scipy.optimize.minimize(
+            tracked,
+            bounds.clip(np.asarray(x0, float)),
+            jac=True,
+            method="L-BFGS-B",
+            bounds=list(zip(bounds.lower, bounds.upper)),
+            options={"maxiter": max_iter, "ftol": FTOL, "gtol": GTOL},
+        )
     except _BudgetSpent:
         return outcome(bounds.clip(best[1]), float(best[0]), 0, "max_evals")
     return outcome(bounds.clip(res.x), float(res.fun), int(res.nit), _lbfgsb_stop(res))
@@ -417,13 +441,24 @@ def _check_options(method: str, n_restarts: int, max_iter: int, max_evals: int |
             continue
         low = 0 if name == "n_restarts" else 1
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}{' or None' if name == 'max_evals' else ''}; "
-                             f"got {value!r}")
+            raise ValueError(
+                f"{name} must be an integer >= {low}{' or None' if name == 'max_evals' else ''}; "
+                f"got {value!r}"
+            )
 
 
-def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Method = "trust-region-cvxpy",
-        n_restarts: int = 0, bounds: Bounds | None = None, max_iter: int = 200, max_evals: int | None = None,
-        callback: Callable[[np.ndarray], None] | None = None) -> FitResult:
+def fit(
+    X: np.ndarray,
+    y: np.ndarray,
+    *,
+    rng: np.random.Generator,
+    method: Method = "trust-region-cvxpy",
+    n_restarts: int = 0,
+    bounds: Bounds | None = None,
+    max_iter: int = 200,
+    max_evals: int | None = None,
+    callback: Callable[[np.ndarray], None] | None = None,
+) -> FitResult:
     """ML-II hyperparameters: maximise :func:`sarl_lib.gp.lml` (thesis Eq. 4-6, Section 4-3-3) inside a box.
 
     The first start is :func:`initial_log_params` (the original's rule, facts §6.3) clipped into the
@@ -468,16 +503,37 @@ def fit(X: np.ndarray, y: np.ndarray, *, rng: np.random.Generator, method: Metho
     return _result(best, X, y, bounds, fun.n_evals, n_qp, n_steps, method)
 
 
-def _result(best: _Outcome, X: np.ndarray, y: np.ndarray, bounds: Bounds, n_evals: int, n_qp: int,
-            n_steps: int, method: str) -> FitResult:
+def _result(
+    best: _Outcome,
+    X: np.ndarray,
+    y: np.ndarray,
+    bounds: Bounds,
+    n_evals: int,
+    n_qp: int,
+    n_steps: int,
+    method: str,
+) -> FitResult:
     """FitResult at ``best.x``; warns about the hyperparameters on a bound."""
     x = best.x
     names = hyperparameter_names(X.shape[1])
     on = tuple(names[i] for i in np.flatnonzero(bounds.at_bounds(x)))
     if on:
-        warnings.warn(f"hyperparameters on a bound of the search box: {', '.join(on)} (log_params="
-                      f"{np.round(x, 4).tolist()})", HyperparameterBoundWarning, stacklevel=3)
+        warnings.warn(
+            f"hyperparameters on a bound of the search box: {', '.join(on)} (log_params="
+            f"{np.round(x, 4).tolist()})",
+            HyperparameterBoundWarning,
+            stacklevel=3,
+        )
     value, grad = lml(x, X, y) if best.g is None else (-best.f, -best.g)  # the search's own figures at x
-    return FitResult(np.array(x), float(value), n_evals, n_qp, on, method,
-                     boxqp.QP_SOLVER if method == "trust-region-cvxpy" else None, n_steps, best.stop,
-                     projected_gradient(x, -grad, bounds))
+    return FitResult(
+        np.array(x),
+        float(value),
+        n_evals,
+        n_qp,
+        on,
+        method,
+        boxqp.QP_SOLVER if method == "trust-region-cvxpy" else None,
+        n_steps,
+        best.stop,
+        projected_gradient(x, -grad, bounds),
+    )

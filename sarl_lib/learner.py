@@ -15,6 +15,7 @@ validation rollout and every policy update with its batch and query-loop passes.
 The simulator is passed in (``Learner(cfg, simulate=...)``); the default one runs the pybullet arm
 (:func:`simulate`; :mod:`sarl_lib.sim` imports pybullet when the first arm is built).
 """
+
 from __future__ import annotations
 
 import math
@@ -25,7 +26,15 @@ import numpy as np
 
 from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks, threads
 from sarl_lib.epd import expected_policy_divergence
-from sarl_lib.records import AcquisitionPass, RatedQuery, Rollout, Source, TrialResult, UpdateRecord, Validation
+from sarl_lib.records import (
+    AcquisitionPass,
+    RatedQuery,
+    Rollout,
+    Source,
+    TrialResult,
+    UpdateRecord,
+    Validation,
+)
 from sarl_lib.sim import Arm, ArmConfig
 
 N_SEGMENTS = tasks.N_SEGMENTS
@@ -95,11 +104,15 @@ class LearnerConfig:
         config.check_real("LearnerConfig.random_segment_fraction", self.random_segment_fraction, 0.0, 1.0)
         if self.segment_weights is not None:
             n = N_SEGMENTS if self.reward == "multi" else 1
-            weights = tuple(config.check_real(f"LearnerConfig.segment_weights[{i}]", w, 0.0, low_open=True)
-                            for i, w in enumerate(self.segment_weights))
+            weights = tuple(
+                config.check_real(f"LearnerConfig.segment_weights[{i}]", w, 0.0, low_open=True)
+                for i, w in enumerate(self.segment_weights)
+            )
             if len(weights) != n:
-                raise ValueError(f"LearnerConfig.segment_weights needs {n} weight(s) for reward={self.reward!r}; "
-                                 f"got {self.segment_weights!r}")
+                raise ValueError(
+                    f"LearnerConfig.segment_weights needs {n} weight(s) for reward={self.reward!r}; "
+                    f"got {self.segment_weights!r}"
+                )
             object.__setattr__(self, "segment_weights", weights)
 
     def to_dict(self) -> dict[str, Any]:
@@ -130,7 +143,12 @@ class Query:
     traj: np.ndarray = field(repr=False, compare=False)
 
     def describe(self) -> dict[str, Any]:
-        return {"query": self.index, "rollout": self.rollout_id, "segment": self.segment, "iteration": self.iteration}
+        return {
+            "query": self.index,
+            "rollout": self.rollout_id,
+            "segment": self.segment,
+            "iteration": self.iteration,
+        }
 
 
 _ARMS: dict = {}
@@ -169,7 +187,9 @@ class Learner:
         self._simulate = simulate if simulate is not None else _DEFAULT_SIMULATOR
         self.rng = seeding.streams(cfg.seed)
         self.theta = np.zeros((2, cfg.dmp.n_basis))
-        self.model = None if cfg.reward == "true" else reward_models.empty_model(cfg.reward, cfg.variance_features)
+        self.model = (
+            None if cfg.reward == "true" else reward_models.empty_model(cfg.reward, cfg.variance_features)
+        )
         self.events: list[dict[str, Any]] = []
         self.rollouts: dict[int, Rollout] = {}
         self._queries: list[RatedQuery] = []
@@ -269,20 +289,31 @@ class Learner:
         if pending is None or pending.iteration == 0:
             raise ValueError("a rating can be volunteered only while a query of a policy update is pending")
         if rollout_id not in self.rollouts:
-            raise ValueError(f"unknown rollout {rollout_id!r}; rollouts 0..{self.n_rollouts - 1} were simulated")
+            raise ValueError(
+                f"unknown rollout {rollout_id!r}; rollouts 0..{self.n_rollouts - 1} were simulated"
+            )
         if (segment is not None) if self.cfg.reward == "single" else segment not in range(N_SEGMENTS):
             raise ValueError(f"segment {segment!r} cannot be rated by the {self.cfg.reward} model")
         if (rollout_id, segment) in self._rated_keys:
             raise ValueError(f"rollout {rollout_id}, segment {segment} is rated already")
         rating = _check_rating(rating)
-        self.events.append({"event": "volunteer", "query": pending.index, "rollout": rollout_id, "segment": segment,
-                            "rating": rating})
+        self.events.append(
+            {
+                "event": "volunteer",
+                "query": pending.index,
+                "rollout": rollout_id,
+                "segment": segment,
+                "rating": rating,
+            }
+        )
         with threads.one_blas_thread():
             self._add(self.rollouts[rollout_id], segment, rating, pending.iteration, None, "volunteered")
             self.model = self._refit(segment)
 
     @classmethod
-    def replay(cls, cfg: LearnerConfig, ratings, *, volunteered=(), simulate: Simulator | None = None) -> "Learner":
+    def replay(
+        cls, cfg: LearnerConfig, ratings, *, volunteered=(), simulate: Simulator | None = None
+    ) -> "Learner":
         """Rebuild a learner by answering its queries with ``ratings``, in order; each of ``volunteered``
         (the "volunteer" events of the log) is volunteered again while its query is pending, those of the
         query left pending after the last rating included."""
@@ -345,8 +376,9 @@ class Learner:
                 self._add(rollout, segment, rating, 0, None, "initial")
         self.model = self._refit(None)
 
-    def _nominee_loop(self, batch: list[Rollout], k: int,
-                      passes: list[AcquisitionPass]) -> Generator[Query, float, None]:
+    def _nominee_loop(
+        self, batch: list[Rollout], k: int, passes: list[AcquisitionPass]
+    ) -> Generator[Query, float, None]:
         """Alg. 2/3 lines 8-17: query the arg-max-EPD rollout (segment) while it is new and above tol
         (or a baseline acquisition, or a random segment: :class:`LearnerConfig`)."""
         trajs = np.stack([r.traj for r in batch])
@@ -360,16 +392,23 @@ class Learner:
             segment = None if self.cfg.reward == "single" else s
             value = float(done.values[j, s]) if done.decision == "asked" else None
             rating = yield self._query(batch[j], segment, k + 1)
-            self._add(batch[j], segment, rating, k + 1, value, "acquisition" if value is not None else "random")
+            self._add(
+                batch[j], segment, rating, k + 1, value, "acquisition" if value is not None else "random"
+            )
             self.model = self._refit(segment)
 
-    def _pass(self, batch: list[Rollout], trajs: np.ndarray, budget: int | None,
-              passes: list[AcquisitionPass]) -> AcquisitionPass:
+    def _pass(
+        self, batch: list[Rollout], trajs: np.ndarray, budget: int | None, passes: list[AcquisitionPass]
+    ) -> AcquisitionPass:
         """One pass of the query loop: the acquisition values of the batch and what the loop does with them."""
         cfg, rng = self.cfg, self.rng["acquisition"]
         u = self._acquisition_values(trajs)  # (K, S)
-        rated = np.array([[(r.id, None if cfg.reward == "single" else s) in self._rated_keys
-                           for s in range(u.shape[1])] for r in batch])
+        rated = np.array(
+            [
+                [(r.id, None if cfg.reward == "single" else s) in self._rated_keys for s in range(u.shape[1])]
+                for r in batch
+            ]
+        )
         if cfg.random_segment_fraction > 0 and rng.random() < cfg.random_segment_fraction and not rated.all():
             free = np.argwhere(~rated)
             j, s = (int(i) for i in free[int(rng.integers(len(free)))])
@@ -378,7 +417,9 @@ class Learner:
         if budget is not None:  # the baselines: a fixed number of queries, never a rated one twice
             if sum(p.decision == "asked" for p in passes) >= budget or rated.all():
                 return AcquisitionPass(u, (j, s), "budget spent", None)
-            masked = np.where(rated, -np.inf, u + (rng.random(u.shape) if cfg.acquisition == "random" else 0.0))
+            masked = np.where(
+                rated, -np.inf, u + (rng.random(u.shape) if cfg.acquisition == "random" else 0.0)
+            )
             j, s = (int(i) for i in np.unravel_index(int(np.argmax(masked)), u.shape))
             return AcquisitionPass(u, (j, s), "asked", self._n_asked)
         if rated[j, s]:
@@ -393,8 +434,11 @@ class Learner:
         if self.cfg.acquisition == "epd":
             u = expected_policy_divergence(self.model, trajs, trajs, self.cfg.pibb.h)
         elif self.cfg.acquisition == "max_variance":
-            u = (self.model.segment_predict(trajs)[1] if isinstance(self.model, reward_models.MultiGPModel)
-                 else self.model.predict(trajs)[1][:, None])
+            u = (
+                self.model.segment_predict(trajs)[1]
+                if isinstance(self.model, reward_models.MultiGPModel)
+                else self.model.predict(trajs)[1][:, None]
+            )
         else:
             u = np.zeros((len(trajs), N_SEGMENTS if self.cfg.reward == "multi" else 1))
         if self.cfg.segment_weights is not None:
@@ -408,25 +452,48 @@ class Learner:
 
     def _refit(self, segment: int | None):
         """The model with the hyperparameters of GP ``segment`` (all with None) refitted (Alg. 2/3 line 15)."""
-        model = self.model.refit(segment, rng=self.rng["restarts"], method=self.cfg.gp_method,
-                                 n_restarts=self.cfg.gp_restarts, max_iter=self.cfg.gp_max_iter,
-                                 max_evals=self.cfg.gp_max_evals)
+        model = self.model.refit(
+            segment,
+            rng=self.rng["restarts"],
+            method=self.cfg.gp_method,
+            n_restarts=self.cfg.gp_restarts,
+            max_iter=self.cfg.gp_max_iter,
+            max_evals=self.cfg.gp_max_evals,
+        )
         self._search_stops.extend(g.stop for g in model.fitted(segment))
         return model
 
-    def _update(self, k: int, std: float, batch: list[Rollout], n_reused: int, passes: list[AcquisitionPass],
-                first_query: int) -> list[Rollout]:
+    def _update(
+        self,
+        k: int,
+        std: float,
+        batch: list[Rollout],
+        n_reused: int,
+        passes: list[AcquisitionPass],
+        first_query: int,
+    ) -> list[Rollout]:
         """Alg. 2/3 lines 19-21: returns of the batch, the PI^BB update, the rollouts reused next; recorded."""
         returns = self._returns(batch)
         thetas = np.stack([r.theta.ravel() for r in batch])
         new_theta, diag = pibb.update(self.theta.ravel(), thetas, returns, self.cfg.pibb.h)
         self.theta = new_theta.reshape(self.theta.shape)
         kept = [batch[i] for i in pibb.select_reuse(returns, self.cfg.pibb.n_reuse)]
-        self._updates.append(UpdateRecord(
-            iteration=k, exploration_std=std, batch=tuple(r.id for r in batch),
-            reused=(False,) * (len(batch) - n_reused) + (True,) * n_reused, passes=tuple(passes),
-            queries=tuple(range(first_query, self.n_queries)), returns=returns, weights=diag["weights"],
-            entropy=diag["entropy"], ess=diag["ess"], step_norm=diag["step_norm"], kept=tuple(r.id for r in kept)))
+        self._updates.append(
+            UpdateRecord(
+                iteration=k,
+                exploration_std=std,
+                batch=tuple(r.id for r in batch),
+                reused=(False,) * (len(batch) - n_reused) + (True,) * n_reused,
+                passes=tuple(passes),
+                queries=tuple(range(first_query, self.n_queries)),
+                returns=returns,
+                weights=diag["weights"],
+                entropy=diag["entropy"],
+                ess=diag["ess"],
+                step_norm=diag["step_norm"],
+                kept=tuple(r.id for r in kept),
+            )
+        )
         return kept
 
     # -- helpers ---------------------------------------------------------------------------------------
@@ -443,8 +510,9 @@ class Learner:
         self._n_asked += 1
         return Query(self._n_asked - 1, rollout.id, segment, iteration, rollout.traj)
 
-    def _add(self, rollout: Rollout, segment, rating: float, iteration: int, value: float | None,
-             source: Source) -> None:
+    def _add(
+        self, rollout: Rollout, segment, rating: float, iteration: int, value: float | None, source: Source
+    ) -> None:
         self.model = self.model.add(rollout.traj, rating, segment)
         index = None if source == "volunteered" else self._n_asked - 1
         self._queries.append(RatedQuery(index, rollout.id, segment, iteration, rating, value, source))
@@ -466,11 +534,20 @@ class Learner:
             if isinstance(self.model, reward_models.MultiGPModel):
                 seg_mean, seg_std = self.model.segment_predict(traj[None])
                 scores["model_segment_returns"], scores["model_segment_std"] = seg_mean[0], seg_std[0]
-        self._history.append(Validation(
-            iteration=k, theta=self.theta.copy(), traj=traj, true_return=float(tasks.true_return(traj, self.cfg.task)),
-            true_segment_returns=np.asarray(tasks.true_segment_returns(traj, self.cfg.task), float),
-            viapoint_distance=float(tasks.viapoint_distance(traj)), viaplane_sse=float(tasks.viaplane_sse(traj)),
-            n_queries=self.n_queries, n_rollouts=self.n_rollouts, **scores))
+        self._history.append(
+            Validation(
+                iteration=k,
+                theta=self.theta.copy(),
+                traj=traj,
+                true_return=float(tasks.true_return(traj, self.cfg.task)),
+                true_segment_returns=np.asarray(tasks.true_segment_returns(traj, self.cfg.task), float),
+                viapoint_distance=float(tasks.viapoint_distance(traj)),
+                viaplane_sse=float(tasks.viaplane_sse(traj)),
+                n_queries=self.n_queries,
+                n_rollouts=self.n_rollouts,
+                **scores,
+            )
+        )
 
 
 def _check_rating(rating: Any) -> float:

@@ -11,6 +11,7 @@ can execute the chapter notebooks without touching the real report or trial cach
 
 They are read at call time (the functions below), so a test may set them after import.
 """
+
 from __future__ import annotations
 
 import os

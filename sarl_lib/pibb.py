@@ -18,6 +18,7 @@ thesis's numbers:
   (thesis line 17 writes ``eps_k``; the two agree for fresh samples only);
 * the normalisation ``(max - min)`` carries a ``+1e-20`` guard (facts §4.2).
 """
+
 from __future__ import annotations
 
 import math

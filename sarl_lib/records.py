@@ -20,6 +20,7 @@ weights ``(K,)`` and acquisition values ``(K, S)`` with S = 1 (whole trajectorie
 (``h["true_return"]``, ``dict(q)``) they answer the keys of those dicts (``validation_traj`` for ``traj``;
 a model value that does not exist, as for the PI^BB baseline, is an absent key).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -93,8 +94,13 @@ class RatedQuery(_ByKey):
     source : how it was chosen (:data:`Source`).
     """
 
-    KEYS: ClassVar[dict[str, str]] = {"rollout": "rollout", "segment": "segment", "rating": "rating",
-                                      "iteration": "iteration", "epd": "value"}
+    KEYS: ClassVar[dict[str, str]] = {
+        "rollout": "rollout",
+        "segment": "segment",
+        "rating": "rating",
+        "iteration": "iteration",
+        "epd": "value",
+    }
 
     query: int | None
     rollout: int
@@ -135,13 +141,23 @@ class Validation(_ByKey):
     """
 
     KEYS: ClassVar[dict[str, str]] = {
-        "iteration": "iteration", "theta": "theta", "validation_traj": "traj", "true_return": "true_return",
-        "true_segment_returns": "true_segment_returns", "viapoint_distance": "viapoint_distance",
-        "viaplane_sse": "viaplane_sse", "n_queries": "n_queries", "n_rollouts": "n_rollouts",
-        "model_return": "model_return", "model_std": "model_std",
-        "model_segment_returns": "model_segment_returns", "model_segment_std": "model_segment_std"}
+        "iteration": "iteration",
+        "theta": "theta",
+        "validation_traj": "traj",
+        "true_return": "true_return",
+        "true_segment_returns": "true_segment_returns",
+        "viapoint_distance": "viapoint_distance",
+        "viaplane_sse": "viaplane_sse",
+        "n_queries": "n_queries",
+        "n_rollouts": "n_rollouts",
+        "model_return": "model_return",
+        "model_std": "model_std",
+        "model_segment_returns": "model_segment_returns",
+        "model_segment_std": "model_segment_std",
+    }
     OPTIONAL: ClassVar[frozenset[str]] = frozenset(
-        {"model_return", "model_std", "model_segment_returns", "model_segment_std"})
+        {"model_return", "model_std", "model_segment_returns", "model_segment_std"}
+    )
 
     iteration: int
     theta: np.ndarray
@@ -217,9 +233,15 @@ class TrialResult:
             raise ValueError("the learner has not finished; answer its pending queries first")
         final = learner.history[-1].traj
         return TrialResult(
-            config=learner.cfg.to_dict(), final_traj=final,
-            viapoint_distance=float(viapoint_distance(final)), viaplane_sse=float(viaplane_sse(final)),
-            n_queries=learner.n_queries, n_initial_queries=sum(q.source == "initial" for q in learner.queries),
-            n_rollouts=learner.n_rollouts, queries=learner.queries, history=learner.history,
-            updates=learner.updates, model=learner.model,
+            config=learner.cfg.to_dict(),
+            final_traj=final,
+            viapoint_distance=float(viapoint_distance(final)),
+            viaplane_sse=float(viaplane_sse(final)),
+            n_queries=learner.n_queries,
+            n_initial_queries=sum(q.source == "initial" for q in learner.queries),
+            n_rollouts=learner.n_rollouts,
+            queries=learner.queries,
+            history=learner.history,
+            updates=learner.updates,
+            model=learner.model,
         )

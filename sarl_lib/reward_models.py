@@ -13,6 +13,7 @@ Models are immutable: :meth:`add` and :meth:`refit` return new models. Hyperpara
 For EPD, :meth:`hypothetical_returns` gives the returns of a batch after one more (hypothetical) rating
 with the hyperparameters held fixed, in closed form (thesis 4-4-1, 5-3).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,6 +25,7 @@ import numpy as np
 
 from sarl_lib import features, gp, gp_search
 from sarl_lib.tasks import N_SEGMENTS
+
 GPMethod = Literal["trust-region-cvxpy", "lbfgsb"]
 
 
@@ -53,8 +55,15 @@ class SegmentGP:
         """Append one rated point; the posterior is kept (stale) until :meth:`refit`."""
         return dataclasses.replace(self, X=np.vstack([self.X, x[None]]), y=np.append(self.y, rating))
 
-    def refit(self, *, rng: np.random.Generator, method: GPMethod, n_restarts: int,
-              max_iter: int | None = None, max_evals: int | None = None) -> "SegmentGP":
+    def refit(
+        self,
+        *,
+        rng: np.random.Generator,
+        method: GPMethod,
+        n_restarts: int,
+        max_iter: int | None = None,
+        max_evals: int | None = None,
+    ) -> "SegmentGP":
         """ML-II hyperparameters (bounded search, thesis 4-3-3) and the posterior at them; ``max_iter``
         caps the search's iterations per start (None: the search's default), ``max_evals`` its likelihood
         evaluations per start (None: no cap; facts §6.3's original capped them at 100)."""
@@ -105,10 +114,22 @@ class SingleGPModel:
             raise ValueError("the single-GP model takes ratings of whole trajectories (segment=None)")
         return dataclasses.replace(self, gp=self.gp.add(self.inputs(traj[None])[0], rating))
 
-    def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0,
-              max_iter: int | None = None, max_evals: int | None = None) -> "SingleGPModel":
-        return dataclasses.replace(self, gp=self.gp.refit(rng=rng, method=method, n_restarts=n_restarts,
-                                                          max_iter=max_iter, max_evals=max_evals))
+    def refit(
+        self,
+        segment: int | None,
+        *,
+        rng,
+        method: GPMethod,
+        n_restarts: int = 0,
+        max_iter: int | None = None,
+        max_evals: int | None = None,
+    ) -> "SingleGPModel":
+        return dataclasses.replace(
+            self,
+            gp=self.gp.refit(
+                rng=rng, method=method, n_restarts=n_restarts, max_iter=max_iter, max_evals=max_evals
+            ),
+        )
 
     def fitted(self, segment: int | None) -> tuple[SegmentGP, ...]:
         """The GP(s) that :meth:`refit` with this ``segment`` refits: the one GP."""
@@ -157,12 +178,21 @@ class MultiGPModel:
         gps = tuple(g.add(x, rating) if s == segment else g for s, g in enumerate(self.gps))
         return dataclasses.replace(self, gps=gps)
 
-    def refit(self, segment: int | None, *, rng, method: GPMethod, n_restarts: int = 0,
-              max_iter: int | None = None, max_evals: int | None = None) -> "MultiGPModel":
+    def refit(
+        self,
+        segment: int | None,
+        *,
+        rng,
+        method: GPMethod,
+        n_restarts: int = 0,
+        max_iter: int | None = None,
+        max_evals: int | None = None,
+    ) -> "MultiGPModel":
         """Refit GP ``segment`` (thesis Alg. 3 line 15), or all of them when ``segment`` is None."""
         gps = tuple(
             g.refit(rng=rng, method=method, n_restarts=n_restarts, max_iter=max_iter, max_evals=max_evals)
-            if segment in (None, s) else g
+            if segment in (None, s)
+            else g
             for s, g in enumerate(self.gps)
         )
         return dataclasses.replace(self, gps=gps)

@@ -5,6 +5,7 @@ child sequence, keyed by the stream's fixed position in :data:`STREAMS`. Drawing
 stream (an extra expert query, say) therefore never shifts another stream (the exploration noise), and a
 trial's numbers do not depend on which worker runs it or how many workers there are.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -20,6 +20,7 @@ Samples are 1-based in the constants, as in the thesis and the original; sample 
 All functions accept a trajectory ``(800, 2)`` or a batch ``(n, 800, 2)`` and return a scalar or ``(n,)``
 (``(4,)`` or ``(n, 4)`` for the segment returns).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -64,7 +65,9 @@ DT = 0.01
 #: Number of equidistant time segments (thesis 5-1-1; facts §6.1).
 N_SEGMENTS = 4
 #: The four time segments as 1-based inclusive (first, last) samples: floor(800/4) = 200 each (facts §6.1).
-SEGMENTS = tuple((s * (N_SAMPLES // N_SEGMENTS) + 1, (s + 1) * (N_SAMPLES // N_SEGMENTS)) for s in range(N_SEGMENTS))
+SEGMENTS = tuple(
+    (s * (N_SAMPLES // N_SEGMENTS) + 1, (s + 1) * (N_SAMPLES // N_SEGMENTS)) for s in range(N_SEGMENTS)
+)
 
 Task = Literal["viapoint", "viapoint_viaplane"]
 

@@ -10,6 +10,7 @@
 
 Base layer: imports nothing of sarl_lib but ``paths``, so every layer above may read the catalogue.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -43,10 +44,13 @@ def _no_duplicates(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = F
         try:
             hash(key)
         except TypeError:
-            raise yaml.constructor.ConstructorError(None, None, f"unhashable key {key!r}", key_node.start_mark)
+            raise yaml.constructor.ConstructorError(
+                None, None, f"unhashable key {key!r}", key_node.start_mark
+            )
         if key in seen:
             raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r} (first on line {seen[key] + 1})", key_node.start_mark)
+                None, None, f"duplicate key {key!r} (first on line {seen[key] + 1})", key_node.start_mark
+            )
         seen[key] = key_node.start_mark.line
     return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
 
@@ -68,7 +72,9 @@ def load_yaml(path: Path | str) -> dict[str, Any]:
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise DataFileError(f"{where}: not UTF-8 text (byte {exc.start}: {exc.object[exc.start:exc.start + 1]!r})") from None
+        raise DataFileError(
+            f"{where}: not UTF-8 text (byte {exc.start}: {exc.object[exc.start : exc.start + 1]!r})"
+        ) from None
     try:
         data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 -- a SafeLoader subclass
     except yaml.YAMLError as exc:
@@ -100,8 +106,12 @@ class Section:
     def figures(self) -> dict[str, int]:
         """Thesis figure number of each figure kind of this section."""
         n = self.first_figure
-        out = {"trajectories-single": n, "trajectories-multi": n + 1, "convergence-single": n + 2,
-               "convergence-multi": n + 3}
+        out = {
+            "trajectories-single": n,
+            "trajectories-multi": n + 1,
+            "convergence-single": n + 2,
+            "convergence-multi": n + 3,
+        }
         if not self.variance_features:
             out["reward-surfaces-multi"] = n + 4
         return out
@@ -133,8 +143,10 @@ def _records(cls: type, block: str, key_field: str, data: dict[str, Any], where:
     for name, entry in entries.items():
         got = set(entry) if isinstance(entry, dict) else set()
         if got != set(fields):
-            raise DataFileError(f"{where}: {block}.{name} must have exactly the fields {', '.join(fields)}; "
-                                f"missing {sorted(set(fields) - got)}, unknown {sorted(got - set(fields))}")
+            raise DataFileError(
+                f"{where}: {block}.{name} must have exactly the fields {', '.join(fields)}; "
+                f"missing {sorted(set(fields) - got)}, unknown {sorted(got - set(fields))}"
+            )
         out[str(name)] = cls(**{key_field: str(name)}, **{f: entry[f] for f in fields})
     return out
 
@@ -144,8 +156,10 @@ def _catalogue(params_dir: Path) -> tuple[dict[str, Section], dict[str, ManualPr
     path = params_dir / THESIS_FILE
     data = load_yaml(path)
     where = paths.relative(path)
-    return (_records(Section, "experiments", "experiment", data, where),
-            _records(ManualProtocol, "protocols", "name", data, where))
+    return (
+        _records(Section, "experiments", "experiment", data, where),
+        _records(ManualProtocol, "protocols", "name", data, where),
+    )
 
 
 def sections(params_dir: Path | None = None) -> dict[str, Section]:

@@ -10,6 +10,7 @@ inspects every loaded shared library on each entry (about 1.2 ms, some 0.1 s of 
 ``ThreadpoolController`` inspects them once and then limits in about 20 us. The controller is kept per
 process and rebuilt whenever modules were imported since it was built (an import may load another BLAS).
 """
+
 from __future__ import annotations
 
 import contextlib

@@ -13,11 +13,20 @@ region of radius r. Most steps are decided here, without a QP:
 * :func:`cauchy_step` -- the fallback when the QP's step does not decrease the model.
 * :func:`tail_step` -- at a stationary point, the entries still heading for a bound moved onto it.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["EIG_FLOOR", "TAIL_STEP", "cauchy_step", "curvature_model", "region_step", "shifted_step", "tail_step"]
+__all__ = [
+    "EIG_FLOOR",
+    "TAIL_STEP",
+    "cauchy_step",
+    "curvature_model",
+    "region_step",
+    "shifted_step",
+    "tail_step",
+]
 
 #: Smallest curvature a model keeps, relative to the largest |eigenvalue| of the Hessian.
 EIG_FLOOR = 1e-8
@@ -77,8 +86,9 @@ def shifted_step(lam: np.ndarray, c: np.ndarray, r: float) -> tuple[float, np.nd
     return mu, w
 
 
-def region_step(g: np.ndarray, H: np.ndarray, lo: np.ndarray, hi: np.ndarray, r: float,
-                eps: float) -> np.ndarray | None:
+def region_step(
+    g: np.ndarray, H: np.ndarray, lo: np.ndarray, hi: np.ndarray, r: float, eps: float
+) -> np.ndarray | None:
     """The step d ``(p,)`` that minimises g'd + 1/2 d'Hd over lo <= d <= hi and |d|_2 <= r on the face the
     box holds, when that face decides it (the minimiser itself for a positive definite H), else None (the
     caller then solves the box QP).

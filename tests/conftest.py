@@ -1,4 +1,5 @@
 """Fixtures shared by several test modules."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -73,9 +74,17 @@ def make_reproduce(report: Path, cache_dir: Path, profile: str = "tiny", **popen
 
     env = {**os.environ, "SARL_CACHE_DIR": str(cache_dir)}
     env.pop("SARL_REPORT_DIR", None)
-    return subprocess.Popen(["make", "--no-print-directory", "reproduce", f"PROFILE={profile}", f"REPORT={report}"],
-                            cwd=paths.ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True, preexec_fn=default_sigint, **popen)
+    return subprocess.Popen(
+        ["make", "--no-print-directory", "reproduce", f"PROFILE={profile}", f"REPORT={report}"],
+        cwd=paths.ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+        preexec_fn=default_sigint,
+        **popen,
+    )
 
 
 @pytest.fixture(scope="session")

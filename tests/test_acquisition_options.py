@@ -1,6 +1,7 @@
 """The learner's acquisition options beyond the thesis (thesis 7-3 remedies and baselines): random segment
 queries from their own stream, segment weights on the acquisition values, budgeted random / max-variance
 baselines, and volunteered ratings replayed bit for bit. Tiny settings (few updates, L-BFGS-B search)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -19,8 +20,16 @@ def reference_only(thetas, cfg):
 
 
 def tiny(reward="multi", **options) -> LearnerConfig:
-    return LearnerConfig(task=tasks.TaskConfig(task="viapoint"), reward=reward, tol=1e-4, n_initial=3,
-                         pibb=pibb.PIBBConfig(n_updates=3), gp_method="lbfgsb", seed=5, **options)
+    return LearnerConfig(
+        task=tasks.TaskConfig(task="viapoint"),
+        reward=reward,
+        tol=1e-4,
+        n_initial=3,
+        pibb=pibb.PIBBConfig(n_updates=3),
+        gp_method="lbfgsb",
+        seed=5,
+        **options,
+    )
 
 
 def run(cfg, volunteer_at=None):
@@ -28,7 +37,11 @@ def run(cfg, volunteer_at=None):
     learner = Learner(cfg, simulate=reference_only)
     expert, rng = ComputerExpert(cfg.task, ExpertConfig(sigma=0.004)), seeding.stream(cfg.seed, "expert")
     while (q := learner.ask()) is not None:
-        if volunteer_at is not None and q.iteration >= 1 and not any(e["event"] == "volunteer" for e in learner.events):
+        if (
+            volunteer_at is not None
+            and q.iteration >= 1
+            and not any(e["event"] == "volunteer" for e in learner.events)
+        ):
             volunteer_at(learner, q)
         learner.tell(expert.rate(q, rng=rng))
     return learner
@@ -37,8 +50,14 @@ def run(cfg, volunteer_at=None):
 def test_default_options_are_left_out_of_stored_configs_and_old_configs_still_load():
     cfg = tiny()
     data = cfg.to_dict()
-    assert not {"acquisition", "random_segment_fraction", "segment_weights", "queries_per_update",
-                "gp_max_iter", "gp_max_evals"} & set(data)
+    assert not {
+        "acquisition",
+        "random_segment_fraction",
+        "segment_weights",
+        "queries_per_update",
+        "gp_max_iter",
+        "gp_max_evals",
+    } & set(data)
     assert LearnerConfig.from_dict(data) == cfg
     other = tiny(acquisition="max_variance", random_segment_fraction=0.2, segment_weights=(1, 0.1, 1, 0.1))
     assert other.segment_weights == (1.0, 0.1, 1.0, 0.1)
@@ -113,7 +132,11 @@ def test_a_volunteered_rating_is_logged_and_replayed_bit_for_bit(reward):
         with pytest.raises(ValueError, match="rated already"):
             learner.volunteer(0, None if reward == "single" else 0, 0.0)  # rollout 0 is in D_0
         events = list(learner.events)
-        candidates = [rid for rid in learner.rollouts if (rid, None) not in {(r.rollout, r.segment) for r in learner.queries}]
+        candidates = [
+            rid
+            for rid in learner.rollouts
+            if (rid, None) not in {(r.rollout, r.segment) for r in learner.queries}
+        ]
         if reward == "single":
             rid, seg = candidates[-1], None
         else:
@@ -124,8 +147,11 @@ def test_a_volunteered_rating_is_logged_and_replayed_bit_for_bit(reward):
             if (rid, seg) in {(r.rollout, r.segment) for r in learner.queries}:
                 seg = (seg + 1) % 4
         assert learner.events == events  # a refused volunteer left the log alone
-        rating = tasks.true_return(learner.rollouts[rid].traj, task) if seg is None else \
-            float(tasks.true_segment_returns(learner.rollouts[rid].traj, task)[seg])
+        rating = (
+            tasks.true_return(learner.rollouts[rid].traj, task)
+            if seg is None
+            else float(tasks.true_segment_returns(learner.rollouts[rid].traj, task)[seg])
+        )
         learner.volunteer(rid, seg, rating)
         assert learner.ask() is q  # the pending query stays pending
 
@@ -138,7 +164,9 @@ def test_a_volunteered_rating_is_logged_and_replayed_bit_for_bit(reward):
     again = Learner.replay(cfg, ratings, volunteered=[event], simulate=reference_only)
     assert again.events == original.events
     assert np.array_equal(again.theta, original.theta)
-    assert [dataclasses.astuple(q) for q in again.queries] == [dataclasses.astuple(q) for q in original.queries]
+    assert [dataclasses.astuple(q) for q in again.queries] == [
+        dataclasses.astuple(q) for q in original.queries
+    ]
     for a, b in zip(again.history, original.history):
         assert np.array_equal(a.traj, b.traj) and a.model_return == b.model_return
 
@@ -165,6 +193,8 @@ def test_an_evaluation_budget_ends_searches_and_the_learner_says_which():
     assert capped.search_stops.count("max_evals") >= 1 and "max_evals" not in free.search_stops
     assert capped.history[-1].model_return != free.history[-1].model_return
     multi = run(tiny("multi"))
-    assert len(multi.search_stops) >= 4  # the four segment GPs fitted on the initial ratings, then one per query
+    assert (
+        len(multi.search_stops) >= 4
+    )  # the four segment GPs fitted on the initial ratings, then one per query
     with pytest.raises(ValueError, match="gp_max_evals"):
         tiny("single", gp_max_evals=1)

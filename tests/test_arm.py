@@ -1,5 +1,6 @@
 """Tests of sarl_lib.sim: kinematics, IK, dynamics, controller, pybullet plant vs the analytic plant, and the
 original's verification numbers (facts §10.1)."""
+
 from __future__ import annotations
 
 import json
@@ -55,7 +56,9 @@ def test_config_defaults_match_the_original():
     cfg = ArmConfig()
     k = dynamics.plant_constants(cfg)
     assert (k.alpha, k.beta, k.delta) == pytest.approx((0.2075, 0.0625, 0.04125), abs=1e-15)  # facts §1.1
-    np.testing.assert_allclose(kinematics.forward_kinematics(cfg.start_joint), [0.0, 0.5], atol=1e-15)  # facts §1.3
+    np.testing.assert_allclose(
+        kinematics.forward_kinematics(cfg.start_joint), [0.0, 0.5], atol=1e-15
+    )  # facts §1.3
     assert (cfg.kp, cfg.kd, cfg.dt, cfg.n_samples, cfg.damping) == (0.1, 1.0, 0.01, 800, (3e-5, 3e-5))
 
 
@@ -66,10 +69,25 @@ def test_config_accepts_json_lists_and_stays_hashable():
 
 @pytest.mark.parametrize(
     "field, value",
-    [("lengths", (0.5, -0.1)), ("lengths", (0.5,)), ("cogs", (0.6, 0.25)), ("masses", (0.0, 0.5)),
-     ("inertias", (0.01, float("nan"))), ("damping", (-1e-5, 0.0)), ("gravity", -9.81), ("dt", 0.0),
-     ("n_samples", 1), ("n_samples", 800.0), ("start_joint", (0.5, 0.0)), ("kp", -0.1), ("kd", "1"),
-     ("ik", "pybullet"), ("controller_quirk", 1), ("substeps", 0), ("substeps", 2.0)],
+    [
+        ("lengths", (0.5, -0.1)),
+        ("lengths", (0.5,)),
+        ("cogs", (0.6, 0.25)),
+        ("masses", (0.0, 0.5)),
+        ("inertias", (0.01, float("nan"))),
+        ("damping", (-1e-5, 0.0)),
+        ("gravity", -9.81),
+        ("dt", 0.0),
+        ("n_samples", 1),
+        ("n_samples", 800.0),
+        ("start_joint", (0.5, 0.0)),
+        ("kp", -0.1),
+        ("kd", "1"),
+        ("ik", "pybullet"),
+        ("controller_quirk", 1),
+        ("substeps", 0),
+        ("substeps", 2.0),
+    ],
 )
 def test_bad_config_value_raises_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
@@ -100,8 +118,11 @@ def test_jacobian_matches_finite_differences():
 
 
 def test_forward_kinematics_known_poses():
-    np.testing.assert_allclose(kinematics.forward_kinematics([[0.0, 0.0], [np.pi / 2, -np.pi / 2]]),
-                               [[1.0, 0.0], [0.5, 0.5]], atol=1e-15)
+    np.testing.assert_allclose(
+        kinematics.forward_kinematics([[0.0, 0.0], [np.pi / 2, -np.pi / 2]]),
+        [[1.0, 0.0], [0.5, 0.5]],
+        atol=1e-15,
+    )
 
 
 def test_analytic_ik_round_trips_exactly():
@@ -109,7 +130,9 @@ def test_analytic_ik_round_trips_exactly():
     tool = kinematics.forward_kinematics(q)
     q_ik = np.vstack([kinematics.ik_analytic(t[None], qi) for t, qi in zip(tool, q)])  # seeded at the answer
     np.testing.assert_allclose(q_ik, q, atol=1e-12)
-    np.testing.assert_allclose(kinematics.forward_kinematics(kinematics.ik_analytic(tool, q[0])), tool, atol=1e-12)
+    np.testing.assert_allclose(
+        kinematics.forward_kinematics(kinematics.ik_analytic(tool, q[0])), tool, atol=1e-12
+    )
 
 
 def test_analytic_ik_stays_on_the_start_branch_and_is_continuous():
@@ -154,7 +177,9 @@ def test_joint_reference_backward_differences(ik):
     np.testing.assert_array_equal(qdd[0], 0.0)
     np.testing.assert_allclose(qd[1:], np.diff(q, axis=0) / 0.01, rtol=1e-15)
     np.testing.assert_allclose(qdd[1:], np.diff(qd, axis=0) / 0.01, rtol=1e-15)
-    assert np.linalg.norm(kinematics.forward_kinematics(q) - ref, axis=1).max() <= (1e-3 if ik != "analytic" else 1e-12)
+    assert np.linalg.norm(kinematics.forward_kinematics(q) - ref, axis=1).max() <= (
+        1e-3 if ik != "analytic" else 1e-12
+    )
 
 
 def test_joint_reference_refuses_bad_shapes_and_nan():
@@ -174,10 +199,13 @@ def lagrangian_terms(q, qd, cfg):
     closed-form M and G.  q, qd: (2,) -> (T, V)."""
     (l1, _), (r1, r2), (m1, m2), (i1, i2) = cfg.lengths, cfg.cogs, cfg.masses, cfg.inertias
     p1 = r1 * np.array([np.cos(q[0]), np.sin(q[0])])
-    p2 = l1 * np.array([np.cos(q[0]), np.sin(q[0])]) + r2 * np.array([np.cos(q[0] + q[1]), np.sin(q[0] + q[1])])
+    p2 = l1 * np.array([np.cos(q[0]), np.sin(q[0])]) + r2 * np.array(
+        [np.cos(q[0] + q[1]), np.sin(q[0] + q[1])]
+    )
     v1 = r1 * qd[0] * np.array([-np.sin(q[0]), np.cos(q[0])])
-    v2 = (l1 * qd[0] * np.array([-np.sin(q[0]), np.cos(q[0])])
-          + r2 * (qd[0] + qd[1]) * np.array([-np.sin(q[0] + q[1]), np.cos(q[0] + q[1])]))
+    v2 = l1 * qd[0] * np.array([-np.sin(q[0]), np.cos(q[0])]) + r2 * (qd[0] + qd[1]) * np.array(
+        [-np.sin(q[0] + q[1]), np.cos(q[0] + q[1])]
+    )
     kinetic = 0.5 * (m1 * v1 @ v1 + m2 * v2 @ v2 + i1 * qd[0] ** 2 + i2 * (qd[0] + qd[1]) ** 2)
     return kinetic, cfg.gravity * (m1 * p1[1] + m2 * p2[1])
 
@@ -190,8 +218,10 @@ def test_mass_matrix_and_gravity_follow_from_the_energies():
         m11, m12, m22 = dynamics.mass_matrix(q[1], k)
         kinetic, _ = lagrangian_terms(q, qd, cfg)
         assert 0.5 * qd @ np.array([[m11, m12], [m12, m22]]) @ qd == pytest.approx(kinetic, rel=1e-12)
-        grad = [(lagrangian_terms(q + d, qd, cfg)[1] - lagrangian_terms(q - d, qd, cfg)[1]) / 2e-6
-                for d in np.eye(2) * 1e-6]
+        grad = [
+            (lagrangian_terms(q + d, qd, cfg)[1] - lagrangian_terms(q - d, qd, cfg)[1]) / 2e-6
+            for d in np.eye(2) * 1e-6
+        ]
         np.testing.assert_allclose(dynamics.gravity_torque(q[0], q[1], k), grad, atol=1e-8)
 
 
@@ -206,8 +236,10 @@ def test_equations_of_motion_match_pybullet_inverse_dynamics(pb_arm):
         np.testing.assert_allclose(pb_m, [[m11, m12], [m12, m22]], atol=1e-14)
         c11, c12, c21, c22 = dynamics.coriolis_matrix(q[0], q[1], qd[0], qd[1], k)
         g1, g2 = dynamics.gravity_torque(q[0], q[1], k)
-        tau = [m11 * qdd[0] + m12 * qdd[1] + (c11 - k.b1) * qd[0] + c12 * qd[1] + g1,
-               m12 * qdd[0] + m22 * qdd[1] + c21 * qd[0] + (c22 - k.b2) * qd[1] + g2]
+        tau = [
+            m11 * qdd[0] + m12 * qdd[1] + (c11 - k.b1) * qd[0] + c12 * qd[1] + g1,
+            m12 * qdd[0] + m22 * qdd[1] + c21 * qd[0] + (c22 - k.b2) * qd[1] + g2,
+        ]
         pb_tau = pybullet.calculateInverseDynamics(pb_arm._body, q, qd, qdd, physicsClientId=pb_arm._cid)
         np.testing.assert_allclose(pb_tau, tau, atol=1e-13)
 
@@ -261,8 +293,10 @@ def test_pybullet_loop_applies_exactly_the_controller_of_dynamics(quirk):
     _, qd_ref, qdd_ref = kinematics.joint_reference(dmp_theta0(), cfg)
     q = np.vstack([cfg.start_joint, full.q[:-1]]).tolist()  # state measured before period i
     qd = np.vstack([np.zeros(2), full.qd[:-1]]).tolist()
-    expected = [dynamics.control_torque(*qi, *qdi, r, rd, rdd, k, cfg.kp, cfg.kd, quirk)
-                for qi, qdi, r, rd, rdd in zip(q, qd, full.joint_ref.tolist(), qd_ref.tolist(), qdd_ref.tolist())]
+    expected = [
+        dynamics.control_torque(*qi, *qdi, r, rd, rdd, k, cfg.kp, cfg.kd, quirk)
+        for qi, qdi, r, rd, rdd in zip(q, qd, full.joint_ref.tolist(), qd_ref.tolist(), qdd_ref.tolist())
+    ]
     np.testing.assert_array_equal(full.torque, np.array(expected))
 
 
@@ -270,8 +304,18 @@ def test_pybullet_urdf_follows_a_non_default_config():
     """Link lengths, CoGs, masses, inertias and damping all reach pybullet (same 1e-12 m bound as above)."""
     lengths = (0.6, 0.4)
     start = tuple(kinematics.ik_analytic(np.array([[0.0, 0.5]]), (0.5, 2.0), lengths=lengths)[0].tolist())
-    cfg = ArmConfig(lengths=lengths, cogs=(0.2, 0.3), masses=(0.7, 0.4), inertias=(0.02, 0.005),
-                    damping=(1e-3, 2e-3), gravity=9.0, start_joint=start, kp=0.5, kd=2.0, substeps=4)
+    cfg = ArmConfig(
+        lengths=lengths,
+        cogs=(0.2, 0.3),
+        masses=(0.7, 0.4),
+        inertias=(0.02, 0.005),
+        damping=(1e-3, 2e-3),
+        gravity=9.0,
+        start_joint=start,
+        kp=0.5,
+        kd=2.0,
+        substeps=4,
+    )
     ref = min_jerk()
     with Arm(cfg) as a:
         tool = a.run(ref)
@@ -302,7 +346,9 @@ def test_default_substeps_deviation_per_coordinate_and_as_a_distance():
 def test_tip_link_is_where_forward_kinematics_says(pb_arm):
     pb_arm.run(min_jerk())
     state = pybullet.getJointStates(pb_arm._body, [0, 1], physicsClientId=pb_arm._cid)
-    tip = pybullet.getLinkState(pb_arm._body, 2, computeForwardKinematics=True, physicsClientId=pb_arm._cid)[4]
+    tip = pybullet.getLinkState(pb_arm._body, 2, computeForwardKinematics=True, physicsClientId=pb_arm._cid)[
+        4
+    ]
     np.testing.assert_allclose(tip[:2], kinematics.forward_kinematics([state[0][0], state[1][0]]), atol=1e-14)
     assert tip[2] == 0.0  # the arm stays in the x-y plane
 
@@ -333,7 +379,9 @@ def test_rollouts_are_bit_identical_across_calls_and_instances(pb_arm):
 def test_a_batch_gives_each_rollout_what_it_gets_alone():
     """IK and FK run vectorised over a batch; the numbers must not depend on it (both plants)."""
     rng = np.random.default_rng(7)
-    refs = np.stack([min_jerk(goal=g) for g in rng.uniform([0.3, 0.1], [0.6, 0.5], size=(4, 2))] + [dmp_theta0()])
+    refs = np.stack(
+        [min_jerk(goal=g) for g in rng.uniform([0.3, 0.1], [0.6, 0.5], size=(4, 2))] + [dmp_theta0()]
+    )
     analytic = AnalyticArm(ArmConfig(controller_quirk=True))
     with Arm(ArmConfig(controller_quirk=True)) as a:
         for plant in (a, analytic):
@@ -358,9 +406,18 @@ def loop_of_commit_020e48d(arm, columns):
         bc2, bs2 = beta * cos(q2), beta * sin(q2)
         bs12 = beta * sin(q1) if quirk else bs2
         m12, g2q = delta + bc2, g2 * cos(q1 + q2)
-        u1 = ((alpha + 2.0 * bc2) * rdd1 + m12 * rdd2 + (-bs2 * qd2 + b1) * rd1 + (-bs12 * (qd1 + qd2)) * rd2
-              + (g1 * cos(q1) + g2q) + kp * (r1 - q1) + kd * (rd1 - qd1))
-        u2 = m12 * rdd1 + delta * rdd2 + (bs2 * qd1) * rd1 + b2 * rd2 + g2q + kp * (r2 - q2) + kd * (rd2 - qd2)
+        u1 = (
+            (alpha + 2.0 * bc2) * rdd1
+            + m12 * rdd2
+            + (-bs2 * qd2 + b1) * rd1
+            + (-bs12 * (qd1 + qd2)) * rd2
+            + (g1 * cos(q1) + g2q)
+            + kp * (r1 - q1)
+            + kd * (rd1 - qd1)
+        )
+        u2 = (
+            m12 * rdd1 + delta * rdd2 + (bs2 * qd1) * rd1 + b2 * rd2 + g2q + kp * (r2 - q2) + kd * (rd2 - qd2)
+        )
         set_torques(body, joints, torque_mode, unused, unused, (u1, u2), unused, unused, cid)
         step(cid)
         (q1, qd1, _, _), (q2, qd2, _, _) = get_states(body, joints, cid)
@@ -376,23 +433,44 @@ def rollout_of_commit_020e48d(arm, ref):
     return record, kinematics.forward_kinematics(record[:, 0:2], lengths=arm.cfg.lengths)
 
 
-@pytest.mark.parametrize("cfg", [
-    ArmConfig(), ArmConfig(controller_quirk=True, ik="jacobian_1mm"), ArmConfig(substeps=8, kp=0.5, kd=2.0),
-    ArmConfig(lengths=(0.6, 0.4), cogs=(0.2, 0.3), masses=(0.7, 0.4), inertias=(0.02, 0.005),
-              damping=(1e-3, 2e-3), gravity=9.0, start_joint=(0.848062, 2.168203), controller_quirk=True)])
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        ArmConfig(),
+        ArmConfig(controller_quirk=True, ik="jacobian_1mm"),
+        ArmConfig(substeps=8, kp=0.5, kd=2.0),
+        ArmConfig(
+            lengths=(0.6, 0.4),
+            cogs=(0.2, 0.3),
+            masses=(0.7, 0.4),
+            inertias=(0.02, 0.005),
+            damping=(1e-3, 2e-3),
+            gravity=9.0,
+            start_joint=(0.848062, 2.168203),
+            controller_quirk=True,
+        ),
+    ],
+)
 def test_rollouts_are_bit_for_bit_those_of_the_loop_before_its_speed_ups(cfg):
     """The fast loop (and the record and FK around it) changed only how the same floats are computed:
     q, qd, torque and tool equal those of commit 020e48d's loop bit for bit, alone and in a batch."""
     rng = np.random.default_rng(11)
-    refs = np.stack([min_jerk(goal=g) for g in rng.uniform([0.3, 0.1], [0.6, 0.5], size=(3, 2))] + [dmp_theta0()])
+    refs = np.stack(
+        [min_jerk(goal=g) for g in rng.uniform([0.3, 0.1], [0.6, 0.5], size=(3, 2))] + [dmp_theta0()]
+    )
     refs[:, :, 1] += 0.02 * np.sin(np.linspace(0.0, 9.0, 800))  # wiggles, so qd and qdd change sign
     with Arm(cfg) as a:
         batch = a.run_batch(refs)
         for ref, tool in zip(refs, batch):
             record, old_tool = rollout_of_commit_020e48d(a, ref)
             full = a.run_full(ref)
-            for new, old in [(full.q, record[:, 0:2]), (full.qd, record[:, 2:4]), (full.torque, record[:, 4:6]),
-                             (full.tool, old_tool), (tool, old_tool)]:
+            for new, old in [
+                (full.q, record[:, 0:2]),
+                (full.qd, record[:, 2:4]),
+                (full.torque, record[:, 4:6]),
+                (full.tool, old_tool),
+                (tool, old_tool),
+            ]:
                 np.testing.assert_array_equal(new, old)
 
 
@@ -488,7 +566,9 @@ def test_run_summary_is_rollouts_times_floor_over_workers(tmp_path):
     assert out["rollouts_simulated"] == 21
     assert out["floor_s"] == pytest.approx(21 * 0.006 / 2, abs=5e-4)  # rounded to 1 ms
     assert out["floor_ratio"] == pytest.approx(0.189 / (21 * 0.006 / 2), abs=5e-4)
-    assert runlog.run_summary(log, started=head["time"] + 60.0, wall_time_s=1.0)["floor_s"] is None  # stale log
+    assert (
+        runlog.run_summary(log, started=head["time"] + 60.0, wall_time_s=1.0)["floor_s"] is None
+    )  # stale log
     assert runlog.run_summary(tmp_path / "missing.jsonl", started=0.0, wall_time_s=1.0)["floor_ratio"] is None
 
 
@@ -535,8 +615,9 @@ def test_the_run_floor_is_the_lower_of_the_start_and_end_timings(tmp_path):
     assert out["floor_s"] == pytest.approx(3.2) and out["floor_ratio"] == pytest.approx(2.5)
     rec = floor.end_log(log)
     assert rec["event"] == "end" and json.loads(log.read_text().splitlines()[-1]) == rec
-    assert runlog.run_summary(log, started=head["time"] - 1.0, wall_time_s=8.0)["floor_per_rollout_end_s"] == round(
-        rec["floor_per_rollout_s"], 6)
+    assert runlog.run_summary(log, started=head["time"] - 1.0, wall_time_s=8.0)[
+        "floor_per_rollout_end_s"
+    ] == round(rec["floor_per_rollout_s"], 6)
 
 
 def test_the_run_floor_is_the_lowest_of_start_samples_and_end(tmp_path, monkeypatch):
@@ -600,4 +681,6 @@ def test_the_reproduce_record_carries_the_floor_fields(tmp_path):
     rec = provenance.record_reproduce(started, "tiny", report=tmp_path)
     assert rec["rollouts_simulated"] == 300 and rec["workers"] == 2 and rec["floor_s"] == pytest.approx(0.6)
     assert rec["floor_ratio"] == pytest.approx(rec["wall_time_s"] / 0.6, abs=1e-3)
-    assert json.loads((tmp_path / "logs" / "reproduce.jsonl").read_text())["floor_ratio"] == rec["floor_ratio"]
+    assert (
+        json.loads((tmp_path / "logs" / "reproduce.jsonl").read_text())["floor_ratio"] == rec["floor_ratio"]
+    )

@@ -1,4 +1,5 @@
 """Tests of sarl_lib.boxqp: the compiled box-constrained QP against a fresh cvxpy solve."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,7 +20,8 @@ def test_compiled_qp_equals_a_fresh_cvxpy_solve():
         g, lo, hi = 5 * rng.standard_normal(n), -rng.uniform(0.1, 1, n), rng.uniform(0.1, 1, n)
         d = cp.Variable(n)
         cp.Problem(cp.Minimize(g @ d + 0.5 * cp.sum_squares(U @ d)), [d >= lo, d <= hi]).solve(
-            solver="CLARABEL", tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+            solver="CLARABEL", tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10
+        )
         got = qp.solve(g, U, lo, hi)
         np.testing.assert_allclose(got, d.value, atol=1e-5)
         assert np.all(got >= lo - 1e-7) and np.all(got <= hi + 1e-7)

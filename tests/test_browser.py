@@ -9,6 +9,7 @@ variance-protocol query (``report/figures/rating-window-variance.png``).
 
 Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -26,15 +27,23 @@ import numpy as np
 import pytest
 
 from sarl_lib import paths
-from sarl_lib.rating import sessions
 from sarl_lib.learner import Learner
+from sarl_lib.rating import sessions
 
 pytestmark = pytest.mark.browser
 
 CHROMIUM = Path("/usr/bin/chromium")
 NOTEBOOK = paths.NOTEBOOKS / "rating.ipynb"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 #: What is typed for the five queries (segments 1-4 of rollout 0, segment 1 of rollout 1): "n" rates 0.
 KEYS = ("1.5", "7", "n", "n", "2.5")
 TYPED = (1.5, 7.0, 0.0, 0.0, 2.5)
@@ -90,13 +99,29 @@ def _make_lab(root: Path, notebook: str):
     ``-o .venv/.installed``: the test never rebuilds the environment (``make test`` has just checked it).
     """
     port, token = _free_port(), secrets.token_hex(16)  # empty user settings: make lab's overrides must hold
-    env = dict(os.environ, JUPYTER_TOKEN=token, LAB_PORT=str(port), JUPYTERLAB_SETTINGS_DIR=str(root / ".lab-settings"),
-               JUPYTERLAB_WORKSPACES_DIR=str(root / ".lab-workspaces"), JUPYTER_CONFIG_DIR=str(root / ".jupyter"),
-               JUPYTER_RUNTIME_DIR=str(root / ".runtime"))
+    env = dict(
+        os.environ,
+        JUPYTER_TOKEN=token,
+        LAB_PORT=str(port),
+        JUPYTERLAB_SETTINGS_DIR=str(root / ".lab-settings"),
+        JUPYTERLAB_WORKSPACES_DIR=str(root / ".lab-workspaces"),
+        JUPYTER_CONFIG_DIR=str(root / ".jupyter"),
+        JUPYTER_RUNTIME_DIR=str(root / ".runtime"),
+    )
     env.pop("DISPLAY", None)
     env.pop("WAYLAND_DISPLAY", None)
-    cmd = ["make", "-s", "-C", str(paths.ROOT), "-o", ".venv/.installed", "lab", f"LAB_ROOT={root}",
-           f"LAB_NOTEBOOK={notebook}", "LAB_ARGS=--LabApp.expose_app_in_browser=True"]
+    cmd = [
+        "make",
+        "-s",
+        "-C",
+        str(paths.ROOT),
+        "-o",
+        ".venv/.installed",
+        "lab",
+        f"LAB_ROOT={root}",
+        f"LAB_NOTEBOOK={notebook}",
+        "LAB_ARGS=--LabApp.expose_app_in_browser=True",
+    ]
     log = root / "jupyterlab.log"
     with log.open("w") as out:
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
@@ -118,7 +143,8 @@ def _run_all(page, file: str) -> None:
     """Run every cell of notebook ``file`` once its kernel is ready: its own panel, made the current one (the
     workspace may restore another notebook beside it, and the current widget can change while it loads).
     Fails, naming what it waited for, after two minutes."""
-    page.evaluate("""async (file) => {
+    page.evaluate(
+        """async (file) => {
         const app = window.jupyterapp;
         const deadline = Date.now() + 120000;
         const wait = async (what, ok) => {
@@ -136,24 +162,38 @@ def _run_all(page, file: str) -> None:
         app.shell.activateById(panel.id);
         await wait('its panel to be the current one', () => app.shell.currentWidget === panel);
         await app.commands.execute('notebook:run-all-cells');
-    }""", file)
+    }""",
+        file,
+    )
 
 
 def _prepare(tmp_path, name: str, protocol: str, file: str) -> None:
     """The rating notebook with this test's parameters (a short session) injected, not executed."""
     import papermill
 
-    papermill.execute_notebook(str(NOTEBOOK), str(tmp_path / file), prepare_only=True, kernel_name="python3",
-                               progress_bar=False, parameters={"session": name, "protocol": protocol, "n_updates": 1,
-                                                               "ratings_dir": str(tmp_path / "ratings")})
+    papermill.execute_notebook(
+        str(NOTEBOOK),
+        str(tmp_path / file),
+        prepare_only=True,
+        kernel_name="python3",
+        progress_bar=False,
+        parameters={
+            "session": name,
+            "protocol": protocol,
+            "n_updates": 1,
+            "ratings_dir": str(tmp_path / "ratings"),
+        },
+    )
 
 
 def _open(context, url: str, token: str, file: str):
     page = context.new_page()
     page.set_default_timeout(120_000)
     page.goto(f"{url}/lab/tree/{file}?token={token}")
-    page.wait_for_function("window.jupyterapp && window.jupyterapp.shell.currentWidget "
-                           "&& window.jupyterapp.shell.currentWidget.sessionContext")
+    page.wait_for_function(
+        "window.jupyterapp && window.jupyterapp.shell.currentWidget "
+        "&& window.jupyterapp.shell.currentWidget.sessionContext"
+    )
     page.evaluate("""() => { const app = window.jupyterapp;  // room for the window: the side bar collapsed
         if (!app.shell.leftCollapsed) { app.commands.execute('application:toggle-left-area'); } }""")
     _run_all(page, file)
@@ -175,7 +215,9 @@ def _type(page, window, keys: str, enter: bool) -> None:
 
 def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
     if not CHROMIUM.exists():
-        pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)")
+        pytest.skip(
+            f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)"
+        )
     from playwright.sync_api import expect, sync_playwright
 
     # Waits, not measurements (the latencies are make bench lines): a loaded machine may take seconds per query.
@@ -188,8 +230,12 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
 
     with _make_lab(tmp_path, "rating.ipynb") as (url, token), sync_playwright() as pw:
         context = pw.chromium.launch_persistent_context(
-            str(tmp_path / "chromium-profile"), executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS,
-            viewport=VIEWPORT)
+            str(tmp_path / "chromium-profile"),
+            executable_path=str(CHROMIUM),
+            headless=True,
+            args=CHROMIUM_ARGS,
+            viewport=VIEWPORT,
+        )
         try:
             page, window = _open(context, url, token, "rating.ipynb")
             expect(window.locator(".sarl-counters")).to_contain_text("Query 1 (index 0)")
@@ -213,7 +259,8 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
             dialog.wait_for()
             dialog.locator("button.jp-mod-accept").click()
             page.wait_for_function(
-                "window.jupyterapp.shell.currentWidget.sessionContext.session?.kernel?.status === 'idle'")
+                "window.jupyterapp.shell.currentWidget.sessionContext.session?.kernel?.status === 'idle'"
+            )
             assert _kernel_pids(url, token) not in ([], pids)  # a new kernel process
             _run_all(page, "rating.ipynb")
             window = page.locator(SHOWN_WINDOW).last
@@ -236,7 +283,9 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
 
     contents = sessions.read_session(log_path)
     assert [e.rating for e in contents.effective] == list(TYPED[:4])
-    assert [e.event for e in contents.events] == ["rate"] * 5 + ["undo"]  # the crash and the resume wrote nothing
+    assert [e.event for e in contents.events] == ["rate"] * 5 + [
+        "undo"
+    ]  # the crash and the resume wrote nothing
     for shot in ("rating-window-segment.png", "rating-window-variance.png"):
         assert (figures / shot).stat().st_size > 10_000
 

@@ -2,6 +2,7 @@
 their replay, the query schedule of the baselines, and the capped hyperparameter search (sarl_lib.runs.chapter8).
 
 Learner runs use two policy updates (the tiny profile's scale) so that they take seconds."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -34,28 +35,40 @@ def test_config_round_trip_keeps_the_acquisition_fields():
 
 def test_interrupt_choice_is_the_worst_unrated_true_segment():
     rng = np.random.default_rng(3)
-    trajs = np.stack([np.column_stack([np.linspace(0, 0.5, 800) + d, np.linspace(0.5, 0.3, 800)])
-                      for d in (0.0, 0.05, -0.1)])
+    trajs = np.stack(
+        [
+            np.column_stack([np.linspace(0, 0.5, 800) + d, np.linspace(0.5, 0.3, 800)])
+            for d in (0.0, 0.05, -0.1)
+        ]
+    )
     seg = np.array([tasks.true_segment_returns(t, VIAPLANE) for t in trajs])
     worst = np.unravel_index(np.argmin(seg), seg.shape)
-    assert chapter8.interrupt_choice(trajs, VIAPLANE, probability=1.0, segmented=True, rng=rng) == \
-        (int(worst[0]), int(worst[1]))
+    assert chapter8.interrupt_choice(trajs, VIAPLANE, probability=1.0, segmented=True, rng=rng) == (
+        int(worst[0]),
+        int(worst[1]),
+    )
     rated = np.zeros((3, 4), bool)
     rated[worst] = True
     second = np.unravel_index(np.argmin(np.where(rated, np.inf, seg)), seg.shape)
-    assert chapter8.interrupt_choice(trajs, VIAPLANE, probability=1.0, segmented=True, rng=rng,
-                                     rated=rated) == (int(second[0]), int(second[1]))
-    assert all(chapter8.interrupt_choice(trajs, VIAPLANE, probability=0.0, segmented=True, rng=rng) is None
-               for _ in range(50))
+    assert chapter8.interrupt_choice(
+        trajs, VIAPLANE, probability=1.0, segmented=True, rng=rng, rated=rated
+    ) == (int(second[0]), int(second[1]))
+    assert all(
+        chapter8.interrupt_choice(trajs, VIAPLANE, probability=0.0, segmented=True, rng=rng) is None
+        for _ in range(50)
+    )
     whole = [tasks.true_return(t, VIAPLANE) for t in trajs]
-    assert chapter8.interrupt_choice(trajs, VIAPLANE, probability=1.0, segmented=False,
-                                     rng=rng) == (int(np.argmin(whole)), None)
+    assert chapter8.interrupt_choice(trajs, VIAPLANE, probability=1.0, segmented=False, rng=rng) == (
+        int(np.argmin(whole)),
+        None,
+    )
 
 
 def test_matched_rate_is_the_mean_active_queries_per_update():
     class R:
         def __init__(self, its):
             self.queries = [{"iteration": 0}] * 8 + [{"iteration": i} for i in its]
+
     assert chapter8.matched_rate([R([1, 1, 2, 3]), R([1, 3, 3]), R([1, 2])], 3) == pytest.approx(1.0)
 
 
@@ -86,7 +99,9 @@ def test_volunteered_rating_is_logged_and_replayed_bit_for_bit():
     learner = chapter8._interrupted(cfg, plan)
     vol = [e for e in learner.events if e["event"] == "volunteer"]
     assert len(vol) == res.n_volunteered
-    again = Learner.replay(cfg, [e["rating"] for e in learner.events if e["event"] == "tell"], volunteered=vol)
+    again = Learner.replay(
+        cfg, [e["rating"] for e in learner.events if e["event"] == "tell"], volunteered=vol
+    )
     assert again.events == learner.events
     np.testing.assert_array_equal(again.theta, learner.theta)
 
@@ -104,9 +119,15 @@ def test_notebook_builds_the_tables_and_figures_on_the_tiny_profile(tmp_path, mo
     values = params.resolve(params.paths.PARAMS / "ch8_beyond.yaml", "tiny")
     values |= {"remedy_experiments": ["viaplane_computer"], "random_fractions": [0.25]}  # fewer variants
     (tmp_path / "cwd").mkdir()
-    papermill.execute_notebook(str(params.paths.NOTEBOOKS / "ch8_beyond.ipynb"), str(tmp_path / "out.ipynb"),
-                               parameters=values, kernel_name="python3", cwd=str(tmp_path / "cwd"),
-                               progress_bar=False, execution_timeout=1800)
+    papermill.execute_notebook(
+        str(params.paths.NOTEBOOKS / "ch8_beyond.ipynb"),
+        str(tmp_path / "out.ipynb"),
+        parameters=values,
+        kernel_name="python3",
+        cwd=str(tmp_path / "cwd"),
+        progress_bar=False,
+        execution_timeout=1800,
+    )
     tables = tmp_path / "report" / "tables"
     rows = {n: len(pd.read_csv(tables / f"table-8-{n}.csv")) for n in (1, 2, 3)}
     assert rows == {1: 4, 2: 6, 3: 2}  # thesis + random, weights, interrupts; 2 x 3 baselines; thesis + cap
@@ -120,25 +141,43 @@ def test_verdicts_read_a_stored_record_whose_undefined_shares_are_null(tmp_path)
     from sarl_lib.report import chapter8 as report8
 
     def trial(n_ratings):
-        return {"viapoint_distance": 0.01 * n_ratings, "viaplane_sse_summary": None, "n_ratings": n_ratings,
-                "n_active_queries": n_ratings - 8, "n_volunteered": 0, "n_random": 0, "focus_share": None,
-                "segment_shares": None, "n_searches": 0, "n_searches_capped": 0}
+        return {
+            "viapoint_distance": 0.01 * n_ratings,
+            "viaplane_sse_summary": None,
+            "n_ratings": n_ratings,
+            "n_active_queries": n_ratings - 8,
+            "n_volunteered": 0,
+            "n_random": 0,
+            "focus_share": None,
+            "segment_shares": None,
+            "n_searches": 0,
+            "n_searches_capped": 0,
+        }
 
     def variant(label, position, ratings):
         trials = [trial(n) for n in ratings]
         return {"label": label, "position": position, "trials": trials, "summary": report8.summary(trials)}
 
     group = {"thesis": variant("EPD (thesis)", 0, [24, 26, 27]), "cap100": variant("capped", 1, [20, 21, 23])}
-    record = {"parameters": {"gp_max_evals": 100},
-              "questions": {"search": {"question": "q", "groups": {"viapoint_computer single": group}}}}
+    record = {
+        "parameters": {"gp_max_evals": 100},
+        "questions": {"search": {"question": "q", "groups": {"viapoint_computer single": group}}},
+    }
     assert np.isnan(group["cap100"]["summary"]["searches_capped"])
     report8.save_record(record, tmp_path)
     stored = report8.load_record(tmp_path)
-    assert stored["questions"]["search"]["groups"]["viapoint_computer single"]["cap100"]["summary"]["searches_capped"] is None
+    assert (
+        stored["questions"]["search"]["groups"]["viapoint_computer single"]["cap100"]["summary"][
+            "searches_capped"
+        ]
+        is None
+    )
     thesis = {"mean": 20.5, "std": 3.8, "n": 20}
     (text,) = report8.verdicts(stored, thesis)
     assert text == report8.verdicts(record, thesis)[0]  # the same words from the record in memory and on disk
-    assert "21.3 ± 1.53 ratings" in text and "the cap stopped" not in text and "Table 6-2's query count" in text
+    assert (
+        "21.3 ± 1.53 ratings" in text and "the cap stopped" not in text and "Table 6-2's query count" in text
+    )
 
 
 def test_the_index_table_is_compact_and_keeps_the_numbers():
@@ -147,16 +186,42 @@ def test_the_index_table_is_compact_and_keeps_the_numbers():
 
     from sarl_lib.report import chapter8 as report8
 
-    df = pd.DataFrame([{"experiment": "viapoint_computer multi", "variant": "EPD (thesis)", "trials": 20,
-                        "viapoint distance [m] mean": 0.0181, "viapoint distance [m] std": 0.011,
-                        "viaplane SSE [m^2] mean": float("nan"), "viaplane SSE [m^2] std": float("nan"),
-                        "ratings mean": 40.9, "ratings std": 3.8, "focus share mean": 0.6, "focus share std": 0.2,
-                        "Welch p viapoint distance": float("nan"), "Welch p viaplane SSE": float("nan"),
-                        "Welch p ratings": 0.0123, "Welch p focus share": 0.5, "share segment 1": 0.1}])
+    df = pd.DataFrame(
+        [
+            {
+                "experiment": "viapoint_computer multi",
+                "variant": "EPD (thesis)",
+                "trials": 20,
+                "viapoint distance [m] mean": 0.0181,
+                "viapoint distance [m] std": 0.011,
+                "viaplane SSE [m^2] mean": float("nan"),
+                "viaplane SSE [m^2] std": float("nan"),
+                "ratings mean": 40.9,
+                "ratings std": 3.8,
+                "focus share mean": 0.6,
+                "focus share std": 0.2,
+                "Welch p viapoint distance": float("nan"),
+                "Welch p viaplane SSE": float("nan"),
+                "Welch p ratings": 0.0123,
+                "Welch p focus share": 0.5,
+                "share segment 1": 0.1,
+            }
+        ]
+    )
     out = report8.compact_table(df)
-    assert list(out.columns) == ["experiment, variant", "trials", "viapoint distance [m]", "viaplane SSE [m²]",
-                                 "ratings", "focus share", "Welch p: distance / SSE / ratings / focus"]
+    assert list(out.columns) == [
+        "experiment, variant",
+        "trials",
+        "viapoint distance [m]",
+        "viaplane SSE [m²]",
+        "ratings",
+        "focus share",
+        "Welch p: distance / SSE / ratings / focus",
+    ]
     row = out.iloc[0]
     assert row["experiment, variant"] == "viapoint_computer multi: EPD (thesis)" and row["trials"] == 20
     assert row["viapoint distance [m]"] == "0.0181 ± 0.0110" and row["viaplane SSE [m²]"] == ""
-    assert row["ratings"] == "40.9 ± 3.80" and row["Welch p: distance / SSE / ratings / focus"] == "– / – / 0.012 / 0.5"
+    assert (
+        row["ratings"] == "40.9 ± 3.80"
+        and row["Welch p: distance / SSE / ratings / focus"] == "– / – / 0.012 / 0.5"
+    )

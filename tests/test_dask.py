@@ -1,27 +1,40 @@
 """Real learner trials on a local dask cluster (two worker processes, one thread each) give exactly the numbers
 of joblib's local workers, and go through the same per-trial cache."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from sarl_lib import pibb, tasks
-from sarl_lib.runs import trials as experiments
-from sarl_lib import report
+from sarl_lib import pibb, report, tasks
 from sarl_lib.experts import ExpertConfig, make_expert
 from sarl_lib.learner import LearnerConfig
+from sarl_lib.runs import trials as experiments
 
 pytestmark = pytest.mark.slow
 
 
 def specs():
     task = tasks.TaskConfig(task="viapoint_viaplane")
-    out = [experiments.Spec(LearnerConfig(task=task, reward=kind, tol=0.01, n_initial=4,
-                                          pibb=pibb.PIBBConfig(n_updates=2)),
-                            make_expert(task, ExpertConfig(sigma=0.004)), 2, 5, f"dask {kind}")
-           for kind in ("single", "multi")]
-    out.append(experiments.Spec(experiments.baseline_config("viapoint_viaplane", n_updates=2, w_plane=3.0), None, 2, 5,
-                                "dask pibb"))
+    out = [
+        experiments.Spec(
+            LearnerConfig(task=task, reward=kind, tol=0.01, n_initial=4, pibb=pibb.PIBBConfig(n_updates=2)),
+            make_expert(task, ExpertConfig(sigma=0.004)),
+            2,
+            5,
+            f"dask {kind}",
+        )
+        for kind in ("single", "multi")
+    ]
+    out.append(
+        experiments.Spec(
+            experiments.baseline_config("viapoint_viaplane", n_updates=2, w_plane=3.0),
+            None,
+            2,
+            5,
+            "dask pibb",
+        )
+    )
     return out
 
 
@@ -40,10 +53,12 @@ def test_dask_cluster_gives_the_numbers_of_joblib_and_uses_the_cache(tmp_path):
     local = experiments.run_many(specs(), n_jobs=2, cache_dir=tmp_path / "joblib", progress=False)
     serial = experiments.run_many(specs(), n_jobs=1, cache=False, progress=False)
     with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster:
-        remote = experiments.run_many(specs(), scheduler=cluster.scheduler_address, cache_dir=tmp_path / "dask",
-                                      progress=False)
-        again = experiments.run_many(specs(), scheduler=cluster.scheduler_address, cache_dir=tmp_path / "dask",
-                                     progress=False)
+        remote = experiments.run_many(
+            specs(), scheduler=cluster.scheduler_address, cache_dir=tmp_path / "dask", progress=False
+        )
+        again = experiments.run_many(
+            specs(), scheduler=cluster.scheduler_address, cache_dir=tmp_path / "dask", progress=False
+        )
     for a, b, c, d in zip(local, serial, remote, again):
         assert_same(a, b)
         assert_same(a, c)
@@ -53,9 +68,15 @@ def test_dask_cluster_gives_the_numbers_of_joblib_and_uses_the_cache(tmp_path):
     # and the tables made from them are byte-identical
     texts = []
     for name, done in (("joblib", local), ("dask", remote)):
-        methods = {k: report.method_record(t.results, source="true" if k == "pibb" else "computer",
-                                           config=s.cfg.to_dict(), expert=experiments.config_dict(s.expert))
-                   for k, s, t in zip(("single", "multi", "pibb"), specs(), done)}
+        methods = {
+            k: report.method_record(
+                t.results,
+                source="true" if k == "pibb" else "computer",
+                config=s.cfg.to_dict(),
+                expert=experiments.config_dict(s.expert),
+            )
+            for k, s, t in zip(("single", "multi", "pibb"), specs(), done)
+        }
         record = report.experiment_record("viaplane_computer", {"profile": "test", "n_updates": 2}, methods)
         folder = tmp_path / f"tables-{name}"
         report.save_record(record, folder)

@@ -1,5 +1,6 @@
 """Tests of sarl_lib.dmp against the original's numbers (facts §3), an independent scalar re-statement of the
 integration scheme, closed forms of the basis, and imitation of a minimum-jerk demonstration."""
+
 from __future__ import annotations
 
 import dataclasses

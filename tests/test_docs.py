@@ -6,6 +6,7 @@ have the form ``## §N Title`` or ``### §N.M Title`` (any Markdown heading leve
 items of its §9 are bold labels ``**Item N.**``. A citation resolves when its § is a heading, its item
 is a label inside that section, and its quoted name occurs inside that section.
 """
+
 from __future__ import annotations
 
 import ast
@@ -27,8 +28,11 @@ SELF = Path(__file__).resolve()
 NUM = r"\d+(?:\.\d+)*"
 HEADING = re.compile(rf"^#{{1,6}}[ \t]+§({NUM})(?![.\d])", re.M)
 #: Where a citation starts: the sign, the word "facts" before a number, or the document's name.
-ANCHOR = re.compile(rf"§[ \t]?({NUM})|\bfacts[ \t]+({NUM})"
-                    rf"|original-implementation(?:\.md)?,?[ \t]+section[ \t]+({NUM})", re.I)
+ANCHOR = re.compile(
+    rf"§[ \t]?({NUM})|\bfacts[ \t]+({NUM})"
+    rf"|original-implementation(?:\.md)?,?[ \t]+section[ \t]+({NUM})",
+    re.I,
+)
 #: What may follow a cited number: an item, a range end, one more dotted number, a quoted name.
 ITEM = re.compile(r",?[ \t]*items?[ \t]+(\d+)", re.I)
 RANGE = re.compile(r"[ \t]*[-–][ \t]*(\d+\.\d+)(?![.\d])")
@@ -63,7 +67,7 @@ def sections(doc: str) -> dict[str, str]:
     """§ number -> the text from its heading up to the next § heading."""
     heads = list(HEADING.finditer(doc))
     ends = [h.start() for h in heads[1:]] + [len(doc)]
-    return {h.group(1): doc[h.start():end] for h, end in zip(heads, ends)}
+    return {h.group(1): doc[h.start() : end] for h, end in zip(heads, ends)}
 
 
 def unresolved(cites, secs: dict[str, str]) -> list[str]:
@@ -84,7 +88,13 @@ def texts():
     """``(label, text)`` of every scanned file; a notebook gives one text per cell."""
     for entry in SCANNED:
         top = ROOT / entry
-        files = [top] if top.is_file() else sorted(p for p in top.rglob("*") if p.is_file()) if top.is_dir() else []
+        files = (
+            [top]
+            if top.is_file()
+            else sorted(p for p in top.rglob("*") if p.is_file())
+            if top.is_dir()
+            else []
+        )
         for path in files:
             rel = path.relative_to(ROOT)
             if SKIP_DIRS & set(rel.parts) or path.suffix not in SUFFIXES or path.resolve() == SELF:
@@ -110,21 +120,38 @@ def doc() -> str:
 
 
 def test_parser_reads_every_citation_form():
-    text = ('(facts §6.1-6.2) facts 2.3, 9.2 item 5; (facts §9.5, item 14) (facts §0, "manual variants") '
-            "§0, §2; facts 4.4\n(original-implementation.md section 10.1) facts 0: viapoint_single "
-            "(Section 6-3-1) 12 facts, 2 sections")
+    text = (
+        '(facts §6.1-6.2) facts 2.3, 9.2 item 5; (facts §9.5, item 14) (facts §0, "manual variants") '
+        "§0, §2; facts 4.4\n(original-implementation.md section 10.1) facts 0: viapoint_single "
+        "(Section 6-3-1) 12 facts, 2 sections"
+    )
     got = [c[1:] for c in citations(text)]
-    assert got == [("6.1", None, None), ("6.2", None, None), ("2.3", None, None), ("9.2", "5", None),
-                   ("9.5", "14", None), ("0", None, "manual variants"), ("0", None, None), ("2", None, None),
-                   ("4.4", None, None), ("10.1", None, None), ("0", None, None)]
+    assert got == [
+        ("6.1", None, None),
+        ("6.2", None, None),
+        ("2.3", None, None),
+        ("9.2", "5", None),
+        ("9.5", "14", None),
+        ("0", None, "manual variants"),
+        ("0", None, None),
+        ("2", None, None),
+        ("4.4", None, None),
+        ("10.1", None, None),
+        ("0", None, None),
+    ]
 
 
 def test_checker_reports_what_is_missing():
     secs = sections("# Title\n\n## §1 One\n\n### §1.2 Two\n- **Item 3.** text\n**Manual runs**\n")
     assert set(secs) == {"1", "1.2"}
-    cites = citations('facts §1.2 item 3, facts §1.2, "Manual runs" §1 §1.3 §1.2 item 4 (facts §1, "nowhere")')
-    assert unresolved(cites, secs) == ["§1.3 is not a heading", "§1.2 has no **Item 4.**",
-                                       "§1 does not contain 'nowhere'"]
+    cites = citations(
+        'facts §1.2 item 3, facts §1.2, "Manual runs" §1 §1.3 §1.2 item 4 (facts §1, "nowhere")'
+    )
+    assert unresolved(cites, secs) == [
+        "§1.3 is not a heading",
+        "§1.2 has no **Item 4.**",
+        "§1 does not contain 'nowhere'",
+    ]
 
 
 def test_every_citation_resolves(doc):
@@ -136,7 +163,9 @@ def test_every_citation_resolves(doc):
             cited_from.add(label.split("/")[0])
             for why in unresolved([cite], secs):
                 missing.append(f"{_where(label, text, cite[0])}: {why}")
-    assert not missing, "citations of docs/original-implementation.md that do not resolve:\n" + "\n".join(missing)
+    assert not missing, "citations of docs/original-implementation.md that do not resolve:\n" + "\n".join(
+        missing
+    )
     # the scan itself works: the library and the notebooks do cite the document
     assert {"sarl_lib", "notebooks"} <= cited_from, (n_cites, cited_from)
 
@@ -156,10 +185,16 @@ def _top_level_names(path: Path) -> dict[str, set[str]]:
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             names[node.name] = set()
         elif isinstance(node, ast.ClassDef):
-            names[node.name] = {n.name for n in node.body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
-            names[node.name] |= {t.id for n in node.body if isinstance(n, (ast.Assign, ast.AnnAssign))
-                                 for t in (n.targets if isinstance(n, ast.Assign) else [n.target])
-                                 if isinstance(t, ast.Name)}
+            names[node.name] = {
+                n.name for n in node.body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))
+            }
+            names[node.name] |= {
+                t.id
+                for n in node.body
+                if isinstance(n, (ast.Assign, ast.AnnAssign))
+                for t in (n.targets if isinstance(n, ast.Assign) else [n.target])
+                if isinstance(t, ast.Name)
+            }
         elif isinstance(node, (ast.Assign, ast.AnnAssign)):
             for t in node.targets if isinstance(node, ast.Assign) else [node.target]:
                 names.update({n.id: set() for n in ast.walk(t) if isinstance(n, ast.Name)})
@@ -176,16 +211,16 @@ def _resolve(dotted: str) -> str | None:
             path = path / part
             continue
         if (path / f"{part}.py").is_file():
-            rest, path = parts[i + 1:], path / f"{part}.py"
+            rest, path = parts[i + 1 :], path / f"{part}.py"
             break
-        return f"no module {'.'.join(parts[:i + 1])}" if i else "not a package"
+        return f"no module {'.'.join(parts[: i + 1])}" if i else "not a package"
     else:
         return None  # a package (regular or namespace)
     if not rest:
         return None
     names = _top_level_names(path)
     if rest[0] not in names:
-        return f"{'.'.join(parts[:len(parts) - len(rest)])} defines no {rest[0]}"
+        return f"{'.'.join(parts[: len(parts) - len(rest)])} defines no {rest[0]}"
     if len(rest) > 1 and names[rest[0]] and rest[1] not in names[rest[0]]:
         return f"{rest[0]} has no member {rest[1]}"
     return None
@@ -225,8 +260,9 @@ def test_names_of_the_project_notes_exist(doc):
             for name in [key.group(1)] if key else re.findall(r"\b[A-Za-z_]\w*", span):
                 if name not in defined and name not in {"True", "False", "None"}:
                     problems.append(f"{name} (in `{span.strip()}`)")
-    assert not problems, "names in docs/original-implementation.md that the project does not define:\n" + \
-        "\n".join(problems)
+    assert not problems, (
+        "names in docs/original-implementation.md that the project does not define:\n" + "\n".join(problems)
+    )
 
 
 def test_names_and_paths_of_the_project_exist(doc):
@@ -236,7 +272,9 @@ def test_names_and_paths_of_the_project_exist(doc):
         why = _resolve(dotted)
         if why:
             problems.append(f"{dotted}: {why}")
-    for rel in sorted(set(re.findall(r"`((?:sarl_lib|params|tests|docs|notebooks|benchmarks)/[^`\s]+)`", doc))):
+    for rel in sorted(
+        set(re.findall(r"`((?:sarl_lib|params|tests|docs|notebooks|benchmarks)/[^`\s]+)`", doc))
+    ):
         if not any(ROOT.glob(rel)):
             problems.append(f"{rel}: no such file")
     assert not problems, "docs/original-implementation.md names what does not exist:\n" + "\n".join(problems)

@@ -1,4 +1,5 @@
 """EPD (thesis 4-4-1, 5-3) against explicit conditioning, and its basic properties."""
+
 from __future__ import annotations
 
 import dataclasses

@@ -1,10 +1,11 @@
 """Trial runner: seeds independent of the workers, cache that recomputes nothing and survives a crash."""
+
 from __future__ import annotations
 
 import dataclasses
+
 import numpy as np
 import pytest
-
 from conftest import assert_identical
 
 from sarl_lib import seeding
@@ -39,8 +40,13 @@ def fake_trial(cfg: FakeConfig, expert) -> FakeResult:
         raise RuntimeError("simulated crash")
     rng = np.random.default_rng(cfg.seed)
     traj = cfg.scale * rng.standard_normal((800, 2))
-    return FakeResult(traj, float(abs(traj[299]).sum()), float((traj[600:, 0] ** 2).sum()), int(rng.integers(10)),
-                      tuple({"true_return": -float(v)} for v in rng.random(4)))
+    return FakeResult(
+        traj,
+        float(abs(traj[299]).sum()),
+        float((traj[600:, 0] ** 2).sum()),
+        int(rng.integers(10)),
+        tuple({"true_return": -float(v)} for v in rng.random(4)),
+    )
 
 
 @pytest.fixture(autouse=True)
@@ -59,15 +65,24 @@ def _reset(monkeypatch, request):
 
 def run(tmp_path, cfg=FakeConfig(), n_trials=4, **kw):
     kw.setdefault("n_jobs", 1)
-    return experiments.run_trials(cfg, None, n_trials=n_trials, master_seed=7, cache_dir=tmp_path,
-                                  trial_fn=fake_trial, progress=False, **kw)
+    return experiments.run_trials(
+        cfg,
+        None,
+        n_trials=n_trials,
+        master_seed=7,
+        cache_dir=tmp_path,
+        trial_fn=fake_trial,
+        progress=False,
+        **kw,
+    )
 
 
 def test_trial_seeds_come_from_seeding(tmp_path):
     trials = run(tmp_path)
     assert trials.seeds == tuple(seeding.trial_seed(7, i) for i in range(4))
     assert [r.final_traj[0, 0] for r in trials.results] == [
-        np.random.default_rng(s).standard_normal((800, 2))[0, 0] for s in trials.seeds]
+        np.random.default_rng(s).standard_normal((800, 2))[0, 0] for s in trials.seeds
+    ]
 
 
 def test_same_numbers_with_one_and_two_workers(tmp_path):
@@ -113,29 +128,46 @@ def test_cache_key_changes_with_the_config_and_the_seed(tmp_path):
     assert base.keys[0] != base.keys[1]
     assert other.n_computed == 2
     np.testing.assert_allclose(other.results[0].final_traj, 2 * base.results[0].final_traj)
-    reseeded = experiments.run_trials(FakeConfig(), None, n_trials=2, master_seed=8, cache_dir=tmp_path,
-                                      trial_fn=fake_trial, progress=False, n_jobs=1)
+    reseeded = experiments.run_trials(
+        FakeConfig(),
+        None,
+        n_trials=2,
+        master_seed=8,
+        cache_dir=tmp_path,
+        trial_fn=fake_trial,
+        progress=False,
+        n_jobs=1,
+    )
     assert set(reseeded.keys).isdisjoint(base.keys)
 
 
 def test_cache_key_changes_with_the_sources_the_trial_runs(tmp_path):
     lib = tmp_path / "sarl_lib"
     lib.mkdir()
-    (lib / "learner.py").write_text("from sarl_lib import tasks\nfrom .arm import Arm\n\ndef run_trial(cfg, e):\n"
-                                    "    from . import gp\n")
+    (lib / "learner.py").write_text(
+        "from sarl_lib import tasks\nfrom .arm import Arm\n\ndef run_trial(cfg, e):\n    from . import gp\n"
+    )
     for name in ("tasks", "arm", "gp", "plotting"):
         (lib / f"{name}.py").write_text(f"NAME = {name!r}\n")
     (lib / "arm2dof.urdf").write_text("<robot/>")
     lock = tmp_path / "environment.lock"
     lock.write_text("numpy==2.0\n")
     entry = lib / "learner.py"
-    assert [p.name for p in experiments.source_closure(entry, lib)] == ["arm.py", "gp.py", "learner.py", "tasks.py"]
+    assert [p.name for p in experiments.source_closure(entry, lib)] == [
+        "arm.py",
+        "gp.py",
+        "learner.py",
+        "tasks.py",
+    ]
     h0 = library_hash(entry, lib, lock)
     (lib / "plotting.py").write_text("colour = 'blue'\n")  # not imported by the trial: restyling is free
     assert library_hash(entry, lib, lock) == h0
     hashes = {h0}
-    for path, text in ((lib / "gp.py", "A = 2\n"), (lib / "arm2dof.urdf", "<robot name='x'/>"),
-                       (lock, "numpy==2.1\n")):
+    for path, text in (
+        (lib / "gp.py", "A = 2\n"),
+        (lib / "arm2dof.urdf", "<robot name='x'/>"),
+        (lock, "numpy==2.1\n"),
+    ):
         path.write_text(text)
         hashes.add(library_hash(entry, lib, lock))
     assert len(hashes) == 4
@@ -228,16 +260,31 @@ def test_real_pibb_baseline_same_with_one_and_two_workers(tmp_path):
 
 
 def test_run_many_gives_each_experiment_what_run_trials_gives_it(tmp_path):
-    specs = [experiments.Spec(FakeConfig(), None, 3, 7, "a"), experiments.Spec(FakeConfig(scale=2.0), None, 2, 9, "b")]
-    together = experiments.run_many(specs, n_jobs=2, cache_dir=tmp_path / "many", trial_fn=fake_trial, progress=False)
+    specs = [
+        experiments.Spec(FakeConfig(), None, 3, 7, "a"),
+        experiments.Spec(FakeConfig(scale=2.0), None, 2, 9, "b"),
+    ]
+    together = experiments.run_many(
+        specs, n_jobs=2, cache_dir=tmp_path / "many", trial_fn=fake_trial, progress=False
+    )
     for spec, got in zip(specs, together):
-        alone = experiments.run_trials(spec.cfg, None, n_trials=spec.n_trials, master_seed=spec.master_seed,
-                                       cache_dir=tmp_path / spec.name, trial_fn=fake_trial, progress=False, n_jobs=1)
+        alone = experiments.run_trials(
+            spec.cfg,
+            None,
+            n_trials=spec.n_trials,
+            master_seed=spec.master_seed,
+            cache_dir=tmp_path / spec.name,
+            trial_fn=fake_trial,
+            progress=False,
+            n_jobs=1,
+        )
         assert got.name == spec.name and got.keys == alone.keys and got.seeds == alone.seeds
         for a, b in zip(got.results, alone.results):
             np.testing.assert_array_equal(a.final_traj, b.final_traj)
     CALLS.clear()
-    again = experiments.run_many(specs, n_jobs=2, cache_dir=tmp_path / "many", trial_fn=fake_trial, progress=False)
+    again = experiments.run_many(
+        specs, n_jobs=2, cache_dir=tmp_path / "many", trial_fn=fake_trial, progress=False
+    )
     assert CALLS == [] and [t.n_cached for t in again] == [3, 2]
     with pytest.raises(ValueError, match="n_trials"):
         experiments.Spec(FakeConfig(), None, 0, 7)
@@ -260,8 +307,13 @@ def test_real_trial_round_trips_through_the_cache_bit_for_bit(tmp_path):
 def test_codec_keeps_types_and_refuses_what_it_cannot_store():
     from sarl_lib.runs import codec
 
-    value = {"t": (1, 2.5, np.float64(0.1), np.int64(3), True, None), 3: [np.zeros((2, 3), np.float32)],
-             "$": "x", "nan": float("nan"), "r": FakeResult(np.ones((800, 2)), 1.0, 2.0, 3, ({"a": 1},))}
+    value = {
+        "t": (1, 2.5, np.float64(0.1), np.int64(3), True, None),
+        3: [np.zeros((2, 3), np.float32)],
+        "$": "x",
+        "nan": float("nan"),
+        "r": FakeResult(np.ones((800, 2)), 1.0, 2.0, 3, ({"a": 1},)),
+    }
     tree, arrays = codec.encode(value)
     assert_identical(value, codec.decode(tree, arrays, modules=(FakeResult.__module__,)))
     with pytest.raises(codec.CodecError, match="not from an allowed module"):

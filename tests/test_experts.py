@@ -1,4 +1,5 @@
 """Computer, simulated-human and replay experts (thesis 6-1-1, facts §2.3, §8.5)."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -11,6 +11,7 @@
 
 Each test prints its counts (run with ``-s`` to see them), e.g. "46 malformed files tried, 46 refused".
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -30,8 +31,8 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
-
 from conftest import default_sigint, make_reproduce
+
 from sarl_lib import paths
 from sarl_lib.runs import cache, params
 from sarl_lib.runs import trials as experiments
@@ -40,7 +41,7 @@ PY = sys.executable
 
 
 # -- kills during a trial run -------------------------------------------------------------------------------
-TRIAL_SCRIPT = textwrap.dedent('''
+TRIAL_SCRIPT = textwrap.dedent("""
     import dataclasses, sys
     import numpy as np
     from sarl_lib.runs import trials
@@ -56,7 +57,7 @@ TRIAL_SCRIPT = textwrap.dedent('''
     if __name__ == "__main__":
         trials.run_trials(Cfg(), None, n_trials=int(sys.argv[2]), master_seed=3, cache_dir=sys.argv[1],
                           trial_fn=trial, n_jobs=1, progress=False)
-''')
+""")
 
 
 def _entries_complete(folder: Path) -> int:
@@ -83,8 +84,12 @@ def test_kills_during_a_trial_run_never_leave_half_an_entry(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(paths.ROOT)}
     kills = 0
     for k in range(rounds):
-        proc = subprocess.Popen([PY, str(script), str(folder), str(n_trials)], env=env,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            [PY, str(script), str(folder), str(n_trials)],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         if k == 0:  # during start-up
             time.sleep(rng.uniform(0.0, 0.5))
         else:
@@ -101,8 +106,10 @@ def test_kills_during_a_trial_run_never_leave_half_an_entry(tmp_path):
     subprocess.run([PY, str(script), str(folder), str(n_trials)], env=env, check=True, capture_output=True)
     assert _entries_complete(folder) == n_trials
     leftovers = list(folder.glob(".*.tmp"))
-    print(f"\n{kills} kills during a trial run; {kept} entries on disk after them, all complete; resumed run "
-          f"completed {n_trials}; {len(leftovers)} temporary files left (never read)")
+    print(
+        f"\n{kills} kills during a trial run; {kept} entries on disk after them, all complete; resumed run "
+        f"completed {n_trials}; {len(leftovers)} temporary files left (never read)"
+    )
     assert kills == rounds and kept < n_trials
 
 
@@ -114,8 +121,11 @@ class Cfg:
 
 def fake_trial(cfg, expert):
     rng = np.random.default_rng(cfg.seed)
-    return {"final_traj": rng.standard_normal((800, 2)), "viapoint_distance": 0.00105 + rng.random() * 1e-3,
-            "history": ({"true_return": -1.0},)}
+    return {
+        "final_traj": rng.standard_normal((800, 2)),
+        "viapoint_distance": 0.00105 + rng.random() * 1e-3,
+        "history": ({"true_return": -1.0},),
+    }
 
 
 def _forged(inputs, tree, arrays=b"", sizes=()) -> bytes:
@@ -124,7 +134,10 @@ def _forged(inputs, tree, arrays=b"", sizes=()) -> bytes:
 
     head = json.dumps({"inputs": inputs, "result": tree, "arrays": list(sizes)}).encode()
     payload = head + b"\n" + arrays
-    return b"%s %d %s\n" % (cache.MAGIC, cache.CACHE_FORMAT, hashlib.sha256(payload).hexdigest().encode()) + payload
+    return (
+        b"%s %d %s\n" % (cache.MAGIC, cache.CACHE_FORMAT, hashlib.sha256(payload).hexdigest().encode())
+        + payload
+    )
 
 
 class _Boom:
@@ -139,21 +152,28 @@ def _damages(path: Path, inputs: dict, marker: Path):
     raw = path.read_bytes()
     head_end = raw.index(b"\n") + 1
     text = raw.decode("latin-1")
-    number = text[text.index('"viapoint_distance":') + 20:].split(",")[0].split("}")[0]
-    obj_npy = b"\x93NUMPY\x01\x00v\x00{'descr': '|O', 'fortran_order': False, 'shape': (1,), }" + b" " * 50 + b"\n"
+    number = text[text.index('"viapoint_distance":') + 20 :].split(",")[0].split("}")[0]
+    obj_npy = (
+        b"\x93NUMPY\x01\x00v\x00{'descr': '|O', 'fortran_order': False, 'shape': (1,), }" + b" " * 50 + b"\n"
+    )
     yield "empty file", b""
     for cut in (5, head_end - 1, head_end, head_end + 10, len(raw) // 2, len(raw) - 1):
         yield f"truncated to {cut} bytes", raw[:cut]
     yield "a number edited (viapoint distance -> 0.5)", text.replace(number, "0.5", 1).encode("latin-1")
     yield "one bit flipped in an array", raw[:-100] + bytes([raw[-100] ^ 1]) + raw[-99:]
-    yield "checksum replaced", raw[:head_end - 65] + b"0" * 64 + b"\n" + raw[head_end:]
+    yield "checksum replaced", raw[: head_end - 65] + b"0" * 64 + b"\n" + raw[head_end:]
     yield "other format number", raw.replace(b"SARL-TRIAL 2", b"SARL-TRIAL 9", 1)
     yield "garbage", os.urandom(len(raw))
     yield "a pickle that runs a command", pickle.dumps(_Boom())
     yield "forged: valid checksum, other inputs", _forged({**inputs, "seed": -1}, {"x": 1})
-    yield "forged: a class outside sarl_lib", _forged(inputs, {"$": "dataclass", "class": "os:system", "fields": {}})
-    yield "forged: a sarl_lib function as a class", _forged(
-        inputs, {"$": "dataclass", "class": "sarl_lib.runs.execute:main", "fields": {}})
+    yield (
+        "forged: a class outside sarl_lib",
+        _forged(inputs, {"$": "dataclass", "class": "os:system", "fields": {}}),
+    )
+    yield (
+        "forged: a sarl_lib function as a class",
+        _forged(inputs, {"$": "dataclass", "class": "sarl_lib.runs.execute:main", "fields": {}}),
+    )
     yield "forged: an object array", _forged(inputs, {"$": "array", "i": 0}, obj_npy, [len(obj_npy)])
     yield "forged: an unknown tag", _forged(inputs, {"$": "eval", "v": "__import__('os')"})
     yield "forged: array index out of range", _forged(inputs, {"$": "array", "i": 5})
@@ -165,8 +185,16 @@ def test_damaged_and_malicious_cache_entries_are_detected_and_recomputed(tmp_pat
     monkeypatch.setattr(cache, "library_hash", lambda entry, *a, **k: "pinned")
 
     folder = tmp_path / "cache"
-    first = experiments.run_trials(Cfg(), None, n_trials=1, master_seed=4, cache_dir=folder, trial_fn=fake_trial,
-                                   n_jobs=1, progress=False)
+    first = experiments.run_trials(
+        Cfg(),
+        None,
+        n_trials=1,
+        master_seed=4,
+        cache_dir=folder,
+        trial_fn=fake_trial,
+        n_jobs=1,
+        progress=False,
+    )
     path = cache.cache_path(first.keys[0], folder)
     inputs = cache.key_inputs(Cfg(seed=first.seeds[0]), None, fake_trial, "pinned")
     good = path.read_bytes()
@@ -176,8 +204,16 @@ def test_damaged_and_malicious_cache_entries_are_detected_and_recomputed(tmp_pat
         tried += 1
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            again = experiments.run_trials(Cfg(), None, n_trials=1, master_seed=4, cache_dir=folder,
-                                           trial_fn=fake_trial, n_jobs=1, progress=False)
+            again = experiments.run_trials(
+                Cfg(),
+                None,
+                n_trials=1,
+                master_seed=4,
+                cache_dir=folder,
+                trial_fn=fake_trial,
+                n_jobs=1,
+                progress=False,
+            )
         named = any(path.name in str(w.message) for w in caught)
         if again.n_computed == 1 and named:
             detected += 1
@@ -187,8 +223,16 @@ def test_damaged_and_malicious_cache_entries_are_detected_and_recomputed(tmp_pat
         assert path.read_bytes() == good, f"{what}: the entry was not replaced by a good one"
     # a pickle dropped beside the entries under the name the old cache used is never opened
     (folder / f"{first.keys[0]}.pkl").write_bytes(pickle.dumps(_Boom()))
-    experiments.run_trials(Cfg(), None, n_trials=1, master_seed=4, cache_dir=folder, trial_fn=fake_trial,
-                           n_jobs=1, progress=False)
+    experiments.run_trials(
+        Cfg(),
+        None,
+        n_trials=1,
+        master_seed=4,
+        cache_dir=folder,
+        trial_fn=fake_trial,
+        n_jobs=1,
+        progress=False,
+    )
     assert not MARKER.exists(), "a cache file ran code"
     print(f"\n{tried} damaged cache entries, {detected} detected (named and recomputed); 0 ran code")
 
@@ -201,11 +245,15 @@ CH4 = "ch4_active_reward_learning.yaml"
 
 def _set(rel: str, key: str, value: str, block: str = "full"):
     """Edit: put ``key: value`` (YAML text) into ``block`` of run file ``rel``, replacing an existing line."""
+
     def edit(root: Path) -> str:
         path = root / rel
         lines = path.read_text().splitlines()
-        start = next(i for i, l in enumerate(lines) if l.startswith(f"{block}:")) if any(
-            l.startswith(f"{block}:") for l in lines) else None
+        start = (
+            next(i for i, l in enumerate(lines) if l.startswith(f"{block}:"))
+            if any(l.startswith(f"{block}:") for l in lines)
+            else None
+        )
         if start is None:
             lines += [f"{block}:", f"  {key}: {value}"]
         else:
@@ -220,6 +268,7 @@ def _set(rel: str, key: str, value: str, block: str = "full"):
                 lines.append(f"  {key}: {value}")
         path.write_text("\n".join(lines) + "\n")
         return path.name
+
     return edit
 
 
@@ -228,6 +277,7 @@ def _raw(rel: str, data: bytes | str):
         path = root / rel
         path.write_bytes(data if isinstance(data, bytes) else data.encode())
         return path.name
+
     return edit
 
 
@@ -236,6 +286,7 @@ def _append(rel: str, text: str):
         path = root / rel
         path.write_text(path.read_text() + text)
         return path.name
+
     return edit
 
 
@@ -244,14 +295,18 @@ def _append_bytes(rel: str, data: bytes):
         path = root / rel
         path.write_bytes(path.read_bytes() + data)
         return path.name
+
     return edit
 
 
 def _drop(rel: str, key: str):
     def edit(root: Path) -> str:
         path = root / rel
-        path.write_text("".join(l for l in path.read_text().splitlines(True) if not l.startswith(f"  {key}:")))
+        path.write_text(
+            "".join(l for l in path.read_text().splitlines(True) if not l.startswith(f"  {key}:"))
+        )
         return path.name
+
     return edit
 
 
@@ -259,6 +314,7 @@ def _directory(rel: str):
     def edit(root: Path) -> str:
         (root / rel).mkdir()
         return Path(rel).name
+
     return edit
 
 
@@ -321,8 +377,10 @@ def malformed() -> list[tuple[str, object]]:
 def test_malformed_parameter_files_are_refused_before_anything_runs(tmp_path, tcp_endpoint):
     kinds = malformed()
     closed, foreign = tcp_endpoint(None), tcp_endpoint(b"\xff" * 64)
-    kinds += [("scheduler: nothing listening", _set(CH2, "scheduler", f'"tcp://127.0.0.1:{closed}"')),
-              ("scheduler: not a dask scheduler", _set(CH2, "scheduler", f'"tcp://127.0.0.1:{foreign}"'))]
+    kinds += [
+        ("scheduler: nothing listening", _set(CH2, "scheduler", f'"tcp://127.0.0.1:{closed}"')),
+        ("scheduler: not a dask scheduler", _set(CH2, "scheduler", f'"tcp://127.0.0.1:{foreign}"')),
+    ]
     refused, failures = 0, []
     for i, (what, edit) in enumerate(kinds):
         root = tmp_path / f"p{i}"
@@ -341,8 +399,10 @@ def test_malformed_parameter_files_are_refused_before_anything_runs(tmp_path, tc
             failures.append(f"{what}: raw {type(exc).__name__}: {exc}")
             continue
         failures.append(f"{what}: accepted")
-    print(f"\n{len(kinds)} malformed parameter files tried, {refused} refused naming the file before any "
-          "kernel (nothing written)")
+    print(
+        f"\n{len(kinds)} malformed parameter files tried, {refused} refused naming the file before any "
+        "kernel (nothing written)"
+    )
     assert not failures, "\n".join(failures)
     # and the untouched tree passes
     assert params.resolve_all("tiny", tmp_path / "good", params_dir=paths.PARAMS, probe=False) is not None
@@ -350,15 +410,20 @@ def test_malformed_parameter_files_are_refused_before_anything_runs(tmp_path, tc
 
 # -- the notebook executor ----------------------------------------------------------------------------------------
 def _demo_notebook(path: Path) -> Path:
-    nb = nbformat.v4.new_notebook(metadata={"kernelspec": {"name": "python3", "display_name": "P",
-                                                           "language": "python"}})
+    nb = nbformat.v4.new_notebook(
+        metadata={"kernelspec": {"name": "python3", "display_name": "P", "language": "python"}}
+    )
     cell = nbformat.v4.new_code_cell("mode = 'ok'\nwait = 0.0")
     cell.metadata["tags"] = ["parameters"]
-    nb.cells = [cell, nbformat.v4.new_code_cell(
-        "import os, sys, time\nprint('cell output'); print('a warning', file=sys.stderr)\n"
-        "os.write(1, b'pybullet build time: (fd-level banner)\\n')\n"
-        "open(os.environ['SARL_PROGRESS_FILE'], 'a').write('{\"name\": \"x\", \"done\": 3, \"total\": 3}\\n')\n"
-        "time.sleep(wait)\nif mode == 'fail': raise ValueError('boom')")]
+    nb.cells = [
+        cell,
+        nbformat.v4.new_code_cell(
+            "import os, sys, time\nprint('cell output'); print('a warning', file=sys.stderr)\n"
+            "os.write(1, b'pybullet build time: (fd-level banner)\\n')\n"
+            'open(os.environ[\'SARL_PROGRESS_FILE\'], \'a\').write(\'{"name": "x", "done": 3, "total": 3}\\n\')\n'
+            "time.sleep(wait)\nif mode == 'fail': raise ValueError('boom')"
+        ),
+    ]
     nbformat.write(nb, path)
     return path
 
@@ -372,11 +437,32 @@ def _execute(tmp_path: Path, mode: str, wait: float, interrupt_after: float | No
     out, log = tmp_path / "out" / "demo.ipynb", tmp_path / "logs" / "demo.log"
     out.parent.mkdir(exist_ok=True)
     out.write_text("an old, finished notebook")  # a previous run's target: must not survive a failed rebuild
-    cmd = [PY, "-m", "sarl_lib.runs.execute", "run", "--stem", "ch9_demo", "--notebook", str(nb),
-           "--params", str(values), "--output", str(out), "--log", str(log)]
+    cmd = [
+        PY,
+        "-m",
+        "sarl_lib.runs.execute",
+        "run",
+        "--stem",
+        "ch9_demo",
+        "--notebook",
+        str(nb),
+        "--params",
+        str(values),
+        "--output",
+        str(out),
+        "--log",
+        str(log),
+    ]
     env = {**os.environ, "SARL_REPORT_DIR": str(tmp_path / "report")}
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, preexec_fn=default_sigint)
+    proc = subprocess.Popen(
+        cmd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=default_sigint,
+    )
     if interrupt_after is not None:
         deadline = time.monotonic() + 300
         while "cell output" not in (log.read_text() if log.exists() else "") and time.monotonic() < deadline:
@@ -392,14 +478,18 @@ def test_the_executor_leaves_no_target_when_interrupted_or_failed_and_stays_quie
     code, out, log, said = _execute(tmp_path, "ok", 0.0)
     assert code == 0 and nbformat.read(out, as_version=4).cells[-1].outputs, said
     lines = said.strip().splitlines()
-    assert len(lines) == 2 and lines[0].endswith("ch9 demo: started") and "ch9 demo: 3 trials," in lines[1], said
+    assert len(lines) == 2 and lines[0].endswith("ch9 demo: started") and "ch9 demo: 3 trials," in lines[1], (
+        said
+    )
     text = log.read_text()
     assert "cell output" in text and "a warning" in text and "fd-level banner" in text  # only in the log
     assert not list(out.parent.glob(".*partial*"))
     code, out, log, said = _execute(tmp_path, "fail", 0.0)
     assert code == 1 and not out.exists() and "FAILED" in said and "boom" in said
     assert "notebook failed" in log.read_text() and "boom" in log.read_text(), "the traceback is in the log"
-    assert log.with_suffix(".failed.ipynb").exists(), "the cells run up to the failure are kept beside the log"
+    assert log.with_suffix(".failed.ipynb").exists(), (
+        "the cells run up to the failure are kept beside the log"
+    )
     code, out, log, said = _execute(tmp_path, "ok", 60.0, interrupt_after=1.0)
     assert code != 0 and not out.exists(), said
     assert not list(out.parent.glob(".*partial*")), "a half-run notebook was left behind"
@@ -427,14 +517,20 @@ def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(t
     assert proc.returncode != 0
     for nb in resumed.rglob("*.ipynb"):  # every notebook left is a finished one
         assert not nb.name.startswith("."), f"partial notebook {nb}"
-        assert all(c.get("outputs") is not None for c in nbformat.read(nb, as_version=4).cells if c.cell_type == "code")
+        assert all(
+            c.get("outputs") is not None
+            for c in nbformat.read(nb, as_version=4).cells
+            if c.cell_type == "code"
+        )
     kept = sorted(p.relative_to(resumed).as_posix() for p in resumed.rglob("*.ipynb"))
     proc = make_reproduce(resumed, tmp_path / "cache-b")
     said, _ = proc.communicate(timeout=7200)
     assert proc.returncode == 0, said[-3000:]
     assert _tables(resumed) == _tables(straight)
-    print(f"interrupted after {len(kept)} notebooks; the resumed run's {len(_tables(straight))} table files are "
-          "byte-identical to the uninterrupted run's")
+    print(
+        f"interrupted after {len(kept)} notebooks; the resumed run's {len(_tables(straight))} table files are "
+        "byte-identical to the uninterrupted run's"
+    )
 
 
 def test_a_reproduce_times_its_floor_before_every_notebook_and_counts_the_lowest(tiny_report):
@@ -454,10 +550,17 @@ def test_a_reproduce_times_its_floor_before_every_notebook_and_counts_the_lowest
 
 def test_the_floor_step_of_make_reproduce_prints_one_line_and_no_pybullet_banner(tmp_path):
     """pybullet prints its build time from C at import; the run's first step keeps it off the terminal."""
-    proc = subprocess.run([sys.executable, "-m", "sarl_lib.sim.floor", "start", str(tmp_path / "rollouts.jsonl")],
-                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-m", "sarl_lib.sim.floor", "start", str(tmp_path / "rollouts.jsonl")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stderr
     lines = (proc.stdout + proc.stderr).strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pybullet floor: "), lines
-    plain = subprocess.run([sys.executable, "-c", "import pybullet"], capture_output=True, text=True, timeout=120)
+    plain = subprocess.run(
+        [sys.executable, "-c", "import pybullet"], capture_output=True, text=True, timeout=120
+    )
     assert "build time" in plain.stdout + plain.stderr  # the banner this guards against is real

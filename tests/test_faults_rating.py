@@ -5,6 +5,7 @@ Every rating (or undo) the child acknowledged (its append returned, so it was fs
 after the kill, at its event number, and the resumed session must go on from there. The test prints
 ``N kills, M ratings acknowledged, M recovered``. ``SARL_FAULT_KILLS`` sets N (default 12).
 """
+
 from __future__ import annotations
 
 import os
@@ -58,7 +59,9 @@ def test_kills_at_random_moments_lose_no_acknowledged_rating(tmp_path, capsys):
     acknowledged: dict[int, tuple[str, float]] = {}
     repaired = 0
     for k in range(n_kills):
-        proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path), str(k)], stdout=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-c", CHILD, str(path), str(k)], stdout=subprocess.PIPE, text=True
+        )
         # the first kills land during start-up or creation, the later ones while it rates flat out
         first = ""
         if k < 2:
@@ -89,8 +92,10 @@ def test_kills_at_random_moments_lose_no_acknowledged_rating(tmp_path, capsys):
     recovered = sum(1 for n in acknowledged if n in final)
     ratings = sum(1 for kind, _ in acknowledged.values() if kind == "rate")
     with capsys.disabled():
-        print(f"\n{n_kills} kills, {len(acknowledged)} events acknowledged ({ratings} ratings), {recovered} "
-              f"recovered; {repaired} damaged tails repaired")
+        print(
+            f"\n{n_kills} kills, {len(acknowledged)} events acknowledged ({ratings} ratings), {recovered} "
+            f"recovered; {repaired} damaged tails repaired"
+        )
     assert recovered == len(acknowledged) and ratings > 0
     with sessions.Session.open(path) as s:  # and the session goes on after the last kill
         i = len(s.effective)

@@ -1,4 +1,5 @@
 """Tests of sarl_lib.features on hand-built data with closed-form means and variances (facts §6.1-6.2)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -55,7 +56,9 @@ def test_single_gp_inputs_are_feature_major():
     )
     np.testing.assert_array_equal(features.single_gp_inputs(seg[:, :2]), [0, 1, 2, 3, 10, 11, 12, 13])
     names = features.feature_names(variance=True)
-    assert names[:5] == ("mean_x_1", "mean_x_2", "mean_x_3", "mean_x_4", "mean_y_1") and names[-1] == "var_y_4"
+    assert (
+        names[:5] == ("mean_x_1", "mean_x_2", "mean_x_3", "mean_x_4", "mean_y_1") and names[-1] == "var_y_4"
+    )
     traj, c, _ = hand_built()
     x = features.single_gp_inputs(features.segment_features(traj, False))
     np.testing.assert_allclose(x[4:], c, atol=1e-14)  # [mx1..mx4, my1..my4]

@@ -1,5 +1,6 @@
 """One figure style: each method and task element has its colour in every figure (read off the returned
 figures' artists), flat segments get no band, log axes label their decades only."""
+
 from __future__ import annotations
 
 import matplotlib
@@ -9,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from matplotlib.colors import to_hex
 from matplotlib.collections import PolyCollection
+from matplotlib.colors import to_hex
 from matplotlib.ticker import NullFormatter
 
 from sarl_lib import tasks
@@ -40,15 +41,25 @@ def teardown_function():
 
 def test_the_methods_have_distinct_fixed_colours_and_labels_name_them():
     assert len(set(M.values())) == 4 and set(M) == {"pibb", "single", "multi", "thesis"}
-    assert [style.method_of(x) for x in ("PI^BB RL (20 trials)", "SARL single GP (3 trials)",
-                                         "SARL multi GP, SIMULATED rater", "thesis (final)", "trajectory")] == [
-        "pibb", "single", "multi", "thesis", None]
+    assert [
+        style.method_of(x)
+        for x in (
+            "PI^BB RL (20 trials)",
+            "SARL single GP (3 trials)",
+            "SARL multi GP, SIMULATED rater",
+            "thesis (final)",
+            "trajectory",
+        )
+    ] == ["pibb", "single", "multi", "thesis", None]
     assert not {style.VIAPOINT_COLOUR, style.VIAPLANE_COLOUR, style.RATED_COLOUR} & set(M.values())
 
 
 def test_trajectory_summary_and_single_runs_draw_each_method_in_its_colour():
-    groups = {"SARL multi GP (2 trials)": trajs(2), "PI^BB RL (2 trials)": trajs(2, 0.05),
-              "SARL single GP (2 trials)": trajs(2, 0.1)}
+    groups = {
+        "SARL multi GP (2 trials)": trajs(2),
+        "PI^BB RL (2 trials)": trajs(2, 0.05),
+        "SARL single GP (2 trials)": trajs(2, 0.1),
+    }
     fig = plotting.trajectory_summary(groups, "viapoint_viaplane")
     for ax in fig.axes:
         lines = colours_of(ax)
@@ -58,12 +69,18 @@ def test_trajectory_summary_and_single_runs_draw_each_method_in_its_colour():
     assert colours_of(fig.axes[0])["reference viapoint"] == style.VIAPOINT_COLOUR.lower()
     assert colours_of(fig.axes[0])["reference viaplane"] == style.VIAPLANE_COLOUR.lower()
     fig = rp.trajectories_figure({"single GP": trajs(1)[0], "multi GP": trajs(1, 0.1)[0]})
-    assert {"single GP": M["single"].lower(), "multi GP": M["multi"].lower()}.items() <= colours_of(fig.axes[0]).items()
+    assert {"single GP": M["single"].lower(), "multi GP": M["multi"].lower()}.items() <= colours_of(
+        fig.axes[0]
+    ).items()
 
 
 def test_learning_curves_colour_by_method_with_the_thesis_reference_and_decade_labels_only():
-    panels = {"viapoint distance [m]": {"SARL single GP": np.abs(np.random.default_rng(1).normal(0.1, 0.02, (3, 6))),
-                                        "PI^BB RL": np.full((1, 6), 0.05)}}
+    panels = {
+        "viapoint distance [m]": {
+            "SARL single GP": np.abs(np.random.default_rng(1).normal(0.1, 0.02, (3, 6))),
+            "PI^BB RL": np.full((1, 6), 0.05),
+        }
+    }
     fig = plotting.learning_curves(panels, reference={"viapoint distance [m]": 0.02})
     (ax,) = fig.axes
     lines = colours_of(ax)
@@ -78,10 +95,24 @@ def test_learning_curves_colour_by_method_with_the_thesis_reference_and_decade_l
 
 def history(n):
     seg = np.array([0.0, -0.02, 0.0, 0.0])
-    return [Validation(iteration=k, theta=np.zeros((2, 20)), traj=np.zeros((800, 2)), true_return=-0.02,
-                       true_segment_returns=seg, viapoint_distance=0.1, viaplane_sse=0.1, n_queries=0, n_rollouts=0,
-                       model_return=-0.02 + 0.001 * k, model_std=0.003, model_segment_returns=seg + 0.001 * k,
-                       model_segment_std=np.array([1e-6, 0.003, 1e-6, 1e-6])) for k in range(n)]
+    return [
+        Validation(
+            iteration=k,
+            theta=np.zeros((2, 20)),
+            traj=np.zeros((800, 2)),
+            true_return=-0.02,
+            true_segment_returns=seg,
+            viapoint_distance=0.1,
+            viaplane_sse=0.1,
+            n_queries=0,
+            n_rollouts=0,
+            model_return=-0.02 + 0.001 * k,
+            model_std=0.003,
+            model_segment_returns=seg + 0.001 * k,
+            model_segment_std=np.array([1e-6, 0.003, 1e-6, 1e-6]),
+        )
+        for k in range(n)
+    ]
 
 
 @pytest.mark.parametrize("segmented", [False, True])
@@ -94,8 +125,11 @@ def test_convergence_model_line_has_the_colour_of_its_layout(segmented):
 
 
 def test_a_segment_whose_ratings_are_all_equal_gets_no_band_and_a_readable_axis():
-    queries = [RatedQuery(i, i, s, 0, -0.02 - 0.01 * i if s == VIA_SEG else 0.0, None, "initial")
-               for i in range(3) for s in range(4)]
+    queries = [
+        RatedQuery(i, i, s, 0, -0.02 - 0.01 * i if s == VIA_SEG else 0.0, None, "initial")
+        for i in range(3)
+        for s in range(4)
+    ]
     fig = rp.convergence_figure(history(4), queries=queries, segmented=True)
     for s, ax in enumerate(fig.axes[:4]):
         bands = [c for c in ax.collections if isinstance(c, PolyCollection)]
@@ -109,14 +143,23 @@ def test_chapter_8_variants_take_their_method_colour_first_then_the_variant_colo
     from sarl_lib.figures import chapter8
 
     rng = np.random.default_rng(3)
-    curves = {"viapoint_computer multi: viapoint distance [m]":
-              {"EPD (thesis)": rng.uniform(0.01, 0.1, (3, 5)), "random": rng.uniform(0.01, 0.1, (3, 5))},
-              "viapoint_computer single: viapoint distance [m]": {"EPD (thesis)": rng.uniform(0.01, 0.1, (3, 5))}}
+    curves = {
+        "viapoint_computer multi: viapoint distance [m]": {
+            "EPD (thesis)": rng.uniform(0.01, 0.1, (3, 5)),
+            "random": rng.uniform(0.01, 0.1, (3, 5)),
+        },
+        "viapoint_computer single: viapoint distance [m]": {"EPD (thesis)": rng.uniform(0.01, 0.1, (3, 5))},
+    }
     fig = chapter8.learning_curves(curves)
     multi, single = fig.axes[:2]
-    assert colours_of(multi) == {"EPD (thesis) (3)": M["multi"].lower(), "random (3)": style.VARIANT_COLOURS[0].lower()}
+    assert colours_of(multi) == {
+        "EPD (thesis) (3)": M["multi"].lower(),
+        "random (3)": style.VARIANT_COLOURS[0].lower(),
+    }
     assert colours_of(single) == {"EPD (thesis) (3)": M["single"].lower()}
-    assert fig.get_size_inches()[0] == style.WIDTH and isinstance(multi.yaxis.get_minor_formatter(), NullFormatter)
+    assert fig.get_size_inches()[0] == style.WIDTH and isinstance(
+        multi.yaxis.get_minor_formatter(), NullFormatter
+    )
     assert not set(style.VARIANT_COLOURS) & set(M.values())
 
 
@@ -134,4 +177,6 @@ def test_the_rating_window_draws_in_the_report_colours():
     assert planes, "the viaplane is drawn in its colour"
     fig = final_figure(traj, task="viapoint_viaplane", title="final")
     assert {to_hex(l.get_color()) for ax in fig.axes for l in ax.get_lines()} >= {
-        style.MODEL_COLOUR.lower(), style.VIAPOINT_COLOUR.lower()}
+        style.MODEL_COLOUR.lower(),
+        style.VIAPOINT_COLOUR.lower(),
+    }

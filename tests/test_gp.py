@@ -3,6 +3,7 @@ conditioning against refits.
 
 Tolerances are stated where they are used. The data are small, fixed and random.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -50,7 +51,9 @@ def test_posterior_and_lml_match_sklearn(D):
     mean, std = gp.predict(post, Xs, noise=True)
     ref_mean, ref_std = ref.predict(Xs, return_std=True)
     _, ref_cov = ref.predict(Xs, return_cov=True)
-    latent = ref_cov - np.exp(2 * lp[-1]) * np.eye(len(Xs))  # sklearn's test covariance includes the white noise
+    latent = ref_cov - np.exp(2 * lp[-1]) * np.eye(
+        len(Xs)
+    )  # sklearn's test covariance includes the white noise
     np.testing.assert_allclose(mean, ref_mean, rtol=1e-8, atol=1e-8 * np.abs(ref_mean).max())
     np.testing.assert_allclose(std, ref_std, rtol=1e-8)
     np.testing.assert_allclose(gp.predict(post, Xs, noise=False)[1], np.sqrt(np.diag(latent)), rtol=1e-8)
@@ -68,8 +71,9 @@ def test_lml_gradient_matches_sklearn_and_finite_differences():
         assert value == pytest.approx(ref_val, rel=1e-8)
         np.testing.assert_allclose(grad, ref_grad, rtol=1e-8, atol=1e-8 * np.abs(ref_grad).max())
         h = 1e-6
-        fd = np.array([(gp.lml(lp + h * e, X, y)[0] - gp.lml(lp - h * e, X, y)[0]) / (2 * h)
-                       for e in np.eye(len(lp))])
+        fd = np.array(
+            [(gp.lml(lp + h * e, X, y)[0] - gp.lml(lp - h * e, X, y)[0]) / (2 * h) for e in np.eye(len(lp))]
+        )
         np.testing.assert_allclose(grad, fd, rtol=0, atol=1e-6 * np.abs(grad).max())
 
 
@@ -155,8 +159,9 @@ def test_lml_hessian_matches_finite_differences_of_the_gradient():
         assert value == gp.lml(lp, X, y)[0]
         np.testing.assert_array_equal(grad, gp.lml(lp, X, y)[1])
         h = 1e-5
-        fd = np.array([(gp.lml(lp + h * e, X, y)[1] - gp.lml(lp - h * e, X, y)[1]) / (2 * h)
-                       for e in np.eye(D + 2)])
+        fd = np.array(
+            [(gp.lml(lp + h * e, X, y)[1] - gp.lml(lp - h * e, X, y)[1]) / (2 * h) for e in np.eye(D + 2)]
+        )
         np.testing.assert_allclose(H, fd, atol=1e-7 * np.abs(H).max())
         np.testing.assert_array_equal(H, H.T)
 
@@ -171,8 +176,9 @@ def test_hessian_scratch_reuse_changes_no_bit_and_a_mismatched_scratch_is_refuse
     points = [_random_log_params(6, s) + rng.normal(0.0, 0.3, 8) for s in range(5)]
     for lp in points + points[::-1]:
         terms = gp.lml_terms(lp, X, y)
-        np.testing.assert_array_equal(gp.hessian_from_terms(terms, lp, shared),
-                                      gp.hessian_from_terms(terms, lp, gp.sq_diffs(X)))
+        np.testing.assert_array_equal(
+            gp.hessian_from_terms(terms, lp, shared), gp.hessian_from_terms(terms, lp, gp.sq_diffs(X))
+        )
     with pytest.raises(ValueError, match="sq is for D = 6, n = 25"):
         gp.hessian_from_terms(gp.lml_terms(points[0][:7], X[:, :5], y), points[0][:7], shared)
     with pytest.raises(ValueError, match="sq is for D = 6, n = 25"):
@@ -205,4 +211,4 @@ def test_posterior_factorises_wherever_lml_does_at_the_box_corners():
                 factorised = False
             agree += finite == factorised
             ok += finite and factorised
-    assert agree == ok == 6 * 2 ** 6
+    assert agree == ok == 6 * 2**6

@@ -3,6 +3,7 @@ L-BFGS-B from the same starts in the same box.
 
 Tolerances are stated where they are used. The data are small, fixed and random.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -22,7 +23,6 @@ def _problem(D: int, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return X, y
 
 
-
 # --------------------------------------------------------------------------------------------------------
 # initial values and bounds
 # --------------------------------------------------------------------------------------------------------
@@ -30,7 +30,9 @@ def test_initial_values_follow_the_original_rule():
     """l_d = std (N-1) of feature d, sigma_f = std(y), sigma_n = sigma_f / 10 (facts §6.3)."""
     X, y = _problem(3, 12, seed=11)
     lp = gp_search.initial_log_params(X, y)
-    np.testing.assert_allclose(np.exp(lp), np.r_[X.std(0, ddof=1), y.std(ddof=1), y.std(ddof=1) / 10], rtol=1e-12)
+    np.testing.assert_allclose(
+        np.exp(lp), np.r_[X.std(0, ddof=1), y.std(ddof=1), y.std(ddof=1) / 10], rtol=1e-12
+    )
     zero = gp_search.initial_log_params(X, np.zeros(12))  # segments without an objective: sigma_f = mean l
     assert np.exp(zero[-2]) == pytest.approx(X.std(0, ddof=1).mean(), rel=1e-12)
     assert np.exp(zero[-1]) == pytest.approx(np.exp(zero[-2]) / 10, rel=1e-12)
@@ -42,7 +44,9 @@ def test_bounds_are_scaled_to_the_data_and_handle_zero_ratings():
     sx, sy = np.log(X.std(0, ddof=1)), np.log(y.std(ddof=1))
     np.testing.assert_allclose(b.lower, np.r_[sx + np.log(1e-2), sy + np.log(1e-3), sy + np.log(1e-4)])
     np.testing.assert_allclose(b.upper, np.r_[sx + np.log(1e2), sy + np.log(1e2), sy + np.log(2.0)])
-    assert np.all(b.lower < gp_search.initial_log_params(X, y)) and np.all(gp_search.initial_log_params(X, y) < b.upper)
+    assert np.all(b.lower < gp_search.initial_log_params(X, y)) and np.all(
+        gp_search.initial_log_params(X, y) < b.upper
+    )
     bz = gp_search.Bounds.from_data(X, np.zeros(12))
     assert np.all(np.isfinite(bz.lower)) and np.all(np.isfinite(bz.upper))
     assert np.all(bz.lower < gp_search.initial_log_params(X, np.zeros(12)))
@@ -57,8 +61,15 @@ def _fit_quiet(X, y, method, *, rng=None, n_restarts=0, callback=None, max_evals
     """gp_search.fit with the bound warnings silenced (tests that check them use gp_search.fit directly)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", gp_search.HyperparameterBoundWarning)
-        return gp_search.fit(X, y, rng=np.random.default_rng(0) if rng is None else rng, method=method,
-                      n_restarts=n_restarts, callback=callback, max_evals=max_evals)
+        return gp_search.fit(
+            X,
+            y,
+            rng=np.random.default_rng(0) if rng is None else rng,
+            method=method,
+            n_restarts=n_restarts,
+            callback=callback,
+            max_evals=max_evals,
+        )
 
 
 def _polish_gain(X, y, x, bounds):
@@ -68,7 +79,9 @@ def _polish_gain(X, y, x, bounds):
     return -out.f - gp.lml(x, X, y)[0]
 
 
-@pytest.mark.parametrize("D,n,seed", [(2, 30, 0), (4, 40, 1), (8, 60, 2), (8, 60, 4), (16, 60, 0), (16, 60, 3)])
+@pytest.mark.parametrize(
+    "D,n,seed", [(2, 30, 0), (4, 40, 1), (8, 60, 2), (8, 60, 4), (16, 60, 0), (16, 60, 3)]
+)
 def test_search_stays_in_bounds_and_reaches_the_lbfgsb_optimum(D, n, seed):
     """Every evaluated point of both methods lies in the box; from the same start the trust region ends at
     least as high as L-BFGS-B (LML within 1e-4), and at a point L-BFGS-B cannot improve by 1e-4.
@@ -137,7 +150,9 @@ def test_no_warning_for_an_interior_optimum():
 def test_restarts_come_from_the_rng_and_are_reproducible():
     X, y = _problem(4, 30, seed=15)
     single = _fit_quiet(X, y, "trust-region-cvxpy")
-    runs = [_fit_quiet(X, y, "trust-region-cvxpy", n_restarts=2, rng=np.random.default_rng(5)) for _ in range(2)]
+    runs = [
+        _fit_quiet(X, y, "trust-region-cvxpy", n_restarts=2, rng=np.random.default_rng(5)) for _ in range(2)
+    ]
     np.testing.assert_array_equal(runs[0].log_params, runs[1].log_params)
     assert runs[0].lml >= single.lml - 1e-9  # the data-driven start is one of the starts
     assert runs[0].n_evals > single.n_evals
@@ -159,7 +174,6 @@ def test_invalid_options_raise_value_error():
         gp_search.fit(X, y, rng=rng, max_iter=0)
     with pytest.raises(ValueError, match="bounds"):
         gp_search.fit(X, y, rng=rng, bounds=gp_search.Bounds(np.zeros(3), np.ones(3)))
-
 
 
 def test_curvature_model_is_the_hessian_where_it_is_positive_definite_else_its_absolute_value():
@@ -201,8 +215,9 @@ def test_region_step_is_the_qp_minimiser_when_it_returns_one():
         on_sphere = np.linalg.norm(d) > r * (1 - 1e-6)
         in_region += on_sphere
         v = cp.Variable(n)
-        cp.Problem(cp.Minimize(g @ v + 0.5 * cp.quad_form(v, B)),
-                   [v >= lo, v <= hi, cp.norm(v, 2) <= r]).solve(solver="CLARABEL")
+        cp.Problem(
+            cp.Minimize(g @ v + 0.5 * cp.quad_form(v, B)), [v >= lo, v <= hi, cp.norm(v, 2) <= r]
+        ).solve(solver="CLARABEL")
         assert np.all(d >= lo) and np.all(d <= hi) and np.linalg.norm(d) <= r * (1 + 1e-9)
         assert g @ d + 0.5 * d @ B @ d <= g @ v.value + 0.5 * v.value @ B @ v.value + 1e-9
         np.testing.assert_allclose(d, v.value, atol=1e-4 if on_sphere else 1e-6)
@@ -258,9 +273,14 @@ def test_no_stop_on_the_plateau():
     X, y = _plateau()
     bounds = gp_search.Bounds.from_data(X, y)
     x0 = bounds.clip(gp_search.initial_log_params(X, y))
-    ref = scipy.optimize.minimize(lambda x: tuple(-a for a in gp.lml(x, X, y)), x0, jac=True, method="L-BFGS-B",
-                                  bounds=list(zip(bounds.lower, bounds.upper)),
-                                  options={"ftol": 0.0, "gtol": gp_search.GTOL, "maxiter": 2000})
+    ref = scipy.optimize.minimize(
+        lambda x: tuple(-a for a in gp.lml(x, X, y)),
+        x0,
+        jac=True,
+        method="L-BFGS-B",
+        bounds=list(zip(bounds.lower, bounds.upper)),
+        options={"ftol": 0.0, "gtol": gp_search.GTOL, "maxiter": 2000},
+    )
     early = _fit_quiet(X, y, "lbfgsb")
     ours = _fit_quiet(X, y, "trust-region-cvxpy")
     assert early.stop == "decrease" and early.lml < 0.0  # the plateau stop of a relative-decrease rule
@@ -324,7 +344,11 @@ def test_the_fit_ties_or_beats_lbfgsb_at_least_as_often_as_it_loses(random_fits)
     """Over the same problems, from the same start (different basins are allowed): LML within 1e-6 is a
     tie; wins + ties >= losses."""
     gaps = np.array([ours.lml - ref.lml for _, ours, ref in random_fits])
-    wins, ties, losses = int(np.sum(gaps > 1e-6)), int(np.sum(np.abs(gaps) <= 1e-6)), int(np.sum(gaps < -1e-6))
+    wins, ties, losses = (
+        int(np.sum(gaps > 1e-6)),
+        int(np.sum(np.abs(gaps) <= 1e-6)),
+        int(np.sum(gaps < -1e-6)),
+    )
     assert wins + ties >= losses, (wins, ties, losses)
 
 
@@ -340,5 +364,6 @@ def test_reported_lml_and_projected_gradient_are_those_at_the_returned_point(met
         res = _fit_quiet(X, y, method, n_restarts=1, max_evals=max_evals)
         value, grad = gp.lml(res.log_params, X, y)
         assert res.lml == value
-        assert res.projected_gradient == gp_search.projected_gradient(res.log_params, -grad,
-                                                                      gp_search.Bounds.from_data(X, y))
+        assert res.projected_gradient == gp_search.projected_gradient(
+            res.log_params, -grad, gp_search.Bounds.from_data(X, y)
+        )

@@ -1,4 +1,5 @@
 """The ask/tell contract, the event log and replay (thesis Alg. 2 / Alg. 3 as one loop)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -189,7 +190,9 @@ def test_update_records_hold_the_batch_passes_queries_and_weights(reward):
         assert u.kept == tuple(u.batch[i] for i in pibb.select_reuse(u.returns, cfg.pibb.n_reuse))
         assert u.passes and u.passes[-1].decision != "asked"
         asked = [p.query for p in u.passes if p.decision == "asked"]
-        assert tuple(asked) == u.queries and all(learner.queries[i].iteration == u.iteration + 1 for i in asked)
+        assert tuple(asked) == u.queries and all(
+            learner.queries[i].iteration == u.iteration + 1 for i in asked
+        )
         for p in u.passes:  # the arg max of each pass, and the value the rated query carries
             assert p.nominee == np.unravel_index(np.argmax(p.values), p.values.shape)
             if p.query is not None:
@@ -205,9 +208,18 @@ def test_history_and_queries_answer_the_keys_of_the_dicts_they_replace():
     learner = Learner(cfg, simulate=reference_only)
     rate_all(learner, expert_for(cfg))
     h, q = learner.history[-1], learner.queries[-1]
-    assert h["validation_traj"] is h.traj and h["true_return"] == h.true_return and "model_segment_returns" not in h
-    assert dict(q) == {"rollout": q.rollout, "segment": None, "rating": q.rating, "iteration": q.iteration,
-                       "epd": q.value}
+    assert (
+        h["validation_traj"] is h.traj
+        and h["true_return"] == h.true_return
+        and "model_segment_returns" not in h
+    )
+    assert dict(q) == {
+        "rollout": q.rollout,
+        "segment": None,
+        "rating": q.rating,
+        "iteration": q.iteration,
+        "epd": q.value,
+    }
     assert learner.rated[-1]["traj"] is learner.rollouts[q.rollout].traj
     baseline = Learner(small_config("true", n_updates=1), simulate=reference_only)
     assert "model_return" not in baseline.history[0] and baseline.history[0].get("model_return") is None

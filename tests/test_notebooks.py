@@ -3,6 +3,7 @@
 Each runs in a kernel started in a scratch folder (not the repository: paths come from sarl_lib.paths),
 with the report and the trial cache redirected to scratch folders, so the real report/ is untouched.
 """
+
 from __future__ import annotations
 
 import json
@@ -23,8 +24,12 @@ CHAPTERS = {
         "tables": ["ch1-detour", "ch1-initial-policy"],
     },
     "ch2_policy_learning": {
-        "figures": ["ch2-learning-curves", "ch2-learning-curves-viapoint-distance",
-                    "ch2-trajectories-viapoint", "ch2-trajectories-viapoint_viaplane"],
+        "figures": [
+            "ch2-learning-curves",
+            "ch2-learning-curves-viapoint-distance",
+            "ch2-trajectories-viapoint",
+            "ch2-trajectories-viapoint_viaplane",
+        ],
         "tables": ["table-6-1", "pibb-baseline"],
     },
     "ch3_reward_learning": {
@@ -36,8 +41,15 @@ CHAPTERS = {
         "tables": ["ch4-gp-search", "ch4-gp-hyperparameters", "ch4-gp-bounds", "ch4-epd-batch"],
     },
     "ch5_segmented_arl": {
-        "figures": ["fig-5-1-segmentation", "ch5-segment-epd", "ch5-epd-multi", "ch5-convergence-single",
-                    "ch5-convergence-multi", "ch5-reward-surfaces-multi", "ch5-final-trajectories"],
+        "figures": [
+            "fig-5-1-segmentation",
+            "ch5-segment-epd",
+            "ch5-epd-multi",
+            "ch5-convergence-single",
+            "ch5-convergence-multi",
+            "ch5-reward-surfaces-multi",
+            "ch5-final-trajectories",
+        ],
         "tables": ["ch5-model-layouts", "ch5-table-6-2-one-run"],
     },
 }
@@ -67,9 +79,16 @@ def execute(scratch):
             kernel_cwd.mkdir(exist_ok=True)
             out = scratch / "report" / f"{chapter}.ipynb"
             out.parent.mkdir(parents=True, exist_ok=True)
-            papermill.execute_notebook(str(run.notebook_path), str(out), parameters=values,
-                                       kernel_name="python3", cwd=str(kernel_cwd), progress_bar=False,
-                                       execution_timeout=300, start_timeout=120)
+            papermill.execute_notebook(
+                str(run.notebook_path),
+                str(out),
+                parameters=values,
+                kernel_name="python3",
+                cwd=str(kernel_cwd),
+                progress_bar=False,
+                execution_timeout=300,
+                start_timeout=120,
+            )
             done[chapter] = values
         return done[chapter]
 
@@ -99,12 +118,21 @@ def test_ch2_tables_hold_the_thesis_numbers_beside_the_run(scratch, execute):
     execute("ch2_policy_learning")
     table = pd.read_csv(scratch / "report" / "tables" / "pibb-baseline.csv").set_index("measure")
     thesis = params.thesis_values()
-    assert table.loc["Average distance viapoint", "viapoint: thesis Table 6-2"] == \
-        thesis["table-6-2"]["columns"]["pibb"]["viapoint_distance_mean"]
-    assert table.loc["Average SSE viaplane (samples 600-800, the original's summary)",
-                     "viapoint + viaplane: thesis Table 6-4"] == thesis["table-6-4"]["columns"]["pibb"]["viaplane_sse_mean"]
-    assert table.loc["Trials", "viapoint: this run"] == params.resolve(paths.PARAMS / "ch2_policy_learning.yaml",
-                                                                        "tiny")["n_trials"]
+    assert (
+        table.loc["Average distance viapoint", "viapoint: thesis Table 6-2"]
+        == thesis["table-6-2"]["columns"]["pibb"]["viapoint_distance_mean"]
+    )
+    assert (
+        table.loc[
+            "Average SSE viaplane (samples 600-800, the original's summary)",
+            "viapoint + viaplane: thesis Table 6-4",
+        ]
+        == thesis["table-6-4"]["columns"]["pibb"]["viaplane_sse_mean"]
+    )
+    assert (
+        table.loc["Trials", "viapoint: this run"]
+        == params.resolve(paths.PARAMS / "ch2_policy_learning.yaml", "tiny")["n_trials"]
+    )
     t61 = pd.read_csv(scratch / "report" / "tables" / "table-6-1.csv").set_index("parameter")
     assert t61.loc["n_new", "this run"] == 5 and t61.loc["h", "this run"] == 10
 
@@ -114,10 +142,17 @@ def test_ch5_table_holds_the_thesis_numbers_beside_the_run(scratch, execute):
     table = pd.read_csv(scratch / "report" / "tables" / "ch5-table-6-2-one-run.csv").set_index("measure")
     columns = params.thesis_values("table-6-2")["columns"]
     for kind, label in (("single_gp", "single GP"), ("multi_gp", "multi GP")):
-        assert table.loc["Average distance viapoint", f"{label}: Table 6-2"] == columns[kind]["viapoint_distance_mean"]
-        assert table.loc["Average number expert queries", f"{label}: Table 6-2"] == columns[kind]["n_queries_mean"]
-        assert table.loc["Initial number expert queries", f"{label}: this run"] == \
-            values["n_initial"] * (1 if kind == "single_gp" else 4)
+        assert (
+            table.loc["Average distance viapoint", f"{label}: Table 6-2"]
+            == columns[kind]["viapoint_distance_mean"]
+        )
+        assert (
+            table.loc["Average number expert queries", f"{label}: Table 6-2"]
+            == columns[kind]["n_queries_mean"]
+        )
+        assert table.loc["Initial number expert queries", f"{label}: this run"] == values["n_initial"] * (
+            1 if kind == "single_gp" else 4
+        )
         assert np.isnan(table.loc["Standard deviation distance viapoint", f"{label}: this run"])  # one run
     prov = json.loads((scratch / "report" / "ch5_segmented_arl.provenance.json").read_text())
     assert set(prov["seeds"]) == {"ch5 single GP", "ch5 multi GP"}

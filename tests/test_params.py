@@ -1,5 +1,6 @@
 """Parameter files against their notebooks: every run resolves under every profile, bad files are refused
 with the key, the value and the file named."""
+
 from __future__ import annotations
 
 import nbformat
@@ -60,10 +61,12 @@ def test_notebook_parameter_cells_hold_literals_only():
 @pytest.fixture
 def tree(tmp_path):
     """params/ with one run ``demo`` and profiles full/quick, and the notebook it feeds."""
-    nb = nbformat.v4.new_notebook(metadata={"kernelspec": {"name": "python3", "display_name": "Python 3",
-                                                           "language": "python"}})
-    cell = nbformat.v4.new_code_cell('profile = "full"\nn_trials = 20\nn_updates = 49\ntask = "viapoint"\n'
-                                     "w_plane = 3.0\nflag = False")
+    nb = nbformat.v4.new_notebook(
+        metadata={"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}}
+    )
+    cell = nbformat.v4.new_code_cell(
+        'profile = "full"\nn_trials = 20\nn_updates = 49\ntask = "viapoint"\nw_plane = 3.0\nflag = False'
+    )
     cell.metadata["tags"] = ["parameters"]
     nb.cells = [cell, nbformat.v4.new_code_cell("print(n_trials)")]
     notebook = tmp_path / "demo.ipynb"
@@ -94,18 +97,27 @@ def test_resolves_with_profile_and_own_block(tree):
     assert isinstance(tree["resolve"]({"full": {**full, "w_plane": 3}})["w_plane"], float)
 
 
-@pytest.mark.parametrize("change, message", [
-    (lambda f: {**f, "n_trails": 3}, r"demo\.yaml: unknown key 'n_trails'"),
-    (lambda f: {k: v for k, v in f.items() if k != "w_plane"}, r"demo\.yaml: missing key 'w_plane'"),
-    (lambda f: {**f, "n_trials": -1}, r"demo\.yaml: n_trials = -1 must be an integer in \[1, 10000\]"),
-    (lambda f: {**f, "n_trials": 2.5}, r"demo\.yaml: n_trials = 2\.5 has type float"),
-    (lambda f: {**f, "n_trials": True}, r"demo\.yaml: n_trials = True has type bool"),
-    (lambda f: {**f, "task": "viaplane"}, r"demo\.yaml: task = 'viaplane' must be one of 'viapoint', 'viapoint_viaplane'"),
-    (lambda f: {**f, "w_plane": "three"}, r"demo\.yaml: w_plane = 'three' has type str"),
-    (lambda f: {**f, "w_plane": -3.0}, r"demo\.yaml: w_plane = -3\.0 must be a finite number in \[0, 1000\]"),
-    (lambda f: {**f, "flag": 1}, r"demo\.yaml: flag = 1 has type int"),
-    (lambda f: {**f, "profile": "quick"}, r"demo\.yaml: key 'profile' is set by the resolver"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda f: {**f, "n_trails": 3}, r"demo\.yaml: unknown key 'n_trails'"),
+        (lambda f: {k: v for k, v in f.items() if k != "w_plane"}, r"demo\.yaml: missing key 'w_plane'"),
+        (lambda f: {**f, "n_trials": -1}, r"demo\.yaml: n_trials = -1 must be an integer in \[1, 10000\]"),
+        (lambda f: {**f, "n_trials": 2.5}, r"demo\.yaml: n_trials = 2\.5 has type float"),
+        (lambda f: {**f, "n_trials": True}, r"demo\.yaml: n_trials = True has type bool"),
+        (
+            lambda f: {**f, "task": "viaplane"},
+            r"demo\.yaml: task = 'viaplane' must be one of 'viapoint', 'viapoint_viaplane'",
+        ),
+        (lambda f: {**f, "w_plane": "three"}, r"demo\.yaml: w_plane = 'three' has type str"),
+        (
+            lambda f: {**f, "w_plane": -3.0},
+            r"demo\.yaml: w_plane = -3\.0 must be a finite number in \[0, 1000\]",
+        ),
+        (lambda f: {**f, "flag": 1}, r"demo\.yaml: flag = 1 has type int"),
+        (lambda f: {**f, "profile": "quick"}, r"demo\.yaml: key 'profile' is set by the resolver"),
+    ],
+)
 def test_bad_files_are_refused_naming_key_value_and_file(tree, change, message):
     with pytest.raises(params.ParamsError, match=message):
         tree["resolve"]({"full": change(dict(tree["full"]))})
@@ -125,8 +137,9 @@ def test_bad_structure_is_refused(tree):
 
 def test_notebook_side_problems_are_refused(tmp_path):
     def notebook(src):
-        nb = nbformat.v4.new_notebook(metadata={"kernelspec": {"name": "python3", "display_name": "P",
-                                                               "language": "python"}})
+        nb = nbformat.v4.new_notebook(
+            metadata={"kernelspec": {"name": "python3", "display_name": "P", "language": "python"}}
+        )
         cell = nbformat.v4.new_code_cell(src)
         cell.metadata["tags"] = ["parameters"]
         nb.cells = [cell]
@@ -159,7 +172,9 @@ def test_write_resolved_rewrites_only_on_change(tmp_path):
 def test_current_checks_the_kernel_namespace():
     ns = {"profile": "full", "master_seed": 1, "n_trials": 5, "n_updates": 49, "n_jobs": -1}
     assert params.current("ch1_introduction", ns) == ns
-    with pytest.raises(params.ParamsError, match=r"n_jobs = 0 must be -1 \(all cores\) or an integer in \[1, 1024\]"):
+    with pytest.raises(
+        params.ParamsError, match=r"n_jobs = 0 must be -1 \(all cores\) or an integer in \[1, 1024\]"
+    ):
         params.current("ch1_introduction", {**ns, "n_jobs": 0})
     with pytest.raises(params.ParamsError, match=r"parameter 'n_trials' is not defined"):
         params.current("ch1_introduction", {k: v for k, v in ns.items() if k != "n_trials"})
@@ -181,14 +196,27 @@ def test_every_notebook_parameter_has_a_rule():
     for nb in sorted(paths.NOTEBOOKS.glob("*.ipynb")):
         for key, default in params.notebook_parameters(nb).items():
             assert isinstance(default, bool) or key in rules.RULES, f"{nb.name}: {key} has no rule"
-            assert rules.problem(key, default, default) is None, f"{nb.name}: default {key} = {default!r} refused"
+            assert rules.problem(key, default, default) is None, (
+                f"{nb.name}: default {key} = {default!r} refused"
+            )
 
 
-@pytest.mark.parametrize("key, value", [
-    ("n_trials", 10**12), ("n_jobs", 10**6), ("n_trials", 0), ("n_updates", float("inf")), ("w_plane", float("inf")),
-    ("w_plane", float("nan")), ("w_plane", -5.0), ("task", "bogus"), ("scheduler", "not an address"),
-    ("scheduler", "tcp://host:99999"), ("master_seed", -1),
-])
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("n_trials", 10**12),
+        ("n_jobs", 10**6),
+        ("n_trials", 0),
+        ("n_updates", float("inf")),
+        ("w_plane", float("inf")),
+        ("w_plane", float("nan")),
+        ("w_plane", -5.0),
+        ("task", "bogus"),
+        ("scheduler", "not an address"),
+        ("scheduler", "tcp://host:99999"),
+        ("master_seed", -1),
+    ],
+)
 def test_out_of_range_values_are_refused(tree, key, value):
     full = {**tree["full"], key: value} if key in tree["full"] else None
     if full is None:  # keys the demo notebook lacks: checked against the rule directly
@@ -222,12 +250,17 @@ def test_duplicate_keys_and_non_utf8_files_are_refused_by_name(tree, tmp_path):
         params.load_yaml(path)
 
 
-@pytest.mark.parametrize("reply, message", [(None, "nothing answers"), (b"\xff" * 64, "(not a|no) dask scheduler")])
+@pytest.mark.parametrize(
+    "reply, message", [(None, "nothing answers"), (b"\xff" * 64, "(not a|no) dask scheduler")]
+)
 def test_an_unreachable_or_foreign_scheduler_stops_naming_key_and_file(reply, message, tcp_endpoint):
     run = next(r for r in RUNS if r.stem == "ch2_policy_learning")
     port = tcp_endpoint(reply)
     values = {**params.resolve(run.params_file, "tiny"), "scheduler": f"tcp://127.0.0.1:{port}"}
-    with pytest.raises(params.ParamsError, match=rf"ch2_policy_learning\.yaml: scheduler = 'tcp://127\.0\.0\.1:{port}': {message}"):
+    with pytest.raises(
+        params.ParamsError,
+        match=rf"ch2_policy_learning\.yaml: scheduler = 'tcp://127\.0\.0\.1:{port}': {message}",
+    ):
         params.check_schedulers({run: values}, timeout=3.0)
 
 
@@ -252,8 +285,13 @@ def test_the_report_and_the_rating_window_use_the_catalogue_of_thesis_yaml():
     from sarl_lib import report, thesis
     from sarl_lib.rating import sessions
 
-    for theirs, ours in ((report.SECTIONS, thesis.SECTIONS), (sessions.MANUAL_PROTOCOLS, thesis.MANUAL_PROTOCOLS)):
-        assert [dataclasses.asdict(v) for v in theirs.values()] == [dataclasses.asdict(v) for v in ours.values()]
+    for theirs, ours in (
+        (report.SECTIONS, thesis.SECTIONS),
+        (sessions.MANUAL_PROTOCOLS, thesis.MANUAL_PROTOCOLS),
+    ):
+        assert [dataclasses.asdict(v) for v in theirs.values()] == [
+            dataclasses.asdict(v) for v in ours.values()
+        ]
 
 
 def test_thesis_yaml_is_checked_field_by_field(tmp_path):
@@ -261,6 +299,9 @@ def test_thesis_yaml_is_checked_field_by_field(tmp_path):
 
     text = (paths.PARAMS / "thesis.yaml").read_text()
     (tmp_path / "thesis.yaml").write_text(text.replace("    first_figure: 3\n", "", 1))
-    with pytest.raises(thesis.DataFileError, match=r"thesis\.yaml: experiments\.viapoint_computer must have "
-                                                   r"exactly the fields .*missing \['first_figure'\]"):
+    with pytest.raises(
+        thesis.DataFileError,
+        match=r"thesis\.yaml: experiments\.viapoint_computer must have "
+        r"exactly the fields .*missing \['first_figure'\]",
+    ):
         thesis.sections(tmp_path)

@@ -1,5 +1,6 @@
 """Tests of sarl_lib.pibb: properties of the weights (Algorithm 1 lines 13-15), the update (lines 17-18, facts
 §4.3), reuse, sampling, annealing, KL closed forms, and a PI^BB loop on a 40-D quadratic."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -81,7 +82,9 @@ def test_sample_has_the_requested_mean_and_std():
     np.testing.assert_allclose(x.std(axis=0, ddof=1), 5.0, rtol=0.03)
     a = pibb.sample(theta, 4, 5.0, rng=np.random.default_rng(9))
     np.testing.assert_array_equal(a, pibb.sample(theta, 4, 5.0, rng=np.random.default_rng(9)))
-    np.testing.assert_array_equal(pibb.sample(theta, 4, 0.0, rng=np.random.default_rng(9)), np.tile(theta, (4, 1)))
+    np.testing.assert_array_equal(
+        pibb.sample(theta, 4, 0.0, rng=np.random.default_rng(9)), np.tile(theta, (4, 1))
+    )
 
 
 def test_exploration_std_anneals_to_the_floor():
@@ -143,8 +146,16 @@ def test_kl_divergence_closed_forms_and_properties():
 
 @pytest.mark.parametrize(
     "field,value",
-    [("n_new", 0), ("n_first", 2.5), ("std", -1.0), ("anneal", 1.5), ("min_anneal", float("nan")), ("h", -1.0),
-     ("n_reuse", 11), ("n_updates", -1)],
+    [
+        ("n_new", 0),
+        ("n_first", 2.5),
+        ("std", -1.0),
+        ("anneal", 1.5),
+        ("min_anneal", float("nan")),
+        ("h", -1.0),
+        ("n_reuse", 11),
+        ("n_updates", -1),
+    ],
 )
 def test_config_validation_names_the_field_and_value(field, value):
     with pytest.raises(ValueError, match=field) as info:
@@ -153,8 +164,16 @@ def test_config_validation_names_the_field_and_value(field, value):
 
 
 def test_config_is_frozen_keyword_only_with_table_6_1_defaults():
-    assert (CFG.n_first, CFG.n_new, CFG.n_reuse, CFG.std, CFG.anneal, CFG.min_anneal, CFG.h, CFG.n_updates) == (
-        10, 5, 5, 100.0, 0.95, 0.1, 10.0, 49)
+    assert (
+        CFG.n_first,
+        CFG.n_new,
+        CFG.n_reuse,
+        CFG.std,
+        CFG.anneal,
+        CFG.min_anneal,
+        CFG.h,
+        CFG.n_updates,
+    ) == (10, 5, 5, 100.0, 0.95, 0.1, 10.0, 49)
     with pytest.raises(TypeError):
         pibb.PIBBConfig(10)  # type: ignore[misc]
     with pytest.raises(dataclasses.FrozenInstanceError):

@@ -1,5 +1,6 @@
 """A rater's session beside the simulated rater's (sarl_lib.rating.compare), checked with an honest reference:
 a session rated by the noise-free computer expert itself agrees with the computer expert exactly."""
+
 from __future__ import annotations
 
 import math
@@ -43,7 +44,9 @@ def test_a_session_rated_by_the_computer_expert_agrees_with_it_exactly(computer_
     for group in ("segment 2", "all"):  # the viapoint's segment varies; the others are rated 0 (constant)
         assert rows[group]["pearson"] == pytest.approx(1.0, abs=1e-12)
         assert rows[group]["spearman"] == pytest.approx(1.0, abs=1e-12)
-    assert all(math.isnan(r["pearson"]) or r["pearson"] == pytest.approx(1.0, abs=1e-12) for r in rows.values())
+    assert all(
+        math.isnan(r["pearson"]) or r["pearson"] == pytest.approx(1.0, abs=1e-12) for r in rows.values()
+    )
 
 
 def test_against_the_simulated_rater_the_scales_differ_but_the_order_holds(computer_rated):
@@ -60,7 +63,13 @@ def test_the_report_table_and_figure(computer_rated, tmp_path):
 
     c = compare.compare_session(computer_rated[0], "computer")
     table = rater_table({"multi": [c]})
-    assert list(table.index.get_level_values("segment")) == ["segment 1", "segment 2", "segment 3", "segment 4", "all"]
+    assert list(table.index.get_level_values("segment")) == [
+        "segment 1",
+        "segment 2",
+        "segment 3",
+        "segment 4",
+        "all",
+    ]
     assert (table["mean |rater - reference|"] == 0).all() and rater_table({}) is None
     fig = rater_figure(c, reference_label="computer expert", same_scale=False)
     assert len(fig.axes) == 4

@@ -3,6 +3,7 @@
 ipywidgets fire their callbacks without a kernel or browser (``Button.click()``), and the window shows its
 figures by replacing ``Output.outputs``, so what it displays can be read back here.
 """
+
 from __future__ import annotations
 
 import json
@@ -11,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_identical
 
 from sarl_lib import tasks
@@ -33,8 +33,9 @@ def expert_rating(query, task: str = "viapoint") -> float:
 
 def _window(tmp_path, name="s", protocol="viapoint_single", n_updates=2, **kw):
     kw.setdefault("double_click_guard", 0.0)
-    return rating.open_rating(name, protocol, n_updates=n_updates, ratings_dir=tmp_path,
-                              results_folder=tmp_path / "results", **kw)
+    return rating.open_rating(
+        name, protocol, n_updates=n_updates, ratings_dir=tmp_path, results_folder=tmp_path / "results", **kw
+    )
 
 
 def _events(path):
@@ -76,7 +77,12 @@ def test_slider_and_click_log_the_rating_and_show_the_next_query(tmp_path):
     _rate_by_click(w, 6.3)
     (event,) = _events(w.session.path)
     assert (event["event"], event["query"], event["rollout"], event["segment"], event["rating"]) == (
-        "rate", 0, first.rollout_id, None, 6.3)
+        "rate",
+        0,
+        first.rollout_id,
+        None,
+        6.3,
+    )
     assert w.query.index == 1 and w.learner.ask().index == 1
     assert _shown_alt(w.plot) == "rating window, query 1" and w.shown["n_background"] == 1
     assert "Query 2" in w.counters.value and "ratings in effect 1" in w.counters.value
@@ -255,7 +261,9 @@ def test_an_existing_session_with_another_experiment_is_refused(tmp_path):
     _rate_by_click(w, 5.0)
     w.session.close()
     before = w.session.path.read_bytes()
-    with pytest.raises(SessionError, match="different experiment: protocol 'viapoint_single'.*'viapoint_multi'"):
+    with pytest.raises(
+        SessionError, match="different experiment: protocol 'viapoint_single'.*'viapoint_multi'"
+    ):
         _window(tmp_path, protocol="viapoint_multi")
     with pytest.raises(SessionError, match="n_updates 2 \\(asked: 3\\)"):
         _window(tmp_path, n_updates=3)
@@ -269,8 +277,14 @@ def test_an_existing_session_with_another_experiment_is_refused(tmp_path):
 def finished(tmp_path_factory):
     """A complete 2-update session, rated through the slider and the Rate button."""
     folder = tmp_path_factory.mktemp("finished")
-    w = rating.open_rating("done", "viapoint_single", n_updates=2, ratings_dir=folder, double_click_guard=0.0,
-                           results_folder=folder / "results")
+    w = rating.open_rating(
+        "done",
+        "viapoint_single",
+        n_updates=2,
+        ratings_dir=folder,
+        double_click_guard=0.0,
+        results_folder=folder / "results",
+    )
     progress_seen = {_shown_alt(w.progress)}
     while w.query is not None:
         _rate_by_click(w, expert_rating(w.query))
@@ -288,7 +302,10 @@ def test_a_finished_session_shows_and_logs_its_results(finished):
     assert f"<b>{r.n_queries}</b>" in table
     done = w.session.done
     assert (done.n_queries, done.viapoint_distance, done.viaplane_sse) == (
-        r.n_queries, r.viapoint_distance, r.viaplane_sse)
+        r.n_queries,
+        r.viapoint_distance,
+        r.viaplane_sse,
+    )
     # the progress panel was redrawn after each policy update (3 records: after 0, 1 and 2 updates)
     assert {f"learning progress after {k} record(s)" for k in (1, 2, 3)} <= progress_seen
     assert w.session.path == folder / "done.jsonl" and not (folder / "drafts" / "done.jsonl").exists()
@@ -304,7 +321,10 @@ def test_session_results_replays_the_log_to_the_same_result(finished):
     w, _, _ = finished
     r = sessions.session_results(w.session.path)
     assert (r.viapoint_distance, r.viaplane_sse, r.n_queries) == (
-        w.result.viapoint_distance, w.result.viaplane_sse, w.result.n_queries)
+        w.result.viapoint_distance,
+        w.result.viaplane_sse,
+        w.result.n_queries,
+    )
     assert np.array_equal(r.final_traj, w.result.final_traj)
     assert r.queries == w.result.queries
 
@@ -316,9 +336,15 @@ def test_the_notebook_replays_a_recorded_session_headless(finished, tmp_path, mo
     w, folder, _ = finished
     report = tmp_path / "report"
     monkeypatch.setenv("SARL_REPORT_DIR", str(report))
-    papermill.execute_notebook(str(NOTEBOOK), str(tmp_path / "out.ipynb"), kernel_name="python3",
-                               parameters={"interactive": False, "session": "done", "ratings_dir": str(folder)},
-                               cwd=str(tmp_path), progress_bar=False, execution_timeout=600)
+    papermill.execute_notebook(
+        str(NOTEBOOK),
+        str(tmp_path / "out.ipynb"),
+        kernel_name="python3",
+        parameters={"interactive": False, "session": "done", "ratings_dir": str(folder)},
+        cwd=str(tmp_path),
+        progress_bar=False,
+        execution_timeout=600,
+    )
     headless = json.loads((report / "sessions" / "done.json").read_text())
     interactive = json.loads((folder / "results" / "done.json").read_text())
     assert headless["results"] == interactive["results"]
@@ -332,7 +358,12 @@ def test_undo_after_the_end_reopens_the_last_query(tmp_path):
         _rate_by_click(w, expert_rating(w.query))
     n = len(w.session.effective)
     w.undo_button.click()
-    assert w.query.index == n - 1 and w.session.done is None and not w.zero_button.disabled and not w.slider.disabled
+    assert (
+        w.query.index == n - 1
+        and w.session.done is None
+        and not w.zero_button.disabled
+        and not w.slider.disabled
+    )
     _rate_by_click(w, 3.0)
     assert w.query is None and w.session.done.n_queries == n
     assert sessions.session_results(w.session.path).n_queries == n

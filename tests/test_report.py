@@ -1,5 +1,6 @@
 """Chapter 6 records and tables beside the thesis (sarl_lib.report), the conclusions, the index page, and the
 parameter files of the chapter-6 experiments against the facts they come from."""
+
 from __future__ import annotations
 
 import json
@@ -9,29 +10,53 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sarl_lib import paths
-from sarl_lib.runs import trials as experiments
-from sarl_lib.runs import params as params
-from sarl_lib import report
+from sarl_lib import paths, report
 from sarl_lib.rating import sessions
+from sarl_lib.runs import params as params
+from sarl_lib.runs import trials as experiments
 
 THESIS = params.thesis_values()
 
 
 def _trial(seed, distance, sse, queries, n_initial, *, segments=None, rollouts=258):
-    return {"seed": seed, "viapoint_distance": distance, "viaplane_sse": sse * 0.98, "viaplane_sse_summary": sse,
-            "n_queries": queries, "n_initial_queries": n_initial, "n_active_queries": queries - n_initial,
-            "active_by_segment": segments, "n_rollouts": rollouts, "initial_viapoint_distance": 0.24,
-            "final_true_return": -distance ** 2, "final_model_return": -distance ** 2 + 1e-3, "final_p300": [0.3, 0.6]}
+    return {
+        "seed": seed,
+        "viapoint_distance": distance,
+        "viaplane_sse": sse * 0.98,
+        "viaplane_sse_summary": sse,
+        "n_queries": queries,
+        "n_initial_queries": n_initial,
+        "n_active_queries": queries - n_initial,
+        "active_by_segment": segments,
+        "n_rollouts": rollouts,
+        "initial_viapoint_distance": 0.24,
+        "final_true_return": -(distance**2),
+        "final_model_return": -(distance**2) + 1e-3,
+        "final_p300": [0.3, 0.6],
+    }
 
 
 def _method(source, trials):
-    return {"source": source, "config": {"pibb": {"n_updates": 49}}, "expert": None, "sessions": [],
-            "trials": trials, "summary": experiments.measures_summary(trials)}
+    return {
+        "source": source,
+        "config": {"pibb": {"n_updates": 49}},
+        "expert": None,
+        "sessions": [],
+        "trials": trials,
+        "summary": experiments.measures_summary(trials),
+    }
 
 
-def fake_record(experiment, *, single=(0.015, 0.01, 20), multi=(0.02, 0.008, 40), pibb=(7.5e-4, 1e-4), n=4,
-                source=None, w_plane=1.0):
+def fake_record(
+    experiment,
+    *,
+    single=(0.015, 0.01, 20),
+    multi=(0.02, 0.008, 40),
+    pibb=(7.5e-4, 1e-4),
+    n=4,
+    source=None,
+    w_plane=1.0,
+):
     """A record like a chapter-6 run's: n trials per method spread around the given means."""
     sec = report.SECTIONS[experiment]
     source = source or ("simulated" if sec.human else "computer")
@@ -39,15 +64,35 @@ def fake_record(experiment, *, single=(0.015, 0.01, 20), multi=(0.02, 0.008, 40)
     sd, ss, sq = single
     md, ms, mq = multi
     methods = {
-        "single": _method(source, [_trial(i, sd * (1 + 0.3 * s), ss * (1 + 0.3 * s), int(sq + 3 * s), 8)
-                                   for i, s in enumerate(spread)]),
-        "multi": _method(source, [_trial(i, md * (1 + 0.3 * s), ms * (1 + 0.3 * s), int(mq + 3 * s), 32,
-                                         segments=[0, int(mq + 3 * s) - 32, 0, 0]) for i, s in enumerate(spread)]),
-        "pibb": _method("true", [_trial(i, pibb[0] * (1 + 0.3 * s), pibb[1], 0, 0, rollouts=250)
-                                 for i, s in enumerate(spread)]),
+        "single": _method(
+            source,
+            [
+                _trial(i, sd * (1 + 0.3 * s), ss * (1 + 0.3 * s), int(sq + 3 * s), 8)
+                for i, s in enumerate(spread)
+            ],
+        ),
+        "multi": _method(
+            source,
+            [
+                _trial(
+                    i,
+                    md * (1 + 0.3 * s),
+                    ms * (1 + 0.3 * s),
+                    int(mq + 3 * s),
+                    32,
+                    segments=[0, int(mq + 3 * s) - 32, 0, 0],
+                )
+                for i, s in enumerate(spread)
+            ],
+        ),
+        "pibb": _method(
+            "true",
+            [_trial(i, pibb[0] * (1 + 0.3 * s), pibb[1], 0, 0, rollouts=250) for i, s in enumerate(spread)],
+        ),
     }
-    return report.experiment_record(experiment, {"profile": "full", "n_updates": 49, "w_plane": w_plane,
-                                                 "sigma_single": 0.3}, methods)
+    return report.experiment_record(
+        experiment, {"profile": "full", "n_updates": 49, "w_plane": w_plane, "sigma_single": 0.3}, methods
+    )
 
 
 # -- tables --------------------------------------------------------------------------------------------
@@ -65,7 +110,11 @@ def test_results_table_has_the_thesis_rows_and_two_columns_per_method(experiment
         expected = [thesis["columns"][report.THESIS_COLUMNS[method]][key] for _, _, key in thesis["rows"]]
         assert list(table[thesis_col]) == expected
     if report.SECTIONS[experiment].human:
-        assert all("simulated rater" in c for c in table.columns if c.startswith(("single", "multi")) and "reproduced" in c)
+        assert all(
+            "simulated rater" in c
+            for c in table.columns
+            if c.startswith(("single", "multi")) and "reproduced" in c
+        )
 
 
 def test_reproduced_values_and_the_viaplane_sse_of_the_original_summary():
@@ -74,8 +123,12 @@ def test_reproduced_values_and_the_viaplane_sse_of_the_original_summary():
     row = table.set_index("measure")
     s = record["methods"]["single"]["summary"]
     assert row.loc["Average distance viapoint", "single GP: reproduced"] == s["viapoint_distance_mean"]
-    assert row.loc["Average SSE viaplane", "single GP: reproduced"] == s["viaplane_sse_summary_mean"]  # 600-800
-    assert row.loc["Standard deviation SSE viaplane", "single GP: reproduced"] == s["viaplane_sse_summary_std"]
+    assert (
+        row.loc["Average SSE viaplane", "single GP: reproduced"] == s["viaplane_sse_summary_mean"]
+    )  # 600-800
+    assert (
+        row.loc["Standard deviation SSE viaplane", "single GP: reproduced"] == s["viaplane_sse_summary_std"]
+    )
     assert row.loc["Initial number expert queries", "multi GP: reproduced"] == 32
     assert row.loc["Average number expert queries", "PI^BB RL: reproduced"] == 0
 
@@ -92,8 +145,16 @@ def test_flags_mark_means_outside_the_thesis_spread_only():
     out = report.flagged(record)
     assert {(f["measure"], f["method"]) for f in out} >= {("Average distance viapoint", "single GP")}
     md = report.marked_table(*report.results_table(record), record)
-    assert md.set_index("measure").loc["Average distance viapoint", "single GP: reproduced"].endswith(report.FLAG)
-    assert not md.set_index("measure").loc["Average distance viapoint", "multi GP: reproduced"].endswith(report.FLAG)
+    assert (
+        md.set_index("measure")
+        .loc["Average distance viapoint", "single GP: reproduced"]
+        .endswith(report.FLAG)
+    )
+    assert (
+        not md.set_index("measure")
+        .loc["Average distance viapoint", "multi GP: reproduced"]
+        .endswith(report.FLAG)
+    )
 
 
 def test_human_tables_flag_only_the_baseline_by_the_computer_tables_spread():
@@ -161,19 +222,36 @@ def all_records(**overrides):
 def test_conclusions_checks_every_claim_with_a_verdict():
     table = report.conclusions(all_records())
     assert list(table["#"]) == list(range(1, len(table) + 1)) and len(table) >= 10
-    assert set(table["verdict"]) <= {"holds", "partly", "does not hold", "not testable", "missing", "see tables"}
+    assert set(table["verdict"]) <= {
+        "holds",
+        "partly",
+        "does not hold",
+        "not testable",
+        "missing",
+        "see tables",
+    }
     assert (table.set_index("#").loc[[11, 12], "verdict"] == "not testable").all()  # simulated rater
     by_claim = table.set_index("claim")["verdict"]
     # the fake SARL trials use 258 rollouts: 8 initial + 250
     assert by_claim["Fewer than 250 rollouts for every experiment"] == "partly"
     assert by_claim["PI^BB on the programmed return tracks better than either SARL method"] == "holds"
-    assert by_claim["Viapoint task: the single GP is as accurate with significantly fewer queries than the multi GP"] == "holds"
+    assert (
+        by_claim[
+            "Viapoint task: the single GP is as accurate with significantly fewer queries than the multi GP"
+        ]
+        == "holds"
+    )
 
 
 def test_conclusions_say_when_a_claim_fails_or_a_run_is_missing():
     many = fake_record("viaplane_computer", single=(0.02, 5e-3, 70), multi=(0.02, 5e-3, 80))
-    table = report.conclusions(all_records(viaplane_computer=many, viaplane_var_computer=many, viapoint_computer=many))
-    assert table.set_index("claim").loc["The number of expert queries rarely exceeds 50", "verdict"] == "does not hold"
+    table = report.conclusions(
+        all_records(viaplane_computer=many, viaplane_var_computer=many, viapoint_computer=many)
+    )
+    assert (
+        table.set_index("claim").loc["The number of expert queries rarely exceeds 50", "verdict"]
+        == "does not hold"
+    )
     partial = report.conclusions({"viapoint_computer": fake_record("viapoint_computer")})
     assert (partial["verdict"] == "missing").sum() >= 5
 
@@ -211,14 +289,37 @@ def test_index_shows_every_table_and_figure_with_the_flags(tmp_path):
     for name in ("fig-6-3-trajectories-single", "fig-1-2-viapoint-task", "ch5-segment-epd"):
         (rep / "figures" / f"{name}.png").write_bytes(b"\x89PNG")
     page = report.write_index(rep).read_text()
-    for needle in ("Table 6-1", "table-6-2", "table-6-7", "ch3-something", "fig-6-3-trajectories-single.png",
-                   "fig-1-2-viapoint-task.png", "ch5-segment-epd.png", "class='outside", "SIMULATED", "Query loop",
-                   "replication-at-a-glance.png", "id='verdicts'".replace("'", '"')):
+    for needle in (
+        "Table 6-1",
+        "table-6-2",
+        "table-6-7",
+        "ch3-something",
+        "fig-6-3-trajectories-single.png",
+        "fig-1-2-viapoint-task.png",
+        "ch5-segment-epd.png",
+        "class='outside",
+        "SIMULATED",
+        "Query loop",
+        "replication-at-a-glance.png",
+        "id='verdicts'".replace("'", '"'),
+    ):
         assert needle in page, needle
     # the summary first, each table with its own figures, chapters 1-5 after chapter 6, decisions and provenance last
-    order = [page.index(s) for s in ('id="summary"', 'id="contents"', 'id="table-6-2"', "fig-6-3-trajectories-single.png",
-                                     'id="table-6-3"', "fig-1-2", "ch5-segment", 'id="conclusions"', 'id="decisions"',
-                                     'id="provenance"')]
+    order = [
+        page.index(s)
+        for s in (
+            'id="summary"',
+            'id="contents"',
+            'id="table-6-2"',
+            "fig-6-3-trajectories-single.png",
+            'id="table-6-3"',
+            "fig-1-2",
+            "ch5-segment",
+            'id="conclusions"',
+            'id="decisions"',
+            'id="provenance"',
+        )
+    ]
     assert order == sorted(order)
     assert "not the thesis's settings" not in page  # profile full
     assert (rep / "figures" / "replication-at-a-glance.png").stat().st_size > 10_000
@@ -229,11 +330,14 @@ def test_index_shows_every_table_and_figure_with_the_flags(tmp_path):
 
 # -- the parameter files of chapter 6 -----------------------------------------------------------------
 #: Facts §0: protocol -> (tol, sigma, noise) of the computer experts; manual protocols: tol.
-COMPUTER_FACTS = {"viapoint_single": (1e-1, 0.004, "uniform"), "viapoint_multi": (1e-1, 0.004, "gaussian"),
-                  "viapoint_advancedx_single": (8e-3, 0.004, "gaussian"),
-                  "viapoint_advancedx_multi": (1e-2, 0.0032, "gaussian"),
-                  "viapoint_advancedx_var_single": (1e-2, 0.004, "gaussian"),
-                  "viapoint_advancedx_var_multi": (1e-2, 0.0032, "gaussian")}
+COMPUTER_FACTS = {
+    "viapoint_single": (1e-1, 0.004, "uniform"),
+    "viapoint_multi": (1e-1, 0.004, "gaussian"),
+    "viapoint_advancedx_single": (8e-3, 0.004, "gaussian"),
+    "viapoint_advancedx_multi": (1e-2, 0.0032, "gaussian"),
+    "viapoint_advancedx_var_single": (1e-2, 0.004, "gaussian"),
+    "viapoint_advancedx_var_multi": (1e-2, 0.0032, "gaussian"),
+}
 
 
 def ch6_runs():
@@ -256,8 +360,12 @@ def test_chapter_6_baselines_are_chapter_2s_runs(profile):
     ch2 = params.resolve(paths.PARAMS / "ch2_policy_learning.yaml", profile)
     for run in ch6_runs():
         v = params.resolve(run.params_file, profile)
-        assert (v["baseline_master_seed"], v["baseline_n_trials"], v["baseline_w_plane"], v["baseline_w_point"]) == \
-            (ch2["master_seed"], ch2["n_trials"], ch2["w_plane"], ch2["w_point"]), run.name
+        assert (
+            v["baseline_master_seed"],
+            v["baseline_n_trials"],
+            v["baseline_w_plane"],
+            v["baseline_w_point"],
+        ) == (ch2["master_seed"], ch2["n_trials"], ch2["w_plane"], ch2["w_point"]), run.name
         assert v["n_updates"] == ch2["n_updates"], run.name
 
 
@@ -269,7 +377,10 @@ def test_computer_experiments_use_the_original_protocols_settings():
         assert v["n_trials"] == 20 and v["n_initial"] == 8 and v["n_updates"] == 49
         for kind in ("single", "multi"):
             tol, sigma, noise = COMPUTER_FACTS[v[f"protocol_{kind}"]]
-            assert (v[f"tol_{kind}"], v[f"sigma_{kind}"], v[f"noise_{kind}"]) == (tol, sigma, noise), (run.name, kind)
+            assert (v[f"tol_{kind}"], v[f"sigma_{kind}"], v[f"noise_{kind}"]) == (tol, sigma, noise), (
+                run.name,
+                kind,
+            )
 
 
 def test_human_experiments_use_the_manual_protocols():
@@ -281,8 +392,12 @@ def test_human_experiments_use_the_manual_protocols():
         for kind in ("single", "multi"):
             p = sessions.MANUAL_PROTOCOLS[v[f"protocol_{kind}"]]
             sec = report.SECTIONS[run.name]
-            assert (p.task, p.reward, p.variance_features, p.tol) == (sec.task, kind, sec.variance_features,
-                                                                     v[f"tol_{kind}"]), (run.name, kind)
+            assert (p.task, p.reward, p.variance_features, p.tol) == (
+                sec.task,
+                kind,
+                sec.variance_features,
+                v[f"tol_{kind}"],
+            ), (run.name, kind)
 
 
 def test_a_bad_experiment_parameter_is_refused_naming_the_file(tmp_path):
@@ -312,15 +427,20 @@ def _finished_session(path, protocol, n_updates=1, seed=5):
     from sarl_lib.tasks import TaskConfig
 
     cfg = sessions.manual_config(protocol, seed=seed, n_updates=n_updates)
-    rater = SimulatedHumanExpert(TaskConfig(task=cfg.task.task), ExpertConfig(kind="simulated_human", sigma=0.3))
+    rater = SimulatedHumanExpert(
+        TaskConfig(task=cfg.task.task), ExpertConfig(kind="simulated_human", sigma=0.3)
+    )
     learner, rng = Learner(cfg), np.random.default_rng(0)
     with sessions.Session.create(path, cfg, protocol=protocol) as s:
         while (q := learner.ask()) is not None:
             r = rater.rate(q, rng=rng)
             s.log_rating(q.describe(), r)
             learner.tell(r, query_index=q.index)
-        s.log_done(learner.n_queries, float(learner.history[-1]["viapoint_distance"]),
-                   float(learner.history[-1]["viaplane_sse"]))
+        s.log_done(
+            learner.n_queries,
+            float(learner.history[-1]["viapoint_distance"]),
+            float(learner.history[-1]["viaplane_sse"]),
+        )
     return cfg
 
 
@@ -334,8 +454,9 @@ def test_recorded_sessions_of_the_protocol_with_the_runs_settings_are_found(tmp_
     assert [p.name for p in found] == ["alice.jsonl"]
     assert len(notes) == 1 and "bob.jsonl" in notes[0]
     result = sessions.session_results(found[0])
-    record = report.method_record([result], source="human", config=cfg.to_dict(), expert=None,
-                                  sessions=["alice.jsonl"])
+    record = report.method_record(
+        [result], source="human", config=cfg.to_dict(), expert=None, sessions=["alice.jsonl"]
+    )
     assert record["trials"][0]["n_queries"] == result.n_queries
 
 
@@ -347,29 +468,51 @@ def test_tables_are_byte_identical_with_one_and_two_workers(tmp_path):
     from sarl_lib.learner import LearnerConfig
 
     task = tasks.TaskConfig(task="viapoint")
-    specs = [experiments.Spec(LearnerConfig(task=task, reward=kind, n_initial=4, pibb=pibb.PIBBConfig(n_updates=2)),
-                              make_expert(task, ExpertConfig(sigma=0.004)), 2, 11, kind) for kind in ("single", "multi")]
+    specs = [
+        experiments.Spec(
+            LearnerConfig(task=task, reward=kind, n_initial=4, pibb=pibb.PIBBConfig(n_updates=2)),
+            make_expert(task, ExpertConfig(sigma=0.004)),
+            2,
+            11,
+            kind,
+        )
+        for kind in ("single", "multi")
+    ]
     specs.append(experiments.Spec(experiments.baseline_config("viapoint", n_updates=2), None, 2, 11, "pibb"))
     texts = []
     for n_jobs in (1, 2):
         done = experiments.run_many(specs, n_jobs=n_jobs, cache=False, progress=False)
-        methods = {s.name: report.method_record(t.results, source="true" if s.name == "pibb" else "computer",
-                                                config=s.cfg.to_dict(), expert=experiments.config_dict(s.expert))
-                   for s, t in zip(specs, done)}
+        methods = {
+            s.name: report.method_record(
+                t.results,
+                source="true" if s.name == "pibb" else "computer",
+                config=s.cfg.to_dict(),
+                expert=experiments.config_dict(s.expert),
+            )
+            for s, t in zip(specs, done)
+        }
         record = report.experiment_record("viapoint_computer", {"profile": "test", "n_updates": 2}, methods)
         folder = tmp_path / str(n_jobs)
         report.save_record(record, folder)
         report.save_results_table(record, folder)
         texts.append({p.name: p.read_bytes() for p in sorted(folder.iterdir())})
     assert texts[0] == texts[1]
-    assert json.loads(texts[0]["viapoint_computer.json"])["methods"]["multi"]["trials"][0]["n_initial_queries"] == 16
+    assert (
+        json.loads(texts[0]["viapoint_computer.json"])["methods"]["multi"]["trials"][0]["n_initial_queries"]
+        == 16
+    )
 
 
 def test_every_thesis_number_is_a_number():
     for name, table in THESIS.items():
         for col, values in table.get("columns", {}).items():
             for key, value in values.items():
-                assert isinstance(value, (int, float)) and not isinstance(value, bool), (name, col, key, value)
+                assert isinstance(value, (int, float)) and not isinstance(value, bool), (
+                    name,
+                    col,
+                    key,
+                    value,
+                )
 
 
 # -- the notebooks, headless on the tiny profile -------------------------------------------------------------
@@ -388,18 +531,33 @@ def executed(tmp_path_factory):
     mp.setenv("MPLBACKEND", "Agg")
     cwd = root / "elsewhere"
     cwd.mkdir()
-    t61 = experiments.table_6_1(pibb.PIBBConfig(n_updates=params.resolve(paths.PARAMS / "ch2_policy_learning.yaml",
-                                                                          "tiny")["n_updates"]), THESIS["table-6-1"])
+    t61 = experiments.table_6_1(
+        pibb.PIBBConfig(
+            n_updates=params.resolve(paths.PARAMS / "ch2_policy_learning.yaml", "tiny")["n_updates"]
+        ),
+        THESIS["table-6-1"],
+    )
     experiments.save_table(t61, "table-6-1")  # chapter 2's table, as `make reproduce` leaves it
     values = {}
-    for stem, extra in (("ch6_experiments/viaplane_var_computer", {}), ("ch6_experiments/viapoint_human", {}),
-                        ("ch7_conclusions", {"require_all": False})):
+    for stem, extra in (
+        ("ch6_experiments/viaplane_var_computer", {}),
+        ("ch6_experiments/viapoint_human", {}),
+        ("ch7_conclusions", {"require_all": False}),
+    ):
         run = next(r for r in params.runs() if r.stem == stem)
         values[stem] = {**params.resolve(run.params_file, "tiny"), **extra}
         out = root / "report" / f"{stem}.ipynb"
         out.parent.mkdir(parents=True, exist_ok=True)
-        papermill.execute_notebook(str(run.notebook_path), str(out), parameters=values[stem], kernel_name="python3",
-                                   cwd=str(cwd), progress_bar=False, execution_timeout=600, start_timeout=120)
+        papermill.execute_notebook(
+            str(run.notebook_path),
+            str(out),
+            parameters=values[stem],
+            kernel_name="python3",
+            cwd=str(cwd),
+            progress_bar=False,
+            execution_timeout=600,
+            start_timeout=120,
+        )
     yield root, values
     mp.undo()
 
@@ -408,14 +566,29 @@ def executed(tmp_path_factory):
 def test_chapter_6_and_7_notebooks_write_tables_figures_records_and_the_index(executed):
     root, values = executed
     rep = root / "report"
-    for name in ("table-6-6", "table-6-3", "ch6-viaplane_var_computer-details", "ch7-conclusions", "discrepancies",
-                 "ch7-outside-thesis-spread"):
+    for name in (
+        "table-6-6",
+        "table-6-3",
+        "ch6-viaplane_var_computer-details",
+        "ch7-conclusions",
+        "discrepancies",
+        "ch7-outside-thesis-spread",
+    ):
         assert (rep / "tables" / f"{name}.csv").exists() and (rep / "tables" / f"{name}.md").exists(), name
-    figures = [f"fig-6-{n}-{k}" for n, k in ((23, "trajectories-single"), (24, "trajectories-multi"),
-                                             (25, "convergence-single"), (26, "convergence-multi"),
-                                             (8, "trajectories-single"), (9, "trajectories-multi"),
-                                             (10, "convergence-single"), (11, "convergence-multi"),
-                                             (12, "reward-surfaces-multi"))]
+    figures = [
+        f"fig-6-{n}-{k}"
+        for n, k in (
+            (23, "trajectories-single"),
+            (24, "trajectories-multi"),
+            (25, "convergence-single"),
+            (26, "convergence-multi"),
+            (8, "trajectories-single"),
+            (9, "trajectories-multi"),
+            (10, "convergence-single"),
+            (11, "convergence-multi"),
+            (12, "reward-surfaces-multi"),
+        )
+    ]
     for name in figures + ["ch6-viapoint_human-learning-curves"]:
         assert (rep / "figures" / f"{name}.png").stat().st_size > 10_000, name
     assert not (rep / "figures" / "fig-6-27-reward-surfaces-multi.png").exists()
@@ -428,7 +601,9 @@ def test_chapter_6_and_7_notebooks_write_tables_figures_records_and_the_index(ex
     assert "SIMULATED" in (rep / "tables" / "table-6-3.md").read_text()
     prov = json.loads((rep / "ch6_experiments" / "viapoint_human.provenance.json").read_text())
     assert prov["parameters"] == values["ch6_experiments/viapoint_human"]
-    assert {"viapoint_human single GP", "viapoint_human multi GP", "PI^BB viapoint"} <= set(prov["experiments"])
+    assert {"viapoint_human single GP", "viapoint_human multi GP", "PI^BB viapoint"} <= set(
+        prov["experiments"]
+    )
     page = (rep / "index.html").read_text()
     assert "table-6-6" in page and "fig-6-12-reward-surfaces-multi.png" in page and "ch7_conclusions" in page
     assert not list((root / "elsewhere").iterdir()), "a notebook wrote into its working folder"
@@ -438,25 +613,50 @@ def test_chapter_6_and_7_notebooks_write_tables_figures_records_and_the_index(ex
 # -- one beside-the-thesis table, the prose file, the page's pieces ----------------------------------------
 def test_beside_thesis_puts_each_reproduced_value_beside_the_thesiss_and_flags_by_its_spread():
     rows = (report.Row("distance", "m", "d_mean", "d_mean"), report.Row("only ours", "-", "extra", None))
-    cols = [report.Column("a", "a: ours", "a: thesis", {"d_mean": 0.5, "extra": 3}, {"d_mean": 0.3}, {"d_mean": 0.1}),
-            report.Column("b", "b: ours", "b: thesis", {"d_mean": 0.35}, {"d_mean": 0.3}, {"d_mean": 0.1})]
+    cols = [
+        report.Column(
+            "a", "a: ours", "a: thesis", {"d_mean": 0.5, "extra": 3}, {"d_mean": 0.3}, {"d_mean": 0.1}
+        ),
+        report.Column("b", "b: ours", "b: thesis", {"d_mean": 0.35}, {"d_mean": 0.3}, {"d_mean": 0.1}),
+    ]
     table, flags = report.beside_thesis(rows, cols)
     assert list(table.columns) == ["measure", "unit", "a: ours", "a: thesis", "b: ours", "b: thesis"]
     assert table["a: ours"].tolist() == [0.5, 3.0] and table["a: thesis"].iloc[0] == 0.3
     assert np.isnan(table["a: thesis"].iloc[1]) and np.isnan(table["b: ours"].iloc[1])
-    assert flags == {("distance", "a"): "outside", ("only ours", "a"): "", ("distance", "b"): "within",
-                     ("only ours", "b"): ""}
+    assert flags == {
+        ("distance", "a"): "outside",
+        ("only ours", "a"): "",
+        ("distance", "b"): "within",
+        ("only ours", "b"): "",
+    }
 
 
 def test_the_pibb_baseline_table_of_chapter_2_uses_the_same_builder():
-    summary = {"viapoint_distance_mean": 1e-3, "viapoint_distance_std": 2e-4, "viaplane_sse_summary_mean": 2e-4,
-               "n_rollouts": 250, "n_trials": 20}
-    col = report.Column("v", "viapoint: this run", "viapoint: thesis Table 6-4", summary, THESIS["table-6-4"]["columns"]["pibb"])
+    summary = {
+        "viapoint_distance_mean": 1e-3,
+        "viapoint_distance_std": 2e-4,
+        "viaplane_sse_summary_mean": 2e-4,
+        "n_rollouts": 250,
+        "n_trials": 20,
+    }
+    col = report.Column(
+        "v",
+        "viapoint: this run",
+        "viapoint: thesis Table 6-4",
+        summary,
+        THESIS["table-6-4"]["columns"]["pibb"],
+    )
     table, _ = report.beside_thesis(report.BASELINE_ROWS, [col])
     row = table.set_index("measure")
-    assert row.loc["Average SSE viaplane (samples 600-800, the original's summary)", "viapoint: thesis Table 6-4"] == \
-        THESIS["table-6-4"]["columns"]["pibb"]["viaplane_sse_mean"]
-    assert np.isnan(row.loc["Average SSE viaplane (samples 601-800, the expert's)", "viapoint: thesis Table 6-4"])
+    assert (
+        row.loc[
+            "Average SSE viaplane (samples 600-800, the original's summary)", "viapoint: thesis Table 6-4"
+        ]
+        == THESIS["table-6-4"]["columns"]["pibb"]["viaplane_sse_mean"]
+    )
+    assert np.isnan(
+        row.loc["Average SSE viaplane (samples 601-800, the expert's)", "viapoint: thesis Table 6-4"]
+    )
     assert row.loc["Trials", "viapoint: this run"] == 20
 
 
@@ -478,8 +678,11 @@ def test_every_check_has_its_claim_in_the_prose_file_and_back():
 def test_verdict_counts_add_up_to_the_checks_in_a_fixed_order():
     counts = report.verdict_counts(report.conclusions(all_records()))
     assert sum(counts.values()) == len(report.CHECKS) and counts["not testable"] == 2
-    assert list(counts) == [v for v in ("holds", "partly", "does not hold", "not testable", "see tables", "missing")
-                            if v in counts]
+    assert list(counts) == [
+        v
+        for v in ("holds", "partly", "does not hold", "not testable", "see tables", "missing")
+        if v in counts
+    ]
     assert report.verdict_counts(records={}) == {"missing": len(report.CHECKS)}
     assert report.verdict_line({"holds": 5, "partly": 3}) == "5 holds, 3 partly"
 
@@ -488,9 +691,14 @@ def test_a_broken_prose_file_is_refused_naming_the_file_and_the_entry(tmp_path):
     from sarl_lib.report import prose
 
     text = (paths.PARAMS / "conclusions.yaml").read_text()
-    (tmp_path / "conclusions.yaml").write_text(text.replace("    thesis: 6-2, 7-2\n", "    where: 6-2, 7-2\n", 1))
-    with pytest.raises(prose.ProseError, match=r"conclusions\.yaml: conclusions\.rollouts must have exactly the fields "
-                                               r"claim, thesis, rule; missing \['thesis'\], unknown \['where'\]"):
+    (tmp_path / "conclusions.yaml").write_text(
+        text.replace("    thesis: 6-2, 7-2\n", "    where: 6-2, 7-2\n", 1)
+    )
+    with pytest.raises(
+        prose.ProseError,
+        match=r"conclusions\.yaml: conclusions\.rollouts must have exactly the fields "
+        r"claim, thesis, rule; missing \['thesis'\], unknown \['where'\]",
+    ):
         prose.claims(tmp_path)
     (tmp_path / "conclusions.yaml").write_text(text.replace("  follows: thesis\n", "  follows: nobody\n", 1))
     with pytest.raises(prose.ProseError, match=r"discrepancies\[0\]\.follows = 'nobody' must be one of"):
@@ -512,23 +720,35 @@ def test_results_html_marks_flags_with_a_dagger_and_leaves_equal_counts_plain():
 
     record = fake_record("viapoint_computer", single=(0.03, 0, 20), multi=(0.02, 0, 40))
     table, flags = report.results_table(record)
-    cols = [(m, f"{report.column_label(m, record['methods'][m]['source'])}: reproduced",
-             f"{report.METHOD_LABELS[m]}: thesis") for m in report.METHODS]
+    cols = [
+        (
+            m,
+            f"{report.column_label(m, record['methods'][m]['source'])}: reproduced",
+            f"{report.METHOD_LABELS[m]}: thesis",
+        )
+        for m in report.METHODS
+    ]
     page = str(results_html(table, flags, cols))
     assert page.count(report.FLAG) == list(flags.values()).count("outside") >= 1
     assert "<td class='outside num'>3.00e-2 †</td>" in page
     # Initial number expert queries: 8 = 8 and 32 = 32 are "within" but not coloured; PI^BB's 0 = 0 neither
     assert "<td class='within num'>8</td>" not in page and "<td class='num'>8</td>" in page
-    assert page.count("class='within") == sum(1 for (m, k), s in flags.items() if s == "within"
-                                              and table.set_index("measure").loc[m, [c for c in cols if c[0] == k][0][1]]
-                                              != table.set_index("measure").loc[m, [c for c in cols if c[0] == k][0][2]])
+    assert page.count("class='within") == sum(
+        1
+        for (m, k), s in flags.items()
+        if s == "within"
+        and table.set_index("measure").loc[m, [c for c in cols if c[0] == k][0][1]]
+        != table.set_index("measure").loc[m, [c for c in cols if c[0] == k][0][2]]
+    )
 
 
 def test_inline_markup_of_the_prose():
     from sarl_lib.report.html import inline
 
-    assert str(inline("PI^BB needs fewer *during* learning, m^2, `x<1`")) == \
-        "PI<sup>BB</sup> needs fewer <em>during</em> learning, m², <code>x&lt;1</code>"
+    assert (
+        str(inline("PI^BB needs fewer *during* learning, m^2, `x<1`"))
+        == "PI<sup>BB</sup> needs fewer <em>during</em> learning, m², <code>x&lt;1</code>"
+    )
     assert str(inline("a * b * c")) == "a * b * c"
 
 
@@ -545,7 +765,9 @@ def test_glance_points_pair_every_mean_with_the_thesiss_and_mark_the_simulated_r
     recs = all_records()
     pts = glance.points(recs)
     distance, sse, queries = (pts[t] for t, *_ in glance.PANELS)
-    assert len(distance) == 6 * 3 and len(sse) == 4 * 3 and len(queries) == 6 * 2  # PI^BB asks nothing: left out
+    assert (
+        len(distance) == 6 * 3 and len(sse) == 4 * 3 and len(queries) == 6 * 2
+    )  # PI^BB asks nothing: left out
     first = distance[0]
     assert first.label == "6-2 single GP" and not first.simulated
     assert first.ours == recs["viapoint_computer"]["methods"]["single"]["summary"]["viapoint_distance_mean"]
@@ -568,8 +790,10 @@ def test_glance_figure_draws_each_method_in_its_report_colour_and_the_simulated_
     thesis = [l for l in points if l.get_marker() == "s"]
     assert {to_hex(l.get_color()) for l in thesis} == {style.METHOD_COLOURS["thesis"].lower()}
     by_label = {l.get_label(): to_hex(l.get_color()) for l in ours}
-    assert by_label == {f"reproduced: {lab}": style.METHOD_COLOURS[m].lower()
-                        for m, lab in (("single", "single GP"), ("multi", "multi GP"), ("pibb", "PI$^{BB}$ RL"))}
+    assert by_label == {
+        f"reproduced: {lab}": style.METHOD_COLOURS[m].lower()
+        for m, lab in (("single", "single GP"), ("multi", "multi GP"), ("pibb", "PI$^{BB}$ RL"))
+    }
     hollow = [l for l in ours if l.get_markerfacecolor() == "white"]
     simulated = [p for p in glance.points(all_records())[glance.PANELS[0][0]] if p.simulated]
     assert len(hollow) == len(simulated) == 6  # the two SARL rows of Tables 6-3, 6-5, 6-7: a simulated rater
@@ -582,7 +806,10 @@ def test_what_the_run_shows_quotes_the_record_and_the_thesis():
     text = report.run_shows(record, ("a.jsonl: not used",))
     s = record["methods"]["single"]["summary"]
     f = experiments.format_number
-    assert f"viapoint distance {f(s['viapoint_distance_mean'])} ± {f(s['viapoint_distance_std'])} m (thesis 0.0418 ± 0.0509)" in text
+    assert (
+        f"viapoint distance {f(s['viapoint_distance_mean'])} ± {f(s['viapoint_distance_std'])} m (thesis 0.0418 ± 0.0509)"
+        in text
+    )
     assert "Table 6-4" in text and "Sessions not used: a.jsonl: not used" in text
     human = report.run_shows(fake_record("viapoint_human", n=1))
     assert "ONE simulated-rater trial per method" in human
@@ -601,6 +828,13 @@ def test_what_the_reproduction_shows_counts_the_verdicts_and_the_computer_table_
 def test_short_measure_names_of_the_summary():
     from sarl_lib.report.index import short_measure
 
-    assert [short_measure(m) for m in ("Average distance viapoint", "Distance viapoint", "SSE viaplane",
-                                        "Average number expert queries", "other")] == \
-        ["distance", "distance", "SSE", "queries", "other"]
+    assert [
+        short_measure(m)
+        for m in (
+            "Average distance viapoint",
+            "Distance viapoint",
+            "SSE viaplane",
+            "Average number expert queries",
+            "other",
+        )
+    ] == ["distance", "distance", "SSE", "queries", "other"]

@@ -7,6 +7,7 @@ summary figure and the verdict counts are on the page and match the records, no 
 
 Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -19,15 +20,25 @@ from sarl_lib import paths, report
 pytestmark = [pytest.mark.browser, pytest.mark.slow]  # slow: it needs a tiny `make reproduce`
 
 CHROMIUM = Path("/usr/bin/chromium")
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", "--allow-file-access-from-files"]
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--allow-file-access-from-files",
+]
 SCREENSHOT = "index-top.png"
 
 
 @pytest.fixture(scope="module")
 def index(tiny_report) -> Path:
     if not CHROMIUM.exists():
-        pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)")
+        pytest.skip(
+            f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)"
+        )
     page = tiny_report.report / "index.html"
     assert page.exists() and report.load_records(tiny_report.report / "results")
     return page
@@ -52,18 +63,24 @@ def _open(browser, index: Path, width: int, height: int = 900):
 
 def test_every_image_loads(browser, index):
     page = _open(browser, index, 1440)
-    broken = page.evaluate("() => [...document.images].filter(i => !(i.naturalWidth > 0)).map(i => i.getAttribute('src'))")
+    broken = page.evaluate(
+        "() => [...document.images].filter(i => !(i.naturalWidth > 0)).map(i => i.getAttribute('src'))"
+    )
     count = page.evaluate("() => document.images.length")
     assert count >= 10 and broken == [], broken
 
 
 def test_every_contents_link_and_file_link_resolves(browser, index):
     page = _open(browser, index, 1440)
-    anchors = page.evaluate("() => [...document.querySelectorAll('nav.toc a')].map(a => a.getAttribute('href'))")
+    anchors = page.evaluate(
+        "() => [...document.querySelectorAll('nav.toc a')].map(a => a.getAttribute('href'))"
+    )
     assert len(anchors) >= 10
     missing = page.evaluate("(ids) => ids.filter(h => !document.getElementById(h.slice(1)))", anchors)
     assert all(a.startswith("#") for a in anchors) and missing == [], missing
-    files = page.evaluate("() => [...document.querySelectorAll('a[href]')].map(a => a.href).filter(h => h.startsWith('file:'))")
+    files = page.evaluate(
+        "() => [...document.querySelectorAll('a[href]')].map(a => a.href).filter(h => h.startsWith('file:'))"
+    )
     absent = [f for f in files if not Path(unquote(urlparse(f).path)).exists()]
     assert absent == [], absent
     notebooks = [f for f in files if "/notebooks/" in f and f.endswith(".html")]
@@ -110,7 +127,9 @@ def test_a_profile_other_than_full_says_so_on_every_page(browser, index):
         return
     assert banner.count() == 1 and "not the thesis's settings" in banner.inner_text()
     assert banner.bounding_box()["y"] < 200
-    for link in page.evaluate("() => [...document.querySelectorAll('a[href$=\".html\"]')].map(a => a.href)")[:3]:
+    for link in page.evaluate("() => [...document.querySelectorAll('a[href$=\".html\"]')].map(a => a.href)")[
+        :3
+    ]:
         other = browser.new_page()
         other.goto(link, wait_until="domcontentloaded")
         assert "not the thesis's settings" in other.locator(".banner").first.inner_text()

@@ -1,5 +1,6 @@
 """The numbers of the prose of chapters 1-5 (sarl_lib.report.chapter1 ... chapter5), on small hand-built
 inputs whose answers are worked out here by hand."""
+
 from __future__ import annotations
 
 import math
@@ -18,13 +19,16 @@ TR, LB = "trust-region-cvxpy", "lbfgsb"
 
 # -- chapter 1 ------------------------------------------------------------------------------------------------
 
+
 def test_detour_findings():
-    detour = pd.DataFrame({
-        "viapoint distance [m]": [0.001, 0.003, 0.002, 0.010],
-        "path / straight path via viapoint": [1.5, 2.0, 1.2, 3.0],
-        "height excursion before t = 3 s [m]": [0.0, 0.02, 0.01, 0.05],  # 0.01 is not "more than 1 cm"
-        "distance to goal at t = 8 s [m]": [0.01, 0.02, 0.03, 0.06],
-    })
+    detour = pd.DataFrame(
+        {
+            "viapoint distance [m]": [0.001, 0.003, 0.002, 0.010],
+            "path / straight path via viapoint": [1.5, 2.0, 1.2, 3.0],
+            "height excursion before t = 3 s [m]": [0.0, 0.02, 0.01, 0.05],  # 0.01 is not "more than 1 cm"
+            "distance to goal at t = 8 s [m]": [0.01, 0.02, 0.03, 0.06],
+        }
+    )
     # initial: at P = viapoint + (3, 4) mm for samples 1-400, then at P + (0.3, 0.4): one 0.5 m jump
     initial = np.zeros((800, 2))
     initial[:400] = (0.303, 0.604)
@@ -40,8 +44,11 @@ def test_detour_findings():
 
 
 def test_initial_policy_findings():
-    original = {"initial_viapoint_sq_distance": 0.05, "initial_viaplane_sse": 0.02,
-                "initial_viaplane_sse_gravity_fixed": 0.04}
+    original = {
+        "initial_viapoint_sq_distance": 0.05,
+        "initial_viaplane_sse": 0.02,
+        "initial_viaplane_sse_gravity_fixed": 0.04,
+    }
     got = report.initial_policy_findings(0.051, 0.03, original)
     assert got.viapoint == approx(0.02)  # 0.051 / 0.05 - 1
     assert got.viaplane == approx(0.5)  # 0.03 / 0.02 - 1
@@ -51,24 +58,40 @@ def test_initial_policy_findings():
 
 # -- chapter 2 ------------------------------------------------------------------------------------------------
 
+
 def test_baseline_findings():
     summaries = {
         "viapoint": {"viapoint_distance_mean": 0.004, "viapoint_distance_std": 0.003, "n_rollouts": 250},
-        "viapoint_viaplane": {"viapoint_distance_mean": 0.003, "viapoint_distance_std": 0.0,
-                              "viaplane_sse_summary_mean": 0.6, "viaplane_sse_summary_std": 0.2,
-                              "viaplane_sse_mean": 99.0, "viaplane_sse_std": 99.0},  # not the summary: unused
+        "viapoint_viaplane": {
+            "viapoint_distance_mean": 0.003,
+            "viapoint_distance_std": 0.0,
+            "viaplane_sse_summary_mean": 0.6,
+            "viaplane_sse_summary_std": 0.2,
+            "viaplane_sse_mean": 99.0,
+            "viaplane_sse_std": 99.0,
+        },  # not the summary: unused
     }
     thesis = {
         "table-6-2": {"columns": {"pibb": {"viapoint_distance_mean": 0.002, "viapoint_distance_std": 0.004}}},
-        "table-6-4": {"columns": {"pibb": {"viapoint_distance_mean": 0.003, "viapoint_distance_std": 0.0,
-                                           "viaplane_sse_mean": 0.4, "viaplane_sse_std": 0.4}}},
+        "table-6-4": {
+            "columns": {
+                "pibb": {
+                    "viapoint_distance_mean": 0.003,
+                    "viapoint_distance_std": 0.0,
+                    "viaplane_sse_mean": 0.4,
+                    "viaplane_sse_std": 0.4,
+                }
+            }
+        },
     }
     got = report.baseline_findings(summaries, thesis, n_trials=20)
     vp = got.viapoint
     assert (vp.mean, vp.std, vp.thesis_mean, vp.thesis_std) == (0.004, 0.003, 0.002, 0.004)
     # s.e. = sqrt((0.003² + 0.004²) / 20) = 0.005 / sqrt(20)
     assert vp.ratio == approx(2.0) and vp.z == approx(0.002 / (0.005 / math.sqrt(20)))
-    assert got.both_viapoint.ratio == approx(1.0) and math.isnan(got.both_viapoint.z)  # no spread on either side
+    assert got.both_viapoint.ratio == approx(1.0) and math.isnan(
+        got.both_viapoint.z
+    )  # no spread on either side
     sse = got.both_sse
     assert (sse.mean, sse.thesis_mean) == (0.6, 0.4)
     # s.e. = sqrt((0.04 + 0.16) / 20) = 0.1
@@ -77,6 +100,7 @@ def test_baseline_findings():
 
 
 # -- chapter 3 ------------------------------------------------------------------------------------------------
+
 
 def test_feature_findings():
     # eight rollouts, constant within each 200-sample segment; three orthogonal zero-mean patterns (Hadamard rows)
@@ -106,6 +130,7 @@ def test_feature_findings():
 
 # -- chapter 4 ------------------------------------------------------------------------------------------------
 
+
 def test_bound_table_names_the_sides():
     X, y = np.array([[0.0], [1.0], [3.0], [4.0], [7.0]]), np.array([0.1, -0.2, 0.3, 0.0, 0.5])
     box = gp_search.Bounds.from_data(X, y)
@@ -114,21 +139,41 @@ def test_bound_table_names_the_sides():
     fits = {("a", TR, 0): SimpleNamespace(log_params=on), ("a", LB, 0): SimpleNamespace(log_params=mid)}
     got = report.bound_table({"a": (X, y)}, fits)
     assert got.to_dict("records") == [
-        {"dataset": "a", "method": TR, "on lower bound": "log_noise_std", "on upper bound": "log_length_scale[0]"},
-        {"dataset": "a", "method": LB, "on lower bound": "", "on upper bound": ""}]
+        {
+            "dataset": "a",
+            "method": TR,
+            "on lower bound": "log_noise_std",
+            "on upper bound": "log_length_scale[0]",
+        },
+        {"dataset": "a", "method": LB, "on lower bound": "", "on upper bound": ""},
+    ]
 
 
 def test_search_findings():
-    rows = [("A", TR, 1, -1.0, 11, True), ("A", LB, 1, -1.5, 30, None),
-            ("B", TR, 1, -2.2, 7, False), ("B", LB, 1, -2.0, 25, None),
-            ("A", TR, 5, -0.9, 60, None), ("A", LB, 5, -0.95, 150, None),
-            ("B", TR, 5, -1.9, 40, None), ("B", LB, 5, -1.6, 120, None)]
+    rows = [
+        ("A", TR, 1, -1.0, 11, True),
+        ("A", LB, 1, -1.5, 30, None),
+        ("B", TR, 1, -2.2, 7, False),
+        ("B", LB, 1, -2.0, 25, None),
+        ("A", TR, 5, -0.9, 60, None),
+        ("A", LB, 5, -0.95, 150, None),
+        ("B", TR, 5, -1.9, 40, None),
+        ("B", LB, 5, -1.6, 120, None),
+    ]
     search = pd.DataFrame(rows, columns=["dataset", "method", "starts", "lml", "n_evals", "hit_cap"])
-    sides = pd.DataFrame([("A", TR, "log_noise_std", "log_length_scale[0]"), ("A", LB, "", ""),
-                          ("B", TR, "", "log_length_scale[0], log_length_scale[1]"), ("B", LB, "log_noise_std", "")],
-                         columns=["dataset", "method", "on lower bound", "on upper bound"])
-    fits = {("A", TR, 0): SimpleNamespace(log_params=np.array([0.1, 2.0, -1.0])),
-            ("A", LB, 0): SimpleNamespace(log_params=np.array([0.2, 0.5, -1.1]))}
+    sides = pd.DataFrame(
+        [
+            ("A", TR, "log_noise_std", "log_length_scale[0]"),
+            ("A", LB, "", ""),
+            ("B", TR, "", "log_length_scale[0], log_length_scale[1]"),
+            ("B", LB, "log_noise_std", ""),
+        ],
+        columns=["dataset", "method", "on lower bound", "on upper bound"],
+    )
+    fits = {
+        ("A", TR, 0): SimpleNamespace(log_params=np.array([0.1, 2.0, -1.0])),
+        ("A", LB, 0): SimpleNamespace(log_params=np.array([0.2, 0.5, -1.1])),
+    }
     got = report.search_findings(search, sides, fits)
     assert got.max_gap == approx(0.5) and got.max_gap_dataset == "A"
     assert (got.n_higher, got.n_lower, got.n_datasets) == (1, 1, 2)
@@ -157,10 +202,14 @@ def test_fit_findings():
 
 
 def _walk(breakdowns, asked, reasons, *, ids, reused, tol=0.1, update=3):
-    rounds = tuple(EPDRound(b, a, None if a is None else 0, r, None if a is None else 0.0)
-                   for b, a, r in zip(breakdowns, asked, reasons))
+    rounds = tuple(
+        EPDRound(b, a, None if a is None else 0, r, None if a is None else 0.0)
+        for b, a, r in zip(breakdowns, asked, reasons)
+    )
     K = len(ids)
-    return EPDWalkthrough(update, tuple(ids), tuple(reused), np.zeros((K, 800, 2)), np.zeros(K), rounds, tol, 10.0)
+    return EPDWalkthrough(
+        update, tuple(ids), tuple(reused), np.zeros((K, 800, 2)), np.zeros(K), rounds, tol, 10.0
+    )
 
 
 def _breakdown(mean, std, current, epd, sigma_weights=None):
@@ -174,11 +223,21 @@ def _breakdown(mean, std, current, epd, sigma_weights=None):
 def test_epd_findings():
     sw = np.zeros((4, 1, 2, 4))
     sw[2, 0, 0, 2], sw[2, 0, 1, 2] = 0.35, 0.1
-    first = _breakdown(mean=[0.0, -1.0, -0.5, -0.2], std=[0.1, 0.3, 0.5, 0.05], current=[0.4, 0.1, 0.2, 0.3],
-                       epd=[0.2, 0.05, 0.5, 0.01], sigma_weights=sw)
+    first = _breakdown(
+        mean=[0.0, -1.0, -0.5, -0.2],
+        std=[0.1, 0.3, 0.5, 0.05],
+        current=[0.4, 0.1, 0.2, 0.3],
+        epd=[0.2, 0.05, 0.5, 0.01],
+        sigma_weights=sw,
+    )
     second = _breakdown([0.0] * 4, [0.1] * 4, [0.25] * 4, [0.08, 0.02, 0.0, 0.01])
-    walk = _walk([first, second], [2, None], ["asked", "below threshold"], ids=(10, 11, 12, 13),
-                 reused=(True, False, True, False))
+    walk = _walk(
+        [first, second],
+        [2, None],
+        ["asked", "below threshold"],
+        ids=(10, 11, 12, 13),
+        reused=(True, False, True, False),
+    )
     got = report.epd_findings(walk)
     assert (got.update, got.n_batch, got.n_reused, got.n_above, got.tol) == (3, 4, 2, 2, 0.1)
     assert (got.nominee, got.nominee_epd, got.std_rank) == (12, 0.5, 1)
@@ -189,20 +248,43 @@ def test_epd_findings():
     assert got.runner_up_can_be_min  # -1.0 - 0.3 below the others' lowest mean, -0.5
     assert got.asked == (12,) and got.last_max_epd == 0.08 and got.last_reason == "below threshold"
     higher = _breakdown([0.0, -0.1, -0.5, -0.2], first.std, first.current, first.epd[:, 0], sw)
-    assert not report.epd_findings(_walk([higher, second], [2, None], ["asked", "below threshold"],
-                                         ids=(10, 11, 12, 13), reused=(True,) * 4)).runner_up_can_be_min
+    assert not report.epd_findings(
+        _walk(
+            [higher, second],
+            [2, None],
+            ["asked", "below threshold"],
+            ids=(10, 11, 12, 13),
+            reused=(True,) * 4,
+        )
+    ).runner_up_can_be_min
 
 
 # -- chapter 5 ------------------------------------------------------------------------------------------------
 
+
 def test_segment_epd_findings():
     epd = np.array([[0.0, 0.3, 0.0, 0.0], [0.01, 0.2, 0.7, 0.0], [0.0, 0.4, 0.1, 0.02]])
     seg_std = np.array([[0.0, 0.5, 0.01, 0.0], [0.02, 0.3, 0.2, 0.0], [0.0, 0.6, 0.1, 0.03]])
-    first = EPDBreakdown(np.zeros(3), np.zeros(3), np.zeros((3, 4)), seg_std, np.ones(3) / 3, np.zeros((3, 4, 2, 3)), epd)
-    last = EPDBreakdown(np.zeros(3), np.zeros(3), np.zeros((3, 4)), seg_std, np.ones(3) / 3, np.zeros((3, 4, 2, 3)),
-                        np.full((3, 4), 0.05))
-    walk = _walk([first, first, last], [1, 2, None], ["asked", "asked", "below threshold"], ids=(7, 8, 9),
-                 reused=(False,) * 3, tol=0.1)
+    first = EPDBreakdown(
+        np.zeros(3), np.zeros(3), np.zeros((3, 4)), seg_std, np.ones(3) / 3, np.zeros((3, 4, 2, 3)), epd
+    )
+    last = EPDBreakdown(
+        np.zeros(3),
+        np.zeros(3),
+        np.zeros((3, 4)),
+        seg_std,
+        np.ones(3) / 3,
+        np.zeros((3, 4, 2, 3)),
+        np.full((3, 4), 0.05),
+    )
+    walk = _walk(
+        [first, first, last],
+        [1, 2, None],
+        ["asked", "asked", "below threshold"],
+        ids=(7, 8, 9),
+        reused=(False,) * 3,
+        tol=0.1,
+    )
     got = report.segment_epd_findings(walk)
     assert got.segment_max_epd == (0.01, 0.4, 0.7, 0.02)
     assert got.segment_max_std == (0.02, 0.6, 0.2, 0.03)
@@ -214,22 +296,49 @@ def test_one_run_findings():
     def q(iteration, segment=None):
         return {"iteration": iteration, "segment": segment}
 
-    single = SimpleNamespace(viapoint_distance=0.01, n_queries=12, queries=[q(0)] * 8 + [q(3), q(4), q(9), q(20)],
-                             history=[{"model_return": -1.0, "true_return": -2.0},
-                                      {"model_return": -0.10, "true_return": -0.12}])
-    multi = SimpleNamespace(viapoint_distance=0.02, n_queries=35,
-                            queries=[q(0, s) for s in range(4) for _ in range(8)]
-                            + [q(2, 3), q(5, 1), q(7, 1)],  # segment 4 asked first
-                            history=[{"model_return": -0.3, "true_return": -0.25}])
-    columns = {"single_gp": {"viapoint_distance_mean": 0.006, "viapoint_distance_std": 0.002, "n_queries_mean": 12.5,
-                             "n_initial_queries": 8},
-               "multi_gp": {"viapoint_distance_mean": 0.03, "viapoint_distance_std": 0.005, "n_queries_mean": 34.75,
-                            "n_initial_queries": 32}}
+    single = SimpleNamespace(
+        viapoint_distance=0.01,
+        n_queries=12,
+        queries=[q(0)] * 8 + [q(3), q(4), q(9), q(20)],
+        history=[{"model_return": -1.0, "true_return": -2.0}, {"model_return": -0.10, "true_return": -0.12}],
+    )
+    multi = SimpleNamespace(
+        viapoint_distance=0.02,
+        n_queries=35,
+        queries=[q(0, s) for s in range(4) for _ in range(8)]
+        + [q(2, 3), q(5, 1), q(7, 1)],  # segment 4 asked first
+        history=[{"model_return": -0.3, "true_return": -0.25}],
+    )
+    columns = {
+        "single_gp": {
+            "viapoint_distance_mean": 0.006,
+            "viapoint_distance_std": 0.002,
+            "n_queries_mean": 12.5,
+            "n_initial_queries": 8,
+        },
+        "multi_gp": {
+            "viapoint_distance_mean": 0.03,
+            "viapoint_distance_std": 0.005,
+            "n_queries_mean": 34.75,
+            "n_initial_queries": 32,
+        },
+    }
     got = report.one_run_findings({"single": single, "multi": multi}, columns, sigma_single=0.004)
     s, m = got.single, got.multi
     assert (s.viapoint_distance, s.z, s.n_queries, s.n_active) == (0.01, approx(2.0), 12, 4)
     assert s.gap == approx(0.02)
-    assert (s.thesis_distance_mean, s.thesis_distance_std, s.thesis_queries, s.thesis_active) == (0.006, 0.002, 12.5, 4.5)
-    assert (m.z, m.n_queries, m.n_active, m.gap, m.thesis_active) == (approx(-2.0), 35, 3, approx(-0.05), 2.75)
+    assert (s.thesis_distance_mean, s.thesis_distance_std, s.thesis_queries, s.thesis_active) == (
+        0.006,
+        0.002,
+        12.5,
+        4.5,
+    )
+    assert (m.z, m.n_queries, m.n_active, m.gap, m.thesis_active) == (
+        approx(-2.0),
+        35,
+        3,
+        approx(-0.05),
+        2.75,
+    )
     assert got.segment_counts == ((2, 2), (4, 1))
     assert got.single_noise_mean == 0.002

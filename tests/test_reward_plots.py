@@ -1,5 +1,6 @@
 """Figures of the reward model (sarl_lib.reward_plots): the artists each figure must hold, on small fitted
 models over synthetic trajectories, and the data helpers against the library functions they summarise."""
+
 from __future__ import annotations
 
 import matplotlib
@@ -14,8 +15,8 @@ from matplotlib.container import BarContainer, ErrorbarContainer
 from matplotlib.lines import Line2D
 
 from sarl_lib import epd, features, gp, gp_search, pibb, seeding, tasks
-from sarl_lib.figures import reward as rp
 from sarl_lib.experts import ComputerExpert, ExpertConfig
+from sarl_lib.figures import reward as rp
 from sarl_lib.learner import Learner, LearnerConfig, run_trial
 from sarl_lib.records import RatedQuery, Validation
 from sarl_lib.reward_models import MultiGPModel, SingleGPModel
@@ -69,14 +70,24 @@ def multi(data):
 
 def rated(query, rollout, segment, iteration, rating=0.0):
     """A :class:`RatedQuery` record (initial at iteration 0, chosen by EPD after)."""
-    return RatedQuery(query, rollout, segment, iteration, rating, None if iteration == 0 else 0.5,
-                      "initial" if iteration == 0 else "acquisition")
+    return RatedQuery(
+        query,
+        rollout,
+        segment,
+        iteration,
+        rating,
+        None if iteration == 0 else 0.5,
+        "initial" if iteration == 0 else "acquisition",
+    )
 
 
 def lines_at_x(ax, x):
     """Vertical Line2D artists of ``ax`` at abscissa ``x``."""
-    return [ln for ln in ax.get_lines() if len(set(np.atleast_1d(ln.get_xdata()))) == 1
-            and np.isclose(np.atleast_1d(ln.get_xdata())[0], x)]
+    return [
+        ln
+        for ln in ax.get_lines()
+        if len(set(np.atleast_1d(ln.get_xdata()))) == 1 and np.isclose(np.atleast_1d(ln.get_xdata())[0], x)
+    ]
 
 
 def close_all():
@@ -128,8 +139,10 @@ def test_linear_r2_is_one_for_a_linear_return_and_less_for_the_viapoint_bowl(dat
     assert rp.linear_r2(demos, true_r(demos)) < 1.0
 
 
-@pytest.mark.parametrize("kind, variance, n_gps, dim", [("single", False, 1, 8), ("single", True, 1, 16),
-                                                         ("multi", False, 4, 2), ("multi", True, 4, 4)])
+@pytest.mark.parametrize(
+    "kind, variance, n_gps, dim",
+    [("single", False, 1, 8), ("single", True, 1, 16), ("multi", False, 4, 2), ("multi", True, 4, 4)],
+)
 def test_model_layout_reads_the_model(kind, variance, n_gps, dim):
     from sarl_lib.reward_models import empty_model
 
@@ -154,7 +167,9 @@ def test_gp_fit_figure_draws_both_sets_per_posterior_and_one_bar_per_input(singl
     heights = [p.get_height() for p in relevance.containers[0]]
     np.testing.assert_allclose(heights, expected)
     bound_lines = [ln for ln in relevance.get_lines() if ln.get_linestyle() == ":"]
-    assert sorted(ln.get_ydata()[0] for ln in bound_lines) == pytest.approx(np.log10(gp_search.LENGTH_SCALE_RANGE))
+    assert sorted(ln.get_ydata()[0] for ln in bound_lines) == pytest.approx(
+        np.log10(gp_search.LENGTH_SCALE_RANGE)
+    )
     close_all()
 
 
@@ -168,9 +183,15 @@ def test_compare_searches_fits_every_combination_from_the_same_starts(data):
         lmls = [fits[(name, m, 0)].lml for m in gp_search.METHODS]
         assert abs(lmls[0] - lmls[1]) < 1e-3  # a 2-D problem: both searches reach the same optimum
         for m in gp_search.METHODS:
-            assert fits[(name, m, 2)].lml >= fits[(name, m, 0)].lml - 1e-9  # the first start is among the three
+            assert (
+                fits[(name, m, 2)].lml >= fits[(name, m, 0)].lml - 1e-9
+            )  # the first start is among the three
     for row in rows:
-        assert row["hit_cap"] is None if (row["method"] == "lbfgsb" or row["starts"] > 1) else isinstance(row["hit_cap"], bool)
+        assert (
+            row["hit_cap"] is None
+            if (row["method"] == "lbfgsb" or row["starts"] > 1)
+            else isinstance(row["hit_cap"], bool)
+        )
         assert row["method"] != "lbfgsb" or row["n_qp_solves"] == 0  # the trust region may need no QP at all
 
 
@@ -212,8 +233,16 @@ def synthetic_walkthrough(model, batch, tol):
     asked = rp.EPDRound(br, j, None, "asked", -0.01)
     stop = rp.EPDRound(br, None, None, "below threshold", None)
     K = len(batch)
-    return rp.EPDWalkthrough(2, tuple(range(100, 100 + K)), tuple(k >= K // 2 for k in range(K)), batch,
-                             true_r(batch), (asked, stop), tol, H)
+    return rp.EPDWalkthrough(
+        2,
+        tuple(range(100, 100 + K)),
+        tuple(k >= K // 2 for k in range(K)),
+        batch,
+        true_r(batch),
+        (asked, stop),
+        tol,
+        H,
+    )
 
 
 def test_epd_figure_shows_the_batch_weights_and_the_threshold(single, data):
@@ -223,10 +252,12 @@ def test_epd_figure_shows_the_batch_weights_and_the_threshold(single, data):
     fig = rp.epd_figure(walk)
     paths, returns, weights, divergence = fig.axes
     assert len(paths.get_lines()) == len(batch) + 1  # the batch and the viapoint
-    assert max(paths.get_lines()[:len(batch)], key=lambda ln: ln.get_linewidth()) is paths.get_lines()[j]
+    assert max(paths.get_lines()[: len(batch)], key=lambda ln: ln.get_linewidth()) is paths.get_lines()[j]
     assert [len(c) for c in returns.containers if isinstance(c, ErrorbarContainer)] != []
     assert [len(c) for c in weights.containers if isinstance(c, BarContainer)] == [len(batch)] * 3
-    np.testing.assert_allclose([p.get_height() for p in weights.containers[0]], walk.rounds[0].breakdown.current)
+    np.testing.assert_allclose(
+        [p.get_height() for p in weights.containers[0]], walk.rounds[0].breakdown.current
+    )
     assert len(divergence.containers[0]) == len(batch)
     assert any(np.allclose(ln.get_ydata(), walk.tol) for ln in divergence.get_lines())
     asked = [ln for ln in divergence.get_lines() if ln.get_marker() == "v"]
@@ -250,8 +281,15 @@ def test_segment_epd_figure_needs_segments_and_marks_the_arg_max(single, multi, 
 
 
 def small_learner_config(reward, tol, n_updates=3):
-    return LearnerConfig(task=tasks.TaskConfig(task="viapoint"), reward=reward, tol=tol, n_initial=3,
-                         pibb=pibb.PIBBConfig(n_updates=n_updates), gp_method="lbfgsb", seed=11)
+    return LearnerConfig(
+        task=tasks.TaskConfig(task="viapoint"),
+        reward=reward,
+        tol=tol,
+        n_initial=3,
+        pibb=pibb.PIBBConfig(n_updates=n_updates),
+        gp_method="lbfgsb",
+        seed=11,
+    )
 
 
 @pytest.mark.parametrize("reward", ["single", "multi"])
@@ -286,9 +324,13 @@ def test_exploration_rollouts_are_the_learners_initial_demonstrations():
     while (q := learner.ask()) is not None and q.iteration == 0:
         demos.append(q.traj)
         learner.tell(0.01 * len(demos))
-    np.testing.assert_array_equal(rp.exploration_rollouts(cfg, cfg.n_initial + 2)[:cfg.n_initial], np.stack(demos))
+    np.testing.assert_array_equal(
+        rp.exploration_rollouts(cfg, cfg.n_initial + 2)[: cfg.n_initial], np.stack(demos)
+    )
     expert = ComputerExpert(cfg.task, ExpertConfig(sigma=0.0))
-    np.testing.assert_allclose(rp.rate(expert, np.stack(demos), rng=seeding.stream(0, "expert")), true_r(np.stack(demos)))
+    np.testing.assert_allclose(
+        rp.rate(expert, np.stack(demos), rng=seeding.stream(0, "expert")), true_r(np.stack(demos))
+    )
 
 
 # -- convergence, surfaces, trajectories -------------------------------------------------------------------------
@@ -299,10 +341,22 @@ def fake_history(n, segmented):
     for k in range(n):
         seg = rng.normal(0, 0.01, 4)
         extra = dict(model_segment_returns=seg, model_segment_std=np.full(4, 0.001)) if segmented else {}
-        out.append(Validation(iteration=k, theta=np.zeros((2, 20)), traj=np.zeros((800, 2)),
-                              true_return=float(seg.sum() - 0.001), true_segment_returns=seg - 0.001,
-                              viapoint_distance=0.1, viaplane_sse=0.1, n_queries=0, n_rollouts=0,
-                              model_return=float(seg.sum()), model_std=0.002, **extra))
+        out.append(
+            Validation(
+                iteration=k,
+                theta=np.zeros((2, 20)),
+                traj=np.zeros((800, 2)),
+                true_return=float(seg.sum() - 0.001),
+                true_segment_returns=seg - 0.001,
+                viapoint_distance=0.1,
+                viaplane_sse=0.1,
+                n_queries=0,
+                n_rollouts=0,
+                model_return=float(seg.sum()),
+                model_std=0.002,
+                **extra,
+            )
+        )
     return out
 
 
@@ -325,7 +379,9 @@ def test_convergence_figure_segmented_has_a_panel_per_segment():
     fig = rp.convergence_figure(history, queries=queries, segmented=True)
     assert len(fig.axes) == 4
     for s, ax in enumerate(fig.axes):
-        np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), [h.model_segment_returns[s] for h in history])
+        np.testing.assert_allclose(
+            ax.get_lines()[0].get_ydata(), [h.model_segment_returns[s] for h in history]
+        )
         assert len(ax.get_lines()) == (3 if s == VIA_SEG else 2)
     close_all()
 
@@ -335,9 +391,18 @@ def test_convergence_figure_draws_a_given_reference_and_the_ratings(segmented):
     """The human-expert variant: another reference under its own label, and every rating at its iteration."""
     history = fake_history(5, segmented)
     ref = np.arange(5 * (4 if segmented else 1), dtype=float).reshape((5, 4) if segmented else (5,))
-    queries = [rated(i, i, VIA_SEG if segmented else None, it, rating=0.1 * i) for i, it in enumerate((0, 0, 2, 3))]
-    fig = rp.convergence_figure(history, queries=queries, segmented=segmented, reference=ref,
-                                reference_label="expert return", show_ratings=True, ratings_label="ratings")
+    queries = [
+        rated(i, i, VIA_SEG if segmented else None, it, rating=0.1 * i) for i, it in enumerate((0, 0, 2, 3))
+    ]
+    fig = rp.convergence_figure(
+        history,
+        queries=queries,
+        segmented=segmented,
+        reference=ref,
+        reference_label="expert return",
+        show_ratings=True,
+        ratings_label="ratings",
+    )
     ax = fig.axes[VIA_SEG if segmented else 0]
     line = next(l for l in ax.get_lines() if l.get_label() == "expert return")
     np.testing.assert_array_equal(line.get_ydata(), ref[:, VIA_SEG] if segmented else ref)
@@ -386,7 +451,9 @@ def test_reward_surface_is_the_segment_gp_mean(multi):
     gx, gy = rp.surface_grid(g.X, 5)
     XX, YY = np.meshgrid(gx, gy)
     expected = gp.predict(g.post, np.column_stack([XX.ravel(), YY.ravel()]), noise=False)[0]
-    np.testing.assert_allclose(np.asarray(image.get_array()).ravel(), expected)  # row i = gy[i] (origin lower)
+    np.testing.assert_allclose(
+        np.asarray(image.get_array()).ravel(), expected
+    )  # row i = gy[i] (origin lower)
     left, right, bottom, top = image.get_extent()
     assert left < gx[0] < gx[-1] < right and bottom < gy[0] < gy[-1] < top
     close_all()

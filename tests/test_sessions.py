@@ -1,4 +1,5 @@
 """Rating session files (sarl_lib.sessions): format round trip, refusals, nothing ever rewritten."""
+
 from __future__ import annotations
 
 import json
@@ -10,8 +11,16 @@ import textwrap
 import pytest
 
 from sarl_lib.rating import sessions
-from sarl_lib.rating.sessions import (DamagedSessionError, ForeignFileError, RateEvent, RatingScale, ReplayMismatchError,
-                               Session, SessionError, UndoEvent)
+from sarl_lib.rating.sessions import (
+    DamagedSessionError,
+    ForeignFileError,
+    RateEvent,
+    RatingScale,
+    ReplayMismatchError,
+    Session,
+    SessionError,
+    UndoEvent,
+)
 
 
 def _cfg(protocol="viapoint_single", n_updates=2, seed=3):
@@ -19,7 +28,12 @@ def _cfg(protocol="viapoint_single", n_updates=2, seed=3):
 
 
 def _q(i, rollout=None, segment=None, iteration=0):
-    return {"query": i, "rollout": i if rollout is None else rollout, "segment": segment, "iteration": iteration}
+    return {
+        "query": i,
+        "rollout": i if rollout is None else rollout,
+        "segment": segment,
+        "iteration": iteration,
+    }
 
 
 @pytest.fixture
@@ -36,17 +50,26 @@ def recorded(tmp_path):
 
 
 # -- protocols --------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("name, task, reward, variance, tol", [
-    ("viapoint_single", "viapoint", "single", False, 1e-1),
-    ("viapoint_multi", "viapoint", "multi", False, 1e-1),
-    ("advancedx_single", "viapoint_viaplane", "single", False, 1e-1),
-    ("advancedx_multi", "viapoint_viaplane", "multi", False, 3e-2),
-    ("advancedx_var_single", "viapoint_viaplane", "single", True, 1e-1),
-    ("advancedx_var_multi", "viapoint_viaplane", "multi", True, 5e-2),
-])
+@pytest.mark.parametrize(
+    "name, task, reward, variance, tol",
+    [
+        ("viapoint_single", "viapoint", "single", False, 1e-1),
+        ("viapoint_multi", "viapoint", "multi", False, 1e-1),
+        ("advancedx_single", "viapoint_viaplane", "single", False, 1e-1),
+        ("advancedx_multi", "viapoint_viaplane", "multi", False, 3e-2),
+        ("advancedx_var_single", "viapoint_viaplane", "single", True, 1e-1),
+        ("advancedx_var_multi", "viapoint_viaplane", "multi", True, 5e-2),
+    ],
+)
 def test_manual_protocols_follow_the_original_manual_variants(name, task, reward, variance, tol):
     cfg = sessions.manual_config(name, seed=7)
-    assert (cfg.task.task, cfg.reward, cfg.variance_features, cfg.tol, cfg.seed) == (task, reward, variance, tol, 7)
+    assert (cfg.task.task, cfg.reward, cfg.variance_features, cfg.tol, cfg.seed) == (
+        task,
+        reward,
+        variance,
+        tol,
+        7,
+    )
     assert cfg.pibb.n_updates == 49 and cfg.n_initial == 8
     assert sessions.manual_config(name, n_updates=3).pibb.n_updates == 3
 
@@ -66,8 +89,14 @@ def test_round_trip_header_events_and_effective_ratings(recorded):
     assert header["session"] == "alice" and header["protocol"] == "viapoint_single"
     assert header["scale"] == {"low": 0.0, "high": 10.0, "step": 0.1}
     assert [json.loads(line)["event"] for line in lines[1:]] == ["rate", "rate", "rate", "undo", "rate"]
-    assert json.loads(lines[4]) | {"time": None} == {"n": 4, "event": "undo", "undoes": 3, "query": 2,
-                                                     "reason": "expert", "time": None}
+    assert json.loads(lines[4]) | {"time": None} == {
+        "n": 4,
+        "event": "undo",
+        "undoes": 3,
+        "query": 2,
+        "reason": "expert",
+        "time": None,
+    }
 
     contents = sessions.read_session(recorded)
     assert contents.header.learner_config() == _cfg()
@@ -91,7 +120,14 @@ def test_each_rating_is_on_disk_when_log_rating_returns(tmp_path):
 def test_effective_ratings_is_a_stack():
     rate = lambda n, q, r: RateEvent(n, q, q, None, 0, r, "t")  # noqa: E731
     undo = lambda n, m, q: UndoEvent(n, m, q, "expert", "t")  # noqa: E731
-    events = [rate(1, 0, 1.0), rate(2, 1, 2.0), undo(3, 2, 1), undo(4, 1, 0), rate(5, 0, 5.0), rate(6, 1, 6.0)]
+    events = [
+        rate(1, 0, 1.0),
+        rate(2, 1, 2.0),
+        undo(3, 2, 1),
+        undo(4, 1, 0),
+        rate(5, 0, 5.0),
+        rate(6, 1, 6.0),
+    ]
     assert [e.rating for e in sessions.effective_ratings(events)] == [5.0, 6.0]
 
 
@@ -105,10 +141,18 @@ def test_resume_appends_after_the_existing_lines(recorded):
 
 
 # -- refusals when logging ----------------------------------------------------------------------------------
-@pytest.mark.parametrize("bad, needle", [
-    (float("nan"), "nan"), (float("inf"), "inf"), (-0.1, "-0.1"), (10.5, "10.5"), ("7", "'7'"), (True, "True"),
-    (None, "None"),
-])
+@pytest.mark.parametrize(
+    "bad, needle",
+    [
+        (float("nan"), "nan"),
+        (float("inf"), "inf"),
+        (-0.1, "-0.1"),
+        (10.5, "10.5"),
+        ("7", "'7'"),
+        (True, "True"),
+        (None, "None"),
+    ],
+)
 def test_bad_ratings_are_refused_and_nothing_is_written(tmp_path, bad, needle):
     path = tmp_path / "s.jsonl"
     s = Session.create(path, _cfg())
@@ -214,8 +258,8 @@ def test_truncated_last_line_is_reported_and_appending_refused_until_repaired(re
     assert recorded.read_bytes() == cut
 
     side = sessions.repair_tail(recorded)  # the user's decision: the damaged bytes go to a side file
-    intact = cut[:cut.rindex(b"\n") + 1]
-    assert side.read_bytes() == cut[len(intact):]
+    intact = cut[: cut.rindex(b"\n") + 1]
+    assert side.read_bytes() == cut[len(intact) :]
     assert recorded.read_bytes() == intact
     with Session.open(recorded) as s:
         assert [e.rating for e in s.effective] == [4.5, 7.0]
@@ -253,24 +297,31 @@ def _rewrite(path, line_index, change):
     return path.read_bytes()
 
 
-@pytest.mark.parametrize("change, error, needle", [
-    (lambda h: h.update(format="something-else"), ForeignFileError, "format='something-else'"),
-    (lambda h: h.update(version=4), SessionError, "format version 4"),
-    (lambda h: h.update(version=True), SessionError, "format version True"),
-    (lambda h: h.update(session="bob"), SessionError, "file name says session 'alice'.*header.*'bob'"),
-    (lambda h: h.update(created=20240101), SessionError, "created must be a string"),
-    (lambda h: h.update(rater=7), SessionError, "rater must be a name"),
-    (lambda h: h.pop("rater"), SessionError, "missing key.*rater"),
-    (lambda h: h["config"].update(reward="bayesian"), SessionError, "config fails validation.*'bayesian'"),
-    (lambda h: h["config"].update(colour="red"), SessionError, "config fails validation.*colour"),
-    (lambda h: h["config"].pop("tol"), SessionError, "config fails validation.*tol"),
-    (lambda h: h["config"].update(reward="true"), SessionError, "asks no queries"),
-    (lambda h: h.update(seed=4), SessionError, "seed 4 does not match"),
-    (lambda h: h.update(protocol="mystery"), SessionError, "unknown protocol 'mystery'"),
-    (lambda h: h.pop("scale"), SessionError, "missing key.*scale"),
-    (lambda h: h.update(extra=1), SessionError, "unknown key.*extra"),
-    (lambda h: h.update(scale={"low": 5, "high": 1, "step": 0.1}), SessionError, "low < high"),
-])
+@pytest.mark.parametrize(
+    "change, error, needle",
+    [
+        (lambda h: h.update(format="something-else"), ForeignFileError, "format='something-else'"),
+        (lambda h: h.update(version=4), SessionError, "format version 4"),
+        (lambda h: h.update(version=True), SessionError, "format version True"),
+        (lambda h: h.update(session="bob"), SessionError, "file name says session 'alice'.*header.*'bob'"),
+        (lambda h: h.update(created=20240101), SessionError, "created must be a string"),
+        (lambda h: h.update(rater=7), SessionError, "rater must be a name"),
+        (lambda h: h.pop("rater"), SessionError, "missing key.*rater"),
+        (
+            lambda h: h["config"].update(reward="bayesian"),
+            SessionError,
+            "config fails validation.*'bayesian'",
+        ),
+        (lambda h: h["config"].update(colour="red"), SessionError, "config fails validation.*colour"),
+        (lambda h: h["config"].pop("tol"), SessionError, "config fails validation.*tol"),
+        (lambda h: h["config"].update(reward="true"), SessionError, "asks no queries"),
+        (lambda h: h.update(seed=4), SessionError, "seed 4 does not match"),
+        (lambda h: h.update(protocol="mystery"), SessionError, "unknown protocol 'mystery'"),
+        (lambda h: h.pop("scale"), SessionError, "missing key.*scale"),
+        (lambda h: h.update(extra=1), SessionError, "unknown key.*extra"),
+        (lambda h: h.update(scale={"low": 5, "high": 1, "step": 0.1}), SessionError, "low < high"),
+    ],
+)
 def test_bad_headers_are_refused_naming_the_problem(recorded, change, error, needle):
     data = _rewrite(recorded, 0, change)
     with pytest.raises(error, match=needle):
@@ -278,24 +329,27 @@ def test_bad_headers_are_refused_naming_the_problem(recorded, change, error, nee
     assert recorded.read_bytes() == data
 
 
-@pytest.mark.parametrize("line, change, needle", [
-    (1, lambda e: e.update(rating=11.0), "line 2: rating 11.0 is outside the scale"),
-    (1, lambda e: e.update(rating=None), "line 2: rating must be a number; got None"),
-    (2, lambda e: e.update(n=7), "line 3: event number n=7, expected 2"),
-    (2, lambda e: e.update(query=5), "line 3: rating for query 5"),
-    (2, lambda e: e.update(event="edit"), "line 3: unknown event 'edit'"),
-    (2, lambda e: e.pop("rollout"), "line 3 .*missing key.*rollout"),
-    (2, lambda e: e.update(segment=4), "line 3: segment must be null or 0..3"),
-    (4, lambda e: e.update(undoes=1), "line 5: undo of event 1"),
-    (1, lambda e: e.update(n=True), "line 2: n must be an integer; got True"),
-    (1, lambda e: e.update(n=1.0), "line 2: n must be an integer; got 1.0"),
-    (2, lambda e: e.update(query=1.0), "line 3: query must be an integer; got 1.0"),
-    (2, lambda e: e.update(segment=False), "line 3: segment must be null or an integer"),
-    (1, lambda e: e.update(time=12), "line 2: time must be a string; got 12"),
-    (1, lambda e: e.update(time=None), "line 2: time must be a string; got None"),
-    (4, lambda e: e.update(reason=["x"]), "line 5: reason must be a string"),
-    (1, lambda e: e.update(rating="7"), "line 2: rating must be a number; got '7'"),
-])
+@pytest.mark.parametrize(
+    "line, change, needle",
+    [
+        (1, lambda e: e.update(rating=11.0), "line 2: rating 11.0 is outside the scale"),
+        (1, lambda e: e.update(rating=None), "line 2: rating must be a number; got None"),
+        (2, lambda e: e.update(n=7), "line 3: event number n=7, expected 2"),
+        (2, lambda e: e.update(query=5), "line 3: rating for query 5"),
+        (2, lambda e: e.update(event="edit"), "line 3: unknown event 'edit'"),
+        (2, lambda e: e.pop("rollout"), "line 3 .*missing key.*rollout"),
+        (2, lambda e: e.update(segment=4), "line 3: segment must be null or 0..3"),
+        (4, lambda e: e.update(undoes=1), "line 5: undo of event 1"),
+        (1, lambda e: e.update(n=True), "line 2: n must be an integer; got True"),
+        (1, lambda e: e.update(n=1.0), "line 2: n must be an integer; got 1.0"),
+        (2, lambda e: e.update(query=1.0), "line 3: query must be an integer; got 1.0"),
+        (2, lambda e: e.update(segment=False), "line 3: segment must be null or an integer"),
+        (1, lambda e: e.update(time=12), "line 2: time must be a string; got 12"),
+        (1, lambda e: e.update(time=None), "line 2: time must be a string; got None"),
+        (4, lambda e: e.update(reason=["x"]), "line 5: reason must be a string"),
+        (1, lambda e: e.update(rating="7"), "line 2: rating must be a number; got '7'"),
+    ],
+)
 def test_bad_events_are_refused_naming_line_and_value(recorded, line, change, needle):
     data = _rewrite(recorded, line, change)
     with pytest.raises(SessionError, match=needle):
@@ -310,13 +364,16 @@ def test_nan_written_into_the_file_is_refused(recorded):
         Session.open(recorded)
 
 
-@pytest.mark.parametrize("content, needle", [
-    (b"", "empty"),
-    (b"time,x,y\n0,0.0,0.5\n", "line 1 is not a JSON header"),
-    (json.dumps({"cells": [], "nbformat": 4}).encode() + b"\n", "format=None"),
-    (b"[1, 2, 3]\n", "format='list'"),
-    (b'{"format": "sarl-rating-session", "vers', "header line is cut short"),
-])
+@pytest.mark.parametrize(
+    "content, needle",
+    [
+        (b"", "empty"),
+        (b"time,x,y\n0,0.0,0.5\n", "line 1 is not a JSON header"),
+        (json.dumps({"cells": [], "nbformat": 4}).encode() + b"\n", "format=None"),
+        (b"[1, 2, 3]\n", "format='list'"),
+        (b'{"format": "sarl-rating-session", "vers', "header line is cut short"),
+    ],
+)
 def test_foreign_files_are_refused(tmp_path, content, needle):
     path = tmp_path / "foreign.jsonl"
     path.write_bytes(content)
@@ -520,9 +577,11 @@ def test_only_finished_sessions_count_and_unfinished_ones_are_named(tmp_path):
     _fake_finished(tmp_path / "dan.jsonl", protocol="viapoint_multi")
     found, notes = catalogue.finished_sessions("viapoint_single", _cfg(seed=0), tmp_path)
     assert [(e.path.name, e.rater) for e in found] == [("alice.jsonl", "Alice")]
-    assert notes == ["bob.jsonl (rater Bob): not used, recorded with other settings than this run: "
-                     "pibb.n_updates 3 (this run: 2)",
-                     "carol.jsonl (rater Carol): not used, unfinished (1 rating(s) so far)"]
+    assert notes == [
+        "bob.jsonl (rater Bob): not used, recorded with other settings than this run: "
+        "pibb.n_updates 3 (this run: 2)",
+        "carol.jsonl (rater Carol): not used, unfinished (1 rating(s) so far)",
+    ]
     assert [p.name for p in catalogue.finished_paths(tmp_path)] == ["alice.jsonl", "bob.jsonl", "dan.jsonl"]
 
 
@@ -574,6 +633,11 @@ def test_make_reproduce_depends_on_the_finished_sessions_only(tmp_path):
     _fake_finished(tmp_path / "alice.jsonl")
     with Session.create(tmp_path / "bob.jsonl", _cfg(), protocol="viapoint_single") as s:  # unfinished
         s.log_rating(_q(0), 1.0)
-    out = subprocess.run([sys.executable, "-m", "sarl_lib.rating.catalogue", str(tmp_path)], capture_output=True,
-                         text=True, timeout=300, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "sarl_lib.rating.catalogue", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    ).stdout
     assert [line.rsplit("/", 1)[-1] for line in out.split()] == ["alice.jsonl"]

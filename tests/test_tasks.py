@@ -1,4 +1,5 @@
 """Tests of sarl_lib.tasks on hand-built trajectories with closed-form returns (facts §2)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -101,7 +102,9 @@ def test_batches_match_single_trajectories():
     for fn in (tasks.viapoint_distance, tasks.viaplane_sse, tasks.singular):
         np.testing.assert_array_equal(fn(trajs), [fn(t) for t in trajs])
     for task in (VIA, BOTH):
-        np.testing.assert_array_equal(tasks.true_return(trajs, task), [tasks.true_return(t, task) for t in trajs])
+        np.testing.assert_array_equal(
+            tasks.true_return(trajs, task), [tasks.true_return(t, task) for t in trajs]
+        )
         seg = tasks.true_segment_returns(trajs, task)
         assert seg.shape == (3, 4)
         np.testing.assert_array_equal(seg, [tasks.true_segment_returns(t, task) for t in trajs])

@@ -4,6 +4,7 @@ per-process controller rebuilt once modules were imported since it was built.
 ``make test`` exports OMP_NUM_THREADS=1, under which one thread is what BLAS uses anyway; so the pools are
 first raised to two threads here (threadpoolctl), and the context must bring them down to one.
 """
+
 from __future__ import annotations
 
 import sys

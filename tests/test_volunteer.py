@@ -1,15 +1,16 @@
 """Rate a segment now: a volunteered rating in the rating window (segment protocols), logged and replayed
 like any other rating; bad input is refused with its reason and logs nothing."""
+
 from __future__ import annotations
 
 import json
 
 import numpy as np
 import pytest
+from test_rating import _events, _window, assert_same_learner, expert_rating
 
 from sarl_lib.rating import sessions
 from sarl_lib.rating.sessions import SessionError
-from test_rating import _events, _window, assert_same_learner, expert_rating
 
 
 def _to_first_update(w) -> None:
@@ -22,8 +23,12 @@ def _to_first_update(w) -> None:
 def _free(w):
     """A (rollout, segment) of the current batch not rated yet and not the one asked."""
     q, rated = w.query, {(r.rollout, r.segment) for r in w.learner.queries}
-    return next((r, s) for r in w.learner.current_batch for s in range(4)
-                if (r, s) not in rated and (r, s) != (q.rollout_id, q.segment))
+    return next(
+        (r, s)
+        for r in w.learner.current_batch
+        for s in range(4)
+        if (r, s) not in rated and (r, s) != (q.rollout_id, q.segment)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -51,13 +56,17 @@ def test_a_volunteered_rating_is_logged_and_replays_bit_for_bit(volunteered):
     w, (rollout, segment) = volunteered
     events = _events(w.session.path)
     vol = [e for e in events if e["event"] == "volunteer"]
-    assert [(e["rollout"], e["segment"], e["rating"]) for e in vol][0] == (rollout, segment, 7.5) and len(vol) == 2
+    assert [(e["rollout"], e["segment"], e["rating"]) for e in vol][0] == (rollout, segment, 7.5) and len(
+        vol
+    ) == 2
     assert json.loads(w.session.path.read_text().splitlines()[0])["version"] == 3
     assert [(v.rollout, v.segment) for v in w.session.volunteered] == [(rollout, segment)]
     assert [q.source for q in w.learner.queries].count("volunteered") == 1
     headless = sessions.replay(sessions.Session.open(w.session.path, readonly=True))
     assert_same_learner(headless, w.learner)
-    result = sessions.session_results(w.session.path)  # no warning: the done event counts the answered queries
+    result = sessions.session_results(
+        w.session.path
+    )  # no warning: the done event counts the answered queries
     assert result.queries == w.result.queries and np.array_equal(result.final_traj, w.result.final_traj)
     assert sessions.results_summary(result)["n_volunteered"] == 1
 
@@ -81,12 +90,19 @@ def test_bad_volunteers_are_refused_and_log_nothing(tmp_path):
     _to_first_update(w)
     before, batch = log.read_bytes(), w.learner.current_batch
     rollout, segment = _free(w)
-    assert not w.volunteer_row.button.disabled and [v for _, v in w.volunteer_row.rollout.options] == list(batch)
-    for args, reason in [((rollout, segment, float("nan")), "finite"), ((rollout, segment, 10.5), "outside the scale"),
-                         ((rollout, segment, "7"), "must be a number"), ((rollout, 4, 5.0), "segment 4 does not exist"),
-                         ((rollout, -1, 5.0), "does not exist"), ((rollout, None, 5.0), "does not exist"),
-                         ((0, segment, 5.0), "rollout 0 is not in the current batch"),
-                         ((10_000, segment, 5.0), "not in the current batch")]:
+    assert not w.volunteer_row.button.disabled and [v for _, v in w.volunteer_row.rollout.options] == list(
+        batch
+    )
+    for args, reason in [
+        ((rollout, segment, float("nan")), "finite"),
+        ((rollout, segment, 10.5), "outside the scale"),
+        ((rollout, segment, "7"), "must be a number"),
+        ((rollout, 4, 5.0), "segment 4 does not exist"),
+        ((rollout, -1, 5.0), "does not exist"),
+        ((rollout, None, 5.0), "does not exist"),
+        ((0, segment, 5.0), "rollout 0 is not in the current batch"),
+        ((10_000, segment, 5.0), "not in the current batch"),
+    ]:
         with pytest.raises(SessionError, match=reason) as refused:
             w.volunteer(*args)
         assert "nothing was logged" in str(refused.value) and log.read_bytes() == before
@@ -100,10 +116,16 @@ def test_bad_volunteers_are_refused_and_log_nothing(tmp_path):
     for text, reason in [("abc", "'abc' is not a number"), ("nan", "finite number"), ("", "type the rating")]:
         row.rating.value = text
         row.button.click()
-        assert w.message_text.startswith("Refused: ") and reason in w.message_text and log.read_bytes() == after
+        assert (
+            w.message_text.startswith("Refused: ") and reason in w.message_text and log.read_bytes() == after
+        )
     row.rating.value = "2.5"
     row.button.click()
-    assert _events(log)[-1]["event"] == "volunteer" and _events(log)[-1]["rating"] == 2.5 and row.rating.value == ""
+    assert (
+        _events(log)[-1]["event"] == "volunteer"
+        and _events(log)[-1]["rating"] == 2.5
+        and row.rating.value == ""
+    )
 
 
 def test_a_single_gp_window_has_no_volunteer_row(tmp_path):
@@ -124,6 +146,6 @@ def test_the_reader_checks_volunteer_events(volunteered, tmp_path):
     i = next(i for i, line in enumerate(lines) if '"volunteer"' in line)
     bad = json.loads(lines[i])
     bad["query"] += 1
-    copy.write_text("\n".join(lines[:i] + [json.dumps(bad)] + lines[i + 1:]) + "\n")
+    copy.write_text("\n".join(lines[:i] + [json.dumps(bad)] + lines[i + 1 :]) + "\n")
     with pytest.raises(SessionError, match=f"line {i + 1}: volunteered rating while query {bad['query']}"):
         sessions.read_session(copy)

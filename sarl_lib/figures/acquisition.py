@@ -7,6 +7,7 @@
   sigma points, EPD against lambda_a;
 * :func:`segment_epd_figure` -- EPD per rollout and segment for the multi GP (thesis 5-3, Alg. 3 line 11).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -148,16 +149,26 @@ def _walkthrough(learner, record, models) -> EPDWalkthrough:
         with threads.one_blas_thread():
             br = epd_breakdown(model, batch, cfg.pibb.h)
         if br.nominee() != done.nominee or not np.allclose(br.epd, done.values, rtol=1e-9, atol=1e-15):
-            raise RuntimeError(f"pass {i}: the breakdown (arg max {br.nominee()}) disagrees with the learner's "
-                               f"record (arg max {done.nominee})")
+            raise RuntimeError(
+                f"pass {i}: the breakdown (arg max {br.nominee()}) disagrees with the learner's "
+                f"record (arg max {done.nominee})"
+            )
         asked = done.decision == "asked"
         j, s = done.nominee
         rating = next(q.rating for q in learner.queries if q.query == done.query) if asked else None
-        rounds.append(EPDRound(br, j if asked else None, (None if cfg.reward == "single" else s) if asked else None,
-                               done.decision, rating))
+        rounds.append(
+            EPDRound(
+                br,
+                j if asked else None,
+                (None if cfg.reward == "single" else s) if asked else None,
+                done.decision,
+                rating,
+            )
+        )
     true = np.asarray(tasks.true_return(batch, cfg.task), float)
-    return EPDWalkthrough(record.iteration, record.batch, record.reused, batch, true, tuple(rounds), cfg.tol,
-                          cfg.pibb.h)
+    return EPDWalkthrough(
+        record.iteration, record.batch, record.reused, batch, true, tuple(rounds), cfg.tol, cfg.pibb.h
+    )
 
 
 def epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str | None = None):
@@ -185,11 +196,19 @@ def _batch_panel(ax, walk: EPDWalkthrough, j: int) -> None:
     """(a) of :func:`epd_figure`: the batch in the x-y plane, nominee ``j`` highlighted, reused rollouts dashed."""
     K = len(walk.rollout_ids)
     for k in range(K):
-        ax.plot(walk.batch[k, :, 0], walk.batch[k, :, 1], color=MODEL_COLOUR if k == j else style.NEUTRAL,
-                lw=2.0 if k == j else 0.9, ls="--" if walk.reused[k] else "-", zorder=3 if k == j else 2,
-                label=f"nominee: rollout {walk.rollout_ids[j]}" if k == j else None)
+        ax.plot(
+            walk.batch[k, :, 0],
+            walk.batch[k, :, 1],
+            color=MODEL_COLOUR if k == j else style.NEUTRAL,
+            lw=2.0 if k == j else 0.9,
+            ls="--" if walk.reused[k] else "-",
+            zorder=3 if k == j else 2,
+            label=f"nominee: rollout {walk.rollout_ids[j]}" if k == j else None,
+        )
     vx, vy = tasks.VIAPOINT
-    ax.plot([vx], [vy], color=style.VIAPOINT_COLOUR, marker="+", ms=14, mew=2, linestyle="none", label="viapoint")
+    ax.plot(
+        [vx], [vy], color=style.VIAPOINT_COLOUR, marker="+", ms=14, mew=2, linestyle="none", label="viapoint"
+    )
     ax.set_xlabel("tool position x [m]")
     ax.set_ylabel("tool position y [m]")
     ax.set_title(f"(a) batch of update {walk.update} ({K} rollouts; dashed: reused)")
@@ -201,7 +220,9 @@ def _batch_panel(ax, walk: EPDWalkthrough, j: int) -> None:
 def _model_panel(ax, walk: EPDWalkthrough, br: EPDBreakdown, ticks) -> None:
     """(b) of :func:`epd_figure`: model return ± std per rollout beside the noiseless true return."""
     x, j = np.arange(len(ticks)), br.nominee()[0]
-    ax.errorbar(x, br.mean, yerr=br.std, fmt="o", color=MODEL_COLOUR, capsize=3, label="model return, mean ± std")
+    ax.errorbar(
+        x, br.mean, yerr=br.std, fmt="o", color=MODEL_COLOUR, capsize=3, label="model return, mean ± std"
+    )
     ax.plot(x, walk.true_returns, "x", color=TRUE_COLOUR, ms=8, mew=2, label="true return (noiseless)")
     ax.plot([j], [br.mean[j]], "o", ms=13, mfc="none", mec="k", label="nominee")
     ax.set_xticks(x, ticks)
@@ -216,8 +237,16 @@ def _weights_panel(ax, walk: EPDWalkthrough, br: EPDBreakdown, ticks) -> None:
     """(c) of :func:`epd_figure`: current PI^BB weights and those after a sigma-point rating of the nominee."""
     x, (j, s), w = np.arange(len(ticks)), br.nominee(), 0.27
     ax.bar(x - w, br.current, width=w, color=style.NEUTRAL, label="P~ current model")
-    ax.bar(x, br.sigma_weights[j, s, 0], width=w, color=style.SEGMENT_COLOURS[0], label="P* rating mu + sigma")
-    ax.bar(x + w, br.sigma_weights[j, s, 1], width=w, color=style.SEGMENT_COLOURS[1], label="P* rating mu - sigma")
+    ax.bar(
+        x, br.sigma_weights[j, s, 0], width=w, color=style.SEGMENT_COLOURS[0], label="P* rating mu + sigma"
+    )
+    ax.bar(
+        x + w,
+        br.sigma_weights[j, s, 1],
+        width=w,
+        color=style.SEGMENT_COLOURS[1],
+        label="P* rating mu - sigma",
+    )
     ax.set_xticks(x, ticks)
     ax.set_xlabel("rollout id (* reused)")
     ax.set_ylabel("PI^BB weight")
@@ -231,14 +260,27 @@ def _passes_panel(ax, walk: EPDWalkthrough, round_index: int, ticks) -> None:
     """(d) of :func:`epd_figure`: EPD of every rollout (its best segment) in every pass, against lambda_a."""
     x = np.arange(len(ticks))
     best = [r.breakdown.epd.max(axis=1) for r in walk.rounds]
-    ax.bar(x, np.maximum(best[round_index], 1e-300), color=MODEL_COLOUR, alpha=0.6, label=f"pass {round_index + 1}")
+    ax.bar(
+        x,
+        np.maximum(best[round_index], 1e-300),
+        color=MODEL_COLOUR,
+        alpha=0.6,
+        label=f"pass {round_index + 1}",
+    )
     for i, values in enumerate(best):
         if i != round_index:
             ax.plot(x, values, "o-", ms=4, lw=0.8, label=f"pass {i + 1}")
     for i, r in enumerate(walk.rounds):
         if r.asked is not None:
-            ax.plot([r.asked], [best[i][r.asked]], marker="v", color="k", ms=8, linestyle="none",
-                    label="asked" if i == 0 else None)
+            ax.plot(
+                [r.asked],
+                [best[i][r.asked]],
+                marker="v",
+                color="k",
+                ms=8,
+                linestyle="none",
+                label="asked" if i == 0 else None,
+            )
     ax.axhline(walk.tol, color="k", ls="--", lw=1.2, label=f"lambda_a = {walk.tol:g}")
     style.log_axis(ax, "y")
     positive = np.concatenate([b[b > 0] for b in best] + [np.array([walk.tol])])
@@ -256,7 +298,9 @@ def segment_epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str
     log10 EPD, the cells above lambda_a outlined and the asked one marked. Needs a multi-GP walkthrough."""
     br = walk.rounds[round_index].breakdown
     if br.epd.shape[1] != tasks.N_SEGMENTS:
-        raise ValueError(f"segment EPD needs a multi-GP walkthrough (EPD per segment); got shape {br.epd.shape}")
+        raise ValueError(
+            f"segment EPD needs a multi-GP walkthrough (EPD per segment); got shape {br.epd.shape}"
+        )
     K = len(walk.rollout_ids)
     fig, ax = style.subplots(1, 1, height=3.6)
     values = np.log10(np.maximum(br.epd.T, 1e-300))
@@ -266,8 +310,16 @@ def segment_epd_figure(walk: EPDWalkthrough, *, round_index: int = 0, title: str
     for j, s in zip(*np.nonzero(br.epd > walk.tol)):
         ax.add_patch(plt.Rectangle((j - 0.5, s - 0.5), 1, 1, fill=False, ec="cyan", lw=2.0))
     j, s = br.nominee()
-    ax.plot([j], [s], marker="*", color="white", mec="k", ms=16, linestyle="none",
-            label=f"arg max: rollout {walk.rollout_ids[j]}, segment {s + 1} (EPD {br.epd[j, s]:.3g})")
+    ax.plot(
+        [j],
+        [s],
+        marker="*",
+        color="white",
+        mec="k",
+        ms=16,
+        linestyle="none",
+        label=f"arg max: rollout {walk.rollout_ids[j]}, segment {s + 1} (EPD {br.epd[j, s]:.3g})",
+    )
     ax.set_xticks(np.arange(K), [f"{rid}{'*' if r else ''}" for rid, r in zip(walk.rollout_ids, walk.reused)])
     ax.set_yticks(np.arange(tasks.N_SEGMENTS), [f"segment {s + 1}" for s in range(tasks.N_SEGMENTS)])
     ax.set_xlabel(f"rollout id (* reused); cyan: EPD > lambda_a = {walk.tol:g}")

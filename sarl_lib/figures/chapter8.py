@@ -7,6 +7,7 @@ names its method ("single GP" / "multi GP"), whose colour (:data:`style.METHOD_C
 takes, the others :data:`style.VARIANT_COLOURS` in order. :func:`sarl_lib.figures.trajectories.save`
 writes them.
 """
+
 from __future__ import annotations
 
 from typing import Mapping, Sequence
@@ -57,18 +58,39 @@ def mean_se(values: Sequence[float] | np.ndarray, axis: int = 0) -> tuple[np.nda
     return a.mean(axis=axis), se
 
 
-def accuracy_vs_ratings(panels: Mapping[str, Mapping[str, tuple[Sequence[float], Sequence[float]]]], *,
-                        ylabel: str, title: str = "", log: bool = True):
+def accuracy_vs_ratings(
+    panels: Mapping[str, Mapping[str, tuple[Sequence[float], Sequence[float]]]],
+    *,
+    ylabel: str,
+    title: str = "",
+    log: bool = True,
+):
     """One panel per title: for each variant label ``(ratings (n,), accuracy (n,))`` over its n trials, a
     point at the means with mean ± standard error bars on both axes."""
     fig, axes = _grid(len(panels))
     for ax, (panel, variants) in zip(axes, panels.items()):
         for i, (label, (x, y)) in enumerate(variants.items()):
             (mx, sx), (my, sy) = mean_se(x), mean_se(y)
-            ax.errorbar(mx, my, xerr=sx, yerr=sy, fmt="o", ms=6, capsize=3, color=variant_colour(panel, i),
-                        label=f"{label} ({len(x)} trials)")
-    return _finish(fig, axes, panels, xlabel="expert ratings per trial (initial and volunteered included)",
-                   ylabel=ylabel, log=log, title=title)
+            ax.errorbar(
+                mx,
+                my,
+                xerr=sx,
+                yerr=sy,
+                fmt="o",
+                ms=6,
+                capsize=3,
+                color=variant_colour(panel, i),
+                label=f"{label} ({len(x)} trials)",
+            )
+    return _finish(
+        fig,
+        axes,
+        panels,
+        xlabel="expert ratings per trial (initial and volunteered included)",
+        ylabel=ylabel,
+        log=log,
+        title=title,
+    )
 
 
 def segment_shares(panels: Mapping[str, Mapping[str, np.ndarray]], *, title: str = ""):
@@ -83,19 +105,36 @@ def segment_shares(panels: Mapping[str, Mapping[str, np.ndarray]], *, title: str
             mean = shares.mean(axis=0) if len(shares) else np.zeros(4)
             left = np.r_[0.0, np.cumsum(mean)[:-1]]
             for s in range(4):
-                ax.barh(row, mean[s], left=left[s], color=style.SEGMENT_COLOURS[s],
-                        label=f"segment {s + 1}" if row == 0 else None)
+                ax.barh(
+                    row,
+                    mean[s],
+                    left=left[s],
+                    color=style.SEGMENT_COLOURS[s],
+                    label=f"segment {s + 1}" if row == 0 else None,
+                )
             focus = float(np.mean(shares.max(axis=1))) if len(shares) else float("nan")
             ax.text(1.01, row, f"focus {focus:.0%}", va="center")
         ax.set_yticks(range(len(variants)), list(variants))
         ax.set_xlim(0, 1.15)
         ax.invert_yaxis()
-    return _finish(fig, list(axes[:, 0]), panels, xlabel="share of the active queries (mean over trials)",
-                   ylabel="", log=False, title=title)
+    return _finish(
+        fig,
+        list(axes[:, 0]),
+        panels,
+        xlabel="share of the active queries (mean over trials)",
+        ylabel="",
+        log=False,
+        title=title,
+    )
 
 
-def learning_curves(panels: Mapping[str, Mapping[str, np.ndarray]], *, ylabel: str = "validation rollout",
-                    title: str = "", log: bool = True):
+def learning_curves(
+    panels: Mapping[str, Mapping[str, np.ndarray]],
+    *,
+    ylabel: str = "validation rollout",
+    title: str = "",
+    log: bool = True,
+):
     """``panels[title][label] = (n_trials, n_points)``: mean ± standard error band per variant."""
     fig, axes = _grid(len(panels))
     for ax, (panel, curves) in zip(axes, panels.items()):

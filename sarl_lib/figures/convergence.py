@@ -4,6 +4,7 @@ Figs. 6-5 / 6-6 and the human-expert figures), and each segment GP's mean over i
 Both read the learner's records (:mod:`sarl_lib.records`): ``history`` (:class:`~sarl_lib.records.Validation`)
 and ``queries`` (:class:`~sarl_lib.records.RatedQuery`), as kept in :class:`sarl_lib.learner.TrialResult`.
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -20,7 +21,9 @@ from sarl_lib.records import RatedQuery, Validation
 def _band(ax, x, mean, std, colour: str, *, band: bool) -> None:
     """Model mean (and, with ``band``, ± its predictive std) in the model's colour."""
     if band:
-        ax.fill_between(x, mean - std, mean + std, color=colour, alpha=0.25, lw=0, label="std reward model return")
+        ax.fill_between(
+            x, mean - std, mean + std, color=colour, alpha=0.25, lw=0, label="std reward model return"
+        )
     ax.plot(x, mean, color=colour, lw=1.6, label="reward model return")
 
 
@@ -34,15 +37,25 @@ def _reference_values(history: Sequence[Validation], reference, segmented: bool)
         return np.array([h.true_segment_returns if segmented else h.true_return for h in history], float)
     values = np.asarray(reference, float)
     if values.shape != ((len(history), tasks.N_SEGMENTS) if segmented else (len(history),)):
-        raise ValueError(f"reference has shape {values.shape}; need one value per history entry"
-                         f"{' and segment' if segmented else ''}")
+        raise ValueError(
+            f"reference has shape {values.shape}; need one value per history entry"
+            f"{' and segment' if segmented else ''}"
+        )
     return values
 
 
-def convergence_figure(history: Sequence[Validation], *, queries: Sequence[RatedQuery] | None = None,
-                       segmented: bool = False, reference="true", reference_label: str = "true return",
-                       show_ratings: bool = False, ratings_label: str = "expert ratings",
-                       ylim: tuple[float, float] | None = None, title: str | None = None):
+def convergence_figure(
+    history: Sequence[Validation],
+    *,
+    queries: Sequence[RatedQuery] | None = None,
+    segmented: bool = False,
+    reference="true",
+    reference_label: str = "true return",
+    show_ratings: bool = False,
+    ratings_label: str = "expert ratings",
+    ylim: tuple[float, float] | None = None,
+    title: str | None = None,
+):
     """Return of the validation rollout under the reward model (± predictive std) against a reference, per
     policy update (thesis Figs. 6-5 / 6-6, the original's ``convergence_*`` figures, facts §7.3).
 
@@ -65,12 +78,19 @@ def convergence_figure(history: Sequence[Validation], *, queries: Sequence[Rated
     k = np.array([h.iteration for h in history], float)
     ref = _reference_values(history, reference, segmented)
     n_panels = tasks.N_SEGMENTS if segmented else 1
-    fig, axes = style.subplots(2 if segmented else 1, 2 if segmented else 1, height=7.0 if segmented else 4.2,
-                               squeeze=False, sharex=True)
+    fig, axes = style.subplots(
+        2 if segmented else 1,
+        2 if segmented else 1,
+        height=7.0 if segmented else 4.2,
+        squeeze=False,
+        sharex=True,
+    )
     axes = axes.ravel()
     colour = METHOD_COLOURS["multi" if segmented else "single"]
     keys = ("model_segment_returns", "model_segment_std") if segmented else ("model_return", "model_std")
-    means, stds = (np.array([getattr(h, key) for h in history], float).reshape(len(history), n_panels) for key in keys)
+    means, stds = (
+        np.array([getattr(h, key) for h in history], float).reshape(len(history), n_panels) for key in keys
+    )
     refs = None if ref is None else ref.reshape(len(history), n_panels)
     panel_queries = [[q for q in (queries or ()) if not segmented or q.segment == p] for p in range(n_panels)]
     flat = [_flat(panel_queries[p], None if refs is None else refs[:, p]) for p in range(n_panels)]
@@ -79,8 +99,10 @@ def convergence_figure(history: Sequence[Validation], *, queries: Sequence[Rated
         if refs is not None:
             ax.plot(k, refs[:, p], color=style.REFERENCE_COLOUR, lw=1.6, label=reference_label)
         n_active = _mark_queries(ax, panel_queries[p], ratings_label if show_ratings else None)
-        ax.set_title(f"{f'segment {p + 1}: ' if segmented else ''}{n_active} active quer{'y' if n_active == 1 else 'ies'}"
-                     + (" (every rating equal: no band)" if flat[p] else ""))
+        ax.set_title(
+            f"{f'segment {p + 1}: ' if segmented else ''}{n_active} active quer{'y' if n_active == 1 else 'ies'}"
+            + (" (every rating equal: no band)" if flat[p] else "")
+        )
         if ylim is not None:
             ax.set_ylim(*ylim)
         ax.set_ylabel("return")
@@ -104,8 +126,11 @@ def _flat(queries: Sequence[RatedQuery], ref: np.ndarray | None) -> bool:
 
 def _flat_limits(axes, flat: Sequence[bool], means: np.ndarray, refs: np.ndarray | None) -> None:
     """Give the flat panels the y-range of the others (centred on their own mean), not a ~1e-6 axis."""
-    values = [means[:, p] if refs is None else np.concatenate([means[:, p], refs[:, p]])
-              for p in range(len(flat)) if not flat[p]]
+    values = [
+        means[:, p] if refs is None else np.concatenate([means[:, p], refs[:, p]])
+        for p in range(len(flat))
+        if not flat[p]
+    ]
     half = max([0.5 * float(np.ptp(v)) for v in values] + [1e-3])
     for p, ax in enumerate(axes):
         if flat[p]:
@@ -119,22 +144,52 @@ def _mark_queries(ax, queries: Sequence[RatedQuery], ratings_label: str | None) 
     active = [q for q in queries if q.iteration > 0]
     if active:
         its = np.array([q.iteration for q in active], float)
-        ax.plot(its, np.full(len(its), 0.02), "|", color="k", ms=10, mew=1.2, transform=ax.get_xaxis_transform(),
-                label="active query")
+        ax.plot(
+            its,
+            np.full(len(its), 0.02),
+            "|",
+            color="k",
+            ms=10,
+            mew=1.2,
+            transform=ax.get_xaxis_transform(),
+            label="active query",
+        )
     if ratings_label is not None and queries:
-        ax.scatter([q.iteration for q in queries], [q.rating for q in queries], s=16, facecolors="none",
-                   edgecolors=style.RATED_COLOUR, linewidths=0.9, zorder=4, label=ratings_label)
+        ax.scatter(
+            [q.iteration for q in queries],
+            [q.rating for q in queries],
+            s=16,
+            facecolors="none",
+            edgecolors=style.RATED_COLOUR,
+            linewidths=0.9,
+            zorder=4,
+            label=ratings_label,
+        )
     return len(active)
 
 
-def expert_convergence_figure(history: Sequence[Validation], queries: Sequence[RatedQuery], *, segmented: bool,
-                              expert_returns: np.ndarray | None, reference_label: str, ratings_label: str,
-                              title: str | None = None):
+def expert_convergence_figure(
+    history: Sequence[Validation],
+    queries: Sequence[RatedQuery],
+    *,
+    segmented: bool,
+    expert_returns: np.ndarray | None,
+    reference_label: str,
+    ratings_label: str,
+    title: str | None = None,
+):
     """:func:`convergence_figure` of a human-expert run: the model against ``expert_returns`` (None: no
     reference line), with the expert's ratings scattered (thesis Figs. 6-10, 6-11, 6-20, 6-21, 6-29, 6-30)."""
-    return convergence_figure(history, queries=queries, segmented=segmented, reference=expert_returns,
-                              reference_label=reference_label, show_ratings=True, ratings_label=ratings_label,
-                              title=title)
+    return convergence_figure(
+        history,
+        queries=queries,
+        segmented=segmented,
+        reference=expert_returns,
+        reference_label=reference_label,
+        show_ratings=True,
+        ratings_label=ratings_label,
+        title=title,
+    )
 
 
 def surface_grid(X: np.ndarray, steps: int = 100) -> tuple[np.ndarray, np.ndarray]:
@@ -147,9 +202,14 @@ def surface_grid(X: np.ndarray, steps: int = 100) -> tuple[np.ndarray, np.ndarra
     return tuple(np.linspace(lo[d] - rng[d], hi[d] + rng[d], 3 * steps + 1) for d in range(2))
 
 
-def reward_surfaces_figure(model: reward_models.MultiGPModel, *, task: str = "viapoint",
-                           queries: Sequence[RatedQuery] | None = None, steps: int = 100,
-                           title: str | None = None):
+def reward_surfaces_figure(
+    model: reward_models.MultiGPModel,
+    *,
+    task: str = "viapoint",
+    queries: Sequence[RatedQuery] | None = None,
+    steps: int = 100,
+    title: str | None = None,
+):
     """Each segment GP's posterior mean over a grid of (mean x, mean y), with the rated rollouts
     (thesis Fig. 6-7; facts §7.3: grid [min - range, max + range] of the rated points, step range / 100,
     variance features set to 0, flat view with a colour bar).
@@ -160,7 +220,9 @@ def reward_surfaces_figure(model: reward_models.MultiGPModel, *, task: str = "vi
     x = 0.5 m is dashed in the segment of the plane samples.
     """
     if not isinstance(model, reward_models.MultiGPModel):
-        raise ValueError(f"reward surfaces need a MultiGPModel (one 2-D input per segment); got {type(model).__name__}")
+        raise ValueError(
+            f"reward surfaces need a MultiGPModel (one 2-D input per segment); got {type(model).__name__}"
+        )
     fig, axes = style.subplots(2, 2, height=9.0)
     via_seg = tasks.segment_of(tasks.VIAPOINT_SAMPLE)
     plane_seg = tasks.segment_of(tasks.PLANE_SAMPLES[0])
@@ -171,19 +233,49 @@ def reward_surfaces_figure(model: reward_models.MultiGPModel, *, task: str = "vi
         grid[:, 0], grid[:, 1] = XX.ravel(), YY.ravel()
         mean = gp.predict(g.post, grid, noise=False)[0].reshape(XX.shape)
         step_x, step_y = gx[1] - gx[0], gy[1] - gy[0]
-        image = ax.imshow(mean, origin="lower", aspect="auto", cmap="viridis", interpolation="nearest",
-                          extent=(gx[0] - step_x / 2, gx[-1] + step_x / 2, gy[0] - step_y / 2, gy[-1] + step_y / 2))
+        image = ax.imshow(
+            mean,
+            origin="lower",
+            aspect="auto",
+            cmap="viridis",
+            interpolation="nearest",
+            extent=(gx[0] - step_x / 2, gx[-1] + step_x / 2, gy[0] - step_y / 2, gy[-1] + step_y / 2),
+        )
         fig.colorbar(image, ax=ax, label="GP mean (segment return)")
         its = [q.iteration for q in (queries or ()) if q.segment == s]
         active = np.array(its, float) > 0 if len(its) == len(g.X) else np.zeros(len(g.X), bool)
-        ax.plot(g.X[~active, 0], g.X[~active, 1], "o", mfc="none", mec=RATED_COLOUR, ms=6, mew=1.2,
-                linestyle="none", label="initial demonstrations")
+        ax.plot(
+            g.X[~active, 0],
+            g.X[~active, 1],
+            "o",
+            mfc="none",
+            mec=RATED_COLOUR,
+            ms=6,
+            mew=1.2,
+            linestyle="none",
+            label="initial demonstrations",
+        )
         if active.any():
-            ax.plot(g.X[active, 0], g.X[active, 1], "o", color=RATED_COLOUR, mec="k", ms=6, linestyle="none",
-                    label="active queries")
+            ax.plot(
+                g.X[active, 0],
+                g.X[active, 1],
+                "o",
+                color=RATED_COLOUR,
+                mec="k",
+                ms=6,
+                linestyle="none",
+                label="active queries",
+            )
         if s == via_seg:
-            ax.plot(*tasks.VIAPOINT, marker="+", color=style.VIAPOINT_COLOUR, ms=16, mew=2.5, linestyle="none",
-                    label="viapoint")
+            ax.plot(
+                *tasks.VIAPOINT,
+                marker="+",
+                color=style.VIAPOINT_COLOUR,
+                ms=16,
+                mew=2.5,
+                linestyle="none",
+                label="viapoint",
+            )
         if task == "viapoint_viaplane" and s == plane_seg:
             ax.axvline(tasks.PLANE_X, color=style.VIAPLANE_COLOUR, ls="--", lw=1.5, label="viaplane x = 0.5")
         ax.set_title(f"segment {s + 1}: {int((~active).sum())} initial, {int(active.sum())} active ratings")

@@ -6,6 +6,7 @@ predicts, and the bounded ML-II search by cvxpy trust region against L-BFGS-B (t
   held-out rollouts, and the relevance of each input;
 * :func:`compare_searches`, :func:`bound_sides`, :func:`hyperparameter_rows` -- the two searches side by side.
 """
+
 from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
@@ -13,8 +14,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sarl_lib import features, gp, gp_search, reward_models
-from sarl_lib.figures.segments import input_spread
 from sarl_lib.figures import style
+from sarl_lib.figures.segments import input_spread
 from sarl_lib.figures.style import MODEL_COLOUR
 
 
@@ -28,18 +29,36 @@ def model_layout(model: reward_models.RewardModel) -> dict[str, Any]:
     if isinstance(model, reward_models.SingleGPModel):
         dim = model.gp.X.shape[1]
         names = features.feature_names(model.variance)
-        return {"layout": "single", "variance": model.variance, "n_gps": 1, "input_dim": dim,
-                "n_hyperparameters": len(gp.hyperparameter_names(dim)), "inputs": ", ".join(names),
-                "rating": "whole trajectory"}
+        return {
+            "layout": "single",
+            "variance": model.variance,
+            "n_gps": 1,
+            "input_dim": dim,
+            "n_hyperparameters": len(gp.hyperparameter_names(dim)),
+            "inputs": ", ".join(names),
+            "rating": "whole trajectory",
+        }
     dim = model.gps[0].X.shape[1]
     kinds = ("mean_x", "mean_y", "var_x", "var_y")[:dim]
-    return {"layout": "multi", "variance": model.variance, "n_gps": len(model.gps), "input_dim": dim,
-            "n_hyperparameters": len(gp.hyperparameter_names(dim)),
-            "inputs": ", ".join(f"{k}_s" for k in kinds) + " (segment s)", "rating": "one segment"}
+    return {
+        "layout": "multi",
+        "variance": model.variance,
+        "n_gps": len(model.gps),
+        "input_dim": dim,
+        "n_hyperparameters": len(gp.hyperparameter_names(dim)),
+        "inputs": ", ".join(f"{k}_s" for k in kinds) + " (segment s)",
+        "rating": "one segment",
+    }
 
 
-def gp_fit_figure(posteriors: Mapping[str, gp.Posterior], X_test: np.ndarray, y_test: np.ndarray, *,
-                  input_names: Sequence[str] | None = None, title: str | None = None):
+def gp_fit_figure(
+    posteriors: Mapping[str, gp.Posterior],
+    X_test: np.ndarray,
+    y_test: np.ndarray,
+    *,
+    input_names: Sequence[str] | None = None,
+    title: str | None = None,
+):
     """A GP fitted to rated rollouts, one posterior per hyperparameter search (thesis 4-3).
 
     Left: predictive mean ± std (noise included) against the expert's rating for the rated points, and
@@ -61,8 +80,19 @@ def gp_fit_figure(posteriors: Mapping[str, gp.Posterior], X_test: np.ndarray, y_
         c = colours[i % len(colours)]
         for X, y, marker, what in ((post.X, post.y, "o", "rated"), (X_test, y_test, "s", "held out")):
             mean, std = gp.predict(post, X, noise=True)
-            ax0.errorbar(y, mean, yerr=std, fmt=marker, ms=4, color=c, mfc=c if what == "rated" else "none",
-                         elinewidth=0.8, capsize=0, alpha=0.85, label=f"{label}: {what}")
+            ax0.errorbar(
+                y,
+                mean,
+                yerr=std,
+                fmt=marker,
+                ms=4,
+                color=c,
+                mfc=c if what == "rated" else "none",
+                elinewidth=0.8,
+                capsize=0,
+                alpha=0.85,
+                label=f"{label}: {what}",
+            )
             lo_all += [y.min(), (mean - std).min()]
             hi_all += [y.max(), (mean + std).max()]
     lo, hi = min(lo_all), max(hi_all)
@@ -79,8 +109,13 @@ def gp_fit_figure(posteriors: Mapping[str, gp.Posterior], X_test: np.ndarray, y_
     pos = np.arange(dim)
     for i, (label, post) in enumerate(posteriors.items()):
         rel = np.log10(np.exp(post.log_params[:dim]) / spread)
-        ax1.bar(pos + (i - 0.5 * (len(posteriors) - 1)) * width, rel, width=width, color=colours[i % len(colours)],
-                label=label)
+        ax1.bar(
+            pos + (i - 0.5 * (len(posteriors) - 1)) * width,
+            rel,
+            width=width,
+            color=colours[i % len(colours)],
+            label=label,
+        )
     for bound in np.log10(gp_search.LENGTH_SCALE_RANGE):
         ax1.axhline(bound, color="0.3", ls=":", lw=1.0)
     ax1.axhline(0.0, color="0.6", lw=0.8)
@@ -94,8 +129,14 @@ def gp_fit_figure(posteriors: Mapping[str, gp.Posterior], X_test: np.ndarray, y_
     return fig
 
 
-def compare_searches(datasets: Mapping[str, tuple[np.ndarray, np.ndarray]], *, methods: Sequence[str] = gp_search.METHODS,
-                     restarts: Sequence[int] = (0,), max_iter: int = 200, seed: int = 0):
+def compare_searches(
+    datasets: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    *,
+    methods: Sequence[str] = gp_search.METHODS,
+    restarts: Sequence[int] = (0,),
+    max_iter: int = 200,
+    seed: int = 0,
+):
     """Fit every dataset with every search method and number of restarts, from the same starts.
 
     For each ``(X (n, D), y (n,))`` of ``datasets``, method and entry of ``restarts``, :func:`sarl_lib.gp_search.fit`
@@ -121,16 +162,32 @@ def compare_searches(datasets: Mapping[str, tuple[np.ndarray, np.ndarray]], *, m
                 start = time.perf_counter()
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", gp_search.HyperparameterBoundWarning)
-                    fit = gp_search.fit(X, y, rng=np.random.default_rng(seed), method=method, n_restarts=int(n_restarts),
-                                 max_iter=max_iter)
+                    fit = gp_search.fit(
+                        X,
+                        y,
+                        rng=np.random.default_rng(seed),
+                        method=method,
+                        n_restarts=int(n_restarts),
+                        max_iter=max_iter,
+                    )
                 seconds = time.perf_counter() - start
                 fits[(name, method, int(n_restarts))] = fit
-                rows.append({"dataset": name, "n": len(y), "D": np.shape(X)[1], "method": method,
-                             "starts": 1 + int(n_restarts), "lml": fit.lml, "n_evals": fit.n_evals,
-                             "n_qp_solves": fit.n_qp_solves, "n_at_bounds": len(fit.at_bounds),
-                             "at_bounds": ", ".join(fit.at_bounds),
-                             "hit_cap": _hit_cap(fit, method, int(n_restarts), max_iter),
-                             "seconds": seconds})
+                rows.append(
+                    {
+                        "dataset": name,
+                        "n": len(y),
+                        "D": np.shape(X)[1],
+                        "method": method,
+                        "starts": 1 + int(n_restarts),
+                        "lml": fit.lml,
+                        "n_evals": fit.n_evals,
+                        "n_qp_solves": fit.n_qp_solves,
+                        "n_at_bounds": len(fit.at_bounds),
+                        "at_bounds": ", ".join(fit.at_bounds),
+                        "hit_cap": _hit_cap(fit, method, int(n_restarts), max_iter),
+                        "seconds": seconds,
+                    }
+                )
     return rows, fits
 
 
@@ -141,18 +198,26 @@ def _hit_cap(fit: gp_search.FitResult, method: str, n_restarts: int, max_iter: i
     return fit.stop == "cap"
 
 
-def bound_sides(X: np.ndarray, y: np.ndarray, fit: gp_search.FitResult, tol: float = 1e-6) -> dict[str, list[str]]:
+def bound_sides(
+    X: np.ndarray, y: np.ndarray, fit: gp_search.FitResult, tol: float = 1e-6
+) -> dict[str, list[str]]:
     """Names (:func:`sarl_lib.gp.hyperparameter_names`) of the hyperparameters of ``fit`` on the lower and
     on the upper side of the box :meth:`gp_search.Bounds.from_data` of ``X``, ``y``: ``{"lower": [...], "upper": [...]}``."""
     bounds = gp_search.Bounds.from_data(X, y)
     names = gp.hyperparameter_names(np.shape(X)[1])
     x = np.asarray(fit.log_params, float)
-    return {"lower": [n for n, v, lo in zip(names, x, bounds.lower) if v - lo <= tol],
-            "upper": [n for n, v, hi in zip(names, x, bounds.upper) if hi - v <= tol]}
+    return {
+        "lower": [n for n, v, lo in zip(names, x, bounds.lower) if v - lo <= tol],
+        "upper": [n for n, v, hi in zip(names, x, bounds.upper) if hi - v <= tol],
+    }
 
 
-def hyperparameter_rows(X: np.ndarray, y: np.ndarray, fits: Mapping[str, gp_search.FitResult],
-                        input_names: Sequence[str] | None = None) -> list[dict[str, Any]]:
+def hyperparameter_rows(
+    X: np.ndarray,
+    y: np.ndarray,
+    fits: Mapping[str, gp_search.FitResult],
+    input_names: Sequence[str] | None = None,
+) -> list[dict[str, Any]]:
     """One row per hyperparameter: name, the box of :meth:`gp_search.Bounds.from_data` and each fit's value, all
     as natural values (length scales in the units of the inputs, sigma_f and sigma_n in rating units)."""
     bounds = gp_search.Bounds.from_data(X, y)

@@ -3,6 +3,7 @@
 Takes a :class:`sarl_lib.rating.compare.RaterComparison` (read through its attributes: ``segment``, ``rater``,
 ``reference_ratings``, ``per_segment()``, ``session``), so this module needs nothing above the figures layer.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -23,8 +24,12 @@ def rater_figure(comparison, *, reference_label: str, same_scale: bool):
         x, y = comparison.reference_ratings[mask], comparison.rater[mask]
         if same_scale and len(x):
             lo, hi = float(min(x.min(), y.min())), float(max(x.max(), y.max()))
-            ax.plot([lo, hi], [lo, hi], color=style.REFERENCE_COLOUR, lw=1.0, ls="--", label="rater = reference")
-        ax.scatter(x, y, s=18, color=style.RATED_COLOUR, edgecolor="k", linewidth=0.4, label="ratings", zorder=3)
+            ax.plot(
+                [lo, hi], [lo, hi], color=style.REFERENCE_COLOUR, lw=1.0, ls="--", label="rater = reference"
+            )
+        ax.scatter(
+            x, y, s=18, color=style.RATED_COLOUR, edgecolor="k", linewidth=0.4, label="ratings", zorder=3
+        )
         s = stats[group]
         r = "n/a" if np.isnan(s["pearson"]) else f"{s['pearson']:.2f}"
         ax.set_title(f"{group}\nn = {s['n']}, r = {r}, |diff| = {s['mean_abs_difference']:.2g}")

@@ -14,23 +14,69 @@ the notebooks, the functions in the modules of their responsibility.
 Figure functions return a :class:`matplotlib.figure.Figure` (save it with
 :func:`sarl_lib.figures.trajectories.save`).
 """
+
 from __future__ import annotations
 
 from typing import Sequence
 
-from sarl_lib.figures.acquisition import (EPDBreakdown, EPDRound, EPDWalkthrough, epd_breakdown, epd_figure,
-                                          epd_walkthrough, segment_epd_figure)
-from sarl_lib.figures.convergence import (convergence_figure, expert_convergence_figure, reward_surfaces_figure,
-                                          surface_grid)
-from sarl_lib.figures.gp_fit import bound_sides, compare_searches, gp_fit_figure, hyperparameter_rows, model_layout
-from sarl_lib.figures.segments import (correlations, exploration_rollouts, input_spread, linear_r2, rate,
-                                       return_vs_features_figure, segment_bounds, segmentation_figure)
+from sarl_lib.figures.acquisition import (
+    EPDBreakdown,
+    EPDRound,
+    EPDWalkthrough,
+    epd_breakdown,
+    epd_figure,
+    epd_walkthrough,
+    segment_epd_figure,
+)
+from sarl_lib.figures.convergence import (
+    convergence_figure,
+    expert_convergence_figure,
+    reward_surfaces_figure,
+    surface_grid,
+)
+from sarl_lib.figures.gp_fit import (
+    bound_sides,
+    compare_searches,
+    gp_fit_figure,
+    hyperparameter_rows,
+    model_layout,
+)
+from sarl_lib.figures.segments import (
+    correlations,
+    exploration_rollouts,
+    input_spread,
+    linear_r2,
+    rate,
+    return_vs_features_figure,
+    segment_bounds,
+    segmentation_figure,
+)
 from sarl_lib.figures.trajectories import trajectories_figure
 
 __all__: Sequence[str] = (
-    "exploration_rollouts", "rate", "segment_bounds", "segmentation_figure", "return_vs_features_figure",
-    "correlations", "input_spread", "linear_r2", "model_layout", "gp_fit_figure", "EPDBreakdown", "epd_breakdown",
-    "EPDRound", "EPDWalkthrough", "epd_walkthrough", "epd_figure", "segment_epd_figure", "compare_searches",
-    "bound_sides", "hyperparameter_rows", "convergence_figure", "expert_convergence_figure", "surface_grid",
-    "reward_surfaces_figure", "trajectories_figure",
+    "exploration_rollouts",
+    "rate",
+    "segment_bounds",
+    "segmentation_figure",
+    "return_vs_features_figure",
+    "correlations",
+    "input_spread",
+    "linear_r2",
+    "model_layout",
+    "gp_fit_figure",
+    "EPDBreakdown",
+    "epd_breakdown",
+    "EPDRound",
+    "EPDWalkthrough",
+    "epd_walkthrough",
+    "epd_figure",
+    "segment_epd_figure",
+    "compare_searches",
+    "bound_sides",
+    "hyperparameter_rows",
+    "convergence_figure",
+    "expert_convergence_figure",
+    "surface_grid",
+    "reward_surfaces_figure",
+    "trajectories_figure",
 )

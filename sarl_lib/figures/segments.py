@@ -9,6 +9,7 @@
 
 Time axis as :mod:`sarl_lib.figures.trajectories`: sample k is drawn at t_k = k dt.
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -16,8 +17,8 @@ from typing import Sequence
 import numpy as np
 
 from sarl_lib import features, pibb, seeding, tasks
-from sarl_lib.figures import trajectories as plotting
 from sarl_lib.figures import style
+from sarl_lib.figures import trajectories as plotting
 from sarl_lib.figures.style import SEGMENT_COLOURS
 
 
@@ -38,7 +39,9 @@ def rate(expert, trajs: np.ndarray, *, rng: np.random.Generator, segment: int | 
     of ``trajs (n, 800, 2)``, asked in order as initial queries (iteration 0)."""
     from sarl_lib.learner import Query
 
-    return np.array([float(expert.rate(Query(i, i, segment, 0, traj), rng=rng)) for i, traj in enumerate(trajs)])
+    return np.array(
+        [float(expert.rate(Query(i, i, segment, 0, traj), rng=rng)) for i, traj in enumerate(trajs)]
+    )
 
 
 def segment_bounds(dt: float = tasks.DT) -> list[tuple[float, float]]:
@@ -50,8 +53,13 @@ def segment_bounds(dt: float = tasks.DT) -> list[tuple[float, float]]:
     return [((first - 1) * dt, last * dt) for first, last in tasks.SEGMENTS]
 
 
-def segmentation_figure(trajs: np.ndarray, *, labels: Sequence[str] | None = None, variance: bool = False,
-                        title: str | None = None):
+def segmentation_figure(
+    trajs: np.ndarray,
+    *,
+    labels: Sequence[str] | None = None,
+    variance: bool = False,
+    title: str | None = None,
+):
     """Equidistant time segmentation and the segment features (thesis Fig. 5-1 and Section 5-1-2).
 
     Panels x-t, y-t and x-y. Segment boundaries are dashed vertical lines in the time panels, and each
@@ -75,8 +83,15 @@ def segmentation_figure(trajs: np.ndarray, *, labels: Sequence[str] | None = Non
             ax.axvline(t0, **style.SEGMENT_BORDER)
         for s, (t0, t1) in enumerate(bounds):
             ax.axvspan(t0, t1, color=SEGMENT_COLOURS[s], alpha=0.06, lw=0)
-            ax.text(0.5 * (t0 + t1), 1.0, f"segment {s + 1}", transform=ax.get_xaxis_transform(), ha="center",
-                    va="bottom", fontsize="small")
+            ax.text(
+                0.5 * (t0 + t1),
+                1.0,
+                f"segment {s + 1}",
+                transform=ax.get_xaxis_transform(),
+                ha="center",
+                va="bottom",
+                fontsize="small",
+            )
     for i, traj in enumerate(trajs):
         name = labels[i] if labels is not None else None
         line = dict(color="0.25", lw=1.2, alpha=0.9)
@@ -84,17 +99,38 @@ def segmentation_figure(trajs: np.ndarray, *, labels: Sequence[str] | None = Non
         axes[1].plot(t, traj[:, 1], **line)
         for s, (first, last) in enumerate(tasks.SEGMENTS):
             seg = slice(first - 1, last)
-            axes[2].plot(traj[seg, 0], traj[seg, 1], color=SEGMENT_COLOURS[s], lw=1.5,
-                         label=f"segment {s + 1}" if i == 0 else None)
+            axes[2].plot(
+                traj[seg, 0],
+                traj[seg, 1],
+                color=SEGMENT_COLOURS[s],
+                lw=1.5,
+                label=f"segment {s + 1}" if i == 0 else None,
+            )
             for d in (0, 1):
                 mean, sd = feats[i, s, d], np.sqrt(feats[i, s, 2 + d])
                 t0, t1 = bounds[s]
-                axes[d].hlines(mean, t0, t1, color=SEGMENT_COLOURS[s], lw=2.5,
-                               label=("segment mean" if (i, s, d) == (0, 0, 0) else None))
+                axes[d].hlines(
+                    mean,
+                    t0,
+                    t1,
+                    color=SEGMENT_COLOURS[s],
+                    lw=2.5,
+                    label=("segment mean" if (i, s, d) == (0, 0, 0) else None),
+                )
                 if variance:
-                    axes[d].fill_between([t0, t1], mean - sd, mean + sd, color=SEGMENT_COLOURS[s], alpha=0.2, lw=0)
-            axes[2].plot(feats[i, s, 0], feats[i, s, 1], marker="o", ms=7, mec="k", color=SEGMENT_COLOURS[s],
-                         linestyle="none", label="(mean x, mean y)" if (i, s) == (0, 0) else None)
+                    axes[d].fill_between(
+                        [t0, t1], mean - sd, mean + sd, color=SEGMENT_COLOURS[s], alpha=0.2, lw=0
+                    )
+            axes[2].plot(
+                feats[i, s, 0],
+                feats[i, s, 1],
+                marker="o",
+                ms=7,
+                mec="k",
+                color=SEGMENT_COLOURS[s],
+                linestyle="none",
+                label="(mean x, mean y)" if (i, s) == (0, 0) else None,
+            )
     plotting.draw_task(axes, "viapoint")
     axes[2].set_aspect("equal", adjustable="datalim")
     plotting.merged_legend(axes)
@@ -103,8 +139,14 @@ def segmentation_figure(trajs: np.ndarray, *, labels: Sequence[str] | None = Non
     return fig
 
 
-def return_vs_features_figure(trajs: np.ndarray, returns: np.ndarray, *, variance: bool = False,
-                              ylabel: str = "hand-coded return R_true", title: str | None = None):
+def return_vs_features_figure(
+    trajs: np.ndarray,
+    returns: np.ndarray,
+    *,
+    variance: bool = False,
+    ylabel: str = "hand-coded return R_true",
+    title: str | None = None,
+):
     """The hand-coded return of each rollout against each segment feature (thesis 3-2, 5-1-2).
 
     One panel per feature kind (rows: mean x, mean y[, var x, var y]) and segment (columns), with the
@@ -117,7 +159,9 @@ def return_vs_features_figure(trajs: np.ndarray, returns: np.ndarray, *, varianc
     feats = features.segment_features(np.asarray(trajs, float), variance)  # (n, 4, F)
     returns = np.asarray(returns, float)
     kinds = ("mean x", "mean y", "var x", "var y")[: feats.shape[-1]]
-    fig, axes = style.subplots(len(kinds), tasks.N_SEGMENTS, height=2.6 * len(kinds), sharey=True, squeeze=False)
+    fig, axes = style.subplots(
+        len(kinds), tasks.N_SEGMENTS, height=2.6 * len(kinds), sharey=True, squeeze=False
+    )
     for f, kind in enumerate(kinds):
         for s in range(tasks.N_SEGMENTS):
             ax, x = axes[f, s], feats[:, s, f]
@@ -136,8 +180,10 @@ def correlations(trajs: np.ndarray, returns: np.ndarray, *, variance: bool = Fal
     """Pearson correlation of ``returns (n,)`` with each feature, keyed by :func:`features.feature_names`."""
     X = features.single_gp_inputs(features.segment_features(np.asarray(trajs, float), variance))
     y = np.asarray(returns, float)
-    return {name: float(np.corrcoef(X[:, d], y)[0, 1]) if np.std(X[:, d]) > 0 and np.std(y) > 0 else float("nan")
-            for d, name in enumerate(features.feature_names(variance))}
+    return {
+        name: float(np.corrcoef(X[:, d], y)[0, 1]) if np.std(X[:, d]) > 0 and np.std(y) > 0 else float("nan")
+        for d, name in enumerate(features.feature_names(variance))
+    }
 
 
 def input_spread(X: np.ndarray) -> np.ndarray:

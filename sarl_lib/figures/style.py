@@ -13,6 +13,7 @@ Colours are the Okabe-Ito palette (distinguishable with the common colour-vision
 * elements: the viapoint and the reference return black, the viaplane reddish purple, segment borders grey
   dashed, the rated rollouts orange.
 """
+
 from __future__ import annotations
 
 from typing import Literal
@@ -24,7 +25,12 @@ from matplotlib.ticker import NullFormatter
 Method = Literal["pibb", "single", "multi", "thesis"]
 
 #: One colour per method, in every figure.
-METHOD_COLOURS: dict[str, str] = {"pibb": "#D55E00", "single": "#0072B2", "multi": "#009E73", "thesis": "#7F7F7F"}
+METHOD_COLOURS: dict[str, str] = {
+    "pibb": "#D55E00",
+    "single": "#0072B2",
+    "multi": "#009E73",
+    "thesis": "#7F7F7F",
+}
 #: Task and model elements.
 VIAPOINT_COLOUR = "#000000"
 VIAPLANE_COLOUR = "#CC79A7"
@@ -38,8 +44,13 @@ SEGMENT_COLOURS = ("#56B4E9", "#F0A830", "#8C6BB1", "#A6761D")
 #: others take these in order.
 VARIANT_COLOURS = ("#E69F00", "#56B4E9", "#CC79A7", "#000000", "#8C6BB1", "#A6761D")
 #: Kept for callers that index by role: SARL (the single GP's colour), RL (PI^BB), the references.
-COLOURS = {"sarl": METHOD_COLOURS["single"], "rl": METHOD_COLOURS["pibb"], "reference": REFERENCE_COLOUR,
-           "plane": VIAPLANE_COLOUR, "grey": "0.75"}
+COLOURS = {
+    "sarl": METHOD_COLOURS["single"],
+    "rl": METHOD_COLOURS["pibb"],
+    "reference": REFERENCE_COLOUR,
+    "plane": VIAPLANE_COLOUR,
+    "grey": "0.75",
+}
 #: Model colour of the reward-model figures when the model's layout is not known.
 MODEL_COLOUR = METHOD_COLOURS["single"]
 TRUE_COLOUR = REFERENCE_COLOUR
@@ -48,8 +59,17 @@ TRUE_COLOUR = REFERENCE_COLOUR
 WIDTH = 12.0
 ROW_HEIGHT = 3.8
 #: Font sizes (points) for figures of :data:`WIDTH`.
-RC = {"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10, "xtick.labelsize": 9, "ytick.labelsize": 9,
-      "legend.fontsize": 8.5, "figure.titlesize": 11.5, "legend.framealpha": 0.9, "axes.grid": False}
+RC = {
+    "font.size": 10,
+    "axes.titlesize": 10,
+    "axes.labelsize": 10,
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "legend.fontsize": 8.5,
+    "figure.titlesize": 11.5,
+    "legend.framealpha": 0.9,
+    "axes.grid": False,
+}
 
 
 def apply() -> None:
@@ -71,8 +91,12 @@ def method_of(label: str) -> Method | None:
     """The method a legend label names ("PI^BB ...", "... single GP ...", "... multi GP ...", "thesis ..."),
     or None."""
     text = label.lower()
-    for method, keys in (("thesis", ("thesis",)), ("pibb", ("pi^bb", "pibb", " rl")), ("multi", ("multi",)),
-                         ("single", ("single",))):
+    for method, keys in (
+        ("thesis", ("thesis",)),
+        ("pibb", ("pi^bb", "pibb", " rl")),
+        ("multi", ("multi",)),
+        ("single", ("single",)),
+    ):
         if any(k in text for k in keys):
             return method  # type: ignore[return-value]
     return None

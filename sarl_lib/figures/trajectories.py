@@ -7,22 +7,26 @@ t_k = k * dt (facts §1.4, §9.3 item 9): the viapoint sample 300 sits at t = 3.
 All figure functions return a :class:`matplotlib.figure.Figure`; :func:`save` writes it to
 ``report/figures/<name>.png`` (and ``.pdf``).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import matplotlib.pyplot as plt
-from matplotlib.ticker import MaxNLocator
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from sarl_lib import paths, tasks
 from sarl_lib.figures import style
 from sarl_lib.figures.style import COLOURS, METHOD_COLOURS
 from sarl_lib.tasks import DT, N_SAMPLES
 
-PANEL_LABELS = (("t [s]", "tool position x [m]"), ("t [s]", "tool position y [m]"),
-                ("tool position x [m]", "tool position y [m]"))
+PANEL_LABELS = (
+    ("t [s]", "tool position x [m]"),
+    ("t [s]", "tool position y [m]"),
+    ("tool position x [m]", "tool position y [m]"),
+)
 
 
 def time_axis(n: int = N_SAMPLES, dt: float = DT) -> np.ndarray:
@@ -52,8 +56,14 @@ def draw_task(axes, task: str, *, start=None, goal=None, dt: float = DT) -> None
     if task == "viapoint_viaplane":
         first, last = tasks.PLANE_SAMPLES
         t_plane = dt * np.arange(first, last + 1)
-        axes[0].plot(t_plane, np.full_like(t_plane, tasks.PLANE_X), color=style.VIAPLANE_COLOUR, lw=2.5,
-                     label="reference viaplane", zorder=5)
+        axes[0].plot(
+            t_plane,
+            np.full_like(t_plane, tasks.PLANE_X),
+            color=style.VIAPLANE_COLOUR,
+            lw=2.5,
+            label="reference viaplane",
+            zorder=5,
+        )
         axes[2].axvline(tasks.PLANE_X, color=style.VIAPLANE_COLOUR, lw=1.5, ls="--", zorder=1)
     t_end = N_SAMPLES * dt
     for point, name, marker, t in ((start, "start", "o", 0.0), (goal, "goal", "s", t_end)):
@@ -65,8 +75,9 @@ def draw_task(axes, task: str, *, start=None, goal=None, dt: float = DT) -> None
         axes[2].plot([point[0]], [point[1]], label=name, **marker_kw)
 
 
-def draw_trajectories(axes, trajs: np.ndarray, *, label: str | None = None, color=None, dt: float = DT,
-                      **line) -> None:
+def draw_trajectories(
+    axes, trajs: np.ndarray, *, label: str | None = None, color=None, dt: float = DT, **line
+) -> None:
     """Each trajectory of ``trajs (n, 800, 2)`` (or one ``(800, 2)``) in the three panels."""
     trajs = np.asarray(trajs, float)
     trajs = trajs[None] if trajs.ndim == 2 else trajs
@@ -85,15 +96,25 @@ def draw_mean_std(axes, trajs: np.ndarray, *, label: str, color, dt: float = DT,
     mean = trajs.mean(axis=0)
     std = trajs.std(axis=0, ddof=1) if len(trajs) > 1 else np.zeros_like(mean)
     t = time_axis(trajs.shape[1], dt)
-    for ax, x, m, s in ((axes[0], t, mean[:, 0], std[:, 0]), (axes[1], t, mean[:, 1], std[:, 1]),
-                        (axes[2], mean[:, 0], mean[:, 1], std[:, 1])):
+    for ax, x, m, s in (
+        (axes[0], t, mean[:, 0], std[:, 0]),
+        (axes[1], t, mean[:, 1], std[:, 1]),
+        (axes[2], mean[:, 0], mean[:, 1], std[:, 1]),
+    ):
         if np.any(s > 0):  # no band for one trial or identical trials
             ax.fill_between(x, m - s, m + s, color=color, alpha=alpha, lw=0, label=f"std {label}")
         ax.plot(x, m, color=color, lw=1.8, label=f"average {label}")
 
 
-def task_figure(task: str, trajs: np.ndarray | None = None, *, label: str = "trajectory", start=None,
-                goal=None, title: str | None = None):
+def task_figure(
+    task: str,
+    trajs: np.ndarray | None = None,
+    *,
+    label: str = "trajectory",
+    start=None,
+    goal=None,
+    title: str | None = None,
+):
     """Thesis Figs. 1-2 / 1-3: the task (viapoint, and viaplane) in the x–t, y–t and x–y panels, with
     optional example trajectories (e.g. the initial policy theta = 0 on the arm)."""
     fig, axes = three_panels()
@@ -111,8 +132,9 @@ def detour_figure(trajs: np.ndarray, *, start, goal, title: str | None = None):
     """Thesis Fig. 1-1: final trajectories of PI^BB on the bare viapoint return, beside the straight path
     start -> viapoint -> goal (the shortest path that meets the task)."""
     fig, axes = three_panels()
-    draw_trajectories(axes, trajs, label="learned trajectories (PI^BB)", color=METHOD_COLOURS["pibb"], lw=1.2,
-                      alpha=0.8)
+    draw_trajectories(
+        axes, trajs, label="learned trajectories (PI^BB)", color=METHOD_COLOURS["pibb"], lw=1.2, alpha=0.8
+    )
     path = np.array([start, tasks.VIAPOINT, goal])
     axes[2].plot(path[:, 0], path[:, 1], color="0.4", ls="--", lw=1.2, label="straight path via the viapoint")
     draw_task(axes, "viapoint", start=start, goal=goal)
@@ -123,8 +145,13 @@ def detour_figure(trajs: np.ndarray, *, start, goal, title: str | None = None):
     return fig
 
 
-def trajectory_summary(groups: Mapping[str, np.ndarray], task: str, *, colours: Mapping[str, str] | None = None,
-                       title: str | None = None):
+def trajectory_summary(
+    groups: Mapping[str, np.ndarray],
+    task: str,
+    *,
+    colours: Mapping[str, str] | None = None,
+    title: str | None = None,
+):
     """Mean ± std over trials of the final trajectories of each group (``label -> (n, 800, 2)``), with the
     task references: the original's ``trajectory_*_sum`` figures (thesis Figs. 6-3, 6-4, 6-13, 6-14).
 
@@ -140,8 +167,14 @@ def trajectory_summary(groups: Mapping[str, np.ndarray], task: str, *, colours: 
     return fig
 
 
-def learning_curves(panels: Mapping[str, Mapping[str, np.ndarray]], *, ylabel: str = "error = -R_true",
-                    log: bool = True, xlabel: str = "policy update", reference: Mapping[str, float] | None = None):
+def learning_curves(
+    panels: Mapping[str, Mapping[str, np.ndarray]],
+    *,
+    ylabel: str = "error = -R_true",
+    log: bool = True,
+    xlabel: str = "policy update",
+    reference: Mapping[str, float] | None = None,
+):
     """Learning curves, mean ± std over trials: ``panels[title][label] = (n_trials, n_points)``.
 
     Each curve has its method's colour (:func:`style.method_colour` of its label). On a log scale the
@@ -154,7 +187,9 @@ def learning_curves(panels: Mapping[str, Mapping[str, np.ndarray]], *, ylabel: s
         for label, values in curves.items():
             _curve(ax, np.asarray(values, float), label, log)
         if reference and title in reference:
-            ax.axhline(reference[title], color=METHOD_COLOURS["thesis"], ls=":", lw=1.4, label="thesis (final)")
+            ax.axhline(
+                reference[title], color=METHOD_COLOURS["thesis"], ls=":", lw=1.4, label="thesis (final)"
+            )
         if log:
             style.log_axis(ax, "y")
         ax.set_title(title)
@@ -219,6 +254,18 @@ def close(fig) -> None:
     plt.close(fig)
 
 
-__all__: Sequence[str] = ("COLOURS", "time_axis", "three_panels", "draw_task", "draw_trajectories", "draw_mean_std",
-                          "task_figure", "detour_figure", "trajectory_summary", "learning_curves", "trajectories_figure",
-                          "save", "close")
+__all__: Sequence[str] = (
+    "COLOURS",
+    "time_axis",
+    "three_panels",
+    "draw_task",
+    "draw_trajectories",
+    "draw_mean_std",
+    "task_figure",
+    "detour_figure",
+    "trajectory_summary",
+    "learning_curves",
+    "trajectories_figure",
+    "save",
+    "close",
+)

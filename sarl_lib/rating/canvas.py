@@ -18,12 +18,12 @@ What it shows (facts §8, improved):
   a band in the time panels, an ellipse in x-y), what the model sees besides the means (thesis 7-3);
 * the viapoint as a black '+' in all three panels, the viaplane x = 0.5 m (6.01-8 s) as a line in the viaplane colour.
 """
+
 from __future__ import annotations
 
 import io
 
 import numpy as np
-from PIL import Image
 from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
@@ -31,10 +31,21 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import ListedColormap, Normalize
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch, Rectangle
+from PIL import Image
 
 from sarl_lib import tasks
-from sarl_lib.rating.plots import (BLACK, FEATURE, PLANE, DT, TO_RATE, _segment_span, _three_panels, draw_references,
-                                   segment_stats, time_axis)
+from sarl_lib.rating.plots import (
+    BLACK,
+    DT,
+    FEATURE,
+    PLANE,
+    TO_RATE,
+    _segment_span,
+    _three_panels,
+    draw_references,
+    segment_stats,
+    time_axis,
+)
 
 #: Earlier ratings on a grey scale: light for the scale's low end, dark for its high end.
 GREYS = ListedColormap(colormaps["Greys"](np.linspace(0.28, 0.95, 256)), name="rating-greys")
@@ -71,9 +82,20 @@ class QueryFigure:
         self.fig.set_dpi(self.fig.dpi * self.SCALE)
         self._limits: dict[object, tuple] = {}
         self._backgrounds: dict[object, object] = {}
-        self._dynamic = [*self.bg_faint, *self.bg, *self.span, *self.full, *self.part, *self.p300,
-                         *[a for row in self.means + self.diamonds + self.bands for a in row], *self.xy_diamonds,
-                         *self.ellipses, *self.labels, *self.cross, self.title]
+        self._dynamic = [
+            *self.bg_faint,
+            *self.bg,
+            *self.span,
+            *self.full,
+            *self.part,
+            *self.p300,
+            *[a for row in self.means + self.diamonds + self.bands for a in row],
+            *self.xy_diamonds,
+            *self.ellipses,
+            *self.labels,
+            *self.cross,
+            self.title,
+        ]
         for artist in self._dynamic:
             artist.set_animated(True)
 
@@ -82,57 +104,114 @@ class QueryFigure:
 
     # -- construction ---------------------------------------------------------------------------------------
     def _make_rollout_artists(self) -> None:
-        self.bg_faint = [ax.add_collection(LineCollection([], colors="0.88", lw=0.7, zorder=1)) for ax in self.axes]
-        self.bg = [ax.add_collection(LineCollection([], cmap=GREYS, norm=self.norm, lw=1.0, zorder=2))
-                   for ax in self.axes]
+        self.bg_faint = [
+            ax.add_collection(LineCollection([], colors="0.88", lw=0.7, zorder=1)) for ax in self.axes
+        ]
+        self.bg = [
+            ax.add_collection(LineCollection([], cmap=GREYS, norm=self.norm, lw=1.0, zorder=2))
+            for ax in self.axes
+        ]
         self.span = []
         for ax in self.axes[:2]:
-            rect = Rectangle((0, 0), 0, 1, transform=ax.get_xaxis_transform(), color=TO_RATE, alpha=0.07, lw=0, zorder=0)
+            rect = Rectangle(
+                (0, 0), 0, 1, transform=ax.get_xaxis_transform(), color=TO_RATE, alpha=0.07, lw=0, zorder=0
+            )
             self.span.append(ax.add_patch(rect))
         self.full = [ax.plot([], [], color=TO_RATE, lw=2.6, zorder=6)[0] for ax in self.axes]
-        self.part = [ax.plot([], [], color=TO_RATE, lw=3.0, zorder=6, solid_capstyle="round")[0] for ax in self.axes]
-        self.p300 = [ax.plot([], [], "o", color=TO_RATE, mec=BLACK, mew=0.9, ms=6.5, zorder=10)[0] for ax in self.axes]
+        self.part = [
+            ax.plot([], [], color=TO_RATE, lw=3.0, zorder=6, solid_capstyle="round")[0] for ax in self.axes
+        ]
+        self.p300 = [
+            ax.plot([], [], "o", color=TO_RATE, mec=BLACK, mew=0.9, ms=6.5, zorder=10)[0] for ax in self.axes
+        ]
 
     def _make_feature_artists(self) -> None:
         ax_xt, ax_yt, ax_xy = self.axes
         self.means, self.diamonds, self.bands = [], [], []
         for ax in (ax_xt, ax_yt):
             self.means.append([ax.plot([], [], color=FEATURE, lw=1.8, zorder=7)[0] for _ in range(N_SEG)])
-            self.diamonds.append([ax.plot([], [], "D", color=FEATURE, mec="white", mew=0.8, ms=6.5, zorder=8)[0]
-                                  for _ in range(N_SEG)])
-            self.bands.append([ax.add_patch(Rectangle((0, 0), 0, 0, color=FEATURE, alpha=0.16, lw=0, zorder=4))
-                               for _ in range(N_SEG)])
-        self.xy_diamonds = [ax_xy.plot([], [], "D", color=FEATURE, mec="white", mew=0.8, ms=6.5, zorder=8)[0]
-                            for _ in range(N_SEG)]
-        self.ellipses = [ax_xy.add_patch(Ellipse((0, 0), 0, 0, facecolor=FEATURE, alpha=0.16, lw=0, zorder=4))
-                         for _ in range(N_SEG)]
-        self.labels = [ax_xy.annotate(f"S{s + 1}", (0, 0), xytext=(5, -10), textcoords="offset points", fontsize=8,
-                                      color=FEATURE, zorder=8) for s in range(N_SEG)]
-        self.cross = (ax_xy.axvline(0, color=FEATURE, lw=0.9, ls="--", alpha=0.7, zorder=4),
-                      ax_xy.axhline(0, color=FEATURE, lw=0.9, ls="--", alpha=0.7, zorder=4))
+            self.diamonds.append(
+                [
+                    ax.plot([], [], "D", color=FEATURE, mec="white", mew=0.8, ms=6.5, zorder=8)[0]
+                    for _ in range(N_SEG)
+                ]
+            )
+            self.bands.append(
+                [
+                    ax.add_patch(Rectangle((0, 0), 0, 0, color=FEATURE, alpha=0.16, lw=0, zorder=4))
+                    for _ in range(N_SEG)
+                ]
+            )
+        self.xy_diamonds = [
+            ax_xy.plot([], [], "D", color=FEATURE, mec="white", mew=0.8, ms=6.5, zorder=8)[0]
+            for _ in range(N_SEG)
+        ]
+        self.ellipses = [
+            ax_xy.add_patch(Ellipse((0, 0), 0, 0, facecolor=FEATURE, alpha=0.16, lw=0, zorder=4))
+            for _ in range(N_SEG)
+        ]
+        self.labels = [
+            ax_xy.annotate(
+                f"S{s + 1}",
+                (0, 0),
+                xytext=(5, -10),
+                textcoords="offset points",
+                fontsize=8,
+                color=FEATURE,
+                zorder=8,
+            )
+            for s in range(N_SEG)
+        ]
+        self.cross = (
+            ax_xy.axvline(0, color=FEATURE, lw=0.9, ls="--", alpha=0.7, zorder=4),
+            ax_xy.axhline(0, color=FEATURE, lw=0.9, ls="--", alpha=0.7, zorder=4),
+        )
 
     def _legend(self, mode: str):
         if mode == "whole":
-            h = [Line2D([], [], color=TO_RATE, lw=2.6, label="rollout to rate"),
-                 Line2D([], [], color=TO_RATE, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s")]
+            h = [
+                Line2D([], [], color=TO_RATE, lw=2.6, label="rollout to rate"),
+                Line2D(
+                    [],
+                    [],
+                    color=TO_RATE,
+                    marker="o",
+                    mec=BLACK,
+                    ms=6,
+                    ls="none",
+                    label="its position at t = 3 s",
+                ),
+            ]
         else:
-            h = [Line2D([], [], color=BLACK, lw=1.0, label="rollout"),
-                 Line2D([], [], color=TO_RATE, lw=3.0, label="segment to rate")]
+            h = [
+                Line2D([], [], color=BLACK, lw=1.0, label="rollout"),
+                Line2D([], [], color=TO_RATE, lw=3.0, label="segment to rate"),
+            ]
         h.append(Line2D([], [], color="0.5", lw=1.0, label="rated earlier (grey scale: colour bar)"))
         h.append(Line2D([], [], color=FEATURE, lw=1.8, marker="D", ms=6, mec="white", label="segment mean"))
         if self.variance:
             h.append(Patch(color=FEATURE, alpha=0.25, label="segment mean \u00b1 std (variance features)"))
-        h.append(Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)"))
+        h.append(
+            Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)")
+        )
         if self.task == "viapoint_viaplane":
             h.append(Line2D([], [], color=PLANE, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
-        legend = self.fig.legend(handles=h, loc="lower center", bbox_to_anchor=(0.49, 0.0), fontsize=8,
-                                 frameon=False, ncol=len(h) if len(h) <= 6 else (len(h) + 1) // 2, columnspacing=1.3)
+        legend = self.fig.legend(
+            handles=h,
+            loc="lower center",
+            bbox_to_anchor=(0.49, 0.0),
+            fontsize=8,
+            frameon=False,
+            ncol=len(h) if len(h) <= 6 else (len(h) + 1) // 2,
+            columnspacing=1.3,
+        )
         legend.set_visible(False)
         return legend
 
     # -- one query ------------------------------------------------------------------------------------------
-    def update(self, traj: np.ndarray, segment: int | None, background: list[tuple[np.ndarray, float]],
-               title: str) -> None:
+    def update(
+        self, traj: np.ndarray, segment: int | None, background: list[tuple[np.ndarray, float]], title: str
+    ) -> None:
         """Show ``traj (800, 2)`` to rate (whole, or only ``segment``), with ``background`` -- (trajectory
         ``(800, 2)``, rating) of the rollouts rated earlier -- and ``title``."""
         t = time_axis(len(traj))
@@ -141,7 +220,9 @@ class QueryFigure:
         self._update_background(t, sl, background, whole)
         for i, (xs, ys) in enumerate(((t, traj[:, 0]), (t, traj[:, 1]), (traj[:, 0], traj[:, 1]))):
             self.full[i].set_data(xs, ys)
-            self.full[i].set(color=TO_RATE if whole else BLACK, lw=2.6 if whole else 1.0, zorder=6 if whole else 5)
+            self.full[i].set(
+                color=TO_RATE if whole else BLACK, lw=2.6 if whole else 1.0, zorder=6 if whole else 5
+            )
             self.part[i].set_data(xs[sl], ys[sl])
             self.part[i].set_visible(not whole)
         p = traj[tasks.VIAPOINT_SAMPLE - 1]
@@ -208,7 +289,12 @@ class QueryFigure:
         mean, std = segment_stats(traj)
         out = []
         for d in range(2):
-            values = [every[..., d].ravel(), mean[:, d] - std[:, d], mean[:, d] + std[:, d], [tasks.VIAPOINT[d]]]
+            values = [
+                every[..., d].ravel(),
+                mean[:, d] - std[:, d],
+                mean[:, d] + std[:, d],
+                [tasks.VIAPOINT[d]],
+            ]
             if d == 0 and self.task == "viapoint_viaplane":
                 values.append([tasks.PLANE_X])
             lo, hi = min(np.min(v) for v in values), max(np.max(v) for v in values)

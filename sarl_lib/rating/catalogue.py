@@ -10,6 +10,7 @@ session content (a copy whose header was edited to the new name) are counted onc
 ``python -m sarl_lib.rating.catalogue`` prints the finished sessions' paths, one a line (what ``make
 reproduce`` depends on, so an unfinished session never triggers a rebuild).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -80,8 +81,14 @@ def scan(ratings_dir: str | os.PathLike | None = None) -> list[Entry]:
             continue
         key = content_key(contents)
         if key in seen:
-            entries.append(Entry(path, contents, f"not used: the same session as {seen[key].name} (same header and "
-                                                 f"ratings), counted once as {seen[key].name}"))
+            entries.append(
+                Entry(
+                    path,
+                    contents,
+                    f"not used: the same session as {seen[key].name} (same header and "
+                    f"ratings), counted once as {seen[key].name}",
+                )
+            )
             continue
         seen[key] = path
         entries.append(Entry(path, contents))
@@ -94,11 +101,14 @@ def _differences(stored: Any, cfg: Any) -> list[str]:
 
     a = flatten(dataclasses.replace(stored, seed=cfg.seed).to_dict())
     b = flatten(cfg.to_dict())
-    return [f"{k} {a.get(k)!r} (this run: {b.get(k)!r})" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+    return [
+        f"{k} {a.get(k)!r} (this run: {b.get(k)!r})" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)
+    ]
 
 
-def finished_sessions(protocol: str, cfg: Any = None, ratings_dir: str | os.PathLike | None = None
-                      ) -> tuple[list[Entry], list[str]]:
+def finished_sessions(
+    protocol: str, cfg: Any = None, ratings_dir: str | os.PathLike | None = None
+) -> tuple[list[Entry], list[str]]:
     """The finished sessions of manual ``protocol`` under ``ratings_dir`` (default ``ratings/``) whose learner
     config equals ``cfg`` apart from the seed (any config when ``cfg`` is None), and one note for every other
     entry of that protocol or of no readable protocol: refused, duplicate, unfinished, other settings.
@@ -142,8 +152,10 @@ def publish(session_path: Path, ratings_dir: str | os.PathLike | None = None) ->
     try:
         os.link(session_path, target, follow_symlinks=False)
     except FileExistsError:
-        raise SessionError(f"{paths.relative(target)} exists already: the finished session stays at "
-                           f"{paths.relative(session_path)} (rename one of them by hand)") from None
+        raise SessionError(
+            f"{paths.relative(target)} exists already: the finished session stays at "
+            f"{paths.relative(session_path)} (rename one of them by hand)"
+        ) from None
     os.unlink(session_path)
     files.fsync_dir(target.parent)
     files.fsync_dir(session_path.parent)

@@ -8,6 +8,7 @@ only the correlations say something), both without noise. The session is replaye
 (:func:`~sarl_lib.rating.replay.replay`) to get the rated rollouts; every rating in effect counts, the
 initial demonstrations and the volunteered ones included.
 """
+
 from __future__ import annotations
 
 import os
@@ -44,7 +45,9 @@ class RaterComparison:
 
     def groups(self) -> dict[str, np.ndarray]:
         """Boolean masks ``(n,)`` per label: "whole" or "segment k" (1-based) as rated, then "all"."""
-        out = {("whole" if s < 0 else f"segment {s + 1}"): self.segment == s for s in sorted(set(self.segment))}
+        out = {
+            ("whole" if s < 0 else f"segment {s + 1}"): self.segment == s for s in sorted(set(self.segment))
+        }
         out["all"] = np.ones(len(self.segment), bool)
         return out
 
@@ -54,9 +57,15 @@ class RaterComparison:
         rows = []
         for label, mask in self.groups().items():
             a, b = self.rater[mask], self.reference_ratings[mask]
-            rows.append({"group": label, "n": int(mask.sum()), "pearson": correlation(a, b),
-                         "spearman": correlation(_ranks(a), _ranks(b)),
-                         "mean_abs_difference": float(np.mean(np.abs(a - b))) if len(a) else float("nan")})
+            rows.append(
+                {
+                    "group": label,
+                    "n": int(mask.sum()),
+                    "pearson": correlation(a, b),
+                    "spearman": correlation(_ranks(a), _ranks(b)),
+                    "mean_abs_difference": float(np.mean(np.abs(a - b))) if len(a) else float("nan"),
+                }
+            )
         return rows
 
 
@@ -83,7 +92,9 @@ def reference_expert(task: tasks.TaskConfig, reference: Reference):
     return make_expert(task, ExpertConfig(kind=reference, sigma=0.0))
 
 
-def compare_learner(learner, reference: Reference = "simulated_human", *, session: str = "") -> RaterComparison:
+def compare_learner(
+    learner, reference: Reference = "simulated_human", *, session: str = ""
+) -> RaterComparison:
     """The ratings of ``learner`` (its :attr:`~sarl_lib.learner.Learner.queries` and rollouts) beside the
     noise-free ``reference``'s ratings of the same rollouts and segments."""
     from sarl_lib.learner import Query
@@ -91,11 +102,18 @@ def compare_learner(learner, reference: Reference = "simulated_human", *, sessio
     expert = reference_expert(learner.cfg.task, reference)
     rng = np.random.default_rng(0)  # sigma 0: the draws do not change the ratings
     queries = learner.queries
-    ref = [expert.rate(Query(i, q.rollout, q.segment, q.iteration, learner.rollouts[q.rollout].traj), rng=rng)
-           for i, q in enumerate(queries)]
-    return RaterComparison(session, reference, np.array([-1 if q.segment is None else q.segment for q in queries], int),
-                           np.array([q.rating for q in queries], float), np.array(ref, float),
-                           tuple(q.source for q in queries))
+    ref = [
+        expert.rate(Query(i, q.rollout, q.segment, q.iteration, learner.rollouts[q.rollout].traj), rng=rng)
+        for i, q in enumerate(queries)
+    ]
+    return RaterComparison(
+        session,
+        reference,
+        np.array([-1 if q.segment is None else q.segment for q in queries], int),
+        np.array([q.rating for q in queries], float),
+        np.array(ref, float),
+        tuple(q.source for q in queries),
+    )
 
 
 def compare_session(path: str | os.PathLike, reference: Reference = "simulated_human") -> RaterComparison:

@@ -1,4 +1,5 @@
 """Entry points for the rating notebook: open (create or resume) a session's window, or a form to choose one."""
+
 from __future__ import annotations
 
 import html
@@ -14,10 +15,21 @@ from sarl_lib.rating import sessions
 from sarl_lib.rating.sessions import RatingScale, Session, SessionError
 from sarl_lib.rating.window import RatingWindow
 
-def open_rating(session: str, protocol: str, *, seed: int = 0, n_updates: int | None = None, rater: str = "",
-                ratings_dir: str | Path | None = None, draft: bool = True, scale: RatingScale = RatingScale(),
-                double_click_guard: float = 0.4, results_folder: str | Path | None = None,
-                clock: Callable[[], float] = time.monotonic) -> RatingWindow:
+
+def open_rating(
+    session: str,
+    protocol: str,
+    *,
+    seed: int = 0,
+    n_updates: int | None = None,
+    rater: str = "",
+    ratings_dir: str | Path | None = None,
+    draft: bool = True,
+    scale: RatingScale = RatingScale(),
+    double_click_guard: float = 0.4,
+    results_folder: str | Path | None = None,
+    clock: Callable[[], float] = time.monotonic,
+) -> RatingWindow:
     """Create session ``session`` for manual protocol ``protocol`` rated by ``rater`` -- or resume it.
 
     ``ratings_dir`` (default ``ratings/``) holds the finished sessions that count. A new session is rated in
@@ -39,8 +51,13 @@ def open_rating(session: str, protocol: str, *, seed: int = 0, n_updates: int | 
             raise
     else:
         s = Session.create(drafted if draft else final, cfg, protocol=protocol, scale=scale, rater=rater)
-    return RatingWindow(s, double_click_guard=double_click_guard, results_folder=results_folder, clock=clock,
-                        publish_to=folder)
+    return RatingWindow(
+        s,
+        double_click_guard=double_click_guard,
+        results_folder=results_folder,
+        clock=clock,
+        publish_to=folder,
+    )
 
 
 def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -> None:
@@ -61,38 +78,79 @@ def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -
     if h.scale != scale:
         diffs.append(f"scale {h.scale} (asked: {scale})")
     if diffs:
-        raise SessionError(f"session {h.session!r} exists with a different experiment: " + "; ".join(diffs)
-                           + ". Resume it with its own settings, or choose a new session name")
+        raise SessionError(
+            f"session {h.session!r} exists with a different experiment: "
+            + "; ".join(diffs)
+            + ". Resume it with its own settings, or choose a new session name"
+        )
 
 
-def launcher(*, ratings_dir: str | Path | None = None, n_updates: int | None = None,
-             double_click_guard: float = 0.4) -> widgets.VBox:
+def launcher(
+    *, ratings_dir: str | Path | None = None, n_updates: int | None = None, double_click_guard: float = 0.4
+) -> widgets.VBox:
     """A small form to choose the experiment (one of the six manual protocols) and a session name, then
     open its rating window below (new, or resumed when the name exists)."""
     options = [(p.title, p.name) for p in sessions.MANUAL_PROTOCOLS.values()]
-    protocol = widgets.Dropdown(options=options, description="Experiment", layout=widgets.Layout(width="640px"),
-                                style={"description_width": "90px"})
-    name = widgets.Text(value="", placeholder="e.g. alice-viapoint-single-1", description="Session",
-                        layout=widgets.Layout(width="360px"), style={"description_width": "90px"})
-    rater = widgets.Text(value="", placeholder="your name", description="Rater",
-                         layout=widgets.Layout(width="260px"), style={"description_width": "50px"})
-    seed = widgets.BoundedIntText(value=0, min=0, max=2**31 - 1, description="Seed",
-                                  layout=widgets.Layout(width="200px"), style={"description_width": "90px"})
-    updates = widgets.BoundedIntText(value=n_updates or 49, min=1, max=500, description="Updates",
-                                     layout=widgets.Layout(width="200px"), style={"description_width": "90px"})
+    protocol = widgets.Dropdown(
+        options=options,
+        description="Experiment",
+        layout=widgets.Layout(width="640px"),
+        style={"description_width": "90px"},
+    )
+    name = widgets.Text(
+        value="",
+        placeholder="e.g. alice-viapoint-single-1",
+        description="Session",
+        layout=widgets.Layout(width="360px"),
+        style={"description_width": "90px"},
+    )
+    rater = widgets.Text(
+        value="",
+        placeholder="your name",
+        description="Rater",
+        layout=widgets.Layout(width="260px"),
+        style={"description_width": "50px"},
+    )
+    seed = widgets.BoundedIntText(
+        value=0,
+        min=0,
+        max=2**31 - 1,
+        description="Seed",
+        layout=widgets.Layout(width="200px"),
+        style={"description_width": "90px"},
+    )
+    updates = widgets.BoundedIntText(
+        value=n_updates or 49,
+        min=1,
+        max=500,
+        description="Updates",
+        layout=widgets.Layout(width="200px"),
+        style={"description_width": "90px"},
+    )
     start = widgets.Button(description="Start / resume", button_style="primary", icon="play")
     note = widgets.HTML()
     area = widgets.Output()
     folder = Path(ratings_dir or paths.RATINGS)
-    existing = [f"{p.stem}{' (draft)' if p.parent.name == 'drafts' else ''}"
-                for p in sorted(folder.glob("*.jsonl")) + sorted((folder / "drafts").glob("*.jsonl"))]
+    existing = [
+        f"{p.stem}{' (draft)' if p.parent.name == 'drafts' else ''}"
+        for p in sorted(folder.glob("*.jsonl")) + sorted((folder / "drafts").glob("*.jsonl"))
+    ]
     if existing:
-        note.value = "<span style='color:#666'>existing sessions: " + html.escape(", ".join(existing)) + "</span>"
+        note.value = (
+            "<span style='color:#666'>existing sessions: " + html.escape(", ".join(existing)) + "</span>"
+        )
 
     def go(_b) -> None:
         try:
-            window = open_rating(name.value.strip(), protocol.value, seed=seed.value, n_updates=updates.value,
-                                 rater=rater.value, ratings_dir=ratings_dir, double_click_guard=double_click_guard)
+            window = open_rating(
+                name.value.strip(),
+                protocol.value,
+                seed=seed.value,
+                n_updates=updates.value,
+                rater=rater.value,
+                ratings_dir=ratings_dir,
+                double_click_guard=double_click_guard,
+            )
         except (SessionError, ValueError) as exc:
             note.value = f"<span style='color:#b00020'>Refused: {html.escape(str(exc))}</span>"
             return

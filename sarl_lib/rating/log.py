@@ -1,4 +1,5 @@
 """The writable session: an append-only, fsynced, locked log (one ``write`` per line), and its repair."""
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -13,9 +14,26 @@ from typing import Any
 from sarl_lib import files, paths
 from sarl_lib.rating.protocols import MANUAL_PROTOCOLS
 from sarl_lib.rating.reader import OPEN_FLAGS, Contents, _dumps, open_regular, read_session, refuse_irregular
-from sarl_lib.rating.records import (_EVENT_KEYS, DoneEvent, Event, Header, RateEvent, RatingScale, SessionError,
-                                     UndoEvent, VolunteerEvent, _now, _sarl_version, check_name, check_rater,
-                                     display_path, effective_ratings, effective_volunteered, final_done, in_effect)
+from sarl_lib.rating.records import (
+    _EVENT_KEYS,
+    DoneEvent,
+    Event,
+    Header,
+    RateEvent,
+    RatingScale,
+    SessionError,
+    UndoEvent,
+    VolunteerEvent,
+    _now,
+    _sarl_version,
+    check_name,
+    check_rater,
+    display_path,
+    effective_ratings,
+    effective_volunteered,
+    final_done,
+    in_effect,
+)
 
 _OPEN: "weakref.WeakValueDictionary[Path, Session]" = weakref.WeakValueDictionary()
 
@@ -49,22 +67,39 @@ class Session:
 
     # -- construction --------------------------------------------------------------------------------
     @classmethod
-    def create(cls, path: str | os.PathLike, config, *, protocol: str = "custom",
-               scale: RatingScale = RatingScale(), rater: str = "") -> "Session":
+    def create(
+        cls,
+        path: str | os.PathLike,
+        config,
+        *,
+        protocol: str = "custom",
+        scale: RatingScale = RatingScale(),
+        rater: str = "",
+    ) -> "Session":
         """Start a new session file at ``path`` for ``config`` (a LearnerConfig) rated by ``rater``; refuses
         to overwrite. Atomic: a kill at any moment leaves no session or a complete header."""
         from sarl_lib.learner import LearnerConfig
 
         path = Path(path)
-        name = check_name(path.name[:-len(".jsonl")] if path.name.endswith(".jsonl") else path.name)
+        name = check_name(path.name[: -len(".jsonl")] if path.name.endswith(".jsonl") else path.name)
         if not isinstance(config, LearnerConfig):
             raise SessionError(f"config must be a LearnerConfig; got {type(config).__name__}")
         if config.reward == "true":
             raise SessionError("reward 'true' asks no queries: there is nothing to rate")
         if protocol not in MANUAL_PROTOCOLS and protocol != "custom":
-            raise SessionError(f"unknown protocol {protocol!r}; use one of {', '.join(MANUAL_PROTOCOLS)} or 'custom'")
-        header = Header(session=name, protocol=protocol, seed=config.seed, scale=scale, config=config.to_dict(),
-                        created=_now(), sarl_version=_sarl_version(), rater=check_rater(rater))
+            raise SessionError(
+                f"unknown protocol {protocol!r}; use one of {', '.join(MANUAL_PROTOCOLS)} or 'custom'"
+            )
+        header = Header(
+            session=name,
+            protocol=protocol,
+            seed=config.seed,
+            scale=scale,
+            config=config.to_dict(),
+            created=_now(),
+            sarl_version=_sarl_version(),
+            rater=check_rater(rater),
+        )
         _create_exclusive(path, _dumps(header.to_json()))
         fd = open_regular(path, os.O_WRONLY | os.O_APPEND)
         return cls._register(cls(path, _read_locked(fd, path), fd))
@@ -132,10 +167,18 @@ class Session:
         value = self.header.scale.check(rating)
         expected = len(self.effective)
         if query.get("query") != expected:
-            raise SessionError(f"the rating answers query {query.get('query')!r}, but the pending query is "
-                               f"{expected}")
-        event = RateEvent(n=len(self.events) + 1, query=query["query"], rollout=int(query["rollout"]),
-                          segment=query["segment"], iteration=int(query["iteration"]), rating=value, time=_now())
+            raise SessionError(
+                f"the rating answers query {query.get('query')!r}, but the pending query is {expected}"
+            )
+        event = RateEvent(
+            n=len(self.events) + 1,
+            query=query["query"],
+            rollout=int(query["rollout"]),
+            segment=query["segment"],
+            iteration=int(query["iteration"]),
+            rating=value,
+            time=_now(),
+        )
         self._append(event, {k: getattr(event, k) for k in _EVENT_KEYS["rate"]})
         return event
 
@@ -145,12 +188,20 @@ class Session:
         (whether the learner takes it is :meth:`Learner.volunteer`'s to say)."""
         value = self.header.scale.check(rating)
         if pending != len(self.effective):
-            raise SessionError(f"volunteered while query {pending!r} is pending, but the pending query is "
-                               f"{len(self.effective)}")
+            raise SessionError(
+                f"volunteered while query {pending!r} is pending, but the pending query is "
+                f"{len(self.effective)}"
+            )
         if segment is not None and (isinstance(segment, bool) or segment not in range(4)):
             raise SessionError(f"segment must be None or 0..3; got {segment!r}")
-        event = VolunteerEvent(n=len(self.events) + 1, query=pending, rollout=int(rollout), segment=segment,
-                               rating=value, time=_now())
+        event = VolunteerEvent(
+            n=len(self.events) + 1,
+            query=pending,
+            rollout=int(rollout),
+            segment=segment,
+            rating=value,
+            time=_now(),
+        )
         self._append(event, {k: getattr(event, k) for k in _EVENT_KEYS["volunteer"]})
         return event
 
@@ -161,29 +212,42 @@ class Session:
         if not effective:
             raise SessionError("nothing to undo: no rating is in effect")
         last = effective[-1]
-        event = UndoEvent(n=len(self.events) + 1, undoes=last.n, query=last.query, reason=str(reason), time=_now())
+        event = UndoEvent(
+            n=len(self.events) + 1, undoes=last.n, query=last.query, reason=str(reason), time=_now()
+        )
         self._append(event, {k: getattr(event, k) for k in _EVENT_KEYS["undo"]})
         return event
 
     def log_done(self, n_queries: int, viapoint_distance: float, viaplane_sse: float) -> DoneEvent:
         """Append (and fsync) that the learner finished, with the results shown to the expert."""
         if n_queries != len(self.effective):
-            raise SessionError(f"done with {n_queries} queries, but {len(self.effective)} rating(s) are in effect")
-        event = DoneEvent(n=len(self.events) + 1, n_queries=int(n_queries),
-                          viapoint_distance=float(viapoint_distance), viaplane_sse=float(viaplane_sse), time=_now())
+            raise SessionError(
+                f"done with {n_queries} queries, but {len(self.effective)} rating(s) are in effect"
+            )
+        event = DoneEvent(
+            n=len(self.events) + 1,
+            n_queries=int(n_queries),
+            viapoint_distance=float(viapoint_distance),
+            viaplane_sse=float(viaplane_sse),
+            time=_now(),
+        )
         self._append(event, {k: getattr(event, k) for k in _EVENT_KEYS["done"]})
         return event
 
     def _append(self, event: Event, record: dict[str, Any]) -> None:
         if self._superseded:
-            raise SessionError(f"this window's session {self.name!r} was reopened elsewhere in this kernel; "
-                               f"use the newest rating window (nothing was written)")
+            raise SessionError(
+                f"this window's session {self.name!r} was reopened elsewhere in this kernel; "
+                f"use the newest rating window (nothing was written)"
+            )
         if self._fd is None:
             raise SessionError(f"session {self.name!r} is open read-only (nothing was written)")
         size = os.fstat(self._fd).st_size
         if size != self._size:
-            raise SessionError(f"{display_path(self.path)} changed on disk since it was read ({self._size} -> "
-                               f"{size} bytes); nothing was written. Reopen the session")
+            raise SessionError(
+                f"{display_path(self.path)} changed on disk since it was read ({self._size} -> "
+                f"{size} bytes); nothing was written. Reopen the session"
+            )
         line = _dumps(record)
         try:
             _write_all(self._fd, line)
@@ -199,9 +263,12 @@ class Session:
         os.ftruncate(self._fd, self._size)
         os.fsync(self._fd)
         if isinstance(exc, files.DiskFullError) or exc.errno in (errno.ENOSPC, errno.EDQUOT):
-            raise files.DiskFullError(errno.ENOSPC, f"disk full while appending to {where}: this rating was not "
-                                                    f"saved and the log is as it was; free some space and rate "
-                                                    f"again") from None
+            raise files.DiskFullError(
+                errno.ENOSPC,
+                f"disk full while appending to {where}: this rating was not "
+                f"saved and the log is as it was; free some space and rate "
+                f"again",
+            ) from None
         raise exc
 
     def moved(self, path: Path) -> None:
@@ -238,16 +305,20 @@ class Session:
 
     def __repr__(self) -> str:
         mode = "read-only" if self.readonly else "writable"
-        return (f"Session({self.name!r}, protocol={self.header.protocol!r}, {len(self.effective)} rating(s) in "
-                f"effect, {len(self.events)} event(s), {mode})")
+        return (
+            f"Session({self.name!r}, protocol={self.header.protocol!r}, {len(self.effective)} rating(s) in "
+            f"effect, {len(self.events)} event(s), {mode})"
+        )
 
 
 def _lock(fd: int, path: Path) -> None:
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
-        raise SessionError(f"{display_path(path)} is open for rating in another process (another kernel or "
-                           f"notebook); close that one first") from None
+        raise SessionError(
+            f"{display_path(path)} is open for rating in another process (another kernel or "
+            f"notebook); close that one first"
+        ) from None
 
 
 def _write_all(fd: int, data: bytes) -> None:
@@ -277,12 +348,14 @@ def _create_exclusive(path: Path, data: bytes) -> None:
             os.close(fd)
         os.link(tmp, path, follow_symlinks=False)
     except FileExistsError:
-        raise SessionError(f"a session already exists at {display_path(path)}; open it to resume, or "
-                           f"choose another name") from None
+        raise SessionError(
+            f"a session already exists at {display_path(path)}; open it to resume, or choose another name"
+        ) from None
     except OSError as exc:
         if isinstance(exc, files.DiskFullError) or exc.errno in (errno.ENOSPC, errno.EDQUOT):
-            raise files.DiskFullError(errno.ENOSPC, f"disk full while creating {display_path(path)}; no "
-                                                    f"session was created") from None
+            raise files.DiskFullError(
+                errno.ENOSPC, f"disk full while creating {display_path(path)}; no session was created"
+            ) from None
         raise
     finally:
         tmp.unlink(missing_ok=True)
@@ -292,7 +365,7 @@ def _create_exclusive(path: Path, data: bytes) -> None:
 def _remove_stale_temporaries(path: Path) -> None:
     """Remove ``.<name>.<pid>.*.creating`` files of ``path`` whose process is gone (a kill during create)."""
     for tmp in path.parent.glob(f".{path.name}.*.creating"):
-        pid = tmp.name[len(path.name) + 2:].split(".")[0]
+        pid = tmp.name[len(path.name) + 2 :].split(".")[0]
         if pid.isdigit() and not _alive(int(pid)):
             tmp.unlink(missing_ok=True)
 
@@ -335,4 +408,3 @@ def repair_tail(path: str | os.PathLike) -> Path:
         os.close(fd)
     files.fsync_dir(path.parent)
     return side
-

@@ -13,6 +13,7 @@ the GP fits while :meth:`Memo.active` is entered, which replaces the GP search's
 (:func:`sarl_lib.gp_search.fit`) by a memoising wrapper and restores it on exit (the learner takes no fit
 hook of its own).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -53,8 +54,17 @@ class Memo:
             self.hits["simulate"] += 1
         return found.copy()
 
-    def fit(self, real: Callable, X: np.ndarray, y: np.ndarray, *, rng, method: str = "trust-region-cvxpy",
-            n_restarts: int = 0, **options: Any):
+    def fit(
+        self,
+        real: Callable,
+        X: np.ndarray,
+        y: np.ndarray,
+        *,
+        rng,
+        method: str = "trust-region-cvxpy",
+        n_restarts: int = 0,
+        **options: Any,
+    ):
         """``real(X, y, rng=..., ...)`` (:func:`sarl_lib.gp_search.fit`) memoised when it draws nothing from ``rng``
         (no restarts) and uses the default box and iterations; any other call is passed through."""
         if n_restarts != 0 or options:

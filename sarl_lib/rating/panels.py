@@ -1,4 +1,5 @@
 """The rating window's text and widgets: the question, the counters, the key hint, the controls, PNG outputs."""
+
 from __future__ import annotations
 
 import base64
@@ -26,8 +27,10 @@ def question(task: str, segment: int | None) -> str:
         return f"How well does the orange {seg} {point}?"
     if task == "viapoint_viaplane" and segment == tasks.segment_of(tasks.PLANE_SAMPLES[0]):
         return f"How well does the orange {seg} {plane}?"
-    return (f"The orange {seg} holds no objective of this task: press <b>{KEY_ZERO}</b> (or the <i>0: no "
-            f"objective</i> button) to rate it 0, as the thesis's expert did, or rate it as you judge.")
+    return (
+        f"The orange {seg} holds no objective of this task: press <b>{KEY_ZERO}</b> (or the <i>0: no "
+        f"objective</i> button) to rate it 0, as the thesis's expert did, or rate it as you judge."
+    )
 
 
 def query_title(q) -> str:
@@ -40,8 +43,16 @@ def query_title(q) -> str:
     return f"Query {q.index + 1}: {what}"
 
 
-def counters_html(q, *, n_effective: int, n_undone: int, n_rollouts: int, n_initial: int, n_updates: int,
-                  n_volunteered: int = 0) -> str:
+def counters_html(
+    q,
+    *,
+    n_effective: int,
+    n_undone: int,
+    n_rollouts: int,
+    n_initial: int,
+    n_updates: int,
+    n_volunteered: int = 0,
+) -> str:
     """One line: the query (1-based), where in the session it is, rollouts used, ratings in effect (answered,
     and volunteered if any)."""
     if q is None:
@@ -51,27 +62,36 @@ def counters_html(q, *, n_effective: int, n_undone: int, n_rollouts: int, n_init
         head = f"<b>Query {q.index + 1}</b> <span style='color:#777'>(index {q.index})</span>"
         if q.iteration == 0:
             per = 1 if q.segment is None else len(tasks.SEGMENTS)
-            where = (f"initial demonstrations ({q.index // per + 1} of {n_initial}"
-                     + (")" if q.segment is None else f", segment {q.segment + 1} of 4)")
-                     + f" &middot; iteration 0 of {n_updates}")
+            where = (
+                f"initial demonstrations ({q.index // per + 1} of {n_initial}"
+                + (")" if q.segment is None else f", segment {q.segment + 1} of 4)")
+                + f" &middot; iteration 0 of {n_updates}"
+            )
         else:
             where = f"iteration {q.iteration} of {n_updates}"
-    undone = ((f" + {n_volunteered} volunteered" if n_volunteered else "")
-              + (f" ({n_undone} undone)" if n_undone else ""))
-    return (f"<div style='font-size:13px'>{head} &middot; {where} &middot; rollouts used {n_rollouts} "
-            f"&middot; ratings in effect {n_effective}{undone}</div>")
+    undone = (f" + {n_volunteered} volunteered" if n_volunteered else "") + (
+        f" ({n_undone} undone)" if n_undone else ""
+    )
+    return (
+        f"<div style='font-size:13px'>{head} &middot; {where} &middot; rollouts used {n_rollouts} "
+        f"&middot; ratings in effect {n_effective}{undone}</div>"
+    )
 
 
 def key_hint(scale: RatingScale) -> str:
-    return (f"<span style='color:#555;font-size:12px;white-space:nowrap'>Keys in the field: {scale.low:g}&ndash;"
-            f"{scale.high:g} then <b>Enter</b> = rate &middot; <b>{KEY_ZERO}</b> = 0 (no objective in this "
-            f"segment) &middot; <b>{KEY_UNDO}</b> = undo</span>")
+    return (
+        f"<span style='color:#555;font-size:12px;white-space:nowrap'>Keys in the field: {scale.low:g}&ndash;"
+        f"{scale.high:g} then <b>Enter</b> = rate &middot; <b>{KEY_ZERO}</b> = 0 (no objective in this "
+        f"segment) &middot; <b>{KEY_UNDO}</b> = undo</span>"
+    )
 
 
 def chosen_html(value: float | None) -> str:
     if value is None:
-        return ("<span class='sarl-chosen' style='color:#999;font-size:13px;white-space:nowrap'>rating: not "
-                "chosen</span>")
+        return (
+            "<span class='sarl-chosen' style='color:#999;font-size:13px;white-space:nowrap'>rating: not "
+            "chosen</span>"
+        )
     return f"<span class='sarl-chosen' style='font-size:13px;white-space:nowrap'>rating: <b>{value:.1f}</b></span>"
 
 
@@ -82,35 +102,66 @@ def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
     any position on the scale, the low end included, is a change the window sees."""
     small = {"description_width": "0px"}
     return {
-        "slider": widgets.FloatSlider(value=scale.low - scale.step, min=scale.low - scale.step, max=scale.high,
-                                      step=scale.step, continuous_update=False, readout=False,
-                                      layout=widgets.Layout(width="330px"), style=small).add_class("sarl-slider"),
+        "slider": widgets.FloatSlider(
+            value=scale.low - scale.step,
+            min=scale.low - scale.step,
+            max=scale.high,
+            step=scale.step,
+            continuous_update=False,
+            readout=False,
+            layout=widgets.Layout(width="330px"),
+            style=small,
+        ).add_class("sarl-slider"),
         # A one-row text area: Enter puts a newline into the value itself, so the kernel sees the rating and
         # the Enter in one ordered state update (a separate "submit" message can overtake typed characters
         # still queued in the front end's state throttle).
-        "keys": widgets.Textarea(value="", placeholder="rating, Enter", continuous_update=True, rows=1,
-                                 layout=widgets.Layout(width="150px", height="30px")).add_class("sarl-keys"),
+        "keys": widgets.Textarea(
+            value="",
+            placeholder="rating, Enter",
+            continuous_update=True,
+            rows=1,
+            layout=widgets.Layout(width="150px", height="30px"),
+        ).add_class("sarl-keys"),
         "chosen": widgets.HTML(chosen_html(None)),
-        "rate": widgets.Button(description="Rate", button_style="primary", icon="check", disabled=True,
-                               tooltip="Record the chosen rating (Enter in the rating field)",
-                               layout=widgets.Layout(width="90px")).add_class("sarl-rate"),
-        "zero": widgets.Button(description="0: no objective", tooltip=f"Rate 0 (key {KEY_ZERO})",
-                               layout=widgets.Layout(width="130px")).add_class("sarl-zero"),
-        "undo": widgets.Button(description="Undo", button_style="warning", icon="undo",
-                               tooltip=f"Take back the last rating (key {KEY_UNDO}; logged as an undo event)",
-                               layout=widgets.Layout(width="90px")).add_class("sarl-undo"),
+        "rate": widgets.Button(
+            description="Rate",
+            button_style="primary",
+            icon="check",
+            disabled=True,
+            tooltip="Record the chosen rating (Enter in the rating field)",
+            layout=widgets.Layout(width="90px"),
+        ).add_class("sarl-rate"),
+        "zero": widgets.Button(
+            description="0: no objective",
+            tooltip=f"Rate 0 (key {KEY_ZERO})",
+            layout=widgets.Layout(width="130px"),
+        ).add_class("sarl-zero"),
+        "undo": widgets.Button(
+            description="Undo",
+            button_style="warning",
+            icon="undo",
+            tooltip=f"Take back the last rating (key {KEY_UNDO}; logged as an undo event)",
+            layout=widgets.Layout(width="90px"),
+        ).add_class("sarl-undo"),
     }
 
 
 def show_png(out: widgets.Output, png: bytes, alt: str, width: int) -> None:
     """Replace what ``out`` shows by one PNG in one assignment (``clear_output(wait=True)`` + display, no
     flicker), displayed ``width`` px wide."""
-    out.outputs = ({"output_type": "display_data", "metadata": {"image/png": {"width": width}},
-                    "data": {"image/png": base64.b64encode(png).decode("ascii"), "text/plain": alt}},)
+    out.outputs = (
+        {
+            "output_type": "display_data",
+            "metadata": {"image/png": {"width": width}},
+            "data": {"image/png": base64.b64encode(png).decode("ascii"), "text/plain": alt},
+        },
+    )
 
 
 def show_html(out: widgets.Output, text: str, plain: str) -> None:
-    out.outputs = ({"output_type": "display_data", "metadata": {}, "data": {"text/html": text, "text/plain": plain}},)
+    out.outputs = (
+        {"output_type": "display_data", "metadata": {}, "data": {"text/html": text, "text/plain": plain}},
+    )
 
 
 def say_html(kind: str, text: str) -> str:

@@ -2,6 +2,7 @@
 
 Drawn with :class:`matplotlib.figure.Figure` (no pyplot state).
 """
+
 from __future__ import annotations
 
 import io
@@ -19,7 +20,12 @@ DT = 0.01
 #: Colours, the report's (:mod:`sarl_lib.figures.style`): the rollout to rate in the rated-rollout colour,
 #: the segment features in the model colour, the viapoint black, the viaplane in its colour. (The original's
 #: windows drew them red, blue, black and cyan; the layout is theirs, the colours the report's.)
-TO_RATE, FEATURE, PLANE, BLACK = style.RATED_COLOUR, style.MODEL_COLOUR, style.VIAPLANE_COLOUR, style.VIAPOINT_COLOUR
+TO_RATE, FEATURE, PLANE, BLACK = (
+    style.RATED_COLOUR,
+    style.MODEL_COLOUR,
+    style.VIAPLANE_COLOUR,
+    style.VIAPOINT_COLOUR,
+)
 SEGMENT_EDGES = tuple(last * DT for _, last in tasks.SEGMENTS)
 #: Colours of the segments' ratings in the learning curve (the report's segment colours).
 SEGMENT_COLOURS = style.SEGMENT_COLOURS
@@ -48,8 +54,14 @@ def _three_panels(figsize=(11.0, 4.1), bottom: float = 0.22):
     fig = Figure(figsize=figsize, dpi=100)
     axes = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.12, 1.12, 1.0)})
     fig.subplots_adjust(left=0.06, right=0.98, top=0.87, bottom=bottom, wspace=0.27)
-    for ax, (xl, yl) in zip(axes, (("t [s]", "tool position x [m]"), ("t [s]", "tool position y [m]"),
-                                    ("tool position x [m]", "tool position y [m]"))):
+    for ax, (xl, yl) in zip(
+        axes,
+        (
+            ("t [s]", "tool position x [m]"),
+            ("t [s]", "tool position y [m]"),
+            ("tool position x [m]", "tool position y [m]"),
+        ),
+    ):
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.grid(True, color="0.93", lw=0.6)
@@ -59,8 +71,16 @@ def _three_panels(figsize=(11.0, 4.1), bottom: float = 0.22):
         for edge in SEGMENT_EDGES[:-1]:
             ax.axvline(edge, color="0.75", lw=0.8, ls=(0, (2, 3)), zorder=0)
         for s, (first, last) in enumerate(tasks.SEGMENTS):
-            ax.text((first - 1 + last) / 2 * DT, 1.0, f"S{s + 1}", transform=ax.get_xaxis_transform(),
-                    ha="center", va="bottom", fontsize=8, color="0.45")
+            ax.text(
+                (first - 1 + last) / 2 * DT,
+                1.0,
+                f"S{s + 1}",
+                transform=ax.get_xaxis_transform(),
+                ha="center",
+                va="bottom",
+                fontsize=8,
+                color="0.45",
+            )
     axes[2].set_aspect("equal", adjustable="datalim")
     return fig, axes
 
@@ -76,8 +96,15 @@ def draw_references(axes, task: str) -> None:
     ax_xy.plot([vx], [vy], **cross)
     if task == "viapoint_viaplane":
         first, last = tasks.PLANE_SAMPLES
-        ax_xt.plot([first * DT, last * DT], [tasks.PLANE_X] * 2, color=PLANE, lw=5, alpha=0.6, zorder=3,
-                   solid_capstyle="butt")
+        ax_xt.plot(
+            [first * DT, last * DT],
+            [tasks.PLANE_X] * 2,
+            color=PLANE,
+            lw=5,
+            alpha=0.6,
+            zorder=3,
+            solid_capstyle="butt",
+        )
         ax_xy.axvline(tasks.PLANE_X, color=PLANE, lw=4, alpha=0.45, zorder=1)
 
 
@@ -98,8 +125,14 @@ def _finish_limits(axes, xy_points: np.ndarray) -> None:
     ax_xy.set_aspect("equal", adjustable="box")
 
 
-def progress_figure(history: list[dict[str, Any]], rated: list[dict[str, Any]], *, task: str,
-                    n_updates: int, compact: bool = False) -> Figure:
+def progress_figure(
+    history: list[dict[str, Any]],
+    rated: list[dict[str, Any]],
+    *,
+    task: str,
+    n_updates: int,
+    compact: bool = False,
+) -> Figure:
     """Learning progress: the current noiseless rollout (x-y), the learning curve, the hand-coded measures.
 
     ``history`` and ``rated`` are :attr:`Learner.history` and :attr:`Learner.rated`. ``compact``: the
@@ -132,8 +165,14 @@ def _progress_rollouts(ax_xy, history: list[dict[str, Any]], task: str, n_update
     for i, h in enumerate(history):
         traj = h["validation_traj"]
         last = i == n - 1
-        ax_xy.plot(traj[:, 0], traj[:, 1], color=FEATURE if last else "0.7", lw=2.4 if last else 0.8,
-                   alpha=1.0 if last else 0.3 + 0.5 * i / max(n - 1, 1), zorder=5 if last else 2)
+        ax_xy.plot(
+            traj[:, 0],
+            traj[:, 1],
+            color=FEATURE if last else "0.7",
+            lw=2.4 if last else 0.8,
+            alpha=1.0 if last else 0.3 + 0.5 * i / max(n - 1, 1),
+            zorder=5 if last else 2,
+        )
     vx, vy = tasks.VIAPOINT
     ax_xy.plot([vx], [vy], marker="+", color=BLACK, ms=14, mew=2.4, ls="none", zorder=9)
     if task == "viapoint_viaplane":
@@ -151,23 +190,35 @@ def _progress_rollouts(ax_xy, history: list[dict[str, Any]], task: str, n_update
     ax_xy.set_title(f"noiseless rollout after {k} of {n_updates} updates", fontsize=10)
 
 
-def _progress_curve(ax_curve, history: list[dict[str, Any]], rated: list[dict[str, Any]], n_updates: int) -> None:
+def _progress_curve(
+    ax_curve, history: list[dict[str, Any]], rated: list[dict[str, Any]], n_updates: int
+) -> None:
     """The reward model's return of each update's noiseless rollout (+- std) and the ratings given."""
     its = np.array([h["iteration"] for h in history], float)
     if history and "model_return" in history[0]:
         mean = np.array([h["model_return"] for h in history])
         std = np.array([h["model_std"] for h in history])
-        ax_curve.fill_between(its, mean - std, mean + std, color=FEATURE, alpha=0.18, lw=0, label="\u00b1 std")
+        ax_curve.fill_between(
+            its, mean - std, mean + std, color=FEATURE, alpha=0.18, lw=0, label="\u00b1 std"
+        )
         multi = any(r["segment"] is not None for r in rated)
-        ax_curve.plot(its, mean, color=FEATURE, lw=1.8, marker="o", ms=3,
-                      label="reward model return" + (" (sum of the 4 segment GPs)" if multi else ""))
+        ax_curve.plot(
+            its,
+            mean,
+            color=FEATURE,
+            lw=1.8,
+            marker="o",
+            ms=3,
+            label="reward model return" + (" (sum of the 4 segment GPs)" if multi else ""),
+        )
     segs = sorted({r["segment"] for r in rated}, key=lambda s: -1 if s is None else s)
     for s in segs:
         pts = [(r["iteration"], r["rating"]) for r in rated if r["segment"] == s]
         x, y = np.array(pts, float).T
         label = "ratings" if s is None else f"ratings, segment {s + 1}"
-        ax_curve.scatter(x, y, s=14, color="0.15" if s is None else SEGMENT_COLOURS[s], alpha=0.75, zorder=4,
-                         label=label)
+        ax_curve.scatter(
+            x, y, s=14, color="0.15" if s is None else SEGMENT_COLOURS[s], alpha=0.75, zorder=4, label=label
+        )
     ax_curve.set_xlim(-0.5, max(n_updates, 1) + 0.5)
     ax_curve.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_curve.set_xlabel("policy update (ratings at their iteration; 0 = initial)")
@@ -181,11 +232,23 @@ def _progress_measures(ax_err, history: list[dict[str, Any]], task: str, n_updat
     """The hand-coded task measures of each update's noiseless rollout (log scale)."""
     its = np.array([h["iteration"] for h in history], float)
     if history:
-        ax_err.semilogy(its, [max(h["viapoint_distance"], 1e-6) for h in history], color=TO_RATE, marker="o", ms=3,
-                        label="viapoint distance [m]")
+        ax_err.semilogy(
+            its,
+            [max(h["viapoint_distance"], 1e-6) for h in history],
+            color=TO_RATE,
+            marker="o",
+            ms=3,
+            label="viapoint distance [m]",
+        )
         if task == "viapoint_viaplane":
-            ax_err.semilogy(its, [max(h["viaplane_sse"], 1e-8) for h in history], color=PLANE, marker="o", ms=3,
-                            label="viaplane SSE [m\u00b2]")
+            ax_err.semilogy(
+                its,
+                [max(h["viaplane_sse"], 1e-8) for h in history],
+                color=PLANE,
+                marker="o",
+                ms=3,
+                label="viaplane SSE [m\u00b2]",
+            )
     ax_err.set_xlim(-0.5, max(n_updates, 1) + 0.5)
     ax_err.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_err.set_xlabel("policy update")
@@ -206,13 +269,23 @@ def final_figure(traj: np.ndarray, *, task: str, title: str) -> Figure:
     draw_references(axes, task)
     _finish_limits(axes, _reference_points(traj, task))
     fig.suptitle(title, fontsize=11.5, x=0.01, y=0.985, ha="left")
-    handles = [Line2D([], [], color=FEATURE, lw=2.2, label="final noiseless rollout"),
-               Line2D([], [], color=FEATURE, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s"),
-               Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)")]
+    handles = [
+        Line2D([], [], color=FEATURE, lw=2.2, label="final noiseless rollout"),
+        Line2D(
+            [], [], color=FEATURE, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s"
+        ),
+        Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)"),
+    ]
     if task == "viapoint_viaplane":
         handles.append(Line2D([], [], color=PLANE, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
-    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), fontsize=8.5, frameon=False,
-               ncol=len(handles))
+    fig.legend(
+        handles=handles,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 0.0),
+        fontsize=8.5,
+        frameon=False,
+        ncol=len(handles),
+    )
     return fig
 
 
@@ -233,4 +306,3 @@ def figure_png(fig: Figure, scale: float = SCALE) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=fig.dpi * scale)
     return buf.getvalue()
-

@@ -1,4 +1,5 @@
 """The six human-expert protocols of the thesis (the original's manual variants) and their learner configs."""
+
 from __future__ import annotations
 
 from sarl_lib.thesis import MANUAL_PROTOCOLS, ManualProtocol  # noqa: F401 -- data: params/thesis.yaml
@@ -13,9 +14,16 @@ def manual_config(protocol: str, *, seed: int = 0, n_updates: int | None = None)
     from sarl_lib import learner, pibb, tasks
 
     if protocol not in MANUAL_PROTOCOLS:
-        raise ValueError(f"unknown protocol {protocol!r}; the manual protocols are: {', '.join(MANUAL_PROTOCOLS)}")
+        raise ValueError(
+            f"unknown protocol {protocol!r}; the manual protocols are: {', '.join(MANUAL_PROTOCOLS)}"
+        )
     p = MANUAL_PROTOCOLS[protocol]
     pibb_cfg = pibb.PIBBConfig() if n_updates is None else pibb.PIBBConfig(n_updates=int(n_updates))
-    return learner.LearnerConfig(task=tasks.TaskConfig(task=p.task), reward=p.reward,
-                                 variance_features=p.variance_features, tol=p.tol, pibb=pibb_cfg, seed=int(seed))
-
+    return learner.LearnerConfig(
+        task=tasks.TaskConfig(task=p.task),
+        reward=p.reward,
+        variance_features=p.variance_features,
+        tol=p.tol,
+        pibb=pibb_cfg,
+        seed=int(seed),
+    )

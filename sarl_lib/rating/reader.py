@@ -1,4 +1,5 @@
 """Reading and validating a session file: never modifies it; refuses damaged or foreign files by name."""
+
 from __future__ import annotations
 
 import errno
@@ -11,11 +12,28 @@ from typing import Any
 
 from sarl_lib import files
 from sarl_lib.rating.protocols import MANUAL_PROTOCOLS
-from sarl_lib.rating.records import (_EVENT_KEYS, _HEADER_KEYS, _HEADER_KEYS_V1, FORMAT, NAME_PATTERN, READS,
-                                     DamagedSessionError, check_rater, display_path,
-                                     DoneEvent, Event, ForeignFileError, Header, RateEvent, RatingScale,
-                                     SessionError, UndoEvent, VolunteerEvent, effective_ratings,
-                                     effective_volunteered)
+from sarl_lib.rating.records import (
+    _EVENT_KEYS,
+    _HEADER_KEYS,
+    _HEADER_KEYS_V1,
+    FORMAT,
+    NAME_PATTERN,
+    READS,
+    DamagedSessionError,
+    DoneEvent,
+    Event,
+    ForeignFileError,
+    Header,
+    RateEvent,
+    RatingScale,
+    SessionError,
+    UndoEvent,
+    VolunteerEvent,
+    check_rater,
+    display_path,
+    effective_ratings,
+    effective_volunteered,
+)
 
 
 def _reject_constant(token: str) -> float:
@@ -43,14 +61,21 @@ def refuse_irregular(path: Path) -> None:
     except FileNotFoundError:
         raise SessionError(f"no rating session at {display_path(path)}") from None
     if not stat.S_ISREG(mode):
-        raise SessionError(f"{display_path(path)} is {_kind(mode)}, not a regular file: refused (a session "
-                           f"file is never followed or read through anything but a regular file)")
+        raise SessionError(
+            f"{display_path(path)} is {_kind(mode)}, not a regular file: refused (a session "
+            f"file is never followed or read through anything but a regular file)"
+        )
 
 
 def _kind(mode: int) -> str:
-    for test, name in ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
-                       (stat.S_ISSOCK, "a socket"), (stat.S_ISCHR, "a character device"),
-                       (stat.S_ISBLK, "a block device")):
+    for test, name in (
+        (stat.S_ISLNK, "a symbolic link"),
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+    ):
         if test(mode):
             return name
     return "not a regular file"
@@ -64,7 +89,9 @@ def open_regular(path: Path, flags: int) -> int:
         fd = os.open(path, flags | OPEN_FLAGS)
     except OSError as exc:
         if exc.errno in (errno.ELOOP, errno.ENXIO, errno.EISDIR):
-            raise SessionError(f"{display_path(path)} is not a regular file: refused ({exc.strerror})") from None
+            raise SessionError(
+                f"{display_path(path)} is not a regular file: refused ({exc.strerror})"
+            ) from None
         raise
     if not stat.S_ISREG(os.fstat(fd).st_mode):
         os.close(fd)
@@ -129,9 +156,11 @@ def read_session(path: str | os.PathLike, *, allow_damaged_tail: bool = False) -
     data = read_regular(path)
     where = display_path(path)
     if not data:
-        raise ForeignFileError(f"{where} is empty: not a sarl rating session (no header line). Sessions are "
-                               f"created atomically now; an empty file is left by an older version killed while "
-                               f"creating it: delete it to use the name")
+        raise ForeignFileError(
+            f"{where} is empty: not a sarl rating session (no header line). Sessions are "
+            f"created atomically now; an empty file is left by an older version killed while "
+            f"creating it: delete it to use the name"
+        )
     records, damaged, intact = _split_lines(data, where, path)
     if damaged is not None and not allow_damaged_tail:
         _refuse_damaged_tail(damaged, where, path)
@@ -139,14 +168,18 @@ def read_session(path: str | os.PathLike, *, allow_damaged_tail: bool = False) -
         raise ForeignFileError(f"{where} is not a complete sarl rating session: its header line is cut short")
     header = _parse_header(records[0][1], where)
     if path.name != f"{header.session}.jsonl":
-        raise SessionError(f"{where}: the file name says session {path.name.removesuffix('.jsonl')!r}, but its "
-                           f"header (line 1) says {header.session!r}; a session file is named after its session "
-                           f"(a copied or renamed file is refused)")
+        raise SessionError(
+            f"{where}: the file name says session {path.name.removesuffix('.jsonl')!r}, but its "
+            f"header (line 1) says {header.session!r}; a session file is named after its session "
+            f"(a copied or renamed file is refused)"
+        )
     events = _parse_events(records[1:], header, where)
     return Contents(header, tuple(events), intact, damaged)
 
 
-def _split_lines(data: bytes, where: str, path: Path) -> tuple[list[tuple[int, Any]], tuple[int, bytes] | None, int]:
+def _split_lines(
+    data: bytes, where: str, path: Path
+) -> tuple[list[tuple[int, Any]], tuple[int, bytes] | None, int]:
     """The JSON records ``(line number, object)`` of the complete lines, the damaged last line (or None) and
     the size of the intact part. A damaged line before the last one is refused."""
     lines = data.split(b"\n")
@@ -162,29 +195,37 @@ def _split_lines(data: bytes, where: str, path: Path) -> tuple[list[tuple[int, A
             records.append((i, _loads(raw.decode("utf-8"))))
         except (ValueError, UnicodeDecodeError) as exc:
             if i == 1:
-                raise ForeignFileError(f"{where} is not a sarl rating session: line 1 is not a JSON header "
-                                       f"({exc})") from None
+                raise ForeignFileError(
+                    f"{where} is not a sarl rating session: line 1 is not a JSON header ({exc})"
+                ) from None
             if i == len(complete) and not tail:
                 damaged, intact = (i, raw), len(data) - len(raw) - 1
                 break
             raise DamagedSessionError(
                 f"{where} line {i} is not valid JSON ({exc}): {_preview(raw)}. The file was not changed; "
                 f"a damaged line inside the log must be repaired by hand (the lines after it are intact)",
-                path=path, line_no=i, trailing=False) from None
+                path=path,
+                line_no=i,
+                trailing=False,
+            ) from None
     return records, damaged, intact
 
 
 def _refuse_damaged_tail(damaged: tuple[int, bytes], where: str, path: Path) -> None:
     line_no, raw = damaged
     if line_no == 1:
-        raise ForeignFileError(f"{where} is not a complete sarl rating session: its header line is cut "
-                               f"short: {_preview(raw)}")
+        raise ForeignFileError(
+            f"{where} is not a complete sarl rating session: its header line is cut short: {_preview(raw)}"
+        )
     raise DamagedSessionError(
         f"{where} line {line_no} (the last line) is damaged -- a write cut short?: {_preview(raw)}. "
         f"Nothing was changed and nothing more will be appended until you decide: keep the file as it is "
         f"(read-only), or call sarl_lib.rating.sessions.repair_tail({str(where)!r}) to move the damaged line "
         f"into a side file and resume after the last intact rating",
-        path=path, line_no=line_no, trailing=True)
+        path=path,
+        line_no=line_no,
+        trailing=True,
+    )
 
 
 def _preview(raw: bytes, n: int = 80) -> str:
@@ -195,28 +236,37 @@ def _preview(raw: bytes, n: int = 80) -> str:
 def _check_header_keys(obj: dict[str, Any], where: str) -> None:
     version = obj.get("version")
     if type(version) is not int or version not in READS:
-        raise SessionError(f"{where} is a sarl rating session of format version {version!r}; this sarl reads "
-                           f"versions {', '.join(map(str, READS))}")
+        raise SessionError(
+            f"{where} is a sarl rating session of format version {version!r}; this sarl reads "
+            f"versions {', '.join(map(str, READS))}"
+        )
     keys = _HEADER_KEYS if version >= 2 else _HEADER_KEYS_V1
     missing = [k for k in keys if k not in obj]
     unknown = sorted(set(obj) - set(keys))
     if missing or unknown:
-        raise SessionError(f"{where} line 1 (header): " + "; ".join(
-            ([f"missing key(s) {', '.join(missing)}"] if missing else [])
-            + ([f"unknown key(s) {', '.join(unknown)}"] if unknown else [])))
+        raise SessionError(
+            f"{where} line 1 (header): "
+            + "; ".join(
+                ([f"missing key(s) {', '.join(missing)}"] if missing else [])
+                + ([f"unknown key(s) {', '.join(unknown)}"] if unknown else [])
+            )
+        )
 
 
 def _parse_header(obj: Any, where: str) -> Header:
     if not isinstance(obj, dict) or obj.get("format") != FORMAT:
         marker = obj.get("format") if isinstance(obj, dict) else type(obj).__name__
-        raise ForeignFileError(f"{where} is not a sarl rating session: line 1 has format={marker!r}, "
-                               f"expected {FORMAT!r}")
+        raise ForeignFileError(
+            f"{where} is not a sarl rating session: line 1 has format={marker!r}, expected {FORMAT!r}"
+        )
     _check_header_keys(obj, where)
     if not isinstance(obj["session"], str) or not NAME_PATTERN.match(obj["session"]):
         raise SessionError(f"{where} line 1 (header): invalid session name {obj['session']!r}")
     if obj["protocol"] not in MANUAL_PROTOCOLS and obj["protocol"] != "custom":
-        raise SessionError(f"{where} line 1 (header): unknown protocol {obj['protocol']!r}; expected one of "
-                           f"{', '.join(MANUAL_PROTOCOLS)} or 'custom'")
+        raise SessionError(
+            f"{where} line 1 (header): unknown protocol {obj['protocol']!r}; expected one of "
+            f"{', '.join(MANUAL_PROTOCOLS)} or 'custom'"
+        )
     scale = obj["scale"]
     if not isinstance(scale, dict) or set(scale) != {"low", "high", "step"}:
         raise SessionError(f"{where} line 1 (header): scale must have keys low, high, step; got {scale!r}")
@@ -231,9 +281,17 @@ def _parse_header(obj: Any, where: str) -> Header:
         rater = check_rater(obj.get("rater", ""))
     except SessionError as exc:
         raise SessionError(f"{where} line 1 (header): {exc}") from None
-    header = Header(session=obj["session"], protocol=obj["protocol"], seed=obj["seed"], scale=scale,
-                    config=obj["config"], created=obj["created"], sarl_version=obj["sarl_version"], rater=rater,
-                    version=obj["version"])
+    header = Header(
+        session=obj["session"],
+        protocol=obj["protocol"],
+        seed=obj["seed"],
+        scale=scale,
+        config=obj["config"],
+        created=obj["created"],
+        sarl_version=obj["sarl_version"],
+        rater=rater,
+        version=obj["version"],
+    )
     try:
         cfg = header.learner_config()
     except (ValueError, TypeError) as exc:
@@ -243,13 +301,18 @@ def _parse_header(obj: Any, where: str) -> Header:
     stored, complete = flatten(obj["config"]), flatten(cfg.to_dict())
     missing = sorted(set(complete) - set(stored))
     if missing:
-        raise SessionError(f"{where} line 1 (header): the session's config fails validation: missing key(s) "
-                           f"{', '.join(missing)}")
+        raise SessionError(
+            f"{where} line 1 (header): the session's config fails validation: missing key(s) "
+            f"{', '.join(missing)}"
+        )
     if isinstance(obj["seed"], bool) or not isinstance(obj["seed"], int) or obj["seed"] != cfg.seed:
-        raise SessionError(f"{where} line 1 (header): seed {obj['seed']!r} does not match the config's seed "
-                           f"{cfg.seed!r}")
+        raise SessionError(
+            f"{where} line 1 (header): seed {obj['seed']!r} does not match the config's seed {cfg.seed!r}"
+        )
     if cfg.reward == "true":
-        raise SessionError(f"{where} line 1 (header): reward 'true' asks no queries; it is not a rating session")
+        raise SessionError(
+            f"{where} line 1 (header): reward 'true' asks no queries; it is not a rating session"
+        )
     return header
 
 
@@ -264,11 +327,15 @@ def _parse_events(records: list[tuple[int, Any]], header: Header, where: str) ->
         keys = _EVENT_KEYS[obj["event"]]
         if set(obj) != set(keys):
             missing, unknown = sorted(set(keys) - set(obj)), sorted(set(obj) - set(keys))
-            raise SessionError(f"{bad} ({obj['event']} event): missing key(s) {missing}, unknown key(s) {unknown}")
+            raise SessionError(
+                f"{bad} ({obj['event']} event): missing key(s) {missing}, unknown key(s) {unknown}"
+            )
         _check_types(obj, bad)
         if obj["n"] != len(events) + 1:
-            raise SessionError(f"{bad}: event number n={obj['n']!r}, expected {len(events) + 1} "
-                               f"(events must be numbered 1, 2, ... in file order)")
+            raise SessionError(
+                f"{bad}: event number n={obj['n']!r}, expected {len(events) + 1} "
+                f"(events must be numbered 1, 2, ... in file order)"
+            )
         n_rated = sum(isinstance(s, RateEvent) for s in stack)
         if obj["event"] in ("rate", "volunteer"):
             e = (_parse_rate if obj["event"] == "rate" else _parse_volunteer)(obj, header, n_rated, bad)
@@ -277,10 +344,13 @@ def _parse_events(records: list[tuple[int, Any]], header: Header, where: str) ->
             if not stack:
                 raise SessionError(f"{bad}: undo event but no rating is in effect")
             if obj["undoes"] != stack[-1].n or obj["query"] != stack[-1].query:
-                raise SessionError(f"{bad}: undo of event {obj['undoes']!r} (query {obj['query']!r}), but the "
-                                   f"latest rating in effect is event {stack[-1].n} (query {stack[-1].query})")
-            e = UndoEvent(n=obj["n"], undoes=obj["undoes"], query=obj["query"], reason=obj["reason"],
-                          time=obj["time"])
+                raise SessionError(
+                    f"{bad}: undo of event {obj['undoes']!r} (query {obj['query']!r}), but the "
+                    f"latest rating in effect is event {stack[-1].n} (query {stack[-1].query})"
+                )
+            e = UndoEvent(
+                n=obj["n"], undoes=obj["undoes"], query=obj["query"], reason=obj["reason"], time=obj["time"]
+            )
             stack.pop()
         else:
             e = _parse_done(obj, n_rated, bad)
@@ -289,9 +359,21 @@ def _parse_events(records: list[tuple[int, Any]], header: Header, where: str) ->
 
 
 #: The JSON type of every event field: int (not bool, not 1.0), str, or a number (int or float, not bool).
-_TYPES = {"n": int, "query": int, "rollout": int, "iteration": int, "undoes": int, "n_queries": int, "time": str,
-          "reason": str, "event": str, "rating": "number", "viapoint_distance": "number",
-          "viaplane_sse": "number", "segment": "segment"}
+_TYPES = {
+    "n": int,
+    "query": int,
+    "rollout": int,
+    "iteration": int,
+    "undoes": int,
+    "n_queries": int,
+    "time": str,
+    "reason": str,
+    "event": str,
+    "rating": "number",
+    "viapoint_distance": "number",
+    "viaplane_sse": "number",
+    "segment": "segment",
+}
 
 
 def _check_types(obj: dict[str, Any], bad: str) -> None:
@@ -305,8 +387,12 @@ def _check_types(obj: dict[str, Any], bad: str) -> None:
         else:
             ok = type(value) is kind
         if not ok:
-            want = {"number": "a number", "segment": "null or an integer 0..3", int: "an integer",
-                    str: "a string"}[kind]
+            want = {
+                "number": "a number",
+                "segment": "null or an integer 0..3",
+                int: "an integer",
+                str: "a string",
+            }[kind]
             raise SessionError(f"{bad}: {key} must be {want}; got {value!r}")
 
 
@@ -315,12 +401,16 @@ def _check_rating_fields(obj: dict[str, Any], header: Header, n_effective: int, 
     for key in ("query", "rollout", "iteration"):
         if key in obj and (isinstance(obj[key], bool) or not isinstance(obj[key], int) or obj[key] < 0):
             raise SessionError(f"{bad}: {key} must be an integer >= 0; got {obj[key]!r}")
-    if obj["segment"] is not None and (isinstance(obj["segment"], bool) or obj["segment"] not in (0, 1, 2, 3)):
+    if obj["segment"] is not None and (
+        isinstance(obj["segment"], bool) or obj["segment"] not in (0, 1, 2, 3)
+    ):
         raise SessionError(f"{bad}: segment must be null or 0..3; got {obj['segment']!r}")
     if obj["query"] != n_effective:
         what = "rating for" if obj["event"] == "rate" else "volunteered rating while"
-        raise SessionError(f"{bad}: {what} query {obj['query']}, but {n_effective} rating(s) are in effect, so the "
-                           f"pending query was {n_effective}")
+        raise SessionError(
+            f"{bad}: {what} query {obj['query']}, but {n_effective} rating(s) are in effect, so the "
+            f"pending query was {n_effective}"
+        )
     try:
         return header.scale.check(obj["rating"])
     except SessionError as exc:
@@ -329,28 +419,50 @@ def _check_rating_fields(obj: dict[str, Any], header: Header, n_effective: int, 
 
 def _parse_rate(obj: dict[str, Any], header: Header, n_effective: int, bad: str) -> RateEvent:
     rating = _check_rating_fields(obj, header, n_effective, bad)
-    return RateEvent(n=obj["n"], query=obj["query"], rollout=obj["rollout"], segment=obj["segment"],
-                     iteration=obj["iteration"], rating=rating, time=obj["time"])
+    return RateEvent(
+        n=obj["n"],
+        query=obj["query"],
+        rollout=obj["rollout"],
+        segment=obj["segment"],
+        iteration=obj["iteration"],
+        rating=rating,
+        time=obj["time"],
+    )
 
 
 def _parse_volunteer(obj: dict[str, Any], header: Header, n_effective: int, bad: str) -> VolunteerEvent:
     if header.version < 3:
-        raise SessionError(f"{bad}: a volunteer event in a file of format version {header.version} (volunteered "
-                           f"ratings came with version 3)")
+        raise SessionError(
+            f"{bad}: a volunteer event in a file of format version {header.version} (volunteered "
+            f"ratings came with version 3)"
+        )
     rating = _check_rating_fields(obj, header, n_effective, bad)
-    return VolunteerEvent(n=obj["n"], query=obj["query"], rollout=obj["rollout"], segment=obj["segment"],
-                          rating=rating, time=obj["time"])
+    return VolunteerEvent(
+        n=obj["n"],
+        query=obj["query"],
+        rollout=obj["rollout"],
+        segment=obj["segment"],
+        rating=rating,
+        time=obj["time"],
+    )
 
 
 def _parse_done(obj: dict[str, Any], n_effective: int, bad: str) -> DoneEvent:
     if obj["n_queries"] != n_effective:
-        raise SessionError(f"{bad}: done event with n_queries={obj['n_queries']!r}, but {n_effective} rating(s) "
-                           f"are in effect")
+        raise SessionError(
+            f"{bad}: done event with n_queries={obj['n_queries']!r}, but {n_effective} rating(s) "
+            f"are in effect"
+        )
     for key in ("viapoint_distance", "viaplane_sse"):
         if isinstance(obj[key], bool) or not isinstance(obj[key], (int, float)):
             raise SessionError(f"{bad}: {key} must be a number; got {obj[key]!r}")
-    return DoneEvent(n=obj["n"], n_queries=obj["n_queries"], viapoint_distance=float(obj["viapoint_distance"]),
-                     viaplane_sse=float(obj["viaplane_sse"]), time=obj["time"])
+    return DoneEvent(
+        n=obj["n"],
+        n_queries=obj["n_queries"],
+        viapoint_distance=float(obj["viapoint_distance"]),
+        viaplane_sse=float(obj["viaplane_sse"]),
+        time=obj["time"],
+    )
 
 
 def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:

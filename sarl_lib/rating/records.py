@@ -3,6 +3,7 @@
 The file format is described in :mod:`sarl_lib.rating.sessions`; this module holds the values one line of it
 becomes, and the pure functions over them (the ratings in effect, the final done event, session names).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,8 +25,17 @@ VERSION = 3
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
 
 #: Header keys of format version 1 (no rater) and of the current version (2: the header names its rater).
-_HEADER_KEYS_V1 = ("format", "version", "session", "protocol", "seed", "scale", "config", "created",
-                   "sarl_version")
+_HEADER_KEYS_V1 = (
+    "format",
+    "version",
+    "session",
+    "protocol",
+    "seed",
+    "scale",
+    "config",
+    "created",
+    "sarl_version",
+)
 _HEADER_KEYS = _HEADER_KEYS_V1 + ("rater",)
 #: The format versions this module reads.
 READS = (1, 2, 3)
@@ -152,7 +162,11 @@ class RateEvent:
     def same_query(self, q: dict[str, Any]) -> bool:
         """True when ``q`` (a :meth:`Query.describe` dict) is the query this rating answered."""
         return (q.get("query"), q.get("rollout"), q.get("segment"), q.get("iteration")) == (
-            self.query, self.rollout, self.segment, self.iteration)
+            self.query,
+            self.rollout,
+            self.segment,
+            self.iteration,
+        )
 
     def describe(self) -> str:
         what = "whole trajectory" if self.segment is None else f"segment {self.segment + 1}"
@@ -174,8 +188,13 @@ class VolunteerEvent:
 
     def learner_event(self) -> dict[str, Any]:
         """The learner's ``volunteer`` event of this rating (what :meth:`Learner.replay` takes)."""
-        return {"event": "volunteer", "query": self.query, "rollout": self.rollout, "segment": self.segment,
-                "rating": self.rating}
+        return {
+            "event": "volunteer",
+            "query": self.query,
+            "rollout": self.rollout,
+            "segment": self.segment,
+            "rating": self.rating,
+        }
 
     def describe(self) -> str:
         what = "whole trajectory" if self.segment is None else f"segment {self.segment + 1}"
@@ -279,4 +298,3 @@ def _sarl_version() -> str:
         return metadata.version("sarl_lib")
     except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
         return "unknown"
-

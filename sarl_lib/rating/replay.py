@@ -1,4 +1,5 @@
 """Replaying a session headless: the learner after its ratings, and the session's chapter-6 results."""
+
 from __future__ import annotations
 
 import contextlib
@@ -12,8 +13,15 @@ from sarl_lib import paths
 from sarl_lib.rating.log import Session
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.reader import read_session
-from sarl_lib.rating.records import (DoneEvent, IncompleteSessionError, RateEvent, ReplayMismatchError,
-                                     ReplayResultWarning, VolunteerEvent, final_done)
+from sarl_lib.rating.records import (
+    DoneEvent,
+    IncompleteSessionError,
+    RateEvent,
+    ReplayMismatchError,
+    ReplayResultWarning,
+    VolunteerEvent,
+    final_done,
+)
 from sarl_lib.threads import one_blas_thread
 
 
@@ -23,7 +31,8 @@ def _check_queries(asked: list[dict[str, Any]], effective: list[RateEvent], wher
             raise ReplayMismatchError(
                 f"{where}: replay diverged at query {event.query}: the log rated {event.describe()}, but the "
                 f"learner now asks rollout {q.get('rollout')}, segment {q.get('segment')}, iteration "
-                f"{q.get('iteration')}. The session was recorded with a different configuration or code version")
+                f"{q.get('iteration')}. The session was recorded with a different configuration or code version"
+            )
 
 
 def replay(session: Session, memo: Memo | None = None):
@@ -38,8 +47,9 @@ def replay(session: Session, memo: Memo | None = None):
     return _replayed(session.learner_config(), session.effective, session.volunteered, session.path, memo)
 
 
-def _replayed(cfg, effective: list[RateEvent], volunteered: list[VolunteerEvent], path,
-              memo: Memo | None | bool = None):
+def _replayed(
+    cfg, effective: list[RateEvent], volunteered: list[VolunteerEvent], path, memo: Memo | None | bool = None
+):
     """The learner after ``effective`` and ``volunteered`` (memoised in ``memo``; a new Memo for None, none
     for False), its queries checked against the recorded ones."""
     from sarl_lib.learner import Learner
@@ -47,10 +57,13 @@ def _replayed(cfg, effective: list[RateEvent], volunteered: list[VolunteerEvent]
     where = paths.relative(path)
     memo = Memo() if memo is None else memo
     try:
-        with one_blas_thread(), (memo.active() if memo else contextlib.nullcontext()):
-            learner = Learner.replay(cfg, [e.rating for e in effective],
-                                     volunteered=[e.learner_event() for e in volunteered],
-                                     simulate=memo.simulator() if memo else None)
+        with one_blas_thread(), memo.active() if memo else contextlib.nullcontext():
+            learner = Learner.replay(
+                cfg,
+                [e.rating for e in effective],
+                volunteered=[e.learner_event() for e in volunteered],
+                simulate=memo.simulator() if memo else None,
+            )
     except ValueError as exc:
         raise ReplayMismatchError(f"{where}: the recorded ratings do not fit this learner: {exc}") from None
     asked = [e for e in learner.events if e.get("event") == "ask"]
@@ -78,7 +91,8 @@ def session_results(path: str | os.PathLike):
     if pending is not None:
         raise IncompleteSessionError(
             f"{where} is unfinished: it has {len(effective)} rating(s) in effect and the learner then asks "
-            f"query {pending.index} (iteration {pending.iteration}); finish it in the rating notebook")
+            f"query {pending.index} (iteration {pending.iteration}); finish it in the rating notebook"
+        )
     result = TrialResult.from_learner(learner)
     done = final_done(contents.events)
     if done is not None:
@@ -93,13 +107,19 @@ def answered_queries(result) -> int:
 
 
 def _compare_done(done: DoneEvent, result, where: str) -> None:
-    pairs = {"n_queries": (done.n_queries, answered_queries(result)),
-             "viapoint_distance": (done.viapoint_distance, result.viapoint_distance),
-             "viaplane_sse": (done.viaplane_sse, result.viaplane_sse)}
+    pairs = {
+        "n_queries": (done.n_queries, answered_queries(result)),
+        "viapoint_distance": (done.viapoint_distance, result.viapoint_distance),
+        "viaplane_sse": (done.viaplane_sse, result.viaplane_sse),
+    }
     off = {k: v for k, v in pairs.items() if not math.isclose(v[0], v[1], rel_tol=1e-6, abs_tol=1e-12)}
     if off:
-        warnings.warn(f"{where}: the replay's results differ from the recorded ones: " + ", ".join(
-            f"{k} recorded {a!r}, replayed {b!r}" for k, (a, b) in off.items()), ReplayResultWarning, stacklevel=3)
+        warnings.warn(
+            f"{where}: the replay's results differ from the recorded ones: "
+            + ", ".join(f"{k} recorded {a!r}, replayed {b!r}" for k, (a, b) in off.items()),
+            ReplayResultWarning,
+            stacklevel=3,
+        )
 
 
 def results_summary(result) -> dict[str, Any]:
@@ -118,5 +138,3 @@ def results_summary(result) -> dict[str, Any]:
         "n_rollouts": int(result.n_rollouts),
         "queries_per_segment": per_segment,
     }
-
-

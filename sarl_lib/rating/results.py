@@ -1,4 +1,5 @@
 """A finished session's results: the chapter-6 table (HTML) and the files written at its end."""
+
 from __future__ import annotations
 
 import html
@@ -10,8 +11,16 @@ from sarl_lib.rating.plots import figure_png, final_figure, progress_figure
 from sarl_lib.rating.replay import results_summary
 
 #: The learning-curve entries a session's results file keeps (per policy update).
-CURVE_KEYS = ("iteration", "n_queries", "n_rollouts", "true_return", "viapoint_distance", "viaplane_sse",
-              "model_return", "model_std")
+CURVE_KEYS = (
+    "iteration",
+    "n_queries",
+    "n_rollouts",
+    "true_return",
+    "viapoint_distance",
+    "viaplane_sse",
+    "model_return",
+    "model_std",
+)
 
 
 def final_title(session: str, result, task: str) -> str:
@@ -28,16 +37,22 @@ def results_table_html(summary: dict[str, Any], task: str) -> str:
     rows = [("Distance viapoint", f"{summary['viapoint_distance']:.2e}", "m")]
     if task == "viapoint_viaplane":
         rows.append(("SSE viaplane", f"{summary['viaplane_sse']:.2e}", "m\u00b2"))
-    rows += [("Initial number expert queries", str(summary["n_initial_queries"]), "-"),
-             ("Number expert queries (incl. initial)", str(summary["n_queries"]), "-"),
-             ("Rollouts simulated", str(summary["n_rollouts"]), "-")]
+    rows += [
+        ("Initial number expert queries", str(summary["n_initial_queries"]), "-"),
+        ("Number expert queries (incl. initial)", str(summary["n_queries"]), "-"),
+        ("Rollouts simulated", str(summary["n_rollouts"]), "-"),
+    ]
     per = ", ".join(f"{k}: {v}" for k, v in summary["queries_per_segment"].items())
-    body = "".join(f"<tr><td style='text-align:left;padding:2px 12px 2px 0'>{html.escape(a)}</td>"
-                   f"<td style='text-align:right;padding:2px 12px'><b>{b}</b></td><td>{c}</td></tr>"
-                   for a, b, c in rows)
-    return (f"<table style='border-collapse:collapse;font-size:13px'><tr><th style='text-align:left'>Measure</th>"
-            f"<th style='text-align:right;padding:2px 12px'>value</th><th>unit</th></tr>{body}</table>"
-            f"<div style='font-size:12px;color:#555'>queries: {html.escape(per)}</div>")
+    body = "".join(
+        f"<tr><td style='text-align:left;padding:2px 12px 2px 0'>{html.escape(a)}</td>"
+        f"<td style='text-align:right;padding:2px 12px'><b>{b}</b></td><td>{c}</td></tr>"
+        for a, b, c in rows
+    )
+    return (
+        f"<table style='border-collapse:collapse;font-size:13px'><tr><th style='text-align:left'>Measure</th>"
+        f"<th style='text-align:right;padding:2px 12px'>value</th><th>unit</th></tr>{body}</table>"
+        f"<div style='font-size:12px;color:#555'>queries: {html.escape(per)}</div>"
+    )
 
 
 def save_results(session: str, result, *, folder: str | Path | None = None) -> dict[str, Path]:
@@ -58,14 +73,21 @@ def save_results(session: str, result, *, folder: str | Path | None = None) -> d
         "learning_curve": [{k: h[k] for k in CURVE_KEYS if k in h} for h in result.history],
         "queries": list(result.queries),
     }
-    out = {"json": folder / f"{session}.json", "trajectory": folder / f"{session}-trajectory.png",
-           "progress": folder / f"{session}-progress.png"}
+    out = {
+        "json": folder / f"{session}.json",
+        "trajectory": folder / f"{session}-trajectory.png",
+        "progress": folder / f"{session}-progress.png",
+    }
     files.write_json(out["json"], record)
-    files.atomic_write(out["trajectory"], figure_png(final_figure(result.final_traj, task=task,
-                                                              title=final_title(session, result, task))))
+    files.atomic_write(
+        out["trajectory"],
+        figure_png(final_figure(result.final_traj, task=task, title=final_title(session, result, task))),
+    )
     rated = [dict(q) for q in result.queries]
-    files.atomic_write(out["progress"], figure_png(progress_figure(list(result.history), rated, task=task,
-                                                               n_updates=cfg["pibb"]["n_updates"])))
+    files.atomic_write(
+        out["progress"],
+        figure_png(
+            progress_figure(list(result.history), rated, task=task, n_updates=cfg["pibb"]["n_updates"])
+        ),
+    )
     return out
-
-

@@ -34,23 +34,72 @@ This module is the public face of the session log; the code lives in :mod:`~sarl
 values), :mod:`~sarl_lib.rating.reader` (reading and validation), :mod:`~sarl_lib.rating.log` (the writable
 session), :mod:`~sarl_lib.rating.replay` (replay and results) and :mod:`~sarl_lib.rating.protocols`.
 """
+
 from __future__ import annotations
 
 from sarl_lib.rating.log import Session, repair_tail
 from sarl_lib.rating.protocols import MANUAL_PROTOCOLS, ManualProtocol, manual_config
 from sarl_lib.rating.reader import Contents, flatten, read_session
-from sarl_lib.rating.records import (FORMAT, NAME_PATTERN, VERSION, DamagedSessionError, DoneEvent, Event,
-                                     ForeignFileError, Header, IncompleteSessionError, RateEvent, RatingScale,
-                                     ReplayMismatchError, ReplayResultWarning, SessionError, UndoEvent,
-                                     VolunteerEvent, check_name, effective_ratings, effective_volunteered,
-                                     final_done, in_effect, session_path)
+from sarl_lib.rating.records import (
+    FORMAT,
+    NAME_PATTERN,
+    VERSION,
+    DamagedSessionError,
+    DoneEvent,
+    Event,
+    ForeignFileError,
+    Header,
+    IncompleteSessionError,
+    RateEvent,
+    RatingScale,
+    ReplayMismatchError,
+    ReplayResultWarning,
+    SessionError,
+    UndoEvent,
+    VolunteerEvent,
+    check_name,
+    effective_ratings,
+    effective_volunteered,
+    final_done,
+    in_effect,
+    session_path,
+)
 from sarl_lib.rating.replay import replay, results_summary, session_results
 from sarl_lib.threads import one_blas_thread
 
-__all__ = ["Contents", "DamagedSessionError", "DoneEvent", "Event", "FORMAT", "ForeignFileError", "Header",
-           "IncompleteSessionError", "MANUAL_PROTOCOLS", "ManualProtocol", "NAME_PATTERN", "RateEvent",
-           "RatingScale", "ReplayMismatchError", "ReplayResultWarning", "Session", "SessionError", "UndoEvent",
-           "VERSION", "VolunteerEvent", "check_name", "effective_ratings", "effective_volunteered", "final_done",
-           "flatten", "in_effect", "manual_config",
-           "one_blas_thread", "read_session", "repair_tail", "replay", "results_summary", "session_path",
-           "session_results"]
+__all__ = [
+    "Contents",
+    "DamagedSessionError",
+    "DoneEvent",
+    "Event",
+    "FORMAT",
+    "ForeignFileError",
+    "Header",
+    "IncompleteSessionError",
+    "MANUAL_PROTOCOLS",
+    "ManualProtocol",
+    "NAME_PATTERN",
+    "RateEvent",
+    "RatingScale",
+    "ReplayMismatchError",
+    "ReplayResultWarning",
+    "Session",
+    "SessionError",
+    "UndoEvent",
+    "VERSION",
+    "VolunteerEvent",
+    "check_name",
+    "effective_ratings",
+    "effective_volunteered",
+    "final_done",
+    "flatten",
+    "in_effect",
+    "manual_config",
+    "one_blas_thread",
+    "read_session",
+    "repair_tail",
+    "replay",
+    "results_summary",
+    "session_path",
+    "session_results",
+]

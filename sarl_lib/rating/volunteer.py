@@ -8,6 +8,7 @@ learner; Undo takes it back like any rating, and the replay volunteers it again 
 on display stays pending. Bad input -- no batch current, a rollout not in it, a segment that does not exist,
 a rated segment, NaN or a value off the scale -- is refused with the reason, and nothing is logged.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -25,19 +26,27 @@ def check(window, rollout: Any, segment: Any, rating: Any) -> float:
     of ``rollout``; a :class:`SessionError` naming the problem otherwise (nothing is logged)."""
     learner, q = window.learner, window.query
     if window.cfg.reward != "multi":
-        raise SessionError("rating a segment now needs a segment protocol (one GP per segment); nothing was logged")
+        raise SessionError(
+            "rating a segment now needs a segment protocol (one GP per segment); nothing was logged"
+        )
     if window._broken:
         raise SessionError(f"the learner failed on the last rating ({window._broken}); press Undo first")
     if q is None or q.iteration == 0 or not learner.current_batch:
-        raise SessionError("no batch is current: a segment can be rated now only while a query of a policy "
-                           "update is shown (not during the initial demonstrations, not after the end); nothing "
-                           "was logged")
+        raise SessionError(
+            "no batch is current: a segment can be rated now only while a query of a policy "
+            "update is shown (not during the initial demonstrations, not after the end); nothing "
+            "was logged"
+        )
     if isinstance(rollout, bool) or rollout not in learner.current_batch:
-        raise SessionError(f"rollout {rollout!r} is not in the current batch (rollout ids "
-                           f"{', '.join(map(str, learner.current_batch))}); nothing was logged")
+        raise SessionError(
+            f"rollout {rollout!r} is not in the current batch (rollout ids "
+            f"{', '.join(map(str, learner.current_batch))}); nothing was logged"
+        )
     if isinstance(segment, bool) or segment not in range(tasks.N_SEGMENTS):
-        raise SessionError(f"segment {segment!r} does not exist: the segments are 0..{tasks.N_SEGMENTS - 1} "
-                           f"(shown as 1..{tasks.N_SEGMENTS}); nothing was logged")
+        raise SessionError(
+            f"segment {segment!r} does not exist: the segments are 0..{tasks.N_SEGMENTS - 1} "
+            f"(shown as 1..{tasks.N_SEGMENTS}); nothing was logged"
+        )
     if any(r.rollout == rollout and r.segment == segment for r in learner.queries):
         raise SessionError(f"rollout {rollout}, segment {segment + 1} is rated already; nothing was logged")
     try:
@@ -58,8 +67,9 @@ def volunteer(window, rollout: Any, segment: Any, rating: Any) -> VolunteerEvent
     except ValueError as exc:
         window.session.log_undo(reason=f"refused by the learner: {exc}")
         window.learner = replay(window.session, window.memo)
-        raise SessionError(f"the learner refused the volunteered rating: {exc}; it was taken back (undo "
-                           f"event)") from None
+        raise SessionError(
+            f"the learner refused the volunteered rating: {exc}; it was taken back (undo event)"
+        ) from None
     except Exception as exc:
         window._broken = f"{type(exc).__name__}: {exc}"
         raise
@@ -82,18 +92,25 @@ class VolunteerRow:
 
     def __init__(self) -> None:
         small = {"description_width": "initial"}
-        self.rollout = widgets.Dropdown(options=[], description="Rate now: rollout", style=small,
-                                        layout=widgets.Layout(width="190px")).add_class("sarl-vol-rollout")
-        self.segment = widgets.Dropdown(options=[(f"segment {s + 1}", s) for s in range(tasks.N_SEGMENTS)],
-                                        layout=widgets.Layout(width="110px")).add_class("sarl-vol-segment")
+        self.rollout = widgets.Dropdown(
+            options=[], description="Rate now: rollout", style=small, layout=widgets.Layout(width="190px")
+        ).add_class("sarl-vol-rollout")
+        self.segment = widgets.Dropdown(
+            options=[(f"segment {s + 1}", s) for s in range(tasks.N_SEGMENTS)],
+            layout=widgets.Layout(width="110px"),
+        ).add_class("sarl-vol-segment")
         self.rating = widgets.Text(placeholder="rating", layout=widgets.Layout(width="70px")).add_class(
-            "sarl-vol-rating")
-        self.button = widgets.Button(description="Rate segment now",
-                                     tooltip="Volunteer this rating now, outside the queries (logged; Undo takes "
-                                             "it back)",
-                                     layout=widgets.Layout(width="150px")).add_class("sarl-volunteer")
-        self.widget = widgets.HBox([self.rollout, self.segment, self.rating, self.button],
-                                   layout=widgets.Layout(align_items="center"))
+            "sarl-vol-rating"
+        )
+        self.button = widgets.Button(
+            description="Rate segment now",
+            tooltip="Volunteer this rating now, outside the queries (logged; Undo takes it back)",
+            layout=widgets.Layout(width="150px"),
+        ).add_class("sarl-volunteer")
+        self.widget = widgets.HBox(
+            [self.rollout, self.segment, self.rating, self.button],
+            layout=widgets.Layout(align_items="center"),
+        )
 
     def refresh(self, learner, enabled: bool) -> None:
         """Offer the rollouts of ``learner``'s current batch; disabled unless ``enabled`` and one is current."""

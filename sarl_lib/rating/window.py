@@ -29,6 +29,7 @@ replayed like any other), messages, and the learning progress (current noiseless
 redrawn after each policy update. At the end the session's results as in
 chapter 6; a session rated in the drafts folder is then moved to ``ratings/`` (only finished sessions count).
 """
+
 from __future__ import annotations
 
 import html
@@ -47,7 +48,7 @@ from sarl_lib.rating.canvas import QueryFigure
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.plots import figure_png, final_figure, progress_figure
 from sarl_lib.rating.protocols import MANUAL_PROTOCOLS
-from sarl_lib.rating.records import RatingScale, RateEvent, SessionError, UndoEvent, in_effect
+from sarl_lib.rating.records import RateEvent, RatingScale, SessionError, UndoEvent, in_effect
 from sarl_lib.rating.replay import answered_queries, replay, results_summary
 from sarl_lib.rating.results import final_title, results_table_html, save_results
 from sarl_lib.threads import one_blas_thread
@@ -78,9 +79,16 @@ class RatingWindow:
     memo : the :class:`~sarl_lib.rating.memo.Memo` of the learner's pure steps.
     """
 
-    def __init__(self, session, learner=None, *, double_click_guard: float = 0.4,
-                 clock: Callable[[], float] = time.monotonic, results_folder: str | Path | None = None,
-                 publish_to: str | Path | None = None) -> None:
+    def __init__(
+        self,
+        session,
+        learner=None,
+        *,
+        double_click_guard: float = 0.4,
+        clock: Callable[[], float] = time.monotonic,
+        results_folder: str | Path | None = None,
+        publish_to: str | Path | None = None,
+    ) -> None:
         if session.readonly:
             raise SessionError(f"session {session.name!r} is open read-only; open it writable to rate")
         self.session = session
@@ -128,18 +136,26 @@ class RatingWindow:
         self.slider.observe(self._on_slider, "value")
         self.keys.observe(self._on_keys, "value")
         sc = self.scale
-        ends = widgets.HTML(f"<span style='color:#666;font-size:12px;white-space:nowrap'>{sc.low:g} = bad &hellip; "
-                            f"{sc.high:g} = good</span>")
+        ends = widgets.HTML(
+            f"<span style='color:#666;font-size:12px;white-space:nowrap'>{sc.low:g} = bad &hellip; "
+            f"{sc.high:g} = good</span>"
+        )
         row = widgets.Layout(align_items="center")
-        left = widgets.VBox([self.question, widgets.HBox([self.slider, ends, self.chosen_label], layout=row),
-                             widgets.HBox([self.keys, self.rate_button, self.zero_button, self.undo_button],
-                                          layout=row),
-                             widgets.HTML(panels.key_hint(sc)),
-                             *([self.volunteer_row.widget] if self.volunteer_row else []), self.message],
-                            layout=widgets.Layout(width="600px", margin="0 8px 0 0"))
+        left = widgets.VBox(
+            [
+                self.question,
+                widgets.HBox([self.slider, ends, self.chosen_label], layout=row),
+                widgets.HBox([self.keys, self.rate_button, self.zero_button, self.undo_button], layout=row),
+                widgets.HTML(panels.key_hint(sc)),
+                *([self.volunteer_row.widget] if self.volunteer_row else []),
+                self.message,
+            ],
+            layout=widgets.Layout(width="600px", margin="0 8px 0 0"),
+        )
         self.widget = widgets.VBox(
             [self.title, self.counters, self.plot, widgets.HBox([left, self.progress]), self.results],
-            layout=widgets.Layout(border="1px solid #ddd", padding="4px 6px")).add_class("sarl-window")
+            layout=widgets.Layout(border="1px solid #ddd", padding="4px 6px"),
+        ).add_class("sarl-window")
 
     def _ipython_display_(self) -> None:  # pragma: no cover - exercised in the browser test
         from IPython.display import display
@@ -151,11 +167,13 @@ class RatingWindow:
         proto = MANUAL_PROTOCOLS.get(h.protocol)
         what = proto.title if proto else f"{self.task}, {cfg.reward} GP"
         rater = f" &middot; rater {html.escape(h.rater)}" if h.rater else ""
-        return (f"<div style='font-size:14px'><b>Rating session <code>{html.escape(h.session)}</code></b>{rater} "
-                f"&middot; {html.escape(what)} &middot; &lambda;<sub>a</sub> = {cfg.tol:g} &middot; seed {h.seed} "
-                f"<span style='font-size:11px;color:#777'>&middot; log: "
-                f"{html.escape(Path(self.session.path).parent.name + '/' + Path(self.session.path).name)}"
-                f"</span></div>")
+        return (
+            f"<div style='font-size:14px'><b>Rating session <code>{html.escape(h.session)}</code></b>{rater} "
+            f"&middot; {html.escape(what)} &middot; &lambda;<sub>a</sub> = {cfg.tol:g} &middot; seed {h.seed} "
+            f"<span style='font-size:11px;color:#777'>&middot; log: "
+            f"{html.escape(Path(self.session.path).parent.name + '/' + Path(self.session.path).name)}"
+            f"</span></div>"
+        )
 
     # -- choosing a rating --------------------------------------------------------------------------------------
     def choose(self, value: Any) -> float | None:
@@ -195,8 +213,11 @@ class RatingWindow:
         raw = str(change["new"]).lower()
         if self._stale_keys(raw):
             self._reset_choice()
-            self._say("warn", "Ignored: keys typed before this query appeared (a repeated Enter or key?). Type "
-                              "the rating again to rate it.")
+            self._say(
+                "warn",
+                "Ignored: keys typed before this query appeared (a repeated Enter or key?). Type "
+                "the rating again to rate it.",
+            )
             return
         text, enter = raw.split("\n", 1)[0].strip(), "\n" in raw
         clocked = self._acted_keys == ""
@@ -243,28 +264,38 @@ class RatingWindow:
         outside the scale, a shown query that is not the pending one; nothing is logged then.
         """
         if value is None and self.chosen is None:
-            raise SessionError("choose a rating first: type it in the rating field (Enter rates) or move the "
-                               "slider; nothing was logged")
+            raise SessionError(
+                "choose a rating first: type it in the rating field (Enter rates) or move the "
+                "slider; nothing was logged"
+            )
         value = self.chosen if value is None else value
         q = self.query
         if self._broken:
-            raise SessionError(f"the learner failed on the last rating ({self._broken}); press Undo to take "
-                               f"that rating back (it is in the log)")
+            raise SessionError(
+                f"the learner failed on the last rating ({self._broken}); press Undo to take "
+                f"that rating back (it is in the log)"
+            )
         if q is None:
-            raise SessionError("the session is finished: there is nothing left to rate (Undo reopens the last query)")
+            raise SessionError(
+                "the session is finished: there is nothing left to rate (Undo reopens the last query)"
+            )
         rating = self.scale.check(value)
         pending = self.learner.ask()
         if pending is None or pending.index != q.index:
             waits = "nothing" if pending is None else f"query index {pending.index}"
-            raise SessionError(f"query index {q.index} is not pending (the learner waits for {waits}); nothing "
-                               f"was logged")
+            raise SessionError(
+                f"query index {q.index} is not pending (the learner waits for {waits}); nothing was logged"
+            )
         self.session.log_rating(q.describe(), rating)
         self._set_enabled(False)
         self._say("busy", f"Saved: query {q.index + 1} rated {rating:g}. {self._waiting_for(q)}")
         self._tell(rating, q)
         self._show_current()
-        self._say("ok", f"Saved: query {q.index + 1} rated {rating:g}."
-                        + (f" Now query {self.query.index + 1}." if self.query is not None else ""))
+        self._say(
+            "ok",
+            f"Saved: query {q.index + 1} rated {rating:g}."
+            + (f" Now query {self.query.index + 1}." if self.query is not None else ""),
+        )
 
     def volunteer(self, rollout: Any, segment: Any, rating: Any) -> None:
         """Volunteer ``rating`` for ``segment`` (0-based) of rollout ``rollout`` of the current batch, outside
@@ -274,8 +305,11 @@ class RatingWindow:
         event = volunteer.volunteer(self, rollout, segment, rating)
         self._draw_query(self.query)  # the segment's earlier ratings may have one more
         self._show_counters()
-        self._say("ok", f"Saved: {event.describe()}, rated {event.rating:g}. Query {self.query.index + 1} is still "
-                        f"pending.")
+        self._say(
+            "ok",
+            f"Saved: {event.describe()}, rated {event.rating:g}. Query {self.query.index + 1} is still "
+            f"pending.",
+        )
 
     def _on_volunteer(self, _button=None) -> None:
         def act() -> None:
@@ -292,8 +326,9 @@ class RatingWindow:
             self.session.log_undo(reason=f"refused by the learner: {exc}")
             self.learner = replay(self.session, self.memo)
             self._show_current()
-            raise SessionError(f"the learner refused rating {rating!r}: {exc}; it was taken back (undo "
-                               f"event)") from None
+            raise SessionError(
+                f"the learner refused rating {rating!r}: {exc}; it was taken back (undo event)"
+            ) from None
         except Exception as exc:
             self._broken = f"{type(exc).__name__}: {exc}"
             self._set_enabled(True)
@@ -304,9 +339,11 @@ class RatingWindow:
         per = 1 if q.segment is None else 4
         if q.iteration == 0 and q.index + 1 < self.cfg.n_initial * per:
             return "Next demonstration\u2026"
-        return ("Waiting for the learner: fitting the reward model, choosing the next query by its expected "
-                "policy divergence, and simulating the next batch after a policy update when no rollout is "
-                f"above \u03bb_a = {self.cfg.tol:g}\u2026")
+        return (
+            "Waiting for the learner: fitting the reward model, choosing the next query by its expected "
+            "policy divergence, and simulating the next batch after a policy update when no rollout is "
+            f"above \u03bb_a = {self.cfg.tol:g}\u2026"
+        )
 
     def undo(self) -> None:
         """Take back the last rating in effect: log an undo event, rebuild the learner by replaying the log
@@ -318,13 +355,18 @@ class RatingWindow:
         what = f"query {last.query + 1}" if isinstance(last, RateEvent) else f"the {last.describe()}"
         self.session.log_undo()
         self._set_enabled(False)
-        self._say("busy", f"Undo of {what} (rating {last.rating:g}) saved; replaying {len(effective) - 1} "
-                          f"rating(s)\u2026")
+        self._say(
+            "busy",
+            f"Undo of {what} (rating {last.rating:g}) saved; replaying {len(effective) - 1} rating(s)\u2026",
+        )
         self.learner = replay(self.session, self.memo)
         self._broken = None
         self._show_current()
-        self._say("ok", f"Undone: {what} (was rated {last.rating:g})"
-                        + (" is shown again." if isinstance(last, RateEvent) else "; the same query is pending."))
+        self._say(
+            "ok",
+            f"Undone: {what} (was rated {last.rating:g})"
+            + (" is shown again." if isinstance(last, RateEvent) else "; the same query is pending."),
+        )
 
     # -- callbacks (never raise into the kernel: show the message) ---------------------------------------------
     def _on_rate(self, _button=None) -> None:
@@ -345,8 +387,11 @@ class RatingWindow:
         field's text ``keys``; show what it refused or what failed (never raises into the kernel)."""
         since = self.clock() - self._shown_at
         if clocked and since < self.double_click_guard:
-            self._say("warn", f"Ignored: this query appeared only {since:.2f} s ago (a double click or a repeated "
-                              f"key?). Act again to act on it.")
+            self._say(
+                "warn",
+                f"Ignored: this query appeared only {since:.2f} s ago (a double click or a repeated "
+                f"key?). Act again to act on it.",
+            )
             self._shown_at = -math.inf
             return
         self._acted_keys = keys
@@ -355,10 +400,16 @@ class RatingWindow:
         except (SessionError, ValueError) as exc:
             self._say("error", f"Refused: {exc}")
         except Exception as exc:  # a failure in the learner or on disk: show it, keep the log as it is
-            hint = (" Your last rating is saved in the log; press Undo to take it back and go on." if self._broken
-                    else "")
-            self._say("error", f"Error: {type(exc).__name__}: {exc}. The log keeps every rating saved so far."
-                               f"{hint}\nDetails: {traceback.format_exc(limit=3)}")
+            hint = (
+                " Your last rating is saved in the log; press Undo to take it back and go on."
+                if self._broken
+                else ""
+            )
+            self._say(
+                "error",
+                f"Error: {type(exc).__name__}: {exc}. The log keeps every rating saved so far."
+                f"{hint}\nDetails: {traceback.format_exc(limit=3)}",
+            )
         finally:
             self._set_enabled(True)
 
@@ -395,9 +446,14 @@ class RatingWindow:
     def _show_counters(self) -> None:
         s = self.session
         self.counters.value = panels.counters_html(
-            self.query, n_effective=len(s.effective), n_rollouts=self.learner.n_rollouts, n_initial=self.cfg.n_initial,
-            n_undone=sum(isinstance(e, UndoEvent) for e in s.events), n_updates=self.cfg.pibb.n_updates,
-            n_volunteered=len(s.volunteered))
+            self.query,
+            n_effective=len(s.effective),
+            n_rollouts=self.learner.n_rollouts,
+            n_initial=self.cfg.n_initial,
+            n_undone=sum(isinstance(e, UndoEvent) for e in s.events),
+            n_updates=self.cfg.pibb.n_updates,
+            n_volunteered=len(s.volunteered),
+        )
 
     def _show_progress(self) -> None:
         """The progress at the start of the current policy update: its ``k`` records and the ratings given
@@ -415,20 +471,29 @@ class RatingWindow:
             return
         if k not in self._progress_cache:
             rated = [r for r in L.rated if r["iteration"] < k]
-            fig = progress_figure(L.history, rated, task=self.task, n_updates=self.cfg.pibb.n_updates, compact=True)
+            fig = progress_figure(
+                L.history, rated, task=self.task, n_updates=self.cfg.pibb.n_updates, compact=True
+            )
             self._progress_cache[k] = figure_png(fig, scale=1.25)
-        panels.show_png(self.progress, self._progress_cache[k], f"learning progress after {k} record(s)",
-                        PROGRESS_WIDTH)
+        panels.show_png(
+            self.progress, self._progress_cache[k], f"learning progress after {k} record(s)", PROGRESS_WIDTH
+        )
 
     def _draw_query(self, q) -> None:
         background = [(r["traj"], r["rating"]) for r in self.learner.rated if r["segment"] == q.segment]
-        self.question.value = (f"<div style='font-size:14px;margin:0 0 2px 0'>"
-                               f"{panels.question(self.task, q.segment)}</div>")
+        self.question.value = (
+            f"<div style='font-size:14px;margin:0 0 2px 0'>{panels.question(self.task, q.segment)}</div>"
+        )
         if self.canvas is None:
             self.canvas = QueryFigure(self.task, self.cfg.variance_features, self.scale.low, self.scale.high)
         self.canvas.update(q.traj, q.segment, background, panels.query_title(q))
         panels.show_png(self.plot, self.canvas.png(), f"rating window, query {q.index}", PLOT_WIDTH)
-        self.shown = {"query": q.index, "rollout": q.rollout_id, "segment": q.segment, "n_background": len(background)}
+        self.shown = {
+            "query": q.index,
+            "rollout": q.rollout_id,
+            "segment": q.segment,
+            "n_background": len(background),
+        }
 
     def _show_results(self) -> None:
         from sarl_lib.learner import TrialResult
@@ -439,13 +504,21 @@ class RatingWindow:
             self.session.log_done(answered_queries(result), result.viapoint_distance, result.viaplane_sse)
         where = self._publish()
         self.written = save_results(self.session.name, result, folder=self.results_folder)
-        panels.show_html(self.results, "<h4 style='margin:4px 0'>Session results (thesis chapter 6)</h4>"
-                         + results_table_html(summary, self.task)
-                         + f"<div style='font-size:11px;color:#777'>{html.escape(where)}; results written to "
-                           f"{html.escape(paths.relative(self.written['json']))}</div>", json.dumps(summary))
-        fig = final_figure(result.final_traj, task=self.task, title=final_title(self.session.name, result, self.task))
+        panels.show_html(
+            self.results,
+            "<h4 style='margin:4px 0'>Session results (thesis chapter 6)</h4>"
+            + results_table_html(summary, self.task)
+            + f"<div style='font-size:11px;color:#777'>{html.escape(where)}; results written to "
+            f"{html.escape(paths.relative(self.written['json']))}</div>",
+            json.dumps(summary),
+        )
+        fig = final_figure(
+            result.final_traj, task=self.task, title=final_title(self.session.name, result, self.task)
+        )
         panels.show_png(self.plot, figure_png(fig), "final noiseless rollout", PLOT_WIDTH)
-        self.question.value = "<div style='font-size:14px'>The session is finished: every policy update is done.</div>"
+        self.question.value = (
+            "<div style='font-size:14px'>The session is finished: every policy update is done.</div>"
+        )
         self.shown = {"query": None}
 
     def _publish(self) -> str:

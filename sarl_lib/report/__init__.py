@@ -16,27 +16,85 @@ Modules, in the order ``make reproduce`` uses them:
 
 The names below are the public ones the notebooks use.
 """
-from sarl_lib.report.chapter1 import DetourFindings, InitialPolicyFindings, detour_findings, initial_policy_findings
+
+from sarl_lib.report.chapter1 import (
+    DetourFindings,
+    InitialPolicyFindings,
+    detour_findings,
+    initial_policy_findings,
+)
 from sarl_lib.report.chapter2 import BaselineFindings, Versus, baseline_findings
 from sarl_lib.report.chapter3 import FeatureFindings, feature_findings
-from sarl_lib.report.chapter4 import (EPDFindings, FitFindings, SearchFindings, bound_table, epd_findings, fit_findings,
-                                      search_findings)
-from sarl_lib.report.chapter5 import (LearnerRun, OneRunFindings, SegmentEPDFindings, one_run_findings,
-                                      segment_epd_findings)
-from sarl_lib.report.chapter6 import Run, rater_comparisons, rater_table, run_experiment, run_shows, typical, write_tables
-from sarl_lib.report.chapter6_figures import (draw_convergence, draw_figures, draw_learning_curves,
-                                              draw_rater_comparison, draw_reward_surfaces, draw_trajectories)
+from sarl_lib.report.chapter4 import (
+    EPDFindings,
+    FitFindings,
+    SearchFindings,
+    bound_table,
+    epd_findings,
+    fit_findings,
+    search_findings,
+)
+from sarl_lib.report.chapter5 import (
+    LearnerRun,
+    OneRunFindings,
+    SegmentEPDFindings,
+    one_run_findings,
+    segment_epd_findings,
+)
+from sarl_lib.report.chapter6 import (
+    Run,
+    rater_comparisons,
+    rater_table,
+    run_experiment,
+    run_shows,
+    typical,
+    write_tables,
+)
+from sarl_lib.report.chapter6_figures import (
+    draw_convergence,
+    draw_figures,
+    draw_learning_curves,
+    draw_rater_comparison,
+    draw_reward_surfaces,
+    draw_trajectories,
+)
 from sarl_lib.report.chapter7 import check_pibb_design, gather, overview, reproduction_shows
 from sarl_lib.report.cli import REQUIRED_TABLES, finish, missing_tables, verdict_line
 from sarl_lib.report.conclusions import CHECKS, conclusions, verdict_counts, welch_t
 from sarl_lib.report.index import write_index
 from sarl_lib.report.prose import discrepancy_table, why_different
-from sarl_lib.report.records import (METHOD_LABELS, METHODS, SOURCE_LABELS, THESIS_COLUMNS, column_label,
-                                     experiment_record, load_records, method_record, results_dir, save_record,
-                                     typical_trial)
+from sarl_lib.report.records import (
+    METHOD_LABELS,
+    METHODS,
+    SOURCE_LABELS,
+    THESIS_COLUMNS,
+    column_label,
+    experiment_record,
+    load_records,
+    method_record,
+    results_dir,
+    save_record,
+    typical_trial,
+)
+from sarl_lib.report.tables import (
+    BASELINE_ROWS,
+    FLAG,
+    Column,
+    Row,
+    all_flagged,
+    beside_thesis,
+    details_table,
+    flag_status,
+    flagged,
+    in_thesis_stds,
+    marked_table,
+    method_column,
+    results_table,
+    save_results_table,
+    table_caption,
+    thesis_rows,
+    versus_thesis,
+)
 from sarl_lib.thesis import SECTIONS, Section
-from sarl_lib.report.tables import (BASELINE_ROWS, FLAG, Column, Row, all_flagged, beside_thesis, details_table,
-                                    flag_status, flagged, in_thesis_stds, marked_table, method_column, results_table,
-                                    save_results_table, table_caption, thesis_rows, versus_thesis)
 
 __all__ = [n for n in dir() if not n.startswith("_")]

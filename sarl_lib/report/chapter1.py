@@ -1,6 +1,7 @@
 """The numbers of chapter 1's "What this run shows" (``notebooks/ch1_introduction.ipynb``): Fig. 1-1, PI^BB
 on the bare viapoint return, and the detours it finds (thesis Section 1, Fig. 1-1); and the initial rollout
 against the original implementation's (Figs. 1-2, 1-3)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -50,11 +51,15 @@ def detour_findings(detour, initial: np.ndarray, shortest: float) -> DetourFindi
     return DetourFindings(
         n_runs=len(detour),
         median_viapoint_distance=float(detour[VIAPOINT_DISTANCE].median()),
-        median_ratio=float(ratio.median()), max_ratio=float(ratio.max()), shortest=float(shortest),
-        n_excursion=int((excursion > EXCURSION_LIMIT).sum()), max_excursion=float(excursion.max()),
+        median_ratio=float(ratio.median()),
+        max_ratio=float(ratio.max()),
+        shortest=float(shortest),
+        n_excursion=int((excursion > EXCURSION_LIMIT).sum()),
+        max_excursion=float(excursion.max()),
         mean_goal_distance=float(detour[GOAL_DISTANCE].mean()),
         initial_ratio=measures.path_length(initial) / shortest,
-        initial_viapoint_distance=float(tasks.viapoint_distance(initial)))
+        initial_viapoint_distance=float(tasks.viapoint_distance(initial)),
+    )
 
 
 @dataclass(frozen=True)
@@ -70,12 +75,16 @@ class InitialPolicyFindings:
     original_viaplane_fixed: float
 
 
-def initial_policy_findings(viapoint_sq_distance: float, viaplane_sse: float,
-                            original: Mapping[str, float]) -> InitialPolicyFindings:
+def initial_policy_findings(
+    viapoint_sq_distance: float, viaplane_sse: float, original: Mapping[str, float]
+) -> InitialPolicyFindings:
     """:class:`InitialPolicyFindings` of this project's initial squared viapoint distance [m²] and viaplane SSE
     [m²] against ``original`` (``params.thesis_values("original-figures")``: ``initial_viapoint_sq_distance``,
     ``initial_viaplane_sse`` and the same with ``_gravity_fixed``)."""
     fixed = original["initial_viaplane_sse_gravity_fixed"]
-    return InitialPolicyFindings(abs(viapoint_sq_distance / original["initial_viapoint_sq_distance"] - 1),
-                                 abs(viaplane_sse / original["initial_viaplane_sse"] - 1),
-                                 abs(viaplane_sse / fixed - 1), fixed)
+    return InitialPolicyFindings(
+        abs(viapoint_sq_distance / original["initial_viapoint_sq_distance"] - 1),
+        abs(viaplane_sse / original["initial_viaplane_sse"] - 1),
+        abs(viaplane_sse / fixed - 1),
+        fixed,
+    )

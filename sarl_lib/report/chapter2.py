@@ -1,5 +1,6 @@
 """The numbers of chapter 2's "What this run shows" (``notebooks/ch2_policy_learning.ipynb``): PI^BB on the
 true return beside the PI^BB columns of thesis Tables 6-2 and 6-4 (thesis Section 2, 6-3-1, 6-3-2)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -39,8 +40,9 @@ def _versus(ours: Mapping[str, Any], key: str, n: int, thesis: Mapping[str, Any]
     return Versus(mean, std, t_mean, t_std, *versus_thesis(mean, std, n, t_mean, t_std))
 
 
-def baseline_findings(summaries: Mapping[str, Mapping[str, Any]], thesis: Mapping[str, Any],
-                      n_trials: int) -> BaselineFindings:
+def baseline_findings(
+    summaries: Mapping[str, Mapping[str, Any]], thesis: Mapping[str, Any], n_trials: int
+) -> BaselineFindings:
     """:class:`BaselineFindings` of ``summaries`` (per task, "viapoint" and "viapoint_viaplane", the
     :func:`sarl_lib.runs.measures.extended_summary` of ``n_trials`` PI^BB runs) against ``thesis``
     (:func:`sarl_lib.runs.params.thesis_values`: the "pibb" columns of "table-6-2" and "table-6-4")."""
@@ -50,4 +52,5 @@ def baseline_findings(summaries: Mapping[str, Mapping[str, Any]], thesis: Mappin
         viapoint=_versus(vp, "viapoint_distance", n_trials, t62, "viapoint_distance"),
         both_viapoint=_versus(vpp, "viapoint_distance", n_trials, t64, "viapoint_distance"),
         both_sse=_versus(vpp, "viaplane_sse_summary", n_trials, t64, "viaplane_sse"),
-        n_rollouts=vp["n_rollouts"])
+        n_rollouts=vp["n_rollouts"],
+    )

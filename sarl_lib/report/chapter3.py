@@ -1,5 +1,6 @@
 """The numbers of chapter 3's "What this run shows" (``notebooks/ch3_reward_learning.ipynb``): how the
 hand-coded return of exploration rollouts relates to their segment features (thesis 3-2-2, 3-2-3, 3-4-1, 5-1-2)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -52,11 +53,19 @@ def feature_findings(trajs: np.ndarray, returns: np.ndarray) -> FeatureFindings:
     mx = features.segment_features(trajs, variance=False)[:, via_seg - 1, 0]
     best = returns >= np.quantile(returns, 0.9)
     return FeatureFindings(
-        min_distance=float(d.min()), max_distance=float(d.max()),
-        top_feature=top, top_r=corr[top], top_segment=int(top.rsplit("_", 1)[1]), viapoint_segment=via_seg,
+        min_distance=float(d.min()),
+        max_distance=float(d.max()),
+        top_feature=top,
+        top_r=corr[top],
+        top_segment=int(top.rsplit("_", 1)[1]),
+        viapoint_segment=via_seg,
         r_mean_x=corr[f"mean_x_{via_seg}"],
         r_mean_y_min=float(np.nanmin([v for k, v in corr.items() if k.startswith("mean_y")])),
         linear_r2=segments.linear_r2(trajs, returns),
         below=float(np.mean(trajs[:, tasks.VIAPOINT_SAMPLE - 1, 1] < tasks.VIAPOINT[1])),
-        best_mean_x_min=float(mx[best].min()), best_mean_x_max=float(mx[best].max()),
-        mean_x_min=float(mx.min()), mean_x_max=float(mx.max()), viapoint_x=tasks.VIAPOINT[0])
+        best_mean_x_min=float(mx[best].min()),
+        best_mean_x_max=float(mx[best].max()),
+        mean_x_min=float(mx.min()),
+        mean_x_max=float(mx.max()),
+        viapoint_x=tasks.VIAPOINT[0],
+    )

@@ -6,6 +6,7 @@ the ML-II searches and the fitted GP (thesis 4-3-1, 4-3-3), and EPD over one bat
 * :func:`fit_findings` -- the fitted single GP on held-out rollouts;
 * :func:`epd_findings` -- the first pass of the query loop over the batch of the first active query.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -19,17 +20,30 @@ from sarl_lib.figures import gp_fit, segments
 TRUST_REGION, LBFGSB = "trust-region-cvxpy", "lbfgsb"
 
 
-def bound_table(datasets: Mapping[str, tuple[np.ndarray, np.ndarray]], fits: Mapping[tuple, Any],
-                methods: Sequence[str] = gp_search.METHODS):
+def bound_table(
+    datasets: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    fits: Mapping[tuple, Any],
+    methods: Sequence[str] = gp_search.METHODS,
+):
     """DataFrame, one row per data set and method: ``dataset``, ``method``, ``on lower bound``, ``on upper
     bound`` (comma-separated :func:`sarl_lib.gp.hyperparameter_names` of the one-start fit
     ``fits[(dataset, method, 0)]`` on that side of the box of ``datasets[dataset] = (X (n, D), y (n,))``)."""
     import pandas as pd
 
-    return pd.DataFrame([{"dataset": name, "method": method,
-                          **{f"on {side} bound": ", ".join(v) for side, v in
-                             gp_fit.bound_sides(*datasets[name], fits[(name, method, 0)]).items()}}
-                         for name in datasets for method in methods])
+    return pd.DataFrame(
+        [
+            {
+                "dataset": name,
+                "method": method,
+                **{
+                    f"on {side} bound": ", ".join(v)
+                    for side, v in gp_fit.bound_sides(*datasets[name], fits[(name, method, 0)]).items()
+                },
+            }
+            for name in datasets
+            for method in methods
+        ]
+    )
 
 
 @dataclass(frozen=True)
@@ -81,15 +95,22 @@ def search_findings(search, sides, fits: Mapping[tuple, Any]) -> SearchFindings:
     noise_low = sides[sides["on lower bound"].str.contains("noise")]
     long_ls = sides["on upper bound"].str.count("length_scale")
     return SearchFindings(
-        max_gap=float(gap.abs().max()), max_gap_dataset=str(gap.abs().idxmax()),
-        n_higher=int((gap > 1e-6).sum()), n_lower=int((gap < -1e-6).sum()), n_datasets=len(gap),
+        max_gap=float(gap.abs().max()),
+        max_gap_dataset=str(gap.abs().idxmax()),
+        n_higher=int((gap > 1e-6).sum()),
+        n_lower=int((gap < -1e-6).sum()),
+        n_datasets=len(gap),
         max_restart_gap=float((restart_best[TRUST_REGION] - restart_best[LBFGSB]).abs().max()),
-        n_capped=len(capped), n_one_start=len(one) // 2,
+        n_capped=len(capped),
+        n_one_start=len(one) // 2,
         capped_differences=tuple(_largest_difference(n, fits) for n in capped),
         lbfgsb_evals=(int(ev[LBFGSB].min()), int(ev[LBFGSB].max())),
         trust_region_evals=(int(ev[TRUST_REGION].min()), int(ev[TRUST_REGION].max())),
-        n_long=int((long_ls > 0).sum()), n_fits=len(sides), max_long=int(long_ls.max()),
-        noise_low=tuple((r.dataset, r.method) for r in noise_low.itertuples()))
+        n_long=int((long_ls > 0).sum()),
+        n_fits=len(sides),
+        max_long=int(long_ls.max()),
+        noise_low=tuple((r.dataset, r.method) for r in noise_low.itertuples()),
+    )
 
 
 @dataclass(frozen=True)
@@ -107,19 +128,29 @@ class FitFindings:
     expert_noise_std: float
 
 
-def fit_findings(posts: Mapping[str, gp.Posterior], X_test: np.ndarray, y_test: np.ndarray,
-                 input_names: Sequence[str], sigma_expert: float) -> FitFindings:
+def fit_findings(
+    posts: Mapping[str, gp.Posterior],
+    X_test: np.ndarray,
+    y_test: np.ndarray,
+    input_names: Sequence[str],
+    sigma_expert: float,
+) -> FitFindings:
     """:class:`FitFindings` of the posteriors ``posts`` (label -> :func:`sarl_lib.gp.posterior` on the rated
     inputs ``X (n, D)``, ``D = len(input_names)``) on the held-out inputs ``X_test (m, D)`` with noiseless
     returns ``y_test (m,)``; ``sigma_expert`` the expert's noise scale σ."""
     y_test = np.asarray(y_test, float)
-    rmse = {label: float(np.sqrt(np.mean((gp.predict(p, X_test)[0] - y_test) ** 2))) for label, p in posts.items()}
+    rmse = {
+        label: float(np.sqrt(np.mean((gp.predict(p, X_test)[0] - y_test) ** 2))) for label, p in posts.items()
+    }
     noise = {label: float(np.exp(p.log_params[-1])) for label, p in posts.items()}
     d = len(input_names)
-    rel = {label: np.log10(np.exp(p.log_params[:d]) / segments.input_spread(p.X)) for label, p in posts.items()}
+    rel = {
+        label: np.log10(np.exp(p.log_params[:d]) / segments.input_spread(p.X)) for label, p in posts.items()
+    }
     shortest = {label: tuple(input_names[i] for i in sorted(np.argsort(r)[:2])) for label, r in rel.items()}
-    return FitFindings(rmse, float(y_test.min()), float(y_test.max()), noise, shortest,
-                       sigma_expert / np.sqrt(12))
+    return FitFindings(
+        rmse, float(y_test.min()), float(y_test.max()), noise, shortest, sigma_expert / np.sqrt(12)
+    )
 
 
 @dataclass(frozen=True)
@@ -170,14 +201,25 @@ def epd_findings(walk) -> EPDFindings:
     k2 = max((k for k in range(K) if k != j), key=lambda k: first.std[k])
     last = walk.rounds[-1]
     return EPDFindings(
-        update=walk.update, n_batch=K, n_reused=int(sum(walk.reused)), n_above=int(np.sum(first.epd[:, 0] > walk.tol)),
-        tol=walk.tol, nominee=walk.rollout_ids[j], nominee_epd=float(first.epd[j, 0]),
-        std_rank=int(np.sum(first.std > first.std[j])) + 1, weight=float(first.current[j]),
+        update=walk.update,
+        n_batch=K,
+        n_reused=int(sum(walk.reused)),
+        n_above=int(np.sum(first.epd[:, 0] > walk.tol)),
+        tol=walk.tol,
+        nominee=walk.rollout_ids[j],
+        nominee_epd=float(first.epd[j, 0]),
+        std_rank=int(np.sum(first.std > first.std[j])) + 1,
+        weight=float(first.current[j]),
         weight_rank=int(np.sum(first.current > first.current[j])) + 1,
-        weight_plus=float(first.sigma_weights[j, 0, 0, j]), weight_minus=float(first.sigma_weights[j, 0, 1, j]),
+        weight_plus=float(first.sigma_weights[j, 0, 0, j]),
+        weight_minus=float(first.sigma_weights[j, 0, 1, j]),
         rho=float(scipy.stats.spearmanr(first.epd[:, 0], first.std).statistic),
-        runner_up=walk.rollout_ids[k2], runner_up_std=float(first.std[k2]), runner_up_weight=float(first.current[k2]),
+        runner_up=walk.rollout_ids[k2],
+        runner_up_std=float(first.std[k2]),
+        runner_up_weight=float(first.current[k2]),
         runner_up_epd=float(first.epd[k2, 0]),
         runner_up_can_be_min=bool(first.mean[k2] - first.std[k2] < np.min(np.delete(first.mean, k2))),
         asked=tuple(walk.rollout_ids[r.asked] for r in walk.rounds if r.asked is not None),
-        last_max_epd=float(last.breakdown.epd.max()), last_reason=last.reason)
+        last_max_epd=float(last.breakdown.epd.max()),
+        last_reason=last.reason,
+    )

@@ -1,5 +1,6 @@
 """The numbers of chapter 5's prose (``notebooks/ch5_segmented_arl.ipynb``): segmented EPD over one batch
 (thesis 5-3, Alg. 3 line 11) and one run of each learner beside thesis Table 6-2 (6-3-1, Figs. 6-5 to 6-7)."""
+
 from __future__ import annotations
 
 from collections import Counter
@@ -38,9 +39,14 @@ def segment_epd_findings(walk) -> SegmentEPDFindings:
     return SegmentEPDFindings(
         segment_max_epd=tuple(float(v) for v in br.epd.max(axis=0)),
         segment_max_std=tuple(float(v) for v in br.seg_std.max(axis=0)),
-        segment=s + 1, rollout=walk.rollout_ids[j], epd=float(br.epd[j, s]), tol=walk.tol,
-        n_asked=sum(r.asked is not None for r in walk.rounds), last_reason=walk.rounds[-1].reason,
-        last_max_epd=float(walk.rounds[-1].breakdown.epd.max()))
+        segment=s + 1,
+        rollout=walk.rollout_ids[j],
+        epd=float(br.epd[j, s]),
+        tol=walk.tol,
+        n_asked=sum(r.asked is not None for r in walk.rounds),
+        last_reason=walk.rounds[-1].reason,
+        last_max_epd=float(walk.rounds[-1].breakdown.epd.max()),
+    )
 
 
 @dataclass(frozen=True)
@@ -80,17 +86,30 @@ def _active(run) -> list:
 
 def _learner_run(run, column: Mapping[str, Any]) -> LearnerRun:
     mean, std = column["viapoint_distance_mean"], column["viapoint_distance_std"]
-    return LearnerRun(run.viapoint_distance, in_thesis_stds(run.viapoint_distance, mean, std), run.n_queries,
-                      len(_active(run)), run.history[-1]["model_return"] - run.history[-1]["true_return"],
-                      mean, std, column["n_queries_mean"], column["n_queries_mean"] - column["n_initial_queries"])
+    return LearnerRun(
+        run.viapoint_distance,
+        in_thesis_stds(run.viapoint_distance, mean, std),
+        run.n_queries,
+        len(_active(run)),
+        run.history[-1]["model_return"] - run.history[-1]["true_return"],
+        mean,
+        std,
+        column["n_queries_mean"],
+        column["n_queries_mean"] - column["n_initial_queries"],
+    )
 
 
-def one_run_findings(runs: Mapping[str, Any], columns: Mapping[str, Any], sigma_single: float) -> OneRunFindings:
+def one_run_findings(
+    runs: Mapping[str, Any], columns: Mapping[str, Any], sigma_single: float
+) -> OneRunFindings:
     """:class:`OneRunFindings` of ``runs`` ("single", "multi": a :class:`sarl_lib.records.TrialResult` each,
     with ``viapoint_distance``, ``n_queries``, ``queries`` (dicts with ``iteration``, ``segment`` 0-based) and
     ``history`` (dicts with ``model_return``, ``true_return``)) beside ``columns`` (the "columns" of thesis
     Table 6-2: "single_gp", "multi_gp"); ``sigma_single`` the single-GP expert's noise scale σ."""
     counts = Counter(int(q["segment"]) + 1 for q in _active(runs["multi"]))
-    return OneRunFindings(_learner_run(runs["single"], columns["single_gp"]),
-                          _learner_run(runs["multi"], columns["multi_gp"]),
-                          tuple(sorted(counts.items())), sigma_single / 2)
+    return OneRunFindings(
+        _learner_run(runs["single"], columns["single_gp"]),
+        _learner_run(runs["multi"], columns["multi_gp"]),
+        tuple(sorted(counts.items())),
+        sigma_single / 2,
+    )

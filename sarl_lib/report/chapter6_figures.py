@@ -1,5 +1,6 @@
 """The figures of one chapter-6 experiment (a :class:`sarl_lib.report.chapter6.Run`), each saved under
 ``report/figures`` with the thesis's figure number in its name (``fig-6-N-<kind>``)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,11 +16,19 @@ def draw_trajectories(run: Run) -> list[str]:
     names = []
     for kind in LABEL:
         n = len(run.results[kind])
-        groups = {f"SARL {LABEL[kind]} ({n} trial{'s' * (n > 1)}{run.tag(kind)})": np.stack([r.final_traj for r in run.results[kind]]),
-                  f"PI^BB RL ({len(run.baseline)} trials)": run.baseline.final_trajs()}
-        fig = plotting.trajectory_summary(groups, run.task, colours=dict(zip(groups, (plotting.COLOURS["sarl"], plotting.COLOURS["rl"]))),
-                                          title=f"Fig. 6-{run.section.figures['trajectories-' + kind]}: {run.section.title.lower()}, "
-                                                f"{LABEL[kind]} reward model")
+        groups = {
+            f"SARL {LABEL[kind]} ({n} trial{'s' * (n > 1)}{run.tag(kind)})": np.stack(
+                [r.final_traj for r in run.results[kind]]
+            ),
+            f"PI^BB RL ({len(run.baseline)} trials)": run.baseline.final_trajs(),
+        }
+        fig = plotting.trajectory_summary(
+            groups,
+            run.task,
+            colours=dict(zip(groups, (plotting.COLOURS["sarl"], plotting.COLOURS["rl"]))),
+            title=f"Fig. 6-{run.section.figures['trajectories-' + kind]}: {run.section.title.lower()}, "
+            f"{LABEL[kind]} reward model",
+        )
         names.append(run.section.figure_name(f"trajectories-{kind}"))
         plotting.save(fig, names[-1])
     return names
@@ -30,8 +39,14 @@ def _expert_reference(run: Run, kind: str, trial):
     if run.source[kind] != "simulated":
         return None
     ex, segmented = run.experts[kind], kind == "multi"
-    return np.array([[experiments.noiseless_rating(ex, h["validation_traj"], s) for s in range(4)] if segmented
-                     else experiments.noiseless_rating(ex, h["validation_traj"]) for h in trial.history])
+    return np.array(
+        [
+            [experiments.noiseless_rating(ex, h["validation_traj"], s) for s in range(4)]
+            if segmented
+            else experiments.noiseless_rating(ex, h["validation_traj"])
+            for h in trial.history
+        ]
+    )
 
 
 def draw_convergence(run: Run) -> list[str]:
@@ -41,17 +56,28 @@ def draw_convergence(run: Run) -> list[str]:
     for kind, index in typical(run).items():
         trial, segmented, n = run.results[kind][index], kind == "multi", len(run.results[kind])
         number = run.section.figures[f"convergence-{kind}"]
-        what = f"trial {index} of {n} (median viapoint distance)" if n > 1 else f"trial {index} (the only one)"
+        what = (
+            f"trial {index} of {n} (median viapoint distance)" if n > 1 else f"trial {index} (the only one)"
+        )
         if run.source[kind] == "computer":
-            fig = reward_plots.convergence_figure(trial.history, queries=trial.queries, segmented=segmented,
-                                                  title=f"Fig. 6-{number}: {LABEL[kind]} reward model vs the true return\n{what}")
+            fig = reward_plots.convergence_figure(
+                trial.history,
+                queries=trial.queries,
+                segmented=segmented,
+                title=f"Fig. 6-{number}: {LABEL[kind]} reward model vs the true return\n{what}",
+            )
         else:
             who = "simulated rater" if run.source[kind] == "simulated" else "human expert"
             fig = reward_plots.expert_convergence_figure(
-                trial.history, trial.queries, segmented=segmented, expert_returns=_expert_reference(run, kind, trial),
-                reference_label=f"expert return ({who}, noise-free)", ratings_label=f"ratings ({who})",
+                trial.history,
+                trial.queries,
+                segmented=segmented,
+                expert_returns=_expert_reference(run, kind, trial),
+                reference_label=f"expert return ({who}, noise-free)",
+                ratings_label=f"ratings ({who})",
                 title=f"Fig. 6-{number}: {LABEL[kind]} reward model vs the expert return\n"
-                      f"({'SIMULATED rater' if run.source[kind] == 'simulated' else who}), {what}")
+                f"({'SIMULATED rater' if run.source[kind] == 'simulated' else who}), {what}",
+            )
         names.append(run.section.figure_name(f"convergence-{kind}"))
         plotting.save(fig, names[-1])
     return names
@@ -63,9 +89,12 @@ def draw_reward_surfaces(run: Run) -> list[str]:
         return []
     index = typical(run)["multi"]
     fig = reward_plots.reward_surfaces_figure(
-        run.results["multi"][index].model, task=run.task, queries=run.results["multi"][index].queries,
+        run.results["multi"][index].model,
+        task=run.task,
+        queries=run.results["multi"][index].queries,
         title=f"Fig. 6-{run.section.figures['reward-surfaces-multi']}: the multi GP reward model after learning "
-              f"(trial {index}{run.tag('multi')})")
+        f"(trial {index}{run.tag('multi')})",
+    )
     name = run.section.figure_name("reward-surfaces-multi")
     plotting.save(fig, name)
     return [name]
@@ -80,8 +109,13 @@ def draw_learning_curves(run: Run) -> list[str]:
     keys = {"viapoint distance [m]": "viapoint_distance"}
     if run.task == "viapoint_viaplane":
         keys["viaplane SSE, samples 601-800 [m^2]"] = "viaplane_sse"
-    panels = {label: {**{f"SARL {LABEL[k]}{run.tag(k)}": _curves(run.results[k], key) for k in LABEL},
-                      "PI^BB RL": run.baseline.curves(key)} for label, key in keys.items()}
+    panels = {
+        label: {
+            **{f"SARL {LABEL[k]}{run.tag(k)}": _curves(run.results[k], key) for k in LABEL},
+            "PI^BB RL": run.baseline.curves(key),
+        }
+        for label, key in keys.items()
+    }
     fig = plotting.learning_curves(panels, ylabel="validation rollout")
     fig.suptitle(f"Section {run.section.section}: {run.section.title.lower()}")
     name = f"ch6-{run.section.experiment}-learning-curves"
@@ -99,8 +133,9 @@ def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
     names = []
     for kind, comps in (rater_comparisons(run) if comparisons is None else comparisons).items():
         for c in comps:
-            fig = rater_figure(c, reference_label=REFERENCE_LABELS[c.reference],
-                               same_scale=c.reference == "simulated_human")
+            fig = rater_figure(
+                c, reference_label=REFERENCE_LABELS[c.reference], same_scale=c.reference == "simulated_human"
+            )
             names.append(f"ch6-{run.section.experiment}-rater-{kind}-{c.session}")
             plotting.save(fig, names[-1])
     return names
@@ -108,5 +143,10 @@ def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
 
 def draw_figures(run: Run) -> list[str]:
     """Every figure of the experiment; returns their names."""
-    return [*draw_trajectories(run), *draw_convergence(run), *draw_reward_surfaces(run), *draw_learning_curves(run),
-            *draw_rater_comparison(run)]
+    return [
+        *draw_trajectories(run),
+        *draw_convergence(run),
+        *draw_reward_surfaces(run),
+        *draw_learning_curves(run),
+        *draw_rater_comparison(run),
+    ]

@@ -8,6 +8,7 @@ thesis's tables), the expert ratings, the per-segment shares of the active queri
 and Welch tests (unequal variances, two-sided) of each measure against the group's thesis variant. Like the
 chapter-6 records, the record and tables hold only what the trials decide: equal trials give equal bytes.
 """
+
 from __future__ import annotations
 
 import html
@@ -25,8 +26,12 @@ from sarl_lib.runs import trials as experiments
 
 RECORD = "ch8_beyond.json"
 #: Measures compared by Welch tests: (key in the trial measures, column label).
-TESTED = (("viapoint_distance", "viapoint distance"), ("viaplane_sse_summary", "viaplane SSE"),
-          ("n_ratings", "ratings"), ("focus_share", "focus share"))
+TESTED = (
+    ("viapoint_distance", "viapoint distance"),
+    ("viaplane_sse_summary", "viaplane SSE"),
+    ("n_ratings", "ratings"),
+    ("focus_share", "focus share"),
+)
 SIGNIFICANT = 0.05
 
 
@@ -46,7 +51,10 @@ def welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
     either side has fewer than two values or both have zero variance."""
     from scipy import stats
 
-    a, b = np.asarray([x for x in a if x is not None], float), np.asarray([x for x in b if x is not None], float)
+    a, b = (
+        np.asarray([x for x in a if x is not None], float),
+        np.asarray([x for x in b if x is not None], float),
+    )
     if len(a) < 2 or len(b) < 2 or (a.var() == 0 and b.var() == 0):
         return float("nan"), float("nan")
     with warnings.catch_warnings():  # nearly equal samples: scipy warns of precision loss, the result stands
@@ -55,7 +63,9 @@ def welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
     return float(res.statistic), float(res.pvalue)
 
 
-def welch_from_stats(mean: float, std: float, n: int, t_mean: float, t_std: float, t_n: int) -> tuple[float, float]:
+def welch_from_stats(
+    mean: float, std: float, n: int, t_mean: float, t_std: float, t_n: int
+) -> tuple[float, float]:
     """Welch's test of a summary against the thesis's published mean ± std over ``t_n`` trials."""
     from scipy import stats
 
@@ -74,28 +84,50 @@ def summary(trials: Sequence[Mapping[str, Any]]) -> dict[str, float]:
     """Mean and std over trials of each measure of the tables; segment shares averaged over the trials that
     asked active queries."""
     out: dict[str, float] = {"n_trials": len(trials)}
-    for key in ("viapoint_distance", "viaplane_sse_summary", "n_ratings", "n_active_queries", "n_volunteered",
-                "n_random", "focus_share"):
+    for key in (
+        "viapoint_distance",
+        "viaplane_sse_summary",
+        "n_ratings",
+        "n_active_queries",
+        "n_volunteered",
+        "n_random",
+        "focus_share",
+    ):
         out[f"{key}_mean"], out[f"{key}_std"] = _ms([t[key] for t in trials])
     shares = [t["segment_shares"] for t in trials if t["segment_shares"] is not None]
     for s in range(4):
         out[f"share_{s + 1}"] = float(np.mean([x[s] for x in shares])) if shares else float("nan")
     searches = sum(t["n_searches"] for t in trials)
-    out["searches_capped"] = sum(t["n_searches_capped"] for t in trials) / searches if searches else float("nan")
+    out["searches_capped"] = (
+        sum(t["n_searches_capped"] for t in trials) / searches if searches else float("nan")
+    )
     return out
 
 
-def build_record(variants: Sequence[ch8.Variant], trials: Mapping[str, Any], parameters: Mapping[str, Any],
-                 rates: Mapping[str, float]) -> dict[str, Any]:
+def build_record(
+    variants: Sequence[ch8.Variant],
+    trials: Mapping[str, Any],
+    parameters: Mapping[str, Any],
+    rates: Mapping[str, float],
+) -> dict[str, Any]:
     """The chapter-8 record from the variants and their trials (:func:`sarl_lib.runs.chapter8.run_variants`)."""
-    record: dict[str, Any] = {"parameters": dict(parameters), "queries_per_update": {k: float(v) for k, v in rates.items()},
-                              "questions": {}}
+    record: dict[str, Any] = {
+        "parameters": dict(parameters),
+        "queries_per_update": {k: float(v) for k, v in rates.items()},
+        "questions": {},
+    }
     for position, v in enumerate(variants):
         q = record["questions"].setdefault(v.question, {"question": ch8.QUESTIONS[v.question], "groups": {}})
         measures = [ch8.trial_measures(r) for r in trials[v.spec_name].results]
         q["groups"].setdefault(v.group, {})[v.name] = {
-            "label": v.label, "position": position, "config": v.cfg.to_dict(), "expert": experiments.config_dict(v.expert),
-            "trial_fn": experiments.function_name(v.trial_fn), "trials": measures, "summary": summary(measures)}
+            "label": v.label,
+            "position": position,
+            "config": v.cfg.to_dict(),
+            "expert": experiments.config_dict(v.expert),
+            "trial_fn": experiments.function_name(v.trial_fn),
+            "trials": measures,
+            "summary": summary(measures),
+        }
     return record
 
 
@@ -131,34 +163,55 @@ def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str
         for name, v in ordered(variants):
             s = v["summary"]
             row = {"experiment": group, "variant": v["label"], "trials": s["n_trials"]}
-            for key, label in (("viapoint_distance", "viapoint distance [m]"), ("viaplane_sse_summary", "viaplane SSE [m^2]"),
-                               ("n_ratings", "ratings"), ("focus_share", "focus share")):
+            for key, label in (
+                ("viapoint_distance", "viapoint distance [m]"),
+                ("viaplane_sse_summary", "viaplane SSE [m^2]"),
+                ("n_ratings", "ratings"),
+                ("focus_share", "focus share"),
+            ):
                 row[f"{label} mean"], row[f"{label} std"] = s[f"{key}_mean"], s[f"{key}_std"]
-            row.update({"active queries mean": s["n_active_queries_mean"], "random mean": s["n_random_mean"],
-                        "volunteered mean": s["n_volunteered_mean"]})
+            row.update(
+                {
+                    "active queries mean": s["n_active_queries_mean"],
+                    "random mean": s["n_random_mean"],
+                    "volunteered mean": s["n_volunteered_mean"],
+                }
+            )
             row.update({f"share segment {k}": s[f"share_{k}"] for k in range(1, 5)})
             for key, label in TESTED:
-                t, p = welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]]) if ref and name != "thesis" \
+                t, p = (
+                    welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
+                    if ref and name != "thesis"
                     else (float("nan"), float("nan"))
+                )
                 row[f"Welch t {label}"], row[f"Welch p {label}"] = t, p
             if question == "search":
                 row["searches stopped by the cap"] = s["searches_capped"]
                 if thesis:
                     row["Welch t ratings vs thesis"], row["Welch p ratings vs thesis"] = welch_from_stats(
-                        s["n_ratings_mean"], s["n_ratings_std"], s["n_trials"], thesis["mean"], thesis["std"], thesis["n"])
+                        s["n_ratings_mean"],
+                        s["n_ratings_std"],
+                        s["n_trials"],
+                        thesis["mean"],
+                        thesis["std"],
+                        thesis["n"],
+                    )
             rows.append(row)
     return pd.DataFrame(rows)
 
 
-def save_tables(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None = None,
-                folder: Path | None = None) -> list[Path]:
+def save_tables(
+    record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None = None, folder: Path | None = None
+) -> list[Path]:
     """Write ``table-8-N.{csv,md}`` for every question of the record."""
     written = []
     for question in record["questions"]:
         n = ch8.TABLES[question]
-        caption = (f"Table 8-{n}: {ch8.QUESTIONS[question]} Mean and std (N - 1) over trials of the final noiseless "
-                   "rollout; ratings include the initial and the volunteered ones; shares are of the active queries; "
-                   "Welch tests (two-sided) against the group's thesis variant.")
+        caption = (
+            f"Table 8-{n}: {ch8.QUESTIONS[question]} Mean and std (N - 1) over trials of the final noiseless "
+            "rollout; ratings include the initial and the volunteered ones; shares are of the active queries; "
+            "Welch tests (two-sided) against the group's thesis variant."
+        )
         df = question_table(record, question, thesis_search if question == "search" else None)
         written += experiments.save_table(df, f"table-8-{n}", folder=folder, caption=caption)
     return written
@@ -186,7 +239,7 @@ def _change(v, ref, key, label, unit="") -> str:
 
 
 def _focus(v, ref) -> str:
-    """"<label> lowers the focus share from A to B (p = ..), at M more ratings per trial" or its negation."""
+    """ "<label> lowers the focus share from A to B (p = ..), at M more ratings per trial" or its negation."""
     a, b = ref["summary"]["focus_share_mean"], v["summary"]["focus_share_mean"]
     _, p = welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
     test = "" if not _finite(p) else f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant")
@@ -205,15 +258,21 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
         ref = variants["thesis"]
         for name, v in ordered(variants):
             if name != "thesis":
-                out.append(f"{group}: {_focus(v, ref)}; "
-                           + _change(v, ref, "viapoint_distance", "viapoint distance", " m") + "; "
-                           + _change(v, ref, "viaplane_sse_summary", "viaplane SSE", " m²") + ".")
+                out.append(
+                    f"{group}: {_focus(v, ref)}; "
+                    + _change(v, ref, "viapoint_distance", "viapoint distance", " m")
+                    + "; "
+                    + _change(v, ref, "viaplane_sse_summary", "viaplane SSE", " m²")
+                    + "."
+                )
     for group, variants in qs.get("baselines", {}).get("groups", {}).items():
         ref = variants["thesis"]
         for name, v in ordered(variants):
             if name == "thesis":
                 continue
-            t, p = welch([x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]])
+            t, p = welch(
+                [x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]]
+            )
             a, b = ref["summary"]["viapoint_distance_mean"], v["summary"]["viapoint_distance_mean"]
             if not _finite(p):
                 verdict = "not testable (too few trials)"
@@ -221,28 +280,47 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
                 verdict = "EPD is more accurate" if a < b else "EPD is less accurate"
             else:
                 verdict = "no significant difference"
-            out.append(f"{group}: at {v['summary']['n_ratings_mean']:.1f} ratings (EPD {ref['summary']['n_ratings_mean']:.1f}), "
-                       f"{v['label']} reaches a viapoint distance of {_f(b)} m against EPD's {_f(a)} m "
-                       f"(Welch p = {p:.2g}): {verdict}.")
+            out.append(
+                f"{group}: at {v['summary']['n_ratings_mean']:.1f} ratings (EPD {ref['summary']['n_ratings_mean']:.1f}), "
+                f"{v['label']} reaches a viapoint distance of {_f(b)} m against EPD's {_f(a)} m "
+                f"(Welch p = {p:.2g}): {verdict}."
+            )
     for group, variants in qs.get("search", {}).get("groups", {}).items():
         ref = variants["thesis"]
         for name, v in ordered(variants):
             if name == "thesis":
                 continue
             s, r = v["summary"], ref["summary"]
-            text = (f"{group}: with the search stopped after {record['parameters'].get('gp_max_evals')} evaluations the "
-                    f"single GP needs {_f(s['n_ratings_mean'], 3)} ± {_f(s['n_ratings_std'], 3)} ratings (search to the "
-                    f"optimum {_f(r['n_ratings_mean'], 3)} ± {_f(r['n_ratings_std'], 3)}")
+            text = (
+                f"{group}: with the search stopped after {record['parameters'].get('gp_max_evals')} evaluations the "
+                f"single GP needs {_f(s['n_ratings_mean'], 3)} ± {_f(s['n_ratings_std'], 3)} ratings (search to the "
+                f"optimum {_f(r['n_ratings_mean'], 3)} ± {_f(r['n_ratings_std'], 3)}"
+            )
             if thesis_search:
-                _, p = welch_from_stats(s["n_ratings_mean"], s["n_ratings_std"], s["n_trials"],
-                                        thesis_search["mean"], thesis_search["std"], thesis_search["n"])
+                _, p = welch_from_stats(
+                    s["n_ratings_mean"],
+                    s["n_ratings_std"],
+                    s["n_trials"],
+                    thesis_search["mean"],
+                    thesis_search["std"],
+                    thesis_search["n"],
+                )
                 inside = abs(s["n_ratings_mean"] - thesis_search["mean"]) <= thesis_search["std"]
-                moved = welch([x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]])[1]
+                moved = welch([x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]])[
+                    1
+                ]
                 explains = inside and _finite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
-                text += (f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "
-                         + (f"the cap stopped {_pct(s['searches_capped'])} of the searches: " if _finite(s["searches_capped"]) else "")
-                         + "the 100-evaluation search "
-                         + ("explains" if explains else "does not explain") + " Table 6-2's query count.")
+                text += (
+                    f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "
+                    + (
+                        f"the cap stopped {_pct(s['searches_capped'])} of the searches: "
+                        if _finite(s["searches_capped"])
+                        else ""
+                    )
+                    + "the 100-evaluation search "
+                    + ("explains" if explains else "does not explain")
+                    + " Table 6-2's query count."
+                )
             else:
                 text += ")."
             out.append(text)
@@ -251,8 +329,12 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
 
 #: The index page's compact Table 8-N: (heading, the CSV's mean column); the std column is the same name
 #: with "std". The CSV and Markdown files keep every column.
-COMPACT = (("viapoint distance [m]", "viapoint distance [m] mean"), ("viaplane SSE [m²]", "viaplane SSE [m^2] mean"),
-           ("ratings", "ratings mean"), ("focus share", "focus share mean"))
+COMPACT = (
+    ("viapoint distance [m]", "viapoint distance [m] mean"),
+    ("viaplane SSE [m²]", "viaplane SSE [m^2] mean"),
+    ("ratings", "ratings mean"),
+    ("focus share", "focus share mean"),
+)
 #: Welch p-values against the group's thesis variant, shown in one column in this order.
 COMPACT_P = ("viapoint distance", "viaplane SSE", "ratings", "focus share")
 
@@ -266,7 +348,11 @@ def compact_table(df):
         m, sd = row.get(mean_col), row.get(mean_col.replace(" mean", " std"))
         if m is None or not _finite(m):
             return ""
-        return f"{experiments.format_number(m)} ± {experiments.format_number(sd)}" if _finite(sd) else experiments.format_number(m)
+        return (
+            f"{experiments.format_number(m)} ± {experiments.format_number(sd)}"
+            if _finite(sd)
+            else experiments.format_number(m)
+        )
 
     rows = []
     for _, row in df.iterrows():
@@ -274,7 +360,8 @@ def compact_table(df):
         out.update({head: pm(row, col) for head, col in COMPACT})
         ps = [row.get(f"Welch p {k}") for k in COMPACT_P]
         out["Welch p: distance / SSE / ratings / focus"] = " / ".join(
-            f"{p:.2g}" if _finite(p) else "–" for p in ps)
+            f"{p:.2g}" if _finite(p) else "–" for p in ps
+        )
         rows.append(out)
     return pd.DataFrame(rows)
 
@@ -292,14 +379,19 @@ def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | No
     if record is None:
         return ""
     out = ["<ul>"]
-    out += [f"<li>{html.escape(v)}</li>" for v in verdicts(record, thesis_search(thesis_all or params.thesis_values()))]
+    out += [
+        f"<li>{html.escape(v)}</li>"
+        for v in verdicts(record, thesis_search(thesis_all or params.thesis_values()))
+    ]
     out.append("</ul>")
     for question in record["questions"]:
         name = f"table-8-{ch8.TABLES[question]}"
         csv = report / "tables" / f"{name}.csv"
         if csv.exists():
-            out.append(f"<h3>Table 8-{ch8.TABLES[question]}: {html.escape(ch8.QUESTIONS[question])}</h3>"
-                       + html_table(compact_table(pd.read_csv(csv)))
-                       + f"<p>Every column: <a href='tables/{name}.csv'>{name}.csv</a>, "
-                         f"<a href='tables/{name}.md'>{name}.md</a>.</p>")
+            out.append(
+                f"<h3>Table 8-{ch8.TABLES[question]}: {html.escape(ch8.QUESTIONS[question])}</h3>"
+                + html_table(compact_table(pd.read_csv(csv)))
+                + f"<p>Every column: <a href='tables/{name}.csv'>{name}.csv</a>, "
+                f"<a href='tables/{name}.md'>{name}.md</a>.</p>"
+            )
     return "\n".join(out)

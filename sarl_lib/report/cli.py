@@ -1,5 +1,6 @@
 """``python -m sarl_lib.report tables | index | finish --started T --profile P | verdicts``: the end of
 ``make reproduce`` (record the run's wall time, check the required tables, rewrite the index page)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -18,11 +19,13 @@ REQUIRED_TABLES = tuple(f"table-6-{n}" for n in range(1, 8))
 def missing_tables(folder: Path | None = None) -> list[str]:
     """Files of :data:`REQUIRED_TABLES` (``.csv`` and ``.md``) missing from ``folder`` (report/tables)."""
     folder = Path(folder or paths.tables_dir())
-    return [f"{t}.{ext}" for t in REQUIRED_TABLES for ext in ("csv", "md") if not (folder / f"{t}.{ext}").exists()]
+    return [
+        f"{t}.{ext}" for t in REQUIRED_TABLES for ext in ("csv", "md") if not (folder / f"{t}.{ext}").exists()
+    ]
 
 
 def verdict_line(counts: dict[str, int] | None = None) -> str:
-    """"5 holds, 3 partly, 2 does not hold, 2 not testable" (of :func:`verdict_counts`; "no conclusions
+    """ "5 holds, 3 partly, 2 does not hold, 2 not testable" (of :func:`verdict_counts`; "no conclusions
     checked" without records)."""
     counts = verdict_counts() if counts is None else counts
     return ", ".join(f"{n} {v}" for v, n in counts.items()) or "no conclusions checked"
@@ -36,7 +39,9 @@ def finish(started: float, profile: str) -> dict[str, Any]:
     rec = provenance.record_reproduce(started, profile)
     missing = missing_tables()
     if missing:
-        raise SystemExit(f"error: make reproduce left no {', '.join(missing)} in {paths.relative(paths.tables_dir())}")
+        raise SystemExit(
+            f"error: make reproduce left no {', '.join(missing)} in {paths.relative(paths.tables_dir())}"
+        )
     write_index()
     return rec
 
@@ -63,7 +68,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(verdict_line())
     else:
         rec = finish(args.started, args.profile)
-        print(f"reproduce ({args.profile}): {rec['wall_time_s']:.0f} s, {len(rec['notebooks_rebuilt'])} of "
-              f"{rec['notebooks']} notebooks rebuilt, {rec['trials_computed']} trials computed, "
-              f"{rec['trials_cached']} from the cache; report/index.html; conclusions: {verdict_line()}")
+        print(
+            f"reproduce ({args.profile}): {rec['wall_time_s']:.0f} s, {len(rec['notebooks_rebuilt'])} of "
+            f"{rec['notebooks']} notebooks rebuilt, {rec['trials_computed']} trials computed, "
+            f"{rec['trials_cached']} from the cache; report/index.html; conclusions: {verdict_line()}"
+        )
     return 0

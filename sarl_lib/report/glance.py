@@ -4,6 +4,7 @@ distances and sums of squares), simulated-rater rows marked.
 
 Colours are the report's (:mod:`sarl_lib.figures.style`): each reproduced point in its method's colour, the
 thesis's grey; a row reproduced with the simulated rater in place of a person has a hollow point and a "*"."""
+
 from __future__ import annotations
 
 import math
@@ -13,14 +14,16 @@ from typing import Any, Mapping
 
 from sarl_lib.figures import style
 from sarl_lib.report.records import METHOD_LABELS, METHODS, THESIS_COLUMNS, number
-from sarl_lib.thesis import SECTIONS
 from sarl_lib.runs import params
+from sarl_lib.thesis import SECTIONS
 
 NAME = "replication-at-a-glance"
 #: The panels: (title, thesis key of the mean, our summary key, log scale).
-PANELS = (("viapoint distance [m]", "viapoint_distance", "viapoint_distance", True),
-          ("viaplane SSE, samples 600-800 [m²]", "viaplane_sse", "viaplane_sse_summary", True),
-          ("expert queries (initial included)", "n_queries", "n_queries", False))
+PANELS = (
+    ("viapoint distance [m]", "viapoint_distance", "viapoint_distance", True),
+    ("viaplane SSE, samples 600-800 [m²]", "viaplane_sse", "viaplane_sse_summary", True),
+    ("expert queries (initial included)", "n_queries", "n_queries", False),
+)
 THESIS_COLOUR = style.METHOD_COLOURS["thesis"]
 
 
@@ -44,7 +47,9 @@ def _thesis(column: Mapping[str, Any], key: str) -> tuple[float, float]:
     return number(column.get(key)), float("nan")
 
 
-def points(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[str, Any] | None = None) -> dict[str, list[Point]]:
+def points(
+    records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[str, Any] | None = None
+) -> dict[str, list[Point]]:
     """``{panel title: [Point ...]}`` over the records, in the thesis's table order; a measure a table does not
     have, and all-zero rows (PI^BB asks no queries), are left out."""
     thesis_all = thesis_all or params.thesis_values()
@@ -58,34 +63,77 @@ def points(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[str, An
             for method in METHODS:
                 m = record["methods"][method]
                 t, ts = _thesis(thesis_all[table]["columns"][THESIS_COLUMNS[method]], key)
-                o, os_ = number(m["summary"].get(f"{ours_key}_mean")), number(m["summary"].get(f"{ours_key}_std"))
+                o, os_ = (
+                    number(m["summary"].get(f"{ours_key}_mean")),
+                    number(m["summary"].get(f"{ours_key}_std")),
+                )
                 if o == 0 and t == 0:
                     continue
                 label = METHOD_LABELS[method].replace("PI^BB", "PI$^{BB}$")
-                out[title].append(Point(f"{table.replace('table-', '')} {label}", o, os_, t, ts, m["source"] == "simulated",
-                                       method))
+                out[title].append(
+                    Point(
+                        f"{table.replace('table-', '')} {label}",
+                        o,
+                        os_,
+                        t,
+                        ts,
+                        m["source"] == "simulated",
+                        method,
+                    )
+                )
     return out
 
 
-def _whisker(ax, y: float, mean: float, std: float, *, colour: str, marker: str, filled: bool, log: bool, label: str):
+def _whisker(
+    ax, y: float, mean: float, std: float, *, colour: str, marker: str, filled: bool, log: bool, label: str
+):
     lo = mean - std if math.isfinite(std) else mean
     hi = mean + std if math.isfinite(std) else mean
     if log:  # a whisker below zero runs off a log axis: clip it at a tenth of the mean
         lo = max(lo, mean / 10)
     if math.isfinite(std):
         ax.plot([lo, hi], [y, y], color=colour, lw=1.6, solid_capstyle="butt")
-    ax.plot([mean], [y], marker=marker, color=colour, markersize=6, linestyle="none", label=label,
-            markerfacecolor=colour if filled else "white", markeredgewidth=1.4)
+    ax.plot(
+        [mean],
+        [y],
+        marker=marker,
+        color=colour,
+        markersize=6,
+        linestyle="none",
+        label=label,
+        markerfacecolor=colour if filled else "white",
+        markeredgewidth=1.4,
+    )
 
 
 def _panel(ax, title: str, rows: list[Point], log: bool) -> None:
     for i, p in enumerate(rows):
         y = len(rows) - 1 - i
-        _whisker(ax, y + 0.17, p.ours, p.ours_std, colour=style.METHOD_COLOURS[p.method], marker="o",
-                 filled=not p.simulated, log=log, label=f"reproduced: {METHOD_LABELS[p.method]}".replace("PI^BB", "PI$^{BB}$"))
-        _whisker(ax, y - 0.17, p.thesis, p.thesis_std, colour=THESIS_COLOUR, marker="s", filled=False, log=log,
-                 label="thesis mean ± std")
-    ax.set_yticks(range(len(rows)), [p.label + (" *" if p.simulated else "") for p in reversed(rows)], fontsize=9)
+        _whisker(
+            ax,
+            y + 0.17,
+            p.ours,
+            p.ours_std,
+            colour=style.METHOD_COLOURS[p.method],
+            marker="o",
+            filled=not p.simulated,
+            log=log,
+            label=f"reproduced: {METHOD_LABELS[p.method]}".replace("PI^BB", "PI$^{BB}$"),
+        )
+        _whisker(
+            ax,
+            y - 0.17,
+            p.thesis,
+            p.thesis_std,
+            colour=THESIS_COLOUR,
+            marker="s",
+            filled=False,
+            log=log,
+            label="thesis mean ± std",
+        )
+    ax.set_yticks(
+        range(len(rows)), [p.label + (" *" if p.simulated else "") for p in reversed(rows)], fontsize=9
+    )
     ax.set_ylim(-0.7, len(rows) - 0.3)
     if log:
         style.log_axis(ax, "x")
@@ -114,19 +162,28 @@ def glance_figure(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[
         from matplotlib.lines import Line2D
 
         keep["hollow, *: reproduced with the SIMULATED rater"] = Line2D(
-            [], [], marker="o", color=style.NEUTRAL, markerfacecolor="white", markeredgewidth=1.4, linestyle="none")
+            [],
+            [],
+            marker="o",
+            color=style.NEUTRAL,
+            markerfacecolor="white",
+            markeredgewidth=1.4,
+            linestyle="none",
+        )
     fig.legend(keep.values(), keep.keys(), loc="outside lower center", ncols=min(len(keep), 5), frameon=False)
     fig.supylabel("thesis table, method")
     return fig
 
 
-def save_glance(records: Mapping[str, Mapping[str, Any]], folder: Path, thesis_all: Mapping[str, Any] | None = None) -> Path:
+def save_glance(
+    records: Mapping[str, Mapping[str, Any]], folder: Path, thesis_all: Mapping[str, Any] | None = None
+) -> Path:
     """Draw :func:`glance_figure` into ``<folder>/replication-at-a-glance.png`` (the index page's summary)."""
+    import io
+
     import matplotlib.pyplot as plt
 
     from sarl_lib import files
-
-    import io
 
     fig = glance_figure(records, thesis_all)
     buffer = io.BytesIO()

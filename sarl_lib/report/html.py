@@ -1,5 +1,6 @@
 """HTML pieces of the report: inline markup of the report's prose, numbers with one format per column, and
 tables (plain, and the reproduced-beside-thesis tables with flags as a mark and a colour)."""
+
 from __future__ import annotations
 
 import math
@@ -11,9 +12,14 @@ from markupsafe import Markup, escape
 
 from sarl_lib.report.tables import FLAG
 
-_INLINE = ((re.compile(r"PI\^BB"), "PI<sup>BB</sup>"), (re.compile(r"m\^2"), "m²"),
-           (re.compile(r"`([^`]+)`"), r"<code>\1</code>"), (re.compile(r"(?<![\w*])\*(\S[^*]*?)\*(?![\w*])"), r"<em>\1</em>"),
-           (re.compile(r"\*\*(\S[^*]*?)\*\*"), r"<strong>\1</strong>"), (re.compile(r"lambda_a"), "λ<sub>a</sub>"))
+_INLINE = (
+    (re.compile(r"PI\^BB"), "PI<sup>BB</sup>"),
+    (re.compile(r"m\^2"), "m²"),
+    (re.compile(r"`([^`]+)`"), r"<code>\1</code>"),
+    (re.compile(r"(?<![\w*])\*(\S[^*]*?)\*(?![\w*])"), r"<em>\1</em>"),
+    (re.compile(r"\*\*(\S[^*]*?)\*\*"), r"<strong>\1</strong>"),
+    (re.compile(r"lambda_a"), "λ<sub>a</sub>"),
+)
 
 
 def inline(text: Any) -> Markup:
@@ -26,7 +32,9 @@ def inline(text: Any) -> Markup:
 
 
 def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
 
 
 def _fixed(v: float, digits: int) -> str:
@@ -55,6 +63,7 @@ def column_format(values: Sequence[Any], digits: int = 3) -> Callable[[Any], str
         if v.is_integer() and abs(v) < 1e6:
             return str(int(v))
         return _scientific(v, digits) if scientific else _fixed(v, digits)
+
     return fmt
 
 
@@ -63,8 +72,15 @@ def _cell(text: str, classes: Sequence[str], tag: str = "td") -> str:
     return f"<{tag} class='{cls}'>{text}</{tag}>" if cls else f"<{tag}>{text}</{tag}>"
 
 
-def html_table(df, cell_classes: Mapping[tuple[int, str], str] | None = None, *, marks: Mapping[tuple[int, str], str] | None = None,
-               header: str | None = None, css: str = "", by_row: bool = False) -> Markup:
+def html_table(
+    df,
+    cell_classes: Mapping[tuple[int, str], str] | None = None,
+    *,
+    marks: Mapping[tuple[int, str], str] | None = None,
+    header: str | None = None,
+    css: str = "",
+    by_row: bool = False,
+) -> Markup:
     """``df`` as an HTML table: one number format per column (:func:`column_format`; per row with
     ``by_row``, for tables whose rows are different measures), numbers right-aligned;
     ``cell_classes[(row, column)]`` adds a CSS class and ``marks[(row, column)]`` a mark after a cell's number;
@@ -82,13 +98,19 @@ def html_table(df, cell_classes: Mapping[tuple[int, str], str] | None = None, *,
             fmt = row_fmt[i] if by_row else formats[col]
             text = escape(fmt(value)) if _is_number(value) or value is None else inline(value)
             mark = marks.get((i, col), "")
-            cells.append(_cell(f"{text}{' ' + mark if mark else ''}",
-                               (cell_classes.get((i, col), ""), "num" if _is_number(value) else "")))
+            cells.append(
+                _cell(
+                    f"{text}{' ' + mark if mark else ''}",
+                    (cell_classes.get((i, col), ""), "num" if _is_number(value) else ""),
+                )
+            )
         body.append("<tr>" + "".join(cells) + "</tr>")
     return Markup(f"<table class='{css}'><thead>{head}</thead><tbody>{''.join(body)}</tbody></table>")
 
 
-def results_html(table, flags: Mapping[tuple[str, str], str], columns: Sequence[tuple[str, str, str]]) -> Markup:
+def results_html(
+    table, flags: Mapping[tuple[str, str], str], columns: Sequence[tuple[str, str, str]]
+) -> Markup:
     """A reproduced-beside-thesis table (:func:`sarl_lib.report.tables.beside_thesis`) with grouped headers:
     ``columns`` lists ``(key, reproduced header, thesis header)`` per method, the group named after the
     reproduced header. A reproduced mean outside the thesis's spread gets :data:`FLAG` and a red cell; one

@@ -6,6 +6,7 @@ its figures and its details, chapters 1-5 (figures and tables), the conclusions,
 at the end the thesis-vs-code decisions and the provenance. One renderer per section (:data:`RENDERERS`);
 the page only reads ``report/``.
 """
+
 from __future__ import annotations
 
 import json
@@ -16,24 +17,46 @@ from typing import Any, Callable, Mapping
 
 from markupsafe import Markup, escape
 
-from sarl_lib import files, paths
 import sarl_lib.report.glance as glance
 import sarl_lib.report.pages as pages
 import sarl_lib.report.prose as prose
+from sarl_lib import files, paths
 from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
-from sarl_lib.thesis import SECTIONS
 from sarl_lib.report.tables import FLAG, all_flagged, reproduced_column, results_table, table_caption
 from sarl_lib.runs import params
+from sarl_lib.thesis import SECTIONS
 
-CHAPTER_TITLES = {1: "Introduction", 2: "Policy learning (PI^BB)", 3: "Reward learning", 4: "Active reward learning",
-                  5: "Segmented active reward learning", 6: "Experimental results", 7: "Conclusions"}
+CHAPTER_TITLES = {
+    1: "Introduction",
+    2: "Policy learning (PI^BB)",
+    3: "Reward learning",
+    4: "Active reward learning",
+    5: "Segmented active reward learning",
+    6: "Experimental results",
+    7: "Conclusions",
+}
 TEMPLATE = Path(__file__).with_name("templates") / "index.html.j2"
 #: Settings of a chapter-6 run shown with its table.
-SETTINGS = ("expert", "protocol_single", "protocol_multi", "n_trials", "n_updates", "n_initial", "tol_single", "tol_multi",
-            "sigma_single", "sigma_multi", "noise_single", "noise_multi", "w_point", "w_plane", "baseline_w_plane",
-            "use_sessions")
+SETTINGS = (
+    "expert",
+    "protocol_single",
+    "protocol_multi",
+    "n_trials",
+    "n_updates",
+    "n_initial",
+    "tol_single",
+    "tol_multi",
+    "sigma_single",
+    "sigma_multi",
+    "noise_single",
+    "noise_multi",
+    "w_point",
+    "w_plane",
+    "baseline_w_plane",
+    "use_sessions",
+)
 
 
 @dataclass
@@ -75,13 +98,19 @@ def figure_chapter(name: str) -> tuple[int, float, str]:
 def _figure(page: Page, png: Path, caption: str) -> str:
     pdf = png.with_suffix(".pdf")
     link = f" <a href='{escape(page.link(pdf))}'>pdf</a>" if pdf.exists() else ""
-    return (f"<figure><img src='{escape(page.link(png))}' alt='{escape(png.stem)}'>"
-            f"<figcaption>{inline(caption)}{link}</figcaption></figure>")
+    return (
+        f"<figure><img src='{escape(page.link(png))}' alt='{escape(png.stem)}'>"
+        f"<figcaption>{inline(caption)}{link}</figcaption></figure>"
+    )
 
 
 def _notebook_link(page: Page, stem: str) -> str:
     html_page = page.notebooks.get(stem)
-    return f"<p class='nb'>Executed notebook: <a href='{escape(page.link(html_page))}'>{escape(stem)}</a></p>" if html_page else ""
+    return (
+        f"<p class='nb'>Executed notebook: <a href='{escape(page.link(html_page))}'>{escape(stem)}</a></p>"
+        if html_page
+        else ""
+    )
 
 
 def _csv(path: Path):
@@ -92,7 +121,7 @@ def _csv(path: Path):
 
 # -- the summary -------------------------------------------------------------------------------------------
 def short_measure(measure: str) -> str:
-    """"distance", "SSE" or "queries" for a measure of the thesis's tables (else the measure)."""
+    """ "distance", "SSE" or "queries" for a measure of the thesis's tables (else the measure)."""
     for word, short in (("distance", "distance"), ("SSE", "SSE"), ("queries", "queries")):
         if word.lower() in measure.lower():
             return short
@@ -106,18 +135,28 @@ def summary_facts(page: Page) -> dict[str, Any]:
     flags = all_flagged(page.records, page.thesis)
     runs = provenance.reproduce_runs(page.report)
     state = provenance.git_state()
-    trials = {r["table"].replace("table-", "Table "): "/".join(str(r["methods"][m]["summary"]["n_trials"]) for m in METHODS)
-              for r in page.records.values()}
+    trials = {
+        r["table"].replace("table-", "Table "): "/".join(
+            str(r["methods"][m]["summary"]["n_trials"]) for m in METHODS
+        )
+        for r in page.records.values()
+    }
     by_table: dict[str, dict[str, list[str]]] = {}
     for _, f in flags.iterrows():
         cells = by_table.setdefault(f["table"].replace("table-", "Table "), {})
         cells.setdefault(f["method"], []).append(short_measure(f["measure"]))
-    return {"verdicts": verdict_counts(conclusions(page.records)) if page.records else {},
-            "n_flags": len(flags),
-            "flags": {t: "; ".join(f"{m} {', '.join(v)}" for m, v in cells.items()) for t, cells in by_table.items()},
-            "profiles": page.profiles, "trials": trials,
-            "wall_time": runs[-1].get("wall_time_s") if runs else None,
-            "commit": str(state["commit"] or "?")[:10], "dirty": bool(state["dirty"])}
+    return {
+        "verdicts": verdict_counts(conclusions(page.records)) if page.records else {},
+        "n_flags": len(flags),
+        "flags": {
+            t: "; ".join(f"{m} {', '.join(v)}" for m, v in cells.items()) for t, cells in by_table.items()
+        },
+        "profiles": page.profiles,
+        "trials": trials,
+        "wall_time": runs[-1].get("wall_time_s") if runs else None,
+        "commit": str(state["commit"] or "?")[:10],
+        "dirty": bool(state["dirty"]),
+    }
 
 
 def render_summary(page: Page) -> dict[str, Any]:
@@ -132,8 +171,13 @@ def _settings(record: Mapping[str, Any]) -> Markup:
 
     p = record["parameters"]
     rows = [{"setting": k, "value": str(p[k])} for k in SETTINGS if k in p]
-    rows.insert(0, {"setting": "trials per method (single, multi, PI^BB)",
-                    "value": ", ".join(str(record["methods"][m]["summary"]["n_trials"]) for m in METHODS)})
+    rows.insert(
+        0,
+        {
+            "setting": "trials per method (single, multi, PI^BB)",
+            "value": ", ".join(str(record["methods"][m]["summary"]["n_trials"]) for m in METHODS),
+        },
+    )
     return html_table(pd.DataFrame(rows), css="settings")
 
 
@@ -144,10 +188,14 @@ def _section_figures(page: Page, name: str) -> list[str]:
         png = page.report / "figures" / f"{sec.figure_name(kind)}.png"
         if png.exists():
             simulated = ", SIMULATED rater" if "simulated" in sources(page.records[name]) else ""
-            out.append(_figure(page, png, f"Fig. 6-{number} (Section {sec.section}{simulated}): {caps[kind]}."))
+            out.append(
+                _figure(page, png, f"Fig. 6-{number} (Section {sec.section}{simulated}): {caps[kind]}.")
+            )
     curves = page.report / "figures" / f"ch6-{name}-learning-curves.png"
     if curves.exists():
-        out.append(_figure(page, curves, f"Section {sec.section}: {caps['learning-curves']} (not in the thesis)."))
+        out.append(
+            _figure(page, curves, f"Section {sec.section}: {caps['learning-curves']} (not in the thesis).")
+        )
     return out
 
 
@@ -155,15 +203,23 @@ def render_table(page: Page, name: str) -> Block:
     record, sec = page.records[name], SECTIONS[name]
     table, flags = results_table(record, page.thesis)
     cols = [(m, reproduced_column(record, m), f"{METHOD_LABELS[m]}: thesis") for m in METHODS]
-    caption = inline(table_caption(record, page.thesis)).replace("SIMULATED", "<span class='simulated'>SIMULATED</span>")
+    caption = inline(table_caption(record, page.thesis)).replace(
+        "SIMULATED", "<span class='simulated'>SIMULATED</span>"
+    )
     details = page.report / "tables" / f"ch6-{name}-details.csv"
-    body = [Markup(f"<p class='caption'>{caption}</p>"), results_html(table, flags, cols),
-            Markup(f"<p><em>The thesis:</em> {inline(sec.claim)}</p>"),
-            Markup("<details><summary>Settings of this run</summary>") + _settings(record) + Markup("</details>"),
-            *map(Markup, _section_figures(page, name))]
+    body = [
+        Markup(f"<p class='caption'>{caption}</p>"),
+        results_html(table, flags, cols),
+        Markup(f"<p><em>The thesis:</em> {inline(sec.claim)}</p>"),
+        Markup("<details><summary>Settings of this run</summary>") + _settings(record) + Markup("</details>"),
+        *map(Markup, _section_figures(page, name)),
+    ]
     if details.exists():
-        body.append(Markup("<details><summary>Measures the thesis's table does not give</summary>")
-                    + html_table(_csv(details), css="wide") + Markup("</details>"))
+        body.append(
+            Markup("<details><summary>Measures the thesis's table does not give</summary>")
+            + html_table(_csv(details), css="wide")
+            + Markup("</details>")
+        )
     body.append(Markup(_notebook_link(page, f"ch6_experiments/{name}")))
     title = f"{record['table'].replace('table-', 'Table ')}: {sec.title} (Section {sec.section})"
     return Block(record["table"], title, Markup("\n").join(body))
@@ -172,12 +228,21 @@ def render_table(page: Page, name: str) -> Block:
 def render_chapter6(page: Page) -> Block:
     t61 = page.report / "tables" / "table-6-1.csv"
     children = [render_table(page, n) for n in page.records]
-    intro = ("<p>Each reproduced number stands beside the thesis's. A red cell marked " f"{FLAG}"
-             " lies outside the thesis's mean ± one standard deviation; a green one inside; plain cells have no spread "
-             "to compare with, or equal the thesis's count.</p>")
+    intro = (
+        "<p>Each reproduced number stands beside the thesis's. A red cell marked "
+        f"{FLAG}"
+        " lies outside the thesis's mean ± one standard deviation; a green one inside; plain cells have no spread "
+        "to compare with, or equal the thesis's count.</p>"
+    )
     if t61.exists():
-        children.insert(0, Block("table-6-1", "Table 6-1: design parameters of PI^BB (as used; chapter 2)",
-                                 html_table(_csv(t61))))
+        children.insert(
+            0,
+            Block(
+                "table-6-1",
+                "Table 6-1: design parameters of PI^BB (as used; chapter 2)",
+                html_table(_csv(t61)),
+            ),
+        )
     return Block("chapter-6", "Chapter 6: the thesis's tables, reproduced", Markup(intro), tuple(children))
 
 
@@ -185,7 +250,11 @@ def render_chapter6(page: Page) -> Block:
 def render_chapters(page: Page) -> Block:
     caps, folder = prose.captions(), page.report / "figures"
     names = {p.stem for p in folder.glob("*.png")} if folder.exists() else set()
-    tables = {p.stem: p for p in (page.report / "tables").glob("*.csv")} if (page.report / "tables").exists() else {}
+    tables = (
+        {p.stem: p for p in (page.report / "tables").glob("*.csv")}
+        if (page.report / "tables").exists()
+        else {}
+    )
     children = []
     for ch in range(1, 6):
         figs = sorted((n for n in names if figure_chapter(n)[0] == ch), key=figure_chapter)
@@ -194,31 +263,48 @@ def render_chapters(page: Page) -> Block:
             continue
         body = [Markup(_figure(page, folder / f"{n}.png", caps.get(n, n))) for n in figs]
         body += [Markup(f"<h4>{escape(n)}</h4>") + html_table(_csv(tables[n]), css="wide") for n in tabs]
-        body.append(Markup(_notebook_link(page, next((s for s in page.notebooks if s.startswith(f"ch{ch}_")), ""))))
-        children.append(Block(f"chapter-{ch}", f"Chapter {ch}: {CHAPTER_TITLES[ch]}", Markup("\n").join(body)))
+        body.append(
+            Markup(_notebook_link(page, next((s for s in page.notebooks if s.startswith(f"ch{ch}_")), "")))
+        )
+        children.append(
+            Block(f"chapter-{ch}", f"Chapter {ch}: {CHAPTER_TITLES[ch]}", Markup("\n").join(body))
+        )
     return Block("chapters", "Chapters 1-5: the method, step by step", Markup(""), tuple(children))
 
 
 # -- chapter 7, the flags, decisions, provenance ---------------------------------------------------------
 def render_conclusions(page: Page) -> Block:
     if not page.records:
-        return Block("conclusions", "Chapter 7: the thesis's conclusions, checked", Markup("<p>No chapter-6 records yet.</p>"))
+        return Block(
+            "conclusions",
+            "Chapter 7: the thesis's conclusions, checked",
+            Markup("<p>No chapter-6 records yet.</p>"),
+        )
     table = conclusions(page.records)
     classes = {(i, "verdict"): "v-" + v.replace(" ", "-") for i, v in enumerate(table["verdict"])}
-    return Block("conclusions", "Chapter 7: the thesis's conclusions, checked",
-                 html_table(table, classes, css="wide") + Markup(_notebook_link(page, "ch7_conclusions")))
+    return Block(
+        "conclusions",
+        "Chapter 7: the thesis's conclusions, checked",
+        html_table(table, classes, css="wide") + Markup(_notebook_link(page, "ch7_conclusions")),
+    )
 
 
 def render_flags(page: Page) -> Block:
     flags = all_flagged(page.records, page.thesis)
     body = html_table(flags, css="wide") if len(flags) else Markup("<p>None.</p>")
-    return Block("flags", f"Numbers outside the thesis's spread ({len(flags)})",
-                 body + Markup(f"<p>{inline(prose.why_different())}</p>"))
+    return Block(
+        "flags",
+        f"Numbers outside the thesis's spread ({len(flags)})",
+        body + Markup(f"<p>{inline(prose.why_different())}</p>"),
+    )
 
 
 def render_decisions(page: Page) -> Block:
-    return Block("decisions", "Where the thesis and the original code differ, and what this project follows",
-                 html_table(prose.discrepancy_table(), css="wide"))
+    return Block(
+        "decisions",
+        "Where the thesis and the original code differ, and what this project follows",
+        html_table(prose.discrepancy_table(), css="wide"),
+    )
 
 
 def _provenance_rows(report: Path):
@@ -231,33 +317,63 @@ def _provenance_rows(report: Path):
         except (OSError, ValueError):
             continue
         exps = rec.get("experiments", {})
-        rows.append({"notebook": path.relative_to(report).as_posix().replace(".provenance.json", ""),
-                     "commit": (rec.get("commit") or "?")[:10], "dirty": str(rec.get("dirty")),
-                     "lock sha256": (rec.get("environment_lock_sha256") or "?")[:12],
-                     "cvxpy solver": rec.get("cvxpy_solver"), "wall time [s]": rec.get("wall_time_s"),
-                     "trials computed": sum(e.get("n_computed", 0) for e in exps.values()),
-                     "trials cached": sum(e.get("n_cached", 0) for e in exps.values())})
+        rows.append(
+            {
+                "notebook": path.relative_to(report).as_posix().replace(".provenance.json", ""),
+                "commit": (rec.get("commit") or "?")[:10],
+                "dirty": str(rec.get("dirty")),
+                "lock sha256": (rec.get("environment_lock_sha256") or "?")[:12],
+                "cvxpy solver": rec.get("cvxpy_solver"),
+                "wall time [s]": rec.get("wall_time_s"),
+                "trials computed": sum(e.get("n_computed", 0) for e in exps.values()),
+                "trials cached": sum(e.get("n_cached", 0) for e in exps.values()),
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def render_provenance(page: Page) -> Block:
     import pandas as pd
+
     from sarl_lib.runs import provenance
 
     body = []
     runs = provenance.reproduce_runs(page.report)
     if runs:
-        keys = ("started_at", "profile", "wall_time_s", "notebooks", "trials_computed", "trials_cached", "commit")
-        table = pd.DataFrame([{k: (r.get(k) if k != "commit" else (r.get(k) or "?")[:10]) for k in keys}
-                              | {"notebooks rebuilt": len(r.get("notebooks_rebuilt", []))} for r in runs[-10:]])
-        body.append(Markup("<h3>make reproduce runs</h3><p>Wall time of the last runs (report/logs/reproduce.jsonl).</p>")
-                    + html_table(table, css="wide"))
+        keys = (
+            "started_at",
+            "profile",
+            "wall_time_s",
+            "notebooks",
+            "trials_computed",
+            "trials_cached",
+            "commit",
+        )
+        table = pd.DataFrame(
+            [
+                {k: (r.get(k) if k != "commit" else (r.get(k) or "?")[:10]) for k in keys}
+                | {"notebooks rebuilt": len(r.get("notebooks_rebuilt", []))}
+                for r in runs[-10:]
+            ]
+        )
+        body.append(
+            Markup(
+                "<h3>make reproduce runs</h3><p>Wall time of the last runs (report/logs/reproduce.jsonl).</p>"
+            )
+            + html_table(table, css="wide")
+        )
     prov = _provenance_rows(page.report)
     if len(prov):
-        body.append(Markup("<h3>Per notebook</h3><p>Details in <code>report/*.provenance.json</code>: commit, dirty tree, "
-                           "lock hash, solver, wall time of the run and trials computed or read from the cache.</p>")
-                    + html_table(prov, css="wide"))
-    return Block("provenance", "Provenance", Markup("\n").join(body) or Markup("<p>No provenance records yet.</p>"))
+        body.append(
+            Markup(
+                "<h3>Per notebook</h3><p>Details in <code>report/*.provenance.json</code>: commit, dirty tree, "
+                "lock hash, solver, wall time of the run and trials computed or read from the cache.</p>"
+            )
+            + html_table(prov, css="wide")
+        )
+    return Block(
+        "provenance", "Provenance", Markup("\n").join(body) or Markup("<p>No provenance records yet.</p>")
+    )
 
 
 def render_chapter8(page: Page) -> Block:
@@ -269,8 +385,15 @@ def render_chapter8(page: Page) -> Block:
 
 
 #: The sections of the page after the summary, in order.
-RENDERERS: tuple[Callable[[Page], Block], ...] = (render_chapter6, render_chapters, render_conclusions, render_chapter8,
-                                                  render_flags, render_decisions, render_provenance)
+RENDERERS: tuple[Callable[[Page], Block], ...] = (
+    render_chapter6,
+    render_chapters,
+    render_conclusions,
+    render_chapter8,
+    render_flags,
+    render_decisions,
+    render_provenance,
+)
 
 
 def banner(profiles: list[str]) -> str:
@@ -279,27 +402,37 @@ def banner(profiles: list[str]) -> str:
     if not other:
         return ""
     style = "background:#fff3cd;border:1px solid #e0b400;padding:.45em .8em;margin:.4em 0;border-radius:4px"
-    return (f"<div class='banner' role='note' style='{style}'><strong>Profile {escape(', '.join(other))}: not the "
-            "thesis's settings.</strong> Fewer trials and updates than the thesis: these numbers check the pipeline, "
-            "they do not test the thesis (<code>make reproduce PROFILE=full</code> does).</div>")
+    return (
+        f"<div class='banner' role='note' style='{style}'><strong>Profile {escape(', '.join(other))}: not the "
+        "thesis's settings.</strong> Fewer trials and updates than the thesis: these numbers check the pipeline, "
+        "they do not test the thesis (<code>make reproduce PROFILE=full</code> does).</div>"
+    )
 
 
 def _template():
     import jinja2
 
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATE.parent), autoescape=True, trim_blocks=True,
-                             lstrip_blocks=True, undefined=jinja2.StrictUndefined)
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATE.parent),
+        autoescape=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        undefined=jinja2.StrictUndefined,
+    )
     return env.get_template(TEMPLATE.name)
 
 
 def render(page: Page) -> str:
     """The page's HTML."""
     top = Markup(banner(page.profiles))
-    return _template().render(banner=top, **render_summary(page), blocks=[r(page) for r in RENDERERS],
-                              inline=inline, flag=FLAG)
+    return _template().render(
+        banner=top, **render_summary(page), blocks=[r(page) for r in RENDERERS], inline=inline, flag=FLAG
+    )
 
 
-def write_index(report: Path | None = None, thesis_all: Mapping[str, Any] | None = None, *, notebooks: bool = True) -> Path:
+def write_index(
+    report: Path | None = None, thesis_all: Mapping[str, Any] | None = None, *, notebooks: bool = True
+) -> Path:
     """Write ``report/index.html`` (and, with ``notebooks``, the executed notebooks' HTML pages it links to).
     Only reads report/; written atomically."""
     report = Path(report or paths.report_dir())

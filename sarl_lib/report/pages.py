@@ -3,6 +3,7 @@
 ``report/<stem>.ipynb`` becomes ``report/notebooks/<stem>.html``; a page is rebuilt only when its notebook is
 newer. Pages of a run with a profile other than ``full`` carry the same banner as the index.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -14,7 +15,11 @@ FOLDER = "notebooks"
 
 def notebooks(report: Path) -> list[Path]:
     """The executed notebooks under ``report`` (not the resolved parameters), sorted."""
-    return sorted(p for p in report.glob("**/*.ipynb") if not {"params", FOLDER, ".ipynb_checkpoints"} & set(p.relative_to(report).parts))
+    return sorted(
+        p
+        for p in report.glob("**/*.ipynb")
+        if not {"params", FOLDER, ".ipynb_checkpoints"} & set(p.relative_to(report).parts)
+    )
 
 
 def page_path(report: Path, notebook: Path) -> Path:

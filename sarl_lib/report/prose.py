@@ -9,6 +9,7 @@
 
 Every error names the file and the entry.
 """
+
 from __future__ import annotations
 
 import functools
@@ -53,8 +54,10 @@ def _entry(cls: type, value: Any, where: str, **extra: str):
     names = [f.name for f in fields(cls) if f.name not in extra]
     got = set(value) if isinstance(value, dict) else set()
     if got != set(names):
-        raise ProseError(f"{where} must have exactly the fields {', '.join(names)}; missing "
-                         f"{sorted(set(names) - got)}, unknown {sorted(got - set(names))}")
+        raise ProseError(
+            f"{where} must have exactly the fields {', '.join(names)}; missing "
+            f"{sorted(set(names) - got)}, unknown {sorted(got - set(names))}"
+        )
     return cls(**extra, **{n: str(value[n]) for n in names})
 
 
@@ -65,20 +68,39 @@ def _load(path: Path) -> dict[str, Any]:
         data = thesis.load_yaml(path)  # strict: UTF-8, no key twice, a mapping
     except thesis.DataFileError as exc:
         raise ProseError(str(exc)) from None
-    for block in ("numbers", "rule_without_person", "conclusions", "why_different", "discrepancies", "captions"):
+    for block in (
+        "numbers",
+        "rule_without_person",
+        "conclusions",
+        "why_different",
+        "discrepancies",
+        "captions",
+    ):
         if block not in data:
             raise ProseError(f"{where}: missing the {block!r} block")
-    claims = {str(k): _entry(Claim, v, f"{where}: conclusions.{k}", key=str(k)) for k, v in data["conclusions"].items()}
-    disc = tuple(_entry(Discrepancy, v, f"{where}: discrepancies[{i}]") for i, v in enumerate(data["discrepancies"]))
+    claims = {
+        str(k): _entry(Claim, v, f"{where}: conclusions.{k}", key=str(k))
+        for k, v in data["conclusions"].items()
+    }
+    disc = tuple(
+        _entry(Discrepancy, v, f"{where}: discrepancies[{i}]") for i, v in enumerate(data["discrepancies"])
+    )
     for i, d in enumerate(disc):
         if d.follows not in FOLLOWS:
-            raise ProseError(f"{where}: discrepancies[{i}].follows = {d.follows!r} must be one of "
-                             f"{', '.join(map(repr, FOLLOWS))}")
+            raise ProseError(
+                f"{where}: discrepancies[{i}].follows = {d.follows!r} must be one of "
+                f"{', '.join(map(repr, FOLLOWS))}"
+            )
     nums = {str(k): float(v) for k, v in data["numbers"].items()}
     claims = {k: Claim(c.key, c.claim, c.thesis, c.rule.format(**nums)) for k, c in claims.items()}
-    return {"numbers": nums, "claims": claims, "discrepancies": disc, "why_different": str(data["why_different"]),
-            "rule_without_person": str(data["rule_without_person"]),
-            "captions": {str(k): str(v) for k, v in data["captions"].items()}}
+    return {
+        "numbers": nums,
+        "claims": claims,
+        "discrepancies": disc,
+        "why_different": str(data["why_different"]),
+        "rule_without_person": str(data["rule_without_person"]),
+        "captions": {str(k): str(v) for k, v in data["captions"].items()},
+    }
 
 
 def _data(params_dir: Path | None = None) -> dict[str, Any]:
@@ -127,5 +149,15 @@ def discrepancy_table():
     """:func:`discrepancies` as a DataFrame (columns point, thesis, original code, project follows, how)."""
     import pandas as pd
 
-    return pd.DataFrame([{"point": d.point, "thesis": d.thesis, "original code": d.original,
-                          "project follows": d.follows, "how": d.detail} for d in discrepancies()])
+    return pd.DataFrame(
+        [
+            {
+                "point": d.point,
+                "thesis": d.thesis,
+                "original code": d.original,
+                "project follows": d.follows,
+                "how": d.detail,
+            }
+            for d in discrepancies()
+        ]
+    )

@@ -10,6 +10,7 @@ workers, give byte-identical files. Layout::
 ``trials`` holds :func:`sarl_lib.runs.trials.trial_measures` of each trial, ``summary`` their
 :func:`~sarl_lib.runs.trials.measures_summary`. NaN is written as null (strict JSON).
 """
+
 from __future__ import annotations
 
 import json
@@ -19,8 +20,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sarl_lib import files, paths
-from sarl_lib.thesis import SECTIONS
 from sarl_lib.runs import trials as experiments
+from sarl_lib.thesis import SECTIONS
 
 METHODS = ("single", "multi", "pibb")
 METHOD_LABELS = {"single": "single GP", "multi": "multi GP", "pibb": "PI^BB RL"}
@@ -41,16 +42,28 @@ def column_label(method: str, source: str) -> str:
     return METHOD_LABELS[method] + SOURCE_LABELS[source]
 
 
-def method_record(results: Sequence[Any], *, source: str, config: Mapping[str, Any] | None,
-                  expert: Mapping[str, Any] | None, sessions: Sequence[str] = ()) -> dict[str, Any]:
+def method_record(
+    results: Sequence[Any],
+    *,
+    source: str,
+    config: Mapping[str, Any] | None,
+    expert: Mapping[str, Any] | None,
+    sessions: Sequence[str] = (),
+) -> dict[str, Any]:
     """One method of an experiment: its trials' measures and their summary. ``source`` is "computer",
     "simulated" (the simulated rater), "human" (recorded sessions, named in ``sessions``) or "true" (PI^BB on
     the programmed return)."""
     if source not in SOURCE_LABELS:
         raise ValueError(f"source must be one of {', '.join(map(repr, SOURCE_LABELS))}; got {source!r}")
     measures = [experiments.trial_measures(r) for r in results]
-    return {"source": source, "config": files.plain(config, nan="none"), "expert": files.plain(expert, nan="none"),
-            "sessions": list(sessions), "trials": measures, "summary": experiments.measures_summary(measures)}
+    return {
+        "source": source,
+        "config": files.plain(config, nan="none"),
+        "expert": files.plain(expert, nan="none"),
+        "sessions": list(sessions),
+        "trials": measures,
+        "summary": experiments.measures_summary(measures),
+    }
 
 
 def experiment_record(experiment: str, parameters: Mapping[str, Any], methods: Mapping[str, dict]) -> dict:
@@ -59,8 +72,13 @@ def experiment_record(experiment: str, parameters: Mapping[str, Any], methods: M
     missing = [m for m in METHODS if m not in methods]
     if missing:
         raise ValueError(f"{experiment}: no record for method(s) {', '.join(missing)}")
-    return {"experiment": experiment, "section": section.section, "table": section.table,
-            "parameters": files.plain(dict(parameters), nan="none"), "methods": {m: methods[m] for m in METHODS}}
+    return {
+        "experiment": experiment,
+        "section": section.section,
+        "table": section.table,
+        "parameters": files.plain(dict(parameters), nan="none"),
+        "methods": {m: methods[m] for m in METHODS},
+    }
 
 
 def dumps(record: Mapping[str, Any]) -> str:
@@ -76,8 +94,11 @@ def save_record(record: Mapping[str, Any], folder: Path | None = None) -> Path:
 def load_records(folder: Path | None = None) -> dict[str, dict]:
     """The records present under ``folder`` (default ``report/results``), in :data:`SECTIONS` order."""
     folder = Path(folder or results_dir())
-    return {name: json.loads((folder / f"{name}.json").read_text()) for name in SECTIONS
-            if (folder / f"{name}.json").exists()}
+    return {
+        name: json.loads((folder / f"{name}.json").read_text())
+        for name in SECTIONS
+        if (folder / f"{name}.json").exists()
+    }
 
 
 def sources(record: Mapping[str, Any]) -> set[str]:

@@ -7,6 +7,7 @@ trial-to-trial spread); standard-deviation rows are not flagged. The human-exper
 method and no spread, except their PI^BB column, whose spread is that of the corresponding computer-expert
 table (the same twenty baseline runs).
 """
+
 from __future__ import annotations
 
 import math
@@ -16,7 +17,15 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sarl_lib.report.records import METHOD_LABELS, METHODS, SARL, THESIS_COLUMNS, column_label, number, sources
+from sarl_lib.report.records import (
+    METHOD_LABELS,
+    METHODS,
+    SARL,
+    THESIS_COLUMNS,
+    column_label,
+    number,
+    sources,
+)
 from sarl_lib.runs import params
 from sarl_lib.runs import trials as experiments
 
@@ -24,12 +33,16 @@ FLAG = "†"
 #: The reproduced summary entry (:func:`sarl_lib.runs.trials.measures_summary`) behind each key of a thesis
 #: column; the thesis's viaplane SSE is the original summary's 600..800 sum (facts §7.2).
 OURS = {
-    "viapoint_distance_mean": "viapoint_distance_mean", "viapoint_distance_std": "viapoint_distance_std",
-    "viaplane_sse_mean": "viaplane_sse_summary_mean", "viaplane_sse_std": "viaplane_sse_summary_std",
-    "n_initial_queries": "n_initial_queries_mean", "n_queries_mean": "n_queries_mean",
+    "viapoint_distance_mean": "viapoint_distance_mean",
+    "viapoint_distance_std": "viapoint_distance_std",
+    "viaplane_sse_mean": "viaplane_sse_summary_mean",
+    "viaplane_sse_std": "viaplane_sse_summary_std",
+    "n_initial_queries": "n_initial_queries_mean",
+    "n_queries_mean": "n_queries_mean",
     "n_queries_std": "n_queries_std",
     # human-expert tables: one trial per method in the thesis; the mean over this run's trials
-    "viapoint_distance": "viapoint_distance_mean", "viaplane_sse": "viaplane_sse_summary_mean",
+    "viapoint_distance": "viapoint_distance_mean",
+    "viaplane_sse": "viaplane_sse_summary_mean",
     "n_queries": "n_queries_mean",
 }
 #: Where the spread of a human-expert table's PI^BB column comes from (the same baseline runs).
@@ -61,7 +74,7 @@ class Column:
 
 
 def flag_status(value: float, thesis: float, spread: float | None) -> str:
-    """"outside" if ``value`` lies outside ``thesis`` ± ``spread``, "within" if inside, "" without a spread."""
+    """ "outside" if ``value`` lies outside ``thesis`` ± ``spread``, "within" if inside, "" without a spread."""
     if spread is None or not all(map(math.isfinite, (number(value), number(thesis), number(spread)))):
         return ""
     return "outside" if abs(value - thesis) > spread + 1e-12 * max(1.0, abs(thesis)) else "within"
@@ -106,13 +119,25 @@ def thesis_spread(table: str, method: str, key: str, thesis_all: Mapping[str, An
     return None
 
 
-def method_column(table: str, method: str, summary: Mapping[str, Any], ours_label: str, thesis_label: str,
-                  thesis_all: Mapping[str, Any] | None = None) -> Column:
+def method_column(
+    table: str,
+    method: str,
+    summary: Mapping[str, Any],
+    ours_label: str,
+    thesis_label: str,
+    thesis_all: Mapping[str, Any] | None = None,
+) -> Column:
     """The :class:`Column` of ``method`` beside its column of thesis ``table``, with the thesis's spreads."""
     thesis_all = thesis_all or params.thesis_values()
     keys = [key for _, _, key in thesis_all[table]["rows"]]
-    return Column(method, ours_label, thesis_label, summary, thesis_all[table]["columns"][THESIS_COLUMNS[method]],
-                  {k: thesis_spread(table, method, k, thesis_all) for k in keys})
+    return Column(
+        method,
+        ours_label,
+        thesis_label,
+        summary,
+        thesis_all[table]["columns"][THESIS_COLUMNS[method]],
+        {k: thesis_spread(table, method, k, thesis_all) for k in keys},
+    )
 
 
 def results_table(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = None):
@@ -121,9 +146,17 @@ def results_table(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | Non
     ("<method>: thesis"). Returns ``(table, flags)``."""
     thesis_all = thesis_all or params.thesis_values()
     name = record["table"]
-    columns = [method_column(name, m, record["methods"][m]["summary"],
-                             f"{column_label(m, record['methods'][m]['source'])}: reproduced",
-                             f"{METHOD_LABELS[m]}: thesis", thesis_all) for m in METHODS]
+    columns = [
+        method_column(
+            name,
+            m,
+            record["methods"][m]["summary"],
+            f"{column_label(m, record['methods'][m]['source'])}: reproduced",
+            f"{METHOD_LABELS[m]}: thesis",
+            thesis_all,
+        )
+        for m in METHODS
+    ]
     return beside_thesis(thesis_rows(name, thesis_all), columns)
 
 
@@ -148,32 +181,48 @@ def table_caption(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | Non
     thesis_all = thesis_all or params.thesis_values()
     name = record["table"]
     p = record["parameters"]
-    parts = [f"Table {name.split('-', 1)[1]} (thesis Section {record['section']}): {thesis_all[name]['caption']}",
-             f"Reproduced with profile `{p.get('profile', '?')}`: "
-             + "; ".join(f"{METHOD_LABELS[m]} {record['methods'][m]['summary']['n_trials']} trial(s)" for m in METHODS)
-             + f"; {p.get('n_updates', '?')} policy updates."]
+    parts = [
+        f"Table {name.split('-', 1)[1]} (thesis Section {record['section']}): {thesis_all[name]['caption']}",
+        f"Reproduced with profile `{p.get('profile', '?')}`: "
+        + "; ".join(
+            f"{METHOD_LABELS[m]} {record['methods'][m]['summary']['n_trials']} trial(s)" for m in METHODS
+        )
+        + f"; {p.get('n_updates', '?')} policy updates.",
+    ]
     if "simulated" in sources(record):
-        parts.append("SIMULATED: no recorded human session, so a simulated rater stands in for the person "
-                     "(sarl_lib.experts.SimulatedHumanExpert: its own 0-10 scale, monotone in the true return, "
-                     f"judgement noise sigma = {p.get('sigma_single', '?')}); the thesis's column is one session of its author.")
+        parts.append(
+            "SIMULATED: no recorded human session, so a simulated rater stands in for the person "
+            "(sarl_lib.experts.SimulatedHumanExpert: its own 0-10 scale, monotone in the true return, "
+            f"judgement noise sigma = {p.get('sigma_single', '?')}); the thesis's column is one session of its author."
+        )
     if "human" in sources(record):
         names = sorted({s for m in SARL for s in record["methods"][m]["sessions"]})
         parts.append(f"Human expert: recorded sessions {', '.join(names)} (ratings/).")
-    parts.append(f"{FLAG} = reproduced mean outside the thesis's mean ± one standard deviation (its trial-to-trial "
-                 "spread; rows without a thesis spread are not marked).")
+    parts.append(
+        f"{FLAG} = reproduced mean outside the thesis's mean ± one standard deviation (its trial-to-trial "
+        "spread; rows without a thesis spread are not marked)."
+    )
     if any(r[2].startswith("viaplane") for r in thesis_all[name]["rows"]):
-        parts.append("Viaplane SSE over samples 600-800, the original summary's sum that the thesis reports "
-                     "(the expert sums 601-800); the thesis prints its unit as m, it is m^2.")
+        parts.append(
+            "Viaplane SSE over samples 600-800, the original summary's sum that the thesis reports "
+            "(the expert sums 601-800); the thesis prints its unit as m, it is m^2."
+        )
     parts.append("Expert queries include the initial demonstrations, as the thesis counts them.")
     return " ".join(parts)
 
 
-def save_results_table(record: Mapping[str, Any], folder: Path | None = None,
-                       thesis_all: Mapping[str, Any] | None = None) -> list[Path]:
+def save_results_table(
+    record: Mapping[str, Any], folder: Path | None = None, thesis_all: Mapping[str, Any] | None = None
+) -> list[Path]:
     """Write ``report/tables/table-6-N.csv`` (numbers only) and ``.md`` (marked) for ``record``."""
     table, flags = results_table(record, thesis_all)
-    return experiments.save_table(table, record["table"], folder=folder, caption=table_caption(record, thesis_all),
-                                  markdown=marked_table(table, flags, record))
+    return experiments.save_table(
+        table,
+        record["table"],
+        folder=folder,
+        caption=table_caption(record, thesis_all),
+        markdown=marked_table(table, flags, record),
+    )
 
 
 def flagged(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
@@ -188,14 +237,26 @@ def flagged(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = No
         if status != "outside":
             continue
         row = table[table["measure"] == measure].iloc[0]
-        ours, theirs = float(row[reproduced_column(record, method)]), float(row[f"{METHOD_LABELS[method]}: thesis"])
+        ours, theirs = (
+            float(row[reproduced_column(record, method)]),
+            float(row[f"{METHOD_LABELS[method]}: thesis"]),
+        )
         spread = number(thesis_spread(record["table"], method, keys[measure], thesis_all))
-        out.append({"table": record["table"], "measure": measure,
-                    "method": column_label(method, record["methods"][method]["source"]), "reproduced": ours,
-                    "thesis": theirs, "thesis std": spread,
-                    "difference / thesis std": (ours - theirs) / spread if spread > 0 else float("nan"),
-                    "difference / standard error of the thesis's 20-run mean":
-                        (ours - theirs) / (spread / math.sqrt(20)) if spread > 0 else float("nan")})
+        out.append(
+            {
+                "table": record["table"],
+                "measure": measure,
+                "method": column_label(method, record["methods"][method]["source"]),
+                "reproduced": ours,
+                "thesis": theirs,
+                "thesis std": spread,
+                "difference / thesis std": (ours - theirs) / spread if spread > 0 else float("nan"),
+                "difference / standard error of the thesis's 20-run mean": (ours - theirs)
+                / (spread / math.sqrt(20))
+                if spread > 0
+                else float("nan"),
+            }
+        )
     return out
 
 
@@ -204,8 +265,11 @@ def all_flagged(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[st
     import pandas as pd
 
     rows = [f for r in records.values() for f in flagged(r, thesis_all)]
-    return pd.DataFrame(rows) if rows else pd.DataFrame(
-        columns=["table", "measure", "method", "reproduced", "thesis", "thesis std"])
+    return (
+        pd.DataFrame(rows)
+        if rows
+        else pd.DataFrame(columns=["table", "measure", "method", "reproduced", "thesis", "thesis std"])
+    )
 
 
 def details_table(record: Mapping[str, Any]):
@@ -218,18 +282,30 @@ def details_table(record: Mapping[str, Any]):
         rec = record["methods"][method]
         s, trials = rec["summary"], rec["trials"]
         by_seg = [t["active_by_segment"] for t in trials if t["active_by_segment"] is not None]
-        gaps = [t["final_model_return"] - t["final_true_return"] for t in trials if t["final_model_return"] is not None]
-        rows.append({
-            "method": column_label(method, rec["source"]), "trials": int(s["n_trials"]),
-            "SSE viaplane 601-800 mean [m^2]": s["viaplane_sse_mean"], "SSE viaplane 601-800 std [m^2]": s["viaplane_sse_std"],
-            "queries during learning, mean": s["n_active_queries_mean"],
-            "queries during learning, std": s["n_active_queries_std"],
-            **{f"queries in segment {k + 1}, mean": (float(np.mean([b[k] for b in by_seg])) if by_seg else float("nan"))
-               for k in range(4)},
-            "trials with more than 50 queries": sum(t["n_queries"] > 50 for t in trials),
-            "rollouts per trial": int(max(t["n_rollouts"] for t in trials)),
-            "final model - true return, mean": float(np.mean(gaps)) if gaps else float("nan"),
-        })
+        gaps = [
+            t["final_model_return"] - t["final_true_return"]
+            for t in trials
+            if t["final_model_return"] is not None
+        ]
+        rows.append(
+            {
+                "method": column_label(method, rec["source"]),
+                "trials": int(s["n_trials"]),
+                "SSE viaplane 601-800 mean [m^2]": s["viaplane_sse_mean"],
+                "SSE viaplane 601-800 std [m^2]": s["viaplane_sse_std"],
+                "queries during learning, mean": s["n_active_queries_mean"],
+                "queries during learning, std": s["n_active_queries_std"],
+                **{
+                    f"queries in segment {k + 1}, mean": (
+                        float(np.mean([b[k] for b in by_seg])) if by_seg else float("nan")
+                    )
+                    for k in range(4)
+                },
+                "trials with more than 50 queries": sum(t["n_queries"] > 50 for t in trials),
+                "rollouts per trial": int(max(t["n_rollouts"] for t in trials)),
+                "final model - true return, mean": float(np.mean(gaps)) if gaps else float("nan"),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -240,9 +316,18 @@ BASELINE_ROWS = (
     Row("Standard deviation distance viapoint", "m", "viapoint_distance_std", "viapoint_distance_std"),
     Row("Average SSE viaplane (samples 601-800, the expert's)", "m^2", "viaplane_sse_mean", None),
     Row("Standard deviation SSE viaplane (samples 601-800)", "m^2", "viaplane_sse_std", None),
-    Row("Average SSE viaplane (samples 600-800, the original's summary)", "m^2", "viaplane_sse_summary_mean",
-        "viaplane_sse_mean"),
-    Row("Standard deviation SSE viaplane (samples 600-800)", "m^2", "viaplane_sse_summary_std", "viaplane_sse_std"),
+    Row(
+        "Average SSE viaplane (samples 600-800, the original's summary)",
+        "m^2",
+        "viaplane_sse_summary_mean",
+        "viaplane_sse_mean",
+    ),
+    Row(
+        "Standard deviation SSE viaplane (samples 600-800)",
+        "m^2",
+        "viaplane_sse_summary_std",
+        "viaplane_sse_std",
+    ),
     Row("Initial number expert queries", "-", "n_initial_queries", "n_initial_queries"),
     Row("Average number expert queries", "-", "n_queries_mean", "n_queries_mean"),
     Row("Standard deviation number expert queries", "-", "n_queries_std", "n_queries_std"),
@@ -256,9 +341,10 @@ def in_thesis_stds(value: float, mean: float, std: float) -> float:
     return (value - mean) / std if std and math.isfinite(std) else float("nan")
 
 
-def versus_thesis(ours_mean: float, ours_std: float, n_ours: int, thesis_mean: float, thesis_std: float,
-                  n_thesis: int = 20) -> tuple[float, float]:
+def versus_thesis(
+    ours_mean: float, ours_std: float, n_ours: int, thesis_mean: float, thesis_std: float, n_thesis: int = 20
+) -> tuple[float, float]:
     """``(ratio, z)``: our mean over the thesis's, and the difference in standard errors of the difference
     of two means (``sqrt(s1^2/n1 + s2^2/n2)``; NaN when it is 0)."""
-    se = math.sqrt(ours_std ** 2 / n_ours + thesis_std ** 2 / n_thesis)
+    se = math.sqrt(ours_std**2 / n_ours + thesis_std**2 / n_thesis)
     return ours_mean / thesis_mean, (ours_mean - thesis_mean) / se if se > 0 else float("nan")

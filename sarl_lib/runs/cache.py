@@ -18,6 +18,7 @@ entry that is truncated, edited (checksum), of another format, for other inputs,
 does not write is reported by name (a ``RuntimeWarning``) and counts as absent, so the trial is recomputed
 and the entry replaced. Files of any other name (e.g. a pickle) are never opened.
 """
+
 from __future__ import annotations
 
 import ast
@@ -91,7 +92,7 @@ def _imported_modules(node: ast.AST, package: list[str], lib_name: str) -> list[
             return []
         prefix = ".".join(base[1:] + ([node.module] if node.module else []))
     elif node.module == lib_name or (node.module or "").startswith(f"{lib_name}."):
-        prefix = node.module[len(lib_name) + 1:]
+        prefix = node.module[len(lib_name) + 1 :]
     else:
         return []
     return [prefix] + [f"{prefix}.{a.name}" if prefix else a.name for a in node.names]
@@ -128,8 +129,11 @@ def library_hash(entry: Path, lib: Path | None = None, lock: Path | None = None)
     lib = Path(lib or paths.LIB).resolve()
     lock = Path(lock or paths.LOCK)
     found = source_closure(entry, lib)
-    found += sorted(p for p in lib.rglob("*") if p.is_file() and p.suffix not in (".py", ".pyc")
-                    and "__pycache__" not in p.parts)
+    found += sorted(
+        p
+        for p in lib.rglob("*")
+        if p.is_file() and p.suffix not in (".py", ".pyc") and "__pycache__" not in p.parts
+    )
     digest = hashlib.sha256()
     for path in found:
         name = path.relative_to(lib).as_posix() if path.is_relative_to(lib) else path.name
@@ -147,7 +151,9 @@ def config_dict(obj: Any) -> Any:
         return files.plain(obj.to_dict())
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {"__class__": f"{type(obj).__module__}.{type(obj).__qualname__}", **files.plain(obj)}
-    raise TypeError(f"cannot key the trial cache on a {type(obj).__name__}: give it a to_dict() or make it a dataclass")
+    raise TypeError(
+        f"cannot key the trial cache on a {type(obj).__name__}: give it a to_dict() or make it a dataclass"
+    )
 
 
 def function_name(fn: Callable) -> str:
@@ -157,8 +163,14 @@ def function_name(fn: Callable) -> str:
 
 def key_inputs(cfg: Any, expert: Any, trial_fn: Callable, lib_hash: str) -> dict[str, Any]:
     """Everything that decides one trial's result, as a JSON-able dict."""
-    return {"format": CACHE_FORMAT, "config": config_dict(cfg), "seed": int(cfg.seed),
-            "expert": config_dict(expert), "trial_fn": function_name(trial_fn), "library": lib_hash}
+    return {
+        "format": CACHE_FORMAT,
+        "config": config_dict(cfg),
+        "seed": int(cfg.seed),
+        "expert": config_dict(expert),
+        "trial_fn": function_name(trial_fn),
+        "library": lib_hash,
+    }
 
 
 def _canonical(inputs: dict[str, Any]) -> str:
@@ -179,8 +191,11 @@ def entry_bytes(inputs: dict[str, Any], result: Any) -> bytes:
     """The bytes of the entry holding ``result`` for ``inputs`` (see the module docstring)."""
     tree, arrays = codec.encode(result)
     blobs = [codec.array_bytes(a) for a in arrays]
-    head = json.dumps({"inputs": inputs, "result": tree, "arrays": [len(b) for b in blobs]},
-                      separators=(",", ":"), allow_nan=True).encode()  # key order kept: it is the result's
+    head = json.dumps(
+        {"inputs": inputs, "result": tree, "arrays": [len(b) for b in blobs]},
+        separators=(",", ":"),
+        allow_nan=True,
+    ).encode()  # key order kept: it is the result's
     payload = head + b"\n" + b"".join(blobs)
     return b"%s %d %s\n" % (MAGIC, CACHE_FORMAT, hashlib.sha256(payload).hexdigest().encode()) + payload
 
@@ -204,7 +219,7 @@ def parse_entry(raw: bytes, inputs: dict[str, Any] | None = None, modules: Seque
         if inputs is not None and _canonical(meta["inputs"]) != _canonical(inputs):
             raise CacheEntryError("its inputs do not match the key")
         offsets = [sum(sizes[:i]) for i in range(len(sizes))]
-        arrays = [codec.read_array(rest[o:o + n]) for o, n in zip(offsets, sizes)]
+        arrays = [codec.read_array(rest[o : o + n]) for o, n in zip(offsets, sizes)]
         return codec.decode(meta["result"], arrays, modules)
     except CacheEntryError:
         raise
@@ -222,8 +237,11 @@ def load_cached(key: str, inputs: dict[str, Any], cache_dir: Path | None = None)
     try:
         return parse_entry(path.read_bytes(), inputs, modules=(module,) if module else ())
     except (CacheEntryError, OSError) as exc:
-        warnings.warn(f"trial cache entry {path.name} is unusable: {exc}; recomputing that trial",
-                      RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            f"trial cache entry {path.name} is unusable: {exc}; recomputing that trial",
+            RuntimeWarning,
+            stacklevel=2,
+        )
         return None
 
 

@@ -17,6 +17,7 @@ trials of chapter 6 (same config, expert, trial function and seeds: read from th
 Interrupts need more than :func:`sarl_lib.learner.run_trial`: they run with :func:`run_plan`, whose expert is
 a :class:`Plan` (the computer expert plus its interrupt probability), part of each trial's cache key.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -31,11 +32,11 @@ from sarl_lib.runs import trials as experiments
 
 QUESTIONS = {
     "remedies": "Do random segment queries, expert segment weights or expert interrupts lower the multi GP's "
-                "focus on one segment (thesis 7-3), and at what cost in queries and accuracy?",
+    "focus on one segment (thesis 7-3), and at what cost in queries and accuracy?",
     "baselines": "Does EPD earn its keep: is it more accurate than random queries and maximum predictive "
-                 "variance at equal numbers of queries (viapoint task)?",
+    "variance at equal numbers of queries (viapoint task)?",
     "search": "Does stopping the hyperparameter search after 100 likelihood evaluations, as the original did, "
-              "bring the single GP's query count of Table 6-2 (above the thesis's in chapter 6) to the thesis's 20.5 ± 3.8?",
+    "bring the single GP's query count of Table 6-2 (above the thesis's in chapter 6) to the thesis's 20.5 ± 3.8?",
 }
 #: Table number (table-8-N) of each question.
 TABLES = {"remedies": 1, "baselines": 2, "search": 3}
@@ -83,8 +84,12 @@ def run_plan(cfg: LearnerConfig, plan: Plan) -> PlanResult:
     res = TrialResult.from_learner(learner)
     fields = {f.name: getattr(res, f.name) for f in dataclasses.fields(TrialResult)}
     stops = learner.search_stops
-    return PlanResult(**fields, n_volunteered=sum(getattr(q, "source", None) == "volunteered" for q in res.queries),
-                      n_searches=len(stops), n_searches_capped=stops.count("max_evals"))
+    return PlanResult(
+        **fields,
+        n_volunteered=sum(getattr(q, "source", None) == "volunteered" for q in res.queries),
+        n_searches=len(stops),
+        n_searches_capped=stops.count("max_evals"),
+    )
 
 
 def _answered(cfg: LearnerConfig, expert: Any) -> Learner:
@@ -96,8 +101,15 @@ def _answered(cfg: LearnerConfig, expert: Any) -> Learner:
     return learner
 
 
-def interrupt_choice(trajs: np.ndarray, task: tasks.TaskConfig, *, probability: float, segmented: bool,
-                     rng: np.random.Generator, rated: np.ndarray | None = None) -> tuple[int, int | None] | None:
+def interrupt_choice(
+    trajs: np.ndarray,
+    task: tasks.TaskConfig,
+    *,
+    probability: float,
+    segmented: bool,
+    rng: np.random.Generator,
+    rated: np.ndarray | None = None,
+) -> tuple[int, int | None] | None:
     """The computer expert's interrupt: with ``probability`` (one draw from ``rng``), the rollout index of
     ``trajs (K, 800, 2)`` and the segment with the worst true segment return, skipping pairs marked in
     ``rated (K, S)``; segment None when ``segmented`` is False (the worst whole trajectory). None when it
@@ -127,8 +139,14 @@ def _interrupted(cfg: LearnerConfig, plan: Plan) -> Learner:
             done = {(q.rollout, q.segment) for q in learner.queries} | {(query.rollout_id, query.segment)}
             segs = range(4) if segmented else [None]
             rated = np.array([[(r.id, s) in done for s in segs] for r in batch], bool)
-            pick = interrupt_choice(np.stack([r.traj for r in batch]), cfg.task, segmented=segmented,
-                                    probability=plan.interrupt_probability, rng=irng, rated=rated)
+            pick = interrupt_choice(
+                np.stack([r.traj for r in batch]),
+                cfg.task,
+                segmented=segmented,
+                probability=plan.interrupt_probability,
+                rng=irng,
+                rated=rated,
+            )
             if pick is not None:
                 rollout = batch[pick[0]]
                 offer = Query(-1, rollout.id, pick[1], query.iteration, rollout.traj)
@@ -158,19 +176,51 @@ class Variant:
         return experiments.Spec(self.cfg, self.expert, n_trials, master_seed, self.spec_name)
 
 
-def remedy_variants(group: str, cfg: LearnerConfig, expert: Any, *, fractions: Sequence[float],
-                    weight_floor: float, interrupt_probability: float) -> list[Variant]:
+def remedy_variants(
+    group: str,
+    cfg: LearnerConfig,
+    expert: Any,
+    *,
+    fractions: Sequence[float],
+    weight_floor: float,
+    interrupt_probability: float,
+) -> list[Variant]:
     """Question 1 for one multi-GP configuration: the thesis's EPD, EPD with random segment queries at each
     of ``fractions``, EPD weighted by the computer expert's segment weights, and EPD with interrupts."""
     out = [Variant("remedies", group, "thesis", "EPD (thesis)", cfg, expert)]
     for f in fractions:
-        out.append(Variant("remedies", group, f"random{f:g}", f"EPD + {f:.0%} random segment queries",
-                           dataclasses.replace(cfg, random_segment_fraction=float(f)), expert))
+        out.append(
+            Variant(
+                "remedies",
+                group,
+                f"random{f:g}",
+                f"EPD + {f:.0%} random segment queries",
+                dataclasses.replace(cfg, random_segment_fraction=float(f)),
+                expert,
+            )
+        )
     w = experts.objective_weights(cfg.task, weight_floor)
-    out.append(Variant("remedies", group, "weights", f"EPD x expert weights {list(w)}",
-                       dataclasses.replace(cfg, segment_weights=w), expert))
-    out.append(Variant("remedies", group, "interrupts", f"EPD + expert interrupts (p = {interrupt_probability:g} per update)",
-                       cfg, Plan(expert, interrupt_probability=float(interrupt_probability)), run_plan))
+    out.append(
+        Variant(
+            "remedies",
+            group,
+            "weights",
+            f"EPD x expert weights {list(w)}",
+            dataclasses.replace(cfg, segment_weights=w),
+            expert,
+        )
+    )
+    out.append(
+        Variant(
+            "remedies",
+            group,
+            "interrupts",
+            f"EPD + expert interrupts (p = {interrupt_probability:g} per update)",
+            cfg,
+            Plan(expert, interrupt_probability=float(interrupt_probability)),
+            run_plan,
+        )
+    )
     return out
 
 
@@ -178,11 +228,25 @@ def baseline_variants(group: str, cfg: LearnerConfig, expert: Any, per_update: f
     """Question 2 for one configuration: the thesis's EPD, random queries and maximum predictive variance,
     the last two with ``per_update`` queries per policy update (:func:`matched_rate`)."""
     what = "rollout and segment" if cfg.reward == "multi" else "rollout"
-    return [Variant("baselines", group, "thesis", "EPD (thesis)", cfg, expert),
-            Variant("baselines", group, "random", f"random {what}, EPD's query count",
-                    dataclasses.replace(cfg, acquisition="random", queries_per_update=float(per_update)), expert),
-            Variant("baselines", group, "max_variance", f"maximum predictive variance, EPD's query count",
-                    dataclasses.replace(cfg, acquisition="max_variance", queries_per_update=float(per_update)), expert)]
+    return [
+        Variant("baselines", group, "thesis", "EPD (thesis)", cfg, expert),
+        Variant(
+            "baselines",
+            group,
+            "random",
+            f"random {what}, EPD's query count",
+            dataclasses.replace(cfg, acquisition="random", queries_per_update=float(per_update)),
+            expert,
+        ),
+        Variant(
+            "baselines",
+            group,
+            "max_variance",
+            "maximum predictive variance, EPD's query count",
+            dataclasses.replace(cfg, acquisition="max_variance", queries_per_update=float(per_update)),
+            expert,
+        ),
+    ]
 
 
 def search_variants(group: str, cfg: LearnerConfig, expert: Any, max_evals: int) -> list[Variant]:
@@ -191,9 +255,18 @@ def search_variants(group: str, cfg: LearnerConfig, expert: Any, max_evals: int)
     budget of facts §6.3 on this project's bounded search), run by :func:`run_plan` so the searches the
     budget ended are counted."""
     capped = dataclasses.replace(cfg, gp_max_evals=int(max_evals))
-    return [Variant("search", group, "thesis", "search to the optimum (as chapter 6)", cfg, expert),
-            Variant("search", group, f"cap{max_evals}", f"search stopped after {max_evals} likelihood evaluations",
-                    capped, Plan(expert), run_plan)]
+    return [
+        Variant("search", group, "thesis", "search to the optimum (as chapter 6)", cfg, expert),
+        Variant(
+            "search",
+            group,
+            f"cap{max_evals}",
+            f"search stopped after {max_evals} likelihood evaluations",
+            capped,
+            Plan(expert),
+            run_plan,
+        ),
+    ]
 
 
 def matched_rate(results: Sequence[Any], n_updates: int) -> float:
@@ -202,15 +275,22 @@ def matched_rate(results: Sequence[Any], n_updates: int) -> float:
     return float(np.mean([sum(q["iteration"] > 0 for q in r.queries) for r in results])) / n_updates
 
 
-def run_variants(variants: Sequence[Variant], *, n_trials: int, master_seed: int, n_jobs: int = -1,
-                 scheduler: str | None = None) -> dict[str, experiments.Trials]:
+def run_variants(
+    variants: Sequence[Variant],
+    *,
+    n_trials: int,
+    master_seed: int,
+    n_jobs: int = -1,
+    scheduler: str | None = None,
+) -> dict[str, experiments.Trials]:
     """Every variant's trials (cached, parallel: one :func:`~sarl_lib.runs.trials.run_many` per trial
     function), by :attr:`Variant.spec_name`."""
     out: dict[str, experiments.Trials] = {}
     for fn in dict.fromkeys(v.trial_fn for v in variants):
         group = [v for v in variants if v.trial_fn is fn]
-        done = experiments.run_many([v.spec(n_trials, master_seed) for v in group], n_jobs=n_jobs,
-                                    scheduler=scheduler, trial_fn=fn)
+        done = experiments.run_many(
+            [v.spec(n_trials, master_seed) for v in group], n_jobs=n_jobs, scheduler=scheduler, trial_fn=fn
+        )
         out.update({t.name: t for t in done})
     return out
 
@@ -227,15 +307,18 @@ def trial_measures(result: Any) -> dict[str, Any]:
     how = [getattr(q, "source", None) for q in active]
     seg = m["active_by_segment"]
     total = sum(seg) if seg else 0
-    m.update({
-        "n_volunteered": how.count("volunteered"), "n_random": how.count("random"),
-        "n_ratings": int(result.n_queries),
-        "segment_shares": [c / total for c in seg] if total else None,
-        "focus_share": max(seg) / total if total else None,
-        "n_searches": int(getattr(result, "n_searches", 0)),
-        "n_searches_capped": int(getattr(result, "n_searches_capped", 0)),
-        "curve_viapoint_distance": [float(h["viapoint_distance"]) for h in result.history],
-        "curve_viaplane_sse": [float(h["viaplane_sse"]) for h in result.history],
-        "curve_n_queries": [int(h["n_queries"]) for h in result.history],
-    })
+    m.update(
+        {
+            "n_volunteered": how.count("volunteered"),
+            "n_random": how.count("random"),
+            "n_ratings": int(result.n_queries),
+            "segment_shares": [c / total for c in seg] if total else None,
+            "focus_share": max(seg) / total if total else None,
+            "n_searches": int(getattr(result, "n_searches", 0)),
+            "n_searches_capped": int(getattr(result, "n_searches_capped", 0)),
+            "curve_viapoint_distance": [float(h["viapoint_distance"]) for h in result.history],
+            "curve_viaplane_sse": [float(h["viaplane_sse"]) for h in result.history],
+            "curve_n_queries": [int(h["n_queries"]) for h in result.history],
+        }
+    )
     return m

@@ -10,6 +10,7 @@ own, or the trial function's), with exactly the stored fields, by setting the fi
 Tagged nodes are dicts with a ``"$"`` key: ``tuple``, ``dict`` (non-string keys or a ``"$"`` key),
 ``array`` / ``scalar`` (index into the arrays) and ``dataclass``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -52,10 +53,15 @@ def _enc(value: Any, arrays: list[np.ndarray]) -> Any:
         return {"$": "dict", "v": [[_enc(k, arrays), _enc(v, arrays)] for k, v in value.items()]}
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         cls = type(value)
-        return {"$": "dataclass", "class": f"{cls.__module__}:{cls.__qualname__}",
-                "fields": {f.name: _enc(getattr(value, f.name), arrays) for f in dataclasses.fields(value)}}
-    raise CodecError(f"cannot store a {type(value).__module__}.{type(value).__qualname__} in the trial cache "
-                     "(dataclasses, dicts, lists, tuples, numbers, strings and numeric arrays only)")
+        return {
+            "$": "dataclass",
+            "class": f"{cls.__module__}:{cls.__qualname__}",
+            "fields": {f.name: _enc(getattr(value, f.name), arrays) for f in dataclasses.fields(value)},
+        }
+    raise CodecError(
+        f"cannot store a {type(value).__module__}.{type(value).__qualname__} in the trial cache "
+        "(dataclasses, dicts, lists, tuples, numbers, strings and numeric arrays only)"
+    )
 
 
 def decode(tree: Any, arrays: list[np.ndarray], modules: Iterable[str] = ()) -> Any:

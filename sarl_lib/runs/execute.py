@@ -18,6 +18,7 @@ disabled, so the executed notebooks hold no progress bars.
 ``python -m sarl_lib.runs.execute summary --report DIR --profile P`` prints the last line of
 ``make reproduce``: where to look and the verdict counts of the conclusions table, if there is one.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -121,9 +122,17 @@ def _watch(console: Console, progress: Path, stop: threading.Event) -> None:
 def _papermill(args: argparse.Namespace, values: dict[str, Any], tmp: Path) -> None:
     import papermill
 
-    papermill.execute_notebook(str(args.notebook), str(tmp), parameters=values, kernel_name="python3",
-                               cwd=str(args.cwd), log_output=True, progress_bar=False,
-                               execution_timeout=args.execution_timeout, start_timeout=args.start_timeout)
+    papermill.execute_notebook(
+        str(args.notebook),
+        str(tmp),
+        parameters=values,
+        kernel_name="python3",
+        cwd=str(args.cwd),
+        log_output=True,
+        progress_bar=False,
+        execution_timeout=args.execution_timeout,
+        start_timeout=args.start_timeout,
+    )
 
 
 def _redirect(log: Path) -> TextIO:
@@ -136,7 +145,9 @@ def _redirect(log: Path) -> TextIO:
     os.close(fd)
     sys.stdout = os.fdopen(1, "w", buffering=1)
     sys.stderr = os.fdopen(2, "w", buffering=1)
-    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s", force=True)
+    logging.basicConfig(
+        level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s", force=True
+    )
     return terminal
 
 
@@ -179,7 +190,9 @@ def run(args: argparse.Namespace) -> int:
                     tmp.unlink(missing_ok=True)
                     continue
                 outcome = f"FAILED ({type(exc).__name__}: {_first_line(exc)})"
-                print(f"notebook failed: {type(exc).__name__}\n{exc}", flush=True)  # the traceback, in the log
+                print(
+                    f"notebook failed: {type(exc).__name__}\n{exc}", flush=True
+                )  # the traceback, in the log
                 if tmp.exists():  # the executed cells up to the failure, beside the log (never a target)
                     os.replace(tmp, log.with_suffix(".failed.ipynb"))
                 break
@@ -233,7 +246,11 @@ def summary(args: argparse.Namespace) -> int:
     counts = verdict_counts(report)
     tally = ", ".join(f"{v} {k}" for k, v in counts.items())
     note = "" if args.profile == "full" else f"; profile {args.profile!r}: not the thesis's settings"
-    print(f"open {paths.relative(report / 'index.html')}" + (f" -- conclusions: {tally}" if tally else "") + note)
+    print(
+        f"open {paths.relative(report / 'index.html')}"
+        + (f" -- conclusions: {tally}" if tally else "")
+        + note
+    )
     return 0
 
 

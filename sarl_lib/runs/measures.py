@@ -2,12 +2,14 @@
 
 Means and standard deviations over trials use N - 1 in the denominator, as MATLAB's ``std`` (facts §7.2).
 """
+
 from __future__ import annotations
 
 import dataclasses
 from typing import Any, Sequence
 
 import numpy as np
+
 
 def mean_std(values: Sequence[float]) -> tuple[float, float]:
     """Mean and standard deviation with N - 1 (MATLAB ``std``); the std of one value is NaN."""
@@ -35,11 +37,18 @@ def shortest_via_length(start: Sequence[float], via: Sequence[float], goal: Sequ
     return float(np.linalg.norm(v - s) + np.linalg.norm(g - v))
 
 
-
 # -- per-trial measures (chapter 6) --------------------------------------------------------------------------
 #: Measures of :func:`trial_measures` that :func:`measures_summary` averages.
-MEASURES = ("viapoint_distance", "viaplane_sse", "viaplane_sse_summary", "n_queries", "n_initial_queries",
-            "n_active_queries", "n_rollouts", "initial_viapoint_distance")
+MEASURES = (
+    "viapoint_distance",
+    "viaplane_sse",
+    "viaplane_sse_summary",
+    "n_queries",
+    "n_initial_queries",
+    "n_active_queries",
+    "n_rollouts",
+    "initial_viapoint_distance",
+)
 
 
 def trial_measures(result: Any) -> dict[str, Any]:
@@ -61,7 +70,9 @@ def trial_measures(result: Any) -> dict[str, Any]:
         "n_queries": int(result.n_queries),
         "n_initial_queries": int(result.n_initial_queries),
         "n_active_queries": len(active),
-        "active_by_segment": [sum(q["segment"] == s for q in active) for s in range(4)] if segmented else None,
+        "active_by_segment": [sum(q["segment"] == s for q in active) for s in range(4)]
+        if segmented
+        else None,
         "n_rollouts": int(result.n_rollouts),
         "initial_viapoint_distance": float(first["viapoint_distance"]),
         "final_true_return": float(last["true_return"]),
@@ -94,7 +105,7 @@ def viaplane_sse_summary(traj: np.ndarray) -> float:
     from sarl_lib import tasks
 
     first, last = tasks.PLANE_SAMPLES
-    x = np.asarray(traj, float)[..., first - 2: last, 0]
+    x = np.asarray(traj, float)[..., first - 2 : last, 0]
     return float(np.sum((x - tasks.PLANE_X) ** 2))
 
 
@@ -103,12 +114,12 @@ def extended_summary(trials: Any) -> dict[str, float]:
     trial (NaN where they differ between trials) of ``trials`` (a :class:`~sarl_lib.runs.trials.Trials`)."""
     out = summarize(trials.results)
     out["viaplane_sse_summary_mean"], out["viaplane_sse_summary_std"] = mean_std(
-        [viaplane_sse_summary(r.final_traj) for r in trials.results])
+        [viaplane_sse_summary(r.final_traj) for r in trials.results]
+    )
     for key in ("n_initial_queries", "n_rollouts"):
         values = {int(getattr(r, key)) for r in trials.results}
         out[key] = values.pop() if len(values) == 1 else float("nan")
     return out
-
 
 
 def band_excursion(traj: np.ndarray, low: float, high: float, *, upto: int, coordinate: int = 1) -> float:

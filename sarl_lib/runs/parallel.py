@@ -4,6 +4,7 @@ Each trial runs in a worker with one BLAS thread (:func:`sarl_lib.threads.one_bl
 yielded as they finish, in any order, tagged, so the caller stores each at once. Which worker runs a trial
 never changes its numbers (the seed comes with the config).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -19,8 +20,9 @@ class TrialError(RuntimeError):
     """A trial raised; the message names the experiment, the trial and its seed."""
 
 
-def run_one(trial_fn: Callable, cfg: Any, expert: Any, index: Any, name: str,
-            sources: Sequence[str]) -> tuple[Any, Any, list[str]]:
+def run_one(
+    trial_fn: Callable, cfg: Any, expert: Any, index: Any, name: str, sources: Sequence[str]
+) -> tuple[Any, Any, list[str]]:
     """Worker body: one trial with one BLAS thread. The expert is copied, so a stateful one (a replay)
     starts fresh in every trial even when joblib runs the trials in this process. Also returns which of
     the trial's ``sources`` changed after this worker process started (see :func:`cache.stale_sources`)."""
@@ -31,7 +33,9 @@ def run_one(trial_fn: Callable, cfg: Any, expert: Any, index: Any, name: str,
             result = trial_fn(cfg, copy.deepcopy(expert))
     except Exception as exc:
         number = index[-1] if isinstance(index, tuple) else index
-        raise TrialError(f"{name}: trial {number} (seed {cfg.seed}) failed: {type(exc).__name__}: {exc}") from exc
+        raise TrialError(
+            f"{name}: trial {number} (seed {cfg.seed}) failed: {type(exc).__name__}: {exc}"
+        ) from exc
     return index, result, cache.stale_sources(sources)
 
 
@@ -40,12 +44,24 @@ def progress_bar(name: str, total: int, done: int, enabled: bool, position: int 
     from tqdm import tqdm
 
     tty = hasattr(sys.stderr, "isatty") and sys.stderr.isatty()
-    return tqdm(total=total, initial=done, desc=name, unit="trial", disable=not enabled, position=position,
-                file=sys.stderr, mininterval=1.0 if tty else 30.0, dynamic_ncols=False, ncols=80, ascii=not tty)
+    return tqdm(
+        total=total,
+        initial=done,
+        desc=name,
+        unit="trial",
+        disable=not enabled,
+        position=position,
+        file=sys.stderr,
+        mininterval=1.0 if tty else 30.0,
+        dynamic_ncols=False,
+        ncols=80,
+        ascii=not tty,
+    )
 
 
-def execute(jobs: Sequence[tuple], trial_fn: Callable, n_jobs: int, scheduler: str | None,
-            sources: Sequence[str]):
+def execute(
+    jobs: Sequence[tuple], trial_fn: Callable, n_jobs: int, scheduler: str | None, sources: Sequence[str]
+):
     """Yield ``(tag, result, stale sources)`` as the ``jobs`` (``(cfg, expert, tag, name)``) finish; in this
     process when one worker suffices."""
     if not jobs:
@@ -56,7 +72,9 @@ def execute(jobs: Sequence[tuple], trial_fn: Callable, n_jobs: int, scheduler: s
         return
     import joblib
 
-    calls = (joblib.delayed(run_one)(trial_fn, cfg, expert, tag, name, sources) for cfg, expert, tag, name in jobs)
+    calls = (
+        joblib.delayed(run_one)(trial_fn, cfg, expert, tag, name, sources) for cfg, expert, tag, name in jobs
+    )
     with backend(scheduler):
         workers = None if scheduler else min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), len(jobs))
         parallel = joblib.Parallel(n_jobs=workers if workers else -1, return_as="generator_unordered")
@@ -74,5 +92,8 @@ def backend(scheduler: str | None):
         return
     from dask.distributed import Client
 
-    with Client(scheduler, timeout=10) as client, joblib.parallel_config(backend="dask", wait_for_workers_timeout=60):
+    with (
+        Client(scheduler, timeout=10) as client,
+        joblib.parallel_config(backend="dask", wait_for_workers_timeout=60),
+    ):
         yield client

@@ -30,11 +30,12 @@ refused even under a profile that overrides it. Files are read strictly (UTF-8, 
 ``scheduler`` address before it writes anything, so a bad file stops ``make reproduce`` before any kernel
 starts, with a message naming the key, the value and the file.
 """
+
 from __future__ import annotations
 
 import argparse
-import functools
 import ast
+import functools
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -139,8 +140,10 @@ def _notebook_parameters(notebook: Path, mtime_ns: int, size: int) -> dict[str, 
         try:
             defaults[name] = ast.literal_eval(info["default"])
         except (ValueError, SyntaxError):
-            raise ParamsError(f"{paths.relative(notebook)}: parameter {name!r} = {info['default']} is not a "
-                              "literal; the parameters cell holds literals only") from None
+            raise ParamsError(
+                f"{paths.relative(notebook)}: parameter {name!r} = {info['default']} is not a "
+                "literal; the parameters cell holds literals only"
+            ) from None
     return defaults
 
 
@@ -151,9 +154,11 @@ def _check_parameter_lines(nb, notebook: Path) -> None:
         if "parameters" in cell.get("metadata", {}).get("tags", []):
             for number, line in enumerate(cell.source.splitlines(), 1):
                 if not line.strip().startswith("#") and line.count("=") > 1:
-                    raise ParamsError(f"{paths.relative(notebook)}: line {number} of the parameters cell has more "
-                                      f"than one '=' and papermill cannot read it: {line.strip()!r} (keep '=' "
-                                      "out of the comments)")
+                    raise ParamsError(
+                        f"{paths.relative(notebook)}: line {number} of the parameters cell has more "
+                        f"than one '=' and papermill cannot read it: {line.strip()!r} (keep '=' "
+                        "out of the comments)"
+                    )
 
 
 def allowed_experiments() -> tuple[str, ...]:
@@ -179,8 +184,10 @@ def check_value(key: str, value: Any, default: Any, where: str) -> Any:
     """``value`` for ``key`` if it has the default's type and passes its rule (:data:`rules.RULES`: finite
     numbers within bounds, one of the choices, an address); else :class:`ParamsError` naming key, value, file."""
     if not _same_type(value, default):
-        raise ParamsError(f"{where}: {key} = {value!r} has type {_type_name(value)}; the notebook expects "
-                          f"{_type_name(default)} (default {default!r})")
+        raise ParamsError(
+            f"{where}: {key} = {value!r} has type {_type_name(value)}; the notebook expects "
+            f"{_type_name(default)} (default {default!r})"
+        )
     problem = rules.problem(key, value, default)
     if problem:
         raise ParamsError(f"{where}: {key} = {value!r} {problem}")
@@ -195,14 +202,21 @@ def _overlay(values: dict, overrides: dict, where: str, *, skip_unknown: bool) -
         if key not in values:
             if skip_unknown:
                 continue
-            raise ParamsError(f"{where}: unknown key {key!r}: it is not in the {FULL!r} block "
-                              f"(known: {', '.join(sorted(values))})")
+            raise ParamsError(
+                f"{where}: unknown key {key!r}: it is not in the {FULL!r} block "
+                f"(known: {', '.join(sorted(values))})"
+            )
         out[key] = value
     return out
 
 
-def resolve(params_file: Path | str, profile: str = FULL, *, notebook: Path | str | None = None,
-            params_dir: Path | None = None) -> dict[str, Any]:
+def resolve(
+    params_file: Path | str,
+    profile: str = FULL,
+    *,
+    notebook: Path | str | None = None,
+    params_dir: Path | None = None,
+) -> dict[str, Any]:
     """The checked parameters of the run ``params_file`` under ``profile`` (see the module docstring).
 
     The ``full`` block is checked on its own first (a bad value there is refused even when the profile
@@ -215,12 +229,15 @@ def resolve(params_file: Path | str, profile: str = FULL, *, notebook: Path | st
     data = load_yaml(params_file)
     prof_names = profiles(params_dir)
     if profile not in prof_names:
-        raise ParamsError(f"unknown profile {profile!r}; profiles: {', '.join(prof_names)} "
-                          f"(files params/profiles/*.yaml)")
+        raise ParamsError(
+            f"unknown profile {profile!r}; profiles: {', '.join(prof_names)} (files params/profiles/*.yaml)"
+        )
     for key in data:
         if key != FULL and key not in prof_names:
-            raise ParamsError(f"{where}: unknown top-level key {key!r}; expected {FULL!r} or a profile "
-                              f"name ({', '.join(prof_names)})")
+            raise ParamsError(
+                f"{where}: unknown top-level key {key!r}; expected {FULL!r} or a profile "
+                f"name ({', '.join(prof_names)})"
+            )
     full = data.get(FULL)
     if not isinstance(full, dict):
         raise ParamsError(f"{where}: missing the {FULL!r} block (a mapping of parameter: value)")
@@ -251,8 +268,10 @@ def _check_profile_keys(shared: dict[str, Any], profile_file: Path, extra: list[
     where = paths.relative(profile_file)
     unknown = sorted(set(shared) - set(defaults))
     if unknown:
-        raise ParamsError(f"{where}: unknown key {unknown[0]!r}: no notebook has such a parameter "
-                          f"(all unknown: {', '.join(unknown)})")
+        raise ParamsError(
+            f"{where}: unknown key {unknown[0]!r}: no notebook has such a parameter "
+            f"(all unknown: {', '.join(unknown)})"
+        )
     for key, value in shared.items():
         if key in RESERVED:
             raise ParamsError(f"{where}: key {key!r} is set by the resolver; remove it")
@@ -266,11 +285,14 @@ def check_against_notebook(values: dict[str, Any], notebook: Path | str, where: 
     unknown = sorted(set(values) - set(defaults))
     missing = sorted(set(defaults) - set(values))
     if unknown:
-        raise ParamsError(f"{where}: unknown key {unknown[0]!r} (not a parameter of {nb}; "
-                          f"all unknown: {', '.join(unknown)})")
+        raise ParamsError(
+            f"{where}: unknown key {unknown[0]!r} (not a parameter of {nb}; "
+            f"all unknown: {', '.join(unknown)})"
+        )
     if missing:
-        raise ParamsError(f"{where}: missing key {missing[0]!r} (a parameter of {nb}; "
-                          f"all missing: {', '.join(missing)})")
+        raise ParamsError(
+            f"{where}: missing key {missing[0]!r} (a parameter of {nb}; all missing: {', '.join(missing)})"
+        )
     return {key: check_value(key, values[key], defaults[key], where) for key in defaults}
 
 
@@ -282,7 +304,9 @@ def current(notebook: str, namespace: dict[str, Any]) -> dict[str, Any]:
     defaults = notebook_parameters(nb)
     missing = [k for k in defaults if k not in namespace]
     if missing:
-        raise ParamsError(f"notebook {notebook}: parameter {missing[0]!r} is not defined; run the parameters cell")
+        raise ParamsError(
+            f"notebook {notebook}: parameter {missing[0]!r} is not defined; run the parameters cell"
+        )
     return {k: check_value(k, namespace[k], defaults[k], f"notebook {notebook}") for k in defaults}
 
 
@@ -297,12 +321,15 @@ def write_resolved(params_file: Path | str, profile: str, output: Path | str) ->
 
 
 def _resolved_text(params_file: Path, profile: str, values: dict[str, Any]) -> str:
-    return (f"# Resolved from {paths.relative(params_file)} with profile {profile!r} by sarl_lib.params.\n"
-            + yaml.safe_dump(values, sort_keys=False))
+    return (
+        f"# Resolved from {paths.relative(params_file)} with profile {profile!r} by sarl_lib.params.\n"
+        + yaml.safe_dump(values, sort_keys=False)
+    )
 
 
-def resolve_all(profile: str, outdir: Path | str, params_dir: Path | None = None, *,
-                probe: bool = True) -> list[str]:
+def resolve_all(
+    profile: str, outdir: Path | str, params_dir: Path | None = None, *, probe: bool = True
+) -> list[str]:
     """Check every run under every profile, then write ``<outdir>/<stem>.yaml`` for ``profile``, rewriting only
     the files whose content changed (so Make rebuilds only those chapters). Nothing is written unless all
     pass: one bad file stops all, naming the key and the file. With ``probe``, every ``scheduler`` address of
@@ -311,7 +338,9 @@ def resolve_all(profile: str, outdir: Path | str, params_dir: Path | None = None
     outdir = Path(outdir)
     names = profiles(params_dir)
     if profile not in names:
-        raise ParamsError(f"unknown profile {profile!r}; profiles: {', '.join(names)} (files params/profiles/*.yaml)")
+        raise ParamsError(
+            f"unknown profile {profile!r}; profiles: {', '.join(names)} (files params/profiles/*.yaml)"
+        )
     chosen = {}
     for run in runs(params_dir):
         for name in names:
@@ -333,7 +362,9 @@ def check_schedulers(resolved: dict[Run, dict[str, Any]], timeout: float = rules
             if address not in answers:
                 answers[address] = rules.probe_scheduler(address, timeout)
             if answers[address]:
-                raise ParamsError(f"{paths.relative(run.params_file)}: scheduler = {address!r}: {answers[address]}")
+                raise ParamsError(
+                    f"{paths.relative(run.params_file)}: scheduler = {address!r}: {answers[address]}"
+                )
 
 
 def _write_if_changed(output: Path, text: str) -> bool:
@@ -372,13 +403,17 @@ def main(argv: list[str] | None = None) -> int:
             write_resolved(args.params_file, args.profile, args.output)
         elif args.cmd == "resolve-all":
             changed = resolve_all(args.profile, args.outdir)
-            print(f"parameters: {len(runs())} runs checked under {len(profiles())} profiles; "
-                  f"{len(changed)} resolved files for {args.profile!r} changed")
+            print(
+                f"parameters: {len(runs())} runs checked under {len(profiles())} profiles; "
+                f"{len(changed)} resolved files for {args.profile!r} changed"
+            )
         elif args.cmd == "check":
             for run in runs():
                 for prof in args.profile or profiles():
                     resolve(run.params_file, prof)
-            check_schedulers({run: resolve(run.params_file, p) for run in runs() for p in args.profile or ["full"]})
+            check_schedulers(
+                {run: resolve(run.params_file, p) for run in runs() for p in args.profile or ["full"]}
+            )
         else:
             print(" ".join(r.stem for r in runs()))
     except ParamsError as exc:

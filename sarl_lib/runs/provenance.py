@@ -4,6 +4,7 @@ papermill records the parameters and cell timings but not these. A chapter noteb
 :func:`start` in its first code cell and :meth:`Provenance.write` in its last; the JSON lands beside the
 executed notebook (``report/<chapter>.provenance.json``), written atomically.
 """
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -28,7 +29,9 @@ PACKAGES = ("numpy", "scipy", "cvxpy", "pybullet", "matplotlib", "pandas", "pape
 
 def _git(*args: str) -> str | None:
     try:
-        out = subprocess.run(["git", *args], cwd=paths.ROOT, capture_output=True, text=True, timeout=30, check=True)
+        out = subprocess.run(
+            ["git", *args], cwd=paths.ROOT, capture_output=True, text=True, timeout=30, check=True
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout.strip()
@@ -87,21 +90,32 @@ class Provenance:
     chapter: str
     parameters: dict[str, Any]
     started: float = field(default_factory=time.perf_counter)
-    started_at: str = field(default_factory=lambda: _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+    started_at: str = field(
+        default_factory=lambda: _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    )
     seeds: dict[str, Any] = field(default_factory=dict)
     experiments: dict[str, Any] = field(default_factory=dict)
 
     def add_trials(self, trials: Any) -> None:
         """Record an experiment's seeds, cache use and wall time (a :class:`sarl_lib.experiments.Trials`)."""
         self.seeds[trials.name] = {"master_seed": trials.master_seed, "trial_seeds": list(trials.seeds)}
-        self.experiments[trials.name] = {"n_trials": len(trials), "n_computed": trials.n_computed,
-                                         "n_cached": trials.n_cached, "wall_time_s": round(trials.wall_time, 3),
-                                         "config": trials.config}
+        self.experiments[trials.name] = {
+            "n_trials": len(trials),
+            "n_computed": trials.n_computed,
+            "n_cached": trials.n_cached,
+            "wall_time_s": round(trials.wall_time, 3),
+            "config": trials.config,
+        }
 
     def record(self) -> dict[str, Any]:
-        return collect(chapter=self.chapter, started_at=self.started_at,
-                       wall_time_s=round(time.perf_counter() - self.started, 3),
-                       parameters=self.parameters, seeds=self.seeds, experiments=self.experiments)
+        return collect(
+            chapter=self.chapter,
+            started_at=self.started_at,
+            wall_time_s=round(time.perf_counter() - self.started, 3),
+            parameters=self.parameters,
+            seeds=self.seeds,
+            experiments=self.experiments,
+        )
 
     def write(self, path: Path | None = None) -> Path:
         """Write the record as JSON (default ``report/<chapter>.provenance.json``) atomically."""
@@ -138,11 +152,18 @@ def record_reproduce(started: float, profile: str, report: Path | None = None) -
             continue
         computed += sum(e.get("n_computed", 0) for e in exps.values())
         cached += sum(e.get("n_cached", 0) for e in exps.values())
-    rec = {**git_state(), "environment_lock_sha256": file_sha256(paths.LOCK), "profile": profile,
-           "started_at": _dt.datetime.fromtimestamp(started, _dt.timezone.utc).isoformat(timespec="seconds"),
-           "wall_time_s": round(time.time() - started, 1), "cpu_count": os.cpu_count(),
-           "notebooks": len(notebooks), "notebooks_rebuilt": [p.relative_to(report).as_posix() for p in rebuilt],
-           "trials_computed": computed, "trials_cached": cached}
+    rec = {
+        **git_state(),
+        "environment_lock_sha256": file_sha256(paths.LOCK),
+        "profile": profile,
+        "started_at": _dt.datetime.fromtimestamp(started, _dt.timezone.utc).isoformat(timespec="seconds"),
+        "wall_time_s": round(time.time() - started, 1),
+        "cpu_count": os.cpu_count(),
+        "notebooks": len(notebooks),
+        "notebooks_rebuilt": [p.relative_to(report).as_posix() for p in rebuilt],
+        "trials_computed": computed,
+        "trials_cached": cached,
+    }
     rec.update(floor_fields(report, started, rec["wall_time_s"]))
     logs = paths.ensure(report / "logs")
     with (logs / "reproduce.jsonl").open("a") as fh:

@@ -6,6 +6,7 @@ and within sensible bounds (a run of 10**12 trials is a typo, not a plan); strin
 choices, an address, a name or a path. A boolean parameter needs no rule (its type is its range); any other
 parameter without a rule is refused, so a new one cannot slip in unchecked.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,6 +35,7 @@ def integer(low: int, high: int) -> Rule:
     def check(v: Any) -> str | None:
         ok = isinstance(v, int) and not isinstance(v, bool) and low <= v <= high
         return None if ok else f"must be an integer in [{low}, {high}]"
+
     return check
 
 
@@ -42,6 +44,7 @@ def real(low: float, high: float, *, low_open: bool = False) -> Rule:
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
         ok = ok and (v > low if low_open else v >= low) and v <= high
         return None if ok else f"must be a finite number in {'(' if low_open else '['}{low:g}, {high:g}]"
+
     return check
 
 
@@ -49,6 +52,7 @@ def one_of(choices: Callable[[], typing.Iterable[str]]) -> Rule:
     def check(v: Any) -> str | None:
         allowed = tuple(choices())
         return None if v in allowed else f"must be one of {', '.join(map(repr, allowed))}"
+
     return check
 
 
@@ -59,33 +63,39 @@ def _n_jobs(v: Any) -> str | None:
 
 def _literal(cls_path: str, field: str) -> Callable[[], tuple[str, ...]]:
     """The choices of ``field``'s ``Literal`` type in class ``module:Class`` (read when checked)."""
+
     def choices() -> tuple[str, ...]:
         import importlib
 
         module, name = cls_path.split(":")
         cls = getattr(importlib.import_module(module), name)
         return typing.get_args(typing.get_type_hints(cls)[field])
+
     return choices
 
 
 def _protocols(reward: str | None = None, *, manual_only: bool = False) -> Callable[[], tuple[str, ...]]:
     """Protocol names: the manual ones (``thesis.yaml``) and, unless ``manual_only``, the original computer-
     expert protocols they mirror (file stem without ``_manual.m``); only those of ``reward`` if given."""
+
     def choices() -> tuple[str, ...]:
         found = [p for p in thesis.MANUAL_PROTOCOLS.values() if reward is None or p.reward == reward]
         names = [p.name for p in found]
         if not manual_only:
             names += [p.original.removesuffix("_manual.m") for p in found]
         return tuple(dict.fromkeys(names))
+
     return choices
 
 
-_ADDRESS = re.compile(r"^(?:(?P<scheme>tcp|tls)://)?(?P<host>[A-Za-z0-9.\-]+|\[[0-9A-Fa-f:]+\]):(?P<port>\d{1,5})$")
+_ADDRESS = re.compile(
+    r"^(?:(?P<scheme>tcp|tls)://)?(?P<host>[A-Za-z0-9.\-]+|\[[0-9A-Fa-f:]+\]):(?P<port>\d{1,5})$"
+)
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
 
 
 def scheduler_address(v: Any) -> str | None:
-    """"" (local workers) or ``[tcp://|tls://]host:port`` with a port in 1..65535."""
+    """ "" (local workers) or ``[tcp://|tls://]host:port`` with a port in 1..65535."""
     if v == "":
         return None
     match = _ADDRESS.match(v) if isinstance(v, str) else None
@@ -101,7 +111,7 @@ def _session_name(v: Any) -> str | None:
 
 def _folder(v: Any) -> str | None:
     ok = isinstance(v, str) and "\0" not in v and len(v) <= 4096
-    return None if ok else "must be a folder path (\"\": the default)"
+    return None if ok else 'must be a folder path ("": the default)'
 
 
 COUNT = integer(1, MAX_COUNT)
@@ -114,23 +124,49 @@ NOISES = one_of(_literal("sarl_lib.experts:ExpertConfig", "noise"))
 #: The rule of every notebook parameter (bools need none), by name.
 RULES: dict[str, Rule] = {
     "profile": lambda v: None,  # set by the resolver, checked against params/profiles there
-    "n_trials": COUNT, "baseline_n_trials": COUNT, "n_updates": integer(1, 1000), "n_initial": integer(1, 100),
-    "n_examples": integer(1, 100), "n_held_out": COUNT, "n_rated": COUNT, "n_rollouts": integer(1, 100_000),
-    "n_restarts": integer(0, 100), "gp_max_iter": integer(1, 100_000), "n_jobs": _n_jobs,
-    "master_seed": SEED, "baseline_master_seed": SEED, "seed": SEED,
-    "w_point": WEIGHT, "w_plane": WEIGHT, "baseline_w_point": WEIGHT, "baseline_w_plane": WEIGHT,
-    "sigma_expert": NOISE, "sigma_single": NOISE, "sigma_multi": NOISE,
-    "tol": real(0.0, 1e3, low_open=True), "tol_single": real(0.0, 1e3, low_open=True),
+    "n_trials": COUNT,
+    "baseline_n_trials": COUNT,
+    "n_updates": integer(1, 1000),
+    "n_initial": integer(1, 100),
+    "n_examples": integer(1, 100),
+    "n_held_out": COUNT,
+    "n_rated": COUNT,
+    "n_rollouts": integer(1, 100_000),
+    "n_restarts": integer(0, 100),
+    "gp_max_iter": integer(1, 100_000),
+    "n_jobs": _n_jobs,
+    "master_seed": SEED,
+    "baseline_master_seed": SEED,
+    "seed": SEED,
+    "w_point": WEIGHT,
+    "w_plane": WEIGHT,
+    "baseline_w_point": WEIGHT,
+    "baseline_w_plane": WEIGHT,
+    "sigma_expert": NOISE,
+    "sigma_single": NOISE,
+    "sigma_multi": NOISE,
+    "tol": real(0.0, 1e3, low_open=True),
+    "tol_single": real(0.0, 1e3, low_open=True),
     "tol_multi": real(0.0, 1e3, low_open=True),
     "double_click_guard": real(0.0, 10.0),
-    "task": TASKS, "expert": one_of(_literal("sarl_lib.experts:ExpertConfig", "kind")),
-    "expert_noise": NOISES, "noise_single": NOISES, "noise_multi": NOISES,
-    "experiment": one_of(lambda: thesis.SECTIONS), "protocol": one_of(_protocols(manual_only=True)),
-    "protocol_single": one_of(_protocols("single")), "protocol_multi": one_of(_protocols("multi")),
-    "scheduler": scheduler_address, "session": _session_name, "ratings_dir": _folder,
+    "task": TASKS,
+    "expert": one_of(_literal("sarl_lib.experts:ExpertConfig", "kind")),
+    "expert_noise": NOISES,
+    "noise_single": NOISES,
+    "noise_multi": NOISES,
+    "experiment": one_of(lambda: thesis.SECTIONS),
+    "protocol": one_of(_protocols(manual_only=True)),
+    "protocol_single": one_of(_protocols("single")),
+    "protocol_multi": one_of(_protocols("multi")),
+    "scheduler": scheduler_address,
+    "session": _session_name,
+    "ratings_dir": _folder,
     # chapter 8
-    "remedy_experiments": one_of(lambda: thesis.SECTIONS), "baseline_experiment": one_of(lambda: thesis.SECTIONS),
-    "random_fractions": real(0.0, 0.95), "weight_floor": real(0.0, 1.0), "interrupt_probability": real(0.0, 1.0),
+    "remedy_experiments": one_of(lambda: thesis.SECTIONS),
+    "baseline_experiment": one_of(lambda: thesis.SECTIONS),
+    "random_fractions": real(0.0, 0.95),
+    "weight_floor": real(0.0, 1.0),
+    "interrupt_probability": real(0.0, 1.0),
     "gp_max_evals": integer(2, 100_000),
 }
 
@@ -139,7 +175,9 @@ def problem(key: str, value: Any, default: Any) -> str | None:
     """What is wrong with ``value`` for parameter ``key`` (default ``default``), or None."""
     rule = RULES.get(key)
     if rule is None:
-        return None if isinstance(default, bool) else "has no range rule (add one to sarl_lib.runs.rules.RULES)"
+        return (
+            None if isinstance(default, bool) else "has no range rule (add one to sarl_lib.runs.rules.RULES)"
+        )
     for item in value if isinstance(value, list) else [value]:
         found = rule(item)
         if found:
@@ -174,8 +212,12 @@ def probe_scheduler(address: str, timeout: float = PROBE_TIMEOUT) -> str | None:
         return f"nothing answers at {host}:{match['port']} ({exc.strerror or exc})"
     target = address if match["scheme"] else f"tcp://{address}"
     try:
-        out = subprocess.run([sys.executable, "-c", _PROBE, target, str(timeout)], capture_output=True,
-                             text=True, timeout=timeout + 6)
+        out = subprocess.run(
+            [sys.executable, "-c", _PROBE, target, str(timeout)],
+            capture_output=True,
+            text=True,
+            timeout=timeout + 6,
+        )
     except subprocess.TimeoutExpired:
         return f"no dask scheduler answered within {timeout:g} s"
     if out.returncode:

@@ -3,6 +3,7 @@
 Files are written with :func:`sarl_lib.files.atomic_write`; they hold only what the trials decide (no
 wall times), so two runs give byte-identical tables.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -13,6 +14,7 @@ import numpy as np
 
 from sarl_lib import files, paths
 
+
 def table_6_1(pibb_cfg: Any, thesis: dict[str, Any]) -> "pd.DataFrame":
     """Thesis Table 6-1 as used: every field of ``pibb_cfg`` (a PIBBConfig) beside the thesis's value
     (``thesis_values.yaml`` table-6-1; "-" where the table has no row)."""
@@ -22,9 +24,16 @@ def table_6_1(pibb_cfg: Any, thesis: dict[str, Any]) -> "pd.DataFrame":
     out = []
     for field, value in dataclasses.asdict(pibb_cfg).items():
         row = rows.get(field, {})
-        out.append({"parameter": field, "measure": row.get("measure", ""), "this run": value,
-                    "thesis (Table 6-1)": row.get("value", "-"), "unit": row.get("unit", "-"),
-                    "note": row.get("note", "")})
+        out.append(
+            {
+                "parameter": field,
+                "measure": row.get("measure", ""),
+                "this run": value,
+                "thesis (Table 6-1)": row.get("value", "-"),
+                "unit": row.get("unit", "-"),
+                "note": row.get("note", ""),
+            }
+        )
     missing = sorted(set(rows) - {r["parameter"] for r in out})
     if missing:
         raise ValueError(f"Table 6-1 rows {missing} name no field of {type(pibb_cfg).__name__}")
@@ -39,16 +48,24 @@ RESULT_ROWS = (
     ("Standard deviation distance viapoint", "m", "viapoint_distance_std", "viapoint_distance_std"),
     ("Average SSE viaplane (samples 601-800, the expert's)", "m^2", "viaplane_sse_mean", None),
     ("Standard deviation SSE viaplane (samples 601-800)", "m^2", "viaplane_sse_std", None),
-    ("Average SSE viaplane (samples 600-800, the original's summary)", "m^2", "viaplane_sse_summary_mean",
-     "viaplane_sse_mean"),
-    ("Standard deviation SSE viaplane (samples 600-800)", "m^2", "viaplane_sse_summary_std", "viaplane_sse_std"),
+    (
+        "Average SSE viaplane (samples 600-800, the original's summary)",
+        "m^2",
+        "viaplane_sse_summary_mean",
+        "viaplane_sse_mean",
+    ),
+    (
+        "Standard deviation SSE viaplane (samples 600-800)",
+        "m^2",
+        "viaplane_sse_summary_std",
+        "viaplane_sse_std",
+    ),
     ("Initial number expert queries", "-", "n_initial_queries", "n_initial_queries"),
     ("Average number expert queries", "-", "n_queries_mean", "n_queries_mean"),
     ("Standard deviation number expert queries", "-", "n_queries_std", "n_queries_std"),
     ("Rollouts per trial", "-", "n_rollouts", None),
     ("Trials", "-", "n_trials", None),
 )
-
 
 
 def comparison_table(columns: Sequence[tuple[str, dict[str, float], str, dict[str, Any]]]) -> "pd.DataFrame":
@@ -59,8 +76,9 @@ def comparison_table(columns: Sequence[tuple[str, dict[str, float], str, dict[st
     data: dict[str, list] = {"measure": [r[0] for r in RESULT_ROWS], "unit": [r[1] for r in RESULT_ROWS]}
     for label, summary, thesis_label, thesis in columns:
         data[label] = [summary.get(ours, float("nan")) for _, _, ours, _ in RESULT_ROWS]
-        data[thesis_label] = [thesis.get(theirs, float("nan")) if theirs else float("nan")
-                              for _, _, _, theirs in RESULT_ROWS]
+        data[thesis_label] = [
+            thesis.get(theirs, float("nan")) if theirs else float("nan") for _, _, _, theirs in RESULT_ROWS
+        ]
     return pd.DataFrame(data)
 
 
@@ -83,21 +101,33 @@ def markdown_table(df: "pd.DataFrame", digits: int = 3) -> str:
     """GitHub-flavoured Markdown of ``df`` (no extra dependency)."""
     header = "| " + " | ".join(map(str, df.columns)) + " |"
     rule = "|" + "|".join("---" for _ in df.columns) + "|"
-    body = ["| " + " | ".join(format_number(v, digits).replace("|", "\\|") for v in row) + " |"
-            for row in df.itertuples(index=False)]
+    body = [
+        "| " + " | ".join(format_number(v, digits).replace("|", "\\|") for v in row) + " |"
+        for row in df.itertuples(index=False)
+    ]
     return "\n".join([header, rule, *body]) + "\n"
 
 
-def save_table(df: "pd.DataFrame", name: str, *, folder: Path | None = None, caption: str = "",
-               digits: int = 3, markdown: "pd.DataFrame | None" = None) -> list[Path]:
+def save_table(
+    df: "pd.DataFrame",
+    name: str,
+    *,
+    folder: Path | None = None,
+    caption: str = "",
+    digits: int = 3,
+    markdown: "pd.DataFrame | None" = None,
+) -> list[Path]:
     """Write ``df`` as ``<folder>/<name>.csv`` (full precision) and ``<name>.md`` (``digits`` significant
     digits, ``caption`` above); folder defaults to ``report/tables``. Each file atomically
     (:func:`sarl_lib.files.atomic_write`: nothing is left behind on failure).
 
     ``markdown`` (same shape as ``df``, e.g. with marked cells as text) replaces ``df`` in the ``.md`` only."""
     folder = Path(folder or paths.tables_dir())
-    texts = {"csv": df.to_csv(index=False),
-             "md": (f"{caption}\n\n" if caption else "") + markdown_table(df if markdown is None else markdown, digits)}
+    texts = {
+        "csv": df.to_csv(index=False),
+        "md": (f"{caption}\n\n" if caption else "")
+        + markdown_table(df if markdown is None else markdown, digits),
+    }
     return [files.atomic_write(folder / f"{name}.{suffix}", text) for suffix, text in texts.items()]
 
 

@@ -17,6 +17,7 @@ to that file instead (``{"name", "done", "total"}``), so executed notebooks hold
 The measures and tables of the chapters are in :mod:`sarl_lib.runs.measures` and
 :mod:`sarl_lib.runs.tables`; their names are importable from here too (the notebooks' ``experiments``).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -34,15 +35,43 @@ import numpy as np
 from sarl_lib import files, paths, seeding
 from sarl_lib.runs import cache as _cache
 from sarl_lib.runs import parallel
-from sarl_lib.runs.cache import (CACHE_FORMAT, PROCESS_STARTED, cache_path, config_dict, function_name,  # noqa: F401
-                                 key_inputs, library_hash, load_cached, source_closure, stale_sources, store,
-                                 trial_key)
-from sarl_lib.runs.measures import (MEASURES, band_excursion, extended_summary, mean_std, measures_summary,  # noqa: F401
-                                    noiseless_rating, path_length, shortest_via_length, summarize, trial_measures,
-                                    viaplane_sse_summary)
+from sarl_lib.runs.cache import (  # noqa: F401
+    CACHE_FORMAT,
+    PROCESS_STARTED,
+    cache_path,
+    config_dict,
+    function_name,
+    key_inputs,
+    library_hash,
+    load_cached,
+    source_closure,
+    stale_sources,
+    store,
+    trial_key,
+)
+from sarl_lib.runs.measures import (  # noqa: F401
+    MEASURES,
+    band_excursion,
+    extended_summary,
+    mean_std,
+    measures_summary,
+    noiseless_rating,
+    path_length,
+    shortest_via_length,
+    summarize,
+    trial_measures,
+    viaplane_sse_summary,
+)
 from sarl_lib.runs.parallel import TrialError  # noqa: F401
-from sarl_lib.runs.tables import (RESULT_ROWS, comparison_table, format_number, markdown_table,  # noqa: F401
-                                  save_table, save_timings, table_6_1)
+from sarl_lib.runs.tables import (  # noqa: F401
+    RESULT_ROWS,
+    comparison_table,
+    format_number,
+    markdown_table,
+    save_table,
+    save_timings,
+    table_6_1,
+)
 
 #: Old name of :func:`sarl_lib.files.plain`, kept for callers outside this package until they switch.
 _plain = files.plain
@@ -91,7 +120,6 @@ class Trials:
         return summarize(self.results)
 
 
-
 def _default_trial_fn() -> Callable:
     from sarl_lib.learner import run_trial
 
@@ -122,10 +150,20 @@ class Spec:
             raise ValueError(f"n_trials must be an integer >= 1; got {self.n_trials!r}")
 
 
-def run_trials(cfg: Any, expert: Any = None, *, n_trials: int, master_seed: int, name: str = "trials",
-               n_jobs: int = -1, scheduler: str | None = None, cache: bool = True,
-               cache_dir: Path | None = None, trial_fn: Callable | None = None,
-               progress: bool = True) -> Trials:
+def run_trials(
+    cfg: Any,
+    expert: Any = None,
+    *,
+    n_trials: int,
+    master_seed: int,
+    name: str = "trials",
+    n_jobs: int = -1,
+    scheduler: str | None = None,
+    cache: bool = True,
+    cache_dir: Path | None = None,
+    trial_fn: Callable | None = None,
+    progress: bool = True,
+) -> Trials:
     """Run (or read from the cache) ``n_trials`` independent trials of ``cfg``.
 
     Parameters
@@ -139,13 +177,27 @@ def run_trials(cfg: Any, expert: Any = None, *, n_trials: int, master_seed: int,
     trial_fn : ``trial_fn(cfg, expert) -> result``, module level (picklable); default
         :func:`sarl_lib.learner.run_trial`.
     """
-    return run_many([Spec(cfg, expert, n_trials, master_seed, name)], n_jobs=n_jobs, scheduler=scheduler,
-                    cache=cache, cache_dir=cache_dir, trial_fn=trial_fn, progress=progress)[0]
+    return run_many(
+        [Spec(cfg, expert, n_trials, master_seed, name)],
+        n_jobs=n_jobs,
+        scheduler=scheduler,
+        cache=cache,
+        cache_dir=cache_dir,
+        trial_fn=trial_fn,
+        progress=progress,
+    )[0]
 
 
-def run_many(specs: Sequence[Spec], *, n_jobs: int = -1, scheduler: str | None = None, cache: bool = True,
-             cache_dir: Path | None = None, trial_fn: Callable | None = None,
-             progress: bool = True) -> list[Trials]:
+def run_many(
+    specs: Sequence[Spec],
+    *,
+    n_jobs: int = -1,
+    scheduler: str | None = None,
+    cache: bool = True,
+    cache_dir: Path | None = None,
+    trial_fn: Callable | None = None,
+    progress: bool = True,
+) -> list[Trials]:
     """:func:`run_trials` for several experiments at once, in one pool of workers.
 
     The uncached trials of all ``specs`` are submitted together, so a worker that finishes one experiment's
@@ -165,7 +217,9 @@ def run_many(specs: Sequence[Spec], *, n_jobs: int = -1, scheduler: str | None =
     meter = _Progress(specs, n_cached, progress)
     uncached: dict[tuple[int, int], list[str]] = {}
     try:
-        for (e, i), result, stale in parallel.execute(plan.jobs(), plan.trial_fn, n_jobs, scheduler, plan.sources):
+        for (e, i), result, stale in parallel.execute(
+            plan.jobs(), plan.trial_fn, n_jobs, scheduler, plan.sources
+        ):
             if cache and not stale and _cache.library_hash(plan.entry) == plan.lib:
                 _cache.store(plan.keys[e][i], plan.inputs[e][i], result, cache_dir)
             elif cache:  # the code that ran may not be the code the key hashes
@@ -179,10 +233,20 @@ def run_many(specs: Sequence[Spec], *, n_jobs: int = -1, scheduler: str | None =
         meter.close()
         _warn_uncached(specs, uncached)
     now = time.perf_counter()
-    return [Trials(name=s.name, config=config_dict(s.cfg), master_seed=int(s.master_seed), seeds=plan.seeds[j],
-                   results=tuple(plan.results[j]), keys=plan.keys[j], n_computed=s.n_trials - n_cached[j],
-                   n_cached=n_cached[j], wall_time=(finished[j] or now) - start)
-            for j, s in enumerate(specs)]
+    return [
+        Trials(
+            name=s.name,
+            config=config_dict(s.cfg),
+            master_seed=int(s.master_seed),
+            seeds=plan.seeds[j],
+            results=tuple(plan.results[j]),
+            keys=plan.keys[j],
+            n_computed=s.n_trials - n_cached[j],
+            n_cached=n_cached[j],
+            wall_time=(finished[j] or now) - start,
+        )
+        for j, s in enumerate(specs)
+    ]
 
 
 @dataclass
@@ -205,13 +269,17 @@ class _Plan:
         entry = Path(inspect.getsourcefile(trial_fn))
         lib = _cache.library_hash(entry)
         root = paths.LIB.resolve()
-        sources = [p.relative_to(root).as_posix() for p in _cache.source_closure(entry) if p.is_relative_to(root)]
+        sources = [
+            p.relative_to(root).as_posix() for p in _cache.source_closure(entry) if p.is_relative_to(root)
+        ]
         seeds = [tuple(seeding.trial_seed(s.master_seed, i) for i in range(s.n_trials)) for s in specs]
         cfgs = [[dataclasses.replace(s.cfg, seed=x) for x in xs] for s, xs in zip(specs, seeds)]
         inputs = [[key_inputs(c, s.expert, trial_fn, lib) for c in cs] for s, cs in zip(specs, cfgs)]
         keys = [tuple(trial_key(x) for x in xs) for xs in inputs]
-        results = [[_cache.load_cached(k, x, cache_dir) if use_cache else None for k, x in zip(ks, xs)]
-                   for ks, xs in zip(keys, inputs)]
+        results = [
+            [_cache.load_cached(k, x, cache_dir) if use_cache else None for k, x in zip(ks, xs)]
+            for ks, xs in zip(keys, inputs)
+        ]
         return _Plan(specs, trial_fn, entry, lib, sources, seeds, cfgs, inputs, keys, results)
 
     @property
@@ -227,9 +295,12 @@ def _warn_uncached(specs: Sequence[Spec], uncached: dict[tuple[int, int], list[s
         bad = sorted(i for e, i in uncached if e == j)
         if bad:
             changed = sorted(set().union(*(uncached[(j, i)] for i in bad)))
-            warnings.warn(f"{spec.name}: trials {bad} not cached: the library changed after the process "
-                          f"running them started ({', '.join(changed)}); restart the kernel to cache them",
-                          RuntimeWarning, stacklevel=4)
+            warnings.warn(
+                f"{spec.name}: trials {bad} not cached: the library changed after the process "
+                f"running them started ({', '.join(changed)}); restart the kernel to cache them",
+                RuntimeWarning,
+                stacklevel=4,
+            )
 
 
 class _Progress:
@@ -240,8 +311,14 @@ class _Progress:
         self.totals = [s.n_trials for s in specs]
         self.done = list(done)
         self.file = os.environ.get(PROGRESS_ENV) if enabled else None
-        self.bars = [] if self.file else [parallel.progress_bar(s.name, s.n_trials, d, enabled, position=j)
-                                          for j, (s, d) in enumerate(zip(specs, done))]
+        self.bars = (
+            []
+            if self.file
+            else [
+                parallel.progress_bar(s.name, s.n_trials, d, enabled, position=j)
+                for j, (s, d) in enumerate(zip(specs, done))
+            ]
+        )
         for e in range(len(self.names)):
             self._event(e)
 
@@ -272,12 +349,16 @@ def baseline_config(task: str, *, n_updates: int, w_point: float = 1.0, w_plane:
     from sarl_lib.pibb import PIBBConfig
     from sarl_lib.tasks import TaskConfig
 
-    return LearnerConfig(task=TaskConfig(task=task, w_point=w_point, w_plane=w_plane), reward="true",
-                         pibb=PIBBConfig(n_updates=n_updates))
+    return LearnerConfig(
+        task=TaskConfig(task=task, w_point=w_point, w_plane=w_plane),
+        reward="true",
+        pibb=PIBBConfig(n_updates=n_updates),
+    )
 
 
-
-def recorded_sessions(protocol: str, cfg: Any, ratings_dir: Path | None = None) -> tuple[list[Path], list[str]]:
+def recorded_sessions(
+    protocol: str, cfg: Any, ratings_dir: Path | None = None
+) -> tuple[list[Path], list[str]]:
     """The finished rating sessions under ``ratings/`` of manual ``protocol`` whose learner config equals
     ``cfg`` apart from the seed, and a note for each session of that protocol that was left out (unfinished,
     other settings, unreadable, a duplicate): :func:`sarl_lib.rating.catalogue.finished_sessions`."""
@@ -285,5 +366,3 @@ def recorded_sessions(protocol: str, cfg: Any, ratings_dir: Path | None = None) 
 
     found, notes = catalogue.finished_sessions(protocol, cfg, ratings_dir)
     return [e.path for e in found], notes
-
-

@@ -12,6 +12,7 @@ Modules: ``config`` (ArmConfig), ``kinematics`` (FK, Jacobian, both IKs, the joi
 ``dynamics`` (equations of motion, the controller), ``plant`` (the shared run API and rollout record),
 ``analytic``, ``arm``, ``floor`` and ``runlog`` (the pybullet floor of a run and the rollouts it simulated).
 """
+
 from sarl_lib.sim.analytic import AnalyticArm
 from sarl_lib.sim.arm import Arm
 from sarl_lib.sim.config import ArmConfig

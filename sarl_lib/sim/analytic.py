@@ -5,6 +5,7 @@ it reproduces pybullet's integrator step for step (agreement to rounding), which
 for tests and for the benchmark; ``integrator="rk4"`` is the original's classical RK4 (facts §1.2: two RK4
 sub-steps per period, ``substeps=2``), accurate to ~1e-9 m, to measure pybullet's integration error.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -71,9 +72,13 @@ class AnalyticArm(Plant):
         accel = joint_acceleration
         for _ in range(n):
             a1, a2 = accel(q1, q2, qd1, qd2, u1, u2, k)
-            b1, b2 = accel(q1 + 0.5 * h * qd1, q2 + 0.5 * h * qd2, qd1 + 0.5 * h * a1, qd2 + 0.5 * h * a2, u1, u2, k)
+            b1, b2 = accel(
+                q1 + 0.5 * h * qd1, q2 + 0.5 * h * qd2, qd1 + 0.5 * h * a1, qd2 + 0.5 * h * a2, u1, u2, k
+            )
             v1, v2 = qd1 + 0.5 * h * a1, qd2 + 0.5 * h * a2
-            c1, c2 = accel(q1 + 0.5 * h * v1, q2 + 0.5 * h * v2, qd1 + 0.5 * h * b1, qd2 + 0.5 * h * b2, u1, u2, k)
+            c1, c2 = accel(
+                q1 + 0.5 * h * v1, q2 + 0.5 * h * v2, qd1 + 0.5 * h * b1, qd2 + 0.5 * h * b2, u1, u2, k
+            )
             w1, w2 = qd1 + 0.5 * h * b1, qd2 + 0.5 * h * b2
             e1, e2 = accel(q1 + h * w1, q2 + h * w2, qd1 + h * c1, qd2 + h * c2, u1, u2, k)
             x1, x2 = qd1 + h * c1, qd2 + h * c2

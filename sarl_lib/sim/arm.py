@@ -48,6 +48,7 @@ single steps: the step is work per body, not overhead per call); ``setJointMotor
 two unused gain tuples, saves about 0.3 us per period for a second copy of the loop; reading delta rdd2
 and b2 rd2 from precomputed columns saves about 25 ns per period.
 """
+
 from __future__ import annotations
 
 import importlib.resources
@@ -57,10 +58,10 @@ import weakref
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from sarl_lib.sim.runlog import count_rollouts
 from sarl_lib.sim.config import ArmConfig
 from sarl_lib.sim.dynamics import plant_constants
 from sarl_lib.sim.plant import Plant
+from sarl_lib.sim.runlog import count_rollouts
 
 __all__ = ["Arm", "ArmConfig", "urdf_text"]
 
@@ -118,8 +119,9 @@ class Arm(Plant):
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / _URDF
             path.write_text(urdf_text(self.cfg))
-            return pb.loadURDF(str(path), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE,
-                               physicsClientId=self._cid)
+            return pb.loadURDF(
+                str(path), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self._cid
+            )
 
     def _configure(self):
         """Gravity, time step, damping and motors as listed in the class docstring; checks the masses."""
@@ -129,8 +131,9 @@ class Arm(Plant):
         pb.setPhysicsEngineParameter(numSubSteps=cfg.substeps, physicsClientId=cid)
         for link in (-1, 0, 1, 2):
             pb.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
-        pb.setJointMotorControlArray(body, JOINTS, pb.VELOCITY_CONTROL, forces=[0.0, 0.0],
-                                     physicsClientId=cid)
+        pb.setJointMotorControlArray(
+            body, JOINTS, pb.VELOCITY_CONTROL, forces=[0.0, 0.0], physicsClientId=cid
+        )
         masses = [pb.getDynamicsInfo(body, j, physicsClientId=cid)[0] for j in (0, 1, 2)]
         if masses != [*cfg.masses, 0.0]:
             raise RuntimeError(f"pybullet link masses {masses} differ from the config {cfg.masses} + tip 0")
@@ -187,9 +190,24 @@ class Arm(Plant):
             bs12 = beta * sin(q1) if quirk else bs2
             m12, g2q = delta + bc2, g2 * cos(q1 + q2)
             # c11 rd1 + c12 rd2 with the signs folded in: (-a) b + c == c - a b exactly, so no negations
-            u1 = ((alpha + 2.0 * bc2) * rdd1 + m12 * rdd2 + (b1 - bs2 * qd2) * rd1 - bs12 * (qd1 + qd2) * rd2
-                  + (g1 * cos(q1) + g2q) + kp * (r1 - q1) + kd * (rd1 - qd1))
-            u2 = m12 * rdd1 + delta * rdd2 + bs2 * qd1 * rd1 + b2 * rd2 + g2q + kp * (r2 - q2) + kd * (rd2 - qd2)
+            u1 = (
+                (alpha + 2.0 * bc2) * rdd1
+                + m12 * rdd2
+                + (b1 - bs2 * qd2) * rd1
+                - bs12 * (qd1 + qd2) * rd2
+                + (g1 * cos(q1) + g2q)
+                + kp * (r1 - q1)
+                + kd * (rd1 - qd1)
+            )
+            u2 = (
+                m12 * rdd1
+                + delta * rdd2
+                + bs2 * qd1 * rd1
+                + b2 * rd2
+                + g2q
+                + kp * (r2 - q2)
+                + kd * (rd2 - qd2)
+            )
             # positional: body, joints, mode, target positions, target velocities, forces, kp, kd, client
             set_torques(body, joints, torque_mode, unused, unused, (u1, u2), unused, unused, cid)
             step(cid)

@@ -1,4 +1,5 @@
 """Settings of the simulated arm: plant, controller, integration and IK (facts §1.1, §1.5, §1.6)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -75,7 +76,9 @@ class ArmConfig:
             raise ValueError(f"cogs must lie on the links (0 <= cog <= length), got {self.cogs!r}")
         put(self, "start_joint", check_pair("start_joint", self.start_joint))
         if abs(math.sin(self.start_joint[1])) < 1e-6:
-            raise ValueError(f"start_joint must not be a singular pose (sin q2 = 0), got {self.start_joint!r}")
+            raise ValueError(
+                f"start_joint must not be a singular pose (sin q2 = 0), got {self.start_joint!r}"
+            )
         for name in ("gravity", "kp", "kd"):
             put(self, name, check_real(name, getattr(self, name), 0.0))
         put(self, "dt", check_real("dt", self.dt, 0.0, low_open=True))

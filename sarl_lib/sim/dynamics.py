@@ -4,6 +4,7 @@ Plain Python floats throughout: at two joints, per-sample numpy arrays cost far 
 :func:`control_torque` is the controller every plant applies; the pybullet arm writes the same expression
 inline (see :mod:`sarl_lib.sim.arm`) and the tests hold the two equal bit for bit.
 """
+
 from __future__ import annotations
 
 import dataclasses

@@ -17,6 +17,7 @@ look 1.4x its floor when it was 2.5x.
 a fresh process, before anything else of the run starts, and (re)writes the run's log with it;
 ``python -m sarl_lib.sim.floor end <log.jsonl>`` (after the last notebook) times it again and appends it.
 """
+
 from __future__ import annotations
 
 import os
@@ -24,8 +25,8 @@ import statistics
 import sys
 import time
 
-from sarl_lib.sim.runlog import LOG_ENV, write_end, write_sample, write_start
 from sarl_lib.sim.arm import Arm, ArmConfig
+from sarl_lib.sim.runlog import LOG_ENV, write_end, write_sample, write_start
 
 #: At least this many timed repeats of the stepping-only rollout (after one warm-up) ...
 REPEATS = 21
@@ -62,7 +63,11 @@ def _timed(cfg):
     cfg = cfg or ArmConfig()
     with Arm(cfg) as arm:
         times = stepping_times(arm)
-    return cfg, {"floor_per_rollout_s": min(times), "median_s": statistics.median(times), "repeats": len(times)}
+    return cfg, {
+        "floor_per_rollout_s": min(times),
+        "median_s": statistics.median(times),
+        "repeats": len(times),
+    }
 
 
 def start_log(path, cfg=None):
@@ -125,8 +130,10 @@ def main(argv):
     import_quietly()
     rec = (start_log if argv[0] == "start" else end_log)(argv[1])
     if argv[0] == "start":
-        print(f"pybullet floor: {1e3 * rec['floor_per_rollout_s']:.2f} ms per rollout "
-              f"({rec['stepping_calls']} stepSimulation calls, fastest of {rec['repeats']}), {rec['workers']} workers")
+        print(
+            f"pybullet floor: {1e3 * rec['floor_per_rollout_s']:.2f} ms per rollout "
+            f"({rec['stepping_calls']} stepSimulation calls, fastest of {rec['repeats']}), {rec['workers']} workers"
+        )
     return 0
 
 

@@ -3,6 +3,7 @@
 
 Angles in radians, lengths in metres; q1 is measured from +x, q2 relative to link 1.
 """
+
 from __future__ import annotations
 
 import math
@@ -118,8 +119,12 @@ def joint_reference(tool_ref, cfg):
     if cfg.ik == "analytic":
         solved = ik_analytic(tool_ref[..., 1:, :], start, lengths=cfg.lengths)
     else:
-        solved = np.stack([ik_jacobian_1mm(r[1:], start, lengths=cfg.lengths)
-                           for r in tool_ref.reshape(-1, cfg.n_samples, 2)]).reshape(*tool_ref.shape[:-2], -1, 2)
+        solved = np.stack(
+            [
+                ik_jacobian_1mm(r[1:], start, lengths=cfg.lengths)
+                for r in tool_ref.reshape(-1, cfg.n_samples, 2)
+            ]
+        ).reshape(*tool_ref.shape[:-2], -1, 2)
     first = np.broadcast_to(start, (*tool_ref.shape[:-2], 1, 2))
     q = np.concatenate([first, solved], axis=-2)
     zero = np.zeros_like(first)
@@ -132,8 +137,10 @@ def check_reference(tool_ref, cfg):
     """``tool_ref`` as a finite float ndarray (n_samples, 2) or (n, n_samples, 2); ValueError otherwise."""
     tool_ref = np.asarray(tool_ref, dtype=float)
     if tool_ref.ndim not in (2, 3) or tool_ref.shape[-2:] != (cfg.n_samples, 2):
-        raise ValueError(f"tool reference must have shape ({cfg.n_samples}, 2) or (n, {cfg.n_samples}, 2), "
-                         f"got {tool_ref.shape}")
+        raise ValueError(
+            f"tool reference must have shape ({cfg.n_samples}, 2) or (n, {cfg.n_samples}, 2), "
+            f"got {tool_ref.shape}"
+        )
     if not np.all(np.isfinite(tool_ref)):
         raise ValueError("tool reference contains NaN or inf")
     return tool_ref

@@ -6,6 +6,7 @@ joint reference by inverse kinematics (facts §1.6), tracks it with the computed
 (facts §1.4), the initial state is not stored.  A plant implements only the closed loop
 (:meth:`Plant._simulate`); IK, differences and forward kinematics run here, vectorised over a whole batch.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -62,8 +63,13 @@ class Plant:
             raise ValueError(f"ref_tool must have shape ({self.cfg.n_samples}, 2), got {q_ref.shape}")
         record = self._records(q_ref[None], qd_ref[None], qdd_ref[None])[0]
         q = record[:, 0:2]
-        return ArmRollout(q=q, qd=record[:, 2:4], torque=record[:, 4:6],
-                          tool=forward_kinematics(q, lengths=self.cfg.lengths), joint_ref=q_ref)
+        return ArmRollout(
+            q=q,
+            qd=record[:, 2:4],
+            torque=record[:, 4:6],
+            tool=forward_kinematics(q, lengths=self.cfg.lengths),
+            joint_ref=q_ref,
+        )
 
     def _records(self, q_ref, qd_ref, qdd_ref):
         """Closed loops of a batch of joint references (each ndarray (n, n_samples, 2)) ->

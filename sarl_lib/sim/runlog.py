@@ -26,6 +26,7 @@ Only what was simulated counts (a trial read from the cache costs nothing), wher
 Trials on remote dask workers are counted only if those workers have the variable.  The analytic plant
 is not counted: it is not pybullet.
 """
+
 from __future__ import annotations
 
 import json
@@ -34,16 +35,29 @@ import time
 from pathlib import Path
 
 LOG_ENV = "SARL_ROLLOUT_LOG"
-_EMPTY = {"rollouts_simulated": None, "floor_per_rollout_s": None, "floor_per_rollout_start_s": None,
-          "floor_per_rollout_end_s": None, "floor_per_rollout_samples_s": None, "floor_samples": None,
-          "workers": None, "floor_s": None, "floor_ratio": None}
+_EMPTY = {
+    "rollouts_simulated": None,
+    "floor_per_rollout_s": None,
+    "floor_per_rollout_start_s": None,
+    "floor_per_rollout_end_s": None,
+    "floor_per_rollout_samples_s": None,
+    "floor_samples": None,
+    "workers": None,
+    "floor_s": None,
+    "floor_ratio": None,
+}
 
 
 def write_start(path, *, floor_per_rollout_s, workers, **extra):
     """(Re)write the run's log at ``path`` with its start line (the floor of one rollout in seconds, the
     workers, the time, ``extra`` fields); returns the line as a dict."""
-    rec = {"event": "start", "time": time.time(), "floor_per_rollout_s": float(floor_per_rollout_s),
-           "workers": int(workers), **extra}
+    rec = {
+        "event": "start",
+        "time": time.time(),
+        "floor_per_rollout_s": float(floor_per_rollout_s),
+        "workers": int(workers),
+        **extra,
+    }
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(rec) + "\n")
@@ -62,8 +76,13 @@ def write_end(path, *, floor_per_rollout_s, **extra):
 def write_sample(path, *, floor_per_rollout_s, **extra):
     """Append a floor timed during the run (``{"event": "sample", ...}``, one ``O_APPEND`` write) to the run's
     log at ``path``; returns the line as a dict."""
-    rec = {"event": "sample", "time": time.time(), "floor_per_rollout_s": float(floor_per_rollout_s),
-           "pid": os.getpid(), **extra}
+    rec = {
+        "event": "sample",
+        "time": time.time(),
+        "floor_per_rollout_s": float(floor_per_rollout_s),
+        "pid": os.getpid(),
+        **extra,
+    }
     _append(path, rec)
     return rec
 
@@ -113,14 +132,21 @@ def run_summary(path, started, wall_time_s):
     rollouts = sum(int(r.get("n", 0)) for r in records[1:] if r.get("event") == "rollouts")
     ends = [r["floor_per_rollout_s"] for r in records[1:] if r.get("event") == "end"]
     end = ends[-1] if ends else None
-    samples = [float(r["floor_per_rollout_s"]) for r in records[1:]
-               if r.get("event") == "sample" and float(r.get("floor_per_rollout_s", 0.0)) > 0.0]
+    samples = [
+        float(r["floor_per_rollout_s"])
+        for r in records[1:]
+        if r.get("event") == "sample" and float(r.get("floor_per_rollout_s", 0.0)) > 0.0
+    ]
     per_rollout = min([head["floor_per_rollout_s"], *samples, *([] if end is None else [end])])
     floor_s = rollouts * per_rollout / head["workers"]
-    return {"rollouts_simulated": rollouts, "floor_per_rollout_s": round(per_rollout, 6),
-            "floor_per_rollout_start_s": round(head["floor_per_rollout_s"], 6),
-            "floor_per_rollout_end_s": None if end is None else round(end, 6),
-            "floor_per_rollout_samples_s": round(min(samples), 6) if samples else None,
-            "floor_samples": len(samples),
-            "workers": head["workers"], "floor_s": round(floor_s, 3),
-            "floor_ratio": round(wall_time_s / floor_s, 3) if floor_s > 0 else None}
+    return {
+        "rollouts_simulated": rollouts,
+        "floor_per_rollout_s": round(per_rollout, 6),
+        "floor_per_rollout_start_s": round(head["floor_per_rollout_s"], 6),
+        "floor_per_rollout_end_s": None if end is None else round(end, 6),
+        "floor_per_rollout_samples_s": round(min(samples), 6) if samples else None,
+        "floor_samples": len(samples),
+        "workers": head["workers"],
+        "floor_s": round(floor_s, 3),
+        "floor_ratio": round(wall_time_s / floor_s, 3) if floor_s > 0 else None,
+    }
