@@ -241,11 +241,6 @@ class Learner:
         an update. Its record (:attr:`updates`) is appended when the update finishes."""
         return self._batch
 
-    @property
-    def rated(self) -> list[dict[str, Any]]:
-        """The ratings as dicts with the rated rollout's ``traj`` (for the rating window)."""
-        return [{**q.as_dict(), "traj": self.rollouts[q.rollout].traj} for q in self._queries]
-
     def ask(self) -> Query | None:
         """The pending query, or None when learning is done. Asking twice returns the same query."""
         return self._pending

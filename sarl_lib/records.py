@@ -16,15 +16,15 @@ never changes a record afterwards:
 Shapes: a trajectory is ``(800, 2)``; ``theta`` is ``(2, n_basis)``; a batch of K rollouts has returns and
 weights ``(K,)`` and acquisition values ``(K, S)`` with S = 1 (whole trajectories) or 4 (segments).
 
-:class:`Validation` and :class:`RatedQuery` replace dicts; for callers that still index them by key
-(``h["true_return"]``, ``dict(q)``) they answer the keys of those dicts (``validation_traj`` for ``traj``;
-a model value that does not exist, as for the PI^BB baseline, is an absent key).
+Records are read by attribute; a value that does not exist (a model score of the PI^BB baseline) is None.
+The trial cache stores them field by field (:mod:`sarl_lib.runs.codec`), :func:`sarl_lib.files.plain` turns
+them into JSON the same way.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -37,38 +37,6 @@ Source = Literal["initial", "acquisition", "random", "volunteered"]
 Decision = Literal["asked", "below threshold", "already rated", "random", "budget spent"]
 
 
-class _ByKey:
-    """Read-only access by the keys of the dict a record replaces (``KEYS``: key -> attribute)."""
-
-    KEYS: ClassVar[dict[str, str]] = {}
-    #: Attributes whose key is absent when the value is None.
-    OPTIONAL: ClassVar[frozenset[str]] = frozenset()
-
-    def as_dict(self) -> dict[str, Any]:
-        """The record as the dict it replaces (same keys, same values)."""
-        out = {}
-        for key, attr in self.KEYS.items():
-            value = getattr(self, attr)
-            if not (value is None and attr in self.OPTIONAL):
-                out[key] = value
-        return out
-
-    def keys(self):
-        return self.as_dict().keys()
-
-    def items(self):
-        return self.as_dict().items()
-
-    def __getitem__(self, key: str) -> Any:
-        return self.as_dict()[key]
-
-    def __contains__(self, key: object) -> bool:
-        return key in self.as_dict()
-
-    def get(self, key: str, default: Any = None) -> Any:
-        return self.as_dict().get(key, default)
-
-
 @dataclass(frozen=True, eq=False)
 class Rollout:
     """An exploration rollout: its id (0, 1, ... in simulation order), its parameters, its trajectory."""
@@ -79,7 +47,7 @@ class Rollout:
 
 
 @dataclass(frozen=True)
-class RatedQuery(_ByKey):
+class RatedQuery:
     """A rating the learner received.
 
     Attributes
@@ -90,17 +58,9 @@ class RatedQuery(_ByKey):
     iteration : 0 for the initial demonstrations, k + 1 for a rating during policy update k.
     rating : the expert's value.
     value : the acquisition value (EPD, unless the learner was configured otherwise) of the rated rollout
-        (segment) when it was chosen; None for D_0, a random query and a volunteered rating. Key "epd".
+        (segment) when it was chosen; None for D_0, a random query and a volunteered rating.
     source : how it was chosen (:data:`Source`).
     """
-
-    KEYS: ClassVar[dict[str, str]] = {
-        "rollout": "rollout",
-        "segment": "segment",
-        "rating": "rating",
-        "iteration": "iteration",
-        "epd": "value",
-    }
 
     query: int | None
     rollout: int
@@ -132,32 +92,13 @@ class AcquisitionPass:
 
 
 @dataclass(frozen=True, eq=False)
-class Validation(_ByKey):
+class Validation:
     """The noiseless rollout of the policy mean theta_k (thesis 6-1-1), recorded before update k's sampling
     (and once after the last update), scored by the hand-coded return and the reward model.
 
     ``model_*`` are None for the PI^BB baseline (no model); ``model_segment_*`` (4,) only for the multi GP.
     ``n_queries`` and ``n_rollouts`` count what the learner had used when it was recorded.
     """
-
-    KEYS: ClassVar[dict[str, str]] = {
-        "iteration": "iteration",
-        "theta": "theta",
-        "validation_traj": "traj",
-        "true_return": "true_return",
-        "true_segment_returns": "true_segment_returns",
-        "viapoint_distance": "viapoint_distance",
-        "viaplane_sse": "viaplane_sse",
-        "n_queries": "n_queries",
-        "n_rollouts": "n_rollouts",
-        "model_return": "model_return",
-        "model_std": "model_std",
-        "model_segment_returns": "model_segment_returns",
-        "model_segment_std": "model_segment_std",
-    }
-    OPTIONAL: ClassVar[frozenset[str]] = frozenset(
-        {"model_return", "model_std", "model_segment_returns", "model_segment_std"}
-    )
 
     iteration: int
     theta: np.ndarray

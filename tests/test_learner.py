@@ -203,26 +203,19 @@ def test_update_records_hold_the_batch_passes_queries_and_weights(reward):
     assert [q.query for q in learner.queries] == list(range(learner.n_queries))
 
 
-def test_history_and_queries_answer_the_keys_of_the_dicts_they_replace():
+def test_records_are_read_by_attribute_only():
     cfg = small_config("single", n_updates=2)
     learner = Learner(cfg, simulate=reference_only)
     rate_all(learner, expert_for(cfg))
     h, q = learner.history[-1], learner.queries[-1]
-    assert (
-        h["validation_traj"] is h.traj
-        and h["true_return"] == h.true_return
-        and "model_segment_returns" not in h
-    )
-    assert dict(q) == {
-        "rollout": q.rollout,
-        "segment": None,
-        "rating": q.rating,
-        "iteration": q.iteration,
-        "epd": q.value,
-    }
-    assert learner.rated[-1]["traj"] is learner.rollouts[q.rollout].traj
+    assert h.model_return is not None and h.model_segment_returns is None  # the single GP has no segments
+    assert q.segment is None and q.value is not None and q.source == "acquisition"
+    for record in (h, q):
+        with pytest.raises(TypeError):
+            record["iteration"]
+    assert not hasattr(learner, "rated")
     baseline = Learner(small_config("true", n_updates=1), simulate=reference_only)
-    assert "model_return" not in baseline.history[0] and baseline.history[0].get("model_return") is None
+    assert baseline.history[0].model_return is None and baseline.history[0].model_std is None
 
 
 def test_a_simulator_passed_in_is_the_only_one_used_and_runs_with_one_blas_thread():
