@@ -1,10 +1,8 @@
-"""Files written so that a crash never leaves half of one, and the one JSON conversion of the library.
+"""Crash-safe file writes and the library's one JSON conversion.
 
-Every file the library writes (tables, records, resolved parameters, cache entries, session headers) goes
-through :func:`atomic_write`: the bytes go to a temporary file in the same folder, are flushed and fsynced,
-the temporary file is renamed over the target and the folder is fsynced, so a reader sees the old file or
-the new one, never a part. A failure removes the temporary file and re-raises; ``ENOSPC`` is reported as a
-full disk naming the file.
+:func:`atomic_write` is the one way the library writes a file (tables, records, figures, provenance, cache
+entries): a reader sees the old file or the new one, never a part of either. :func:`plain` and
+:func:`dumps` turn results into JSON types and deterministic JSON text.
 """
 
 from __future__ import annotations
@@ -16,17 +14,23 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
 
 class DiskFullError(OSError):
-    """The disk (or quota) was full while writing the named file; nothing of the new content was kept."""
+    """The disk or quota was full while writing the named file.
+
+    Nothing of the new content was kept: the target is unchanged.
+    """
 
 
 def fsync_dir(folder: Path) -> None:
-    """fsync a folder so a rename inside it survives a power cut (a no-op where folders cannot be opened)."""
+    """fsync ``folder`` so that a rename inside it survives a power cut.
+
+    A no-op where folders cannot be opened.
+    """
     try:
         fd = os.open(folder, os.O_RDONLY)
     except OSError:
@@ -37,20 +41,38 @@ def fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def atomic_write(path: Path | str, data: bytes | str) -> Path:
-    """Write ``data`` (str is UTF-8 encoded) to ``path`` atomically and durably; returns the path.
+#: A writer for :func:`atomic_write`: writes the whole content into the temporary file at the path given.
+Writer = Callable[[Path], object]
 
-    The parent folder is created if needed. Raises :class:`DiskFullError` on a full disk; any other
-    ``OSError`` propagates. The temporary file never outlives the call."""
+
+def atomic_write(path: Path | str, data: bytes | str | Writer) -> Path:
+    """Write ``data`` to ``path`` atomically and durably; returns ``path``.
+
+    ``data`` is bytes, a str (UTF-8 encoded) or a :data:`Writer` callback, called with the path of the
+    temporary file for writers that want a file name: ``atomic_write(out, lambda tmp: fig.savefig(tmp,
+    format="png"))``. The temporary file's name ends in ``.tmp``, so a writer that infers a format from the
+    name must be given it.
+
+    Contract: the content goes to a temporary file in the target's folder (created if needed), is fsynced,
+    renamed over ``path``, and the folder is fsynced, so a reader or a crash sees the old file or the new
+    one. On any failure (an exception of the writer included) the temporary file is removed and the target
+    is left as it was; the exception propagates with a note naming ``path``, and a full disk or quota is
+    raised as :class:`DiskFullError` naming it.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+    raw = None if callable(data) else data.encode("utf-8") if isinstance(data, str) else bytes(data)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(raw)
-            handle.flush()
-            os.fsync(handle.fileno())
+        if raw is None:
+            os.close(fd)
+            data(Path(tmp))
+            _fsync_file(tmp)
+        else:
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(raw)
+                handle.flush()
+                os.fsync(handle.fileno())
         os.replace(tmp, path)
     except BaseException as exc:
         with _suppress_missing():
@@ -59,9 +81,20 @@ def atomic_write(path: Path | str, data: bytes | str) -> Path:
             raise DiskFullError(
                 exc.errno, f"disk full while writing {path}; the file was not changed"
             ) from exc
+        if isinstance(exc, Exception):
+            exc.add_note(f"while writing {path} (the file was not changed)")
         raise
     fsync_dir(path.parent)
     return path
+
+
+def _fsync_file(name: str) -> None:
+    """fsync the file ``name`` (what a :data:`Writer` wrote through its own handle)."""
+    fd = os.open(name, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 class _suppress_missing:
@@ -73,9 +106,12 @@ class _suppress_missing:
 
 
 def plain(value: Any, *, nan: Any = "keep") -> Any:
-    """``value`` converted to JSON types: dataclasses and mappings to dicts, tuples and arrays to lists,
-    numpy scalars to Python numbers, Paths to strings. ``nan="none"`` turns NaN and infinities into
-    ``None`` (strict JSON); by default they stay floats (Python's json writes them as NaN/Infinity)."""
+    """``value`` converted to JSON types, recursively.
+
+    Dataclasses (their fields) and mappings become dicts, tuples and arrays lists, numpy scalars Python
+    numbers, Paths strings. ``nan="none"`` turns NaN and infinities into ``None`` (strict JSON); by default
+    they stay floats (Python's json writes them as NaN/Infinity).
+    """
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
     if isinstance(value, dict):
@@ -94,7 +130,10 @@ def plain(value: Any, *, nan: Any = "keep") -> Any:
 
 
 def dumps(value: Any, *, indent: int | None = 1, nan: Any = "none") -> str:
-    """Deterministic JSON text of ``value`` (:func:`plain`, sorted keys, strict by default) ending in a newline."""
+    """Deterministic JSON text of ``value``, ending in a newline.
+
+    :func:`plain` first, keys sorted, strict JSON (NaN as null) by default.
+    """
     return json.dumps(plain(value, nan=nan), indent=indent, sort_keys=True, allow_nan=nan != "none") + "\n"
 
 
