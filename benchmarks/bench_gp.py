@@ -32,8 +32,11 @@ import time
 import warnings
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from sarl_lib import gp_search, pibb, seeding, tasks
+from sarl_lib.experts import ExpertConfig, make_expert
+from sarl_lib.learner import LearnerConfig, run_trial
 
 N_RATINGS = 60
 DIMS = (8, 16)
@@ -56,6 +59,7 @@ def data(dim: int, seed: int = SEED) -> tuple[np.ndarray, np.ndarray]:
 
 def _sklearn_fit(X: np.ndarray, y: np.ndarray):
     """scikit-learn GPR with sigma_f^2 * RBF(l) + White(sigma_n^2), our bounds and start, L-BFGS-B."""
+    # late: scikit-learn, only the comparison line needs it, takes seconds to import
     from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
@@ -104,11 +108,6 @@ TRIAL_UPDATES = 20  # the quick profile's n_updates
 
 def trial_fits() -> list[tuple[np.ndarray, np.ndarray]]:
     """The (X, y) of every GP fit of one var-single learner trial (see the module docstring)."""
-    from threadpoolctl import threadpool_limits
-
-    from sarl_lib.experts import ExpertConfig, make_expert
-    from sarl_lib.learner import LearnerConfig, run_trial
-
     task = tasks.TaskConfig(task="viapoint_viaplane", w_point=1.0, w_plane=2.0)
     cfg = LearnerConfig(
         task=task,
@@ -137,8 +136,6 @@ def bench_cap_hits() -> dict[str, float]:
 def run() -> dict[str, float]:
     """Per-dimension figures (``_d8``, ``_d16``), the worst case over the dimensions (unsuffixed) and the
     step-cap hits over a recorded trial's fits."""
-    from threadpoolctl import threadpool_limits
-
     with threadpool_limits(limits=1):  # as the trial workers run (one BLAS thread each)
         per_dim = {dim: bench_dim(dim) for dim in DIMS}
     out: dict[str, float] = {}

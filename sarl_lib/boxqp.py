@@ -8,6 +8,7 @@ explicitly (:data:`QP_SOLVER`): cvxpy's default changes between releases.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse
 
 __all__ = ["QP_SOLVER", "BoxQP", "box_qp"]
 
@@ -38,6 +39,7 @@ class BoxQP:
     """
 
     def __init__(self, n: int, solver: str = QP_SOLVER) -> None:
+        # late: cvxpy takes about 3 s to import, and only the trust-region search's box-decided steps need it
         import cvxpy as cp
 
         if solver not in _QP_OPTIONS:
@@ -158,11 +160,9 @@ _SOLVED = ("solved", "almostsolved")
 
 def _pattern(rows: np.ndarray, shape: tuple):
     """Zero CSC matrix of ``shape`` whose pattern is ``rows`` (flat indices, column-major, sorted)."""
-    import scipy.sparse as sp
-
     m, ncol = shape
     indptr = np.searchsorted(rows, np.arange(ncol + 1) * m).astype(np.int32)
-    return sp.csc_array((np.zeros(len(rows)), (rows % m).astype(np.int32), indptr), shape=(m, ncol))
+    return scipy.sparse.csc_array((np.zeros(len(rows)), (rows % m).astype(np.int32), indptr), shape=(m, ncol))
 
 
 def _primal(raw) -> np.ndarray:

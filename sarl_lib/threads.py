@@ -17,6 +17,8 @@ import contextlib
 import sys
 from typing import Iterator
 
+from threadpoolctl import ThreadpoolController
+
 _controller: tuple[int, object] | None = None  # (len(sys.modules) when built, ThreadpoolController)
 
 
@@ -24,8 +26,6 @@ def _current_controller():
     """The process's ``ThreadpoolController``, rebuilt if modules were imported since it was built."""
     global _controller
     if _controller is None or _controller[0] != len(sys.modules):
-        from threadpoolctl import ThreadpoolController
-
         controller = ThreadpoolController()
         _controller = (len(sys.modules), controller)
     return _controller[1]

@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sarl_lib import paths
+
 
 @pytest.fixture
 def tcp_endpoint():
@@ -70,8 +72,6 @@ def make_reproduce(report: Path, cache_dir: Path, profile: str = "tiny", **popen
     """Start ``make reproduce PROFILE=<profile> REPORT=<report>`` of this checkout, with its own trial cache, in a
     new process group with SIGINT at its default (so a test can interrupt it as a terminal's Ctrl-C would);
     stdout and stderr together."""
-    from sarl_lib import paths
-
     env = {**os.environ, "SARL_CACHE_DIR": str(cache_dir)}
     env.pop("SARL_REPORT_DIR", None)
     return subprocess.Popen(

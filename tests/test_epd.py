@@ -9,7 +9,7 @@ import pytest
 
 from sarl_lib import gp, pibb
 from sarl_lib.epd import expected_policy_divergence
-from sarl_lib.reward_models import MultiGPModel, SegmentGP, SingleGPModel
+from sarl_lib.reward_models import MultiGPModel, SingleGPModel
 
 H = 10.0
 

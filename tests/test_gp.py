@@ -6,14 +6,14 @@ Tolerances are stated where they are used. The data are small, fixed and random.
 
 from __future__ import annotations
 
-import warnings
+import itertools
 
 import numpy as np
 import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-from sarl_lib import gp
+from sarl_lib import gp, gp_search
 
 
 def _problem(D: int, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -190,10 +190,6 @@ def test_posterior_factorises_wherever_lml_does_at_the_box_corners():
     longest length scales, signal and noise at either end): the posterior factorises exactly where the
     likelihood does, and, as the Bounds docstring promises, everywhere (576 corners). Built through
     gp.kernel(X, X) instead of the likelihood's distances, 20 of these matrices were not positive definite."""
-    import itertools
-
-    from sarl_lib import gp_search
-
     agree = ok = 0
     for seed, eps in itertools.product(range(3), (1e-10, 1e-8)):
         rng = np.random.default_rng(seed)

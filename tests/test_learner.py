@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
 
-from sarl_lib import pibb, tasks
+from sarl_lib import dmp, pibb, tasks
 from sarl_lib.experts import ComputerExpert, ExpertConfig
 from sarl_lib.learner import Learner, LearnerConfig, TrialResult, run_trial
 
@@ -169,8 +172,6 @@ def test_config_from_dict_refuses_a_missing_key():
 
 def reference_only(thetas, cfg):
     """A simulator without the arm: the DMP reference itself (the plant tracks it closely)."""
-    from sarl_lib import dmp
-
     return dmp.rollout_batch(thetas, cfg.dmp)
 
 
@@ -239,10 +240,6 @@ def test_a_simulator_passed_in_is_the_only_one_used_and_runs_with_one_blas_threa
 def test_the_learner_never_touches_pybullet_when_given_a_simulator():
     """pybullet made unimportable: the learner imports and runs with a simulator passed in, and nothing it
     imports loads pybullet."""
-    import subprocess
-    import sys
-    import textwrap
-
     code = textwrap.dedent("""
         import sys
         sys.modules["pybullet"] = None  # any "import pybullet" now raises ImportError

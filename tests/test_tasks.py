@@ -7,7 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sarl_lib import tasks
+from sarl_lib import features, reward_models, tasks
+from sarl_lib.figures import trajectories
 
 VIA = tasks.TaskConfig(task="viapoint")
 BOTH = tasks.TaskConfig(task="viapoint_viaplane")
@@ -128,9 +129,6 @@ def test_config_validation():
 
 def test_task_constants_have_one_home():
     """Samples, sample time and segments are defined in tasks only; the other modules use those objects."""
-    from sarl_lib import features, reward_models
-    from sarl_lib.figures import trajectories
-
     # thesis 5-1-1 / facts §6.1: four blocks of 200 samples over 800 samples of 0.01 s
     assert tasks.SEGMENTS == ((1, 200), (201, 400), (401, 600), (601, 800))
     assert (tasks.N_SAMPLES, tasks.DT, tasks.N_SEGMENTS) == (800, 0.01, 4)

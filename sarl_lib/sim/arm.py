@@ -71,7 +71,9 @@ JOINTS = (0, 1)
 
 
 def _pybullet():
-    """The pybullet module, imported on first use (it prints its build time once)."""
+    """The pybullet module, imported when the first arm is built."""
+    # late: pybullet takes about 0.3 s to import and prints a build banner; the learner and every layer
+    # above it import without it (an analytic or given simulator never needs it)
     import pybullet
 
     return pybullet
