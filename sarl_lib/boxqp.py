@@ -1,8 +1,8 @@
-"""The trust-region step of the ML-II search: a box-constrained QP compiled once by cvxpy (DPP).
+"""The box-constrained trust-region QP, compiled once by cvxpy (DPP).
 
-:func:`box_qp` returns the compiled problem for a dimension (one per process and dimension);
-:meth:`BoxQP.solve` re-solves it for new data through the compiled solver data. The solver is named
-explicitly (:data:`QP_SOLVER`): cvxpy's default changes between releases.
+The step of the ML-II search where the box decides it. :func:`box_qp` returns the compiled problem for a
+dimension (one per process and dimension); :meth:`BoxQP.solve` re-solves it for new data through the compiled
+solver data. The solver is named explicitly (:data:`QP_SOLVER`): cvxpy's default changes between releases.
 """
 
 from __future__ import annotations
@@ -21,21 +21,21 @@ _QP_OPTIONS = {"CLARABEL": {"presolve_enable": False, "iterative_refinement_enab
 
 
 class BoxQP:
-    """The trust-region subproblem  min_d g'd + 1/2 |U d|^2  s.t.  lo <= d <= hi,  d (n,).
+    """The trust-region subproblem as a compiled, re-solvable cvxpy problem.
 
-    Built once with cvxpy Parameters g (n,), U (n, n), lo (n,), hi (n,); ``sum_squares(U @ d)`` keeps it
-    DPP (``quad_form`` with a parameter matrix would not be). cvxpy compiles it once, and its solver data
-    (the arrays of ``Problem.get_problem_data``) are then an affine function of the parameter values
-    p = [g, U (row-major), lo, hi]:  data = M [p; 1]. M is read off ``get_problem_data`` at p = 0 and at
-    each unit vector (exact, since DPP makes the map affine; once per dimension, about 0.1-0.4 s). A
-    re-solve only forms M [p; 1] (a gather: every data entry depends on at most one parameter here),
-    writes it into the compiled data in place (fixed sparsity patterns) and calls the solver through
-    cvxpy's ``SolvingChain.solve_via_data`` with ``warm_start=True``, which lets cvxpy's Clarabel
-    interface update the solver's data instead of rebuilding the solver. d is read from the solver's
-    primal vector at the offset cvxpy gave it (checked against ``Problem.unpack_results`` at compile
-    time). This skips cvxpy's per-call parameter application, reduction passes and solution inversion.
-    The compiled data are shared per dimension (module cache) and written in place: not thread-safe;
-    run parallel fits in processes.
+    min_d g'd + 1/2 |U d|^2  s.t.  lo <= d <= hi,  d (n,). Built once with cvxpy Parameters g (n,), U (n, n),
+    lo (n,), hi (n,); ``sum_squares(U @ d)`` keeps it DPP (``quad_form`` with a parameter matrix would not
+    be). cvxpy compiles it once, and its solver data (the arrays of ``Problem.get_problem_data``) are then an
+    affine function of the parameter values p = [g, U (row-major), lo, hi]:  data = M [p; 1]. M is read off
+    ``get_problem_data`` at p = 0 and at each unit vector (exact, since DPP makes the map affine; once per
+    dimension and process). A re-solve only forms M [p; 1] (a gather: every data entry depends on at most one
+    parameter here), writes it into the compiled data in place (fixed sparsity patterns) and calls the solver
+    through cvxpy's ``SolvingChain.solve_via_data`` with ``warm_start=True``, which lets cvxpy's Clarabel
+    interface update the solver's data instead of rebuilding the solver. d is read from the solver's primal
+    vector at the offset cvxpy gave it (checked against ``Problem.unpack_results`` at compile time). This
+    skips cvxpy's per-call parameter application, reduction passes and solution inversion. The compiled data
+    are shared per dimension (module cache) and written in place: not thread-safe; run parallel fits in
+    processes.
     """
 
     def __init__(self, n: int, solver: str = QP_SOLVER) -> None:
@@ -62,7 +62,10 @@ class BoxQP:
         self._offset = self._locate_d()
 
     def _data_at(self, p: np.ndarray) -> tuple[dict, dict[str, np.ndarray]]:
-        """cvxpy's solver data at parameter values ``p`` and its numeric blocks as dense arrays."""
+        """cvxpy's solver data at parameter values ``p``, blocks dense.
+
+        Returns the data and its numeric blocks as dense arrays.
+        """
         n = self.n
         for param, a, b in zip(
             self.params, (0, n, n + n * n, 2 * n + n * n), (n, n + n * n, 2 * n + n * n, 3 * n + n * n)
@@ -79,7 +82,10 @@ class BoxQP:
         return data, blocks
 
     def _compile(self) -> None:
-        """Compile once; read off, block by block, the affine map p -> solver data as a gather."""
+        """Compile, and read off the map p -> solver data.
+
+        Block by block, the affine map p -> solver data as a gather.
+        """
         n_p = self.n * self.n + 3 * self.n
         template, base = self._data_at(np.zeros(n_p))
         probes = [self._data_at(e)[1] for e in np.eye(n_p)]
@@ -103,7 +109,10 @@ class BoxQP:
                 self._gathers.append((values, idx, coef, const))
 
     def _locate_d(self) -> int | None:
-        """Offset of d in the solver's primal vector, checked once against ``unpack_results``."""
+        """Offset of d in the solver's primal vector, or None.
+
+        Checked at compile time against ``unpack_results``; None where it is not found.
+        """
         rng = np.random.default_rng(0)
         n = self.n
         U = np.triu(rng.standard_normal((n, n))) + 3 * np.eye(n)
@@ -119,7 +128,7 @@ class BoxQP:
         return None  # not found: fall back to unpack_results on every solve
 
     def _raw_solve(self, p: np.ndarray):
-        """Write the parameter-dependent data for ``p`` and call the solver through cvxpy."""
+        """Write the data for parameters ``p``; call the solver."""
         for values, idx, coef, const in self._gathers:
             values[:] = coef * p[idx] + const
         return self.chain.solve_via_data(
@@ -127,13 +136,14 @@ class BoxQP:
         )
 
     def solve(self, g: np.ndarray, U: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """The minimiser d ``(n,)`` of g'd + 1/2 |U d|^2 over lo <= d <= hi (``U (n, n)``, any B = U'U
-        positive definite); raises RuntimeError if the solver reports no solution.
+        """The minimiser d ``(n,)`` of the QP, solved in Jacobi scaling.
 
-        The solver sees a scaled copy with data of order one whatever the scale of the likelihood and the
-        conditioning of B: with D = diag(B)^-1/2 (Jacobi scaling) and m = |D g|_inf, d = m D w where w
-        minimises (D g / m)'w + 1/2 |U D w|^2 over lo / (m D) <= w <= hi / (m D), a QP whose curvature
-        matrix has a unit diagonal and whose linear term has inf-norm 1 (same minimiser).
+        Minimises g'd + 1/2 |U d|^2 over lo <= d <= hi (``U (n, n)``, any B = U'U positive definite);
+        raises RuntimeError if the solver reports no solution. The solver sees a scaled copy with data of
+        order one whatever the scale of the likelihood and the conditioning of B: with D = diag(B)^-1/2
+        (Jacobi scaling) and m = |D g|_inf, d = m D w where w minimises (D g / m)'w + 1/2 |U D w|^2 over lo /
+        (m D) <= w <= hi / (m D), a QP whose curvature matrix has a unit diagonal and whose linear term has
+        inf-norm 1 (same minimiser).
         """
         scale = 1.0 / np.sqrt(np.maximum(np.einsum("ij,ij->j", U, U), 1e-300))
         m = max(float(np.max(np.abs(g * scale))), 1e-300)
@@ -141,7 +151,10 @@ class BoxQP:
         return np.clip(w * (m * scale), lo, hi)
 
     def _solve_scaled(self, g: np.ndarray, U: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """The minimiser of the QP for data the caller has scaled (see :meth:`solve`)."""
+        """The minimiser of the QP for data the caller scaled.
+
+        See :meth:`solve` for the scaling.
+        """
         raw = self._raw_solve(np.concatenate([g, U.ravel(), lo, hi]))
         if self._offset is None:
             self.problem.unpack_results(raw, self.chain, self.inverse)
@@ -159,7 +172,10 @@ _SOLVED = ("solved", "almostsolved")
 
 
 def _pattern(rows: np.ndarray, shape: tuple):
-    """Zero CSC matrix of ``shape`` whose pattern is ``rows`` (flat indices, column-major, sorted)."""
+    """Zero CSC matrix of ``shape`` with the pattern ``rows``.
+
+    ``rows`` are flat indices, column-major, sorted.
+    """
     m, ncol = shape
     indptr = np.searchsorted(rows, np.arange(ncol + 1) * m).astype(np.int32)
     return scipy.sparse.csc_array((np.zeros(len(rows)), (rows % m).astype(np.int32), indptr), shape=(m, ncol))
@@ -180,7 +196,10 @@ _QP_CACHE: dict[tuple[int, str], BoxQP] = {}
 
 
 def box_qp(n: int, solver: str = QP_SOLVER) -> BoxQP:
-    """The compiled QP for ``n`` hyperparameters (module-level cache: compiled once per process)."""
+    """The compiled QP for ``n`` hyperparameters.
+
+    From a module-level cache: compiled once per process and dimension.
+    """
     key = (n, solver)
     if key not in _QP_CACHE:
         _QP_CACHE[key] = BoxQP(n, solver)

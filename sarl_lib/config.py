@@ -1,4 +1,4 @@
-"""Frozen, keyword-only configuration dataclasses: validation helpers and strict dict round trips.
+"""Validation helpers and strict dict round trips of configuration dataclasses.
 
 Every configuration in ``sarl_lib`` is a frozen dataclass whose fields are plain values or other such
 dataclasses. :func:`to_dict` turns one into JSON-able types; :func:`from_dict` rebuilds it and refuses,
@@ -17,13 +17,19 @@ import numpy as np
 
 
 def check_choice(name: str, value: Any, allowed: tuple) -> None:
-    """Raise ``ValueError`` quoting ``value`` and ``allowed`` unless ``value`` is one of them."""
+    """Raise ``ValueError`` unless ``value`` is one of ``allowed``.
+
+    The message quotes the value and the allowed ones.
+    """
     if value not in allowed:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
 
 
 def check_positive(name: str, value: float, *, strict: bool = True) -> None:
-    """Raise ``ValueError`` unless ``value`` is a finite number > 0 (>= 0 when ``strict`` is False)."""
+    """Raise ``ValueError`` unless ``value`` is a finite positive number.
+
+    Positive is > 0, or >= 0 when ``strict`` is False.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ValueError(f"{name} must be a finite number; got {value!r}")
     if value < 0 or (strict and value == 0):
@@ -43,8 +49,11 @@ def check_real(
     low_open: bool = False,
     high_open: bool = False,
 ) -> float:
-    """``value`` as a finite float in the interval from ``low`` to ``high`` (closed unless ``low_open`` /
-    ``high_open``); ``ValueError`` naming ``name``, the interval and the value otherwise."""
+    """``value`` as a finite float between ``low`` and ``high``.
+
+    The interval is closed unless ``low_open`` / ``high_open``; otherwise ``ValueError`` naming ``name``,
+    the interval and the value.
+    """
     ok = _is_real(value) and math.isfinite(value)
     ok = ok and (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
     if not ok:
@@ -54,8 +63,11 @@ def check_real(
 
 
 def check_int(name: str, value: Any, low: int | None = None, high: int | None = None) -> int:
-    """``value`` as an int in [low, high] (either end may be open-ended with None); bools and floats are
-    refused; ``ValueError`` naming ``name`` otherwise."""
+    """``value`` as an int in [low, high].
+
+    Either end may be None (unbounded); bools and floats are refused; ``ValueError`` naming ``name``
+    otherwise.
+    """
     ok = not isinstance(value, bool) and isinstance(value, (int, np.integer))
     ok = ok and (low is None or value >= low) and (high is None or value <= high)
     if not ok:
@@ -67,7 +79,10 @@ def check_int(name: str, value: Any, low: int | None = None, high: int | None = 
 def check_pair(
     name: str, value: Any, low: float = -math.inf, high: float = math.inf, *, low_open: bool = False
 ) -> tuple[float, float]:
-    """``value`` as a tuple of two finite floats, each in the interval (see :func:`check_real`)."""
+    """``value`` as a pair of finite floats in the interval.
+
+    Each entry is checked as by :func:`check_real`.
+    """
     try:
         items = tuple(value)
     except TypeError:
@@ -78,7 +93,10 @@ def check_pair(
 
 
 def check_literals(obj: Any) -> None:
-    """Validate every ``Literal``-typed field of dataclass ``obj`` (call from ``__post_init__``)."""
+    """Validate every ``Literal``-typed field of dataclass ``obj``.
+
+    Call it from ``__post_init__``.
+    """
     hints = typing.get_type_hints(type(obj))
     for field in dataclasses.fields(obj):
         hint = hints[field.name]
@@ -92,16 +110,21 @@ ADDED = "added_with_neutral_default"
 
 
 def added(default: Any) -> Any:
-    """A dataclass field for an option added later whose ``default`` reproduces the behaviour from before
-    it existed: :func:`to_dict` leaves it out while it has that default and :func:`from_dict` accepts a
-    stored config without it, so stored configs (session files, records) keep their meaning and their
-    bytes. Never change such a default."""
+    """A dataclass field for an option added after configs were stored.
+
+    Its ``default`` reproduces the behaviour from before the option existed: :func:`to_dict` leaves it out
+    while it has that default and :func:`from_dict` accepts a stored config without it, so stored configs
+    (session files, records) keep their meaning and their bytes. Never change such a default.
+    """
     return dataclasses.field(default=default, metadata={ADDED: True})
 
 
 def to_dict(obj: Any) -> dict[str, Any]:
-    """Plain JSON-able dict of a (nested) config dataclass; tuples become lists; options added later
-    (:func:`added`) only when they differ from their neutral default."""
+    """Plain JSON-able dict of a (nested) config dataclass.
+
+    Tuples become lists; options added later (:func:`added`) appear only when they differ from their
+    neutral default.
+    """
     out: dict[str, Any] = {}
     for field in dataclasses.fields(obj):
         value = getattr(obj, field.name)
@@ -116,10 +139,10 @@ def to_dict(obj: Any) -> dict[str, Any]:
 
 
 def from_dict(cls: type, data: Any, where: str = "") -> Any:
-    """Rebuild config dataclass ``cls`` from ``data``, strictly: every field must be given, except an
-    option added later with its neutral default (:func:`added`).
+    """Rebuild config dataclass ``cls`` from ``data``, strictly.
 
-    A stored configuration (a session file, a cached trial) must not change meaning when a default
+    Every field must be given, except an option added later with its neutral default (:func:`added`). A
+    stored configuration (a session file, a cached trial) must not change meaning when a default
     changes, so no other default is filled in here.
 
     Raises

@@ -1,13 +1,14 @@
-"""Discrete dynamic movement primitives (DMPs), one per tool coordinate, as in the original implementation.
+"""Discrete dynamic movement primitives (DMPs), one per tool coordinate.
 
-The policy of the thesis (Section 1-1, 2-3-2) is a pair of discrete DMPs [Ijspeert, Nakanishi, Schaal], one
-for tool x and one for tool y, with 20 radial basis functions each. This module follows the original MATLAB
-implementation exactly (facts §3), quirks included:
+As in the original implementation. The policy of the thesis (Section 1-1, 2-3-2) is a pair of discrete DMPs
+[Ijspeert, Nakanishi, Schaal], one for tool x and one for tool y, with 20 radial basis functions each. This
+module follows the original MATLAB implementation exactly (facts §3), quirks included:
 
 * time constant ``tau = 0.5 / duration`` (the 0.5 s nominal convention), i.e. 0.0625 for 8 s;
 * canonical phase by explicit Euler, ``x_1 = 1``, ``x_k = x_{k-1} (1 - alpha_x tau dt)``;
 * centres ``c_i = exp(-alpha_x 0.5 (i-1)/(n_basis-1))`` (evenly spaced in time over the duration), widths
-  ``h_i = 1 / (0.55 (c_{i+1} - c_i))**2`` with ``h_n = h_{n-1}``, basis ``psi_i(x) = exp(-h_i (x - c_i)**2 / 2)``;
+  ``h_i = 1 / (0.55 (c_{i+1} - c_i))**2`` with ``h_n = h_{n-1}``,
+  basis ``psi_i(x) = exp(-h_i (x - c_i)**2 / 2)``;
 * forcing ``f_k = x_k sum_i w_i psi_i(x_k) / (sum_i psi_i(x_k) + n_basis 1e-10)``, **no** (g - y0) amplitude
   scaling;
 * transformation system with ``z_1 = 0``, ``y_1 = y0`` and, for k >= 2,
@@ -92,7 +93,10 @@ class DMPConfig:
 
 
 def tau(cfg: DMPConfig) -> float:
-    """Time constant ``0.5 / duration`` of the original (0.0625 for 8 s); facts §3."""
+    """Time constant ``0.5 / duration`` of the original (facts §3).
+
+    0.0625 for the 8 s movement.
+    """
     return 0.5 / cfg.duration
 
 
@@ -108,7 +112,9 @@ def _horizon(cfg: DMPConfig, horizon: int | None) -> int:
 
 
 def phase(cfg: DMPConfig, *, horizon: int | None = None) -> np.ndarray:
-    """Canonical phase by explicit Euler, ``x_1 = 1``, ``x_k = x_{k-1} (1 - alpha_x tau dt)``.
+    """Canonical phase by explicit Euler (facts §3).
+
+    ``x_1 = 1``, ``x_k = x_{k-1} (1 - alpha_x tau dt)``.
 
     Parameters
     ----------
@@ -128,7 +134,9 @@ def phase(cfg: DMPConfig, *, horizon: int | None = None) -> np.ndarray:
 
 
 def centres(cfg: DMPConfig) -> np.ndarray:
-    """Basis centres ``c_i = exp(-alpha_x 0.5 (i-1)/(n_basis-1))``, from 1 down to exp(-alpha_x/2).
+    """Basis centres ``c_i = exp(-alpha_x 0.5 (i-1)/(n_basis-1))``.
+
+    From 1 down to exp(-alpha_x/2).
 
     Returns
     -------
@@ -138,7 +146,9 @@ def centres(cfg: DMPConfig) -> np.ndarray:
 
 
 def widths(cfg: DMPConfig) -> np.ndarray:
-    """Basis widths ``h_i = 1 / (0.55 (c_{i+1} - c_i))**2`` with ``h_n = h_{n-1}`` (facts §3).
+    """Basis widths ``h_i = 1 / (0.55 (c_{i+1} - c_i))**2`` (facts §3).
+
+    The last width repeats the one before: ``h_n = h_{n-1}``.
 
     Returns
     -------
@@ -165,7 +175,9 @@ def basis(x: np.ndarray, cfg: DMPConfig) -> np.ndarray:
 
 
 def forcing_basis(cfg: DMPConfig, *, horizon: int | None = None) -> np.ndarray:
-    """Matrix ``Phi`` with ``f_k = Phi[k] @ w``: ``Phi[k, i] = x_k psi_i(x_k) / (sum_j psi_j(x_k) + n 1e-10)``.
+    """Matrix ``Phi`` of the forcing term: ``f_k = Phi[k] @ w``.
+
+    ``Phi[k, i] = x_k psi_i(x_k) / (sum_j psi_j(x_k) + n 1e-10)``.
 
     Returns
     -------
@@ -178,7 +190,9 @@ def forcing_basis(cfg: DMPConfig, *, horizon: int | None = None) -> np.ndarray:
 
 
 def forcing(thetas: np.ndarray, cfg: DMPConfig, *, horizon: int | None = None) -> np.ndarray:
-    """Forcing terms of a batch of parameter matrices (facts §3, no amplitude scaling).
+    """Forcing terms of a batch of parameter matrices (facts §3).
+
+    No amplitude scaling, as the original.
 
     Parameters
     ----------
@@ -202,7 +216,7 @@ def forcing(thetas: np.ndarray, cfg: DMPConfig, *, horizon: int | None = None) -
 
 
 def integrate(f: np.ndarray, cfg: DMPConfig) -> np.ndarray:
-    """Explicit-Euler transformation system of the original, driven by given forcing terms (facts §3).
+    """The original's explicit-Euler transformation system, given forcing terms (facts §3).
 
     ``z_1 = 0``, ``y_1 = y0``; for k >= 2: ``zd_k = tau (alpha_z (beta_z (g - y_{k-1}) - z_{k-1}) + f_k)``,
     ``z_k = z_{k-1} + dt zd_k``, ``y_k = y_{k-1} + dt tau z_{k-1}``.
@@ -219,9 +233,9 @@ def integrate(f: np.ndarray, cfg: DMPConfig) -> np.ndarray:
 
     Notes
     -----
-    The recurrence runs per rollout and coordinate on Python floats: the same IEEE operations in the same order
-    as the elementwise array form (bit-identical to it, ``tests/test_dmp.py``), without an array operation's
-    call overhead per sample (5 ms per call of 800 samples before, 0.3 ms per rollout now).
+    The recurrence runs per rollout and coordinate on Python floats: the same IEEE operations in the same
+    order as the elementwise array form (bit-identical to it, ``tests/test_dmp.py``), without an array
+    operation's call overhead per sample, which costs more than the arithmetic (docs/performance.md).
     """
     t = tau(cfg)
     dt, az, bz = cfg.dt, cfg.alpha_z, cfg.beta_z
@@ -281,12 +295,12 @@ def rollout(theta: np.ndarray, cfg: DMPConfig, *, horizon: int | None = None) ->
 
 
 def target_forcing(traj: np.ndarray, cfg: DMPConfig) -> np.ndarray:
-    """Forcing terms that make the integration scheme reproduce ``traj`` exactly (inverse of :func:`integrate`).
+    """Forcing terms under which :func:`integrate` reproduces ``traj`` exactly.
 
-    From ``y_k = y_{k-1} + dt tau z_{k-1}``: ``z_k = (y_{k+1} - y_k) / (dt tau)`` for k = 1..N-1; from
-    ``z_k = z_{k-1} + dt zd_k``: ``zd_k = (z_k - z_{k-1}) / dt``; then
-    ``f_k = zd_k / tau - alpha_z (beta_z (g - y_{k-1}) - z_{k-1})`` for k = 2..N-1. f_N moves only z_N, which
-    no position depends on, so it is not determined.
+    The inverse of :func:`integrate`. From ``y_k = y_{k-1} + dt tau z_{k-1}``:
+    ``z_k = (y_{k+1} - y_k) / (dt tau)`` for k = 1..N-1; from ``z_k = z_{k-1} + dt zd_k``:
+    ``zd_k = (z_k - z_{k-1}) / dt``; then ``f_k = zd_k / tau - alpha_z (beta_z (g - y_{k-1}) - z_{k-1})``
+    for k = 2..N-1. f_N moves only z_N, which no position depends on, so it is not determined.
 
     Parameters
     ----------
@@ -306,7 +320,7 @@ def target_forcing(traj: np.ndarray, cfg: DMPConfig) -> np.ndarray:
 
 
 def fit(traj: np.ndarray, cfg: DMPConfig) -> np.ndarray:
-    """Imitation: least-squares DMP weights whose forcing term matches a demonstration's.
+    """Imitation: least-squares DMP weights matching a demonstration's forcing.
 
     Solves ``min_w || Phi[1:N-1] w_d - f_d ||^2`` per coordinate d, with ``Phi`` from :func:`forcing_basis`
     and ``f_d`` from :func:`target_forcing`. The demonstration should start at ``cfg.start`` (at rest) and

@@ -1,10 +1,11 @@
-"""Expected policy divergence (thesis 4-4-1 for whole trajectories, 5-3 per trajectory segment).
+"""Expected policy divergence (EPD) of a candidate rating.
 
-For a candidate rollout (or one of its segments) take the model's predictive mean mu and standard
-deviation sigma there, form the two sigma points mu + sigma and mu - sigma, add each as a hypothetical
-rating with the hyperparameters held fixed, recompute the returns of the current batch and its PI^BB
-weights P*, and average the two divergences KL(P* || P~) from the current weights P~ (thesis 4-4-1, last
-equation). In the per-segment version only that segment's GP is altered (thesis 5-3).
+Thesis 4-4-1 for whole trajectories, 5-3 per trajectory segment. For a candidate rollout (or one of its
+segments) take the model's predictive mean mu and standard deviation sigma there, form the two sigma points mu
++ sigma and mu - sigma, add each as a hypothetical rating with the hyperparameters held fixed, recompute the
+returns of the current batch and its PI^BB weights P*, and average the two divergences KL(P* || P~) from the
+current weights P~ (thesis 4-4-1, last equation). In the per-segment version only that segment's GP is altered
+(thesis 5-3).
 """
 
 from __future__ import annotations
@@ -15,7 +16,10 @@ from sarl_lib import pibb
 
 
 def batch_weights(returns: np.ndarray, h: float) -> np.ndarray:
-    """PI^BB weights (thesis Alg. 1 lines 13-15) along the last axis of ``returns (..., K)``."""
+    """PI^BB weights along the last axis of ``returns (..., K)``.
+
+    Thesis Alg. 1 lines 13-15, per batch.
+    """
     flat = returns.reshape(-1, returns.shape[-1])
     return np.stack([pibb.weights(r, h) for r in flat]).reshape(returns.shape)
 

@@ -46,20 +46,29 @@ class ExpertConfig:
 
 
 def objective_segments(task: tasks.TaskConfig) -> tuple[int, ...]:
-    """0-based segments that carry an objective term (the viapoint in 1, the viaplane in 3)."""
+    """0-based segments that carry an objective term.
+
+    The viapoint's segment 1, and the viaplane's segment 3.
+    """
     return (1,) if task.task == "viapoint" else (1, 3)
 
 
 def objective_weights(task: tasks.TaskConfig, floor: float = 0.1) -> tuple[float, ...]:
-    """Per-segment weights of the acquisition values (thesis 7-3, "expert-weighted segments"): 1 where the
-    task's objective has a term (:func:`objective_segments`), ``floor`` elsewhere."""
+    """Per-segment weights of the acquisition values (thesis 7-3).
+
+    "Expert-weighted segments": 1 where the task's objective has a term (:func:`objective_segments`),
+    ``floor`` elsewhere.
+    """
     config.check_real("floor", floor, 0.0, 1.0, low_open=True)
     return tuple(1.0 if s in objective_segments(task) else float(floor) for s in range(tasks.N_SEGMENTS))
 
 
 def worst_segment(trajs: np.ndarray, task: tasks.TaskConfig) -> tuple[int, int]:
-    """``(rollout index, segment)`` of the lowest true segment return among ``trajs (K, 800, 2)``: the
-    segment a computer expert volunteers a rating for (thesis 7-3, "expert interrupts")."""
+    """``(rollout index, segment)`` of the lowest true segment return.
+
+    Among ``trajs (K, 800, 2)``: the segment a computer expert volunteers a rating for (thesis 7-3,
+    "expert interrupts").
+    """
     returns = np.asarray(tasks.true_segment_returns(trajs, task), float)  # (K, 4)
     j, s = np.unravel_index(int(np.argmin(returns)), returns.shape)
     return int(j), int(s)
@@ -90,11 +99,11 @@ class ComputerExpert:
 
 @dataclass
 class ReplayExpert:
-    """The ratings of a recorded session, answered in order (thesis human-expert runs, headless).
+    """The ratings of a recorded session, answered in order.
 
-    With ``queries`` (the recorded ``Query.describe()`` dicts) every query asked is checked against the
-    recorded one, so a session replayed under a configuration or code that asks differently is refused
-    instead of silently answered with the wrong ratings.
+    The thesis's human-expert runs, headless. With ``queries`` (the recorded ``Query.describe()`` dicts) every
+    query asked is checked against the recorded one, so a session replayed under a configuration or code that
+    asks differently is refused instead of silently answered with the wrong ratings.
     """
 
     ratings: Sequence[float]
@@ -119,11 +128,11 @@ class ReplayExpert:
 
 @dataclass(frozen=True)
 class SimulatedHumanExpert:
-    """A stand-in for a person where no recorded rating session exists (labelled "simulated").
+    """A stand-in for a person where no session was recorded.
 
-    People rate on a scale of their own: the thesis's author used about 0 (bad) ... 9 (good) with one
-    decimal, and 0 for segments without an objective (facts §8.5). This rater maps the hand-coded
-    return R <= 0 monotonically onto 0 ... 10,
+    Results that use it are labelled "simulated". People rate on a scale of their own: the thesis's author
+    used about 0 (bad) ... 9 (good) with one decimal, and 0 for segments without an objective (facts §8.5).
+    This rater maps the hand-coded return R <= 0 monotonically onto 0 ... 10,
 
         rating = 10 exp(-sqrt(-R) / scale),
 
@@ -132,8 +141,8 @@ class SimulatedHumanExpert:
 
     ``scale`` = 0.15 m puts the initial demonstrations (viapoint distance about 0.24 m, plane error
     sqrt(SSE) about 0.17 m) near 2 on the scale, as a person uses the range of what they are shown, and
-    still separates 1 cm from 2 cm by about 0.6 -- twice the judgement noise. (With 0.05 m every initial
-    rollout rated about 0.1, below the noise, and the multi-GP and two-objective runs learned from noise.)
+    still separates 1 cm from 2 cm by about 0.6 -- twice the judgement noise; a scale of 0.05 m would rate
+    every initial rollout about 0.1, below the noise.
     """
 
     task: tasks.TaskConfig

@@ -1,12 +1,12 @@
-"""Time-segment feature functions of the reward models (thesis Section 5-1; facts §6.1-6.2).
+"""Time-segment features of the reward models (thesis 5-1; facts §6.1-6.2).
 
 A trajectory of 800 samples is cut into 4 equal time segments of 200 samples (thesis 5-1-1, Fig. 5-1). Per
 segment the features are the mean tool x and mean tool y and, optionally, the sample variances of x and y
 with N - 1 normalisation (MATLAB ``var``), thesis 5-1-2.
 
-The multi-GP model (thesis 5-2) gives segment s's GP the row ``segment_features(...)[..., s, :]``; the single-GP
-model (thesis 5-1-2, Fig. 5-2) concatenates all segments feature-major with :func:`single_gp_inputs`, as the
-original (facts §6.2).
+The multi-GP model (thesis 5-2) gives segment s's GP the row ``segment_features(...)[..., s, :]``; the
+single-GP model (thesis 5-1-2, Fig. 5-2) concatenates all segments feature-major with
+:func:`single_gp_inputs`, as the original (facts §6.2).
 """
 
 from __future__ import annotations
@@ -68,6 +68,9 @@ def single_gp_inputs(seg_feats: np.ndarray) -> np.ndarray:
 
 
 def feature_names(variance: bool) -> tuple[str, ...]:
-    """Names of the :func:`single_gp_inputs` entries, e.g. ``("mean_x_1", ..., "var_y_4")`` (1-based segments)."""
+    """Names of the :func:`single_gp_inputs` entries, 1-based segments.
+
+    E.g. ``("mean_x_1", ..., "var_y_4")``.
+    """
     kinds = ("mean_x", "mean_y") + (("var_x", "var_y") if variance else ())
     return tuple(f"{kind}_{s + 1}" for kind in kinds for s in range(N_SEGMENTS))

@@ -1,4 +1,4 @@
-"""Gaussian process maths (thesis 4-3): kernel, marginal likelihood and gradient, posterior, conditioning.
+"""Gaussian process maths (thesis 4-3): kernel, likelihood, posterior, conditioning.
 
 The GP is the one the original code used (facts §6.3): zero prior mean, squared-exponential ARD kernel
 (thesis Eq. 4-1), Gaussian rating noise. Hyperparameters live in log space::
@@ -8,7 +8,7 @@ The GP is the one the original code used (facts §6.3): zero prior mean, squared
 * :func:`lml` -- log marginal likelihood (Eq. 4-6) and its analytic gradient w.r.t. ``log_params``;
   :func:`lml_hessian` adds its exact Hessian (for the search's curvature model). A search that wants the
   Hessian only at some points calls :func:`lml_terms` (value, gradient and the factorisation's
-  intermediates) and then :func:`hessian_from_terms` with the :func:`sq_diffs` of X, computed once.
+  intermediates) and then :func:`hessian_from_terms` with the :func:`sq_diffs` of X, computed per fit.
 * :func:`posterior`, :func:`predict`, :func:`cov` -- the posterior (Eqs. 4-3, 4-4) through a Cholesky
   factor; :func:`condition` adds one point with the hyperparameters fixed by a rank-one extension of the
   factor (O(n^2)); :func:`hypothetical_means` does the same for many candidates at once, in closed form.
@@ -55,10 +55,10 @@ def _split(log_params: np.ndarray) -> tuple[np.ndarray, float, float]:
 
 
 def _sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Squared Euclidean distances ``(a, b)`` between the rows of ``A (a, D)`` and ``B (b, D)``.
+    """Squared Euclidean distances ``(a, b)`` between rows of A and B.
 
-    Expanded as |a|^2 + |b|^2 - 2 a'b after centring both on B's mean, so that a large common offset
-    (relative to the spread) does not cancel the differences away.
+    ``A (a, D)``, ``B (b, D)``. Expanded as |a|^2 + |b|^2 - 2 a'b after centring both on B's mean, so that a
+    large common offset (relative to the spread) does not cancel the differences away.
     """
     c = B.mean(axis=0)
     A, B = A - c, B - c
@@ -70,7 +70,10 @@ def _sq_dist(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 def _self_sq_dist(Z: np.ndarray) -> np.ndarray:
-    """Squared distances ``(n, n)`` between the rows of ``Z (n, D)``, which the caller has centred."""
+    """Squared distances ``(n, n)`` between the rows of ``Z (n, D)``.
+
+    The caller has centred Z.
+    """
     d2 = Z @ Z.T
     sq = d2.diagonal().copy()
     d2 *= -2.0
@@ -80,7 +83,7 @@ def _self_sq_dist(Z: np.ndarray) -> np.ndarray:
 
 
 def kernel(A: np.ndarray, B: np.ndarray, log_params: np.ndarray) -> np.ndarray:
-    """Noise-free ARD squared-exponential covariance ``K(A, B) (a, b)`` (thesis Eqs. 4-1, 4-2).
+    """Noise-free ARD squared-exponential covariance ``K(A, B)`` (thesis Eqs. 4-1, 4-2).
 
     k(x, x') = sigma_f^2 exp(-1/2 sum_d (x_d - x'_d)^2 / l_d^2); ``A (a, D)``, ``B (b, D)``.
     """
@@ -96,7 +99,10 @@ def _add_noise(K: np.ndarray, sigma_n: float) -> np.ndarray:
 
 
 def _cholesky(K: np.ndarray) -> np.ndarray | None:
-    """Lower Cholesky factor of ``K (n, n)``, or None when K is not numerically positive definite."""
+    """Lower Cholesky factor of ``K (n, n)``, or None.
+
+    None when K is not numerically positive definite.
+    """
     L, info = lapack.dpotrf(K, lower=1, clean=1)
     return L if info == 0 else None
 
@@ -105,7 +111,7 @@ def _cholesky(K: np.ndarray) -> np.ndarray | None:
 # Log marginal likelihood (thesis Eq. 4-6) and its gradient
 # ----------------------------------------------------------------------------------------------------------
 def _train_cov(X: np.ndarray, log_params: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """The training covariance, computed one way for the likelihood and the posterior alike.
+    """The training covariance, one computation for likelihood and posterior.
 
     Returns ``Z (n, D)`` = (X - mean of X) / l (centred: the sums of :func:`lml` are shift-invariant and
     free of cancellation), ``Kf (n, n)`` = K(X, X) of Eq. 4-1 built from the distances of
@@ -118,11 +124,12 @@ def _train_cov(X: np.ndarray, log_params: np.ndarray) -> tuple[np.ndarray, np.nd
 
 
 def lml_terms(log_params: np.ndarray, X: np.ndarray, y: np.ndarray):
-    """Value, gradient and the intermediates :func:`hessian_from_terms` reuses, or None when K_y cannot be
-    factorised (or a hyperparameter is not finite); ``log_params`` (D + 2,), ``X`` (n, D), ``y`` (n,), floats.
+    """LML value, gradient and the intermediates of its factorisation.
 
-    Returns ``(value, grad (D + 2,), Z (n, D), Kf (n, n), sn, Kinv (n, n), alpha (n,), M (n, n))`` with
-    M = W .* Kf and W = alpha alpha' - K_y^-1 (see :func:`lml`).
+    ``log_params`` (D + 2,), ``X`` (n, D), ``y`` (n,), floats. None when K_y cannot be factorised (or a
+    hyperparameter is not finite); otherwise :func:`hessian_from_terms` reuses the result. Returns
+    ``(value, grad (D + 2,), Z (n, D), Kf (n, n), sn, Kinv (n, n), alpha (n,), M (n, n))`` with M = W .* Kf
+    and W = alpha alpha' - K_y^-1 (see :func:`lml`).
     """
     if not np.all(np.isfinite(log_params)):
         return None
@@ -144,7 +151,9 @@ def lml_terms(log_params: np.ndarray, X: np.ndarray, y: np.ndarray):
 
 
 def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
-    """Log marginal likelihood (thesis Eq. 4-6) and its gradient w.r.t. ``log_params``.
+    """Log marginal likelihood (thesis Eq. 4-6) and its gradient.
+
+    The gradient is w.r.t. ``log_params``.
 
     log p(y | X) = -1/2 y' K_y^-1 y - 1/2 log|K_y| - n/2 log 2 pi, with K_y = K(X, X) + sigma_n^2 I.
     With alpha = K_y^-1 y and W = alpha alpha' - K_y^-1, d log p / d theta = 1/2 tr(W dK_y/d theta)
@@ -168,15 +177,16 @@ def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np
 
 
 class SqDiffs(NamedTuple):
-    """What a search computes once per data set ``X (n, D)`` for :func:`hessian_from_terms`.
+    """Per-data-set arrays of :func:`hessian_from_terms`, with its scratch.
+
+    What a search computes once per data set ``X (n, D)``:
 
     full : ndarray (D, n, n)   entry (d, i, j) = (x_id - x_jd)^2
     upper : ndarray (D, m)     the same for the m = n (n - 1) / 2 pairs i < j (the diagonal is 0)
     pairs : tuple of two ndarray (m,)   those pairs' (i, j)
     work : ndarray (2, D + 2, n, n)   scratch that every :func:`hessian_from_terms` call overwrites (so one
-        SqDiffs serves one search at a time). Allocating these 0.3-0.5 MB afresh in every call cost more
-        than the matrix products that fill them (each new block is page-faulted in on first touch: 0.5 ms
-        against 0.2 ms per Hessian at D = 8, n = 60).
+        SqDiffs serves one search at a time): allocating it per call costs more than the matrix products
+        that fill it, as every new block is page-faulted in on first touch (docs/performance.md).
     """
 
     full: np.ndarray
@@ -197,7 +207,9 @@ def sq_diffs(X: np.ndarray) -> SqDiffs:
 def lml_hessian(
     log_params: np.ndarray, X: np.ndarray, y: np.ndarray, sq: SqDiffs | None = None
 ) -> tuple[float, np.ndarray, np.ndarray]:
-    """:func:`lml`, its gradient and its exact Hessian ``(D + 2, D + 2)`` w.r.t. ``log_params``.
+    """:func:`lml`, its gradient and its exact Hessian.
+
+    Derivatives w.r.t. ``log_params``; the Hessian is ``(D + 2, D + 2)``.
 
     ``sq`` are the :func:`sq_diffs` of X (computed here when not given). Returns
     ``(-inf, zeros, zeros)`` where :func:`lml` fails; see :func:`hessian_from_terms` for the formula.
@@ -211,10 +223,10 @@ def lml_hessian(
 
 
 def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: SqDiffs) -> np.ndarray:
-    """The exact LML Hessian ``(p, p)``, p = D + 2, from one factorisation's ``terms`` (:func:`lml_terms`).
+    """The exact LML Hessian ``(p, p)`` from one factorisation's terms.
 
-    Differentiating Eq. 5.9 of Rasmussen & Williams once more, with K_i = dK_y/d theta_i, A_i = K_y^-1 K_i
-    and b_i = K_i alpha:
+    p = D + 2; ``terms`` are those of :func:`lml_terms`. Differentiating Eq. 5.9 of Rasmussen & Williams once
+    more, with K_i = dK_y/d theta_i, A_i = K_y^-1 K_i and b_i = K_i alpha:
 
         d^2 log p / d theta_i d theta_j = 1/2 tr(W K_ij) - b_i' K_y^-1 b_j + 1/2 tr(A_i A_j),
 
@@ -256,7 +268,10 @@ def hessian_from_terms(terms: tuple, log_params: np.ndarray, sq: SqDiffs) -> np.
 
 
 def _cho_solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``K^-1 b`` from the lower Cholesky factor ``L`` of K (LAPACK potrs); ``b (n,)`` or ``(n, k)``."""
+    """``K^-1 b`` from the lower Cholesky factor ``L`` of K.
+
+    LAPACK potrs; ``b`` is ``(n,)`` or ``(n, k)``.
+    """
     x, info = lapack.dpotrs(L, b, lower=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"potrs failed with info={info}")
@@ -264,7 +279,10 @@ def _cho_solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _inverse_from_cholesky(L: np.ndarray) -> np.ndarray:
-    """``K^-1 (n, n)`` from the lower Cholesky factor ``L`` of K (LAPACK potri, symmetrised)."""
+    """``K^-1 (n, n)`` from the lower Cholesky factor ``L`` of K.
+
+    LAPACK potri, symmetrised.
+    """
     inv, info = lapack.dpotri(L, lower=1)  # lower triangle of K^-1; the upper one keeps L's zeros
     if info != 0:
         raise np.linalg.LinAlgError(f"potri failed with info={info}")
@@ -303,19 +321,20 @@ class Posterior:
 
     @property
     def noise_var(self) -> float:
-        """sigma_n^2."""
+        """The noise variance sigma_n^2 of a rating."""
         return float(np.exp(2.0 * self.log_params[-1]))
 
     @property
     def signal_var(self) -> float:
-        """sigma_f^2 (the prior variance of the latent f)."""
+        """The prior variance sigma_f^2 of the latent f."""
         return float(np.exp(2.0 * self.log_params[-2]))
 
 
 def posterior(X: np.ndarray, y: np.ndarray, log_params: np.ndarray) -> Posterior:
-    """Posterior of the GP given ``X (n, D)``, ``y (n,)`` and ``log_params (D + 2,)``.
+    """Posterior of the GP given data and hyperparameters.
 
-    Raises ``numpy.linalg.LinAlgError`` when K(X, X) + sigma_n^2 I is not numerically positive definite.
+    ``X (n, D)``, ``y (n,)``, ``log_params (D + 2,)``. Raises ``numpy.linalg.LinAlgError`` when K(X, X) +
+    sigma_n^2 I is not numerically positive definite.
     """
     X, y, log_params = _as_data(X, y, log_params)
     _, Kf, sn = _train_cov(X, log_params)
@@ -326,7 +345,10 @@ def posterior(X: np.ndarray, y: np.ndarray, log_params: np.ndarray) -> Posterior
 
 
 def _as_data(X, y, log_params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Validated float copies of ``X (n, D)``, ``y (n,)``, ``log_params (D + 2,)``."""
+    """Validated float copies of the data and hyperparameters.
+
+    ``X (n, D)``, ``y (n,)``, ``log_params (D + 2,)``; ValueError on other shapes.
+    """
     X, y, log_params = (np.asarray(a, dtype=float) for a in (X, y, log_params))
     if X.ndim != 2 or y.shape != (len(X),) or log_params.shape != (X.shape[1] + 2,):
         raise ValueError(
@@ -336,14 +358,19 @@ def _as_data(X, y, log_params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _half_solve(post: Posterior, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``K(A, X) (a, n)`` and ``V = L^-1 K(X, A) (n, a)`` for test inputs ``A (a, D)``."""
+    """``K(A, X)`` and ``V = L^-1 K(X, A)`` for test inputs A.
+
+    ``A (a, D)``; returns ``(a, n)`` and ``(n, a)`` arrays.
+    """
     KA = kernel(np.asarray(A, float), post.X, post.log_params)
     V = scipy.linalg.solve_triangular(post.chol, KA.T, lower=True, check_finite=False)
     return KA, V
 
 
 def predict(post: Posterior, Xs: np.ndarray, noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Posterior mean and standard deviation at ``Xs (m, D)`` (thesis Eqs. 4-3, 4-4).
+    """Posterior mean and standard deviation at ``Xs (m, D)``.
+
+    Thesis Eqs. 4-3, 4-4.
 
     mean = K(Xs, X) alpha; var = sigma_f^2 - diag(K(Xs, X) K_y^-1 K(X, Xs)) (+ sigma_n^2 if ``noise``:
     the predictive std of a rating, which is what the original's EPD used, facts §5.4).
@@ -359,7 +386,9 @@ def predict(post: Posterior, Xs: np.ndarray, noise: bool = True) -> tuple[np.nda
 
 
 def cov(post: Posterior, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Posterior covariance ``(a, b)`` of the latent f between ``A (a, D)`` and ``B (b, D)`` (Eq. 4-4).
+    """Posterior covariance of the latent f between A and B (Eq. 4-4).
+
+    ``A (a, D)``, ``B (b, D)``; returns ``(a, b)``.
 
     Sigma(A, B) = K(A, B) - K(A, X) K_y^-1 K(X, B); no noise term, also when A and B share points.
     """
@@ -369,7 +398,9 @@ def cov(post: Posterior, A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 def condition(post: Posterior, x: np.ndarray, y: float) -> Posterior:
-    """Posterior after one more rating ``y`` at ``x (D,)``, hyperparameters fixed, in O(n^2).
+    """Posterior after one more rating ``y`` at ``x (D,)``.
+
+    Hyperparameters fixed, in O(n^2).
 
     The Cholesky factor is extended by one row (rank-one extension): with k = K(X, x),
     l = L^-1 k and lambda = sqrt(k(x, x) + sigma_n^2 - l'l),  L' = [[L, 0], [l', lambda]].
@@ -395,7 +426,9 @@ def condition(post: Posterior, x: np.ndarray, y: float) -> Posterior:
 
 
 def hypothetical_means(post: Posterior, C: np.ndarray, y_c: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Posterior means at ``B`` after adding one candidate of ``C`` with a hypothetical rating, for each.
+    """Posterior means at B after one hypothetical rating per candidate.
+
+    Each candidate of C is added on its own, with its hypothetical rating(s).
 
     With the hyperparameters fixed, conditioning on one more rating y_c at c moves the mean at b by
 
@@ -429,5 +462,8 @@ def hypothetical_means(post: Posterior, C: np.ndarray, y_c: np.ndarray, B: np.nd
 
 
 def hyperparameter_names(dim: int) -> tuple[str, ...]:
-    """Names of the entries of ``log_params (dim + 2,)``, as used in warnings and ``FitResult.at_bounds``."""
+    """Names of the entries of ``log_params (dim + 2,)``.
+
+    As used in warnings and ``FitResult.at_bounds``.
+    """
     return tuple(f"log_length_scale[{d}]" for d in range(dim)) + ("log_signal_std", "log_noise_std")

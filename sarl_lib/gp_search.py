@@ -1,4 +1,4 @@
-"""ML-II hyperparameter search of the GP (thesis 4-3-3) inside explicit log-space bounds.
+"""ML-II hyperparameter search of the GP inside log-space bounds (thesis 4-3-3).
 
 * :func:`initial_log_params` -- the original's data-driven start (facts §6.3); :class:`Bounds` -- the
   documented data-scaled box.
@@ -47,8 +47,11 @@ NOISE_STD_RANGE = (1e-4, 2.0)
 
 
 def _std(a: np.ndarray) -> np.ndarray:
-    """Sample std along axis 0 with N-1 normalisation (MATLAB ``std``); exactly 0 for fewer than 2 rows
-    and for columns whose spread is at rounding level (below 1e-12 of their largest magnitude)."""
+    """Sample std along axis 0, N-1 normalised (MATLAB ``std``).
+
+    Exactly 0 for fewer than 2 rows and for columns whose spread is at rounding level (below 1e-12 of
+    their largest magnitude).
+    """
     a = np.asarray(a, float)
     if len(a) < 2:
         return np.zeros(a.shape[1:])
@@ -57,14 +60,20 @@ def _std(a: np.ndarray) -> np.ndarray:
 
 
 def _feature_scales(X: np.ndarray) -> np.ndarray:
-    """Per-feature std ``(D,)``; a constant feature gets the mean of the other stds (or 1 if all vanish)."""
+    """Per-feature std ``(D,)``, with a fallback for constant features.
+
+    A constant feature gets the mean of the other stds (or 1 if all vanish).
+    """
     s = _std(X)
     fallback = float(s[s > 0].mean()) if np.any(s > 0) else 1.0
     return np.where(s > 0, s, fallback)
 
 
 def _rating_scale(X: np.ndarray, y: np.ndarray) -> float:
-    """std(y) (N-1), or the mean feature scale when the ratings are constant (facts §6.3's fallback)."""
+    """std(y) (N-1), or the mean feature scale for constant ratings.
+
+    The fallback is facts §6.3's.
+    """
     sy = float(_std(y[:, None])[0])
     return sy if sy > 0 else float(_feature_scales(X).mean())
 
@@ -83,7 +92,9 @@ def initial_log_params(X: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Bounds:
-    """Box ``lower <= log_params <= upper`` (both ``(D + 2,)``) for the ML-II search.
+    """Box ``lower <= log_params <= upper`` for the ML-II search.
+
+    Both bounds are ``(D + 2,)``.
 
     :meth:`from_data` scales the box to the data: with s_d the std of feature d and s_y the std of the
     ratings (both N-1; the fallbacks of :func:`initial_log_params` when they vanish),
@@ -114,7 +125,10 @@ class Bounds:
 
     @staticmethod
     def from_data(X: np.ndarray, y: np.ndarray) -> "Bounds":
-        """The documented data-scaled box (see the class docstring) for ``X (n, D)``, ``y (n,)``."""
+        """The documented data-scaled box for ``X (n, D)``, ``y (n,)``.
+
+        The rule is in the class docstring.
+        """
         X, y = np.asarray(X, float), np.asarray(y, float)
         sx, sy = np.log(_feature_scales(X)), np.log(_rating_scale(X, y))
         lo = np.r_[
@@ -138,7 +152,7 @@ class Bounds:
         return rng.uniform(self.lower, self.upper)
 
     def at_bounds(self, log_params: np.ndarray, tol: float = 1e-6) -> np.ndarray:
-        """Boolean mask ``(D + 2,)`` of the entries within ``tol`` of a bound."""
+        """Boolean mask ``(D + 2,)``: the entries within ``tol`` of a bound."""
         return (log_params - self.lower <= tol) | (self.upper - log_params <= tol)
 
 
@@ -172,7 +186,7 @@ class HyperparameterBoundWarning(UserWarning):
 
 @dataclass(frozen=True)
 class FitResult:
-    """Outcome of :func:`fit`.
+    """Outcome of :func:`fit`: the best point and how it was found.
 
     Attributes
     ----------
@@ -201,7 +215,7 @@ class FitResult:
 
 
 class _BudgetSpent(Exception):
-    """Raised by :class:`_Objective` when a search asks for an evaluation past ``max_evals``."""
+    """A search asked :class:`_Objective` for an evaluation past ``max_evals``."""
 
 
 class _Objective:
@@ -238,7 +252,10 @@ class _Objective:
         return -value, -grad
 
     def with_terms(self, x: np.ndarray) -> tuple[float, np.ndarray, tuple | None]:
-        """f, its gradient and the factorisation's intermediates (None where lml fails) for :meth:`hessian`."""
+        """f, its gradient and the factorisation's intermediates.
+
+        The intermediates are for :meth:`hessian`; None where lml fails.
+        """
         self._count(x)
         terms = lml_terms(np.asarray(x, float), self.X, self.y)
         if terms is None:
@@ -246,8 +263,11 @@ class _Objective:
         return -terms[0], -terms[1], terms
 
     def hessian(self, x: np.ndarray, terms: tuple) -> np.ndarray:
-        """The Hessian ``(p, p)`` of f at ``x`` from :meth:`with_terms`' intermediates there (no new
-        factorisation, not counted); the squared differences of X are computed once per fit."""
+        """The Hessian ``(p, p)`` of f at ``x`` from its intermediates.
+
+        From :meth:`with_terms`' intermediates there (no new factorisation, not counted); the squared
+        differences of X are computed once per fit.
+        """
         if self._sq is None:
             self._sq = sq_diffs(self.X)
         return -hessian_from_terms(terms, np.asarray(x, float), self._sq)
@@ -265,15 +285,20 @@ class _Outcome(NamedTuple):
 
 
 def projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
-    """inf-norm of P(x - g) - x, P the projection onto the box (first-order optimality measure; 0 exactly
-    at a stationary point of the box-constrained problem)."""
+    """inf-norm of the projected gradient at ``x`` in the box.
+
+    |P(x - g) - x|_inf, P the projection onto the box: the first-order optimality measure, 0 exactly at a
+    stationary point of the box-constrained problem.
+    """
     return float(np.max(np.abs(bounds.clip(x - g) - x)))
 
 
 def _new_radius(r: float, rho: float, step: float) -> float:
-    """Trust-region radius update (N&W Alg. 4.1): shrink to a quarter of the step (l2 length, at most r)
-    if rho < 1/4; double (up to the maximum) if rho > 3/4 and the step reached the region's edge; else
-    keep."""
+    """Trust-region radius update (N&W Alg. 4.1).
+
+    Shrink to a quarter of the step (l2 length, at most r) if rho < 1/4; double (up to the maximum) if
+    rho > 3/4 and the step reached the region's edge; else keep.
+    """
     if rho < 0.25:
         return 0.25 * min(step, r)
     if rho > 0.75 and step >= 0.99 * r:
@@ -282,10 +307,13 @@ def _new_radius(r: float, rho: float, step: float) -> float:
 
 
 def _ratio(f: float, f_new: float, g: np.ndarray, g_new: np.ndarray, s: np.ndarray, pred: float) -> float:
-    """rho = actual / predicted decrease of f over the step ``s``. Where the predicted decrease is below
-    the rounding noise of f (DECREASE_NOISE max(1, |f|)), the actual one is -1/2 (g + g_new)'s, the
-    trapezoidal rule on the gradients at both ends (exact for a quadratic; the approximate Armijo test of
-    Hager & Zhang 2005): the difference of two values of f there is rounding noise."""
+    """rho = actual / predicted decrease of f over the step ``s``.
+
+    Where the predicted decrease is below the rounding noise of f (DECREASE_NOISE max(1, |f|)), the actual one
+    is -1/2 (g + g_new)'s, the trapezoidal rule on the gradients at both ends (exact for a quadratic; the
+    approximate Armijo test of Hager & Zhang 2005): the difference of two values of f there is rounding
+    noise.
+    """
     if not np.isfinite(f_new):
         return -np.inf
     if abs(pred) <= DECREASE_NOISE * max(1.0, abs(f)):
@@ -296,9 +324,10 @@ def _ratio(f: float, f_new: float, g: np.ndarray, g_new: np.ndarray, s: np.ndarr
 def _step(
     g: np.ndarray, H: np.ndarray, x: np.ndarray, bounds: Bounds, r: float, pg: float
 ) -> tuple[np.ndarray, float, int]:
-    """``(s, pred, n_qp)``: the trust-region step ``s (p,)`` from ``x`` with gradient ``g``, Hessian ``H``
-    and projected gradient ``pg`` (:func:`projected_gradient`), the decrease its model predicts and whether
-    it took a QP (0 or 1).
+    """The trust-region step from ``x``: ``(s, pred, n_qp)``.
+
+    The step ``s (p,)`` from ``x`` with gradient ``g``, Hessian ``H`` and projected gradient ``pg``
+    (:func:`projected_gradient`), the decrease its model predicts and whether it took a QP (0 or 1).
 
     :func:`sarl_lib.tr_step.region_step` (numpy, model H, l2 region) decides most steps; where the box
     decides it, the box QP with the positive definite :func:`sarl_lib.tr_step.curvature_model` B over the
@@ -325,7 +354,9 @@ def _step(
 
 
 def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
-    """Minimise ``fun`` in the box by a Newton trust-region method (N&W Alg. 4.1) on the exact Hessian.
+    """Minimise ``fun`` in the box by a Newton trust-region method.
+
+    N&W Alg. 4.1 on the exact Hessian.
 
     Each step (:func:`_step`) minimises a quadratic model of f within the box and the region: in numpy
     where the face the box holds decides it, else by the cvxpy box QP (:func:`sarl_lib.boxqp.box_qp`,
@@ -382,7 +413,9 @@ def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int)
 
 
 def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
-    """scipy's L-BFGS-B on the same objective and box, with its default tolerances (GTOL, FTOL).
+    """scipy's L-BFGS-B on the same objective and box.
+
+    With its default tolerances (GTOL, FTOL).
 
     With an evaluation budget the search ends at the best point evaluated when the budget is spent.
     """
@@ -459,7 +492,9 @@ def fit(
     max_evals: int | None = None,
     callback: Callable[[np.ndarray], None] | None = None,
 ) -> FitResult:
-    """ML-II hyperparameters: maximise :func:`sarl_lib.gp.lml` (thesis Eq. 4-6, Section 4-3-3) inside a box.
+    """ML-II hyperparameters: maximise the likelihood inside a box.
+
+    Maximises :func:`sarl_lib.gp.lml` (thesis Eq. 4-6, Section 4-3-3).
 
     The first start is :func:`initial_log_params` (the original's rule, facts §6.3) clipped into the
     box; ``n_restarts`` more starts are drawn uniformly (log space) from the box with ``rng``. The best

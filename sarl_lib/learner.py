@@ -1,11 +1,11 @@
-"""The ask/tell learner: segmented active reward learning (thesis Algorithms 2 and 3) and its PI^BB
-baseline, as one loop.
+"""The ask/tell learner: SARL and its PI^BB baseline as one loop.
 
-The learning loop is written once, as a generator (:meth:`Learner._loop`) that reads like the thesis's
-pseudo code and *yields* a :class:`Query` whenever it needs the expert. :meth:`Learner.ask` runs it up to
-the next query (and is idempotent); :meth:`Learner.tell` sends the rating in. Three drivers use the same
-loop: a computer expert (:func:`run_trial`), the replay of a recorded session (:meth:`Learner.replay`)
-and the JupyterLab rating widget, whose button callback calls ``tell`` and then shows ``ask``.
+Segmented active reward learning is the thesis's Algorithms 2 and 3. The learning loop is written once, as a
+generator (:meth:`Learner._loop`) that reads like the thesis's pseudo code and *yields* a :class:`Query`
+whenever it needs the expert. :meth:`Learner.ask` runs it up to the next query (and is idempotent);
+:meth:`Learner.tell` sends the rating in. Three drivers use the same loop: a computer expert
+(:func:`run_trial`), the replay of a recorded session (:meth:`Learner.replay`) and the JupyterLab rating
+widget, whose button callback calls ``tell`` and then shows ``ask``.
 
 Every ask and tell is an event in :attr:`Learner.events`; the learner is deterministic given its config
 (seed included) and the sequence of ratings, so replaying the ratings rebuilds the session exactly.
@@ -68,7 +68,8 @@ class LearnerConfig:
         stream), a uniformly drawn unrated rollout segment of the batch instead (thesis 7-3, "random segment
         queries", like exploration noise); 0 leaves the loop as the thesis's.
     segment_weights : one weight per segment multiplying the acquisition values before the arg max and the
-        threshold (thesis 7-3, "expert-weighted segments"; :func:`sarl_lib.experts.objective_weights`), or None.
+        threshold (thesis 7-3, "expert-weighted segments"; :func:`sarl_lib.experts.objective_weights`), or
+        None.
     """
 
     task: tasks.TaskConfig = tasks.TaskConfig(task="viapoint")
@@ -116,10 +117,12 @@ class LearnerConfig:
             object.__setattr__(self, "segment_weights", weights)
 
     def to_dict(self) -> dict[str, Any]:
+        """The config as plain JSON types (:func:`sarl_lib.config.to_dict`)."""
         return config.to_dict(self)
 
     @staticmethod
     def from_dict(data: dict[str, Any]) -> "LearnerConfig":
+        """The config of a stored dict, strictly (:func:`sarl_lib.config.from_dict`)."""
         return config.from_dict(LearnerConfig, data)
 
 
@@ -143,6 +146,7 @@ class Query:
     traj: np.ndarray = field(repr=False, compare=False)
 
     def describe(self) -> dict[str, Any]:
+        """The query as the session file's dict: query, rollout, segment, iteration."""
         return {
             "query": self.index,
             "rollout": self.rollout_id,
@@ -155,10 +159,11 @@ _ARMS: dict = {}
 
 
 def simulate(thetas: np.ndarray, cfg: LearnerConfig) -> np.ndarray:
-    """Tool trajectories ``(n, 800, 2)`` of DMP parameters ``thetas (n, 2, n_basis)`` on the pybullet arm.
+    """Tool trajectories of DMP parameters on the pybullet arm.
 
-    The default simulator of :class:`Learner`. One pybullet client per process and arm configuration
-    (reset between rollouts, never reconnected), created at the first call.
+    ``thetas (n, 2, n_basis)`` -> ``(n, 800, 2)``. The default simulator of :class:`Learner`. One pybullet
+    client per process and arm configuration (reset between rollouts, never reconnected), created at the first
+    call.
     """
     arm = _ARMS.get(cfg.arm)
     if arm is None:
@@ -170,7 +175,7 @@ _DEFAULT_SIMULATOR = simulate
 
 
 class Learner:
-    """Ask/tell shell over the learning loop. See the module docstring.
+    """Ask/tell shell over the learning loop (see the module docstring).
 
     Parameters
     ----------
@@ -231,22 +236,28 @@ class Learner:
 
     @property
     def search_stops(self) -> tuple[str, ...]:
-        """Why each hyperparameter search so far stopped, one entry per GP refitted
-        (:data:`sarl_lib.gp_search.STOPS`; "max_evals" where ``gp_max_evals`` ended it)."""
+        """Why each hyperparameter search so far stopped.
+
+        One entry per GP refitted (:data:`sarl_lib.gp_search.STOPS`; "max_evals" where ``gp_max_evals``
+        ended it).
+        """
         return tuple(self._search_stops)
 
     @property
     def current_batch(self) -> tuple[int, ...]:
-        """Rollout ids of the batch of the policy update in progress (new first, then reused); () outside
-        an update. Its record (:attr:`updates`) is appended when the update finishes."""
+        """Rollout ids of the batch of the update in progress.
+
+        New rollouts first, then the reused ones; () outside an update. Its record (:attr:`updates`) is
+        appended when the update finishes.
+        """
         return self._batch
 
     def ask(self) -> Query | None:
-        """The pending query, or None when learning is done. Asking twice returns the same query."""
+        """The pending query, or None when learning is done (idempotent)."""
         return self._pending
 
     def tell(self, rating: float, query_index: int | None = None) -> None:
-        """Answer the pending query with ``rating`` and run the loop up to the next query.
+        """Answer the pending query; run the loop to the next one.
 
         Raises
         ------
@@ -265,14 +276,14 @@ class Learner:
         self._advance(rating)
 
     def volunteer(self, rollout_id: int, segment: int | None, rating: float) -> None:
-        """Add a rating the expert volunteers for ``segment`` of rollout ``rollout_id`` (thesis 7-3, "expert
-        interrupts"), outside the acquisition function.
+        """Add a rating the expert volunteers, outside the acquisition function.
 
-        Allowed while a query of a policy update is pending (between ``ask`` and ``tell``, iteration >= 1),
-        for a simulated rollout and a (rollout, segment) not rated yet (segment None for the single GP). The
-        rating goes into the model at once and that GP's hyperparameters are refitted; the pending query
-        stays pending. Logged as ``{"event": "volunteer", "query": <pending index>, "rollout", "segment",
-        "rating"}`` and replayed by :meth:`replay` (``volunteered=``).
+        For ``segment`` of rollout ``rollout_id`` (thesis 7-3, "expert interrupts"). Allowed while a query of
+        a policy update is pending (between ``ask`` and ``tell``, iteration >= 1), for a simulated rollout and
+        a (rollout, segment) not rated yet (segment None for the single GP). The rating goes into the model at
+        once and that GP's hyperparameters are refitted; the pending query stays pending. Logged as
+        ``{"event": "volunteer", "query": <pending index>, "rollout", "segment", "rating"}`` and replayed by
+        :meth:`replay` (``volunteered=``).
 
         Raises
         ------
@@ -309,9 +320,11 @@ class Learner:
     def replay(
         cls, cfg: LearnerConfig, ratings, *, volunteered=(), simulate: Simulator | None = None
     ) -> "Learner":
-        """Rebuild a learner by answering its queries with ``ratings``, in order; each of ``volunteered``
-        (the "volunteer" events of the log) is volunteered again while its query is pending, those of the
-        query left pending after the last rating included."""
+        """Rebuild a learner by answering its queries with ``ratings``, in order.
+
+        Each of ``volunteered`` (the "volunteer" events of the log) is volunteered again while its query is
+        pending, those of the query left pending after the last rating included.
+        """
         learner = cls(cfg, simulate=simulate)
         extra = list(volunteered)
         for i, rating in enumerate([*ratings, None]):
@@ -362,7 +375,7 @@ class Learner:
         self._validate(cfg.pibb.n_updates)
 
     def _initial_demonstrations(self) -> Generator[Query, float, None]:
-        """D_0: ``n_initial`` rollouts at theta_0 with the first exploration std, every one rated."""
+        """D_0: ``n_initial`` rollouts at theta_0 (first exploration std), all rated."""
         demos = self._sample(self.cfg.n_initial, pibb.exploration_std(self.cfg.pibb, 0))
         segments = [None] if self.cfg.reward == "single" else list(range(N_SEGMENTS))
         for rollout in demos:
@@ -374,8 +387,11 @@ class Learner:
     def _nominee_loop(
         self, batch: list[Rollout], k: int, passes: list[AcquisitionPass]
     ) -> Generator[Query, float, None]:
-        """Alg. 2/3 lines 8-17: query the arg-max-EPD rollout (segment) while it is new and above tol
-        (or a baseline acquisition, or a random segment: :class:`LearnerConfig`)."""
+        """Alg. 2/3 lines 8-17: the query loop over one batch.
+
+        Query the arg-max-EPD rollout (segment) while it is new and above tol (or a baseline acquisition,
+        or a random segment: :class:`LearnerConfig`).
+        """
         trajs = np.stack([r.traj for r in batch])
         budget = None if self.cfg.acquisition == "epd" else self._budget()
         while True:
@@ -395,7 +411,10 @@ class Learner:
     def _pass(
         self, batch: list[Rollout], trajs: np.ndarray, budget: int | None, passes: list[AcquisitionPass]
     ) -> AcquisitionPass:
-        """One pass of the query loop: the acquisition values of the batch and what the loop does with them."""
+        """One pass of the query loop over the batch.
+
+        The acquisition values of the batch and what the loop does with them.
+        """
         cfg, rng = self.cfg, self.rng["acquisition"]
         u = self._acquisition_values(trajs)  # (K, S)
         rated = np.array(
@@ -424,8 +443,10 @@ class Learner:
         return AcquisitionPass(u, (j, s), "asked", self._n_asked)
 
     def _acquisition_values(self, trajs: np.ndarray) -> np.ndarray:
-        """``(K, S)`` acquisition values of the batch: EPD (thesis 4-4-1 / 5-3), the predictive std, or 0
-        (random), times the segment weights if any."""
+        """``(K, S)`` acquisition values of the batch.
+
+        EPD (thesis 4-4-1 / 5-3), the predictive std, or 0 (random), times the segment weights if any.
+        """
         if self.cfg.acquisition == "epd":
             u = expected_policy_divergence(self.model, trajs, trajs, self.cfg.pibb.h)
         elif self.cfg.acquisition == "max_variance":
@@ -441,12 +462,12 @@ class Learner:
         return u
 
     def _budget(self) -> int:
-        """Queries of this update for the baselines: ``queries_per_update`` stochastically rounded."""
+        """The baselines' budget: ``queries_per_update``, stochastically rounded."""
         whole, frac = divmod(self.cfg.queries_per_update, 1.0)
         return int(whole) + int(self.rng["acquisition"].random() < frac)
 
     def _refit(self, segment: int | None):
-        """The model with the hyperparameters of GP ``segment`` (all with None) refitted (Alg. 2/3 line 15)."""
+        """The model with GP ``segment`` refitted (None: all GPs), Alg. 2/3 line 15."""
         model = self.model.refit(
             segment,
             rng=self.rng["restarts"],
@@ -467,7 +488,10 @@ class Learner:
         passes: list[AcquisitionPass],
         first_query: int,
     ) -> list[Rollout]:
-        """Alg. 2/3 lines 19-21: returns of the batch, the PI^BB update, the rollouts reused next; recorded."""
+        """Alg. 2/3 lines 19-21: the PI^BB update, recorded.
+
+        Returns of the batch, the update, and the rollouts reused next.
+        """
         returns = self._returns(batch)
         thetas = np.stack([r.theta.ravel() for r in batch])
         new_theta, diag = pibb.update(self.theta.ravel(), thetas, returns, self.cfg.pibb.h)
@@ -493,7 +517,10 @@ class Learner:
 
     # -- helpers ---------------------------------------------------------------------------------------
     def _sample(self, n: int, std: float) -> list[Rollout]:
-        """``n`` rollouts theta + eps, eps ~ N(0, std^2 I) (Alg. 1 lines 5-8)."""
+        """``n`` exploration rollouts theta + eps (Alg. 1 lines 5-8).
+
+        eps ~ N(0, std^2 I).
+        """
         thetas = pibb.sample(self.theta.ravel(), n, std, rng=self.rng["exploration"])
         thetas = thetas.reshape(n, *self.theta.shape)
         trajs = self._simulate(thetas, self.cfg)
@@ -520,7 +547,10 @@ class Learner:
         return self.model.returns(trajs)
 
     def _validate(self, k: int) -> None:
-        """The noiseless validation rollout of update ``k`` (thesis 6-1-1), scored by model and truth."""
+        """The noiseless validation rollout of update ``k``, scored.
+
+        Thesis 6-1-1; scored by the model and the hand-coded return.
+        """
         traj = self._simulate(self.theta[None], self.cfg)[0]
         scores: dict[str, Any] = {}
         if self.model is not None:
@@ -555,7 +585,7 @@ def _check_rating(rating: Any) -> float:
 
 
 def run_trial(cfg: LearnerConfig, expert, *, simulate: Simulator | None = None) -> TrialResult:
-    """One run with an expert answering every query (``expert.rate(query, rng=...)``)."""
+    """One run, an expert answering every query (``expert.rate(query, rng=...)``)."""
     learner = Learner(cfg, simulate=simulate)
     rng = seeding.stream(cfg.seed, "expert")
     while (query := learner.ask()) is not None:

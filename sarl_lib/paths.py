@@ -1,4 +1,4 @@
-"""Where things live, resolved from the package location, never from the current directory.
+"""Where things live, resolved from the package, never the cwd.
 
 papermill, nbmake and JupyterLab each start kernels in a different folder, so every path the library
 writes or reads is derived from this file's location: ``ROOT`` is the folder that holds ``sarl_lib/``.
@@ -59,7 +59,10 @@ def ensure(path: Path) -> Path:
 
 
 def relative(path: Path) -> str:
-    """``path`` relative to the repository root when it lies inside it (for messages and provenance)."""
+    """``path`` relative to the repository root, when inside it.
+
+    For messages and provenance; a path outside the repository is returned whole.
+    """
     path = Path(path).resolve()
     try:
         return path.relative_to(ROOT).as_posix()

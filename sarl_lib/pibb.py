@@ -1,7 +1,7 @@
-"""PI^BB: black-box policy improvement by reward-weighted averaging (thesis Section 2-3, Algorithm 1).
+"""PI^BB: black-box policy improvement by reward-weighted averaging.
 
-Pure functions over parameter vectors; the optimiser never sees trajectories. One update of the thesis's
-Algorithm 1 is::
+Thesis Section 2-3, Algorithm 1. Pure functions over parameter vectors; the optimiser never sees trajectories.
+One update of the thesis's Algorithm 1 is::
 
     eps = sample(theta, n, exploration_std(cfg, k), rng=rng) - theta    # lines 4-9
     returns = ...                                                        # lines 10-11 (caller)
@@ -89,15 +89,15 @@ class PIBBConfig:
         config.check_real("PIBBConfig.h", self.h, 0.0)
 
     def exploration_std(self, k: int) -> float:
-        """Same as :func:`exploration_std` ``(self, k)``."""
+        """The exploration std of update ``k``: :func:`exploration_std`."""
         return exploration_std(self, k)
 
 
 def exploration_std(cfg: PIBBConfig, k: int) -> float:
-    """Exploration standard deviation of 0-based update k: ``std * max(min_anneal, anneal**k)``.
+    """Exploration standard deviation of 0-based update k.
 
-    Algorithm 1 line 20 with the minimum annealing of Table 6-1; the clamp binds from k = 45 on for the
-    defaults (0.95**45 ~ 0.0994), so the minimum std is 10 (facts §4.1).
+    ``std * max(min_anneal, anneal**k)``: Algorithm 1 line 20 with the minimum annealing of Table 6-1; the
+    clamp binds from k = 45 on for the defaults (0.95**45 ~ 0.0994), so the minimum std is 10 (facts §4.1).
     """
     config.check_int("k", k, 0)
     return cfg.std * max(cfg.min_anneal, cfg.anneal ** int(k))
@@ -129,8 +129,9 @@ def weights(returns: np.ndarray, h: float = 10.0) -> np.ndarray:
     Returns
     -------
     ndarray of shape (K,)
-        Non-negative, sums to 1; invariant to adding a constant to, or positively scaling, the returns; uniform
-        when all returns are equal; the largest return gets the largest weight exp(h) times the smallest one.
+        Non-negative, sums to 1; invariant to adding a constant to, or positively scaling, the returns;
+        uniform when all returns are equal; the largest return gets the largest weight exp(h) times the
+        smallest one.
     """
     returns = _check_returns(returns)
     config.check_real("h", h, 0.0)
@@ -141,20 +142,28 @@ def weights(returns: np.ndarray, h: float = 10.0) -> np.ndarray:
 
 
 def entropy(p: np.ndarray) -> float:
-    """Shannon entropy ``-sum p log p`` (nats) of a probability vector, with 0 log 0 = 0."""
+    """Shannon entropy ``-sum p log p`` of a probability vector.
+
+    In nats, with 0 log 0 = 0.
+    """
     p = np.asarray(p, dtype=float)
     nz = p > 0
     return float(-np.sum(p[nz] * np.log(p[nz])))
 
 
 def effective_sample_size(p: np.ndarray) -> float:
-    """Effective sample size ``1 / sum p**2`` of a probability vector (K for uniform weights, 1 for one-hot)."""
+    """Effective sample size ``1 / sum p**2`` of a probability vector.
+
+    K for uniform weights, 1 for one-hot ones.
+    """
     p = np.asarray(p, dtype=float)
     return float(1.0 / np.sum(p * p))
 
 
 def update(theta: np.ndarray, samples: np.ndarray, returns: np.ndarray, h: float) -> tuple[np.ndarray, dict]:
-    """One PI^BB policy update (Algorithm 1 lines 13-18, offsets as in facts §4.3).
+    """One PI^BB policy update (Algorithm 1 lines 13-18).
+
+    The offsets are taken as in facts §4.3.
 
     ``delta = sum_k P_k (theta_k - theta)`` and ``theta_new = theta + delta`` with ``P`` from :func:`weights`.
     The offsets are taken from the current theta, so a reused rollout contributes its offset from the current
@@ -200,7 +209,9 @@ def update(theta: np.ndarray, samples: np.ndarray, returns: np.ndarray, h: float
 
 
 def select_reuse(returns: np.ndarray, n_reuse: int) -> np.ndarray:
-    """Indices of the ``n_reuse`` highest returns, best first, ties in index order (facts §4.1).
+    """Indices of the ``n_reuse`` highest returns, best first (facts §4.1).
+
+    Ties are broken in index order.
 
     Parameters
     ----------
@@ -220,7 +231,9 @@ def select_reuse(returns: np.ndarray, n_reuse: int) -> np.ndarray:
 
 
 def sample(theta: np.ndarray, n: int, std: float | np.ndarray, *, rng: np.random.Generator) -> np.ndarray:
-    """Draw exploration samples ``theta + eps``, ``eps ~ N(0, std^2 I)`` (Algorithm 1 lines 5-6).
+    """Draw exploration samples ``theta + eps`` (Algorithm 1 lines 5-6).
+
+    ``eps ~ N(0, std^2 I)``.
 
     Parameters
     ----------
@@ -248,10 +261,10 @@ def sample(theta: np.ndarray, n: int, std: float | np.ndarray, *, rng: np.random
 
 
 def kl_divergence(p: np.ndarray, q: np.ndarray) -> float:
-    """Kullback-Leibler divergence ``KL(p || q) = sum_i p_i log(p_i / q_i)`` of two weight vectors.
+    """Kullback-Leibler divergence ``KL(p || q)`` of two weight vectors.
 
-    Thesis Section 4-4-1, last equation (EPD over the PI^BB weights gamma* and gamma~). Terms with p_i = 0 are
-    0 (0 log 0 = 0); a p_i > 0 where q_i = 0 gives +inf.
+    ``sum_i p_i log(p_i / q_i)``: thesis Section 4-4-1, last equation (EPD over the PI^BB weights gamma* and
+    gamma~). Terms with p_i = 0 are 0 (0 log 0 = 0); a p_i > 0 where q_i = 0 gives +inf.
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""What the learner did, as frozen records: the one account figures and reports read.
+"""What the learner did, as frozen records read by figures and reports.
 
 The learner (:mod:`sarl_lib.learner`) appends one record per event of the thesis's Algorithms 2 / 3 and
 never changes a record afterwards:
@@ -39,7 +39,10 @@ Decision = Literal["asked", "below threshold", "already rated", "random", "budge
 
 @dataclass(frozen=True, eq=False)
 class Rollout:
-    """An exploration rollout: its id (0, 1, ... in simulation order), its parameters, its trajectory."""
+    """An exploration rollout: its id, parameters and trajectory.
+
+    Ids are 0, 1, ... in simulation order.
+    """
 
     id: int
     theta: np.ndarray  # (2, n_basis)
@@ -73,7 +76,9 @@ class RatedQuery:
 
 @dataclass(frozen=True, eq=False)
 class AcquisitionPass:
-    """One pass of the query loop over the batch (Alg. 2 / 3 lines 10-17).
+    """One pass of the query loop over the batch.
+
+    Alg. 2 / 3 lines 10-17.
 
     Attributes
     ----------
@@ -93,8 +98,10 @@ class AcquisitionPass:
 
 @dataclass(frozen=True, eq=False)
 class Validation:
-    """The noiseless rollout of the policy mean theta_k (thesis 6-1-1), recorded before update k's sampling
-    (and once after the last update), scored by the hand-coded return and the reward model.
+    """The noiseless rollout of the policy mean theta_k, scored.
+
+    Thesis 6-1-1: recorded before update k's sampling (and once after the last update), scored by the
+    hand-coded return and the reward model.
 
     ``model_*`` are None for the PI^BB baseline (no model); ``model_segment_*`` (4,) only for the multi GP.
     ``n_queries`` and ``n_rollouts`` count what the learner had used when it was recorded.
@@ -126,7 +133,8 @@ class UpdateRecord:
     batch : rollout ids of the batch, the new rollouts first, then the reused ones (PI^BB reuse, facts §4.1).
     reused : (K,) whether each rollout of ``batch`` was reused from the previous batch.
     passes : the passes of the query loop, the last one the pass that ended it (empty without a model).
-    queries : positions in ``Learner.queries`` of the ratings received during this update (asked or volunteered).
+    queries : positions in ``Learner.queries`` of the ratings received during this update (asked or
+        volunteered).
     returns : ndarray (K,), the returns the update used (model returns, or the hand-coded ones for PI^BB).
     weights : ndarray (K,), their PI^BB weights (Alg. 1 lines 13-15); entropy, ess, step_norm: see
         :func:`sarl_lib.pibb.update`.
@@ -149,7 +157,9 @@ class UpdateRecord:
 
 @dataclass(frozen=True)
 class TrialResult:
-    """Outcome of one learning run (the measures of thesis Tables 6-2 ... 6-7) and its records.
+    """Outcome of one learning run and its records.
+
+    The measures of thesis Tables 6-2 ... 6-7.
 
     ``n_queries`` includes the initial demonstrations (8 single, 32 multi), as the thesis counts them;
     ``queries``, ``history`` and ``updates`` are the learner's records (:mod:`sarl_lib.records`).
@@ -169,7 +179,10 @@ class TrialResult:
 
     @staticmethod
     def from_learner(learner) -> "TrialResult":
-        """The result of a finished :class:`sarl_lib.learner.Learner` (its records, not its rollouts)."""
+        """The result of a finished :class:`sarl_lib.learner.Learner`.
+
+        Its records, not its rollouts.
+        """
         if not learner.done:
             raise ValueError("the learner has not finished; answer its pending queries first")
         final = learner.history[-1].traj

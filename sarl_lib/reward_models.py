@@ -31,7 +31,7 @@ GPMethod = Literal["trust-region-cvxpy", "lbfgsb"]
 
 @dataclass(frozen=True)
 class SegmentGP:
-    """One GP's data and fitted state.
+    """One GP's rated data and fitted state.
 
     Attributes
     ----------
@@ -52,7 +52,10 @@ class SegmentGP:
         return SegmentGP(np.empty((0, dim)), np.empty(0))
 
     def add(self, x: np.ndarray, rating: float) -> "SegmentGP":
-        """Append one rated point; the posterior is kept (stale) until :meth:`refit`."""
+        """Append one rated point; the posterior stays stale.
+
+        It stays until :meth:`refit`.
+        """
         return dataclasses.replace(self, X=np.vstack([self.X, x[None]]), y=np.append(self.y, rating))
 
     def refit(
@@ -64,9 +67,12 @@ class SegmentGP:
         max_iter: int | None = None,
         max_evals: int | None = None,
     ) -> "SegmentGP":
-        """ML-II hyperparameters (bounded search, thesis 4-3-3) and the posterior at them; ``max_iter``
-        caps the search's iterations per start (None: the search's default), ``max_evals`` its likelihood
-        evaluations per start (None: no cap; facts §6.3's original capped them at 100)."""
+        """ML-II hyperparameters and the posterior at them.
+
+        The bounded search of thesis 4-3-3; ``max_iter`` caps its iterations per start (None: the search's
+        default), ``max_evals`` its likelihood evaluations per start (None: no cap; facts §6.3's original
+        capped them at 100).
+        """
         cap = {k: v for k, v in (("max_iter", max_iter), ("max_evals", max_evals)) if v is not None}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", gp_search.HyperparameterBoundWarning)
@@ -75,11 +81,16 @@ class SegmentGP:
         return dataclasses.replace(self, post=post, at_bounds=tuple(fit.at_bounds), stop=fit.stop)
 
     def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Predictive mean and std (noise included, as the original's EPD) at ``X (m, D)``."""
+        """Predictive mean and std at ``X (m, D)``.
+
+        The std includes the noise, as the original's EPD.
+        """
         return gp.predict(self.post, X, noise=True)
 
     def hypothetical_means(self, C: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """Means at ``B (K, D)`` after adding each candidate of ``C (c, D)`` at its two sigma points.
+        """Means at B after rating each candidate at its sigma points.
+
+        ``B (K, D)``; each candidate of ``C (c, D)`` is added at its two sigma points.
 
         The sigma points are m(c) +- s(c), with s the predictive std including the noise (thesis 4-4-1;
         the original's EPD); the closed form is :func:`sarl_lib.gp.hypothetical_means`.
@@ -95,7 +106,10 @@ class SegmentGP:
 
 @dataclass(frozen=True)
 class SingleGPModel:
-    """One GP over the feature-major inputs of all segments (8-D, or 16-D with variances)."""
+    """One GP over the feature-major inputs of all segments.
+
+    8-D inputs, or 16-D with the variance features.
+    """
 
     variance: bool
     gp: SegmentGP
@@ -144,7 +158,9 @@ class SingleGPModel:
         return self.predict(trajs)[0]
 
     def hypothetical_returns(self, cands: np.ndarray, batch: np.ndarray) -> np.ndarray:
-        """Returns of ``batch (K,800,2)`` after a sigma-point rating of each of ``cands (c,800,2)``.
+        """Returns of the batch after a sigma-point rating per candidate.
+
+        ``batch (K, 800, 2)``, ``cands (c, 800, 2)``.
 
         Returns ndarray (c, 1, 2, K): one "segment" (the whole trajectory), two sigma points.
         """
@@ -157,7 +173,10 @@ class SingleGPModel:
 
 @dataclass(frozen=True)
 class MultiGPModel:
-    """One GP per time segment over (mean x, mean y[, var x, var y]) of that segment."""
+    """One GP per time segment over that segment's features.
+
+    The features are (mean x, mean y[, var x, var y]).
+    """
 
     variance: bool
     gps: tuple[SegmentGP, ...]
@@ -188,7 +207,10 @@ class MultiGPModel:
         max_iter: int | None = None,
         max_evals: int | None = None,
     ) -> "MultiGPModel":
-        """Refit GP ``segment`` (thesis Alg. 3 line 15), or all of them when ``segment`` is None."""
+        """Refit GP ``segment``, or all of them for None.
+
+        Thesis Alg. 3 line 15.
+        """
         gps = tuple(
             g.refit(rng=rng, method=method, n_restarts=n_restarts, max_iter=max_iter, max_evals=max_evals)
             if segment in (None, s)
@@ -198,7 +220,10 @@ class MultiGPModel:
         return dataclasses.replace(self, gps=gps)
 
     def fitted(self, segment: int | None) -> tuple[SegmentGP, ...]:
-        """The GP(s) that :meth:`refit` with this ``segment`` refits: GP ``segment``, all with None."""
+        """The GPs that :meth:`refit` with this ``segment`` refits.
+
+        GP ``segment``, or all of them with None.
+        """
         return tuple(g for s, g in enumerate(self.gps) if segment in (None, s))
 
     def segment_predict(self, trajs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -213,11 +238,16 @@ class MultiGPModel:
         return mean.sum(axis=1), np.sqrt((std**2).sum(axis=1))
 
     def returns(self, trajs: np.ndarray) -> np.ndarray:
-        """Model returns ``(n,)``: sum over the segment GPs (thesis Alg. 3 line 20)."""
+        """Model returns ``(n,)``: the sum over segment GPs.
+
+        Thesis Alg. 3 line 20.
+        """
         return self.segment_predict(trajs)[0].sum(axis=1)
 
     def hypothetical_returns(self, cands: np.ndarray, batch: np.ndarray) -> np.ndarray:
-        """Returns of ``batch`` after a sigma-point rating of segment s of each candidate (thesis 5-3).
+        """Returns of the batch after a sigma-point segment rating per candidate.
+
+        Thesis 5-3: segment s of each candidate.
 
         Only GP s is altered; the other segments keep their means.
 
@@ -241,7 +271,10 @@ RewardModel = SingleGPModel | MultiGPModel
 
 
 def empty_model(kind: Literal["single", "multi"], variance: bool) -> RewardModel:
-    """An empty reward model of layout ``kind`` ("single": thesis 5-1, "multi": thesis 5-2)."""
+    """An empty reward model of layout ``kind``.
+
+    "single": thesis 5-1, "multi": thesis 5-2.
+    """
     if kind == "single":
         return SingleGPModel.empty(variance)
     if kind == "multi":

@@ -17,7 +17,10 @@ STREAMS = ("exploration", "expert", "restarts", "rater", "acquisition", "interru
 
 
 def trial_seed(master_seed: int, trial: int) -> int:
-    """Integer seed of trial ``trial`` of an experiment whose master seed is ``master_seed``."""
+    """Integer seed of trial ``trial`` of an experiment.
+
+    Derived from the experiment's ``master_seed`` and the trial number.
+    """
     config.check_int("trial", trial, 0)
     seq = np.random.SeedSequence(entropy=int(master_seed), spawn_key=(int(trial),))
     return int(seq.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))

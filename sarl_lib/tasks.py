@@ -1,12 +1,14 @@
-"""The two tasks of the thesis (Section 1-1, 6-1-1) and their hand-coded ("true") returns (facts §2).
+"""The thesis's two tasks and their hand-coded ("true") returns.
+
+Thesis Sections 1-1 and 6-1-1; facts §2.
 
 * ``"viapoint"``: pass v = (0.3, 0.6) m at sample 300 (t = 3 s).
 * ``"viapoint_viaplane"``: the viapoint plus the viaplane x = 0.5 m over samples 601..800, and a penalty when
   the tool comes near the arm's stretched-out singularity (``max ||p_k|| > 0.9`` m, links 0.5 + 0.5 m).
 
 Squared viapoint distance. Thesis 6-1-1 writes the viapoint term as the plain Euclidean distance
-``-||x_t - x_v||``; the original code's experts use the *squared* distance ``-||p_300 - v||^2`` (facts §2.3), and
-that code produced the thesis's numbers (the initial true return -0.0577764 of the original figures is
+``-||x_t - x_v||``; the original code's experts use the *squared* distance ``-||p_300 - v||^2`` (facts §2.3),
+and that code produced the thesis's numbers (the initial true return -0.0577764 of the original figures is
 -||p_300 - v||^2 for the tool at p_300 = (0.34454, 0.36380), facts §10.1). This module follows the code.
 :func:`viapoint_distance` is the plain distance, which the thesis's result tables report (facts §7.2).
 
@@ -56,7 +58,8 @@ VIAPOINT = (0.3, 0.6)
 VIAPOINT_SAMPLE = 300
 #: Viaplane level: tool x = 0.5 m (facts §2.2).
 PLANE_X = 0.5
-#: First and last 1-based sample of the viaplane, inclusive (the expert's 601..800, not the summary's 600..800).
+#: First and last 1-based sample of the viaplane, inclusive (the expert's 601..800, not the summary's
+#: 600..800).
 PLANE_SAMPLES = (601, 800)
 #: Samples per trajectory (8 s at the sample time DT).
 N_SAMPLES = 800
@@ -154,7 +157,9 @@ def viaplane_sse(traj: np.ndarray):
 
 
 def max_reach(traj: np.ndarray, segment: int | None = None):
-    """Largest distance ``max_k ||p_k||`` of the tool from the arm's base, over the trajectory or one segment.
+    """Largest distance ``max_k ||p_k||`` of the tool from the base.
+
+    Over the whole trajectory or one segment.
 
     Parameters
     ----------
@@ -174,7 +179,9 @@ def max_reach(traj: np.ndarray, segment: int | None = None):
 
 
 def singular(traj: np.ndarray, radius: float = 0.9):
-    """Whether the tool reaches beyond ``radius`` from the base at some sample: ``max_k ||p_k|| > radius``.
+    """Whether the tool reaches beyond ``radius`` from the base.
+
+    ``max_k ||p_k|| > radius`` at some sample.
 
     Returns
     -------
@@ -189,7 +196,8 @@ def true_segment_returns(traj: np.ndarray, task: TaskConfig) -> np.ndarray:
 
     * ``"viapoint"`` (``VPMultiSegmentExpert``): ``R_2 = -||p_300 - v||^2``, the other segments exactly 0.
     * ``"viapoint_viaplane"`` (``VPAdvancedXMultiSegmentExpert``):
-      ``R_s = -penalty [max_{k in s} ||p_k|| > radius] + [s = 4] (-w_plane SSE) + [s = 2] (-w_point ||p_300 - v||^2)``.
+      ``R_s = -penalty [max_{k in s} ||p_k|| > radius]``
+      ``+ [s = 4] (-w_plane SSE) + [s = 2] (-w_point ||p_300 - v||^2)``.
 
     The viapoint term goes to the segment that holds sample 300 and the plane term to the one that holds
     samples 601..800 (segments 2 and 4, 1-based; indices 1 and 3).

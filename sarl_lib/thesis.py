@@ -1,4 +1,6 @@
-"""The thesis's data: the one module that reads ``params/thesis.yaml`` and ``params/thesis_values.yaml``.
+"""The thesis's data: its experiment catalogue, protocols and published numbers.
+
+The one module that reads ``params/thesis.yaml`` and ``params/thesis_values.yaml``:
 
 - :data:`SECTIONS`: the chapter-6 experiment catalogue (thesis sections 6-3 ... 6-5: each experiment's
   table, figures, task and claim), from ``thesis.yaml`` ``experiments``;
@@ -30,11 +32,17 @@ VALUES_FILE = "thesis_values.yaml"
 
 
 class DataFileError(ValueError):
-    """A data or parameter file cannot be read as a YAML mapping; the message names the file."""
+    """A data or parameter file is not a readable YAML mapping.
+
+    The message names the file.
+    """
 
 
 class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses a key given twice in one mapping (PyYAML keeps the last)."""
+    """``yaml.SafeLoader`` that refuses a key given twice in a mapping.
+
+    PyYAML itself keeps the last of them.
+    """
 
 
 def _no_duplicates(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
@@ -89,8 +97,10 @@ def load_yaml(path: Path | str) -> dict[str, Any]:
 # -- the experiment catalogue ----------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Section:
-    """One chapter-6 experiment: a thesis section, its table and its figures (``thesis.yaml`` explains the
-    fields). ``experiment`` names its run and its record."""
+    """One chapter-6 experiment: a thesis section, its table and figures.
+
+    ``thesis.yaml`` explains the fields; ``experiment`` names its run and its record.
+    """
 
     experiment: str
     section: str
@@ -122,7 +132,10 @@ class Section:
 
 @dataclass(frozen=True)
 class ManualProtocol:
-    """One of the six human-expert protocols of the thesis (``thesis.yaml`` explains the fields)."""
+    """One of the thesis's six human-expert protocols.
+
+    ``thesis.yaml`` explains the fields.
+    """
 
     name: str
     original: str

@@ -1,14 +1,14 @@
 """The one place the library pins BLAS to one thread.
 
-Small-matrix linear algebra is several times slower with two BLAS threads than with one on small machines,
-and the hyperparameter search amplifies last-bit differences between thread counts, so every driver of the
-learner (trial workers, the rating window, replays) runs inside :func:`one_blas_thread`. The Makefile also
-exports ``OMP_NUM_THREADS=1`` for processes it starts.
+Small-matrix linear algebra is slower with two BLAS threads than with one on small machines, and the
+hyperparameter search amplifies last-bit differences between thread counts, so every driver of the learner
+(trial workers, the rating window, replays) runs inside :func:`one_blas_thread`. The Makefile also exports
+``OMP_NUM_THREADS=1`` for processes it starts.
 
-A learner enters the context twice per policy update, so its cost counts: ``threadpoolctl.threadpool_limits``
-inspects every loaded shared library on each entry (about 1.2 ms, some 0.1 s of a 5 s trial), while a
-``ThreadpoolController`` inspects them once and then limits in about 20 us. The controller is kept per
-process and rebuilt whenever modules were imported since it was built (an import may load another BLAS).
+A learner enters the context twice per policy update, so its cost counts: one ``ThreadpoolController`` per
+process inspects the loaded shared libraries once (``threadpool_limits`` would on every entry), and is
+rebuilt whenever modules were imported since it was built (an import may load another BLAS). The timings
+are in docs/performance.md.
 """
 
 from __future__ import annotations
@@ -23,7 +23,10 @@ _controller: tuple[int, object] | None = None  # (len(sys.modules) when built, T
 
 
 def _current_controller():
-    """The process's ``ThreadpoolController``, rebuilt if modules were imported since it was built."""
+    """The process's ``ThreadpoolController``, rebuilt after new imports.
+
+    Rebuilt when modules were imported since it was built.
+    """
     global _controller
     if _controller is None or _controller[0] != len(sys.modules):
         controller = ThreadpoolController()
@@ -33,6 +36,9 @@ def _current_controller():
 
 @contextlib.contextmanager
 def one_blas_thread() -> Iterator[None]:
-    """Context in which numpy/scipy's BLAS and OpenMP pools use one thread (threadpoolctl)."""
+    """Context in which the BLAS and OpenMP pools use one thread.
+
+    numpy's and scipy's pools, through threadpoolctl; the caller's limits are restored on exit.
+    """
     with _current_controller().limit(limits=1):
         yield

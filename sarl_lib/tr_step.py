@@ -1,8 +1,9 @@
-"""The step of the ML-II trust-region search (:func:`sarl_lib.gp_search.trust_region`), in numpy.
+"""The step of the ML-II trust-region search, in numpy.
 
-A step d ``(p,)`` minimises the quadratic model m(d) = g'd + 1/2 d'Hd of f = -lml (``g (p,)``, exact Hessian
-``H (p, p)``) over the search box, shifted to the current point (lo <= d <= hi, lo <= 0 <= hi), and a trust
-region of radius r. Most steps are decided here, without a QP:
+The steps of :func:`sarl_lib.gp_search.trust_region`. A step d ``(p,)`` minimises the quadratic model m(d) =
+g'd + 1/2 d'Hd of f = -lml (``g (p,)``, exact Hessian ``H (p, p)``) over the search box, shifted to the
+current point (lo <= d <= hi, lo <= 0 <= hi), and a trust region of radius r. Most steps are decided here,
+without a QP:
 
 * :func:`region_step` -- entries on a bound that the gradient pushes out stay there (the eps-active set of
   Bertsekas' projected Newton method); the others take the exact l2 trust-region step of the model reduced
@@ -39,12 +40,12 @@ RADIUS_RTOL = 1e-10
 
 
 def curvature_model(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(B, U)``: the positive definite model B = U'U of the Hessian ``H (p, p)`` of f = -lml.
+    """``(B, U)``: a positive definite model B = U'U of H.
 
-    B = H where H is positive definite (Newton's model, exact near a maximum of the likelihood); otherwise
-    every eigenvalue lambda of H is replaced by max(|lambda|, EIG_FLOOR max |lambda|), so the model keeps the
-    size of the curvature in every direction and climbs out along the negative ones (the trust region
-    bounds the step). U is upper triangular.
+    H ``(p, p)`` is the Hessian of f = -lml. B = H where H is positive definite (Newton's model, exact near a
+    maximum of the likelihood); otherwise every eigenvalue lambda of H is replaced by max(|lambda|, EIG_FLOOR
+    max |lambda|), so the model keeps the size of the curvature in every direction and climbs out along the
+    negative ones (the trust region bounds the step). U is upper triangular.
     """
     try:
         return H, np.linalg.cholesky(H).T
@@ -57,13 +58,14 @@ def curvature_model(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def shifted_step(lam: np.ndarray, c: np.ndarray, r: float) -> tuple[float, np.ndarray]:
-    """``(mu, w)``: the l2 trust-region step of a model with eigenvalues ``lam (q,)`` and gradient ``c (q,)``
-    in its eigenbasis, w = -c / (lam + mu) (Moré & Sorensen 1983).
+    """``(mu, w)``: the exact l2 trust-region step in an eigenbasis.
 
-    mu = 0 (Newton's step) when all lam exceed EIG_FLOOR max |lam| and |w| <= r; otherwise mu >= max(0,
-    -min lam) solves the secular equation |w(mu)| = r by Newton's method on 1/|w(mu)| - 1/r (concave, so
-    the iterates increase to the root from the left). In the hard case (c has no component along the
-    lowest eigenvector and |w| < r at the smallest mu) the lowest eigenvector fills the step to |w| = r.
+    The model has eigenvalues ``lam (q,)`` and gradient ``c (q,)`` in its eigenbasis; w = -c / (lam + mu)
+    (Moré & Sorensen 1983). mu = 0 (Newton's step) when all lam exceed EIG_FLOOR max |lam| and |w| <= r;
+    otherwise mu >= max(0, -min lam) solves the secular equation |w(mu)| = r by Newton's method on
+    1/|w(mu)| - 1/r (concave, so the iterates increase to the root from the left). In the hard case (c has no
+    component along the lowest eigenvector and |w| < r at the smallest mu) the lowest eigenvector fills the
+    step to |w| = r.
     """
     floor = EIG_FLOOR * max(float(np.max(np.abs(lam))), 1e-300)
     if lam[0] > floor:
@@ -89,7 +91,9 @@ def shifted_step(lam: np.ndarray, c: np.ndarray, r: float) -> tuple[float, np.nd
 def region_step(
     g: np.ndarray, H: np.ndarray, lo: np.ndarray, hi: np.ndarray, r: float, eps: float
 ) -> np.ndarray | None:
-    """The step d ``(p,)`` that minimises g'd + 1/2 d'Hd over lo <= d <= hi and |d|_2 <= r on the face the
+    """The model's minimiser on the face the box holds, or None.
+
+    The step d ``(p,)`` that minimises g'd + 1/2 d'Hd over lo <= d <= hi and |d|_2 <= r on the face the
     box holds, when that face decides it (the minimiser itself for a positive definite H), else None (the
     caller then solves the box QP).
 
@@ -129,9 +133,12 @@ def region_step(
 
 
 def cauchy_step(g: np.ndarray, B: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """A step along the projected steepest descent path, clip(-t g, lo, hi), with t the model's minimiser
-    along -g (g'g / g'Bg), halved until the model decreases: the fallback when the QP's step does not
-    decrease the model (its solution is only as accurate as the solver's tolerances)."""
+    """A model-decreasing step along the projected steepest descent path.
+
+    clip(-t g, lo, hi), with t the model's minimiser along -g (g'g / g'Bg), halved until the model
+    decreases: the fallback when the QP's step does not decrease the model (its solution is only as
+    accurate as the solver's tolerances).
+    """
     t = float(g @ g) / max(float(g @ B @ g), 1e-300)
     for _ in range(60):
         d = np.clip(-t * g, lo, hi)
@@ -142,9 +149,11 @@ def cauchy_step(g: np.ndarray, B: np.ndarray, lo: np.ndarray, hi: np.ndarray) ->
 
 
 def tail_step(g: np.ndarray, H: np.ndarray, lo: np.ndarray, hi: np.ndarray, eps: float) -> np.ndarray | None:
-    """The step ``(p,)`` that moves onto their bounds the entries whose Newton step still heads for one by
-    TAIL_STEP or more, the others staying; None if there are none or H is not positive definite on the
-    free entries (those not held by the eps-active rule of :func:`region_step`).
+    """The step ``(p,)`` moving entries still heading for a bound onto it.
+
+    The entries whose Newton step heads for a bound by TAIL_STEP or more move onto it, the others stay;
+    None if there are none or H is not positive definite on the free entries (those not held by the
+    eps-active rule of :func:`region_step`).
 
     For a search that has met its gradient rule: in log space the likelihood approaches its bounds along
     exponential tails (a length scale growing past the spread of its feature, the noise shrinking below

@@ -69,9 +69,11 @@ def default_sigint() -> None:
 
 
 def make_reproduce(report: Path, cache_dir: Path, profile: str = "tiny", **popen) -> subprocess.Popen:
-    """Start ``make reproduce PROFILE=<profile> REPORT=<report>`` of this checkout, with its own trial cache, in a
-    new process group with SIGINT at its default (so a test can interrupt it as a terminal's Ctrl-C would);
-    stdout and stderr together."""
+    """Start ``make reproduce PROFILE=<profile> REPORT=<report>`` of this checkout.
+
+    With its own trial cache, in a new process group with SIGINT at its default (so a test can interrupt it
+    as a terminal's Ctrl-C would); stdout and stderr together.
+    """
     env = {**os.environ, "SARL_CACHE_DIR": str(cache_dir)}
     env.pop("SARL_REPORT_DIR", None)
     return subprocess.Popen(

@@ -129,7 +129,10 @@ def test_condition_equals_refit():
 
 
 def test_hypothetical_means_equal_condition_then_predict():
-    """The closed form m'(B) = m(B) + Sigma(B,c)(y_c - m(c)) / (Sigma(c,c) + sn^2) equals condition+predict."""
+    """The closed form equals condition, then predict.
+
+    m'(B) = m(B) + Sigma(B,c)(y_c - m(c)) / (Sigma(c,c) + sn^2).
+    """
     X, y = _problem(4, 20, seed=8)
     post = gp.posterior(X, y, _random_log_params(4, 8))
     C, _ = _problem(4, 5, seed=9)

@@ -258,7 +258,10 @@ def test_tail_step_moves_only_the_entries_still_heading_for_a_bound():
 # issue examples: no stop on a plateau; evaluation budget
 # --------------------------------------------------------------------------------------------------------
 def _plateau():
-    """16 features, 10 ratings: from the original's start the kernel is nearly diagonal, the LML nearly flat."""
+    """16 features, 10 ratings: a nearly flat LML at the original's start.
+
+    From there the kernel is nearly diagonal.
+    """
     rng = np.random.default_rng(5)
     X = rng.standard_normal((10, 16))
     return X, X[:, 0] + 0.1 * rng.standard_normal(10)

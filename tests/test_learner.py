@@ -246,8 +246,11 @@ def test_the_learner_never_touches_pybullet_when_given_a_simulator():
         from sarl_lib import dmp, pibb, tasks
         from sarl_lib.learner import LearnerConfig, run_trial
         from sarl_lib.experts import ComputerExpert, ExpertConfig
-        cfg = LearnerConfig(task=tasks.TaskConfig(task="viapoint"), n_initial=3, pibb=pibb.PIBBConfig(n_updates=1))
-        r = run_trial(cfg, ComputerExpert(cfg.task, ExpertConfig()), simulate=lambda t, c: dmp.rollout_batch(t, c.dmp))
+        cfg = LearnerConfig(
+            task=tasks.TaskConfig(task="viapoint"), n_initial=3, pibb=pibb.PIBBConfig(n_updates=1)
+        )
+        simulate = lambda t, c: dmp.rollout_batch(t, c.dmp)
+        r = run_trial(cfg, ComputerExpert(cfg.task, ExpertConfig()), simulate=simulate)
         print(r.n_rollouts, sys.modules["pybullet"])
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)

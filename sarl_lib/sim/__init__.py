@@ -1,7 +1,8 @@
-"""The simulated arm: tool reference -> IK -> joint controller -> plant -> FK (thesis Fig. 1-4).
+"""The simulated arm: IK, joint controller, plant and FK.
 
-A planar two-link arm in the vertical x-y plane (gravity along -y, q1 measured from +x), parameters of the
-original implementation (facts §1.1).  Two plants with the same run API (:class:`~sarl_lib.sim.plant.Plant`):
+Tool reference -> IK -> joint controller -> plant -> FK (thesis Fig. 1-4). A planar two-link arm in the
+vertical x-y plane (gravity along -y, q1 measured from +x), parameters of the original implementation (facts
+§1.1).  Two plants with the same run API (:class:`~sarl_lib.sim.plant.Plant`):
 
 - :class:`Arm` simulates it in pybullet (:mod:`sarl_lib.sim.arm`; pybullet is imported when the first one
   is built, so importing this package does not import pybullet);

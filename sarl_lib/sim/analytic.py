@@ -1,9 +1,10 @@
-"""The reference plant: the equations of motion of facts §1.2 integrated in plain Python floats.
+"""The reference plant: the equations of motion in plain Python floats.
 
-It has no factor-2 gravity bug (a physics engine cannot have it).  With ``integrator="symplectic_euler"``
-it reproduces pybullet's integrator step for step (agreement to rounding), which makes it the reference
-for tests and for the benchmark; ``integrator="rk4"`` is the original's classical RK4 (facts §1.2: two RK4
-sub-steps per period, ``substeps=2``), accurate to ~1e-9 m, to measure pybullet's integration error.
+The equations of motion of facts §1.2. It has no factor-2 gravity bug (a physics engine cannot have it).  With
+``integrator="symplectic_euler"`` it reproduces pybullet's integrator step for step (agreement to rounding),
+which makes it the reference for tests and for the benchmark; ``integrator="rk4"`` is the original's classical
+RK4 (facts §1.2: two RK4 sub-steps per period, ``substeps=2``), accurate to ~1e-9 m, to measure pybullet's
+integration error.
 """
 
 from __future__ import annotations
@@ -19,14 +20,14 @@ INTEGRATORS = ("symplectic_euler", "rk4")
 
 
 class AnalyticArm(Plant):
-    """The plant of facts §1.2 (correct gravity) and the controller of facts §1.5, in plain Python floats.
+    """The plant and controller integrated in plain Python floats.
 
-    ``integrator="symplectic_euler"`` (default) is pybullet's scheme: per sub-step h = dt/substeps,
-    qd <- qd + h qdd, q <- q + h qd, with the controller torque and the damping torque -b qd(period start)
-    held over the period; it agrees with :class:`~sarl_lib.sim.arm.Arm` to rounding and is the reference
-    for tests and for ``rollout_ratio``.  ``integrator="rk4"`` is the original's classical RK4 over the
-    sub-steps with the damping inside the dynamics (facts §1.2), used to measure the discretisation error
-    of the first.
+    The plant of facts §1.2 (correct gravity) and the controller of facts §1.5.
+    ``integrator="symplectic_euler"`` (default) is pybullet's scheme: per sub-step h = dt/substeps, qd <- qd +
+    h qdd, q <- q + h qd, with the controller torque and the damping torque -b qd(period start) held over the
+    period; it agrees with :class:`~sarl_lib.sim.arm.Arm` to rounding and is the reference for tests and for
+    ``rollout_ratio``.  ``integrator="rk4"`` is the original's classical RK4 over the sub-steps with the
+    damping inside the dynamics (facts §1.2), used to measure the discretisation error of the first.
     """
 
     def __init__(self, cfg, *, integrator: Literal["symplectic_euler", "rk4"] = "symplectic_euler"):
@@ -52,7 +53,10 @@ class AnalyticArm(Plant):
         return out
 
     def _step_euler(self, q1, q2, qd1, qd2, u1, u2):
-        """One control period of semi-implicit Euler sub-steps, damping torque frozen at the period start."""
+        """One control period of semi-implicit Euler sub-steps.
+
+        The damping torque is frozen at the period start, as pybullet's.
+        """
         k, n = self._k_undamped, self.cfg.substeps
         h = self.cfg.dt / n
         u1 -= self._k.b1 * qd1
@@ -66,7 +70,10 @@ class AnalyticArm(Plant):
         return q1, q2, qd1, qd2
 
     def _step_rk4(self, q1, q2, qd1, qd2, u1, u2):
-        """One control period of classical RK4 sub-steps with u held (zero-order hold), facts §1.2."""
+        """One control period of classical RK4 sub-steps (facts §1.2).
+
+        The torque u is held over the period (zero-order hold).
+        """
         k, n = self._k, self.cfg.substeps
         h = self.cfg.dt / n
         accel = joint_acceleration

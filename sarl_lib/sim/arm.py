@@ -1,16 +1,16 @@
-"""The arm simulated in pybullet (Featherstone articulated body, one DIRECT client per instance).
+"""The arm simulated in pybullet, one DIRECT client per instance.
 
-pybullet is imported when the first :class:`Arm` is built, not with this module, so the learner and
-everything above it import without it.
+pybullet (Featherstone articulated body) is imported when the first :class:`Arm` is built, not with this
+module, so the learner and everything above it import without it.
 
 What pybullet does, as measured with pybullet 3.2.7 (tests/test_arm.py checks each point):
 
 - each internal sub-step is semi-implicit (symplectic) Euler: qd <- qd + h qdd(q, qd), then q <- q + h qd;
 - torques set with TORQUE_CONTROL are cleared after every ``stepSimulation`` call, but held over the
   ``numSubSteps`` internal sub-steps of one call, so one call per control period is a zero-order hold;
-- the URDF joint damping is honoured under torque control, as a torque -b qd evaluated once at the start
-  of each ``stepSimulation`` call (so held over the sub-steps of one control period, like the controller
-  torque).  With b = 3e-5 this moves the tool by under 2e-8 m from damping re-evaluated every sub-step.
+- the URDF joint damping is honoured under torque control, as a torque -b qd evaluated at the start of
+  each ``stepSimulation`` call (so held over the sub-steps of one control period, like the controller
+  torque). With b = 3e-5 this moves the tool by under 2e-8 m from damping re-evaluated every sub-step.
 
 Only the controller may keep the original's quirk C~(1,2) = -beta sin(q1)(qd1 + qd2) (``controller_quirk``);
 its gravity feed-forward is the correct one, because the plant's gravity is correct.
@@ -18,35 +18,18 @@ its gravity feed-forward is the correct one, because the plant's gravity is corr
 The closed loop (:meth:`Arm._simulate`) is the part of a rollout that cannot be vectorised: per control
 period one controller evaluation and three pybullet calls (set the torques, step, read the joint states).
 It is written for speed, and every choice keeps the numbers bit for bit (tests/test_arm.py holds the
-rollouts to a verbatim copy of the earlier loop): the controller is
+rollouts to a verbatim copy of a reference loop): the controller is
 :func:`sarl_lib.sim.dynamics.control_torque` written out inline, term for term in the same order (so the
 same roundings; M22 = delta and C22 = b2 substituted, which are the same floats; the signs of C11 and C12
 folded into the sums, as (-a) b + c == c - a b exactly); pybullet functions are bound to locals and called
 positionally with tuples (keyword parsing costs more than the call); the reference is read through ``zip``
-over six float lists (which reuses its tuple); the record is a flat list extended once per period and
-turned into an array once per rollout (``np.fromiter`` with a count).
+over six float lists (which reuses its tuple); the record is a flat list extended per period and turned
+into an array per rollout (``np.fromiter`` with a count).
 
-Where the time of ``Arm.run`` goes (the benchmark's 800-sample reference; thread CPU time, medians of 150
-paired repeats on a shared 2-core machine, pybullet 3.2.7, CPython 3.11), against its floor, the 800
-``stepSimulation`` calls alone (:meth:`Arm.step_only`, 17.7 ms, 22 us a call):
-
-- the two other pybullet calls, 6.3 us per period (:meth:`Arm.calls_only`: floor ratio 1.29 with nothing
-  else; 1.23-1.34 in single benchmark runs): about 2 us to set the torques and 4.5-5 us to read the states, nearly all on their C side (each
-  call builds and submits a command; the read copies the state and builds, per joint, a 4-tuple holding a
-  6-tuple of reaction forces);
-- the controller and the loop's bookkeeping, about 2.3 us per period (+0.11): 42 float operations and 4
-  libm calls (1-1.8 us on fixed floats), unpacking the reference and the states, extending the record;
-- IK, the reference columns, the record array and FK, about 1.2 ms per rollout (+0.07; 0.55, 0.2, 0.3 and
-  0.2 ms).
-
-So ``rollout_floor_ratio`` is about 1.29 + 0.11 + 0.07 (measured 1.42-1.74 as the machine's load varies),
-and 1.3 is out of reach as long as a period needs a set and a read: those two calls alone take it there.
-Measured and not kept: several arms in one client (one ``stepSimulation`` of 10 arms costs 1.28 times 10
-single steps: the step is work per body, not overhead per call); ``setJointMotorControl2`` per joint
-(+1 us), keyword arguments (+0.5-2 us), ``getJointState`` per joint (+1.5 us), ``getJointStatesMultiDof``
-(+0.3 us); leaving out ``physicsClientId``, possible only on a process's client 0 and which also drops the
-two unused gain tuples, saves about 0.3 us per period for a second copy of the loop; reading delta rdd2
-and b2 rd2 from precomputed columns saves about 25 ns per period.
+A rollout's floor is its ``stepSimulation`` calls alone (:meth:`Arm.step_only`); the set and read calls of
+every period (:meth:`Arm.calls_only`) cost about 0.3 of that floor on their own, so ``rollout_floor_ratio``
+cannot reach 1.3 while a period needs them. Where the time of a rollout goes, and the variants measured
+against this loop, are in docs/performance.md.
 """
 
 from __future__ import annotations
@@ -80,7 +63,10 @@ def _pybullet():
 
 
 def urdf_text(cfg):
-    """The packaged arm URDF with the link lengths, CoGs, masses, inertias and damping of ``cfg``."""
+    """The packaged arm URDF, with the link parameters of ``cfg``.
+
+    Link lengths, CoGs, masses, inertias and joint damping are written into it.
+    """
     root = ET.fromstring(importlib.resources.files("sarl_lib.sim").joinpath(_URDF).read_text())
     for i, name in enumerate(("link1", "link2")):
         inertial = root.find(f"./link[@name='{name}']/inertial")
@@ -96,14 +82,15 @@ def urdf_text(cfg):
 
 
 class Arm(Plant):
-    """The arm simulated in pybullet: one DIRECT client per instance (close it, or use ``with``).
+    """The arm simulated in pybullet: one DIRECT client per instance.
 
-    Settings (each needed; see the module docstring for what pybullet does with them): the URDF loaded
-    with URDF_USE_INERTIA_FROM_FILE and a fixed base; gravity (0, -g, 0); time step dt with
-    numSubSteps = substeps (one ``stepSimulation`` call per control period); pybullet's linear and
-    angular link damping set to 0; the default velocity motors disabled (VELOCITY_CONTROL with force 0);
-    viscous damping from the URDF joint <dynamics damping>; the massless tip has an explicit mass 0.
-    Each rollout resets the joint state (resetJointState), so rollouts are bit-for-bit repeatable.
+    Close it, or use it as a context manager. Settings (each needed; see the module docstring for what
+    pybullet does with them): the URDF loaded with URDF_USE_INERTIA_FROM_FILE and a fixed base; gravity (0,
+    -g, 0); time step dt with numSubSteps = substeps (one ``stepSimulation`` call per control period);
+    pybullet's linear and angular link damping set to 0; the default velocity motors disabled
+    (VELOCITY_CONTROL with force 0); viscous damping from the URDF joint <dynamics damping>; the massless tip
+    has an explicit mass 0. Each rollout resets the joint state (resetJointState), so rollouts are bit-for-bit
+    repeatable.
     """
 
     def __init__(self, cfg):
@@ -116,7 +103,7 @@ class Arm(Plant):
         self._configure()
 
     def _load(self):
-        """Load the URDF of ``cfg`` (written to a temporary file, removed right after loading)."""
+        """Load the URDF of ``cfg`` through a temporary file, removed after loading."""
         pb = self._pb
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / _URDF
@@ -126,7 +113,10 @@ class Arm(Plant):
             )
 
     def _configure(self):
-        """Gravity, time step, damping and motors as listed in the class docstring; checks the masses."""
+        """Set gravity, time step, damping and motors; check the masses.
+
+        The settings are those of the class docstring.
+        """
         pb, cid, body, cfg = self._pb, self._cid, self._body, self.cfg
         pb.setGravity(0.0, -cfg.gravity, 0.0, physicsClientId=cid)
         pb.setTimeStep(cfg.dt, physicsClientId=cid)
@@ -145,7 +135,10 @@ class Arm(Plant):
         self._finalizer()
 
     def reset(self):
-        """Put the arm in its start state (``cfg.start_joint``, velocities 0); RuntimeError once closed."""
+        """Put the arm in its start state, velocities 0.
+
+        The start is ``cfg.start_joint``; raises RuntimeError once the arm is closed.
+        """
         if not self._finalizer.alive:
             raise RuntimeError("Arm is closed")
         (q1, q2), pb = self.cfg.start_joint, self._pb
@@ -153,17 +146,23 @@ class Arm(Plant):
         pb.resetJointState(self._body, 1, q2, 0.0, physicsClientId=self._cid)
 
     def step_only(self, n_steps=None):
-        """``n_steps`` (default ``cfg.n_samples``) ``stepSimulation`` calls from the start state and nothing
-        else: the pybullet floor of one rollout, which the benchmark and ``make reproduce`` time."""
+        """The pybullet floor of one rollout: stepping alone.
+
+        ``n_steps`` (default ``cfg.n_samples``) ``stepSimulation`` calls from the start state and nothing
+        else; the benchmark and ``make reproduce`` time it.
+        """
         self.reset()
         step, cid = self._pb.stepSimulation, self._cid
         for _ in range(self.cfg.n_samples if n_steps is None else n_steps):
             step(cid)
 
     def calls_only(self, n_steps=None):
-        """What :meth:`step_only` does plus, per step, the two other pybullet calls of a control period
-        (zero torques set before the step, the joint states read after it) and nothing else: the floor of
-        any closed loop through pybullet's Python API, which the benchmark times (same physics: zero torque)."""
+        """The floor of any closed loop through pybullet's Python API.
+
+        What :meth:`step_only` does plus, per step, the two other pybullet calls of a control period (zero
+        torques set before the step, the joint states read after it) and nothing else; same physics as
+        :meth:`step_only` (zero torque). The benchmark times it.
+        """
         self.reset()
         pb, cid, body, joints, zero = self._pb, self._cid, self._body, JOINTS, (0.0, 0.0)
         set_torques, step, get_states = pb.setJointMotorControlArray, pb.stepSimulation, pb.getJointStates
@@ -177,8 +176,11 @@ class Arm(Plant):
         count_rollouts(n)
 
     def _simulate(self, columns):
-        """Closed loop of facts §1.4 from the start state (see :class:`~sarl_lib.sim.plant.Plant` and the
-        module docstring): per period the controller at the measured state, then set, step, read."""
+        """Closed loop of facts §1.4 from the start state.
+
+        Per period the controller at the measured state, then set, step, read (see
+        :class:`~sarl_lib.sim.plant.Plant` and the module docstring).
+        """
         self.reset()
         pb, cfg, k, cid, body = self._pb, self.cfg, self._k, self._cid, self._body
         alpha, beta, delta, b1, b2, g1, g2 = k.alpha, k.beta, k.delta, k.b1, k.b2, k.g1, k.g2

@@ -1,4 +1,7 @@
-"""Settings of the simulated arm: plant, controller, integration and IK (facts §1.1, §1.5, §1.6)."""
+"""Settings of the simulated arm: plant, controller, integration, IK.
+
+Facts §1.1 (plant), §1.5 (controller), §1.6 (IK).
+"""
 
 from __future__ import annotations
 
@@ -14,9 +17,10 @@ LENGTHS = (0.5, 0.5)
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ArmConfig:
-    """Plant, controller and IK settings (facts §1.1, §1.5, §1.6); pairs are (link/joint 1, link/joint 2).
+    """Plant, controller and IK settings of the arm (facts §1.1, §1.5, §1.6).
 
-    Pairs accept any sequence (a JSON list, say) and are stored as tuples of floats.
+    Pairs are (link/joint 1, link/joint 2); they accept any sequence (a JSON list, say) and are stored as
+    tuples of floats.
 
     - ``lengths`` l, ``cogs`` r (CoG distance from the joint), ``masses`` m, ``inertias`` Iz (about the
       CoG), ``damping`` b (viscous joint damping), ``gravity`` g (acts along -y).
@@ -26,29 +30,15 @@ class ArmConfig:
     - ``ik``: ``"analytic"`` (exact, elbow branch of the start pose) or ``"jacobian_1mm"`` (the original's
       fixed 1 mm step pseudo-inverse iteration).
     - ``controller_quirk``: True = C~(1,2) uses sin(q1) as the original controller (facts §1.5).
-    - ``substeps``: physics sub-steps per control period (the original: 2 RK4 sub-steps).  pybullet's
+    - ``substeps``: physics sub-steps per control period (the original: 2 RK4 sub-steps). pybullet's
       semi-implicit Euler is first order, and the weak PD (Kp = 0.1) hardly corrects the drift it causes, so
-      the sub-steps matter.  Measured on the theta = 0 rollout (default config) against RK4 with 16
-      sub-steps (which 32 sub-steps change by 4e-13 m); the deviation is the largest over the 800 samples,
-      per coordinate (max |dx|, |dy|) and as a distance (max |(dx, dy)|); the run time of ``Arm.run`` is
-      relative to 4 sub-steps (CPU time, median of 25):
-
-      ========  ==============  ==============  ================  ============  ==========
-      substeps  max coordinate  max distance    |p_300 - v|^2     plane SSE     run time
-      ========  ==============  ==============  ================  ============  ==========
-      2         1.74 mm         2.05 mm         0.057724          0.03861       0.70
-      4         0.87 mm         1.03 mm         0.057908          0.03463       1
-      8         0.44 mm         0.52 mm         0.058001          0.03270       1.7
-      16        0.22 mm         0.26 mm         0.058048          0.03176       2.9
-      exact     0               0               0.058095          0.03083
-      ========  ==============  ==============  ================  ============  ==========
-
-      The default 4 keeps every coordinate within 0.87 mm of the exact path; as a distance the largest
-      deviation is 1.03 mm, just above the original IK's own tolerance (1 mm, a distance), and the viapoint
-      error stays within the size of the original's quirks (facts §10.1), at 60 % of the cost of 8:
-      a thesis-scale ``make reproduce`` simulates about 50,000 rollouts, so this figure sets its wall time.
-      The learners adapt to whichever plant they are given; use 8 or 16 where the physics itself matters.
-      ``dt / substeps`` must split ``dt`` exactly in doubles (Bullet's sub-step accumulator).
+      the sub-steps matter. The default 4 keeps every tool coordinate within 0.87 mm of the exact path
+      (1.03 mm as a distance, about the original IK's own 1 mm tolerance) and the viapoint error within the
+      size of the original's quirks (facts §10.1), at a little over half the cost of 8: a thesis-scale
+      ``make reproduce`` simulates about 50,000 rollouts, so this setting sets its wall time (the table of
+      deviations and run times per setting is in docs/performance.md). The learners adapt to whichever plant
+      they are given; use 8 or 16 where the physics itself matters. ``dt / substeps`` must split ``dt``
+      exactly in doubles (Bullet's sub-step accumulator).
     """
 
     lengths: tuple[float, float] = LENGTHS
@@ -91,8 +81,11 @@ class ArmConfig:
 
 
 def check_substeps(dt, substeps):
-    """Bullet splits each ``stepSimulation(dt)`` into int(dt / (dt/substeps)) sub-steps and carries the
-    remainder over to the next call; refuse a split that is not exact, whose count could vary by call."""
+    """Refuse a sub-step split of ``dt`` that is not exact in doubles.
+
+    Bullet splits each ``stepSimulation(dt)`` into int(dt / (dt/substeps)) sub-steps and carries the
+    remainder over to the next call, so an inexact split could vary the count from call to call.
+    """
     h = dt / substeps
     if int(dt / h) != substeps or dt - substeps * h != 0.0:
         raise ValueError(f"substeps: dt={dt!r} does not split exactly into {substeps!r} sub-steps")

@@ -1,8 +1,9 @@
-"""Equations of motion of the two-link arm and the computed-torque controller (facts §1.1, §1.2, §1.5).
+"""Equations of motion of the arm and its computed-torque controller.
 
-Plain Python floats throughout: at two joints, per-sample numpy arrays cost far more than the arithmetic.
-:func:`control_torque` is the controller every plant applies; the pybullet arm writes the same expression
-inline (see :mod:`sarl_lib.sim.arm`) and the tests hold the two equal bit for bit.
+Facts §1.1, §1.2 (plant) and §1.5 (controller). Plain Python floats throughout: at two joints, per-sample
+numpy arrays cost far more than the arithmetic. :func:`control_torque` is the controller every plant applies;
+the pybullet arm writes the same expression inline (see :mod:`sarl_lib.sim.arm`) and the tests hold the two
+equal bit for bit.
 """
 
 from __future__ import annotations
@@ -13,8 +14,11 @@ import math
 
 @dataclasses.dataclass(frozen=True)
 class PlantConstants:
-    """Lumped constants of the equations of motion (facts §1.1): alpha, beta, delta [kg m^2], damping
-    b1, b2, and the gravity torque coefficients g1 = (m1 r1 + m2 l1) g, g2 = m2 r2 g [N m]."""
+    """Lumped constants of the equations of motion (facts §1.1).
+
+    alpha, beta, delta [kg m^2], damping b1, b2, and the gravity torque coefficients
+    g1 = (m1 r1 + m2 l1) g, g2 = m2 r2 g [N m].
+    """
 
     alpha: float
     beta: float
@@ -26,8 +30,11 @@ class PlantConstants:
 
 
 def plant_constants(cfg):
-    """PlantConstants of an ArmConfig: alpha = Iz1 + Iz2 + m1 r1^2 + m2 (l1^2 + r2^2) (0.2075 by default),
-    beta = m2 l1 r2 (0.0625), delta = Iz2 + m2 r2^2 (0.04125) (facts §1.1)."""
+    """The :class:`PlantConstants` of an ArmConfig (facts §1.1).
+
+    alpha = Iz1 + Iz2 + m1 r1^2 + m2 (l1^2 + r2^2) (0.2075 by default), beta = m2 l1 r2 (0.0625),
+    delta = Iz2 + m2 r2^2 (0.04125).
+    """
     (l1, _), (r1, r2), (m1, m2), (i1, i2) = cfg.lengths, cfg.cogs, cfg.masses, cfg.inertias
     return PlantConstants(
         alpha=i1 + i2 + m1 * r1 * r1 + m2 * (l1 * l1 + r2 * r2),
@@ -41,16 +48,17 @@ def plant_constants(cfg):
 
 
 def mass_matrix(q2, k):
-    """M(q) = [[alpha + 2 beta c2, delta + beta c2], [delta + beta c2, delta]] (facts §1.2), plain floats.
+    """Mass matrix M(q) of facts §1.2, in plain floats.
 
-    Returns (m11, m12, m22); M is symmetric.
+    M = [[alpha + 2 beta c2, delta + beta c2], [delta + beta c2, delta]]. Returns (m11, m12, m22); M is
+    symmetric.
     """
     bc2 = k.beta * math.cos(q2)
     return k.alpha + 2.0 * bc2, k.delta + bc2, k.delta
 
 
 def coriolis_matrix(q1, q2, qd1, qd2, k, quirk=False):
-    """C(q, qd) with the viscous damping on its diagonal (facts §1.2), plain floats.
+    """Coriolis matrix C(q, qd), viscous damping on its diagonal (facts §1.2).
 
     C = [[-beta s2 qd2 + b1, -beta s2 (qd1 + qd2)], [beta s2 qd1, b2]].  ``quirk=True`` gives the original
     controller's C~, whose (1,2) element uses sin(q1) instead of sin(q2) (facts §1.5).
@@ -62,13 +70,19 @@ def coriolis_matrix(q1, q2, qd1, qd2, k, quirk=False):
 
 
 def gravity_torque(q1, q2, k):
-    """G(q) = [m1 g r1 c1 + m2 g (l1 c1 + r2 c12), m2 g r2 c12] (facts §1.2 without the factor-2 bug)."""
+    """Gravity torque G(q) of facts §1.2, without the factor-2 bug.
+
+    G = [m1 g r1 c1 + m2 g (l1 c1 + r2 c12), m2 g r2 c12].
+    """
     g2 = k.g2 * math.cos(q1 + q2)
     return k.g1 * math.cos(q1) + g2, g2
 
 
 def joint_acceleration(q1, q2, qd1, qd2, u1, u2, k):
-    """Forward dynamics qdd = M^-1 (u - C qd - G) (facts §1.2), plain floats -> (qdd1, qdd2)."""
+    """Forward dynamics: the joint accelerations under torques u (facts §1.2).
+
+    qdd = M^-1 (u - C qd - G); plain floats in, ``(qdd1, qdd2)`` out.
+    """
     m11, m12, m22 = mass_matrix(q2, k)
     c11, c12, c21, c22 = coriolis_matrix(q1, q2, qd1, qd2, k)
     gr1, gr2 = gravity_torque(q1, q2, k)
@@ -79,7 +93,7 @@ def joint_acceleration(q1, q2, qd1, qd2, u1, u2, k):
 
 
 def control_torque(q1, q2, qd1, qd2, r, rd, rdd, k, kp, kd, quirk):
-    """Computed-torque feed-forward plus PD (facts §1.5), at the measured state (q, qd):
+    """Computed-torque feed-forward plus PD at the measured state (facts §1.5).
 
     u = M(q) rdd + C~(q, qd) rd + G(q) + kp (r - q) + kd (rd - qd).
     r, rd, rdd: joint reference, velocity and acceleration of this sample, pairs of floats -> (u1, u2).

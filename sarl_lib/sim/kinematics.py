@@ -1,7 +1,8 @@
-"""Kinematics of the planar two-link arm: forward kinematics, Jacobian, the two inverse kinematics of facts
-§1.6 and the joint reference a rollout tracks (thesis Fig. 1-4: tool reference -> IK -> joint reference).
+"""Kinematics of the planar two-link arm: FK, Jacobian, IK, joint reference.
 
-Angles in radians, lengths in metres; q1 is measured from +x, q2 relative to link 1.
+Forward kinematics, the Jacobian, the two inverse kinematics of facts §1.6 and the joint reference a
+rollout tracks (thesis Fig. 1-4: tool reference -> IK -> joint reference). Angles in radians, lengths in
+metres; q1 is measured from +x, q2 relative to link 1.
 """
 
 from __future__ import annotations
@@ -17,13 +18,17 @@ IK_MAX_ITER = 100_000  # facts §1.6: the original raises "ik stuck" after this 
 
 
 class IKStuckError(RuntimeError):
-    """The 1 mm Jacobian IK did not reach its tolerance within :data:`IK_MAX_ITER` iterations (facts §1.6)."""
+    """The 1 mm Jacobian IK did not converge (facts §1.6).
+
+    It did not reach its tolerance within :data:`IK_MAX_ITER` iterations.
+    """
 
 
 def forward_kinematics(q, *, lengths=LENGTHS):
-    """Tool position of joint angles (facts §1.2): x = l1 c1 + l2 c12, y = l1 s1 + l2 s12.
+    """Tool position of joint angles (facts §1.2).
 
-    q: ndarray (..., 2) joint angles [rad] -> ndarray (..., 2) tool (x, y) [m].
+    x = l1 c1 + l2 c12, y = l1 s1 + l2 s12; q: ndarray (..., 2) joint angles [rad] -> ndarray (..., 2) tool
+    (x, y) [m].
     """
     q = np.asarray(q, dtype=float)
     q1, q12 = q[..., 0], q[..., 0] + q[..., 1]
@@ -32,7 +37,10 @@ def forward_kinematics(q, *, lengths=LENGTHS):
 
 
 def jacobian(q, *, lengths=LENGTHS):
-    """Tool Jacobian d(x, y)/d(q1, q2): ndarray (..., 2) -> ndarray (..., 2, 2), row = tool coordinate."""
+    """Tool Jacobian d(x, y)/d(q1, q2).
+
+    ndarray (..., 2) -> ndarray (..., 2, 2), row = tool coordinate.
+    """
     q = np.asarray(q, dtype=float)
     q1, q12 = q[..., 0], q[..., 0] + q[..., 1]
     l1, l2 = lengths
@@ -43,7 +51,9 @@ def jacobian(q, *, lengths=LENGTHS):
 
 
 def ik_analytic(tool, q_seed, *, lengths=LENGTHS):
-    """Exact inverse kinematics on the elbow branch of ``q_seed`` (sign of sin q2), vectorised.
+    """Exact inverse kinematics on the elbow branch of ``q_seed``, vectorised.
+
+    The branch is the sign of sin q2 of the seed.
 
     tool: ndarray (..., n, 2); q_seed: (2,) -> ndarray (..., n, 2) joint angles.  Each path (axis -2) is
     unwrapped starting from the seed, so the angles are continuous and near the seed's.  A point out of
@@ -69,7 +79,10 @@ def ik_analytic(tool, q_seed, *, lengths=LENGTHS):
 
 
 def _ik_1mm_point(q1, q2, tx, ty, l1, l2):
-    """One sample of the original IK (facts §1.6), plain floats: returns (q1, q2) within 1 mm of (tx, ty)."""
+    """One sample of the original IK (facts §1.6), in plain floats.
+
+    Returns (q1, q2) whose tool is within 1 mm of (tx, ty).
+    """
     for _ in range(IK_MAX_ITER):
         c1, s1, c12, s12 = math.cos(q1), math.sin(q1), math.cos(q1 + q2), math.sin(q1 + q2)
         ex, ey = tx - (l1 * c1 + l2 * c12), ty - (l1 * s1 + l2 * s12)
@@ -107,12 +120,12 @@ def ik_jacobian_1mm(tool, q_start, *, lengths=LENGTHS):
 
 
 def joint_reference(tool_ref, cfg):
-    """Joint reference of tool references (facts §1.6): j_1 = start joint, j_i = IK(r_i) for i >= 2.
+    """Joint reference of tool references (facts §1.6).
 
-    Velocity and acceleration are backward differences with a zero first row:
-    qd = [0, diff(j)/Ts], qdd = [0, diff(qd)/Ts].
-    tool_ref: ndarray (n_samples, 2), or (n, n_samples, 2) for a batch -> (q, qd, qdd), each of the same
-    shape.  A batch gives each path exactly what it gets alone.
+    j_1 = start joint, j_i = IK(r_i) for i >= 2. Velocity and acceleration are backward differences with a
+    zero first row: qd = [0, diff(j)/Ts], qdd = [0, diff(qd)/Ts]. tool_ref: ndarray (n_samples, 2), or (n,
+    n_samples, 2) for a batch -> (q, qd, qdd), each of the same shape.  A batch gives each path exactly what
+    it gets alone.
     """
     tool_ref = check_reference(tool_ref, cfg)
     start = np.asarray(cfg.start_joint, dtype=float)
@@ -134,7 +147,10 @@ def joint_reference(tool_ref, cfg):
 
 
 def check_reference(tool_ref, cfg):
-    """``tool_ref`` as a finite float ndarray (n_samples, 2) or (n, n_samples, 2); ValueError otherwise."""
+    """``tool_ref`` as a checked finite float array.
+
+    Shape (n_samples, 2) or (n, n_samples, 2); ValueError otherwise.
+    """
     tool_ref = np.asarray(tool_ref, dtype=float)
     if tool_ref.ndim not in (2, 3) or tool_ref.shape[-2:] != (cfg.n_samples, 2):
         raise ValueError(
