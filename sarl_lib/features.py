@@ -15,7 +15,7 @@ import numpy as np
 
 from sarl_lib.tasks import N_SEGMENTS
 
-__all__ = ["N_SEGMENTS", "segment_features", "single_gp_inputs", "feature_names"]
+__all__ = ["segment_features", "single_gp_inputs", "feature_names"]
 
 
 def segment_features(traj: np.ndarray, variance: bool) -> np.ndarray:

@@ -37,7 +37,6 @@ from sarl_lib.records import (
 )
 from sarl_lib.sim import Arm, ArmConfig
 
-N_SEGMENTS = tasks.N_SEGMENTS
 #: A simulator: DMP parameters ``thetas (n, 2, n_basis)`` and the config -> tool trajectories ``(n, 800, 2)``.
 Simulator = Callable[[np.ndarray, "LearnerConfig"], np.ndarray]
 
@@ -104,7 +103,7 @@ class LearnerConfig:
         config.check_real("LearnerConfig.queries_per_update", self.queries_per_update, 0.0)
         config.check_real("LearnerConfig.random_segment_fraction", self.random_segment_fraction, 0.0, 1.0)
         if self.segment_weights is not None:
-            n = N_SEGMENTS if self.reward == "multi" else 1
+            n = tasks.N_SEGMENTS if self.reward == "multi" else 1
             weights = tuple(
                 config.check_real(f"LearnerConfig.segment_weights[{i}]", w, 0.0, low_open=True)
                 for i, w in enumerate(self.segment_weights)
@@ -298,7 +297,7 @@ class Learner:
             raise ValueError(
                 f"unknown rollout {rollout_id!r}; rollouts 0..{self.n_rollouts - 1} were simulated"
             )
-        if (segment is not None) if self.cfg.reward == "single" else segment not in range(N_SEGMENTS):
+        if (segment is not None) if self.cfg.reward == "single" else segment not in range(tasks.N_SEGMENTS):
             raise ValueError(f"segment {segment!r} cannot be rated by the {self.cfg.reward} model")
         if (rollout_id, segment) in self._rated_keys:
             raise ValueError(f"rollout {rollout_id}, segment {segment} is rated already")
@@ -377,7 +376,7 @@ class Learner:
     def _initial_demonstrations(self) -> Generator[Query, float, None]:
         """D_0: ``n_initial`` rollouts at theta_0 (first exploration std), all rated."""
         demos = self._sample(self.cfg.n_initial, pibb.exploration_std(self.cfg.pibb, 0))
-        segments = [None] if self.cfg.reward == "single" else list(range(N_SEGMENTS))
+        segments = [None] if self.cfg.reward == "single" else list(range(tasks.N_SEGMENTS))
         for rollout in demos:
             for segment in segments:
                 rating = yield self._query(rollout, segment, 0)
@@ -456,7 +455,7 @@ class Learner:
                 else self.model.predict(trajs)[1][:, None]
             )
         else:
-            u = np.zeros((len(trajs), N_SEGMENTS if self.cfg.reward == "multi" else 1))
+            u = np.zeros((len(trajs), tasks.N_SEGMENTS if self.cfg.reward == "multi" else 1))
         if self.cfg.segment_weights is not None:
             u = u * np.asarray(self.cfg.segment_weights)
         return u
