@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
 
-from sarl_lib import pibb, tasks
+from sarl_lib import dmp, pibb, tasks
 from sarl_lib.experts import ComputerExpert, ExpertConfig
 from sarl_lib.learner import Learner, LearnerConfig, TrialResult, run_trial
 
@@ -169,8 +172,6 @@ def test_config_from_dict_refuses_a_missing_key():
 
 def reference_only(thetas, cfg):
     """A simulator without the arm: the DMP reference itself (the plant tracks it closely)."""
-    from sarl_lib import dmp
-
     return dmp.rollout_batch(thetas, cfg.dmp)
 
 
@@ -203,26 +204,19 @@ def test_update_records_hold_the_batch_passes_queries_and_weights(reward):
     assert [q.query for q in learner.queries] == list(range(learner.n_queries))
 
 
-def test_history_and_queries_answer_the_keys_of_the_dicts_they_replace():
+def test_records_are_read_by_attribute_only():
     cfg = small_config("single", n_updates=2)
     learner = Learner(cfg, simulate=reference_only)
     rate_all(learner, expert_for(cfg))
     h, q = learner.history[-1], learner.queries[-1]
-    assert (
-        h["validation_traj"] is h.traj
-        and h["true_return"] == h.true_return
-        and "model_segment_returns" not in h
-    )
-    assert dict(q) == {
-        "rollout": q.rollout,
-        "segment": None,
-        "rating": q.rating,
-        "iteration": q.iteration,
-        "epd": q.value,
-    }
-    assert learner.rated[-1]["traj"] is learner.rollouts[q.rollout].traj
+    assert h.model_return is not None and h.model_segment_returns is None  # the single GP has no segments
+    assert q.segment is None and q.value is not None and q.source == "acquisition"
+    for record in (h, q):
+        with pytest.raises(TypeError):
+            record["iteration"]
+    assert not hasattr(learner, "rated")
     baseline = Learner(small_config("true", n_updates=1), simulate=reference_only)
-    assert "model_return" not in baseline.history[0] and baseline.history[0].get("model_return") is None
+    assert baseline.history[0].model_return is None and baseline.history[0].model_std is None
 
 
 def test_a_simulator_passed_in_is_the_only_one_used_and_runs_with_one_blas_thread():
@@ -246,18 +240,17 @@ def test_a_simulator_passed_in_is_the_only_one_used_and_runs_with_one_blas_threa
 def test_the_learner_never_touches_pybullet_when_given_a_simulator():
     """pybullet made unimportable: the learner imports and runs with a simulator passed in, and nothing it
     imports loads pybullet."""
-    import subprocess
-    import sys
-    import textwrap
-
     code = textwrap.dedent("""
         import sys
         sys.modules["pybullet"] = None  # any "import pybullet" now raises ImportError
         from sarl_lib import dmp, pibb, tasks
         from sarl_lib.learner import LearnerConfig, run_trial
         from sarl_lib.experts import ComputerExpert, ExpertConfig
-        cfg = LearnerConfig(task=tasks.TaskConfig(task="viapoint"), n_initial=3, pibb=pibb.PIBBConfig(n_updates=1))
-        r = run_trial(cfg, ComputerExpert(cfg.task, ExpertConfig()), simulate=lambda t, c: dmp.rollout_batch(t, c.dmp))
+        cfg = LearnerConfig(
+            task=tasks.TaskConfig(task="viapoint"), n_initial=3, pibb=pibb.PIBBConfig(n_updates=1)
+        )
+        simulate = lambda t, c: dmp.rollout_batch(t, c.dmp)
+        r = run_trial(cfg, ComputerExpert(cfg.task, ExpertConfig()), simulate=simulate)
         print(r.n_rollouts, sys.modules["pybullet"])
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
