@@ -79,6 +79,17 @@ def _self_sq_dist(Z: np.ndarray) -> np.ndarray:
     return np.maximum(d2, 0.0, out=d2)
 
 
+def _pair_sq_dist(Z: np.ndarray) -> np.ndarray:
+    """:func:`_self_sq_dist` summed from the rows' differences, feature by feature: each entry to a relative
+    rounding error of (D + 2) u (u = 2^-53), however near-duplicate the rows, where the expansion errs by
+    u |z|^2 (the fallback of :func:`_train_factor`)."""
+    d2 = np.zeros((len(Z), len(Z)))
+    for z in Z.T:
+        diff = z[:, None] - z[None, :]
+        d2 += diff * diff
+    return d2
+
+
 def kernel(A: np.ndarray, B: np.ndarray, log_params: np.ndarray) -> np.ndarray:
     """Noise-free ARD squared-exponential covariance ``K(A, B) (a, b)`` (thesis Eqs. 4-1, 4-2).
 
@@ -104,17 +115,38 @@ def _cholesky(K: np.ndarray) -> np.ndarray | None:
 # ----------------------------------------------------------------------------------------------------------
 # Log marginal likelihood (thesis Eq. 4-6) and its gradient
 # ----------------------------------------------------------------------------------------------------------
-def _train_cov(X: np.ndarray, log_params: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+def _train_cov(
+    X: np.ndarray, log_params: np.ndarray, exact: bool = False
+) -> tuple[np.ndarray, np.ndarray, float]:
     """The training covariance, computed one way for the likelihood and the posterior alike.
 
     Returns ``Z (n, D)`` = (X - mean of X) / l (centred: the sums of :func:`lml` are shift-invariant and
     free of cancellation), ``Kf (n, n)`` = K(X, X) of Eq. 4-1 built from the distances of
-    :func:`_self_sq_dist` (exact-zero diagonal), and sigma_n. :func:`lml` and :func:`posterior` factorise
-    the same matrix Kf + sigma_n^2 I bit for bit, so they agree on where it is positive definite.
+    :func:`_self_sq_dist` (exact-zero diagonal; of :func:`_pair_sq_dist` if ``exact``), and sigma_n.
+    :func:`lml` and :func:`posterior` factorise the same matrix Kf + sigma_n^2 I bit for bit
+    (:func:`_train_factor`), so they agree on where it is positive definite.
     """
     ls, sf, sn = _split(log_params)
     Z = (X - X.mean(axis=0)) / ls
-    return Z, sf * sf * np.exp(-0.5 * _self_sq_dist(Z)), sn
+    return Z, sf * sf * np.exp(-0.5 * (_pair_sq_dist(Z) if exact else _self_sq_dist(Z))), sn
+
+
+def _train_factor(
+    X: np.ndarray, log_params: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float, np.ndarray | None]:
+    """``(Z, Kf, sn, L)``: :func:`_train_cov` and the lower Cholesky factor L of Kf + sigma_n^2 I, or L None.
+
+    Where that factorisation fails, Kf is built again from :func:`_pair_sq_dist` and factorised once more:
+    near-duplicate rows far from the mean in units of l make the expansion's Kf indefinite by more than
+    sigma_n^2, the differences' Kf only by rounding (see :class:`sarl_lib.gp_search.Bounds`); where the
+    first factorisation succeeds, nothing changes.
+    """
+    Z, Kf, sn = _train_cov(X, log_params)
+    L = _cholesky(_add_noise(Kf, sn))
+    if L is None:
+        Z, Kf, sn = _train_cov(X, log_params, exact=True)
+        L = _cholesky(_add_noise(Kf, sn))
+    return Z, Kf, sn, L
 
 
 def lml_terms(log_params: np.ndarray, X: np.ndarray, y: np.ndarray):
@@ -126,8 +158,7 @@ def lml_terms(log_params: np.ndarray, X: np.ndarray, y: np.ndarray):
     """
     if not np.all(np.isfinite(log_params)):
         return None
-    Z, Kf, sn = _train_cov(X, log_params)
-    L = _cholesky(_add_noise(Kf, sn))
+    Z, Kf, sn, L = _train_factor(X, log_params)
     if L is None:
         return None
     alpha = _cho_solve(L, y)
@@ -159,7 +190,9 @@ def lml(log_params: np.ndarray, X: np.ndarray, y: np.ndarray) -> tuple[float, np
 
     Returns
     -------
-    value : float, ``-inf`` when K_y cannot be factorised (or a hyperparameter is not finite)
+    value : float, ``-inf`` when K_y cannot be factorised (or a hyperparameter is not finite); finite at
+        every point of the box of :meth:`sarl_lib.gp_search.Bounds.from_data` (within the n, D it states),
+        since near-duplicate rows fall back on a K_y accurate to rounding (:func:`_train_factor`)
     grad : ndarray (D + 2,), zeros in that case
     """
     log_params, X, y = (np.asarray(a, dtype=float) for a in (log_params, X, y))
@@ -318,8 +351,7 @@ def posterior(X: np.ndarray, y: np.ndarray, log_params: np.ndarray) -> Posterior
     Raises ``numpy.linalg.LinAlgError`` when K(X, X) + sigma_n^2 I is not numerically positive definite.
     """
     X, y, log_params = _as_data(X, y, log_params)
-    _, Kf, sn = _train_cov(X, log_params)
-    L = _cholesky(_add_noise(Kf, sn))
+    _, _, _, L = _train_factor(X, log_params)
     if L is None:
         raise np.linalg.LinAlgError(f"K + sigma_n^2 I is not positive definite at log_params={log_params}")
     return Posterior(X, y, log_params, L, _cho_solve(L, y))

@@ -92,8 +92,13 @@ class Bounds:
       irrelevant, the kernel varies by < 0.1 % across the data),
     * sigma_f  in s_y * [1e-3, 1e2]   (room for a zero-mean prior far from the ratings' mean),
     * sigma_n  in s_y * [1e-4, 2]     (the floor keeps K + sigma_n^2 I factorisable -- for the likelihood
-      and the posterior alike, which factorise the same matrix: its condition number stays below about
-      n * (1e2 / 1e-4)^2; the noise cannot exceed the spread of the ratings).
+      and the posterior alike, which factorise the same matrix: scaled to a unit diagonal, its smallest
+      eigenvalue is at least (1e-4 / 1e2)^2 = 1e-12 less the rounding of K, at most (n - 1)((D + 2) / e
+      + 3) u (u = 2^-53) with K built from the rows' differences -- the fallback of
+      :func:`sarl_lib.gp._train_factor`, as the fast expansion errs by u |x / l|^2 on near-duplicate rows
+      -- and Cholesky completes while that exceeds n (n + 1) u (Demmel's condition): for n (n + D + 5) <
+      9000 (n <= 84 at D = 16) and data scales whose squares are normal floats; the noise cannot exceed the
+      spread of the ratings).
 
     The degenerate all-zero ratings (std(y) = 0) get s_y = mean feature std, as the original's start. The
     original had no box, only a lower clamp at -10 applied after optimising (facts §6.3).
@@ -176,7 +181,7 @@ class FitResult:
 
     Attributes
     ----------
-    log_params : ndarray (D + 2,)   best point found (over all starts)
+    log_params : ndarray (D + 2,)   best point found (over all starts), inside the box exactly
     lml : float                     its log marginal likelihood (Eq. 4-6)
     n_evals : int                   likelihood evaluations, all starts (see :func:`fit` for the count)
     n_qp_solves : int               cvxpy QP solves, all starts; 0 for L-BFGS-B
@@ -513,8 +518,11 @@ def _result(
     n_steps: int,
     method: str,
 ) -> FitResult:
-    """FitResult at ``best.x``; warns about the hyperparameters on a bound."""
-    x = best.x
+    """FitResult at ``best.x`` clipped into the box (a trust-region iterate x + s can overshoot a bound by
+    rounding; the likelihood is then evaluated afresh there); warns about the hyperparameters on a bound."""
+    x = bounds.clip(best.x)
+    if not np.array_equal(x, best.x):
+        best = best._replace(g=None)
     names = hyperparameter_names(X.shape[1])
     on = tuple(names[i] for i in np.flatnonzero(bounds.at_bounds(x)))
     if on:
