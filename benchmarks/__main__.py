@@ -7,7 +7,7 @@ import pkgutil
 import sys
 
 import benchmarks
-from sarl_lib.sim.floor import import_quietly
+from sarl_lib.runs.floor import import_quietly
 
 
 def main(argv: list[str]) -> int:

@@ -5,7 +5,7 @@ real ``report/`` and ``.cache/`` are untouched. ``reproduce_quick_s``: the cold 
 the same command again (Make finds nothing to do: the issue's goal for the full profile is <= 30 s);
 ``reproduce_quick_trials``: the trials the cold run computed; ``reproduce_quick_floor_ratio``: the cold run's
 wall time over its pybullet floor (rollouts it simulated x one rollout's stepping alone / workers, as recorded
-in its ``logs/reproduce.jsonl``; :mod:`sarl_lib.sim.runlog`). The full profile's figures are in
+in its ``logs/reproduce.jsonl``; :mod:`sarl_lib.runs.runlog`). The full profile's figures are in
 ``report/logs/reproduce.jsonl`` after a ``make reproduce``.
 """
 

@@ -65,12 +65,12 @@ REPORT_CLI := sarl_lib.report$(if $(wildcard sarl_lib/report/__main__.py),,.core
 
 # The run's pybullet floor is timed first, in its own process, briefly again by each notebook's executor before
 # its kernel starts, and again after the last notebook (the lowest counts); the notebooks count the rollouts
-# they simulate into the run's log (sarl_lib/sim/runlog.py); `finish` turns them into floor_ratio.
+# they simulate into the run's log (sarl_lib/runs/runlog.py); `finish` turns them into floor_ratio.
 reproduce: $(STAMP)
 	@mkdir -p $(REPORT)/logs && rm -rf $(REPORT)/logs/.status
-	@$(PY) -m sarl_lib.sim.floor start $(REPORT)/logs/rollouts.jsonl
+	@$(PY) -m sarl_lib.runs.floor start $(REPORT)/logs/rollouts.jsonl
 	@SARL_ROLLOUT_LOG=$(abspath $(REPORT))/logs/rollouts.jsonl $(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
-	@$(PY) -m sarl_lib.sim.floor end $(REPORT)/logs/rollouts.jsonl
+	@$(PY) -m sarl_lib.runs.floor end $(REPORT)/logs/rollouts.jsonl
 	@$(PY) -m $(REPORT_CLI) finish --started $(REPRODUCE_START) --profile $(PROFILE) > $(REPORT)/logs/finish.log 2>&1 \
 	    || { tail -n 5 $(REPORT)/logs/finish.log; echo "error: finishing the report failed; log in $(REPORT)/logs/finish.log"; exit 1; }
 	@tail -n 1 $(REPORT)/logs/finish.log

@@ -14,7 +14,8 @@ import numpy as np
 import pybullet
 import pytest
 
-from sarl_lib.sim import AnalyticArm, Arm, ArmConfig, dynamics, floor, kinematics, runlog
+from sarl_lib.runs import floor, runlog
+from sarl_lib.sim import AnalyticArm, Arm, ArmConfig, dynamics, kinematics
 
 VIAPOINT = np.array([0.3, 0.6])
 CORRECT_GRAVITY = dynamics.gravity_torque
@@ -542,6 +543,8 @@ def test_pybullet_theta0_viapoint_error_is_close_to_the_original(pb_arm):
 def test_rollouts_are_counted_in_the_run_log_only_when_one_is_set(tmp_path, monkeypatch):
     log = tmp_path / "rollouts.jsonl"
     monkeypatch.delenv(runlog.LOG_ENV, raising=False)
+    monkeypatch.setattr("sarl_lib.sim.arm.on_rollouts", None)
+    runlog.count_here()  # as a notebook's provenance.start and every trial worker do
     with Arm(ArmConfig()) as a:
         a.run(min_jerk())
         assert not log.exists()

@@ -34,7 +34,7 @@ import pytest
 from conftest import default_sigint, make_reproduce
 
 from sarl_lib import paths
-from sarl_lib.runs import cache, params
+from sarl_lib.runs import cache, params, runlog
 from sarl_lib.runs import trials as experiments
 
 PY = sys.executable
@@ -536,8 +536,6 @@ def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(t
 def test_a_reproduce_times_its_floor_before_every_notebook_and_counts_the_lowest(tiny_report):
     """The run's log holds the start timing, one sample per notebook (written by each notebook's executor)
     and the end timing; the run's record counts the samples and takes the lowest of all as its floor."""
-    from sarl_lib.sim import runlog
-
     records = runlog.read_log(tiny_report.report / "logs" / "rollouts.jsonl")
     notebooks = [nb for nb in tiny_report.report.rglob("*.ipynb") if not nb.name.startswith(".")]
     samples = [r["floor_per_rollout_s"] for r in records if r["event"] == "sample"]
@@ -551,7 +549,7 @@ def test_a_reproduce_times_its_floor_before_every_notebook_and_counts_the_lowest
 def test_the_floor_step_of_make_reproduce_prints_one_line_and_no_pybullet_banner(tmp_path):
     """pybullet prints its build time from C at import; the run's first step keeps it off the terminal."""
     proc = subprocess.run(
-        [sys.executable, "-m", "sarl_lib.sim.floor", "start", str(tmp_path / "rollouts.jsonl")],
+        [sys.executable, "-m", "sarl_lib.runs.floor", "start", str(tmp_path / "rollouts.jsonl")],
         capture_output=True,
         text=True,
         timeout=300,

@@ -33,8 +33,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from sarl_lib import files, paths
-from sarl_lib.runs import params
-from sarl_lib.sim import runlog
+from sarl_lib.runs import floor, params, runlog
 
 #: Seconds between two plain progress lines of one notebook when stderr is not a terminal (a line is printed
 #: only when trials finished since the last one).
@@ -167,9 +166,7 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     os.environ.update({"SARL_PROGRESS_FILE": str(progress.resolve()), "TQDM_DISABLE": "1"})
     values = params.load_yaml(args.params)
-    if os.environ.get(runlog.LOG_ENV):  # one more timing of the run's floor (sarl_lib.sim.runlog)
-        from sarl_lib.sim import floor
-
+    if os.environ.get(runlog.LOG_ENV):  # one more timing of the run's floor (sarl_lib.runs.runlog)
         floor.sample_log()
     for stale in (output, tmp, progress, log.with_suffix(".failed.ipynb")):
         stale.unlink(missing_ok=True)

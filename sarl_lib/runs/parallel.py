@@ -13,7 +13,11 @@ import os
 import sys
 from typing import Any, Callable, Sequence
 
-from sarl_lib.runs import cache
+import joblib
+from tqdm import tqdm
+
+from sarl_lib.runs import cache, runlog
+from sarl_lib.threads import one_blas_thread
 
 
 class TrialError(RuntimeError):
@@ -23,11 +27,13 @@ class TrialError(RuntimeError):
 def run_one(
     trial_fn: Callable, cfg: Any, expert: Any, index: Any, name: str, sources: Sequence[str]
 ) -> tuple[Any, Any, list[str]]:
-    """Worker body: one trial with one BLAS thread. The expert is copied, so a stateful one (a replay)
-    starts fresh in every trial even when joblib runs the trials in this process. Also returns which of
-    the trial's ``sources`` changed after this worker process started (see :func:`cache.stale_sources`)."""
-    from sarl_lib.threads import one_blas_thread
+    """Worker body: one trial with one BLAS thread, its rollouts counted into the run's log.
 
+    The expert is copied, so a stateful one (a replay) starts fresh in every trial even when joblib runs
+    the trials in this process. Also returns which of the trial's ``sources`` changed after this worker
+    process started (see :func:`cache.stale_sources`). The worker's pybullet rollouts go to the run's log
+    (:func:`sarl_lib.runs.runlog.count_here`)."""
+    runlog.count_here()
     try:
         with one_blas_thread():
             result = trial_fn(cfg, copy.deepcopy(expert))
@@ -41,8 +47,6 @@ def run_one(
 
 def progress_bar(name: str, total: int, done: int, enabled: bool, position: int = 0):
     """A tqdm bar on stderr (``enabled=False``: a silent one); plain text when stderr is not a terminal."""
-    from tqdm import tqdm
-
     tty = hasattr(sys.stderr, "isatty") and sys.stderr.isatty()
     return tqdm(
         total=total,
@@ -70,8 +74,6 @@ def execute(
         for cfg, expert, tag, name in jobs:
             yield run_one(trial_fn, cfg, expert, tag, name, sources)
         return
-    import joblib
-
     calls = (
         joblib.delayed(run_one)(trial_fn, cfg, expert, tag, name, sources) for cfg, expert, tag, name in jobs
     )
@@ -84,12 +86,11 @@ def execute(
 @contextlib.contextmanager
 def backend(scheduler: str | None):
     """joblib's loky backend, or its dask backend connected to ``scheduler`` (an address)."""
-    import joblib
-
     if scheduler is None:
         with joblib.parallel_config(backend="loky"):
             yield
         return
+    # late: dask.distributed is needed only with a scheduler and takes about a second to import
     from dask.distributed import Client
 
     with (

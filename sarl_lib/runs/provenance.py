@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sarl_lib import paths
-from sarl_lib.sim.runlog import run_summary
+from sarl_lib import boxqp, paths
+from sarl_lib.runs import runlog
 
 #: Distributions whose versions are recorded.
 PACKAGES = ("numpy", "scipy", "cvxpy", "pybullet", "matplotlib", "pandas", "papermill", "joblib", "dask")
@@ -62,10 +62,6 @@ def versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str | None]:
 
 def cvxpy_solver() -> str | None:
     """The solver the cvxpy trust-region search names explicitly (``sarl_lib.boxqp.QP_SOLVER``), if any."""
-    try:
-        from sarl_lib import boxqp
-    except ImportError:
-        return None
     return getattr(boxqp, "QP_SOLVER", None)
 
 
@@ -128,14 +124,20 @@ class Provenance:
 
 
 def start(chapter: str, parameters: dict[str, Any]) -> Provenance:
-    """Begin the provenance record of ``chapter`` run with ``parameters`` (the notebook's parameters)."""
+    """Begin the provenance record of ``chapter`` run with ``parameters`` (the notebook's parameters).
+
+    The notebook's own pybullet rollouts count into the run's log from here on
+    (:func:`sarl_lib.runs.runlog.count_here`)."""
+    runlog.count_here()
     return Provenance(chapter=chapter, parameters=dict(parameters))
 
 
 def record_reproduce(started: float, profile: str, report: Path | None = None) -> dict[str, Any]:
-    """The record of one ``make reproduce`` that started at ``started`` (seconds since the epoch): its wall time,
-    the notebooks it (re)built, the trials they computed or read from the cache, commit and lock hash, and the
-    run's pybullet floor (:func:`floor_fields`).
+    """The record of one ``make reproduce``, appended to ``report/logs/reproduce.jsonl``.
+
+    The run started at ``started`` (seconds since the epoch); the record holds its wall time, the notebooks
+    it (re)built, the trials they computed or read from the cache, commit and lock hash, and the run's
+    pybullet floor (:func:`floor_fields`).
 
     Appended as one JSON line to ``report/logs/reproduce.jsonl`` (every run, so a cold full run's time is kept
     after later no-change runs) and written as ``report/reproduce.provenance.json`` (the latest).
@@ -177,8 +179,8 @@ def record_reproduce(started: float, profile: str, report: Path | None = None) -
 
 def floor_fields(report: Path, started: float, wall_time_s: float) -> dict[str, Any]:
     """The run's pybullet floor (``rollouts_simulated``, ``floor_per_rollout_s``, ``workers``, ``floor_s``,
-    ``floor_ratio``) from its rollout log ``report/logs/rollouts.jsonl`` (:mod:`sarl_lib.sim.runlog`)."""
-    return run_summary(Path(report) / "logs" / "rollouts.jsonl", started, wall_time_s)
+    ``floor_ratio``) from its rollout log ``report/logs/rollouts.jsonl`` (:mod:`sarl_lib.runs.runlog`)."""
+    return runlog.run_summary(Path(report) / "logs" / "rollouts.jsonl", started, wall_time_s)
 
 
 def reproduce_runs(report: Path | None = None) -> list[dict[str, Any]]:

@@ -10,7 +10,7 @@ original implementation (facts §1.1).  Two plants with the same run API (:class
 
 Modules: ``config`` (ArmConfig), ``kinematics`` (FK, Jacobian, both IKs, the joint reference),
 ``dynamics`` (equations of motion, the controller), ``plant`` (the shared run API and rollout record),
-``analytic``, ``arm``, ``floor`` and ``runlog`` (the pybullet floor of a run and the rollouts it simulated).
+``analytic`` and ``arm``.
 """
 
 from sarl_lib.sim.analytic import AnalyticArm

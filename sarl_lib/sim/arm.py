@@ -61,13 +61,15 @@ from pathlib import Path
 from sarl_lib.sim.config import ArmConfig
 from sarl_lib.sim.dynamics import plant_constants
 from sarl_lib.sim.plant import Plant
-from sarl_lib.sim.runlog import count_rollouts
 
 __all__ = ["Arm", "ArmConfig", "urdf_text"]
 
 _URDF = "arm2dof.urdf"
 #: Joint indices of the shoulder and elbow in the URDF (the tip is joint 2, fixed).
 JOINTS = (0, 1)
+#: ``on_rollouts(n)`` is called after each batch of ``n`` rollouts an :class:`Arm` simulated, in the process
+#: that simulated them; None calls nothing. Run accounting sets it (:func:`sarl_lib.runs.runlog.count_here`).
+on_rollouts = None
 
 
 def _pybullet():
@@ -172,7 +174,8 @@ class Arm(Plant):
             get_states(body, joints, cid)
 
     def _simulated(self, n):
-        count_rollouts(n)
+        if on_rollouts is not None:
+            on_rollouts(n)
 
     def _simulate(self, columns):
         """Closed loop of facts §1.4 from the start state (see :class:`~sarl_lib.sim.plant.Plant` and the

@@ -1,30 +1,32 @@
-"""The rollouts a run simulated, counted where they are simulated, for the run's pybullet floor.
+"""The rollouts a run simulated, counted where they are simulated.
 
 Only what was simulated counts (a trial read from the cache costs nothing), wherever it was simulated
-(trial workers, a notebook's own rollouts).  The design:
+(trial workers, a notebook's own rollouts). The run's log ``report/logs/rollouts.jsonl`` holds, in order:
 
-- ``make reproduce`` first runs ``python -m sarl_lib.sim.floor start <log>``, which times one rollout's
-  ``stepSimulation`` calls alone in a fresh process, before anything else of the run starts, and (re)writes
-  the run's log ``report/logs/rollouts.jsonl`` with one ``{"event": "start", ...}`` line
-  (:func:`write_start`); it then runs the notebooks with ``SARL_ROLLOUT_LOG=<log>`` in their environment,
-  which the papermill kernels and the trial workers they start inherit;
-- every pybullet :class:`~sarl_lib.sim.arm.Arm`, in whichever process, appends one
-  ``{"event": "rollouts", "n": N, "pid": P}`` line per batch it simulated (:func:`count_rollouts`: one
-  ``O_APPEND`` write of a short line, atomic between processes, about 10 us against ~10 ms per rollout;
-  nothing happens when the variable is unset, as in tests and benchmarks);
-- each notebook's executor (``sarl_lib.runs.execute run``) times a short sample of the floor before its
-  kernel starts and appends a ``{"event": "sample", ...}`` line (:func:`write_sample`), so the run is timed at
-  13 more moments, most of them under its own load (which only slows a sample down);
-- after the last notebook, ``python -m sarl_lib.sim.floor end <log>`` times the floor again and appends an
-  ``{"event": "end", ...}`` line (:func:`write_end`): the run's floor is the lowest of all these timings
-  (a floor is a lower bound, and a host slowed at both ends of a run once read 8.8 ms at the start and at
-  the end where the loop takes 6.5 ms, which would let a run look closer to its floor than it was);
-- at the end, :func:`run_summary` (called by ``sarl_lib.runs.provenance.record_reproduce``) adds the
-  lines up into the floor fields of the run's record in ``report/logs/reproduce.jsonl``:
-  ``floor_s = rollouts_simulated x floor_per_rollout_s / workers`` and ``floor_ratio = wall / floor_s``.
+- one ``{"event": "start", ...}`` line (:func:`write_start`): ``python -m sarl_lib.runs.floor start <log>``,
+  the first step of ``make reproduce``, times one rollout's ``stepSimulation`` calls alone in a fresh
+  process before anything else of the run starts; the notebooks then run with ``SARL_ROLLOUT_LOG=<log>``
+  in their environment, which the papermill kernels and the trial workers they start inherit;
+- one ``{"event": "rollouts", "n": N, "pid": P}`` line per batch a pybullet arm simulated, in whichever
+  process (:func:`count_rollouts`, one ``O_APPEND`` write of a short line, atomic between processes);
+  :func:`count_here` makes the arms of a process report to it (:data:`sarl_lib.sim.arm.on_rollouts`),
+  called by every notebook's :func:`sarl_lib.runs.provenance.start` and every trial's worker body
+  (:func:`sarl_lib.runs.parallel.run_one`); nothing is written while the variable is unset (tests,
+  benchmarks);
+- one ``{"event": "sample", ...}`` line per notebook (:func:`write_sample`), timed by its executor
+  (``sarl_lib.runs.execute run``) before its kernel starts, most of them under the run's own load (which
+  only slows a sample down);
+- one ``{"event": "end", ...}`` line (:func:`write_end`), timed by ``python -m sarl_lib.runs.floor end
+  <log>`` after the last notebook.
 
-Trials on remote dask workers are counted only if those workers have the variable.  The analytic plant
-is not counted: it is not pybullet.
+The run's floor is the lowest of all these timings: a floor is a lower bound, and a host slowed at both ends
+of a run would otherwise make the run look closer to its floor than it was. :func:`run_summary` (called by
+``sarl_lib.runs.provenance.record_reproduce``) adds the lines up into the floor fields of the run's record
+in ``report/logs/reproduce.jsonl``: ``floor_s = rollouts_simulated x floor_per_rollout_s / workers`` and
+``floor_ratio = wall / floor_s``.
+
+Trials on remote dask workers are counted only if those workers have the variable. The analytic plant is
+not counted: it is not pybullet.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ import json
 import os
 import time
 from pathlib import Path
+
+from sarl_lib.sim import arm
 
 LOG_ENV = "SARL_ROLLOUT_LOG"
 _EMPTY = {
@@ -103,6 +107,11 @@ def count_rollouts(n, path=None):
     _append(path, {"event": "rollouts", "n": int(n), "pid": os.getpid()})
 
 
+def count_here():
+    """Count the pybullet rollouts this process simulates from now on (:func:`count_rollouts`)."""
+    arm.on_rollouts = count_rollouts
+
+
 def read_log(path):
     """The records of a run's log, in order; unreadable lines are skipped, a missing log gives []."""
     try:
@@ -119,12 +128,13 @@ def read_log(path):
 
 
 def run_summary(path, started, wall_time_s):
-    """The floor fields of the run that started at ``started`` (epoch seconds) and took ``wall_time_s``:
-    ``rollouts_simulated``, ``floor_per_rollout_s`` (the lowest of the start, sample and end timings; the start
-    and end ones are kept as ``floor_per_rollout_start_s`` and ``floor_per_rollout_end_s``, the samples'
-    lowest as ``floor_per_rollout_samples_s`` and their number as ``floor_samples``), ``workers``,
-    ``floor_s`` and ``floor_ratio``; all None when the log has no start line of this run, ``floor_ratio`` None
-    when nothing was simulated."""
+    """The floor fields of the run that started at ``started`` and took ``wall_time_s``.
+
+    ``started`` in epoch seconds. Fields: ``rollouts_simulated``, ``floor_per_rollout_s`` (the lowest of the
+    start, sample and end timings; the start and end ones are kept as ``floor_per_rollout_start_s`` and
+    ``floor_per_rollout_end_s``, the samples' lowest as ``floor_per_rollout_samples_s`` and their number as
+    ``floor_samples``), ``workers``, ``floor_s`` and ``floor_ratio``; all None when the log has no start line
+    of this run, ``floor_ratio`` None when nothing was simulated."""
     records = read_log(path)
     head = records[0] if records and records[0].get("event") == "start" else None
     if head is None or head.get("time", 0.0) < started - 1.0:  # no log, or one left by an earlier run

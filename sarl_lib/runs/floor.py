@@ -1,32 +1,32 @@
-"""The pybullet floor of a run: what its rollouts would cost if stepping the physics were all they did.
+"""The pybullet floor of a run: its rollouts' physics steps alone.
 
 A rollout's floor is its ``n_samples`` ``stepSimulation`` calls with nothing around them
-(:meth:`~sarl_lib.sim.arm.Arm.step_only`, timed by :func:`stepping_seconds`).  A run's floor is
+(:meth:`~sarl_lib.sim.arm.Arm.step_only`, timed by :func:`stepping_seconds`). A run's floor is
 ``rollouts x floor_per_rollout / workers`` and its ``floor_ratio`` is wall time / floor: how far the whole
 run (Python around the physics, GP searches, notebooks, figures) is from the physics alone on all cores.
-How the rollouts of a run are counted and the fields recorded: :mod:`sarl_lib.sim.runlog`.
+How the rollouts of a run are counted and the fields recorded: :mod:`sarl_lib.runs.runlog`.
 
 The floor is a lower bound, so it is timed as one: the *fastest* of many stepping-only rollouts run for at
 least :data:`MIN_SECONDS` (a deterministic CPU-bound loop is only ever slowed down by what else the machine
 does), once before the run's first notebook and once after its last, and for :data:`SAMPLE_SECONDS` before
-each notebook (:func:`sample_log`); the run's floor is the lowest of them.  A single short median misleads
-on a shared machine: 21 repeats (0.14 s) once read 11.5 ms where the same loop takes 6.4 ms, and made a run
-look 1.4x its floor when it was 2.5x.
+each notebook (:func:`sample_log`); the run's floor is the lowest of them. A short median would mislead on
+a shared machine, where other work slows some repeats down.
 
-``python -m sarl_lib.sim.floor start <log.jsonl>`` (the first step of ``make reproduce``) times the floor in
-a fresh process, before anything else of the run starts, and (re)writes the run's log with it;
-``python -m sarl_lib.sim.floor end <log.jsonl>`` (after the last notebook) times it again and appends it.
+``python -m sarl_lib.runs.floor start <log.jsonl>`` (the first step of ``make reproduce``) times the floor
+in a fresh process, before anything else of the run starts, and (re)writes the run's log with it;
+``python -m sarl_lib.runs.floor end <log.jsonl>`` (after the last notebook) times it again and appends it.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import statistics
 import sys
 import time
 
+from sarl_lib.runs.runlog import LOG_ENV, write_end, write_sample, write_start
 from sarl_lib.sim.arm import Arm, ArmConfig
-from sarl_lib.sim.runlog import LOG_ENV, write_end, write_sample, write_start
 
 #: At least this many timed repeats of the stepping-only rollout (after one warm-up) ...
 REPEATS = 21
@@ -72,14 +72,14 @@ def _timed(cfg):
 
 def start_log(path, cfg=None):
     """Time the floor of one rollout of ``cfg`` (default ArmConfig) and (re)write the run's log at
-    ``path`` with its start line (:func:`~sarl_lib.sim.runlog.write_start`); returns that line as a dict."""
+    ``path`` with its start line (:func:`~sarl_lib.runs.runlog.write_start`); returns that line as a dict."""
     cfg, timed = _timed(cfg)
     return write_start(path, **timed, stepping_calls=cfg.n_samples, substeps=cfg.substeps, workers=workers())
 
 
 def end_log(path, cfg=None):
     """Time the floor again after the run and append it to the run's log at ``path``
-    (:func:`~sarl_lib.sim.runlog.write_end`); returns that line as a dict."""
+    (:func:`~sarl_lib.runs.runlog.write_end`); returns that line as a dict."""
     _, timed = _timed(cfg)
     return write_end(path, **timed)
 
@@ -105,14 +105,13 @@ def import_quietly():
     """Import pybullet with file descriptors 1 and 2 on /dev/null: its build-time banner is written by C
     stdio at import (to stderr), below ``sys.stdout`` and ``sys.stderr``, and would be the only stray line
     of a quiet ``make reproduce``."""
-    import ctypes
-
     sys.stdout.flush()
     sys.stderr.flush()
     saved, null = (os.dup(1), os.dup(2)), os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(null, 1)
         os.dup2(null, 2)
+        # late: importing pybullet with stdout and stderr on /dev/null is what this function is for
         import pybullet  # noqa: F401
 
         ctypes.CDLL(None).fflush(None)  # C stdio's buffers go to /dev/null too, not out at exit
@@ -125,14 +124,15 @@ def import_quietly():
 
 def main(argv):
     if len(argv) != 2 or argv[0] not in ("start", "end"):
-        print("usage: python -m sarl_lib.sim.floor start|end <log.jsonl>", file=sys.stderr)
+        print("usage: python -m sarl_lib.runs.floor start|end <log.jsonl>", file=sys.stderr)
         return 2
     import_quietly()
     rec = (start_log if argv[0] == "start" else end_log)(argv[1])
     if argv[0] == "start":
         print(
             f"pybullet floor: {1e3 * rec['floor_per_rollout_s']:.2f} ms per rollout "
-            f"({rec['stepping_calls']} stepSimulation calls, fastest of {rec['repeats']}), {rec['workers']} workers"
+            f"({rec['stepping_calls']} stepSimulation calls, fastest of {rec['repeats']}), "
+            f"{rec['workers']} workers"
         )
     return 0
 
