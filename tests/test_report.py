@@ -12,7 +12,7 @@ import pytest
 
 from sarl_lib import paths, report
 from sarl_lib.rating import sessions
-from sarl_lib.runs import params as params
+from sarl_lib.runs import chapter6, params
 from sarl_lib.runs import trials as experiments
 
 THESIS = params.thesis_values()
@@ -450,7 +450,7 @@ def test_recorded_sessions_of_the_protocol_with_the_runs_settings_are_found(tmp_
     _finished_session(tmp_path / "bob.jsonl", "viapoint_single", n_updates=2)
     _finished_session(tmp_path / "carol.jsonl", "viapoint_multi")
     like = sessions.manual_config("viapoint_single", seed=0, n_updates=1)
-    found, notes = experiments.recorded_sessions("viapoint_single", like, tmp_path)
+    found, notes = chapter6.recorded_sessions("viapoint_single", like, tmp_path)
     assert [p.name for p in found] == ["alice.jsonl"]
     assert len(notes) == 1 and "bob.jsonl" in notes[0]
     result = sessions.session_results(found[0])

@@ -42,11 +42,12 @@ from sarl_lib.report.chapter5 import (
     segment_epd_findings,
 )
 from sarl_lib.report.chapter6 import (
-    Run,
     rater_comparisons,
     rater_table,
-    run_experiment,
+    record,
     run_shows,
+    settings_table,
+    trials_table,
     typical,
     write_tables,
 )

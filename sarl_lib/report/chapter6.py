@@ -1,212 +1,87 @@
-"""One chapter-6 experiment, step by step, for ``notebooks/ch6_experiments.ipynb``: :func:`run_experiment`
-(configs, experts, trials, the record), :func:`write_tables` (the record, Table 6-N, the details table),
-the figures (:func:`draw_trajectories`, :func:`draw_convergence`, :func:`draw_reward_surfaces`,
-:func:`draw_learning_curves`) and :func:`run_shows` (the "what this run shows" text).
+"""One chapter-6 experiment in the report: its record, tables and the verdict text.
 
-The task and the variance features come from the experiment (:data:`~sarl_lib.thesis.SECTIONS`),
-not from the parameters; they are written into the record's parameters as before.
+For ``notebooks/ch6_experiments.ipynb``, after :func:`sarl_lib.runs.chapter6.run_experiment` ran the
+trials: :func:`record` (every trial's measures), :func:`write_tables` (the record, Table 6-N, the details
+table), the settings and trials tables, the rater comparison of recorded sessions and :func:`run_shows`
+(the "what this run shows" text). The figures are :mod:`sarl_lib.report.chapter6_figures`'.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-import numpy as np
 
 import sarl_lib.report.records as rec
 import sarl_lib.report.tables as tables
 from sarl_lib.runs import params
 from sarl_lib.runs import trials as experiments
+from sarl_lib.runs.chapter6 import LABEL, Run
 from sarl_lib.thesis import SECTIONS, Section
 
-LABEL = {"single": "single GP", "multi": "multi GP"}
 #: Parameters that do not change the numbers and so stay out of the record.
 NOT_RECORDED = ("n_jobs", "scheduler")
 
 
-@dataclass(frozen=True)
-class Run:
-    """One experiment's run: what it ran with and what came out.
+def record(run: Run) -> dict[str, Any]:
+    """The record of ``run`` (:func:`sarl_lib.report.records.experiment_record`): every trial's measures.
 
-    Attributes: ``section``; ``parameters`` (as given); ``configs`` / ``experts`` per SARL method and the
-    ``baseline_cfg``; ``source`` per method ("computer", "simulated", "human"); ``results`` (TrialResults per
-    method), ``baseline`` (the PI^BB Trials), ``trials`` (every Trials computed or read here), ``notes``
-    (sessions not used), the ``record`` (:func:`sarl_lib.report.records.experiment_record`) and the recorded
-    ``sessions`` replayed per method (paths; no key where the computer expert or the simulated rater answered)."""
-
-    section: Section
-    parameters: Mapping[str, Any]
-    configs: Mapping[str, Any]
-    experts: Mapping[str, Any]
-    baseline_cfg: Any
-    source: Mapping[str, str]
-    results: Mapping[str, list]
-    baseline: Any
-    trials: tuple
-    notes: tuple[str, ...]
-    record: Mapping[str, Any]
-    sessions: Mapping[str, tuple] = field(default_factory=dict)
-
-    @property
-    def task(self) -> str:
-        return self.section.task
-
-    def tag(self, kind: str) -> str:
-        """ ", SIMULATED rater" / ", human expert" / "" for labels of ``kind``'s lines."""
-        return {"computer": "", "simulated": ", SIMULATED rater", "human": ", human expert"}[
-            self.source[kind]
-        ]
-
-    def settings_table(self):
-        """Protocol, reward model, lambda_a, expert and its noise per SARL method (a DataFrame)."""
-        import pandas as pd
-
-        p = self.parameters
-        return pd.DataFrame(
-            {
-                LABEL[k]: {
-                    "protocol (original)": p[f"protocol_{k}"],
-                    "reward model": k,
-                    "lambda_a": c.tol,
-                    "expert": type(self.experts[k]).__name__,
-                    "sigma": self.experts[k].cfg.sigma,
-                    "noise": self.experts[k].cfg.noise
-                    if p["expert"] == "computer"
-                    else "gaussian (0-10 scale)",
-                    "w_point": p["w_point"],
-                    "w_plane": p["w_plane"],
-                }
-                for k, c in self.configs.items()
-            }
-        ).T
-
-    def trials_table(self):
-        """Trials, computed now, from the cache and wall time of every experiment run here."""
-        import pandas as pd
-
-        return pd.DataFrame(
-            {
-                t.name: {
-                    "trials": len(t),
-                    "computed now": t.n_computed,
-                    "from the cache": t.n_cached,
-                    "wall time [s]": round(t.wall_time, 1),
-                }
-                for t in self.trials
-            }
-        ).T
-
-
-def configure(section: Section, p: Mapping[str, Any]):
-    """``(configs, experts, baseline_cfg)`` of an experiment from its parameters ``p``."""
-    from sarl_lib import pibb, tasks
-    from sarl_lib.experts import ExpertConfig, make_expert
-    from sarl_lib.learner import LearnerConfig
-
-    task_cfg = tasks.TaskConfig(task=section.task, w_point=p["w_point"], w_plane=p["w_plane"])
-    configs = {
-        k: LearnerConfig(
-            task=task_cfg,
-            reward=k,
-            variance_features=section.variance_features,
-            tol=p[f"tol_{k}"],
-            n_initial=p["n_initial"],
-            pibb=pibb.PIBBConfig(n_updates=p["n_updates"]),
-        )
-        for k in LABEL
-    }
-    experts = {
-        k: make_expert(task_cfg, ExpertConfig(kind=p["expert"], sigma=p[f"sigma_{k}"], noise=p[f"noise_{k}"]))
-        for k in LABEL
-    }
-    baseline = experiments.baseline_config(
-        section.task,
-        n_updates=p["n_updates"],
-        w_point=p["baseline_w_point"],
-        w_plane=p["baseline_w_plane"] if section.task == "viapoint_viaplane" else 1.0,
-    )
-    return configs, experts, baseline
-
-
-def _sessions(p: Mapping[str, Any], configs: Mapping[str, Any]):
-    """Per SARL method the recorded sessions used (paths) and the notes on those left out."""
-    found, notes = {}, []
-    for kind in LABEL:
-        paths_, skipped = (
-            experiments.recorded_sessions(p[f"protocol_{kind}"], configs[kind])
-            if p["use_sessions"]
-            else ([], [])
-        )
-        found[kind], notes = paths_, notes + skipped
-    return found, notes
-
-
-def run_experiment(parameters: Mapping[str, Any], provenance: Any = None) -> Run:
-    """Run experiment ``parameters["experiment"]``: recorded sessions replayed where there are any (human
-    sections), else the computer expert or the simulated rater, both SARL methods and the PI^BB baseline in
-    one pool of workers (cached per trial); ``provenance`` (a :class:`sarl_lib.runs.provenance.Provenance`)
-    records every experiment's trials. Returns the :class:`Run` with its record."""
-    from sarl_lib.rating import sessions
-
-    p = dict(parameters)
-    section = SECTIONS[p["experiment"]]
-    configs, experts, baseline_cfg = configure(section, p)
-    found, notes = _sessions(p, configs)
-    name = {k: f"{section.experiment} {LABEL[k]}" for k in LABEL}
-    source = {
-        k: "human" if found[k] else ("simulated" if p["expert"] == "simulated_human" else "computer")
-        for k in LABEL
-    }
-    specs = [
-        experiments.Spec(configs[k], experts[k], p["n_trials"], p["master_seed"], name[k])
-        for k in LABEL
-        if not found[k]
-    ]
-    specs.append(
-        experiments.Spec(
-            baseline_cfg, None, p["baseline_n_trials"], p["baseline_master_seed"], f"PI^BB {section.task}"
-        )
-    )
-    done = experiments.run_many(specs, n_jobs=p["n_jobs"], scheduler=p["scheduler"] or None)
-    for t in done if provenance is not None else ():
-        provenance.add_trials(t)
-    by_name = {t.name: t for t in done}
-    results = {
-        k: [sessions.session_results(f) for f in found[k]] if found[k] else list(by_name[name[k]].results)
-        for k in LABEL
-    }
-    baseline = by_name[f"PI^BB {section.task}"]
+    The task and the variance features come from the experiment, not from the parameters; they are written
+    into the record's parameters, which leave out :data:`NOT_RECORDED`."""
     methods = {
         k: rec.method_record(
-            results[k],
-            source=source[k],
-            config=configs[k].to_dict(),
-            expert=experiments.config_dict(experts[k]) if source[k] != "human" else None,
-            sessions=[f.name for f in found[k]],
+            run.results[k],
+            source=run.source[k],
+            config=run.configs[k].to_dict(),
+            expert=experiments.config_dict(run.experts[k]) if run.source[k] != "human" else None,
+            sessions=[f.name for f in run.sessions.get(k, ())],
         )
         for k in LABEL
     }
     methods["pibb"] = rec.method_record(
-        baseline.results, source="true", config=baseline_cfg.to_dict(), expert=None
+        run.baseline.results, source="true", config=run.baseline_cfg.to_dict(), expert=None
     )
-    recorded = {k: v for k, v in p.items() if k not in NOT_RECORDED}
-    recorded.update(task=section.task, variance_features=section.variance_features)
-    record = rec.experiment_record(section.experiment, recorded, methods)
-    return Run(
-        section,
-        p,
-        configs,
-        experts,
-        baseline_cfg,
-        source,
-        results,
-        baseline,
-        tuple(done),
-        tuple(notes),
-        record,
-        {k: tuple(found[k]) for k in LABEL if found[k]},
-    )
+    recorded = {k: v for k, v in run.parameters.items() if k not in NOT_RECORDED}
+    recorded.update(task=run.section.task, variance_features=run.section.variance_features)
+    return rec.experiment_record(run.section.experiment, recorded, methods)
+
+
+def settings_table(run: Run):
+    """Protocol, reward model, lambda_a, expert and its noise per SARL method (a DataFrame)."""
+    import pandas as pd
+
+    p = run.parameters
+    return pd.DataFrame(
+        {
+            LABEL[k]: {
+                "protocol (original)": p[f"protocol_{k}"],
+                "reward model": k,
+                "lambda_a": c.tol,
+                "expert": type(run.experts[k]).__name__,
+                "sigma": run.experts[k].cfg.sigma,
+                "noise": run.experts[k].cfg.noise if p["expert"] == "computer" else "gaussian (0-10 scale)",
+                "w_point": p["w_point"],
+                "w_plane": p["w_plane"],
+            }
+            for k, c in run.configs.items()
+        }
+    ).T
+
+
+def trials_table(run: Run):
+    """Trials, computed now, from the cache and wall time of every experiment run here."""
+    import pandas as pd
+
+    return pd.DataFrame(
+        {
+            t.name: {
+                "trials": len(t),
+                "computed now": t.n_computed,
+                "from the cache": t.n_cached,
+                "wall time [s]": round(t.wall_time, 1),
+            }
+            for t in run.trials
+        }
+    ).T
 
 
 def rater_comparisons(run: Run, reference: str = "simulated_human") -> dict[str, list]:
@@ -246,26 +121,25 @@ def details_caption(section: Section) -> str:
     )
 
 
-def write_tables(run: Run) -> dict[str, str]:
+def write_tables(record: Mapping[str, Any]) -> dict[str, str]:
     """Write the record (``report/results``), Table 6-N and the details table (``report/tables``); returns
     their Markdown: ``{"caption", "table", "details"}``."""
-    rec.save_record(run.record)
-    tables.save_results_table(run.record)
-    table, flags = tables.results_table(run.record)
-    details = tables.details_table(run.record)
-    experiments.save_table(
-        details, f"ch6-{run.section.experiment}-details", caption=details_caption(run.section)
-    )
+    section = SECTIONS[record["experiment"]]
+    rec.save_record(record)
+    tables.save_results_table(record)
+    table, flags = tables.results_table(record)
+    details = tables.details_table(record)
+    experiments.save_table(details, f"ch6-{section.experiment}-details", caption=details_caption(section))
     return {
-        "caption": tables.table_caption(run.record),
-        "table": experiments.markdown_table(tables.marked_table(table, flags, run.record)),
+        "caption": tables.table_caption(record),
+        "table": experiments.markdown_table(tables.marked_table(table, flags, record)),
         "details": experiments.markdown_table(details),
     }
 
 
-def typical(run: Run) -> dict[str, int]:
+def typical(record: Mapping[str, Any]) -> dict[str, int]:
     """Per SARL method the index of the trial the convergence and surface figures show (median distance)."""
-    return {k: rec.typical_trial(run.record["methods"][k]["trials"]) for k in LABEL}
+    return {k: rec.typical_trial(record["methods"][k]["trials"]) for k in LABEL}
 
 
 def _pm(summary: Mapping[str, Any], key: str) -> str:

@@ -1,14 +1,19 @@
-"""The figures of one chapter-6 experiment (a :class:`sarl_lib.report.chapter6.Run`), each saved under
-``report/figures`` with the thesis's figure number in its name (``fig-6-N-<kind>``)."""
+"""The figures of one chapter-6 experiment, saved under ``report/figures``.
+
+Each takes the experiment's :class:`sarl_lib.runs.chapter6.Run` (and its record where it shows the typical
+trial) and has the thesis's figure number in its name (``fig-6-N-<kind>``)."""
 
 from __future__ import annotations
+
+from typing import Any, Mapping
 
 import numpy as np
 
 from sarl_lib.figures import reward as reward_plots
 from sarl_lib.figures import trajectories as plotting
-from sarl_lib.report.chapter6 import LABEL, Run, rater_comparisons, typical
+from sarl_lib.report.chapter6 import rater_comparisons, typical
 from sarl_lib.runs import trials as experiments
+from sarl_lib.runs.chapter6 import LABEL, Run
 
 
 def draw_trajectories(run: Run) -> list[str]:
@@ -49,11 +54,12 @@ def _expert_reference(run: Run, kind: str, trial):
     )
 
 
-def draw_convergence(run: Run) -> list[str]:
+def draw_convergence(run: Run, record: Mapping[str, Any]) -> list[str]:
     """Figs. 6-N+2, 6-N+3: the reward model's return of each validation rollout against the true return
-    (computer expert) or the expert's return, for the typical trial of each SARL method."""
+    (computer expert) or the expert's return, for the typical trial of each SARL method (``record``:
+    :func:`sarl_lib.report.chapter6.record` of ``run``)."""
     names = []
-    for kind, index in typical(run).items():
+    for kind, index in typical(record).items():
         trial, segmented, n = run.results[kind][index], kind == "multi", len(run.results[kind])
         number = run.section.figures[f"convergence-{kind}"]
         what = (
@@ -83,11 +89,11 @@ def draw_convergence(run: Run) -> list[str]:
     return names
 
 
-def draw_reward_surfaces(run: Run) -> list[str]:
+def draw_reward_surfaces(run: Run, record: Mapping[str, Any]) -> list[str]:
     """Fig. 6-N+4: the multi GP's segment models after learning (none with variance features: four inputs)."""
     if "reward-surfaces-multi" not in run.section.figures:
         return []
-    index = typical(run)["multi"]
+    index = typical(record)["multi"]
     fig = reward_plots.reward_surfaces_figure(
         run.results["multi"][index].model,
         task=run.task,
@@ -141,12 +147,12 @@ def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
     return names
 
 
-def draw_figures(run: Run) -> list[str]:
+def draw_figures(run: Run, record: Mapping[str, Any]) -> list[str]:
     """Every figure of the experiment; returns their names."""
     return [
         *draw_trajectories(run),
-        *draw_convergence(run),
-        *draw_reward_surfaces(run),
+        *draw_convergence(run, record),
+        *draw_reward_surfaces(run, record),
         *draw_learning_curves(run),
         *draw_rater_comparison(run),
     ]

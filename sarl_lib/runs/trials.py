@@ -355,14 +355,3 @@ def baseline_config(task: str, *, n_updates: int, w_point: float = 1.0, w_plane:
         pibb=PIBBConfig(n_updates=n_updates),
     )
 
-
-def recorded_sessions(
-    protocol: str, cfg: Any, ratings_dir: Path | None = None
-) -> tuple[list[Path], list[str]]:
-    """The finished rating sessions under ``ratings/`` of manual ``protocol`` whose learner config equals
-    ``cfg`` apart from the seed, and a note for each session of that protocol that was left out (unfinished,
-    other settings, unreadable, a duplicate): :func:`sarl_lib.rating.catalogue.finished_sessions`."""
-    from sarl_lib.rating import catalogue
-
-    found, notes = catalogue.finished_sessions(protocol, cfg, ratings_dir)
-    return [e.path for e in found], notes
