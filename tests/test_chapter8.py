@@ -1,11 +1,9 @@
-"""Chapter 8's mechanics: the acquisition variants (sarl_lib.acquisition), the learner's volunteered ratings and
+"""Chapter 8's mechanics: the acquisition variants (LearnerConfig.acquisition), the learner's volunteered ratings and
 their replay, the query schedule of the baselines, and the capped hyperparameter search (sarl_lib.runs.chapter8).
 
 Learner runs use two policy updates (the tiny profile's scale) so that they take seconds."""
 
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 import pytest
@@ -138,7 +136,7 @@ def test_notebook_builds_the_tables_and_figures_on_the_tiny_profile(tmp_path, mo
 def test_verdicts_read_a_stored_record_whose_undefined_shares_are_null(tmp_path):
     """A record goes to disk with NaN as null (no searches counted: the capped share is undefined); the
     verdicts of the record read back must not trip over the None, and say what they can."""
-    from sarl_lib.report import chapter8 as report8
+    from sarl_lib.report.chapter8 import load_record, save_record, summary, verdicts
 
     def trial(n_ratings):
         return {
@@ -156,7 +154,7 @@ def test_verdicts_read_a_stored_record_whose_undefined_shares_are_null(tmp_path)
 
     def variant(label, position, ratings):
         trials = [trial(n) for n in ratings]
-        return {"label": label, "position": position, "trials": trials, "summary": report8.summary(trials)}
+        return {"label": label, "position": position, "trials": trials, "summary": summary(trials)}
 
     group = {"thesis": variant("EPD (thesis)", 0, [24, 26, 27]), "cap100": variant("capped", 1, [20, 21, 23])}
     record = {
@@ -164,8 +162,8 @@ def test_verdicts_read_a_stored_record_whose_undefined_shares_are_null(tmp_path)
         "questions": {"search": {"question": "q", "groups": {"viapoint_computer single": group}}},
     }
     assert np.isnan(group["cap100"]["summary"]["searches_capped"])
-    report8.save_record(record, tmp_path)
-    stored = report8.load_record(tmp_path)
+    save_record(record, tmp_path)
+    stored = load_record(tmp_path)
     assert (
         stored["questions"]["search"]["groups"]["viapoint_computer single"]["cap100"]["summary"][
             "searches_capped"
@@ -173,8 +171,8 @@ def test_verdicts_read_a_stored_record_whose_undefined_shares_are_null(tmp_path)
         is None
     )
     thesis = {"mean": 20.5, "std": 3.8, "n": 20}
-    (text,) = report8.verdicts(stored, thesis)
-    assert text == report8.verdicts(record, thesis)[0]  # the same words from the record in memory and on disk
+    (text,) = verdicts(stored, thesis)
+    assert text == verdicts(record, thesis)[0]  # the same words from the record in memory and on disk
     assert (
         "21.3 ± 1.53 ratings" in text and "the cap stopped" not in text and "Table 6-2's query count" in text
     )
@@ -184,7 +182,7 @@ def test_the_index_table_is_compact_and_keeps_the_numbers():
     """The index page's Table 8-N: measures as mean ± std, the four Welch p-values in one column."""
     import pandas as pd
 
-    from sarl_lib.report import chapter8 as report8
+    from sarl_lib.report.chapter8 import compact_table
 
     df = pd.DataFrame(
         [
@@ -208,7 +206,7 @@ def test_the_index_table_is_compact_and_keeps_the_numbers():
             }
         ]
     )
-    out = report8.compact_table(df)
+    out = compact_table(df)
     assert list(out.columns) == [
         "experiment, variant",
         "trials",

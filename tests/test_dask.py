@@ -6,10 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sarl_lib import pibb, report, tasks
+from sarl_lib import pibb, tasks
 from sarl_lib.experts import ExpertConfig, make_expert
 from sarl_lib.learner import LearnerConfig
-from sarl_lib.runs import trials as experiments
+from sarl_lib.report import records, tables
+from sarl_lib.runs import cache, trials
 
 pytestmark = pytest.mark.slow
 
@@ -17,7 +18,7 @@ pytestmark = pytest.mark.slow
 def specs():
     task = tasks.TaskConfig(task="viapoint_viaplane")
     out = [
-        experiments.Spec(
+        trials.Spec(
             LearnerConfig(task=task, reward=kind, tol=0.01, n_initial=4, pibb=pibb.PIBBConfig(n_updates=2)),
             make_expert(task, ExpertConfig(sigma=0.004)),
             2,
@@ -27,8 +28,8 @@ def specs():
         for kind in ("single", "multi")
     ]
     out.append(
-        experiments.Spec(
-            experiments.baseline_config("viapoint_viaplane", n_updates=2, w_plane=3.0),
+        trials.Spec(
+            trials.baseline_config("viapoint_viaplane", n_updates=2, w_plane=3.0),
             None,
             2,
             5,
@@ -50,13 +51,13 @@ def assert_same(a, b):
 def test_dask_cluster_gives_the_numbers_of_joblib_and_uses_the_cache(tmp_path):
     from dask.distributed import LocalCluster
 
-    local = experiments.run_many(specs(), n_jobs=2, cache_dir=tmp_path / "joblib", progress=False)
-    serial = experiments.run_many(specs(), n_jobs=1, cache=False, progress=False)
+    local = trials.run_many(specs(), n_jobs=2, cache_dir=tmp_path / "joblib", progress=False)
+    serial = trials.run_many(specs(), n_jobs=1, cache=False, progress=False)
     with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster:
-        remote = experiments.run_many(
+        remote = trials.run_many(
             specs(), scheduler=cluster.scheduler_address, cache_dir=tmp_path / "dask", progress=False
         )
-        again = experiments.run_many(
+        again = trials.run_many(
             specs(), scheduler=cluster.scheduler_address, cache_dir=tmp_path / "dask", progress=False
         )
     for a, b, c, d in zip(local, serial, remote, again):
@@ -69,17 +70,17 @@ def test_dask_cluster_gives_the_numbers_of_joblib_and_uses_the_cache(tmp_path):
     texts = []
     for name, done in (("joblib", local), ("dask", remote)):
         methods = {
-            k: report.method_record(
+            k: records.method_record(
                 t.results,
                 source="true" if k == "pibb" else "computer",
                 config=s.cfg.to_dict(),
-                expert=experiments.config_dict(s.expert),
+                expert=cache.config_dict(s.expert),
             )
             for k, s, t in zip(("single", "multi", "pibb"), specs(), done)
         }
-        record = report.experiment_record("viaplane_computer", {"profile": "test", "n_updates": 2}, methods)
+        record = records.experiment_record("viaplane_computer", {"profile": "test", "n_updates": 2}, methods)
         folder = tmp_path / f"tables-{name}"
-        report.save_record(record, folder)
-        report.save_results_table(record, folder)
+        records.save_record(record, folder)
+        tables.save_results_table(record, folder)
         texts.append({p.name: p.read_bytes() for p in sorted(folder.iterdir())})
     assert texts[0] == texts[1]

@@ -9,12 +9,11 @@ import pytest
 from conftest import assert_identical
 
 from sarl_lib import seeding
-from sarl_lib.runs import cache
-from sarl_lib.runs import trials as experiments
+from sarl_lib.runs import cache, measures, parallel, trials
 
 CALLS: list[int] = []
-library_hash = experiments.library_hash  # the real ones (the fixture below pins them for the fake trials)
-stale_sources = experiments.stale_sources
+library_hash = cache.library_hash  # the real ones (the fixture below pins them for the fake trials)
+stale_sources = cache.stale_sources
 FAIL_SEEDS: set[int] = set()
 
 
@@ -51,7 +50,7 @@ def fake_trial(cfg: FakeConfig, expert) -> FakeResult:
 
 @pytest.fixture(autouse=True)
 def _reset(monkeypatch, request):
-    # The fake trial's source closure runs through experiments.py into the whole learner stack, which other
+    # The fake trial's source closure runs through trials.py into the whole learner stack, which other
     # work may edit while the suite runs; a real edit rightly changes every key (tested below on a copy),
     # so the cache-behaviour tests pin the source hash.
     if not request.node.name.startswith("test_real"):
@@ -65,7 +64,7 @@ def _reset(monkeypatch, request):
 
 def run(tmp_path, cfg=FakeConfig(), n_trials=4, **kw):
     kw.setdefault("n_jobs", 1)
-    return experiments.run_trials(
+    return trials.run_trials(
         cfg,
         None,
         n_trials=n_trials,
@@ -110,7 +109,7 @@ def test_second_run_recomputes_nothing(tmp_path):
 def test_interrupted_run_keeps_finished_trials(tmp_path):
     seeds = [seeding.trial_seed(7, i) for i in range(4)]
     FAIL_SEEDS.add(seeds[2])
-    with pytest.raises(experiments.TrialError, match=r"trial 2 \(seed"):
+    with pytest.raises(parallel.TrialError, match=r"trial 2 \(seed"):
         run(tmp_path)
     assert CALLS == seeds[:3]
     assert len(list(tmp_path.glob("*.trial"))) == 2
@@ -128,7 +127,7 @@ def test_cache_key_changes_with_the_config_and_the_seed(tmp_path):
     assert base.keys[0] != base.keys[1]
     assert other.n_computed == 2
     np.testing.assert_allclose(other.results[0].final_traj, 2 * base.results[0].final_traj)
-    reseeded = experiments.run_trials(
+    reseeded = trials.run_trials(
         FakeConfig(),
         None,
         n_trials=2,
@@ -153,7 +152,7 @@ def test_cache_key_changes_with_the_sources_the_trial_runs(tmp_path):
     lock = tmp_path / "environment.lock"
     lock.write_text("numpy==2.0\n")
     entry = lib / "learner.py"
-    assert [p.name for p in experiments.source_closure(entry, lib)] == [
+    assert [p.name for p in cache.source_closure(entry, lib)] == [
         "arm.py",
         "gp.py",
         "learner.py",
@@ -171,16 +170,16 @@ def test_cache_key_changes_with_the_sources_the_trial_runs(tmp_path):
         path.write_text(text)
         hashes.add(library_hash(entry, lib, lock))
     assert len(hashes) == 4
-    inputs = experiments.key_inputs(FakeConfig(), None, fake_trial, h0)
-    assert experiments.trial_key(inputs) != experiments.trial_key({**inputs, "library": "other"})
+    inputs = cache.key_inputs(FakeConfig(), None, fake_trial, h0)
+    assert cache.trial_key(inputs) != cache.trial_key({**inputs, "library": "other"})
 
 
 def test_real_trial_hash_covers_the_learner_stack():
     from sarl_lib import learner
 
-    names = {p.name for p in experiments.source_closure(learner.__file__)}
+    names = {p.name for p in cache.source_closure(learner.__file__)}
     assert {"learner.py", "arm.py", "dmp.py", "pibb.py", "tasks.py", "gp.py", "seeding.py"} <= names
-    assert not names & {"plotting.py", "experiments.py", "params.py", "provenance.py"}
+    assert not names & {"trajectories.py", "trials.py", "params.py", "provenance.py"}
 
 
 def test_stale_sources_are_files_modified_after_the_process_started(tmp_path):
@@ -192,7 +191,7 @@ def test_stale_sources_are_files_modified_after_the_process_started(tmp_path):
     now = time.time()
     os.utime(tmp_path / "old.py", (now - 100, now - 100))
     assert stale_sources(["old.py", "new.py", "gone.py"], since=now - 50, lib=tmp_path) == ["new.py"]
-    assert experiments.PROCESS_STARTED <= now
+    assert cache.PROCESS_STARTED <= now
 
 
 def test_a_trial_run_with_stale_code_is_not_cached(tmp_path, monkeypatch):
@@ -219,7 +218,7 @@ def test_unreadable_or_mismatched_entry_is_recomputed(tmp_path):
 
 def test_summary_uses_n_minus_one():
     results = [FakeResult(np.zeros((800, 2)), d, 0.0, q, ()) for d, q in ((1.0, 8), (2.0, 9), (4.0, 13))]
-    s = experiments.summarize(results)
+    s = measures.summarize(results)
     assert s["viapoint_distance_mean"] == pytest.approx(7 / 3)
     assert s["viapoint_distance_std"] == pytest.approx(np.std([1.0, 2.0, 4.0], ddof=1))
     assert s["n_queries_std"] == pytest.approx(np.std([8, 9, 13], ddof=1))
@@ -232,7 +231,7 @@ def test_bad_arguments_are_refused(tmp_path):
     with pytest.raises(ValueError, match="n_jobs"):
         run(tmp_path, n_jobs=0)
     with pytest.raises(TypeError, match="cannot key"):
-        experiments.config_dict(object())
+        cache.config_dict(object())
 
 
 @pytest.mark.slow
@@ -248,10 +247,10 @@ def test_dask_backend_gives_the_same_numbers(tmp_path):
 
 @pytest.mark.slow
 def test_real_pibb_baseline_same_with_one_and_two_workers(tmp_path):
-    cfg = experiments.baseline_config("viapoint", n_updates=3)
+    cfg = trials.baseline_config("viapoint", n_updates=3)
     kw = dict(n_trials=2, master_seed=3, progress=False)
-    one = experiments.run_trials(cfg, None, n_jobs=1, cache_dir=tmp_path / "a", **kw)
-    two = experiments.run_trials(cfg, None, n_jobs=2, cache_dir=tmp_path / "b", **kw)
+    one = trials.run_trials(cfg, None, n_jobs=1, cache_dir=tmp_path / "a", **kw)
+    two = trials.run_trials(cfg, None, n_jobs=2, cache_dir=tmp_path / "b", **kw)
     assert one.keys == two.keys
     for a, b in zip(one.results, two.results):
         np.testing.assert_array_equal(a.final_traj, b.final_traj)
@@ -261,14 +260,14 @@ def test_real_pibb_baseline_same_with_one_and_two_workers(tmp_path):
 
 def test_run_many_gives_each_experiment_what_run_trials_gives_it(tmp_path):
     specs = [
-        experiments.Spec(FakeConfig(), None, 3, 7, "a"),
-        experiments.Spec(FakeConfig(scale=2.0), None, 2, 9, "b"),
+        trials.Spec(FakeConfig(), None, 3, 7, "a"),
+        trials.Spec(FakeConfig(scale=2.0), None, 2, 9, "b"),
     ]
-    together = experiments.run_many(
+    together = trials.run_many(
         specs, n_jobs=2, cache_dir=tmp_path / "many", trial_fn=fake_trial, progress=False
     )
     for spec, got in zip(specs, together):
-        alone = experiments.run_trials(
+        alone = trials.run_trials(
             spec.cfg,
             None,
             n_trials=spec.n_trials,
@@ -282,12 +281,10 @@ def test_run_many_gives_each_experiment_what_run_trials_gives_it(tmp_path):
         for a, b in zip(got.results, alone.results):
             np.testing.assert_array_equal(a.final_traj, b.final_traj)
     CALLS.clear()
-    again = experiments.run_many(
-        specs, n_jobs=2, cache_dir=tmp_path / "many", trial_fn=fake_trial, progress=False
-    )
+    again = trials.run_many(specs, n_jobs=2, cache_dir=tmp_path / "many", trial_fn=fake_trial, progress=False)
     assert CALLS == [] and [t.n_cached for t in again] == [3, 2]
     with pytest.raises(ValueError, match="n_trials"):
-        experiments.Spec(FakeConfig(), None, 0, 7)
+        trials.Spec(FakeConfig(), None, 0, 7)
 
 
 def test_real_trial_round_trips_through_the_cache_bit_for_bit(tmp_path):
@@ -301,7 +298,7 @@ def test_real_trial_round_trips_through_the_cache_bit_for_bit(tmp_path):
     cache.store("k" * 64, inputs, result, tmp_path)
     back = cache.load_cached("k" * 64, inputs, tmp_path)
     assert_identical(result, back)
-    assert experiments.trial_measures(back) == experiments.trial_measures(result)
+    assert measures.trial_measures(back) == measures.trial_measures(result)
 
 
 def test_codec_keeps_types_and_refuses_what_it_cannot_store():

@@ -34,8 +34,7 @@ import pytest
 from conftest import default_sigint, make_reproduce
 
 from sarl_lib import paths
-from sarl_lib.runs import cache, params, runlog
-from sarl_lib.runs import trials as experiments
+from sarl_lib.runs import cache, params, runlog, trials
 
 PY = sys.executable
 
@@ -185,7 +184,7 @@ def test_damaged_and_malicious_cache_entries_are_detected_and_recomputed(tmp_pat
     monkeypatch.setattr(cache, "library_hash", lambda entry, *a, **k: "pinned")
 
     folder = tmp_path / "cache"
-    first = experiments.run_trials(
+    first = trials.run_trials(
         Cfg(),
         None,
         n_trials=1,
@@ -204,7 +203,7 @@ def test_damaged_and_malicious_cache_entries_are_detected_and_recomputed(tmp_pat
         tried += 1
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            again = experiments.run_trials(
+            again = trials.run_trials(
                 Cfg(),
                 None,
                 n_trials=1,
@@ -223,7 +222,7 @@ def test_damaged_and_malicious_cache_entries_are_detected_and_recomputed(tmp_pat
         assert path.read_bytes() == good, f"{what}: the entry was not replaced by a good one"
     # a pickle dropped beside the entries under the name the old cache used is never opened
     (folder / f"{first.keys[0]}.pkl").write_bytes(pickle.dumps(_Boom()))
-    experiments.run_trials(
+    trials.run_trials(
         Cfg(),
         None,
         n_trials=1,

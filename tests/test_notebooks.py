@@ -14,7 +14,7 @@ import papermill
 import pytest
 
 from sarl_lib import paths
-from sarl_lib.runs import params as params
+from sarl_lib.runs import params
 
 pytestmark = pytest.mark.slow
 

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from sarl_lib import paths
-from sarl_lib.runs import params as params
+from sarl_lib.runs import params
 
 RUNS = params.runs()
 PROFILES = params.profiles()
@@ -279,19 +279,15 @@ def test_the_catalogue_covers_the_chapter_6_runs_and_agrees_with_them():
     assert [s.table for s in thesis.SECTIONS.values()] == [f"table-6-{n}" for n in range(2, 8)]
 
 
-def test_the_report_and_the_rating_window_use_the_catalogue_of_thesis_yaml():
+def test_the_rating_window_uses_the_catalogue_of_thesis_yaml():
     import dataclasses
 
-    from sarl_lib import report, thesis
+    from sarl_lib import thesis
     from sarl_lib.rating import sessions
 
-    for theirs, ours in (
-        (report.SECTIONS, thesis.SECTIONS),
-        (sessions.MANUAL_PROTOCOLS, thesis.MANUAL_PROTOCOLS),
-    ):
-        assert [dataclasses.asdict(v) for v in theirs.values()] == [
-            dataclasses.asdict(v) for v in ours.values()
-        ]
+    assert [dataclasses.asdict(v) for v in sessions.MANUAL_PROTOCOLS.values()] == [
+        dataclasses.asdict(v) for v in thesis.MANUAL_PROTOCOLS.values()
+    ]
 
 
 def test_thesis_yaml_is_checked_field_by_field(tmp_path):

@@ -59,7 +59,7 @@ def test_against_the_simulated_rater_the_scales_differ_but_the_order_holds(compu
 
 def test_the_report_table_and_figure(computer_rated, tmp_path):
     from sarl_lib.figures.rater import rater_figure
-    from sarl_lib.report import rater_table
+    from sarl_lib.report.chapter6 import rater_table
 
     c = compare.compare_session(computer_rated[0], "computer")
     table = rater_table({"multi": [c]})

@@ -10,10 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sarl_lib import paths, report
+from sarl_lib import paths, thesis
 from sarl_lib.rating import sessions
-from sarl_lib.runs import chapter6, params
-from sarl_lib.runs import trials as experiments
+from sarl_lib.report import chapter6, chapter7, cli, conclusions, index, prose, records, tables
+from sarl_lib.runs import cache, measures, params, trials
+from sarl_lib.runs.chapter6 import recorded_sessions
 
 THESIS = params.thesis_values()
 
@@ -43,7 +44,7 @@ def _method(source, trials):
         "expert": None,
         "sessions": [],
         "trials": trials,
-        "summary": experiments.measures_summary(trials),
+        "summary": measures.measures_summary(trials),
     }
 
 
@@ -58,7 +59,7 @@ def fake_record(
     w_plane=1.0,
 ):
     """A record like a chapter-6 run's: n trials per method spread around the given means."""
-    sec = report.SECTIONS[experiment]
+    sec = thesis.SECTIONS[experiment]
     source = source or ("simulated" if sec.human else "computer")
     spread = np.linspace(-1, 1, n)
     sd, ss, sq = single
@@ -90,26 +91,26 @@ def fake_record(
             [_trial(i, pibb[0] * (1 + 0.3 * s), pibb[1], 0, 0, rollouts=250) for i, s in enumerate(spread)],
         ),
     }
-    return report.experiment_record(
+    return records.experiment_record(
         experiment, {"profile": "full", "n_updates": 49, "w_plane": w_plane, "sigma_single": 0.3}, methods
     )
 
 
 # -- tables --------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("experiment", sorted(report.SECTIONS))
+@pytest.mark.parametrize("experiment", sorted(thesis.SECTIONS))
 def test_results_table_has_the_thesis_rows_and_two_columns_per_method(experiment):
     record = fake_record(experiment)
-    table, flags = report.results_table(record)
-    thesis = THESIS[record["table"]]
-    assert list(table["measure"]) == [r[0] for r in thesis["rows"]]
-    assert len(table.columns) == 2 + 2 * len(report.METHODS)
-    for method in report.METHODS:
-        label = report.column_label(method, record["methods"][method]["source"])
-        thesis_col = f"{report.METHOD_LABELS[method]}: thesis"
+    table, flags = tables.results_table(record)
+    values = THESIS[record["table"]]
+    assert list(table["measure"]) == [r[0] for r in values["rows"]]
+    assert len(table.columns) == 2 + 2 * len(records.METHODS)
+    for method in records.METHODS:
+        label = records.column_label(method, record["methods"][method]["source"])
+        thesis_col = f"{records.METHOD_LABELS[method]}: thesis"
         assert f"{label}: reproduced" in table and thesis_col in table
-        expected = [thesis["columns"][report.THESIS_COLUMNS[method]][key] for _, _, key in thesis["rows"]]
+        expected = [values["columns"][records.THESIS_COLUMNS[method]][key] for _, _, key in values["rows"]]
         assert list(table[thesis_col]) == expected
-    if report.SECTIONS[experiment].human:
+    if thesis.SECTIONS[experiment].human:
         assert all(
             "simulated rater" in c
             for c in table.columns
@@ -119,7 +120,7 @@ def test_results_table_has_the_thesis_rows_and_two_columns_per_method(experiment
 
 def test_reproduced_values_and_the_viaplane_sse_of_the_original_summary():
     record = fake_record("viaplane_computer", single=(0.04, 5e-3, 45))
-    table, _ = report.results_table(record)
+    table, _ = tables.results_table(record)
     row = table.set_index("measure")
     s = record["methods"]["single"]["summary"]
     assert row.loc["Average distance viapoint", "single GP: reproduced"] == s["viapoint_distance_mean"]
@@ -136,91 +137,91 @@ def test_reproduced_values_and_the_viaplane_sse_of_the_original_summary():
 def test_flags_mark_means_outside_the_thesis_spread_only():
     # single GP mean distance 0.015 +- 0.0121 in the thesis: 0.03 is outside, multi's 0.02 inside 0.023 +- 0.0208
     record = fake_record("viapoint_computer", single=(0.03, 0, 20), multi=(0.02, 0, 40))
-    _, flags = report.results_table(record)
+    _, flags = tables.results_table(record)
     assert flags[("Average distance viapoint", "single")] == "outside"
     assert flags[("Average distance viapoint", "multi")] == "within"
     assert flags[("Standard deviation distance viapoint", "single")] == ""  # std rows are not flagged
     assert flags[("Initial number expert queries", "multi")] == "within"
     assert flags[("Average number expert queries", "pibb")] == "within"  # 0 +- 0
-    out = report.flagged(record)
+    out = tables.flagged(record)
     assert {(f["measure"], f["method"]) for f in out} >= {("Average distance viapoint", "single GP")}
-    md = report.marked_table(*report.results_table(record), record)
+    md = tables.marked_table(*tables.results_table(record), record)
     assert (
         md.set_index("measure")
         .loc["Average distance viapoint", "single GP: reproduced"]
-        .endswith(report.FLAG)
+        .endswith(tables.FLAG)
     )
     assert (
         not md.set_index("measure")
         .loc["Average distance viapoint", "multi GP: reproduced"]
-        .endswith(report.FLAG)
+        .endswith(tables.FLAG)
     )
 
 
 def test_human_tables_flag_only_the_baseline_by_the_computer_tables_spread():
     record = fake_record("viapoint_human", pibb=(0.01, 0.0))  # Table 6-2: PI^BB 7.5e-4 +- 4.9e-4
-    _, flags = report.results_table(record)
+    _, flags = tables.results_table(record)
     assert flags[("Distance viapoint", "pibb")] == "outside"
     assert flags[("Distance viapoint", "single")] == ""  # one trial in the thesis: no spread
 
 
 def test_flag_status():
-    assert report.flag_status(1.5, 1.0, 0.5) == "within"
-    assert report.flag_status(1.6, 1.0, 0.5) == "outside"
-    assert report.flag_status(0.0, 0.0, 0.0) == "within"
-    assert report.flag_status(float("nan"), 1.0, 0.5) == ""
-    assert report.flag_status(1.0, 1.0, None) == ""
+    assert tables.flag_status(1.5, 1.0, 0.5) == "within"
+    assert tables.flag_status(1.6, 1.0, 0.5) == "outside"
+    assert tables.flag_status(0.0, 0.0, 0.0) == "within"
+    assert tables.flag_status(float("nan"), 1.0, 0.5) == ""
+    assert tables.flag_status(1.0, 1.0, None) == ""
 
 
 def test_tables_and_records_are_byte_identical_for_equal_results(tmp_path):
     for folder in ("a", "b"):
         record = fake_record("viaplane_var_computer")
-        report.save_record(record, tmp_path / folder)
-        report.save_results_table(record, tmp_path / folder)
+        records.save_record(record, tmp_path / folder)
+        tables.save_results_table(record, tmp_path / folder)
     for name in ("viaplane_var_computer.json", "table-6-6.csv", "table-6-6.md"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
     csv = (tmp_path / "a" / "table-6-6.csv").read_text()
-    assert report.FLAG not in csv  # numbers only
+    assert tables.FLAG not in csv  # numbers only
     assert pd.read_csv(tmp_path / "a" / "table-6-6.csv").shape == (7, 8)
 
 
 def test_record_json_is_strict_and_round_trips(tmp_path):
     record = fake_record("viapoint_human", n=1)  # one trial: std NaN
-    path = report.save_record(record, tmp_path)
+    path = records.save_record(record, tmp_path)
     text = path.read_text()
     assert "NaN" not in text
-    loaded = report.load_records(tmp_path)["viapoint_human"]
+    loaded = records.load_records(tmp_path)["viapoint_human"]
     assert loaded["methods"]["single"]["summary"]["viapoint_distance_std"] is None
-    table, _ = report.results_table(loaded)
+    table, _ = tables.results_table(loaded)
     assert table.shape == (3, 8)
 
 
 def test_caption_labels_the_simulated_rater():
-    caption = report.table_caption(fake_record("viaplane_human"))
+    caption = tables.table_caption(fake_record("viaplane_human"))
     assert "SIMULATED" in caption and "600-800" in caption
-    assert "SIMULATED" not in report.table_caption(fake_record("viaplane_computer"))
+    assert "SIMULATED" not in tables.table_caption(fake_record("viaplane_computer"))
 
 
 def test_experiment_record_needs_every_method():
     with pytest.raises(ValueError, match="pibb"):
-        report.experiment_record("viapoint_computer", {}, {"single": {}, "multi": {}})
+        records.experiment_record("viapoint_computer", {}, {"single": {}, "multi": {}})
 
 
 def test_typical_trial_is_the_median_distance():
     trials = [{"viapoint_distance": d} for d in (0.3, 0.1, 0.2, 0.4)]
-    assert report.typical_trial(trials) == 2  # lower median 0.2
-    assert report.typical_trial(trials[:1]) == 0
+    assert records.typical_trial(trials) == 2  # lower median 0.2
+    assert records.typical_trial(trials[:1]) == 0
 
 
 # -- conclusions -----------------------------------------------------------------------------------------
 def all_records(**overrides):
-    recs = {name: fake_record(name) for name in report.SECTIONS}
+    recs = {name: fake_record(name) for name in thesis.SECTIONS}
     recs.update(overrides)
     return recs
 
 
 def test_conclusions_checks_every_claim_with_a_verdict():
-    table = report.conclusions(all_records())
+    table = conclusions.conclusions(all_records())
     assert list(table["#"]) == list(range(1, len(table) + 1)) and len(table) >= 10
     assert set(table["verdict"]) <= {
         "holds",
@@ -245,32 +246,32 @@ def test_conclusions_checks_every_claim_with_a_verdict():
 
 def test_conclusions_say_when_a_claim_fails_or_a_run_is_missing():
     many = fake_record("viaplane_computer", single=(0.02, 5e-3, 70), multi=(0.02, 5e-3, 80))
-    table = report.conclusions(
+    table = conclusions.conclusions(
         all_records(viaplane_computer=many, viaplane_var_computer=many, viapoint_computer=many)
     )
     assert (
         table.set_index("claim").loc["The number of expert queries rarely exceeds 50", "verdict"]
         == "does not hold"
     )
-    partial = report.conclusions({"viapoint_computer": fake_record("viapoint_computer")})
+    partial = conclusions.conclusions({"viapoint_computer": fake_record("viapoint_computer")})
     assert (partial["verdict"] == "missing").sum() >= 5
 
 
 def test_conclusion_on_variance_features_names_a_changed_plane_weight():
     recs = all_records(viaplane_var_computer=fake_record("viaplane_var_computer", w_plane=2.0))
-    row = report.conclusions(recs).set_index("#").loc[9]
+    row = conclusions.conclusions(recs).set_index("#").loc[9]
     assert "1 -> 2" in row["measured"]
 
 
 def test_welch_t():
-    assert report.welch_t([1, 2, 3], [1, 2, 3]) == 0
-    assert report.welch_t([10, 11, 12], [1, 2, 3]) > 5
-    assert np.isnan(report.welch_t([1], [1, 2]))
+    assert conclusions.welch_t([1, 2, 3], [1, 2, 3]) == 0
+    assert conclusions.welch_t([10, 11, 12], [1, 2, 3]) > 5
+    assert np.isnan(conclusions.welch_t([1], [1, 2]))
 
 
 # -- discrepancies, index -----------------------------------------------------------------------------
 def test_discrepancy_list_decides_every_point():
-    table = report.discrepancy_table()
+    table = prose.discrepancy_table()
     assert len(table) >= 15
     assert set(table["project follows"]) <= {"thesis", "original code", "both agree", "neither"}
     assert table["point"].is_unique and (table["how"].str.len() > 10).all()
@@ -280,15 +281,15 @@ def test_index_shows_every_table_and_figure_with_the_flags(tmp_path):
     rep = tmp_path / "report"
     recs = all_records(viapoint_computer=fake_record("viapoint_computer", single=(0.03, 0, 20)))
     for rec in recs.values():
-        report.save_record(rec, rep / "results")
-        report.save_results_table(rec, rep / "tables")
-    t61 = experiments.table_6_1(__import__("sarl_lib.pibb", fromlist=["x"]).PIBBConfig(), THESIS["table-6-1"])
-    experiments.save_table(t61, "table-6-1", folder=rep / "tables")
-    experiments.save_table(pd.DataFrame({"a": [1.0]}), "ch3-something", folder=rep / "tables")
+        records.save_record(rec, rep / "results")
+        tables.save_results_table(rec, rep / "tables")
+    t61 = tables.table_6_1(__import__("sarl_lib.pibb", fromlist=["x"]).PIBBConfig(), THESIS["table-6-1"])
+    tables.save_table(t61, "table-6-1", folder=rep / "tables")
+    tables.save_table(pd.DataFrame({"a": [1.0]}), "ch3-something", folder=rep / "tables")
     (rep / "figures").mkdir()
     for name in ("fig-6-3-trajectories-single", "fig-1-2-viapoint-task", "ch5-segment-epd"):
         (rep / "figures" / f"{name}.png").write_bytes(b"\x89PNG")
-    page = report.write_index(rep).read_text()
+    page = index.write_index(rep).read_text()
     for needle in (
         "Table 6-1",
         "table-6-2",
@@ -323,9 +324,9 @@ def test_index_shows_every_table_and_figure_with_the_flags(tmp_path):
     assert order == sorted(order)
     assert "not the thesis's settings" not in page  # profile full
     assert (rep / "figures" / "replication-at-a-glance.png").stat().st_size > 10_000
-    assert report.missing_tables(rep / "tables") == []
+    assert cli.missing_tables(rep / "tables") == []
     (rep / "tables" / "table-6-7.md").unlink()
-    assert report.missing_tables(rep / "tables") == ["table-6-7.md"]
+    assert cli.missing_tables(rep / "tables") == ["table-6-7.md"]
 
 
 # -- the parameter files of chapter 6 -----------------------------------------------------------------
@@ -345,10 +346,10 @@ def ch6_runs():
 
 
 def test_one_params_file_per_section_of_chapter_6():
-    assert sorted(r.name for r in ch6_runs()) == sorted(report.SECTIONS)
+    assert sorted(r.name for r in ch6_runs()) == sorted(thesis.SECTIONS)
     for run in ch6_runs():
         values = params.resolve(run.params_file)
-        sec = report.SECTIONS[run.name]
+        sec = thesis.SECTIONS[run.name]
         assert values["experiment"] == run.name
         assert "task" not in values and "variance_features" not in values  # the experiment decides them
         assert THESIS[sec.table]["task"] == sec.task
@@ -391,7 +392,7 @@ def test_human_experiments_use_the_manual_protocols():
         assert v["n_trials"] == 1 and v["use_sessions"]
         for kind in ("single", "multi"):
             p = sessions.MANUAL_PROTOCOLS[v[f"protocol_{kind}"]]
-            sec = report.SECTIONS[run.name]
+            sec = thesis.SECTIONS[run.name]
             assert (p.task, p.reward, p.variance_features, p.tol) == (
                 sec.task,
                 kind,
@@ -450,11 +451,11 @@ def test_recorded_sessions_of_the_protocol_with_the_runs_settings_are_found(tmp_
     _finished_session(tmp_path / "bob.jsonl", "viapoint_single", n_updates=2)
     _finished_session(tmp_path / "carol.jsonl", "viapoint_multi")
     like = sessions.manual_config("viapoint_single", seed=0, n_updates=1)
-    found, notes = chapter6.recorded_sessions("viapoint_single", like, tmp_path)
+    found, notes = recorded_sessions("viapoint_single", like, tmp_path)
     assert [p.name for p in found] == ["alice.jsonl"]
     assert len(notes) == 1 and "bob.jsonl" in notes[0]
     result = sessions.session_results(found[0])
-    record = report.method_record(
+    record = records.method_record(
         [result], source="human", config=cfg.to_dict(), expert=None, sessions=["alice.jsonl"]
     )
     assert record["trials"][0]["n_queries"] == result.n_queries
@@ -469,7 +470,7 @@ def test_tables_are_byte_identical_with_one_and_two_workers(tmp_path):
 
     task = tasks.TaskConfig(task="viapoint")
     specs = [
-        experiments.Spec(
+        trials.Spec(
             LearnerConfig(task=task, reward=kind, n_initial=4, pibb=pibb.PIBBConfig(n_updates=2)),
             make_expert(task, ExpertConfig(sigma=0.004)),
             2,
@@ -478,23 +479,23 @@ def test_tables_are_byte_identical_with_one_and_two_workers(tmp_path):
         )
         for kind in ("single", "multi")
     ]
-    specs.append(experiments.Spec(experiments.baseline_config("viapoint", n_updates=2), None, 2, 11, "pibb"))
+    specs.append(trials.Spec(trials.baseline_config("viapoint", n_updates=2), None, 2, 11, "pibb"))
     texts = []
     for n_jobs in (1, 2):
-        done = experiments.run_many(specs, n_jobs=n_jobs, cache=False, progress=False)
+        done = trials.run_many(specs, n_jobs=n_jobs, cache=False, progress=False)
         methods = {
-            s.name: report.method_record(
+            s.name: records.method_record(
                 t.results,
                 source="true" if s.name == "pibb" else "computer",
                 config=s.cfg.to_dict(),
-                expert=experiments.config_dict(s.expert),
+                expert=cache.config_dict(s.expert),
             )
             for s, t in zip(specs, done)
         }
-        record = report.experiment_record("viapoint_computer", {"profile": "test", "n_updates": 2}, methods)
+        record = records.experiment_record("viapoint_computer", {"profile": "test", "n_updates": 2}, methods)
         folder = tmp_path / str(n_jobs)
-        report.save_record(record, folder)
-        report.save_results_table(record, folder)
+        records.save_record(record, folder)
+        tables.save_results_table(record, folder)
         texts.append({p.name: p.read_bytes() for p in sorted(folder.iterdir())})
     assert texts[0] == texts[1]
     assert (
@@ -531,13 +532,13 @@ def executed(tmp_path_factory):
     mp.setenv("MPLBACKEND", "Agg")
     cwd = root / "elsewhere"
     cwd.mkdir()
-    t61 = experiments.table_6_1(
+    t61 = tables.table_6_1(
         pibb.PIBBConfig(
             n_updates=params.resolve(paths.PARAMS / "ch2_policy_learning.yaml", "tiny")["n_updates"]
         ),
         THESIS["table-6-1"],
     )
-    experiments.save_table(t61, "table-6-1")  # chapter 2's table, as `make reproduce` leaves it
+    tables.save_table(t61, "table-6-1")  # chapter 2's table, as `make reproduce` leaves it
     values = {}
     for stem, extra in (
         ("ch6_experiments/viaplane_var_computer", {}),
@@ -592,10 +593,10 @@ def test_chapter_6_and_7_notebooks_write_tables_figures_records_and_the_index(ex
     for name in figures + ["ch6-viapoint_human-learning-curves"]:
         assert (rep / "figures" / f"{name}.png").stat().st_size > 10_000, name
     assert not (rep / "figures" / "fig-6-27-reward-surfaces-multi.png").exists()
-    records = report.load_records(rep / "results")
-    assert set(records) == {"viaplane_var_computer", "viapoint_human"}
-    assert records["viapoint_human"]["methods"]["single"]["source"] == "simulated"
-    assert "n_jobs" not in records["viapoint_human"]["parameters"]
+    saved = records.load_records(rep / "results")
+    assert set(saved) == {"viaplane_var_computer", "viapoint_human"}
+    assert saved["viapoint_human"]["methods"]["single"]["source"] == "simulated"
+    assert "n_jobs" not in saved["viapoint_human"]["parameters"]
     table = pd.read_csv(rep / "tables" / "table-6-3.csv")
     assert "single GP (simulated rater): reproduced" in table.columns
     assert "SIMULATED" in (rep / "tables" / "table-6-3.md").read_text()
@@ -612,14 +613,14 @@ def test_chapter_6_and_7_notebooks_write_tables_figures_records_and_the_index(ex
 
 # -- one beside-the-thesis table, the prose file, the page's pieces ----------------------------------------
 def test_beside_thesis_puts_each_reproduced_value_beside_the_thesiss_and_flags_by_its_spread():
-    rows = (report.Row("distance", "m", "d_mean", "d_mean"), report.Row("only ours", "-", "extra", None))
+    rows = (tables.Row("distance", "m", "d_mean", "d_mean"), tables.Row("only ours", "-", "extra", None))
     cols = [
-        report.Column(
+        tables.Column(
             "a", "a: ours", "a: thesis", {"d_mean": 0.5, "extra": 3}, {"d_mean": 0.3}, {"d_mean": 0.1}
         ),
-        report.Column("b", "b: ours", "b: thesis", {"d_mean": 0.35}, {"d_mean": 0.3}, {"d_mean": 0.1}),
+        tables.Column("b", "b: ours", "b: thesis", {"d_mean": 0.35}, {"d_mean": 0.3}, {"d_mean": 0.1}),
     ]
-    table, flags = report.beside_thesis(rows, cols)
+    table, flags = tables.beside_thesis(rows, cols)
     assert list(table.columns) == ["measure", "unit", "a: ours", "a: thesis", "b: ours", "b: thesis"]
     assert table["a: ours"].tolist() == [0.5, 3.0] and table["a: thesis"].iloc[0] == 0.3
     assert np.isnan(table["a: thesis"].iloc[1]) and np.isnan(table["b: ours"].iloc[1])
@@ -639,14 +640,14 @@ def test_the_pibb_baseline_table_of_chapter_2_uses_the_same_builder():
         "n_rollouts": 250,
         "n_trials": 20,
     }
-    col = report.Column(
+    col = tables.Column(
         "v",
         "viapoint: this run",
         "viapoint: thesis Table 6-4",
         summary,
         THESIS["table-6-4"]["columns"]["pibb"],
     )
-    table, _ = report.beside_thesis(report.BASELINE_ROWS, [col])
+    table, _ = tables.beside_thesis(tables.BASELINE_ROWS, [col])
     row = table.set_index("measure")
     assert (
         row.loc[
@@ -661,34 +662,32 @@ def test_the_pibb_baseline_table_of_chapter_2_uses_the_same_builder():
 
 
 def test_versus_thesis_and_thesis_stds():
-    ratio, z = report.versus_thesis(2.0, 1.0, 4, 1.0, 2.0, 16)  # se = sqrt(1/4 + 4/16) = sqrt(0.5)
+    ratio, z = tables.versus_thesis(2.0, 1.0, 4, 1.0, 2.0, 16)  # se = sqrt(1/4 + 4/16) = sqrt(0.5)
     assert ratio == 2.0 and z == pytest.approx(1 / np.sqrt(0.5), rel=1e-12)
-    assert report.in_thesis_stds(0.4, 0.3, 0.05) == pytest.approx(2.0)
-    assert np.isnan(report.in_thesis_stds(1.0, 1.0, 0.0))
+    assert tables.in_thesis_stds(0.4, 0.3, 0.05) == pytest.approx(2.0)
+    assert np.isnan(tables.in_thesis_stds(1.0, 1.0, 0.0))
 
 
 def test_every_check_has_its_claim_in_the_prose_file_and_back():
-    from sarl_lib.report import prose
 
-    assert [c.key for c in report.CHECKS] == list(prose.claims())
+    assert [c.key for c in conclusions.CHECKS] == list(prose.claims())
     assert "{" not in "".join(c.rule for c in prose.claims().values())  # every {number} filled
     assert prose.claim("accuracy").rule.startswith("every mean <= 0.0418 m")
 
 
 def test_verdict_counts_add_up_to_the_checks_in_a_fixed_order():
-    counts = report.verdict_counts(report.conclusions(all_records()))
-    assert sum(counts.values()) == len(report.CHECKS) and counts["not testable"] == 2
+    counts = conclusions.verdict_counts(conclusions.conclusions(all_records()))
+    assert sum(counts.values()) == len(conclusions.CHECKS) and counts["not testable"] == 2
     assert list(counts) == [
         v
         for v in ("holds", "partly", "does not hold", "not testable", "see tables", "missing")
         if v in counts
     ]
-    assert report.verdict_counts(records={}) == {"missing": len(report.CHECKS)}
-    assert report.verdict_line({"holds": 5, "partly": 3}) == "5 holds, 3 partly"
+    assert conclusions.verdict_counts(records={}) == {"missing": len(conclusions.CHECKS)}
+    assert cli.verdict_line({"holds": 5, "partly": 3}) == "5 holds, 3 partly"
 
 
 def test_a_broken_prose_file_is_refused_naming_the_file_and_the_entry(tmp_path):
-    from sarl_lib.report import prose
 
     text = (paths.PARAMS / "conclusions.yaml").read_text()
     (tmp_path / "conclusions.yaml").write_text(
@@ -719,17 +718,17 @@ def test_results_html_marks_flags_with_a_dagger_and_leaves_equal_counts_plain():
     from sarl_lib.report.html import results_html
 
     record = fake_record("viapoint_computer", single=(0.03, 0, 20), multi=(0.02, 0, 40))
-    table, flags = report.results_table(record)
+    table, flags = tables.results_table(record)
     cols = [
         (
             m,
-            f"{report.column_label(m, record['methods'][m]['source'])}: reproduced",
-            f"{report.METHOD_LABELS[m]}: thesis",
+            f"{records.column_label(m, record['methods'][m]['source'])}: reproduced",
+            f"{records.METHOD_LABELS[m]}: thesis",
         )
-        for m in report.METHODS
+        for m in records.METHODS
     ]
     page = str(results_html(table, flags, cols))
-    assert page.count(report.FLAG) == list(flags.values()).count("outside") >= 1
+    assert page.count(tables.FLAG) == list(flags.values()).count("outside") >= 1
     assert "<td class='outside num'>3.00e-2 †</td>" in page
     # Initial number expert queries: 8 = 8 and 32 = 32 are "within" but not coloured; PI^BB's 0 = 0 neither
     assert "<td class='within num'>8</td>" not in page and "<td class='num'>8</td>" in page
@@ -803,23 +802,23 @@ def test_glance_figure_draws_each_method_in_its_report_colour_and_the_simulated_
 
 def test_what_the_run_shows_quotes_the_record_and_the_thesis():
     record = fake_record("viaplane_computer", single=(0.04, 5e-3, 45))
-    text = report.run_shows(record, ("a.jsonl: not used",))
+    text = chapter6.run_shows(record, ("a.jsonl: not used",))
     s = record["methods"]["single"]["summary"]
-    f = experiments.format_number
+    f = tables.format_number
     assert (
         f"viapoint distance {f(s['viapoint_distance_mean'])} ± {f(s['viapoint_distance_std'])} m (thesis 0.0418 ± 0.0509)"
         in text
     )
     assert "Table 6-4" in text and "Sessions not used: a.jsonl: not used" in text
-    human = report.run_shows(fake_record("viapoint_human", n=1))
+    human = chapter6.run_shows(fake_record("viapoint_human", n=1))
     assert "ONE simulated-rater trial per method" in human
 
 
 def test_what_the_reproduction_shows_counts_the_verdicts_and_the_computer_table_flags():
     recs = all_records(viapoint_computer=fake_record("viapoint_computer", single=(0.03, 0, 20)))
-    conc, outside = report.conclusions(recs), report.all_flagged(recs)
-    text = report.reproduction_shows(recs, conc, outside, "full")
-    counts = report.verdict_counts(conc)
+    conc, outside = conclusions.conclusions(recs), tables.all_flagged(recs)
+    text = chapter7.reproduction_shows(recs, conc, outside, "full")
+    counts = conclusions.verdict_counts(conc)
     assert all(f"{n} {v}" in text for v, n in counts.items())
     n_computer = int(outside["table"].isin(["table-6-2", "table-6-4", "table-6-6"]).sum())
     assert f"{n_computer} reproduced mean(s) of the computer-expert Tables" in text and "SIMULATED" in text

@@ -15,7 +15,8 @@ from urllib.parse import unquote, urlparse
 
 import pytest
 
-from sarl_lib import paths, report
+from sarl_lib import paths
+from sarl_lib.report import conclusions, records
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]  # slow: it needs a tiny `make reproduce`
 
@@ -40,7 +41,7 @@ def index(tiny_report) -> Path:
             f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)"
         )
     page = tiny_report.report / "index.html"
-    assert page.exists() and report.load_records(tiny_report.report / "results")
+    assert page.exists() and records.load_records(tiny_report.report / "results")
     return page
 
 
@@ -98,9 +99,9 @@ def test_summary_figure_and_verdict_counts_are_on_the_top_screen(browser, index)
     for text in items.all_inner_texts():
         n, verdict = text.strip().split(" ", 1)
         shown[verdict] = int(n)
-    expected = report.verdict_counts(records=report.load_records(index.parent / "results"))
+    expected = conclusions.verdict_counts(records=records.load_records(index.parent / "results"))
     assert shown == expected
-    assert sum(shown.values()) == len(report.CHECKS)
+    assert sum(shown.values()) == len(conclusions.CHECKS)
     folder = paths.ensure(index.parent / "figures")
     page.screenshot(path=str(folder / SCREENSHOT), clip={"x": 0, "y": 0, "width": 1440, "height": 900})
     assert (folder / SCREENSHOT).stat().st_size > 20_000
@@ -119,7 +120,7 @@ def test_no_table_overflows_a_1024_px_window(browser, index):
 
 
 def test_a_profile_other_than_full_says_so_on_every_page(browser, index):
-    profiles = {r["parameters"]["profile"] for r in report.load_records(index.parent / "results").values()}
+    profiles = {r["parameters"]["profile"] for r in records.load_records(index.parent / "results").values()}
     page = _open(browser, index, 1440)
     banner = page.locator(".banner")
     if profiles == {"full"}:

@@ -10,8 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sarl_lib import gp, gp_search, report
+from sarl_lib import gp, gp_search
 from sarl_lib.figures.acquisition import EPDBreakdown, EPDRound, EPDWalkthrough
+from sarl_lib.report import chapter1, chapter2, chapter3, chapter4, chapter5
 
 approx = pytest.approx
 TR, LB = "trust-region-cvxpy", "lbfgsb"
@@ -33,7 +34,7 @@ def test_detour_findings():
     initial = np.zeros((800, 2))
     initial[:400] = (0.303, 0.604)
     initial[400:] = (0.603, 1.004)
-    got = report.detour_findings(detour, initial, shortest=0.25)
+    got = chapter1.detour_findings(detour, initial, shortest=0.25)
     assert got.n_runs == 4
     assert got.median_viapoint_distance == approx(0.0025)
     assert (got.median_ratio, got.max_ratio, got.shortest) == approx((1.75, 3.0, 0.25))
@@ -49,7 +50,7 @@ def test_initial_policy_findings():
         "initial_viaplane_sse": 0.02,
         "initial_viaplane_sse_gravity_fixed": 0.04,
     }
-    got = report.initial_policy_findings(0.051, 0.03, original)
+    got = chapter1.initial_policy_findings(0.051, 0.03, original)
     assert got.viapoint == approx(0.02)  # 0.051 / 0.05 - 1
     assert got.viaplane == approx(0.5)  # 0.03 / 0.02 - 1
     assert got.viaplane_fixed == approx(0.25)  # |0.03 / 0.04 - 1|, below the original: the size only
@@ -84,7 +85,7 @@ def test_baseline_findings():
             }
         },
     }
-    got = report.baseline_findings(summaries, thesis, n_trials=20)
+    got = chapter2.baseline_findings(summaries, thesis, n_trials=20)
     vp = got.viapoint
     assert (vp.mean, vp.std, vp.thesis_mean, vp.thesis_std) == (0.004, 0.003, 0.002, 0.004)
     # s.e. = sqrt((0.003² + 0.004²) / 20) = 0.005 / sqrt(20)
@@ -114,7 +115,7 @@ def test_feature_findings():
     trajs[:, 400:, 0], trajs[:, 400:, 1] = 0.5, w[:, None]
     returns = 2 * d_v - d_w + 0.5 * d_u  # linear in the features: R² = 1
     norm = math.sqrt(4 + 1 + 0.25)  # corr(returns, pattern) = its weight / sqrt(sum of squared weights)
-    got = report.feature_findings(trajs, returns)
+    got = chapter3.feature_findings(trajs, returns)
     assert (got.min_distance, got.max_distance) == approx((math.hypot(0.05, 0.01),) * 2)
     assert got.top_feature == "mean_y_2" and got.top_r == approx(2 / norm) and got.top_segment == 2
     assert got.viapoint_segment == 2
@@ -137,7 +138,7 @@ def test_bound_table_names_the_sides():
     mid = (box.lower + box.upper) / 2
     on = np.array([box.upper[0], mid[1], box.lower[2]])
     fits = {("a", TR, 0): SimpleNamespace(log_params=on), ("a", LB, 0): SimpleNamespace(log_params=mid)}
-    got = report.bound_table({"a": (X, y)}, fits)
+    got = chapter4.bound_table({"a": (X, y)}, fits)
     assert got.to_dict("records") == [
         {
             "dataset": "a",
@@ -174,7 +175,7 @@ def test_search_findings():
         ("A", TR, 0): SimpleNamespace(log_params=np.array([0.1, 2.0, -1.0])),
         ("A", LB, 0): SimpleNamespace(log_params=np.array([0.2, 0.5, -1.1])),
     }
-    got = report.search_findings(search, sides, fits)
+    got = chapter4.search_findings(search, sides, fits)
     assert got.max_gap == approx(0.5) and got.max_gap_dataset == "A"
     assert (got.n_higher, got.n_lower, got.n_datasets) == (1, 1, 2)
     assert got.max_restart_gap == approx(0.3)
@@ -192,7 +193,7 @@ def test_fit_findings():
     y = np.array([4.0, 8.0])
     log_params = np.log([50.0, 5.0, 0.6, 1.0, math.sqrt(3)])
     posts = {"m": gp.posterior(X, y, log_params)}
-    got = report.fit_findings(posts, X, np.array([2.0, 3.0]), ("a", "b", "c"), sigma_expert=0.012)
+    got = chapter4.fit_findings(posts, X, np.array([2.0, 3.0]), ("a", "b", "c"), sigma_expert=0.012)
     assert got.rmse["m"] == approx(1.0)  # predictions 1, 2 against 2, 3
     assert (got.y_min, got.y_max) == (2.0, 3.0)
     assert got.noise["m"] == approx(math.sqrt(3))
@@ -238,7 +239,7 @@ def test_epd_findings():
         ids=(10, 11, 12, 13),
         reused=(True, False, True, False),
     )
-    got = report.epd_findings(walk)
+    got = chapter4.epd_findings(walk)
     assert (got.update, got.n_batch, got.n_reused, got.n_above, got.tol) == (3, 4, 2, 2, 0.1)
     assert (got.nominee, got.nominee_epd, got.std_rank) == (12, 0.5, 1)
     assert (got.weight, got.weight_rank, got.weight_plus, got.weight_minus) == (0.2, 3, 0.35, 0.1)
@@ -248,7 +249,7 @@ def test_epd_findings():
     assert got.runner_up_can_be_min  # -1.0 - 0.3 below the others' lowest mean, -0.5
     assert got.asked == (12,) and got.last_max_epd == 0.08 and got.last_reason == "below threshold"
     higher = _breakdown([0.0, -0.1, -0.5, -0.2], first.std, first.current, first.epd[:, 0], sw)
-    assert not report.epd_findings(
+    assert not chapter4.epd_findings(
         _walk(
             [higher, second],
             [2, None],
@@ -285,7 +286,7 @@ def test_segment_epd_findings():
         reused=(False,) * 3,
         tol=0.1,
     )
-    got = report.segment_epd_findings(walk)
+    got = chapter5.segment_epd_findings(walk)
     assert got.segment_max_epd == (0.01, 0.4, 0.7, 0.02)
     assert got.segment_max_std == (0.02, 0.6, 0.2, 0.03)
     assert (got.segment, got.rollout, got.epd, got.tol) == (3, 8, 0.7, 0.1)
@@ -323,7 +324,7 @@ def test_one_run_findings():
             "n_initial_queries": 32,
         },
     }
-    got = report.one_run_findings({"single": single, "multi": multi}, columns, sigma_single=0.004)
+    got = chapter5.one_run_findings({"single": single, "multi": multi}, columns, sigma_single=0.004)
     s, m = got.single, got.multi
     assert (s.viapoint_distance, s.z, s.n_queries, s.n_active) == (0.01, approx(2.0), 12, 4)
     assert s.gap == approx(0.02)

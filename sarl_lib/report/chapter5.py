@@ -7,8 +7,6 @@ from collections import Counter
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-import numpy as np
-
 from sarl_lib.report.tables import in_thesis_stds
 
 

@@ -3,18 +3,18 @@
 For ``notebooks/ch6_experiments.ipynb``, after :func:`sarl_lib.runs.chapter6.run_experiment` ran the
 trials: :func:`record` (every trial's measures), :func:`write_tables` (the record, Table 6-N, the details
 table), the settings and trials tables, the rater comparison of recorded sessions and :func:`run_shows`
-(the "what this run shows" text). The figures are :mod:`sarl_lib.report.chapter6_figures`'.
+(the "what this run shows" text). Its figures: :mod:`sarl_lib.report.chapter6_figures`.
 """
 
 from __future__ import annotations
 
 from typing import Any, Mapping
 
+import pandas as pd
 
-import sarl_lib.report.records as rec
-import sarl_lib.report.tables as tables
-from sarl_lib.runs import params
-from sarl_lib.runs import trials as experiments
+from sarl_lib.rating.compare import compare_session
+from sarl_lib.report import records, tables
+from sarl_lib.runs import cache, params
 from sarl_lib.runs.chapter6 import LABEL, Run
 from sarl_lib.thesis import SECTIONS, Section
 
@@ -28,27 +28,25 @@ def record(run: Run) -> dict[str, Any]:
     The task and the variance features come from the experiment, not from the parameters; they are written
     into the record's parameters, which leave out :data:`NOT_RECORDED`."""
     methods = {
-        k: rec.method_record(
+        k: records.method_record(
             run.results[k],
             source=run.source[k],
             config=run.configs[k].to_dict(),
-            expert=experiments.config_dict(run.experts[k]) if run.source[k] != "human" else None,
+            expert=cache.config_dict(run.experts[k]) if run.source[k] != "human" else None,
             sessions=[f.name for f in run.sessions.get(k, ())],
         )
         for k in LABEL
     }
-    methods["pibb"] = rec.method_record(
+    methods["pibb"] = records.method_record(
         run.baseline.results, source="true", config=run.baseline_cfg.to_dict(), expert=None
     )
     recorded = {k: v for k, v in run.parameters.items() if k not in NOT_RECORDED}
     recorded.update(task=run.section.task, variance_features=run.section.variance_features)
-    return rec.experiment_record(run.section.experiment, recorded, methods)
+    return records.experiment_record(run.section.experiment, recorded, methods)
 
 
 def settings_table(run: Run):
     """Protocol, reward model, lambda_a, expert and its noise per SARL method (a DataFrame)."""
-    import pandas as pd
-
     p = run.parameters
     return pd.DataFrame(
         {
@@ -69,8 +67,6 @@ def settings_table(run: Run):
 
 def trials_table(run: Run):
     """Trials, computed now, from the cache and wall time of every experiment run here."""
-    import pandas as pd
-
     return pd.DataFrame(
         {
             t.name: {
@@ -87,16 +83,12 @@ def trials_table(run: Run):
 def rater_comparisons(run: Run, reference: str = "simulated_human") -> dict[str, list]:
     """Per SARL method with recorded sessions, each session's ratings beside the noise-free ``reference``'s
     (:func:`sarl_lib.rating.compare.compare_session`): "simulated_human" (the rater's scale) or "computer"."""
-    from sarl_lib.rating.compare import compare_session
-
     return {k: [compare_session(f, reference) for f in files] for k, files in run.sessions.items()}
 
 
 def rater_table(comparisons: Mapping[str, list]):
     """One row per method, session and segment (and "all"): ratings, Pearson and Spearman correlation with
     the reference, mean absolute difference (a DataFrame; None without sessions)."""
-    import pandas as pd
-
     rows = [
         {
             "method": LABEL[k],
@@ -125,30 +117,30 @@ def write_tables(record: Mapping[str, Any]) -> dict[str, str]:
     """Write the record (``report/results``), Table 6-N and the details table (``report/tables``); returns
     their Markdown: ``{"caption", "table", "details"}``."""
     section = SECTIONS[record["experiment"]]
-    rec.save_record(record)
+    records.save_record(record)
     tables.save_results_table(record)
     table, flags = tables.results_table(record)
     details = tables.details_table(record)
-    experiments.save_table(details, f"ch6-{section.experiment}-details", caption=details_caption(section))
+    tables.save_table(details, f"ch6-{section.experiment}-details", caption=details_caption(section))
     return {
         "caption": tables.table_caption(record),
-        "table": experiments.markdown_table(tables.marked_table(table, flags, record)),
-        "details": experiments.markdown_table(details),
+        "table": tables.markdown_table(tables.marked_table(table, flags, record)),
+        "details": tables.markdown_table(details),
     }
 
 
 def typical(record: Mapping[str, Any]) -> dict[str, int]:
     """Per SARL method the index of the trial the convergence and surface figures show (median distance)."""
-    return {k: rec.typical_trial(record["methods"][k]["trials"]) for k in LABEL}
+    return {k: records.typical_trial(record["methods"][k]["trials"]) for k in LABEL}
 
 
 def _pm(summary: Mapping[str, Any], key: str) -> str:
-    f = experiments.format_number
+    f = tables.format_number
     return f(summary[f"{key}_mean"]) + (f" ± {f(summary[f'{key}_std'])}" if summary["n_trials"] > 1 else "")
 
 
 def _thesis_value(column: Mapping[str, Any], key: str) -> str:
-    f = experiments.format_number
+    f = tables.format_number
     return (
         f"{f(column[f'{key}_mean'])} ± {f(column[f'{key}_std'])}"
         if f"{key}_mean" in column
@@ -161,13 +153,13 @@ def method_lines(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None
     thesis_all = thesis_all or params.thesis_values()
     section = SECTIONS[record["experiment"]]
     cols = thesis_all[section.table]["columns"]
-    f = experiments.format_number
+    f = tables.format_number
     lines = []
-    for kind in rec.METHODS:
-        m, c = record["methods"][kind], cols[rec.THESIS_COLUMNS[kind]]
+    for kind in records.METHODS:
+        m, c = record["methods"][kind], cols[records.THESIS_COLUMNS[kind]]
         s = m["summary"]
         line = (
-            f"* **{rec.column_label(kind, m['source'])}**: viapoint distance {_pm(s, 'viapoint_distance')} m "
+            f"* **{records.column_label(kind, m['source'])}**: viapoint distance {_pm(s, 'viapoint_distance')} m "
             f"(thesis {_thesis_value(c, 'viapoint_distance')})"
         )
         if section.task == "viapoint_viaplane":
@@ -187,7 +179,7 @@ def run_shows(
     """The "what the thesis claims, and what this run shows" Markdown of an experiment's record."""
     section = SECTIONS[record["experiment"]]
     p = record["parameters"]
-    f = experiments.format_number
+    f = tables.format_number
     flags = (
         "; ".join(
             f"{o['method']}: {o['measure'].lower()} {f(o['reproduced'])} (thesis {f(o['thesis'])})"
@@ -197,11 +189,11 @@ def run_shows(
     )
     who = (
         f"{record['methods']['single']['summary']['n_trials']} trials per method"
-        if "simulated" not in rec.sources(record)
+        if "simulated" not in records.sources(record)
         else "ONE simulated-rater trial per method: the simulated rater stands in for the author and is not a person, "
         "so this run says how the method fares with a rater of this kind, not how a human fares"
     )
-    if "simulated" in rec.sources(record) and record["methods"]["single"]["summary"]["n_trials"] != 1:
+    if "simulated" in records.sources(record) and record["methods"]["single"]["summary"]["n_trials"] != 1:
         who = who.replace(
             "ONE simulated-rater trial",
             f"{record['methods']['single']['summary']['n_trials']} simulated-rater trials",

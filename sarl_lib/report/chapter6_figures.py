@@ -9,10 +9,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from sarl_lib.figures import reward as reward_plots
-from sarl_lib.figures import trajectories as plotting
+from sarl_lib.figures import reward, trajectories
+from sarl_lib.figures.rater import rater_figure
+from sarl_lib.rating.compare import REFERENCE_LABELS
 from sarl_lib.report.chapter6 import rater_comparisons, typical
-from sarl_lib.runs import trials as experiments
+from sarl_lib.runs import measures
 from sarl_lib.runs.chapter6 import LABEL, Run
 
 
@@ -27,15 +28,15 @@ def draw_trajectories(run: Run) -> list[str]:
             ),
             f"PI^BB RL ({len(run.baseline)} trials)": run.baseline.final_trajs(),
         }
-        fig = plotting.trajectory_summary(
+        fig = trajectories.trajectory_summary(
             groups,
             run.task,
-            colours=dict(zip(groups, (plotting.COLOURS["sarl"], plotting.COLOURS["rl"]))),
+            colours=dict(zip(groups, (trajectories.COLOURS["sarl"], trajectories.COLOURS["rl"]))),
             title=f"Fig. 6-{run.section.figures['trajectories-' + kind]}: {run.section.title.lower()}, "
             f"{LABEL[kind]} reward model",
         )
         names.append(run.section.figure_name(f"trajectories-{kind}"))
-        plotting.save(fig, names[-1])
+        trajectories.save(fig, names[-1])
     return names
 
 
@@ -46,9 +47,9 @@ def _expert_reference(run: Run, kind: str, trial):
     ex, segmented = run.experts[kind], kind == "multi"
     return np.array(
         [
-            [experiments.noiseless_rating(ex, h["validation_traj"], s) for s in range(4)]
+            [measures.noiseless_rating(ex, h["validation_traj"], s) for s in range(4)]
             if segmented
-            else experiments.noiseless_rating(ex, h["validation_traj"])
+            else measures.noiseless_rating(ex, h["validation_traj"])
             for h in trial.history
         ]
     )
@@ -66,7 +67,7 @@ def draw_convergence(run: Run, record: Mapping[str, Any]) -> list[str]:
             f"trial {index} of {n} (median viapoint distance)" if n > 1 else f"trial {index} (the only one)"
         )
         if run.source[kind] == "computer":
-            fig = reward_plots.convergence_figure(
+            fig = reward.convergence_figure(
                 trial.history,
                 queries=trial.queries,
                 segmented=segmented,
@@ -74,7 +75,7 @@ def draw_convergence(run: Run, record: Mapping[str, Any]) -> list[str]:
             )
         else:
             who = "simulated rater" if run.source[kind] == "simulated" else "human expert"
-            fig = reward_plots.expert_convergence_figure(
+            fig = reward.expert_convergence_figure(
                 trial.history,
                 trial.queries,
                 segmented=segmented,
@@ -85,7 +86,7 @@ def draw_convergence(run: Run, record: Mapping[str, Any]) -> list[str]:
                 f"({'SIMULATED rater' if run.source[kind] == 'simulated' else who}), {what}",
             )
         names.append(run.section.figure_name(f"convergence-{kind}"))
-        plotting.save(fig, names[-1])
+        trajectories.save(fig, names[-1])
     return names
 
 
@@ -94,7 +95,7 @@ def draw_reward_surfaces(run: Run, record: Mapping[str, Any]) -> list[str]:
     if "reward-surfaces-multi" not in run.section.figures:
         return []
     index = typical(record)["multi"]
-    fig = reward_plots.reward_surfaces_figure(
+    fig = reward.reward_surfaces_figure(
         run.results["multi"][index].model,
         task=run.task,
         queries=run.results["multi"][index].queries,
@@ -102,7 +103,7 @@ def draw_reward_surfaces(run: Run, record: Mapping[str, Any]) -> list[str]:
         f"(trial {index}{run.tag('multi')})",
     )
     name = run.section.figure_name("reward-surfaces-multi")
-    plotting.save(fig, name)
+    trajectories.save(fig, name)
     return [name]
 
 
@@ -122,10 +123,10 @@ def draw_learning_curves(run: Run) -> list[str]:
         }
         for label, key in keys.items()
     }
-    fig = plotting.learning_curves(panels, ylabel="validation rollout")
+    fig = trajectories.learning_curves(panels, ylabel="validation rollout")
     fig.suptitle(f"Section {run.section.section}: {run.section.title.lower()}")
     name = f"ch6-{run.section.experiment}-learning-curves"
-    plotting.save(fig, name)
+    trajectories.save(fig, name)
     return [name]
 
 
@@ -133,9 +134,6 @@ def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
     """Per recorded session, its ratings against the noise-free simulated rater's of the same rollouts
     (``comparisons``: :func:`~sarl_lib.report.chapter6.rater_comparisons`, computed when not given); none
     where no session was recorded."""
-    from sarl_lib.figures.rater import rater_figure
-    from sarl_lib.rating.compare import REFERENCE_LABELS
-
     names = []
     for kind, comps in (rater_comparisons(run) if comparisons is None else comparisons).items():
         for c in comps:
@@ -143,7 +141,7 @@ def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
                 c, reference_label=REFERENCE_LABELS[c.reference], same_scale=c.reference == "simulated_human"
             )
             names.append(f"ch6-{run.section.experiment}-rater-{kind}-{c.session}")
-            plotting.save(fig, names[-1])
+            trajectories.save(fig, names[-1])
     return names
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from typing import Any, Mapping
 
-import sarl_lib.report.prose as prose
+from sarl_lib.report import prose
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
 from sarl_lib.thesis import SECTIONS
 

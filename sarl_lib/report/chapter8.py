@@ -19,10 +19,12 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 
 from sarl_lib import files, paths
-from sarl_lib.runs import chapter8 as ch8
-from sarl_lib.runs import trials as experiments
+from sarl_lib.report import tables
+from sarl_lib.report.html import html_table
+from sarl_lib.runs import cache, chapter8, measures, params
 
 RECORD = "ch8_beyond.json"
 #: Measures compared by Welch tests: (key in the trial measures, column label).
@@ -43,7 +45,7 @@ def thesis_search(thesis_all: Mapping[str, Any]) -> dict[str, float]:
 
 
 #: Table stems this module writes (the index shows them in its chapter-8 section).
-TABLE_STEMS = tuple(f"table-8-{n}" for n in ch8.TABLES.values())
+TABLE_STEMS = tuple(f"table-8-{n}" for n in chapter8.TABLES.values())
 
 
 def welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
@@ -77,7 +79,7 @@ def welch_from_stats(
 
 def _ms(values: Sequence[Any]) -> tuple[float, float]:
     vals = [v for v in values if v is not None]
-    return experiments.mean_std(vals) if vals else (float("nan"), float("nan"))
+    return measures.mean_std(vals) if vals else (float("nan"), float("nan"))
 
 
 def summary(trials: Sequence[Mapping[str, Any]]) -> dict[str, float]:
@@ -105,7 +107,7 @@ def summary(trials: Sequence[Mapping[str, Any]]) -> dict[str, float]:
 
 
 def build_record(
-    variants: Sequence[ch8.Variant],
+    variants: Sequence[chapter8.Variant],
     trials: Mapping[str, Any],
     parameters: Mapping[str, Any],
     rates: Mapping[str, float],
@@ -117,16 +119,18 @@ def build_record(
         "questions": {},
     }
     for position, v in enumerate(variants):
-        q = record["questions"].setdefault(v.question, {"question": ch8.QUESTIONS[v.question], "groups": {}})
-        measures = [ch8.trial_measures(r) for r in trials[v.spec_name].results]
+        q = record["questions"].setdefault(
+            v.question, {"question": chapter8.QUESTIONS[v.question], "groups": {}}
+        )
+        per_trial = [chapter8.trial_measures(r) for r in trials[v.spec_name].results]
         q["groups"].setdefault(v.group, {})[v.name] = {
             "label": v.label,
             "position": position,
             "config": v.cfg.to_dict(),
-            "expert": experiments.config_dict(v.expert),
-            "trial_fn": experiments.function_name(v.trial_fn),
-            "trials": measures,
-            "summary": summary(measures),
+            "expert": cache.config_dict(v.expert),
+            "trial_fn": cache.function_name(v.trial_fn),
+            "trials": per_trial,
+            "summary": summary(per_trial),
         }
     return record
 
@@ -155,8 +159,6 @@ def ordered(variants: Mapping[str, Any]) -> list[tuple[str, Any]]:
 def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str, Any] | None = None):
     """Table 8-N: one row per (group, variant); Welch tests against the group's ``thesis`` variant, and for
     the search question also against the thesis's published queries (``thesis``: mean, std, n)."""
-    import pandas as pd
-
     rows = []
     for group, variants in record["questions"][question]["groups"].items():
         ref = variants.get("thesis")
@@ -206,14 +208,14 @@ def save_tables(
     """Write ``table-8-N.{csv,md}`` for every question of the record."""
     written = []
     for question in record["questions"]:
-        n = ch8.TABLES[question]
+        n = chapter8.TABLES[question]
         caption = (
-            f"Table 8-{n}: {ch8.QUESTIONS[question]} Mean and std (N - 1) over trials of the final noiseless "
+            f"Table 8-{n}: {chapter8.QUESTIONS[question]} Mean and std (N - 1) over trials of the final noiseless "
             "rollout; ratings include the initial and the volunteered ones; shares are of the active queries; "
             "Welch tests (two-sided) against the group's thesis variant."
         )
         df = question_table(record, question, thesis_search if question == "search" else None)
-        written += experiments.save_table(df, f"table-8-{n}", folder=folder, caption=caption)
+        written += tables.save_table(df, f"table-8-{n}", folder=folder, caption=caption)
     return written
 
 
@@ -224,7 +226,7 @@ def _finite(x: Any) -> bool:
 
 
 def _f(x: float | None, digits: int = 2) -> str:
-    return experiments.format_number(float(x), digits) if _finite(x) else "n/a"
+    return tables.format_number(float(x), digits) if _finite(x) else "n/a"
 
 
 def _pct(x: float | None) -> str:
@@ -342,16 +344,15 @@ COMPACT_P = ("viapoint distance", "viaplane SSE", "ratings", "focus share")
 def compact_table(df):
     """Table 8-N narrowed for the index page (a 1024 px window): experiment and variant, trials, each measure
     as "mean ± std", and the Welch p-values against the thesis variant in one column."""
-    import pandas as pd
 
     def pm(row, mean_col):
         m, sd = row.get(mean_col), row.get(mean_col.replace(" mean", " std"))
         if m is None or not _finite(m):
             return ""
         return (
-            f"{experiments.format_number(m)} ± {experiments.format_number(sd)}"
+            f"{tables.format_number(m)} ± {tables.format_number(sd)}"
             if _finite(sd)
-            else experiments.format_number(m)
+            else tables.format_number(m)
         )
 
     rows = []
@@ -369,11 +370,6 @@ def compact_table(df):
 def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | None = None) -> str:
     """The index page's chapter-8 section (HTML): the verdicts and, per question, the compact Table 8-N
     (:func:`compact_table`) with links to the full table's CSV and Markdown files; empty without a record."""
-    import pandas as pd
-
-    from sarl_lib.report.html import html_table
-    from sarl_lib.runs import params
-
     report = Path(report or paths.report_dir())
     record = load_record(report / "results")
     if record is None:
@@ -385,11 +381,11 @@ def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | No
     ]
     out.append("</ul>")
     for question in record["questions"]:
-        name = f"table-8-{ch8.TABLES[question]}"
+        name = f"table-8-{chapter8.TABLES[question]}"
         csv = report / "tables" / f"{name}.csv"
         if csv.exists():
             out.append(
-                f"<h3>Table 8-{ch8.TABLES[question]}: {html.escape(ch8.QUESTIONS[question])}</h3>"
+                f"<h3>Table 8-{chapter8.TABLES[question]}: {html.escape(chapter8.QUESTIONS[question])}</h3>"
                 + html_table(compact_table(pd.read_csv(csv)))
                 + f"<p>Every column: <a href='tables/{name}.csv'>{name}.csv</a>, "
                 f"<a href='tables/{name}.md'>{name}.md</a>.</p>"

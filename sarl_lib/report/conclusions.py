@@ -15,9 +15,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-import sarl_lib.report.prose as prose
-from sarl_lib.report.records import SARL, mean, sources, values
-from sarl_lib.runs import trials as experiments
+from sarl_lib.report import prose, tables
+from sarl_lib.report.records import SARL, load_records, mean, sources, values
 from sarl_lib.thesis import SECTIONS
 
 COMPUTER = ("viapoint_computer", "viaplane_computer", "viaplane_var_computer")
@@ -61,7 +60,7 @@ def welch_t(a: Sequence[float], b: Sequence[float]) -> float:
 
 
 def _fmt(x: float, digits: int = 2) -> str:
-    return experiments.format_number(float(x), digits)
+    return tables.format_number(float(x), digits)
 
 
 def _all_any(ok: Sequence[bool]) -> str:
@@ -287,8 +286,6 @@ def verdict_counts(table=None, records: Records | None = None) -> dict[str, int]
     ``table`` (a :func:`conclusions` table), else of the records under report/results (the make reproduce
     summary line, e.g. ``{"holds": 5, "partly": 3, ...}``)."""
     if table is None:
-        from sarl_lib.report.records import load_records
-
         table = conclusions(load_records() if records is None else records)
     counts = Counter(table["verdict"])
     return {v: counts[v] for v in VERDICTS if counts[v]}

@@ -17,10 +17,8 @@ from typing import Any, Callable, Mapping
 
 from markupsafe import Markup, escape
 
-import sarl_lib.report.glance as glance
-import sarl_lib.report.pages as pages
-import sarl_lib.report.prose as prose
 from sarl_lib import files, paths
+from sarl_lib.report import glance, pages, prose
 from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources

@@ -7,8 +7,8 @@ workers, give byte-identical files. Layout::
     {"experiment", "section", "table", "parameters",
      "methods": {"single" | "multi" | "pibb": {"source", "config", "expert", "sessions", "trials", "summary"}}}
 
-``trials`` holds :func:`sarl_lib.runs.trials.trial_measures` of each trial, ``summary`` their
-:func:`~sarl_lib.runs.trials.measures_summary`. NaN is written as null (strict JSON).
+``trials`` holds :func:`sarl_lib.runs.measures.trial_measures` of each trial, ``summary`` their
+:func:`~sarl_lib.runs.measures.measures_summary`. NaN is written as null (strict JSON).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sarl_lib import files, paths
-from sarl_lib.runs import trials as experiments
+from sarl_lib.runs import measures
 from sarl_lib.thesis import SECTIONS
 
 METHODS = ("single", "multi", "pibb")
@@ -55,14 +55,14 @@ def method_record(
     the programmed return)."""
     if source not in SOURCE_LABELS:
         raise ValueError(f"source must be one of {', '.join(map(repr, SOURCE_LABELS))}; got {source!r}")
-    measures = [experiments.trial_measures(r) for r in results]
+    trials = [measures.trial_measures(r) for r in results]
     return {
         "source": source,
         "config": files.plain(config, nan="none"),
         "expert": files.plain(expert, nan="none"),
         "sessions": list(sessions),
-        "trials": measures,
-        "summary": experiments.measures_summary(measures),
+        "trials": trials,
+        "summary": measures.measures_summary(trials),
     }
 
 

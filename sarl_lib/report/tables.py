@@ -1,6 +1,11 @@
-"""Ours beside the thesis: one table builder (:func:`beside_thesis`) for every table that puts reproduced
-numbers next to the thesis's -- Tables 6-2 ... 6-7 (chapter 6, :func:`results_table`), the PI^BB baseline
-columns (chapter 2) and one run beside Table 6-2 (chapter 5) -- and the flags.
+"""Tables beside the thesis: one builder, the flags, and the table files.
+
+One table builder (:func:`beside_thesis`) for every table that puts reproduced numbers next to the
+thesis's -- Tables 6-2 ... 6-7 (chapter 6, :func:`results_table`), the PI^BB baseline columns (chapter 2)
+and one run beside Table 6-2 (chapter 5) -- and the flags; Table 6-1 as used (:func:`table_6_1`); the
+writers of every chapter's tables (:func:`save_table`: CSV and Markdown under ``report/tables``, written
+atomically; :func:`save_timings`: wall times under ``report/logs``, since two runs must give
+byte-identical ``report/tables``).
 
 A reproduced mean is *flagged* when it lies outside the thesis's mean ± one standard deviation (the thesis's
 trial-to-trial spread); standard-deviation rows are not flagged. The human-expert tables have one trial per
@@ -10,13 +15,16 @@ table (the same twenty baseline runs).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 
+from sarl_lib import files, paths
 from sarl_lib.report.records import (
     METHOD_LABELS,
     METHODS,
@@ -27,10 +35,9 @@ from sarl_lib.report.records import (
     sources,
 )
 from sarl_lib.runs import params
-from sarl_lib.runs import trials as experiments
 
 FLAG = "†"
-#: The reproduced summary entry (:func:`sarl_lib.runs.trials.measures_summary`) behind each key of a thesis
+#: The reproduced summary entry (:func:`sarl_lib.runs.measures.measures_summary`) behind each key of a thesis
 #: column; the thesis's viaplane SSE is the original summary's 600..800 sum (facts §7.2).
 OURS = {
     "viapoint_distance_mean": "viapoint_distance_mean",
@@ -86,8 +93,6 @@ def beside_thesis(rows: Sequence[Row], columns: Sequence[Column]):
 
     Returns ``(table, flags)``: a pandas DataFrame and ``{(measure, column key): "within" | "outside" | ""}``.
     """
-    import pandas as pd
-
     data: dict[str, list] = {"measure": [r.measure for r in rows], "unit": [r.unit for r in rows]}
     flags: dict[tuple[str, str], str] = {}
     for col in columns:
@@ -171,7 +176,7 @@ def marked_table(table, flags: Mapping[tuple[str, str], str], record: Mapping[st
     for method in METHODS:
         col = reproduced_column(record, method)
         for i, measure in enumerate(table["measure"]):
-            text = experiments.format_number(table.loc[i, col], digits)
+            text = format_number(table.loc[i, col], digits)
             out.loc[i, col] = f"{text} {FLAG}" if flags.get((measure, method)) == "outside" else text
     return out
 
@@ -216,7 +221,7 @@ def save_results_table(
 ) -> list[Path]:
     """Write ``report/tables/table-6-N.csv`` (numbers only) and ``.md`` (marked) for ``record``."""
     table, flags = results_table(record, thesis_all)
-    return experiments.save_table(
+    return save_table(
         table,
         record["table"],
         folder=folder,
@@ -262,8 +267,6 @@ def flagged(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = No
 
 def all_flagged(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[str, Any] | None = None):
     """:func:`flagged` over every record, as one DataFrame (empty with its columns when nothing is flagged)."""
-    import pandas as pd
-
     rows = [f for r in records.values() for f in flagged(r, thesis_all)]
     return (
         pd.DataFrame(rows)
@@ -275,8 +278,6 @@ def all_flagged(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[st
 def details_table(record: Mapping[str, Any]):
     """Measures of an experiment that the thesis's table lacks: the expert's 601-800 SSE, queries during
     learning and per segment, rollouts per trial, the final model-vs-true return gap."""
-    import pandas as pd
-
     rows = []
     for method in METHODS:
         rec = record["methods"][method]
@@ -348,3 +349,83 @@ def versus_thesis(
     of two means (``sqrt(s1^2/n1 + s2^2/n2)``; NaN when it is 0)."""
     se = math.sqrt(ours_std**2 / n_ours + thesis_std**2 / n_thesis)
     return ours_mean / thesis_mean, (ours_mean - thesis_mean) / se if se > 0 else float("nan")
+
+
+# -- Table 6-1 and the table files ------------------------------------------------------------------------
+def table_6_1(pibb_cfg: Any, thesis: dict[str, Any]) -> pd.DataFrame:
+    """Thesis Table 6-1 as used: every field of ``pibb_cfg`` (a PIBBConfig) beside the thesis's value
+    (``thesis_values.yaml`` table-6-1; "-" where the table has no row)."""
+    rows = thesis["rows"]
+    out = []
+    for name, value in dataclasses.asdict(pibb_cfg).items():
+        row = rows.get(name, {})
+        out.append(
+            {
+                "parameter": name,
+                "measure": row.get("measure", ""),
+                "this run": value,
+                "thesis (Table 6-1)": row.get("value", "-"),
+                "unit": row.get("unit", "-"),
+                "note": row.get("note", ""),
+            }
+        )
+    missing = sorted(set(rows) - {r["parameter"] for r in out})
+    if missing:
+        raise ValueError(f"Table 6-1 rows {missing} name no field of {type(pibb_cfg).__name__}")
+    return pd.DataFrame(out)
+
+
+def format_number(value: Any, digits: int = 3) -> str:
+    """``value`` for a Markdown table: floats with ``digits`` significant digits, NaN as an empty cell."""
+    if isinstance(value, (bool, np.bool_)):
+        return str(value)
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        if not np.isfinite(value):
+            return ""
+        if value == int(value) and abs(value) < 1e6:
+            return str(int(value))
+        return f"{value:#.{digits}g}" if 1e-2 <= abs(value) < 1e4 else f"{value:.{digits - 1}e}"
+    return str(value)
+
+
+def markdown_table(df: pd.DataFrame, digits: int = 3) -> str:
+    """GitHub-flavoured Markdown of ``df`` (no extra dependency)."""
+    header = "| " + " | ".join(map(str, df.columns)) + " |"
+    rule = "|" + "|".join("---" for _ in df.columns) + "|"
+    body = [
+        "| " + " | ".join(format_number(v, digits).replace("|", "\\|") for v in row) + " |"
+        for row in df.itertuples(index=False)
+    ]
+    return "\n".join([header, rule, *body]) + "\n"
+
+
+def save_table(
+    df: pd.DataFrame,
+    name: str,
+    *,
+    folder: Path | None = None,
+    caption: str = "",
+    digits: int = 3,
+    markdown: pd.DataFrame | None = None,
+) -> list[Path]:
+    """Write ``df`` as ``<folder>/<name>.csv`` (full precision) and ``<name>.md`` (``digits`` significant
+    digits, ``caption`` above); folder defaults to ``report/tables``. Each file atomically
+    (:func:`sarl_lib.files.atomic_write`: nothing is left behind on failure).
+
+    ``markdown`` (same shape as ``df``, e.g. with marked cells as text) replaces ``df`` in the ``.md`` only."""
+    folder = Path(folder or paths.tables_dir())
+    texts = {
+        "csv": df.to_csv(index=False),
+        "md": (f"{caption}\n\n" if caption else "")
+        + markdown_table(df if markdown is None else markdown, digits),
+    }
+    return [files.atomic_write(folder / f"{name}.{suffix}", text) for suffix, text in texts.items()]
+
+
+def save_timings(df: pd.DataFrame, name: str, *, folder: Path | None = None) -> Path:
+    """Write wall times ``df`` as ``<folder>/<name>-timings.csv`` (default ``report/logs``): timings differ
+    between runs, so they stay out of ``report/tables``, whose files two runs must give byte-identical."""
+    folder = Path(folder or paths.report_dir() / "logs")
+    return files.atomic_write(folder / f"{name}-timings.csv", df.to_csv(index=False))

@@ -8,8 +8,8 @@ Three questions, each a set of *variants* of a chapter-6 configuration run with 
 2. acquisition baselines on the viapoint task, single and multi GP: random queries and maximum predictive
    variance, each with EPD's mean number of queries per policy update (:func:`matched_rate`);
 3. Table 6-2's single GP with the hyperparameter search capped at 100 likelihood evaluations, as the
-   original's gpml ``minimize`` (length -100, facts §6.3): ``LearnerConfig.gp_max_iter = 99`` (the trust-region
-   search evaluates once at its start and once per step), against the search run to the optimum.
+   original's gpml ``minimize`` (length -100, facts §6.3): ``LearnerConfig.gp_max_evals = 100`` (likelihood
+   evaluations per search start), against the search run to the optimum.
 
 The thesis's method (EPD, search to the optimum) is the ``"thesis"`` variant of every question: the very
 trials of chapter 6 (same config, expert, trial function and seeds: read from the trial cache).
@@ -28,7 +28,7 @@ import numpy as np
 
 from sarl_lib import experts, seeding, tasks
 from sarl_lib.learner import Learner, LearnerConfig, Query, TrialResult, run_trial
-from sarl_lib.runs import trials as experiments
+from sarl_lib.runs import measures, trials
 
 QUESTIONS = {
     "remedies": "Do random segment queries, expert segment weights or expert interrupts lower the multi GP's "
@@ -172,8 +172,8 @@ class Variant:
     def spec_name(self) -> str:
         return f"ch8 {self.group} {self.name}"
 
-    def spec(self, n_trials: int, master_seed: int) -> experiments.Spec:
-        return experiments.Spec(self.cfg, self.expert, n_trials, master_seed, self.spec_name)
+    def spec(self, n_trials: int, master_seed: int) -> trials.Spec:
+        return trials.Spec(self.cfg, self.expert, n_trials, master_seed, self.spec_name)
 
 
 def remedy_variants(
@@ -282,13 +282,13 @@ def run_variants(
     master_seed: int,
     n_jobs: int = -1,
     scheduler: str | None = None,
-) -> dict[str, experiments.Trials]:
+) -> dict[str, trials.Trials]:
     """Every variant's trials (cached, parallel: one :func:`~sarl_lib.runs.trials.run_many` per trial
     function), by :attr:`Variant.spec_name`."""
-    out: dict[str, experiments.Trials] = {}
+    out: dict[str, trials.Trials] = {}
     for fn in dict.fromkeys(v.trial_fn for v in variants):
         group = [v for v in variants if v.trial_fn is fn]
-        done = experiments.run_many(
+        done = trials.run_many(
             [v.spec(n_trials, master_seed) for v in group], n_jobs=n_jobs, scheduler=scheduler, trial_fn=fn
         )
         out.update({t.name: t for t in done})
@@ -297,12 +297,12 @@ def run_variants(
 
 # -- measures --------------------------------------------------------------------------------------------------
 def trial_measures(result: Any) -> dict[str, Any]:
-    """Chapter 6's measures of a trial (:func:`sarl_lib.runs.trials.trial_measures`) and chapter 8's: every
+    """Chapter 6's measures of a trial (:func:`sarl_lib.runs.measures.trial_measures`) and chapter 8's: every
     expert rating (``n_ratings``: every rating the learner used, asked and volunteered, initial ones included;
     the learner's ``n_queries`` already counts the volunteered ones), how the active ones were
     chosen, each segment's share of them and the focus share (the most-queried segment's), the searches
     the cap stopped, and the validation curves."""
-    m = experiments.trial_measures(result)
+    m = measures.trial_measures(result)
     active = [q for q in result.queries if q["iteration"] > 0]
     how = [getattr(q, "source", None) for q in active]
     seg = m["active_by_segment"]

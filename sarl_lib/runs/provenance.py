@@ -93,7 +93,7 @@ class Provenance:
     experiments: dict[str, Any] = field(default_factory=dict)
 
     def add_trials(self, trials: Any) -> None:
-        """Record an experiment's seeds, cache use and wall time (a :class:`sarl_lib.experiments.Trials`)."""
+        """Record an experiment's seeds, cache use and wall time (a :class:`sarl_lib.runs.trials.Trials`)."""
         self.seeds[trials.name] = {"master_seed": trials.master_seed, "trial_seeds": list(trials.seeds)}
         self.experiments[trials.name] = {
             "n_trials": len(trials),

@@ -14,8 +14,7 @@ Progress: a tqdm bar per experiment on stderr, or, when ``$SARL_PROGRESS_FILE`` 
 executor, :mod:`sarl_lib.runs.execute`, sets it for its kernels), one JSON line per finished trial appended
 to that file instead (``{"name", "done", "total"}``), so executed notebooks hold no progress bars.
 
-The measures and tables of the chapters are in :mod:`sarl_lib.runs.measures` and
-:mod:`sarl_lib.runs.tables`; their names are importable from here too (the notebooks' ``experiments``).
+Their measures: :mod:`sarl_lib.runs.measures`; their tables: :mod:`sarl_lib.report.tables`.
 """
 
 from __future__ import annotations
@@ -32,49 +31,13 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from sarl_lib import files, paths, seeding
-from sarl_lib.runs import cache as _cache
-from sarl_lib.runs import parallel
-from sarl_lib.runs.cache import (  # noqa: F401
-    CACHE_FORMAT,
-    PROCESS_STARTED,
-    cache_path,
-    config_dict,
-    function_name,
-    key_inputs,
-    library_hash,
-    load_cached,
-    source_closure,
-    stale_sources,
-    store,
-    trial_key,
-)
-from sarl_lib.runs.measures import (  # noqa: F401
-    MEASURES,
-    band_excursion,
-    extended_summary,
-    mean_std,
-    measures_summary,
-    noiseless_rating,
-    path_length,
-    shortest_via_length,
-    summarize,
-    trial_measures,
-    viaplane_sse_summary,
-)
-from sarl_lib.runs.parallel import TrialError  # noqa: F401
-from sarl_lib.runs.tables import (  # noqa: F401
-    RESULT_ROWS,
-    comparison_table,
-    format_number,
-    markdown_table,
-    save_table,
-    save_timings,
-    table_6_1,
-)
+from sarl_lib import paths, seeding
+from sarl_lib.learner import LearnerConfig, run_trial
+from sarl_lib.pibb import PIBBConfig
+from sarl_lib.runs import cache, parallel
+from sarl_lib.runs.measures import summarize
+from sarl_lib.tasks import TaskConfig
 
-#: Old name of :func:`sarl_lib.files.plain`, kept for callers outside this package until they switch.
-_plain = files.plain
 #: Environment variable naming the file progress events go to instead of a tqdm bar.
 PROGRESS_ENV = "SARL_PROGRESS_FILE"
 
@@ -118,12 +81,6 @@ class Trials:
 
     def summary(self) -> dict[str, float]:
         return summarize(self.results)
-
-
-def _default_trial_fn() -> Callable:
-    from sarl_lib.learner import run_trial
-
-    return run_trial
 
 
 @dataclass(frozen=True)
@@ -209,7 +166,7 @@ def run_many(
         raise ValueError(f"n_jobs must be -1 (all cores) or >= 1; got {n_jobs!r}")
     specs = list(specs)
     start = time.perf_counter()
-    plan = _Plan.make(specs, trial_fn or _default_trial_fn(), cache_dir if cache else None, use_cache=cache)
+    plan = _Plan.make(specs, trial_fn or run_trial, cache_dir if cache else None, use_cache=cache)
     loaded = time.perf_counter()
     n_cached = [s.n_trials - sum(1 for e, _ in plan.todo if e == j) for j, s in enumerate(specs)]
     finished = [loaded if n_cached[j] == s.n_trials else None for j, s in enumerate(specs)]
@@ -220,9 +177,7 @@ def run_many(
         for (e, i), result, stale in parallel.execute(
             plan.jobs(), plan.trial_fn, n_jobs, scheduler, plan.sources
         ):
-            if cache and not stale and _cache.library_hash(plan.entry) == plan.lib:
-                _cache.store(plan.keys[e][i], plan.inputs[e][i], result, cache_dir)
-            elif cache:  # the code that ran may not be the code the key hashes
+            if cache and (stale or not plan.keep(e, i, result, cache_dir)):
                 uncached[(e, i)] = stale or ["sources edited during the run"]
             plan.results[e][i] = result
             meter.update(e)
@@ -233,20 +188,7 @@ def run_many(
         meter.close()
         _warn_uncached(specs, uncached)
     now = time.perf_counter()
-    return [
-        Trials(
-            name=s.name,
-            config=config_dict(s.cfg),
-            master_seed=int(s.master_seed),
-            seeds=plan.seeds[j],
-            results=tuple(plan.results[j]),
-            keys=plan.keys[j],
-            n_computed=s.n_trials - n_cached[j],
-            n_cached=n_cached[j],
-            wall_time=(finished[j] or now) - start,
-        )
-        for j, s in enumerate(specs)
-    ]
+    return [plan.outcome(j, n_cached[j], (finished[j] or now) - start) for j in range(len(specs))]
 
 
 @dataclass
@@ -267,17 +209,17 @@ class _Plan:
     @staticmethod
     def make(specs: list[Spec], trial_fn: Callable, cache_dir: Path | None, *, use_cache: bool) -> "_Plan":
         entry = Path(inspect.getsourcefile(trial_fn))
-        lib = _cache.library_hash(entry)
+        lib = cache.library_hash(entry)
         root = paths.LIB.resolve()
         sources = [
-            p.relative_to(root).as_posix() for p in _cache.source_closure(entry) if p.is_relative_to(root)
+            p.relative_to(root).as_posix() for p in cache.source_closure(entry) if p.is_relative_to(root)
         ]
         seeds = [tuple(seeding.trial_seed(s.master_seed, i) for i in range(s.n_trials)) for s in specs]
         cfgs = [[dataclasses.replace(s.cfg, seed=x) for x in xs] for s, xs in zip(specs, seeds)]
-        inputs = [[key_inputs(c, s.expert, trial_fn, lib) for c in cs] for s, cs in zip(specs, cfgs)]
-        keys = [tuple(trial_key(x) for x in xs) for xs in inputs]
+        inputs = [[cache.key_inputs(c, s.expert, trial_fn, lib) for c in cs] for s, cs in zip(specs, cfgs)]
+        keys = [tuple(cache.trial_key(x) for x in xs) for xs in inputs]
         results = [
-            [_cache.load_cached(k, x, cache_dir) if use_cache else None for k, x in zip(ks, xs)]
+            [cache.load_cached(k, x, cache_dir) if use_cache else None for k, x in zip(ks, xs)]
             for ks, xs in zip(keys, inputs)
         ]
         return _Plan(specs, trial_fn, entry, lib, sources, seeds, cfgs, inputs, keys, results)
@@ -288,6 +230,28 @@ class _Plan:
 
     def jobs(self) -> list[tuple]:
         return [(self.cfgs[e][i], self.specs[e].expert, (e, i), self.specs[e].name) for e, i in self.todo]
+
+    def keep(self, e: int, i: int, result: Any, cache_dir: Path | None) -> bool:
+        """Store trial i of spec e, unless the library is no longer the one its key hashes (False)."""
+        if cache.library_hash(self.entry) != self.lib:  # the code that ran may not be the code hashed
+            return False
+        cache.store(self.keys[e][i], self.inputs[e][i], result, cache_dir)
+        return True
+
+    def outcome(self, j: int, n_cached: int, wall_time: float) -> Trials:
+        """The :class:`Trials` of spec j, ``n_cached`` of them read from the cache."""
+        s = self.specs[j]
+        return Trials(
+            name=s.name,
+            config=cache.config_dict(s.cfg),
+            master_seed=int(s.master_seed),
+            seeds=self.seeds[j],
+            results=tuple(self.results[j]),
+            keys=self.keys[j],
+            n_computed=s.n_trials - n_cached,
+            n_cached=n_cached,
+            wall_time=wall_time,
+        )
 
 
 def _warn_uncached(specs: Sequence[Spec], uncached: dict[tuple[int, int], list[str]]) -> None:
@@ -345,13 +309,8 @@ def baseline_config(task: str, *, n_updates: int, w_point: float = 1.0, w_plane:
 
     The other settings are the library defaults (Table 6-1 for PI^BB, facts §1, §3 for arm and DMP).
     """
-    from sarl_lib.learner import LearnerConfig
-    from sarl_lib.pibb import PIBBConfig
-    from sarl_lib.tasks import TaskConfig
-
     return LearnerConfig(
         task=TaskConfig(task=task, w_point=w_point, w_plane=w_plane),
         reward="true",
         pibb=PIBBConfig(n_updates=n_updates),
     )
-
