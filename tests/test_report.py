@@ -12,7 +12,7 @@ import pytest
 
 from sarl_lib import paths, thesis
 from sarl_lib.rating import sessions
-from sarl_lib.report import chapter6, chapter7, cli, conclusions, index, prose, records, tables
+from sarl_lib.report import chapter6, chapter7, cli, conclusions, index, prose, records, stats, tables
 from sarl_lib.runs import cache, measures, params, trials
 from sarl_lib.runs.chapter6 import recorded_sessions
 
@@ -264,9 +264,10 @@ def test_conclusion_on_variance_features_names_a_changed_plane_weight():
 
 
 def test_welch_t():
-    assert conclusions.welch_t([1, 2, 3], [1, 2, 3]) == 0
-    assert conclusions.welch_t([10, 11, 12], [1, 2, 3]) > 5
-    assert np.isnan(conclusions.welch_t([1], [1, 2]))
+    assert stats.welch([1, 2, 3], [1, 2, 3]) == (0.0, 1.0)
+    assert stats.welch([10, 11, 12], [1, 2, 3])[0] > 5
+    assert all(np.isnan(stats.welch([1], [1, 2])))
+    assert all(np.isnan(stats.welch([2, 2, None], [2, 2])))  # no spread; a stored NaN (null) is left out
 
 
 # -- discrepancies, index -----------------------------------------------------------------------------

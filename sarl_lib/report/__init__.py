@@ -12,6 +12,7 @@ re-exports nothing. Modules, in the order ``make reproduce`` uses them:
   tables, verdict text and figures (its trials: :mod:`sarl_lib.runs.chapter6`);
 - :mod:`~sarl_lib.report.chapter8`: chapter 8's record, tables and verdicts (its trials:
   :mod:`sarl_lib.runs.chapter8`);
+- :mod:`~sarl_lib.report.stats`: Welch's test, the one helper of the conclusions and chapter 8;
 - :mod:`~sarl_lib.report.conclusions`: the thesis's conclusions as small checks, ``verdict_counts``;
 - :mod:`~sarl_lib.report.prose`: the prose that is data (``params/conclusions.yaml``);
 - :mod:`~sarl_lib.report.index`, :mod:`~sarl_lib.report.glance`, :mod:`~sarl_lib.report.pages`,

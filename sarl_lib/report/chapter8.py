@@ -14,7 +14,6 @@ from __future__ import annotations
 import html
 import json
 import math
-import warnings
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -22,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from sarl_lib import files, paths
-from sarl_lib.report import tables
+from sarl_lib.report import stats, tables
 from sarl_lib.report.html import html_table
 from sarl_lib.runs import cache, chapter8, measures, params
 
@@ -46,35 +45,6 @@ def thesis_search(thesis_all: Mapping[str, Any]) -> dict[str, float]:
 
 #: Table stems this module writes (the index shows them in its chapter-8 section).
 TABLE_STEMS = tuple(f"table-8-{n}" for n in chapter8.TABLES.values())
-
-
-def welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
-    """Welch's t statistic and two-sided p-value of mean(a) - mean(b) (scipy, unequal variances); NaN when
-    either side has fewer than two values or both have zero variance."""
-    from scipy import stats
-
-    a, b = (
-        np.asarray([x for x in a if x is not None], float),
-        np.asarray([x for x in b if x is not None], float),
-    )
-    if len(a) < 2 or len(b) < 2 or (a.var() == 0 and b.var() == 0):
-        return float("nan"), float("nan")
-    with warnings.catch_warnings():  # nearly equal samples: scipy warns of precision loss, the result stands
-        warnings.simplefilter("ignore", RuntimeWarning)
-        res = stats.ttest_ind(a, b, equal_var=False)
-    return float(res.statistic), float(res.pvalue)
-
-
-def welch_from_stats(
-    mean: float, std: float, n: int, t_mean: float, t_std: float, t_n: int
-) -> tuple[float, float]:
-    """Welch's test of a summary against the thesis's published mean ± std over ``t_n`` trials."""
-    from scipy import stats
-
-    if n < 2 or not (std > 0 or t_std > 0):
-        return float("nan"), float("nan")
-    res = stats.ttest_ind_from_stats(mean, std, n, t_mean, t_std, t_n, equal_var=False)
-    return float(res.statistic), float(res.pvalue)
 
 
 def _ms(values: Sequence[Any]) -> tuple[float, float]:
@@ -182,7 +152,7 @@ def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str
             row.update({f"share segment {k}": s[f"share_{k}"] for k in range(1, 5)})
             for key, label in TESTED:
                 t, p = (
-                    welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
+                    stats.welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
                     if ref and name != "thesis"
                     else (float("nan"), float("nan"))
                 )
@@ -190,13 +160,15 @@ def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str
             if question == "search":
                 row["searches stopped by the cap"] = s["searches_capped"]
                 if thesis:
-                    row["Welch t ratings vs thesis"], row["Welch p ratings vs thesis"] = welch_from_stats(
-                        s["n_ratings_mean"],
-                        s["n_ratings_std"],
-                        s["n_trials"],
-                        thesis["mean"],
-                        thesis["std"],
-                        thesis["n"],
+                    row["Welch t ratings vs thesis"], row["Welch p ratings vs thesis"] = (
+                        stats.welch_from_stats(
+                            s["n_ratings_mean"],
+                            s["n_ratings_std"],
+                            s["n_trials"],
+                            thesis["mean"],
+                            thesis["std"],
+                            thesis["n"],
+                        )
                     )
             rows.append(row)
     return pd.DataFrame(rows)
@@ -234,7 +206,7 @@ def _pct(x: float | None) -> str:
 
 
 def _change(v, ref, key, label, unit="") -> str:
-    t, p = welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
+    t, p = stats.welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
     a, b = ref["summary"][f"{key}_mean"], v["summary"][f"{key}_mean"]
     sig = "" if not _finite(p) else (f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant"))
     return f"{label} {_f(a)} → {_f(b)}{unit}{sig}"
@@ -243,7 +215,7 @@ def _change(v, ref, key, label, unit="") -> str:
 def _focus(v, ref) -> str:
     """ "<label> lowers the focus share from A to B (p = ..), at M more ratings per trial" or its negation."""
     a, b = ref["summary"]["focus_share_mean"], v["summary"]["focus_share_mean"]
-    _, p = welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
+    _, p = stats.welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
     test = "" if not _finite(p) else f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant")
     extra = v["summary"]["n_ratings_mean"] - ref["summary"]["n_ratings_mean"]
     cost = f"at {abs(extra):.1f} {'more' if extra >= 0 else 'fewer'} ratings per trial"
@@ -272,7 +244,7 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
         for name, v in ordered(variants):
             if name == "thesis":
                 continue
-            t, p = welch(
+            t, p = stats.welch(
                 [x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]]
             )
             a, b = ref["summary"]["viapoint_distance_mean"], v["summary"]["viapoint_distance_mean"]
@@ -299,7 +271,7 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
                 f"optimum {_f(r['n_ratings_mean'], 3)} ± {_f(r['n_ratings_std'], 3)}"
             )
             if thesis_search:
-                _, p = welch_from_stats(
+                _, p = stats.welch_from_stats(
                     s["n_ratings_mean"],
                     s["n_ratings_std"],
                     s["n_trials"],
@@ -308,9 +280,9 @@ def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None 
                     thesis_search["n"],
                 )
                 inside = abs(s["n_ratings_mean"] - thesis_search["mean"]) <= thesis_search["std"]
-                moved = welch([x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]])[
-                    1
-                ]
+                moved = stats.welch(
+                    [x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]]
+                )[1]
                 explains = inside and _finite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
                 text += (
                     f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "

@@ -15,7 +15,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from sarl_lib.report import prose, tables
+from sarl_lib.report import prose, stats, tables
 from sarl_lib.report.records import SARL, load_records, mean, sources, values
 from sarl_lib.thesis import SECTIONS
 
@@ -48,15 +48,6 @@ class Check:
         return all(n in records for n in self.needs) and (
             not self.needs_any or any(n in records for n in self.needs_any)
         )
-
-
-def welch_t(a: Sequence[float], b: Sequence[float]) -> float:
-    """Welch's t statistic of mean(a) - mean(b) (NaN when a variance cannot be estimated)."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if len(a) < 2 or len(b) < 2:
-        return float("nan")
-    se = math.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b))
-    return float((a.mean() - b.mean()) / se) if se > 0 else float("nan")
 
 
 def _fmt(x: float, digits: int = 2) -> str:
@@ -124,8 +115,8 @@ def rollouts(records: Records) -> Finding:
 
 def viapoint_single_vs_multi(records: Records) -> Finding:
     r = records["viapoint_computer"]
-    tq = welch_t(values(r, "multi", "n_queries"), values(r, "single", "n_queries"))
-    td = welch_t(values(r, "single", "viapoint_distance"), values(r, "multi", "viapoint_distance"))
+    tq, _ = stats.welch(values(r, "multi", "n_queries"), values(r, "single", "n_queries"))
+    td, _ = stats.welch(values(r, "single", "viapoint_distance"), values(r, "multi", "viapoint_distance"))
     measured = (
         f"queries single {_fmt(mean(r, 'single', 'n_queries'), 3)} vs multi {_fmt(mean(r, 'multi', 'n_queries'), 3)} "
         f"(t = {tq:.1f}); distance single {_fmt(mean(r, 'single', 'viapoint_distance'))} vs multi "
@@ -141,7 +132,7 @@ def segments_vs_whole(records: Records) -> Finding:
     for n in ("viaplane_computer", "viaplane_var_computer"):
         r = records[n]
         for key, unit in (("viapoint_distance", "m"), ("viaplane_sse_summary", "m^2")):
-            t = welch_t(values(r, "single", key), values(r, "multi", key))
+            t, _ = stats.welch(values(r, "single", key), values(r, "multi", key))
             similar.append(abs(t) < 2 if not math.isnan(t) else None)
             parts.append(
                 f"{_name(n)} {key.split('_')[0]}: single {_fmt(mean(r, 'single', key))} vs "
