@@ -5,6 +5,8 @@ Learner runs use two policy updates (the tiny profile's scale) so that they take
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -65,7 +67,7 @@ def test_interrupt_choice_is_the_worst_unrated_true_segment():
 def test_matched_rate_is_the_mean_active_queries_per_update():
     class R:
         def __init__(self, its):
-            self.queries = [{"iteration": 0}] * 8 + [{"iteration": i} for i in its]
+            self.queries = [SimpleNamespace(iteration=0)] * 8 + [SimpleNamespace(iteration=i) for i in its]
 
     assert chapter8.matched_rate([R([1, 1, 2, 3]), R([1, 3, 3]), R([1, 2])], 3) == pytest.approx(1.0)
 
@@ -73,16 +75,16 @@ def test_matched_rate_is_the_mean_active_queries_per_update():
 # -- the learner -------------------------------------------------------------------------------------------------
 def test_weights_steer_every_active_query():
     res = run_trial(multi_cfg(task=VIAPOINT, segment_weights=(1e-9, 1.0, 1e-9, 1e-9)), expert(VIAPOINT))
-    active = [q for q in res.queries if q["iteration"] > 0]
-    assert active and all(q["segment"] == 1 for q in active)
+    active = [q for q in res.queries if q.iteration > 0]
+    assert active and all(q.segment == 1 for q in active)
 
 
 def test_random_fraction_and_budget_in_the_learner():
     res = run_trial(multi_cfg(random_segment_fraction=0.9), expert())
-    sources = [q.source for q in res.queries if q["iteration"] > 0]
+    sources = [q.source for q in res.queries if q.iteration > 0]
     assert "random" in sources
     rnd = run_trial(multi_cfg(acquisition="random", queries_per_update=2.0), expert())
-    per_update = [sum(q["iteration"] == k + 1 for q in rnd.queries) for k in range(2)]
+    per_update = [sum(q.iteration == k + 1 for q in rnd.queries) for k in range(2)]
     assert per_update == [2, 2] and rnd.n_queries == 32 + 4
 
 

@@ -44,8 +44,8 @@ def assert_same(a, b):
     for x, y in zip(a.results, b.results):
         np.testing.assert_array_equal(x.final_traj, y.final_traj)
         assert (x.n_queries, x.queries, x.n_rollouts) == (y.n_queries, y.queries, y.n_rollouts)
-        assert [h["true_return"] for h in x.history] == [h["true_return"] for h in y.history]
-        assert [h.get("model_return") for h in x.history] == [h.get("model_return") for h in y.history]
+        assert [h.true_return for h in x.history] == [h.true_return for h in y.history]
+        assert [h.model_return for h in x.history] == [h.model_return for h in y.history]
 
 
 def test_dask_cluster_gives_the_numbers_of_joblib_and_uses_the_cache(tmp_path):

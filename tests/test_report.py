@@ -440,8 +440,8 @@ def _finished_session(path, protocol, n_updates=1, seed=5):
             learner.tell(r, query_index=q.index)
         s.log_done(
             learner.n_queries,
-            float(learner.history[-1]["viapoint_distance"]),
-            float(learner.history[-1]["viaplane_sse"]),
+            float(learner.history[-1].viapoint_distance),
+            float(learner.history[-1].viaplane_sse),
         )
     return cfg
 

@@ -295,20 +295,23 @@ def test_segment_epd_findings():
 
 def test_one_run_findings():
     def q(iteration, segment=None):
-        return {"iteration": iteration, "segment": segment}
+        return SimpleNamespace(iteration=iteration, segment=segment)
+
+    def h(model_return, true_return):
+        return SimpleNamespace(model_return=model_return, true_return=true_return)
 
     single = SimpleNamespace(
         viapoint_distance=0.01,
         n_queries=12,
         queries=[q(0)] * 8 + [q(3), q(4), q(9), q(20)],
-        history=[{"model_return": -1.0, "true_return": -2.0}, {"model_return": -0.10, "true_return": -0.12}],
+        history=[h(-1.0, -2.0), h(-0.10, -0.12)],
     )
     multi = SimpleNamespace(
         viapoint_distance=0.02,
         n_queries=35,
         queries=[q(0, s) for s in range(4) for _ in range(8)]
         + [q(2, 3), q(5, 1), q(7, 1)],  # segment 4 asked first
-        history=[{"model_return": -0.3, "true_return": -0.25}],
+        history=[h(-0.3, -0.25)],
     )
     columns = {
         "single_gp": {

@@ -79,7 +79,7 @@ class OneRunFindings:
 
 
 def _active(run) -> list:
-    return [q for q in run.queries if q["iteration"] > 0]
+    return [q for q in run.queries if q.iteration > 0]
 
 
 def _learner_run(run, column: Mapping[str, Any]) -> LearnerRun:
@@ -89,7 +89,7 @@ def _learner_run(run, column: Mapping[str, Any]) -> LearnerRun:
         in_thesis_stds(run.viapoint_distance, mean, std),
         run.n_queries,
         len(_active(run)),
-        run.history[-1]["model_return"] - run.history[-1]["true_return"],
+        run.history[-1].model_return - run.history[-1].true_return,
         mean,
         std,
         column["n_queries_mean"],
@@ -104,7 +104,7 @@ def one_run_findings(
     with ``viapoint_distance``, ``n_queries``, ``queries`` (dicts with ``iteration``, ``segment`` 0-based) and
     ``history`` (dicts with ``model_return``, ``true_return``)) beside ``columns`` (the "columns" of thesis
     Table 6-2: "single_gp", "multi_gp"); ``sigma_single`` the single-GP expert's noise scale σ."""
-    counts = Counter(int(q["segment"]) + 1 for q in _active(runs["multi"]))
+    counts = Counter(int(q.segment) + 1 for q in _active(runs["multi"]))
     return OneRunFindings(
         _learner_run(runs["single"], columns["single_gp"]),
         _learner_run(runs["multi"], columns["multi_gp"]),

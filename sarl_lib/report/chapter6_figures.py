@@ -47,9 +47,9 @@ def _expert_reference(run: Run, kind: str, trial):
     ex, segmented = run.experts[kind], kind == "multi"
     return np.array(
         [
-            [measures.noiseless_rating(ex, h["validation_traj"], s) for s in range(4)]
+            [measures.noiseless_rating(ex, h.traj, s) for s in range(4)]
             if segmented
-            else measures.noiseless_rating(ex, h["validation_traj"])
+            else measures.noiseless_rating(ex, h.traj)
             for h in trial.history
         ]
     )
@@ -108,7 +108,7 @@ def draw_reward_surfaces(run: Run, record: Mapping[str, Any]) -> list[str]:
 
 
 def _curves(trials, key: str) -> np.ndarray:
-    return np.array([[h[key] for h in r.history] for r in trials], float)
+    return np.array([[getattr(h, key) for h in r.history] for r in trials], float)
 
 
 def draw_learning_curves(run: Run) -> list[str]:

@@ -86,7 +86,7 @@ def run_plan(cfg: LearnerConfig, plan: Plan) -> PlanResult:
     stops = learner.search_stops
     return PlanResult(
         **fields,
-        n_volunteered=sum(getattr(q, "source", None) == "volunteered" for q in res.queries),
+        n_volunteered=sum(q.source == "volunteered" for q in res.queries),
         n_searches=len(stops),
         n_searches_capped=stops.count("max_evals"),
     )
@@ -272,7 +272,7 @@ def search_variants(group: str, cfg: LearnerConfig, expert: Any, max_evals: int)
 def matched_rate(results: Sequence[Any], n_updates: int) -> float:
     """Queries per policy update matching EPD's trials ``results``: their mean number of active queries over
     ``n_updates`` (the learner rounds it stochastically per update, ``LearnerConfig.queries_per_update``)."""
-    return float(np.mean([sum(q["iteration"] > 0 for q in r.queries) for r in results])) / n_updates
+    return float(np.mean([sum(q.iteration > 0 for q in r.queries) for r in results])) / n_updates
 
 
 def run_variants(
@@ -303,8 +303,8 @@ def trial_measures(result: Any) -> dict[str, Any]:
     chosen, each segment's share of them and the focus share (the most-queried segment's), the searches
     the cap stopped, and the validation curves."""
     m = measures.trial_measures(result)
-    active = [q for q in result.queries if q["iteration"] > 0]
-    how = [getattr(q, "source", None) for q in active]
+    active = [q for q in result.queries if q.iteration > 0]
+    how = [q.source for q in active]
     seg = m["active_by_segment"]
     total = sum(seg) if seg else 0
     m.update(
@@ -316,9 +316,9 @@ def trial_measures(result: Any) -> dict[str, Any]:
             "focus_share": max(seg) / total if total else None,
             "n_searches": int(getattr(result, "n_searches", 0)),
             "n_searches_capped": int(getattr(result, "n_searches_capped", 0)),
-            "curve_viapoint_distance": [float(h["viapoint_distance"]) for h in result.history],
-            "curve_viaplane_sse": [float(h["viaplane_sse"]) for h in result.history],
-            "curve_n_queries": [int(h["n_queries"]) for h in result.history],
+            "curve_viapoint_distance": [float(h.viapoint_distance) for h in result.history],
+            "curve_viaplane_sse": [float(h.viaplane_sse) for h in result.history],
+            "curve_n_queries": [int(h.n_queries) for h in result.history],
         }
     )
     return m

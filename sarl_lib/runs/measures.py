@@ -59,8 +59,8 @@ def trial_measures(result: Any) -> dict[str, Any]:
     ``active_by_segment`` counts the queries after D_0 per segment (multi GP; None for whole trajectories);
     ``initial_viapoint_distance`` is that of the first validation rollout (theta = 0).
     """
-    active = [q for q in result.queries if q["iteration"] > 0]
-    segmented = any(q["segment"] is not None for q in result.queries)
+    active = [q for q in result.queries if q.iteration > 0]
+    segmented = any(q.segment is not None for q in result.queries)
     first, last = result.history[0], result.history[-1]
     return {
         "seed": int(result.config["seed"]),
@@ -70,13 +70,11 @@ def trial_measures(result: Any) -> dict[str, Any]:
         "n_queries": int(result.n_queries),
         "n_initial_queries": int(result.n_initial_queries),
         "n_active_queries": len(active),
-        "active_by_segment": [sum(q["segment"] == s for q in active) for s in range(4)]
-        if segmented
-        else None,
+        "active_by_segment": [sum(q.segment == s for q in active) for s in range(4)] if segmented else None,
         "n_rollouts": int(result.n_rollouts),
-        "initial_viapoint_distance": float(first["viapoint_distance"]),
-        "final_true_return": float(last["true_return"]),
-        "final_model_return": float(last["model_return"]) if "model_return" in last else None,
+        "initial_viapoint_distance": float(first.viapoint_distance),
+        "final_true_return": float(last.true_return),
+        "final_model_return": float(last.model_return) if last.model_return is not None else None,
         "final_p300": [float(v) for v in result.final_traj[299]],
     }
 

@@ -77,7 +77,7 @@ class Trials:
 
     def curves(self, measure: str = "true_return") -> np.ndarray:
         """``(n_trials, n_updates + 1)``: ``measure`` of each validation rollout (history entries)."""
-        return np.array([[h[measure] for h in r.history] for r in self.results], dtype=float)
+        return np.array([[getattr(h, measure) for h in r.history] for r in self.results], dtype=float)
 
     def summary(self) -> dict[str, float]:
         return summarize(self.results)
