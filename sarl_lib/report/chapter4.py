@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
+import scipy.stats
 
 from sarl_lib import gp, gp_search
 from sarl_lib.figures import gp_fit, segments
@@ -28,8 +30,6 @@ def bound_table(
     """DataFrame, one row per data set and method: ``dataset``, ``method``, ``on lower bound``, ``on upper
     bound`` (comma-separated :func:`sarl_lib.gp.hyperparameter_names` of the one-start fit
     ``fits[(dataset, method, 0)]`` on that side of the box of ``datasets[dataset] = (X (n, D), y (n,))``)."""
-    import pandas as pd
-
     return pd.DataFrame(
         [
             {
@@ -193,8 +193,6 @@ def epd_findings(walk) -> EPDFindings:
     """:class:`EPDFindings` of ``walk`` (a :class:`sarl_lib.figures.acquisition.EPDWalkthrough` of a single-GP
     learner: K rollouts, breakdown arrays ``mean, std, current (K,)``, ``epd (K, 1)``, ``sigma_weights
     (K, 1, 2, K)``)."""
-    import scipy.stats
-
     first = walk.rounds[0].breakdown
     j, _ = first.nominee()
     K = len(walk.rollout_ids)

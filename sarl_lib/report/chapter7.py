@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from typing import Any, Mapping
 
+import pandas as pd
+
 from sarl_lib.report import prose
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
 from sarl_lib.thesis import SECTIONS
@@ -32,8 +34,6 @@ def gather(profile: str, require_all: bool = True) -> dict[str, dict]:
 
 def overview(records: Mapping[str, Mapping[str, Any]]):
     """Per record: section, table, and per method who rated and how many trials (a DataFrame)."""
-    import pandas as pd
-
     return pd.DataFrame(
         {
             name: {

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -11,6 +12,7 @@ from sarl_lib.report.conclusions import verdict_counts
 from sarl_lib.report.index import write_index
 from sarl_lib.report.records import load_records
 from sarl_lib.report.tables import save_results_table
+from sarl_lib.runs import provenance
 
 #: The tables ``make reproduce`` must leave in report/tables (a contract with the users of the report).
 REQUIRED_TABLES = tuple(f"table-6-{n}" for n in range(1, 8))
@@ -34,8 +36,6 @@ def verdict_line(counts: dict[str, int] | None = None) -> str:
 def finish(started: float, profile: str) -> dict[str, Any]:
     """End of ``make reproduce``: record its wall time (:func:`sarl_lib.runs.provenance.record_reproduce`),
     check that every required table exists, and rewrite the index page (which shows the run records)."""
-    from sarl_lib.runs import provenance
-
     rec = provenance.record_reproduce(started, profile)
     missing = missing_tables()
     if missing:
@@ -47,8 +47,6 @@ def finish(started: float, profile: str) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    import argparse
-
     parser = argparse.ArgumentParser(prog="python -m sarl_lib.report")
     sub = parser.add_subparsers(dest="what", required=True)
     sub.add_parser("tables", help="rewrite Tables 6-2 ... 6-7 from report/results")

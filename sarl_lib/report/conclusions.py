@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 
 from sarl_lib.report import prose, stats, tables
 from sarl_lib.report.records import SARL, load_records, mean, sources, values
@@ -252,8 +253,6 @@ CHECKS: tuple[Check, ...] = (
 def conclusions(records: Records):
     """The thesis's conclusions as a DataFrame (#, claim, thesis, measured, rule, verdict), one row per
     :data:`CHECKS` entry. Deterministic given the records."""
-    import pandas as pd
-
     rows = []
     for check in CHECKS:
         text = prose.claim(check.key)

@@ -7,11 +7,16 @@ thesis's grey; a row reproduced with the simulated rater in place of a person ha
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+import matplotlib.pyplot as plt
+from matplotlib.lines import Line2D
+
+from sarl_lib import files
 from sarl_lib.figures import style
 from sarl_lib.report.records import METHOD_LABELS, METHODS, THESIS_COLUMNS, number
 from sarl_lib.runs import params
@@ -159,8 +164,6 @@ def glance_figure(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[
         for h, lab in zip(*ax.get_legend_handles_labels()):
             keep.setdefault(lab, h)
     if any(p.simulated for rows in data.values() for p in rows):
-        from matplotlib.lines import Line2D
-
         keep["hollow, *: reproduced with the SIMULATED rater"] = Line2D(
             [],
             [],
@@ -179,12 +182,6 @@ def save_glance(
     records: Mapping[str, Mapping[str, Any]], folder: Path, thesis_all: Mapping[str, Any] | None = None
 ) -> Path:
     """Draw :func:`glance_figure` into ``<folder>/replication-at-a-glance.png`` (the index page's summary)."""
-    import io
-
-    import matplotlib.pyplot as plt
-
-    from sarl_lib import files
-
     fig = glance_figure(records, thesis_all)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)

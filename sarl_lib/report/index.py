@@ -15,15 +15,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+import pandas as pd
 from markupsafe import Markup, escape
 
 from sarl_lib import files, paths
 from sarl_lib.report import glance, pages, prose
+from sarl_lib.report.chapter8 import index_section
 from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
 from sarl_lib.report.tables import FLAG, all_flagged, reproduced_column, results_table, table_caption
-from sarl_lib.runs import params
+from sarl_lib.runs import params, provenance
 from sarl_lib.thesis import SECTIONS
 
 CHAPTER_TITLES = {
@@ -112,8 +114,6 @@ def _notebook_link(page: Page, stem: str) -> str:
 
 
 def _csv(path: Path):
-    import pandas as pd
-
     return pd.read_csv(path)
 
 
@@ -128,8 +128,6 @@ def short_measure(measure: str) -> str:
 
 def summary_facts(page: Page) -> dict[str, Any]:
     """The numbers of the summary: verdict counts, flagged cells, profile, trials, wall time, commit."""
-    from sarl_lib.runs import provenance
-
     flags = all_flagged(page.records, page.thesis)
     runs = provenance.reproduce_runs(page.report)
     state = provenance.git_state()
@@ -165,8 +163,6 @@ def render_summary(page: Page) -> dict[str, Any]:
 
 # -- chapter 6: one block per table ----------------------------------------------------------------------
 def _settings(record: Mapping[str, Any]) -> Markup:
-    import pandas as pd
-
     p = record["parameters"]
     rows = [{"setting": k, "value": str(p[k])} for k in SETTINGS if k in p]
     rows.insert(
@@ -306,8 +302,6 @@ def render_decisions(page: Page) -> Block:
 
 
 def _provenance_rows(report: Path):
-    import pandas as pd
-
     rows = []
     for path in sorted(report.glob("**/*.provenance.json")):
         try:
@@ -331,10 +325,6 @@ def _provenance_rows(report: Path):
 
 
 def render_provenance(page: Page) -> Block:
-    import pandas as pd
-
-    from sarl_lib.runs import provenance
-
     body = []
     runs = provenance.reproduce_runs(page.report)
     if runs:
@@ -376,8 +366,6 @@ def render_provenance(page: Page) -> Block:
 
 def render_chapter8(page: Page) -> Block:
     """Chapter 8's verdicts and Tables 8-N (:func:`sarl_lib.report.chapter8.index_section`)."""
-    from sarl_lib.report.chapter8 import index_section
-
     body = index_section(page.report, page.thesis) or "<p>No chapter-8 record yet.</p>"
     return Block("chapter8", "Chapter 8: beyond the thesis (Section 7-3's open questions)", Markup(body))
 
@@ -408,6 +396,7 @@ def banner(profiles: list[str]) -> str:
 
 
 def _template():
+    # late: jinja2 is needed only to render the page, not by the modules that import this one
     import jinja2
 
     env = jinja2.Environment(

@@ -41,6 +41,7 @@ def write_pages(report: Path, banner: str = "") -> dict[str, Path]:
 
 
 def _convert(notebook: Path, banner: str) -> str:
+    # late: nbconvert (with its templates and exporters) is needed only to write the notebook pages
     import nbformat
     from nbconvert import HTMLExporter
 

@@ -17,6 +17,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
+
 from sarl_lib import paths, thesis
 
 FILE = "conclusions.yaml"
@@ -147,8 +149,6 @@ def captions() -> dict[str, str]:
 
 def discrepancy_table():
     """:func:`discrepancies` as a DataFrame (columns point, thesis, original code, project follows, how)."""
-    import pandas as pd
-
     return pd.DataFrame(
         [
             {

@@ -22,6 +22,7 @@ disabled, so the executed notebooks hold no progress bars.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import logging
 import os
@@ -119,6 +120,7 @@ def _watch(console: Console, progress: Path, stop: threading.Event) -> None:
 
 
 def _papermill(args: argparse.Namespace, values: dict[str, Any], tmp: Path) -> None:
+    # late: papermill pulls in nbconvert and jupyter_client; the summary command does not need it
     import papermill
 
     papermill.execute_notebook(
@@ -224,8 +226,6 @@ def _first_line(exc: BaseException) -> str:
 
 def verdict_counts(report: Path) -> dict[str, int]:
     """Counts of the ``verdict`` column of ``report/tables/ch7-conclusions.csv`` (empty if absent)."""
-    import csv
-
     table = report / "tables" / "ch7-conclusions.csv"
     if not table.is_file():
         return {}

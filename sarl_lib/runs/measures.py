@@ -6,9 +6,12 @@ Means and standard deviations over trials use N - 1 in the denominator, as MATLA
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 from typing import Any, Sequence
 
 import numpy as np
+
+from sarl_lib import tasks
 
 
 def mean_std(values: Sequence[float]) -> tuple[float, float]:
@@ -91,8 +94,6 @@ def noiseless_rating(expert: Any, traj: np.ndarray, segment: int | None = None) 
     """The rating ``expert`` (a computer expert or the simulated rater) gives ``traj (800, 2)`` -- whole, or
     only ``segment`` -- without its rating noise: the "expert return" of a validation rollout (thesis
     6-3-2 compares the model's return with it)."""
-    from types import SimpleNamespace
-
     quiet = dataclasses.replace(expert, cfg=dataclasses.replace(expert.cfg, sigma=0.0))
     return float(quiet.rate(SimpleNamespace(segment=segment, traj=traj), rng=np.random.default_rng(0)))
 
@@ -100,8 +101,6 @@ def noiseless_rating(expert: Any, traj: np.ndarray, segment: int | None = None) 
 def viaplane_sse_summary(traj: np.ndarray) -> float:
     """The original's *summary* viaplane error, sum over samples 600..800 (201 samples) of (x - 0.5)^2 [m^2]
     (facts §7.2, §9.5 item 13); the expert and :func:`sarl_lib.tasks.viaplane_sse` use 601..800."""
-    from sarl_lib import tasks
-
     first, last = tasks.PLANE_SAMPLES
     x = np.asarray(traj, float)[..., first - 2 : last, 0]
     return float(np.sum((x - tasks.PLANE_X) ** 2))

@@ -90,7 +90,7 @@ def backend(scheduler: str | None):
         with joblib.parallel_config(backend="loky"):
             yield
         return
-    # late: dask.distributed is needed only with a scheduler and takes about a second to import
+    # late: dask.distributed is optional and needed only with a scheduler address
     from dask.distributed import Client
 
     with (

@@ -127,6 +127,7 @@ def _notebook_parameters(notebook: Path, mtime_ns: int, size: int) -> dict[str, 
     The cell must hold literals only (papermill injects its values after it and recomputes nothing), so
     each default is read back with ``ast.literal_eval``; anything else raises :class:`ParamsError`.
     """
+    # late: papermill and nbformat bring nbconvert and jupyter_client; only reading a notebook needs them
     import nbformat
     import papermill
 
@@ -322,7 +323,7 @@ def write_resolved(params_file: Path | str, profile: str, output: Path | str) ->
 
 def _resolved_text(params_file: Path, profile: str, values: dict[str, Any]) -> str:
     return (
-        f"# Resolved from {paths.relative(params_file)} with profile {profile!r} by sarl_lib.params.\n"
+        f"# Resolved from {paths.relative(params_file)} with profile {profile!r} by sarl_lib.runs.params.\n"
         + yaml.safe_dump(values, sort_keys=False)
     )
 
@@ -384,8 +385,8 @@ def thesis_values(table: str | None = None, params_dir: Path | None = None) -> d
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sarl_lib.params resolve FILE --profile P --output OUT`` | ``check`` | ``runs``."""
-    parser = argparse.ArgumentParser(prog="python -m sarl_lib.params")
+    """``python -m sarl_lib.runs.params resolve FILE --profile P --output OUT`` | ``check`` | ``runs``."""
+    parser = argparse.ArgumentParser(prog="python -m sarl_lib.runs.params")
     sub = parser.add_subparsers(dest="cmd", required=True)
     res = sub.add_parser("resolve", help="check a run file and write the YAML papermill reads")
     res.add_argument("params_file")

@@ -9,6 +9,7 @@ parameter without a rule is refused, so a new one cannot slip in unchecked.
 
 from __future__ import annotations
 
+import importlib
 import math
 import re
 import socket
@@ -65,8 +66,6 @@ def _literal(cls_path: str, field: str) -> Callable[[], tuple[str, ...]]:
     """The choices of ``field``'s ``Literal`` type in class ``module:Class`` (read when checked)."""
 
     def choices() -> tuple[str, ...]:
-        import importlib
-
         module, name = cls_path.split(":")
         cls = getattr(importlib.import_module(module), name)
         return typing.get_args(typing.get_type_hints(cls)[field])
