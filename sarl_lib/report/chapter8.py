@@ -191,7 +191,7 @@ def save_tables(
     return written
 
 
-# -- verdicts ---------------------------------------------------------------------------------------------------
+# -- verdicts ------------------------------------------------------------------------------------------------
 def _finite(x: Any) -> bool:
     """A number that is not NaN or infinite (a stored record holds NaN as null: None is not finite)."""
     return x is not None and math.isfinite(x)
@@ -224,80 +224,93 @@ def _focus(v, ref) -> str:
     return f"{v['label']} does not lower the focus share ({_pct(a)} → {_pct(b)}{test}), {cost}"
 
 
+def _remedy_verdict(group: str, v: Mapping[str, Any], ref: Mapping[str, Any]) -> str:
+    """Question 1: the focus share, viapoint distance and viaplane SSE of ``v`` against the thesis's EPD."""
+    return (
+        f"{group}: {_focus(v, ref)}; "
+        + _change(v, ref, "viapoint_distance", "viapoint distance", " m")
+        + "; "
+        + _change(v, ref, "viaplane_sse_summary", "viaplane SSE", " m²")
+        + "."
+    )
+
+
+def _baseline_verdict(group: str, v: Mapping[str, Any], ref: Mapping[str, Any]) -> str:
+    """Question 2: the viapoint distance of baseline ``v`` against EPD's, at (about) equal ratings."""
+    _, p = stats.welch(
+        [x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]]
+    )
+    a, b = ref["summary"]["viapoint_distance_mean"], v["summary"]["viapoint_distance_mean"]
+    if not _finite(p):
+        verdict = "not testable (too few trials)"
+    elif p < SIGNIFICANT:
+        verdict = "EPD is more accurate" if a < b else "EPD is less accurate"
+    else:
+        verdict = "no significant difference"
+    return (
+        f"{group}: at {v['summary']['n_ratings_mean']:.1f} ratings "
+        f"(EPD {ref['summary']['n_ratings_mean']:.1f}), "
+        f"{v['label']} reaches a viapoint distance of {_f(b)} m against EPD's {_f(a)} m "
+        f"(Welch p = {p:.2g}): {verdict}."
+    )
+
+
+def _search_verdict(
+    group: str,
+    v: Mapping[str, Any],
+    ref: Mapping[str, Any],
+    max_evals: Any,
+    thesis_search: Mapping[str, Any] | None,
+) -> str:
+    """Question 3: the capped search's ratings against the search to the optimum and the thesis's."""
+    s, r = v["summary"], ref["summary"]
+    text = (
+        f"{group}: with the search stopped after {max_evals} evaluations the "
+        f"single GP needs {_f(s['n_ratings_mean'], 3)} ± {_f(s['n_ratings_std'], 3)} ratings (search to the "
+        f"optimum {_f(r['n_ratings_mean'], 3)} ± {_f(r['n_ratings_std'], 3)}"
+    )
+    if not thesis_search:
+        return text + ")."
+    _, p = stats.welch_from_stats(
+        s["n_ratings_mean"],
+        s["n_ratings_std"],
+        s["n_trials"],
+        thesis_search["mean"],
+        thesis_search["std"],
+        thesis_search["n"],
+    )
+    inside = abs(s["n_ratings_mean"] - thesis_search["mean"]) <= thesis_search["std"]
+    moved = stats.welch([x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]])[1]
+    explains = inside and _finite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
+    return text + (
+        f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "
+        + (
+            f"the cap stopped {_pct(s['searches_capped'])} of the searches: "
+            if _finite(s["searches_capped"])
+            else ""
+        )
+        + "the 100-evaluation search "
+        + ("explains" if explains else "does not explain")
+        + " Table 6-2's query count."
+    )
+
+
 def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None = None) -> list[str]:
-    """One sentence per finding, every number from the record."""
+    """One sentence per finding, every number from the record.
+
+    Per question (remedies, baselines, search) and group, one per variant other than the group's thesis
+    variant, in the order the variants were defined."""
+    max_evals = record["parameters"].get("gp_max_evals")
+    sentence = {
+        "remedies": _remedy_verdict,
+        "baselines": _baseline_verdict,
+        "search": lambda group, v, ref: _search_verdict(group, v, ref, max_evals, thesis_search),
+    }
     out = []
-    qs = record["questions"]
-    for group, variants in qs.get("remedies", {}).get("groups", {}).items():
-        ref = variants["thesis"]
-        for name, v in ordered(variants):
-            if name != "thesis":
-                out.append(
-                    f"{group}: {_focus(v, ref)}; "
-                    + _change(v, ref, "viapoint_distance", "viapoint distance", " m")
-                    + "; "
-                    + _change(v, ref, "viaplane_sse_summary", "viaplane SSE", " m²")
-                    + "."
-                )
-    for group, variants in qs.get("baselines", {}).get("groups", {}).items():
-        ref = variants["thesis"]
-        for name, v in ordered(variants):
-            if name == "thesis":
-                continue
-            t, p = stats.welch(
-                [x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]]
-            )
-            a, b = ref["summary"]["viapoint_distance_mean"], v["summary"]["viapoint_distance_mean"]
-            if not _finite(p):
-                verdict = "not testable (too few trials)"
-            elif p < SIGNIFICANT:
-                verdict = "EPD is more accurate" if a < b else "EPD is less accurate"
-            else:
-                verdict = "no significant difference"
-            out.append(
-                f"{group}: at {v['summary']['n_ratings_mean']:.1f} ratings (EPD {ref['summary']['n_ratings_mean']:.1f}), "
-                f"{v['label']} reaches a viapoint distance of {_f(b)} m against EPD's {_f(a)} m "
-                f"(Welch p = {p:.2g}): {verdict}."
-            )
-    for group, variants in qs.get("search", {}).get("groups", {}).items():
-        ref = variants["thesis"]
-        for name, v in ordered(variants):
-            if name == "thesis":
-                continue
-            s, r = v["summary"], ref["summary"]
-            text = (
-                f"{group}: with the search stopped after {record['parameters'].get('gp_max_evals')} evaluations the "
-                f"single GP needs {_f(s['n_ratings_mean'], 3)} ± {_f(s['n_ratings_std'], 3)} ratings (search to the "
-                f"optimum {_f(r['n_ratings_mean'], 3)} ± {_f(r['n_ratings_std'], 3)}"
-            )
-            if thesis_search:
-                _, p = stats.welch_from_stats(
-                    s["n_ratings_mean"],
-                    s["n_ratings_std"],
-                    s["n_trials"],
-                    thesis_search["mean"],
-                    thesis_search["std"],
-                    thesis_search["n"],
-                )
-                inside = abs(s["n_ratings_mean"] - thesis_search["mean"]) <= thesis_search["std"]
-                moved = stats.welch(
-                    [x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]]
-                )[1]
-                explains = inside and _finite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
-                text += (
-                    f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "
-                    + (
-                        f"the cap stopped {_pct(s['searches_capped'])} of the searches: "
-                        if _finite(s["searches_capped"])
-                        else ""
-                    )
-                    + "the 100-evaluation search "
-                    + ("explains" if explains else "does not explain")
-                    + " Table 6-2's query count."
-                )
-            else:
-                text += ")."
-            out.append(text)
+    for question, say in sentence.items():
+        for group, variants in record["questions"].get(question, {}).get("groups", {}).items():
+            ref = variants["thesis"]
+            out += [say(group, v, ref) for name, v in ordered(variants) if name != "thesis"]
     return out
 
 
