@@ -1,12 +1,12 @@
 """Wall time of ``make reproduce PROFILE=quick`` from a cold cache, and of the second, no-change run.
 
-Both runs build into a scratch report folder with a scratch trial cache (``REPORT=``, ``SARL_CACHE_DIR``), so the
-real ``report/`` and ``.cache/`` are untouched. ``reproduce_quick_s``: the cold run; ``reproduce_quick_nochange_s``:
-the same command again (Make finds nothing to do: the issue's goal for the full profile is <= 30 s);
-``reproduce_quick_trials``: the trials the cold run computed; ``reproduce_quick_floor_ratio``: the cold run's
-wall time over its pybullet floor (rollouts it simulated x one rollout's stepping alone / workers, as recorded
-in its ``logs/reproduce.jsonl``; :mod:`sarl_lib.runs.runlog`). The full profile's figures are in
-``report/logs/reproduce.jsonl`` after a ``make reproduce``.
+Both runs build into a scratch report folder with a scratch trial cache (``REPORT=``, ``SARL_CACHE_DIR``), so
+the real ``report/`` and ``.cache/`` are untouched. ``reproduce_quick_s``: the cold run;
+``reproduce_quick_nochange_s``: the same command again (Make finds nothing to do: the issue's goal for the
+full profile is <= 30 s); ``reproduce_quick_trials``: the trials the cold run computed;
+``reproduce_quick_floor_ratio``: the cold run's wall time over its pybullet floor (rollouts it simulated x one
+rollout's stepping alone / workers, as recorded in its ``logs/reproduce.jsonl``; :mod:`sarl_lib.runs.runlog`).
+The full profile's figures are in ``report/logs/reproduce.jsonl`` after a ``make reproduce``.
 """
 
 from __future__ import annotations

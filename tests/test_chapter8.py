@@ -1,5 +1,6 @@
-"""Chapter 8's mechanics: the acquisition variants (LearnerConfig.acquisition), the learner's volunteered ratings and
-their replay, the query schedule of the baselines, and the capped hyperparameter search (sarl_lib.runs.chapter8).
+"""Chapter 8's mechanics: the acquisition variants (LearnerConfig.acquisition), the learner's volunteered
+ratings and their replay, the query schedule of the baselines, and the capped hyperparameter search
+(sarl_lib.runs.chapter8).
 
 Learner runs use two policy updates (the tiny profile's scale) so that they take seconds."""
 
@@ -72,7 +73,8 @@ def test_matched_rate_is_the_mean_active_queries_per_update():
     assert chapter8.matched_rate([R([1, 1, 2, 3]), R([1, 3, 3]), R([1, 2])], 3) == pytest.approx(1.0)
 
 
-# -- the learner -------------------------------------------------------------------------------------------------
+# -- the learner
+# -------------------------------------------------------------------------------------------------
 def test_weights_steer_every_active_query():
     res = run_trial(multi_cfg(task=VIAPOINT, segment_weights=(1e-9, 1.0, 1e-9, 1e-9)), expert(VIAPOINT))
     active = [q for q in res.queries if q.iteration > 0]

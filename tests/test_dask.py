@@ -1,5 +1,5 @@
-"""Real learner trials on a local dask cluster (two worker processes, one thread each) give exactly the numbers
-of joblib's local workers, and go through the same per-trial cache."""
+"""Real learner trials on a local dask cluster (two worker processes, one thread each) give exactly the
+numbers of joblib's local workers, and go through the same per-trial cache."""
 
 from __future__ import annotations
 

@@ -51,7 +51,8 @@ TRIAL_SCRIPT = textwrap.dedent("""
 
     def trial(cfg, expert):
         rng = np.random.default_rng(cfg.seed)
-        return {"traj": rng.standard_normal((250_000, 2)), "distance": float(rng.random()), "n": int(cfg.seed % 7)}
+        traj = rng.standard_normal((250_000, 2))
+        return {"traj": traj, "distance": float(rng.random()), "n": int(cfg.seed % 7)}
 
     if __name__ == "__main__":
         trials.run_trials(Cfg(), None, n_trials=int(sys.argv[2]), master_seed=3, cache_dir=sys.argv[1],
@@ -112,7 +113,8 @@ def test_kills_during_a_trial_run_never_leave_half_an_entry(tmp_path):
     assert kills == rounds and kept < n_trials
 
 
-# -- damaged and malicious cache entries -----------------------------------------------------------------------
+# -- damaged and malicious cache entries
+# -----------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Cfg:
     seed: int = 0
@@ -128,7 +130,8 @@ def fake_trial(cfg, expert):
 
 
 def _forged(inputs, tree, arrays=b"", sizes=()) -> bytes:
-    """An entry with a valid checksum around a crafted tree (what an attacker who read cache.py could write)."""
+    """An entry with a valid checksum around a crafted tree (what an attacker who read cache.py could
+    write)."""
     import hashlib
 
     head = json.dumps({"inputs": inputs, "result": tree, "arrays": list(sizes)}).encode()
@@ -236,7 +239,8 @@ def test_damaged_and_malicious_cache_entries_are_detected_and_recomputed(tmp_pat
     print(f"\n{tried} damaged cache entries, {detected} detected (named and recomputed); 0 ran code")
 
 
-# -- malformed parameter files ------------------------------------------------------------------------------------
+# -- malformed parameter files
+# ------------------------------------------------------------------------------------
 CH6 = "ch6_experiments/viapoint_computer.yaml"
 CH2 = "ch2_policy_learning.yaml"
 CH4 = "ch4_active_reward_learning.yaml"
@@ -407,7 +411,8 @@ def test_malformed_parameter_files_are_refused_before_anything_runs(tmp_path, tc
     assert params.resolve_all("tiny", tmp_path / "good", params_dir=paths.PARAMS, probe=False) is not None
 
 
-# -- the notebook executor ----------------------------------------------------------------------------------------
+# -- the notebook executor
+# ----------------------------------------------------------------------------------------
 def _demo_notebook(path: Path) -> Path:
     nb = nbformat.v4.new_notebook(
         metadata={"kernelspec": {"name": "python3", "display_name": "P", "language": "python"}}
@@ -419,7 +424,8 @@ def _demo_notebook(path: Path) -> Path:
         nbformat.v4.new_code_cell(
             "import os, sys, time\nprint('cell output'); print('a warning', file=sys.stderr)\n"
             "os.write(1, b'pybullet build time: (fd-level banner)\\n')\n"
-            'open(os.environ[\'SARL_PROGRESS_FILE\'], \'a\').write(\'{"name": "x", "done": 3, "total": 3}\\n\')\n'
+            'open(os.environ[\'SARL_PROGRESS_FILE\'], \'a\').write(\'{"name": "x", "done": 3, "total": '
+            "3}\\n')\n"
             "time.sleep(wait)\nif mode == 'fail': raise ValueError('boom')"
         ),
     ]
@@ -495,7 +501,8 @@ def test_the_executor_leaves_no_target_when_interrupted_or_failed_and_stays_quie
     print("\nexecutor: 1 success, 1 failure, 1 interrupt; 0 targets left by the failure and the interrupt")
 
 
-# -- make reproduce, interrupted and resumed ------------------------------------------------------------------
+# -- make reproduce, interrupted and resumed
+# ------------------------------------------------------------------
 def _tables(report: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted((report / "tables").glob("*"))}
 
@@ -527,7 +534,8 @@ def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(t
     assert proc.returncode == 0, said[-3000:]
     assert _tables(resumed) == _tables(straight)
     print(
-        f"interrupted after {len(kept)} notebooks; the resumed run's {len(_tables(straight))} table files are "
+        f"interrupted after {len(kept)} notebooks; the resumed run's {len(_tables(straight))} table files "
+        "are "
         "byte-identical to the uninterrupted run's"
     )
 

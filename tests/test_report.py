@@ -135,7 +135,8 @@ def test_reproduced_values_and_the_viaplane_sse_of_the_original_summary():
 
 
 def test_flags_mark_means_outside_the_thesis_spread_only():
-    # single GP mean distance 0.015 +- 0.0121 in the thesis: 0.03 is outside, multi's 0.02 inside 0.023 +- 0.0208
+    # single GP mean distance 0.015 +- 0.0121 in the thesis: 0.03 is outside, multi's 0.02 inside 0.023 +-
+    # 0.0208
     record = fake_record("viapoint_computer", single=(0.03, 0, 20), multi=(0.02, 0, 40))
     _, flags = tables.results_table(record)
     assert flags[("Average distance viapoint", "single")] == "outside"
@@ -306,7 +307,8 @@ def test_index_shows_every_table_and_figure_with_the_flags(tmp_path):
         "id='verdicts'".replace("'", '"'),
     ):
         assert needle in page, needle
-    # the summary first, each table with its own figures, chapters 1-5 after chapter 6, decisions and provenance last
+    # the summary first, each table with its own figures, chapters 1-5 after chapter 6, decisions and
+    # provenance last
     order = [
         page.index(s)
         for s in (
@@ -807,8 +809,8 @@ def test_what_the_run_shows_quotes_the_record_and_the_thesis():
     s = record["methods"]["single"]["summary"]
     f = tables.format_number
     assert (
-        f"viapoint distance {f(s['viapoint_distance_mean'])} ± {f(s['viapoint_distance_std'])} m (thesis 0.0418 ± 0.0509)"
-        in text
+        f"viapoint distance {f(s['viapoint_distance_mean'])} ± {f(s['viapoint_distance_std'])} m (thesis "
+        "0.0418 ± 0.0509)" in text
     )
     assert "Table 6-4" in text and "Sessions not used: a.jsonl: not used" in text
     human = chapter6.run_shows(fake_record("viapoint_human", n=1))

@@ -1,9 +1,9 @@
-"""The report's front page in a real browser: Debian's chromium driven by Playwright opens
-``index.html`` of a report that ``make reproduce PROFILE=tiny`` built for this test session (the
-``tiny_report`` fixture of ``conftest.py``: a scratch report folder and trial cache) and checks what a reader meets: every image loads, every contents link lands on a section, the
-summary figure and the verdict counts are on the page and match the records, no table is wider than a
-1024 px window, and the non-full profile carries the banner. Saves a screenshot of the top of the page
-(1440 x 900) to that report's ``figures/index-top.png``.
+"""The report's front page in a real browser: Debian's chromium driven by Playwright opens ``index.html`` of a
+report that ``make reproduce PROFILE=tiny`` built for this test session (the ``tiny_report`` fixture of
+``conftest.py``: a scratch report folder and trial cache) and checks what a reader meets: every image loads,
+every contents link lands on a section, the summary figure and the verdict counts are on the page and match
+the records, no table is wider than a 1024 px window, and the non-full profile carries the banner. Saves a
+screenshot of the top of the page (1440 x 900) to that report's ``figures/index-top.png``.
 
 Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
 """
@@ -112,8 +112,9 @@ def test_no_table_overflows_a_1024_px_window(browser, index):
     page.evaluate("() => document.querySelectorAll('details').forEach(d => d.open = true)")
     wide = page.evaluate("""() => {
         const limit = document.documentElement.clientWidth;
-        return [...document.querySelectorAll('table')].map((t, i) => [i, Math.ceil(t.getBoundingClientRect().right),
-            t.closest('section') ? t.closest('section').id : '']).filter(([i, right]) => right > limit);
+        return [...document.querySelectorAll('table')].map((t, i) => [
+            i, Math.ceil(t.getBoundingClientRect().right), t.closest('section') ? t.closest('section').id : ''
+        ]).filter(([i, right]) => right > limit);
     }""")
     assert page.evaluate("() => document.documentElement.scrollWidth <= document.documentElement.clientWidth")
     assert wide == [], wide

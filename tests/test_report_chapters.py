@@ -18,7 +18,8 @@ approx = pytest.approx
 TR, LB = "trust-region-cvxpy", "lbfgsb"
 
 
-# -- chapter 1 ------------------------------------------------------------------------------------------------
+# -- chapter 1
+# ------------------------------------------------------------------------------------------------
 
 
 def test_detour_findings():
@@ -57,7 +58,8 @@ def test_initial_policy_findings():
     assert got.original_viaplane_fixed == 0.04
 
 
-# -- chapter 2 ------------------------------------------------------------------------------------------------
+# -- chapter 2
+# ------------------------------------------------------------------------------------------------
 
 
 def test_baseline_findings():
@@ -100,11 +102,13 @@ def test_baseline_findings():
     assert got.n_rollouts == 250
 
 
-# -- chapter 3 ------------------------------------------------------------------------------------------------
+# -- chapter 3
+# ------------------------------------------------------------------------------------------------
 
 
 def test_feature_findings():
-    # eight rollouts, constant within each 200-sample segment; three orthogonal zero-mean patterns (Hadamard rows)
+    # eight rollouts, constant within each 200-sample segment; three orthogonal zero-mean patterns (Hadamard
+    # rows)
     d_u = np.array([1, 1, 1, 1, -1, -1, -1, -1])
     d_v = np.array([1, -1, 1, -1, 1, -1, 1, -1])
     d_w = np.array([1, 1, -1, -1, 1, 1, -1, -1])
@@ -123,13 +127,15 @@ def test_feature_findings():
     assert got.r_mean_y_min == approx(-1 / norm)
     assert got.linear_r2 == approx(1.0)
     assert got.below == 0.5  # v = 0.59 on half of them
-    # returns 1.5, -2.5, 3.5, -0.5, 0.5, -3.5, 2.5, -1.5: the 0.9 quantile is 2.8, only rollout 2 (u = 0.35) above it
+    # returns 1.5, -2.5, 3.5, -0.5, 0.5, -3.5, 2.5, -1.5: the 0.9 quantile is 2.8, only rollout 2 (u = 0.35)
+    # above it
     assert (got.best_mean_x_min, got.best_mean_x_max) == approx((0.35, 0.35))
     assert (got.mean_x_min, got.mean_x_max) == approx((0.25, 0.35))
     assert got.viapoint_x == 0.3
 
 
-# -- chapter 4 ------------------------------------------------------------------------------------------------
+# -- chapter 4
+# ------------------------------------------------------------------------------------------------
 
 
 def test_bound_table_names_the_sides():
@@ -197,7 +203,8 @@ def test_fit_findings():
     assert got.rmse["m"] == approx(1.0)  # predictions 1, 2 against 2, 3
     assert (got.y_min, got.y_max) == (2.0, 3.0)
     assert got.noise["m"] == approx(math.sqrt(3))
-    # spreads |diff| / sqrt(2) = 707, 7.07, 0.707: relative length scales 0.071, 0.71, 0.85 (raw: c, b shortest)
+    # spreads |diff| / sqrt(2) = 707, 7.07, 0.707: relative length scales 0.071, 0.71, 0.85 (raw: c, b
+    # shortest)
     assert got.shortest["m"] == ("a", "b")
     assert got.expert_noise_std == approx(0.012 / math.sqrt(12))
 
@@ -260,7 +267,8 @@ def test_epd_findings():
     ).runner_up_can_be_min
 
 
-# -- chapter 5 ------------------------------------------------------------------------------------------------
+# -- chapter 5
+# ------------------------------------------------------------------------------------------------
 
 
 def test_segment_epd_findings():

@@ -1,6 +1,8 @@
-"""The numbers of chapter 1's "What this run shows" (``notebooks/ch1_introduction.ipynb``): Fig. 1-1, PI^BB
-on the bare viapoint return, and the detours it finds (thesis Section 1, Fig. 1-1); and the initial rollout
-against the original implementation's (Figs. 1-2, 1-3)."""
+"""The numbers of chapter 1's "What this run shows".
+
+For ``notebooks/ch1_introduction.ipynb``: Fig. 1-1, PI^BB on the bare viapoint return, and the detours it
+finds (thesis Section 1, Fig. 1-1); and the initial rollout against the original implementation's (Figs.
+1-2, 1-3)."""
 
 from __future__ import annotations
 
@@ -44,9 +46,11 @@ class DetourFindings:
 
 
 def detour_findings(detour, initial: np.ndarray, shortest: float) -> DetourFindings:
-    """:class:`DetourFindings` of the detour table ``detour`` (a DataFrame, one row per run, with the columns
-    :data:`VIAPOINT_DISTANCE`, :data:`RATIO`, :data:`EXCURSION`, :data:`GOAL_DISTANCE`), the initial
-    rollout ``initial (800, 2)`` and the length ``shortest`` [m] of the straight path start -> viapoint -> goal."""
+    """The numbers of Fig. 1-1's detours, from the detour table.
+
+    :class:`DetourFindings` of the detour table ``detour`` (a DataFrame, one row per run, with the columns
+    :data:`VIAPOINT_DISTANCE`, :data:`RATIO`, :data:`EXCURSION`, :data:`GOAL_DISTANCE`), the initial rollout
+    ``initial (800, 2)`` and the length ``shortest`` [m] of the straight path start -> viapoint -> goal."""
     ratio, excursion = detour[RATIO], detour[EXCURSION]
     return DetourFindings(
         n_runs=len(detour),
@@ -64,7 +68,9 @@ def detour_findings(detour, initial: np.ndarray, shortest: float) -> DetourFindi
 
 @dataclass(frozen=True)
 class InitialPolicyFindings:
-    """The initial rollout (theta = 0) against the original implementation's (facts §10.1), as relative
+    """The initial rollout beside the original implementation's (facts §10.1).
+
+    The initial rollout (theta = 0) against the original implementation's (facts §10.1), as relative
     differences |this / original - 1|: ``viapoint`` (squared viapoint distance), ``viaplane`` (viaplane SSE,
     samples 601-800) and ``viaplane_fixed`` (against the original with its gravity bug fixed, whose viaplane
     SSE [m²] is ``original_viaplane_fixed``)."""
@@ -78,9 +84,11 @@ class InitialPolicyFindings:
 def initial_policy_findings(
     viapoint_sq_distance: float, viaplane_sse: float, original: Mapping[str, float]
 ) -> InitialPolicyFindings:
-    """:class:`InitialPolicyFindings` of this project's initial squared viapoint distance [m²] and viaplane SSE
-    [m²] against ``original`` (``params.thesis_values("original-figures")``: ``initial_viapoint_sq_distance``,
-    ``initial_viaplane_sse`` and the same with ``_gravity_fixed``)."""
+    """The initial rollout's two terms against the original's.
+
+    :class:`InitialPolicyFindings` of this project's initial squared viapoint distance [m²] and viaplane
+    SSE [m²] against ``original`` (``params.thesis_values("original-figures")``:
+    ``initial_viapoint_sq_distance``, ``initial_viaplane_sse`` and the same with ``_gravity_fixed``)."""
     fixed = original["initial_viaplane_sse_gravity_fixed"]
     return InitialPolicyFindings(
         abs(viapoint_sq_distance / original["initial_viapoint_sq_distance"] - 1),

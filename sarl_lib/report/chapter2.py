@@ -1,5 +1,7 @@
-"""The numbers of chapter 2's "What this run shows" (``notebooks/ch2_policy_learning.ipynb``): PI^BB on the
-true return beside the PI^BB columns of thesis Tables 6-2 and 6-4 (thesis Section 2, 6-3-1, 6-3-2)."""
+"""The numbers of chapter 2's "What this run shows".
+
+For ``notebooks/ch2_policy_learning.ipynb``: PI^BB on the true return beside the PI^BB columns of thesis
+Tables 6-2 and 6-4 (thesis Section 2, 6-3-1, 6-3-2)."""
 
 from __future__ import annotations
 
@@ -11,7 +13,9 @@ from sarl_lib.report.tables import versus_thesis
 
 @dataclass(frozen=True)
 class Versus:
-    """One measure, this run's mean ± std beside the thesis's; ``ratio`` = mean / thesis mean, ``z`` the
+    """One measure: this run's mean ± std beside the thesis's.
+
+    One measure, this run's mean ± std beside the thesis's; ``ratio`` = mean / thesis mean, ``z`` the
     difference in standard errors (:func:`sarl_lib.report.tables.versus_thesis`, 20 thesis runs)."""
 
     mean: float
@@ -24,7 +28,9 @@ class Versus:
 
 @dataclass(frozen=True)
 class BaselineFindings:
-    """``viapoint``: viapoint distance [m] on the viapoint task (Table 6-2); ``both_viapoint`` and
+    """The PI^BB baseline's measures beside Tables 6-2 and 6-4.
+
+    ``viapoint``: viapoint distance [m] on the viapoint task (Table 6-2); ``both_viapoint`` and
     ``both_sse`` (viaplane SSE over samples 600-800 [m²]) on the viapoint + viaplane task (Table 6-4);
     ``n_rollouts`` per run on the viapoint task."""
 
@@ -43,7 +49,9 @@ def _versus(ours: Mapping[str, Any], key: str, n: int, thesis: Mapping[str, Any]
 def baseline_findings(
     summaries: Mapping[str, Mapping[str, Any]], thesis: Mapping[str, Any], n_trials: int
 ) -> BaselineFindings:
-    """:class:`BaselineFindings` of ``summaries`` (per task, "viapoint" and "viapoint_viaplane", the
+    """The PI^BB baseline of both tasks against the thesis's columns.
+
+    :class:`BaselineFindings` of ``summaries`` (per task, "viapoint" and "viapoint_viaplane", the
     :func:`sarl_lib.runs.measures.extended_summary` of ``n_trials`` PI^BB runs) against ``thesis``
     (:func:`sarl_lib.runs.params.thesis_values`: the "pibb" columns of "table-6-2" and "table-6-4")."""
     vp, vpp = summaries["viapoint"], summaries["viapoint_viaplane"]

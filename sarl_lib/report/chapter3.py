@@ -1,5 +1,7 @@
-"""The numbers of chapter 3's "What this run shows" (``notebooks/ch3_reward_learning.ipynb``): how the
-hand-coded return of exploration rollouts relates to their segment features (thesis 3-2-2, 3-2-3, 3-4-1, 5-1-2)."""
+"""The numbers of chapter 3's "What this run shows".
+
+For ``notebooks/ch3_reward_learning.ipynb``: how the hand-coded return of exploration rollouts relates to
+their segment features (thesis 3-2-2, 3-2-3, 3-4-1, 5-1-2)."""
 
 from __future__ import annotations
 
@@ -42,8 +44,10 @@ class FeatureFindings:
 
 
 def feature_findings(trajs: np.ndarray, returns: np.ndarray) -> FeatureFindings:
-    """:class:`FeatureFindings` of rollouts ``trajs (n, 800, 2)`` and their hand-coded returns ``returns (n,)``
-    (means-only segment features, :func:`sarl_lib.features.segment_features`)."""
+    """How the hand-coded return of rollouts relates to their features.
+
+    :class:`FeatureFindings` of rollouts ``trajs (n, 800, 2)`` and their hand-coded returns ``returns
+    (n,)`` (means-only segment features, :func:`sarl_lib.features.segment_features`)."""
     trajs, returns = np.asarray(trajs, float), np.asarray(returns, float)
     corr = segments.correlations(trajs, returns)
     finite = {k: v for k, v in corr.items() if np.isfinite(v)}

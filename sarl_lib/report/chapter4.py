@@ -1,5 +1,7 @@
-"""The numbers of chapter 4's two "What this run shows" (``notebooks/ch4_active_reward_learning.ipynb``):
-the ML-II searches and the fitted GP (thesis 4-3-1, 4-3-3), and EPD over one batch (thesis 4-4-1, Fig. 4-2).
+"""The numbers of chapter 4's two "What this run shows".
+
+For ``notebooks/ch4_active_reward_learning.ipynb``: the ML-II searches and the fitted GP (thesis 4-3-1,
+4-3-3), and EPD over one batch (thesis 4-4-1, Fig. 4-2).
 
 * :func:`bound_table` -- per data set and search the hyperparameters that end on the box;
 * :func:`search_findings` -- the two searches compared, from the search table and :func:`bound_table`;
@@ -27,7 +29,9 @@ def bound_table(
     fits: Mapping[tuple, Any],
     methods: Sequence[str] = gp_search.METHODS,
 ):
-    """DataFrame, one row per data set and method: ``dataset``, ``method``, ``on lower bound``, ``on upper
+    """The hyperparameters that end on the search box, per fit.
+
+    DataFrame, one row per data set and method: ``dataset``, ``method``, ``on lower bound``, ``on upper
     bound`` (comma-separated :func:`sarl_lib.gp.hyperparameter_names` of the one-start fit
     ``fits[(dataset, method, 0)]`` on that side of the box of ``datasets[dataset] = (X (n, D), y (n,))``)."""
     return pd.DataFrame(
@@ -54,10 +58,10 @@ class SearchFindings:
     ``n_lower`` data sets where the trust region ends higher / lower (by more than 1e-6) of ``n_datasets``;
     with restarts: ``max_restart_gap``. ``n_capped`` of ``n_one_start`` data sets used the trust region's
     whole QP budget; ``capped_differences`` per such data set ``(dataset, hyperparameter, trust region value,
-    L-BFGS-B value)`` of the log hyperparameter that differs most. ``lbfgsb_evals`` and ``trust_region_evals``:
-    (min, max) likelihood evaluations per fit. Bounds: ``n_long`` of ``n_fits`` fits end with a length scale
-    on its upper bound (up to ``max_long`` in one fit); ``noise_low`` the ``(dataset, method)`` fits whose
-    noise ends on its lower bound."""
+    L-BFGS-B value)`` of the log hyperparameter that differs most. ``lbfgsb_evals`` and
+    ``trust_region_evals``: (min, max) likelihood evaluations per fit. Bounds: ``n_long`` of ``n_fits`` fits
+    end with a length scale on its upper bound (up to ``max_long`` in one fit); ``noise_low`` the ``(dataset,
+    method)`` fits whose noise ends on its lower bound."""
 
     max_gap: float
     max_gap_dataset: str
@@ -83,7 +87,9 @@ def _largest_difference(name: str, fits: Mapping[tuple, Any]) -> tuple[str, str,
 
 
 def search_findings(search, sides, fits: Mapping[tuple, Any]) -> SearchFindings:
-    """:class:`SearchFindings` of ``search`` (DataFrame, one row per fit: ``dataset``, ``method``, ``starts``,
+    """The two ML-II searches compared, from their tables.
+
+    :class:`SearchFindings` of ``search`` (DataFrame, one row per fit: ``dataset``, ``method``, ``starts``,
     ``lml``, ``n_evals``, ``hit_cap``, as :func:`sarl_lib.figures.gp_fit.compare_searches`), ``sides``
     (:func:`bound_table`) and ``fits`` (``(dataset, method, restarts) -> FitResult``)."""
     one = search[search["starts"] == 1]
@@ -115,7 +121,9 @@ def search_findings(search, sides, fits: Mapping[tuple, Any]) -> SearchFindings:
 
 @dataclass(frozen=True)
 class FitFindings:
-    """The fitted GP per label: ``rmse`` of its predictive mean against the noiseless returns of the
+    """The fitted GP on the held-out rollouts, per label.
+
+    The fitted GP per label: ``rmse`` of its predictive mean against the noiseless returns of the
     held-out rollouts, spread over ``y_min`` ... ``y_max``; ``noise`` its σ_n; ``shortest`` the names of the
     two inputs with the shortest length scales relative to their spread (in input order). ``expert_noise_std``
     = σ/√12, the std of the expert's σ·U(0, 1) noise."""
@@ -135,7 +143,9 @@ def fit_findings(
     input_names: Sequence[str],
     sigma_expert: float,
 ) -> FitFindings:
-    """:class:`FitFindings` of the posteriors ``posts`` (label -> :func:`sarl_lib.gp.posterior` on the rated
+    """How well each fitted GP predicts the held-out returns.
+
+    :class:`FitFindings` of the posteriors ``posts`` (label -> :func:`sarl_lib.gp.posterior` on the rated
     inputs ``X (n, D)``, ``D = len(input_names)``) on the held-out inputs ``X_test (m, D)`` with noiseless
     returns ``y_test (m,)``; ``sigma_expert`` the expert's noise scale σ."""
     y_test = np.asarray(y_test, float)
@@ -155,7 +165,9 @@ def fit_findings(
 
 @dataclass(frozen=True)
 class EPDFindings:
-    """The first pass of the query loop over the batch of the learner's first active query (ids are the
+    """The first pass of the query loop of the first active query.
+
+    The first pass of the query loop over the batch of the learner's first active query (ids are the
     learner's rollout ids; ranks 1 = largest).
 
     ``update`` (0-based), ``n_batch`` rollouts, ``n_reused`` of them reused; ``n_above`` exceed ``tol``
@@ -190,7 +202,9 @@ class EPDFindings:
 
 
 def epd_findings(walk) -> EPDFindings:
-    """:class:`EPDFindings` of ``walk`` (a :class:`sarl_lib.figures.acquisition.EPDWalkthrough` of a single-GP
+    """The numbers of Fig. 4-2 from a single-GP EPD walkthrough.
+
+    :class:`EPDFindings` of ``walk`` (a :class:`sarl_lib.figures.acquisition.EPDWalkthrough` of a single-GP
     learner: K rollouts, breakdown arrays ``mean, std, current (K,)``, ``epd (K, 1)``, ``sigma_weights
     (K, 1, 2, K)``)."""
     first = walk.rounds[0].breakdown

@@ -1,5 +1,7 @@
-"""The numbers of chapter 5's prose (``notebooks/ch5_segmented_arl.ipynb``): segmented EPD over one batch
-(thesis 5-3, Alg. 3 line 11) and one run of each learner beside thesis Table 6-2 (6-3-1, Figs. 6-5 to 6-7)."""
+"""The numbers of chapter 5's "What this run shows".
+
+For ``notebooks/ch5_segmented_arl.ipynb``: segmented EPD over one batch (thesis 5-3, Alg. 3 line 11) and
+one run of each learner beside thesis Table 6-2 (6-3-1, Figs. 6-5 to 6-7)."""
 
 from __future__ import annotations
 
@@ -16,7 +18,8 @@ class SegmentEPDFindings:
 
     ``segment_max_epd`` and ``segment_max_std``: per segment the largest EPD and predictive std σ_s over the
     batch; the nominee, ``segment`` of rollout ``rollout`` (learner's id) with ``epd``; ``tol`` (λ_a);
-    ``n_asked`` segments asked in this batch; ``last_reason`` and ``last_max_epd`` of the pass that ended it."""
+    ``n_asked`` segments asked in this batch; ``last_reason`` and ``last_max_epd`` of the pass that ended
+    it."""
 
     segment_max_epd: tuple[float, ...]
     segment_max_std: tuple[float, ...]
@@ -30,7 +33,9 @@ class SegmentEPDFindings:
 
 
 def segment_epd_findings(walk) -> SegmentEPDFindings:
-    """:class:`SegmentEPDFindings` of ``walk`` (a :class:`sarl_lib.figures.acquisition.EPDWalkthrough` of a
+    """The segmented EPD of a multi-GP learner's first active query.
+
+    :class:`SegmentEPDFindings` of ``walk`` (a :class:`sarl_lib.figures.acquisition.EPDWalkthrough` of a
     multi-GP learner: breakdown arrays ``epd (K, S)`` and ``seg_std (K, S)``, S = 4 segments)."""
     br = walk.rounds[0].breakdown
     j, s = br.nominee()
@@ -49,11 +54,12 @@ def segment_epd_findings(walk) -> SegmentEPDFindings:
 
 @dataclass(frozen=True)
 class LearnerRun:
-    """One run of a learner beside its column of Table 6-2: ``viapoint_distance`` [m], ``z`` (its distance
-    from the thesis's mean in thesis standard deviations), ``n_queries`` (all) and ``n_active`` (during
-    learning, iteration > 0), ``gap`` (model minus true return of the last validation rollout); the thesis's
-    ``thesis_distance_mean``, ``thesis_distance_std``, ``thesis_queries`` and ``thesis_active`` (its mean
-    queries less the initial ones)."""
+    """One run of a learner beside its column of Table 6-2.
+
+    ``viapoint_distance`` [m], ``z`` (its distance from the thesis's mean in thesis standard deviations),
+    ``n_queries`` (all) and ``n_active`` (during learning, iteration > 0), ``gap`` (model minus true return of
+    the last validation rollout); the thesis's ``thesis_distance_mean``, ``thesis_distance_std``,
+    ``thesis_queries`` and ``thesis_active`` (its mean queries less the initial ones)."""
 
     viapoint_distance: float
     z: float
@@ -68,7 +74,9 @@ class LearnerRun:
 
 @dataclass(frozen=True)
 class OneRunFindings:
-    """``single`` and ``multi`` (:class:`LearnerRun`); ``segment_counts``: the multi GP's active queries per
+    """Both learners' single runs beside Table 6-2.
+
+    ``single`` and ``multi`` (:class:`LearnerRun`); ``segment_counts``: the multi GP's active queries per
     segment, ``((segment (1-based), count), ...)`` in segment order; ``single_noise_mean`` = σ/2, the mean of
     the single-GP expert's σ·U(0, 1) noise."""
 
@@ -100,9 +108,11 @@ def _learner_run(run, column: Mapping[str, Any]) -> LearnerRun:
 def one_run_findings(
     runs: Mapping[str, Any], columns: Mapping[str, Any], sigma_single: float
 ) -> OneRunFindings:
-    """:class:`OneRunFindings` of ``runs`` ("single", "multi": a :class:`sarl_lib.records.TrialResult` each,
-    with ``viapoint_distance``, ``n_queries``, ``queries`` (dicts with ``iteration``, ``segment`` 0-based) and
-    ``history`` (dicts with ``model_return``, ``true_return``)) beside ``columns`` (the "columns" of thesis
+    """One run of each learner beside the thesis's Table 6-2.
+
+    :class:`OneRunFindings` of ``runs`` ("single", "multi": a :class:`sarl_lib.records.TrialResult` each, with
+    ``viapoint_distance``, ``n_queries``, ``queries`` (records with ``iteration``, ``segment`` 0-based) and
+    ``history`` (records with ``model_return``, ``true_return``)) beside ``columns`` (the "columns" of thesis
     Table 6-2: "single_gp", "multi_gp"); ``sigma_single`` the single-GP expert's noise scale σ."""
     counts = Counter(int(q.segment) + 1 for q in _active(runs["multi"]))
     return OneRunFindings(

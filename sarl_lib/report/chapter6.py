@@ -81,13 +81,17 @@ def trials_table(run: Run):
 
 
 def rater_comparisons(run: Run, reference: str = "simulated_human") -> dict[str, list]:
-    """Per SARL method with recorded sessions, each session's ratings beside the noise-free ``reference``'s
+    """Each recorded session's ratings beside a noise-free reference's.
+
+    Per SARL method with recorded sessions, each session's ratings beside the noise-free ``reference``'s
     (:func:`sarl_lib.rating.compare.compare_session`): "simulated_human" (the rater's scale) or "computer"."""
     return {k: [compare_session(f, reference) for f in files] for k, files in run.sessions.items()}
 
 
 def rater_table(comparisons: Mapping[str, list]):
-    """One row per method, session and segment (and "all"): ratings, Pearson and Spearman correlation with
+    """The rater comparisons as a table, per method, session and segment.
+
+    One row per method, session and segment (and "all"): ratings, Pearson and Spearman correlation with
     the reference, mean absolute difference (a DataFrame; None without sessions)."""
     rows = [
         {
@@ -108,13 +112,17 @@ def rater_table(comparisons: Mapping[str, list]):
 
 def details_caption(section: Section) -> str:
     return (
-        f"Section {section.section}: measures the thesis's table does not give (expert's viaplane SSE over 601-800, "
-        "queries during learning and per segment, rollouts per trial, final model - true return of the validation rollout)."
+        f"Section {section.section}: measures the thesis's table does not give (expert's viaplane SSE over "
+        "601-800, "
+        "queries during learning and per segment, rollouts per trial, final model - true return of the "
+        "validation rollout)."
     )
 
 
 def write_tables(record: Mapping[str, Any]) -> dict[str, str]:
-    """Write the record (``report/results``), Table 6-N and the details table (``report/tables``); returns
+    """Write an experiment's record, Table 6-N and its details table.
+
+    Write the record (``report/results``), Table 6-N and the details table (``report/tables``); returns
     their Markdown: ``{"caption", "table", "details"}``."""
     section = SECTIONS[record["experiment"]]
     records.save_record(record)
@@ -159,11 +167,15 @@ def method_lines(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None
         m, c = record["methods"][kind], cols[records.THESIS_COLUMNS[kind]]
         s = m["summary"]
         line = (
-            f"* **{records.column_label(kind, m['source'])}**: viapoint distance {_pm(s, 'viapoint_distance')} m "
+            f"* **{records.column_label(kind, m['source'])}**: viapoint distance "
+            f"{_pm(s, 'viapoint_distance')} m "
             f"(thesis {_thesis_value(c, 'viapoint_distance')})"
         )
         if section.task == "viapoint_viaplane":
-            line += f", viaplane SSE {_pm(s, 'viaplane_sse_summary')} m² (thesis {_thesis_value(c, 'viaplane_sse')})"
+            line += (
+                f", viaplane SSE {_pm(s, 'viaplane_sse_summary')} m² "
+                f"(thesis {_thesis_value(c, 'viaplane_sse')})"
+            )
         if kind != "pibb":
             line += (
                 f", queries {_pm(s, 'n_queries')} (thesis {_thesis_value(c, 'n_queries')}; "
@@ -190,7 +202,8 @@ def run_shows(
     who = (
         f"{record['methods']['single']['summary']['n_trials']} trials per method"
         if "simulated" not in records.sources(record)
-        else "ONE simulated-rater trial per method: the simulated rater stands in for the author and is not a person, "
+        else "ONE simulated-rater trial per method: the simulated rater stands in for the author and is not "
+        "a person, "
         "so this run says how the method fares with a rater of this kind, not how a human fares"
     )
     if "simulated" in records.sources(record) and record["methods"]["single"]["summary"]["n_trials"] != 1:
@@ -200,9 +213,11 @@ def run_shows(
         )
     return "\n".join(
         [
-            f"**What the thesis claims** (Section {section.section}, Table {section.table.split('-', 1)[1]}). {section.claim}",
+            f"**What the thesis claims** (Section {section.section}, Table "
+            f"{section.table.split('-', 1)[1]}). {section.claim}",
             "",
-            f"**What this run shows** (profile `{p.get('profile', '?')}`, {p.get('n_updates', '?')} updates; {who}):",
+            f"**What this run shows** (profile `{p.get('profile', '?')}`, {p.get('n_updates', '?')} updates; "
+            f"{who}):",
             "",
             *method_lines(record, thesis_all),
             "",

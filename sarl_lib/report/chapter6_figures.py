@@ -99,7 +99,8 @@ def draw_reward_surfaces(run: Run, record: Mapping[str, Any]) -> list[str]:
         run.results["multi"][index].model,
         task=run.task,
         queries=run.results["multi"][index].queries,
-        title=f"Fig. 6-{run.section.figures['reward-surfaces-multi']}: the multi GP reward model after learning "
+        title=f"Fig. 6-{run.section.figures['reward-surfaces-multi']}: the multi GP reward model after "
+        "learning "
         f"(trial {index}{run.tag('multi')})",
     )
     name = run.section.figure_name("reward-surfaces-multi")
@@ -112,7 +113,8 @@ def _curves(trials, key: str) -> np.ndarray:
 
 
 def draw_learning_curves(run: Run) -> list[str]:
-    """The viapoint distance (and viaplane SSE) of every update's validation rollout, mean ± std over trials."""
+    """The viapoint distance (and viaplane SSE) of every update's validation rollout, mean ± std over
+    trials."""
     keys = {"viapoint distance [m]": "viapoint_distance"}
     if run.task == "viapoint_viaplane":
         keys["viaplane SSE, samples 601-800 [m^2]"] = "viaplane_sse"
@@ -131,7 +133,9 @@ def draw_learning_curves(run: Run) -> list[str]:
 
 
 def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
-    """Per recorded session, its ratings against the noise-free simulated rater's of the same rollouts
+    """Draw each recorded session's ratings against the simulated rater's.
+
+    Per recorded session, its ratings against the noise-free simulated rater's of the same rollouts
     (``comparisons``: :func:`~sarl_lib.report.chapter6.rater_comparisons`, computed when not given); none
     where no session was recorded."""
     names = []

@@ -1,5 +1,7 @@
-"""Chapter 7's steps for ``notebooks/ch7_conclusions.ipynb``: gather the chapter-6 records, check that they
-ran with Table 6-1's PI^BB design, and say what the reproduction shows."""
+"""Chapter 7's steps: gather the records, check them, say what they show.
+
+For ``notebooks/ch7_conclusions.ipynb``: gather the chapter-6 records, check that they ran with Table
+6-1's PI^BB design, and say what the reproduction shows."""
 
 from __future__ import annotations
 
@@ -16,7 +18,9 @@ COMPUTER_TABLES = ("table-6-2", "table-6-4", "table-6-6")
 
 
 def gather(profile: str, require_all: bool = True) -> dict[str, dict]:
-    """The chapter-6 records (report/results); a RuntimeError when one is missing (``require_all``) or one
+    """The chapter-6 records of one profile, all of them if required.
+
+    The chapter-6 records (report/results); a RuntimeError when one is missing (``require_all``) or one
     was made with another profile than ``profile``."""
     records = load_records()
     missing = [name for name in SECTIONS if name not in records]
@@ -48,7 +52,9 @@ def overview(records: Mapping[str, Mapping[str, Any]]):
 
 
 def check_pibb_design(records: Mapping[str, Mapping[str, Any]], table_6_1) -> dict[str, Any]:
-    """The PI^BB settings every chapter-6 method ran with; a RuntimeError when they differ between methods
+    """The PI^BB settings every chapter-6 method ran with, checked.
+
+    The PI^BB settings every chapter-6 method ran with; a RuntimeError when they differ between methods
     or from ``table_6_1`` (chapter 2's Table 6-1 as a DataFrame, column "this run")."""
     used = {
         json.dumps(r["methods"][m]["config"]["pibb"], sort_keys=True)
@@ -74,7 +80,9 @@ def check_pibb_design(records: Mapping[str, Mapping[str, Any]], table_6_1) -> di
 def reproduction_shows(
     records: Mapping[str, Mapping[str, Any]], conclusions_table, outside, profile: str
 ) -> str:
-    """The closing Markdown: what the thesis concludes, the verdict counts, the flagged means of the
+    """The closing Markdown of chapter 7: what the reproduction shows.
+
+    The closing Markdown: what the thesis concludes, the verdict counts, the flagged means of the
     computer-expert tables, why numbers can differ, and which human sections used the simulated rater."""
     verdicts = conclusions_table["verdict"].value_counts().to_dict()
     computer = outside[outside["table"].isin(COMPUTER_TABLES)] if len(outside) else outside
@@ -86,12 +94,15 @@ def reproduction_shows(
     )
     return "\n".join(
         [
-            "**What the thesis concludes.** SARL is feasible: reasonable accuracy, few queries, few rollouts; segment ratings",
-            "pay off only when the task is not simple; a person can shape a steeper reward than the programmed one.",
+            "**What the thesis concludes.** SARL is feasible: reasonable accuracy, few queries, few "
+            "rollouts; segment ratings",
+            "pay off only when the task is not simple; a person can shape a steeper reward than the "
+            "programmed one.",
             "",
             f"**What this reproduction shows** (profile `{profile}`): of {len(conclusions_table)} checks, "
             f"{', '.join(f'{n} {v}' for v, n in sorted(verdicts.items()))}.",
-            f"{len(computer)} reproduced mean(s) of the computer-expert Tables 6-2, 6-4 and 6-6 lie outside the thesis's",
+            f"{len(computer)} reproduced mean(s) of the computer-expert Tables 6-2, 6-4 and 6-6 lie outside "
+            "the thesis's",
             f"mean ± std{': ' + which if len(computer) else ''}.",
             "",
             prose.why_different(),

@@ -1,4 +1,5 @@
-"""Chapter 8 in the report: its record, Tables 8-1 ... 8-3, the verdict sentences and the index page's section.
+"""Chapter 8 in the report: its record, Tables 8-1 ... 8-3, the verdict sentences and the index page's
+section.
 
 The record ``report/results/ch8_beyond.json`` holds, per question (:data:`sarl_lib.runs.chapter8.QUESTIONS`)
 and group (the chapter-6 experiment and reward model it varies), every variant's per-trial measures
@@ -37,7 +38,9 @@ SIGNIFICANT = 0.05
 
 
 def thesis_search(thesis_all: Mapping[str, Any]) -> dict[str, float]:
-    """The thesis's single-GP query count of Table 6-2 (mean, std over n = 20 trials) from
+    """The thesis's single-GP query count that question 3 tests against.
+
+    The thesis's single-GP query count of Table 6-2 (mean, std over n = 20 trials) from
     ``thesis_values.yaml``: what question 3 tests against."""
     col = thesis_all["table-6-2"]["columns"]["single_gp"]
     return {"mean": float(col["n_queries_mean"]), "std": float(col["n_queries_std"]), "n": 20}
@@ -53,7 +56,9 @@ def _ms(values: Sequence[Any]) -> tuple[float, float]:
 
 
 def summary(trials: Sequence[Mapping[str, Any]]) -> dict[str, float]:
-    """Mean and std over trials of each measure of the tables; segment shares averaged over the trials that
+    """Mean and std over trials of each measure of Tables 8-N.
+
+    Mean and std over trials of each measure of the tables; segment shares averaged over the trials that
     asked active queries."""
     out: dict[str, float] = {"n_trials": len(trials)}
     for key in (
@@ -82,7 +87,8 @@ def build_record(
     parameters: Mapping[str, Any],
     rates: Mapping[str, float],
 ) -> dict[str, Any]:
-    """The chapter-8 record from the variants and their trials (:func:`sarl_lib.runs.chapter8.run_variants`)."""
+    """The chapter-8 record from the variants and their trials
+    (:func:`sarl_lib.runs.chapter8.run_variants`)."""
     record: dict[str, Any] = {
         "parameters": dict(parameters),
         "queries_per_update": {k: float(v) for k, v in rates.items()},
@@ -127,7 +133,9 @@ def ordered(variants: Mapping[str, Any]) -> list[tuple[str, Any]]:
 
 
 def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str, Any] | None = None):
-    """Table 8-N: one row per (group, variant); Welch tests against the group's ``thesis`` variant, and for
+    """Table 8-N of one question, with Welch tests.
+
+    Table 8-N: one row per (group, variant); Welch tests against the group's ``thesis`` variant, and for
     the search question also against the thesis's published queries (``thesis``: mean, std, n)."""
     rows = []
     for group, variants in record["questions"][question]["groups"].items():
@@ -182,8 +190,10 @@ def save_tables(
     for question in record["questions"]:
         n = chapter8.TABLES[question]
         caption = (
-            f"Table 8-{n}: {chapter8.QUESTIONS[question]} Mean and std (N - 1) over trials of the final noiseless "
-            "rollout; ratings include the initial and the volunteered ones; shares are of the active queries; "
+            f"Table 8-{n}: {chapter8.QUESTIONS[question]} Mean and std (N - 1) over trials of the final "
+            "noiseless "
+            "rollout; ratings include the initial and the volunteered ones; shares are of the active "
+            "queries; "
             "Welch tests (two-sided) against the group's thesis variant."
         )
         df = question_table(record, question, thesis_search if question == "search" else None)
@@ -193,7 +203,9 @@ def save_tables(
 
 # -- verdicts ------------------------------------------------------------------------------------------------
 def _finite(x: Any) -> bool:
-    """A number that is not NaN or infinite (a stored record holds NaN as null: None is not finite)."""
+    """A number that is neither NaN, infinite nor None.
+
+    A number that is not NaN or infinite (a stored record holds NaN as null: None is not finite)."""
     return x is not None and math.isfinite(x)
 
 
@@ -213,7 +225,9 @@ def _change(v, ref, key, label, unit="") -> str:
 
 
 def _focus(v, ref) -> str:
-    """ "<label> lowers the focus share from A to B (p = ..), at M more ratings per trial" or its negation."""
+    """Whether variant ``v`` lowers the focus share, and at what cost.
+
+    "<label> lowers the focus share from A to B (p = ..), at M more ratings per trial" or its negation."""
     a, b = ref["summary"]["focus_share_mean"], v["summary"]["focus_share_mean"]
     _, p = stats.welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
     test = "" if not _finite(p) else f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant")
@@ -327,7 +341,9 @@ COMPACT_P = ("viapoint distance", "viaplane SSE", "ratings", "focus share")
 
 
 def compact_table(df):
-    """Table 8-N narrowed for the index page (a 1024 px window): experiment and variant, trials, each measure
+    """Table 8-N narrowed for the index page.
+
+    Table 8-N narrowed for the index page (a 1024 px window): experiment and variant, trials, each measure
     as "mean ± std", and the Welch p-values against the thesis variant in one column."""
 
     def pm(row, mean_col):
@@ -353,8 +369,10 @@ def compact_table(df):
 
 
 def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | None = None) -> str:
-    """The index page's chapter-8 section (HTML): the verdicts and, per question, the compact Table 8-N
-    (:func:`compact_table`) with links to the full table's CSV and Markdown files; empty without a record."""
+    """The index page's chapter-8 section (HTML).
+
+    The verdicts and, per question, the compact Table 8-N (:func:`compact_table`) with links to the full
+    table's CSV and Markdown files; empty without a record."""
     report = Path(report or paths.report_dir())
     record = load_record(report / "results")
     if record is None:

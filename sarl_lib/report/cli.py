@@ -1,5 +1,7 @@
-"""``python -m sarl_lib.report tables | index | finish --started T --profile P | verdicts``: the end of
-``make reproduce`` (record the run's wall time, check the required tables, rewrite the index page)."""
+"""The report's command line, the last step of ``make reproduce``.
+
+``python -m sarl_lib.report tables | index | finish --started T --profile P | verdicts``: record the run's
+wall time, check the required tables, rewrite the index page."""
 
 from __future__ import annotations
 
@@ -27,14 +29,18 @@ def missing_tables(folder: Path | None = None) -> list[str]:
 
 
 def verdict_line(counts: dict[str, int] | None = None) -> str:
-    """ "5 holds, 3 partly, 2 does not hold, 2 not testable" (of :func:`verdict_counts`; "no conclusions
+    """The verdict counts of the conclusions as one line.
+
+    "5 holds, 3 partly, 2 does not hold, 2 not testable" (of :func:`verdict_counts`; "no conclusions
     checked" without records)."""
     counts = verdict_counts() if counts is None else counts
     return ", ".join(f"{n} {v}" for v, n in counts.items()) or "no conclusions checked"
 
 
 def finish(started: float, profile: str) -> dict[str, Any]:
-    """End of ``make reproduce``: record its wall time (:func:`sarl_lib.runs.provenance.record_reproduce`),
+    """End of ``make reproduce``: record, check the tables, rewrite the index.
+
+    End of ``make reproduce``: record its wall time (:func:`sarl_lib.runs.provenance.record_reproduce`),
     check that every required table exists, and rewrite the index page (which shows the run records)."""
     rec = provenance.record_reproduce(started, profile)
     missing = missing_tables()

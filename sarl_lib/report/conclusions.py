@@ -28,7 +28,10 @@ Records = Mapping[str, Mapping[str, Any]]
 
 @dataclass(frozen=True)
 class Finding:
-    """What a check measured (text), its verdict, and a rule other than the claim's own (None: the claim's)."""
+    """What a check measured, and its verdict.
+
+    What a check measured (text), its verdict, and a rule other than the claim's own (None: the
+    claim's)."""
 
     measured: str
     verdict: str
@@ -37,7 +40,9 @@ class Finding:
 
 @dataclass(frozen=True)
 class Check:
-    """A conclusion (``key`` in conclusions.yaml), the records it needs (all of ``needs``, or any of
+    """One conclusion of the thesis and the function deciding it.
+
+    A conclusion (``key`` in conclusions.yaml), the records it needs (all of ``needs``, or any of
     ``needs_any``) and the function deciding it."""
 
     key: str
@@ -119,7 +124,8 @@ def viapoint_single_vs_multi(records: Records) -> Finding:
     tq, _ = stats.welch(values(r, "multi", "n_queries"), values(r, "single", "n_queries"))
     td, _ = stats.welch(values(r, "single", "viapoint_distance"), values(r, "multi", "viapoint_distance"))
     measured = (
-        f"queries single {_fmt(mean(r, 'single', 'n_queries'), 3)} vs multi {_fmt(mean(r, 'multi', 'n_queries'), 3)} "
+        f"queries single {_fmt(mean(r, 'single', 'n_queries'), 3)} vs multi "
+        f"{_fmt(mean(r, 'multi', 'n_queries'), 3)} "
         f"(t = {tq:.1f}); distance single {_fmt(mean(r, 'single', 'viapoint_distance'))} vs multi "
         f"{_fmt(mean(r, 'multi', 'viapoint_distance'))} m (t = {td:.1f})"
     )
@@ -173,7 +179,8 @@ def pibb_better(records: Records) -> Finding:
         ok += [all(mean(r, "pibb", key) < mean(r, m, key) for m in SARL) for key in keys]
         parts.append(
             f"{_name(n)}: PI^BB {_fmt(mean(r, 'pibb', 'viapoint_distance'))} m vs "
-            f"{_fmt(mean(r, 'single', 'viapoint_distance'))} / {_fmt(mean(r, 'multi', 'viapoint_distance'))} m"
+            f"{_fmt(mean(r, 'single', 'viapoint_distance'))} / {_fmt(mean(r, 'multi', 'viapoint_distance'))} "
+            "m"
         )
     return Finding("; ".join(parts), _all_any(ok))
 
@@ -184,7 +191,8 @@ def variance_features_help(records: Records) -> Finding:
     for m in SARL:
         ok += [mean(b, m, key) < mean(a, m, key) for key in ("viaplane_sse_summary", "viapoint_distance")]
         parts.append(
-            f"{m} GP: SSE {_fmt(mean(a, m, 'viaplane_sse_summary'))} -> {_fmt(mean(b, m, 'viaplane_sse_summary'))} m^2, "
+            f"{m} GP: SSE {_fmt(mean(a, m, 'viaplane_sse_summary'))} -> "
+            f"{_fmt(mean(b, m, 'viaplane_sse_summary'))} m^2, "
             f"distance {_fmt(mean(a, m, 'viapoint_distance'))} -> {_fmt(mean(b, m, 'viapoint_distance'))} m"
         )
     wa, wb = a["parameters"].get("w_plane"), b["parameters"].get("w_plane")
@@ -251,7 +259,9 @@ CHECKS: tuple[Check, ...] = (
 
 
 def conclusions(records: Records):
-    """The thesis's conclusions as a DataFrame (#, claim, thesis, measured, rule, verdict), one row per
+    """The thesis's conclusions checked, one row per :data:`CHECKS` entry.
+
+    The thesis's conclusions as a DataFrame (#, claim, thesis, measured, rule, verdict), one row per
     :data:`CHECKS` entry. Deterministic given the records."""
     rows = []
     for check in CHECKS:
@@ -272,7 +282,9 @@ def conclusions(records: Records):
 
 
 def verdict_counts(table=None, records: Records | None = None) -> dict[str, int]:
-    """``{verdict: number of conclusions}`` in :data:`VERDICTS` order (verdicts that occur only) -- of
+    """How many conclusions got each verdict.
+
+    ``{verdict: number of conclusions}`` in :data:`VERDICTS` order (verdicts that occur only) -- of
     ``table`` (a :func:`conclusions` table), else of the records under report/results (the make reproduce
     summary line, e.g. ``{"holds": 5, "partly": 3, ...}``)."""
     if table is None:

@@ -34,7 +34,9 @@ THESIS_COLOUR = style.METHOD_COLOURS["thesis"]
 
 @dataclass(frozen=True)
 class Point:
-    """One row of a panel: which table and method, the reproduced and the thesis's mean and std (NaN std:
+    """One row of a panel of the summary figure.
+
+    One row of a panel: which table and method, the reproduced and the thesis's mean and std (NaN std:
     none), and whether a simulated rater stood in for the person."""
 
     label: str
@@ -55,8 +57,10 @@ def _thesis(column: Mapping[str, Any], key: str) -> tuple[float, float]:
 def points(
     records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[str, Any] | None = None
 ) -> dict[str, list[Point]]:
-    """``{panel title: [Point ...]}`` over the records, in the thesis's table order; a measure a table does not
-    have, and all-zero rows (PI^BB asks no queries), are left out."""
+    """The summary figure's points per panel, in the thesis's order.
+
+    ``{panel title: [Point ...]}`` over the records, in the thesis's table order; a measure a table does
+    not have, and all-zero rows (PI^BB asks no queries), are left out."""
     thesis_all = thesis_all or params.thesis_values()
     out: dict[str, list[Point]] = {title: [] for title, *_ in PANELS}
     for name, record in records.items():

@@ -1,5 +1,7 @@
-"""HTML pieces of the report: inline markup of the report's prose, numbers with one format per column, and
-tables (plain, and the reproduced-beside-thesis tables with flags as a mark and a colour)."""
+"""HTML pieces of the report: inline markup, numbers and tables.
+
+Inline markup of the report's prose, numbers with one format per column, and tables (plain, and the
+reproduced-beside-thesis tables with flags as a mark and a colour)."""
 
 from __future__ import annotations
 
@@ -23,8 +25,8 @@ _INLINE = (
 
 
 def inline(text: Any) -> Markup:
-    """``text`` escaped, with the report's inline markup rendered: ``PI^BB``, ``m^2``, ``*em*``, ``**strong**``,
-    ```code```, ``lambda_a``."""
+    """``text`` escaped, with the report's inline markup rendered: ``PI^BB``, ``m^2``, ``*em*``,
+    ``**strong**``, ```code```, ``lambda_a``."""
     out = str(escape(str(text)))
     for pattern, repl in (_INLINE[4], *_INLINE[:4], _INLINE[5]):
         out = pattern.sub(repl, out)
@@ -48,7 +50,9 @@ def _scientific(v: float, digits: int) -> str:
 
 
 def column_format(values: Sequence[Any], digits: int = 3) -> Callable[[Any], str]:
-    """One number format for a column: whole numbers as integers, the others with ``digits`` significant
+    """One number format for a whole column.
+
+    One number format for a column: whole numbers as integers, the others with ``digits`` significant
     digits, in scientific notation for the whole column when any of its non-zero values is below 0.01 or
     from 10^4 up, else fixed. NaN is an empty cell; text stays text."""
     nums = [float(v) for v in values if _is_number(v) and math.isfinite(float(v))]
@@ -81,10 +85,12 @@ def html_table(
     css: str = "",
     by_row: bool = False,
 ) -> Markup:
-    """``df`` as an HTML table: one number format per column (:func:`column_format`; per row with
-    ``by_row``, for tables whose rows are different measures), numbers right-aligned;
-    ``cell_classes[(row, column)]`` adds a CSS class and ``marks[(row, column)]`` a mark after a cell's number;
-    ``header`` replaces the header row (e.g. grouped headers)."""
+    """A DataFrame as an HTML table, one number format per column.
+
+    ``df`` as an HTML table: one number format per column (:func:`column_format`; per row with ``by_row``,
+    for tables whose rows are different measures), numbers right-aligned; ``cell_classes[(row, column)]`` adds
+    a CSS class and ``marks[(row, column)]`` a mark after a cell's number; ``header`` replaces the header row
+    (e.g. grouped headers)."""
     cell_classes, marks = cell_classes or {}, marks or {}
     if by_row:
         row_fmt = [column_format(list(row)) for row in df.itertuples(index=False)]
@@ -111,7 +117,9 @@ def html_table(
 def results_html(
     table, flags: Mapping[tuple[str, str], str], columns: Sequence[tuple[str, str, str]]
 ) -> Markup:
-    """A reproduced-beside-thesis table (:func:`sarl_lib.report.tables.beside_thesis`) with grouped headers:
+    """A reproduced-beside-thesis table as HTML, flags marked and coloured.
+
+    A reproduced-beside-thesis table (:func:`sarl_lib.report.tables.beside_thesis`) with grouped headers:
     ``columns`` lists ``(key, reproduced header, thesis header)`` per method, the group named after the
     reproduced header. A reproduced mean outside the thesis's spread gets :data:`FLAG` and a red cell; one
     within it a green cell unless it merely equals the thesis's number (8 = 8, 0 = 0)."""

@@ -87,7 +87,9 @@ class Block:
 
 
 def figure_chapter(name: str) -> tuple[int, float, str]:
-    """Sort key of a figure or table name: (chapter, number, name); chapter 99 when the name tells none."""
+    """Sort key of a figure or table name.
+
+    (chapter, number, name); chapter 99 when the name tells none."""
     m = re.match(r"(?:fig|table)-(\d+)-(\d+)", name)
     if m:
         return int(m.group(1)), float(m.group(2)), name
@@ -225,7 +227,8 @@ def render_chapter6(page: Page) -> Block:
     intro = (
         "<p>Each reproduced number stands beside the thesis's. A red cell marked "
         f"{FLAG}"
-        " lies outside the thesis's mean ± one standard deviation; a green one inside; plain cells have no spread "
+        " lies outside the thesis's mean ± one standard deviation; a green one inside; plain cells have no "
+        "spread "
         "to compare with, or equal the thesis's count.</p>"
     )
     if t61.exists():
@@ -354,7 +357,8 @@ def render_provenance(page: Page) -> Block:
     if len(prov):
         body.append(
             Markup(
-                "<h3>Per notebook</h3><p>Details in <code>report/*.provenance.json</code>: commit, dirty tree, "
+                "<h3>Per notebook</h3><p>Details in <code>report/*.provenance.json</code>: commit, dirty "
+                "tree, "
                 "lock hash, solver, wall time of the run and trials computed or read from the cache.</p>"
             )
             + html_table(prov, css="wide")
@@ -383,14 +387,18 @@ RENDERERS: tuple[Callable[[Page], Block], ...] = (
 
 
 def banner(profiles: list[str]) -> str:
-    """The "not the thesis's settings" banner (HTML) for a report built with a profile other than full."""
+    """The banner of a report built with another profile than full.
+
+    The "not the thesis's settings" banner (HTML) for a report built with a profile other than full."""
     other = [p for p in profiles if p != "full"]
     if not other:
         return ""
     style = "background:#fff3cd;border:1px solid #e0b400;padding:.45em .8em;margin:.4em 0;border-radius:4px"
     return (
-        f"<div class='banner' role='note' style='{style}'><strong>Profile {escape(', '.join(other))}: not the "
-        "thesis's settings.</strong> Fewer trials and updates than the thesis: these numbers check the pipeline, "
+        f"<div class='banner' role='note' style='{style}'><strong>Profile {escape(', '.join(other))}: not "
+        "the "
+        "thesis's settings.</strong> Fewer trials and updates than the thesis: these numbers check the "
+        "pipeline, "
         "they do not test the thesis (<code>make reproduce PROFILE=full</code> does).</div>"
     )
 

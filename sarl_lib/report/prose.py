@@ -32,7 +32,9 @@ class ProseError(ValueError):
 
 @dataclass(frozen=True)
 class Claim:
-    """One conclusion of the thesis: what it says, where, and the rule that decides it (``{name}`` fields
+    """One conclusion of the thesis and the rule that decides it.
+
+    One conclusion of the thesis: what it says, where, and the rule that decides it (``{name}`` fields
     filled from :func:`numbers`)."""
 
     key: str
@@ -43,7 +45,9 @@ class Claim:
 
 @dataclass(frozen=True)
 class Discrepancy:
-    """A point where the thesis's text and the original code (facts §9) differ, and what this project does."""
+    """A point where the thesis's text and the original code differ.
+
+    A point where the thesis's text and the original code (facts §9) differ, and what this project does."""
 
     point: str
     thesis: str

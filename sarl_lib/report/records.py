@@ -4,8 +4,8 @@
 A record holds only what the trials decide (no wall times, no dates): two cold runs, or runs with one or two
 workers, give byte-identical files. Layout::
 
-    {"experiment", "section", "table", "parameters",
-     "methods": {"single" | "multi" | "pibb": {"source", "config", "expert", "sessions", "trials", "summary"}}}
+    {"experiment", "section", "table", "parameters", "methods": {"single" | "multi" | "pibb": {"source",
+     "config", "expert", "sessions", "trials", "summary"}}}
 
 ``trials`` holds :func:`sarl_lib.runs.measures.trial_measures` of each trial, ``summary`` their
 :func:`~sarl_lib.runs.measures.measures_summary`. NaN is written as null (strict JSON).
@@ -117,7 +117,9 @@ def mean(record: Mapping[str, Any], method: str, key: str) -> float:
 
 
 def typical_trial(trials: Sequence[Mapping[str, Any]]) -> int:
-    """Index of the trial with the median viapoint distance (the lower median for an even number): the
+    """Index of the trial with the median viapoint distance.
+
+    Index of the trial with the median viapoint distance (the lower median for an even number): the
     typical run whose convergence and reward surfaces the figures show."""
     order = sorted(range(len(trials)), key=lambda i: (trials[i]["viapoint_distance"], i))
     return order[(len(order) - 1) // 2]

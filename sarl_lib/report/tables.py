@@ -58,7 +58,9 @@ SPREAD_FROM = {"table-6-3": "table-6-2", "table-6-5": "table-6-4", "table-6-7": 
 
 @dataclass(frozen=True)
 class Row:
-    """One measure: its name and unit, its key in our summaries and in the thesis's column (None: the
+    """One measure of a table beside the thesis.
+
+    One measure: its name and unit, its key in our summaries and in the thesis's column (None: the
     thesis does not give it)."""
 
     measure: str
@@ -69,7 +71,9 @@ class Row:
 
 @dataclass(frozen=True)
 class Column:
-    """One method or run: the headers of its two columns, our summary, the thesis's column, and the
+    """One method or run of a table beside the thesis.
+
+    One method or run: the headers of its two columns, our summary, the thesis's column, and the
     thesis's spread of each row that can be flagged (keyed by the row's thesis key; absent: not flagged)."""
 
     key: str
@@ -81,14 +85,17 @@ class Column:
 
 
 def flag_status(value: float, thesis: float, spread: float | None) -> str:
-    """ "outside" if ``value`` lies outside ``thesis`` ± ``spread``, "within" if inside, "" without a spread."""
+    """ "outside" if ``value`` lies outside ``thesis`` ± ``spread``, "within" if inside, "" without a
+    spread."""
     if spread is None or not all(map(math.isfinite, (number(value), number(thesis), number(spread)))):
         return ""
     return "outside" if abs(value - thesis) > spread + 1e-12 * max(1.0, abs(thesis)) else "within"
 
 
 def beside_thesis(rows: Sequence[Row], columns: Sequence[Column]):
-    """The one "ours beside the thesis" table: a ``measure`` and a ``unit`` column, then per column its
+    """The one table of reproduced numbers beside the thesis's.
+
+    The one "ours beside the thesis" table: a ``measure`` and a ``unit`` column, then per column its
     reproduced values and the thesis's beside them (NaN where a side gives no number).
 
     Returns ``(table, flags)``: a pandas DataFrame and ``{(measure, column key): "within" | "outside" | ""}``.
@@ -146,7 +153,9 @@ def method_column(
 
 
 def results_table(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = None):
-    """The thesis's table of ``record``'s experiment, reproduced (:func:`beside_thesis`): one row per
+    """The thesis's table of a chapter-6 record, reproduced.
+
+    The thesis's table of ``record``'s experiment, reproduced (:func:`beside_thesis`): one row per
     measure of the thesis's table, per method the reproduced value ("<label>: reproduced") and the thesis's
     ("<method>: thesis"). Returns ``(table, flags)``."""
     thesis_all = thesis_all or params.thesis_values()
@@ -198,7 +207,8 @@ def table_caption(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | Non
         parts.append(
             "SIMULATED: no recorded human session, so a simulated rater stands in for the person "
             "(sarl_lib.experts.SimulatedHumanExpert: its own 0-10 scale, monotone in the true return, "
-            f"judgement noise sigma = {p.get('sigma_single', '?')}); the thesis's column is one session of its author."
+            f"judgement noise sigma = {p.get('sigma_single', '?')}); the thesis's column is one session of "
+            "its author."
         )
     if "human" in sources(record):
         names = sorted({s for m in SARL for s in record["methods"][m]["sessions"]})
@@ -231,7 +241,9 @@ def save_results_table(
 
 
 def flagged(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
-    """The reproduced numbers of ``record``'s table outside the thesis's spread, one dict each (table,
+    """The reproduced numbers of a record outside the thesis's spread.
+
+    The reproduced numbers of ``record``'s table outside the thesis's spread, one dict each (table,
     measure, method, reproduced, thesis, thesis std, the difference in thesis stds and in standard errors
     of the thesis's 20-run mean)."""
     thesis_all = thesis_all or params.thesis_values()
@@ -266,7 +278,8 @@ def flagged(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None = No
 
 
 def all_flagged(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[str, Any] | None = None):
-    """:func:`flagged` over every record, as one DataFrame (empty with its columns when nothing is flagged)."""
+    """:func:`flagged` over every record, as one DataFrame (empty with its columns when nothing is
+    flagged)."""
     rows = [f for r in records.values() for f in flagged(r, thesis_all)]
     return (
         pd.DataFrame(rows)
@@ -276,7 +289,9 @@ def all_flagged(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[st
 
 
 def details_table(record: Mapping[str, Any]):
-    """Measures of an experiment that the thesis's table lacks: the expert's 601-800 SSE, queries during
+    """The measures of an experiment that the thesis's table lacks.
+
+    Measures of an experiment that the thesis's table lacks: the expert's 601-800 SSE, queries during
     learning and per segment, rollouts per trial, the final model-vs-true return gap."""
     rows = []
     for method in METHODS:
@@ -345,7 +360,9 @@ def in_thesis_stds(value: float, mean: float, std: float) -> float:
 def versus_thesis(
     ours_mean: float, ours_std: float, n_ours: int, thesis_mean: float, thesis_std: float, n_thesis: int = 20
 ) -> tuple[float, float]:
-    """``(ratio, z)``: our mean over the thesis's, and the difference in standard errors of the difference
+    """Our mean against the thesis's: ratio and difference in standard errors.
+
+    ``(ratio, z)``: our mean over the thesis's, and the difference in standard errors of the difference
     of two means (``sqrt(s1^2/n1 + s2^2/n2)``; NaN when it is 0)."""
     se = math.sqrt(ours_std**2 / n_ours + thesis_std**2 / n_thesis)
     return ours_mean / thesis_mean, (ours_mean - thesis_mean) / se if se > 0 else float("nan")
@@ -353,7 +370,9 @@ def versus_thesis(
 
 # -- Table 6-1 and the table files ------------------------------------------------------------------------
 def table_6_1(pibb_cfg: Any, thesis: dict[str, Any]) -> pd.DataFrame:
-    """Thesis Table 6-1 as used: every field of ``pibb_cfg`` (a PIBBConfig) beside the thesis's value
+    """Thesis Table 6-1 beside the PI^BB settings as used.
+
+    Thesis Table 6-1 as used: every field of ``pibb_cfg`` (a PIBBConfig) beside the thesis's value
     (``thesis_values.yaml`` table-6-1; "-" where the table has no row)."""
     rows = thesis["rows"]
     out = []
@@ -410,11 +429,14 @@ def save_table(
     digits: int = 3,
     markdown: pd.DataFrame | None = None,
 ) -> list[Path]:
-    """Write ``df`` as ``<folder>/<name>.csv`` (full precision) and ``<name>.md`` (``digits`` significant
+    """Write a table as CSV and Markdown under ``report/tables``.
+
+    Write ``df`` as ``<folder>/<name>.csv`` (full precision) and ``<name>.md`` (``digits`` significant
     digits, ``caption`` above); folder defaults to ``report/tables``. Each file atomically
     (:func:`sarl_lib.files.atomic_write`: nothing is left behind on failure).
 
-    ``markdown`` (same shape as ``df``, e.g. with marked cells as text) replaces ``df`` in the ``.md`` only."""
+    ``markdown`` (same shape as ``df``, e.g. with marked cells as text) replaces ``df`` in the ``.md``
+    only."""
     folder = Path(folder or paths.tables_dir())
     texts = {
         "csv": df.to_csv(index=False),
@@ -425,7 +447,9 @@ def save_table(
 
 
 def save_timings(df: pd.DataFrame, name: str, *, folder: Path | None = None) -> Path:
-    """Write wall times ``df`` as ``<folder>/<name>-timings.csv`` (default ``report/logs``): timings differ
+    """Write wall times under ``report/logs``, out of the tables.
+
+    Write wall times ``df`` as ``<folder>/<name>-timings.csv`` (default ``report/logs``): timings differ
     between runs, so they stay out of ``report/tables``, whose files two runs must give byte-identical."""
     folder = Path(folder or paths.report_dir() / "logs")
     return files.atomic_write(folder / f"{name}-timings.csv", df.to_csv(index=False))

@@ -47,7 +47,10 @@ class CacheEntryError(ValueError):
 
 
 def _process_start_time() -> float:
-    """When this process started (Linux: /proc), else when this module was imported; 2 s earlier to be safe."""
+    """When this process started, 2 s early to be safe.
+
+    When this process started (Linux: /proc), else when this module was imported; 2 s earlier to be
+    safe."""
     fallback = time.time()
     try:
         with open("/proc/self/stat") as fh:
@@ -64,7 +67,9 @@ PROCESS_STARTED = _process_start_time()
 
 
 def stale_sources(names: Sequence[str], since: float = PROCESS_STARTED, lib: Path | None = None) -> list[str]:
-    """Those of ``names`` (files relative to sarl_lib) modified after ``since``: this process may run an
+    """The sources modified after this process started.
+
+    Those of ``names`` (files relative to sarl_lib) modified after ``since``: this process may run an
     older version of them than the one the cache key hashes."""
     lib = Path(lib or paths.LIB)
     return [n for n in names if (lib / n).exists() and (lib / n).stat().st_mtime > since]
@@ -99,7 +104,9 @@ def _imported_modules(node: ast.AST, package: list[str], lib_name: str) -> list[
 
 
 def source_closure(entry: Path, lib: Path | None = None) -> list[Path]:
-    """``entry`` and every module of ``lib`` (sarl_lib, subpackages included) it imports, transitively, read
+    """A module and the sarl_lib modules it imports, transitively.
+
+    ``entry`` and every module of ``lib`` (sarl_lib, subpackages included) it imports, transitively, read
     from the sources' import statements (relative or absolute, at any depth, lazy ones included)."""
     lib = Path(lib or paths.LIB).resolve()
     seen: dict[Path, None] = {}
@@ -120,10 +127,12 @@ def source_closure(entry: Path, lib: Path | None = None) -> list[Path]:
 
 
 def library_hash(entry: Path, lib: Path | None = None, lock: Path | None = None) -> str:
-    """SHA-256 over the sources a trial runs: ``entry`` (the trial function's module) and its transitive
+    """SHA-256 over the sources and data a trial runs.
+
+    SHA-256 over the sources a trial runs: ``entry`` (the trial function's module) and its transitive
     sarl_lib imports (:func:`source_closure`), sarl_lib's data files (the URDF) and ``environment.lock``.
 
-    Modules the trial never imports (figures, provenance, params, the runs package: tables and summaries)
+    Modules the trial never imports (figures, the report, the runs package: provenance, params, measures)
     are left out, so editing them keeps the cache valid; the trial seeds are in the key.
     """
     lib = Path(lib or paths.LIB).resolve()
@@ -143,7 +152,9 @@ def library_hash(entry: Path, lib: Path | None = None, lock: Path | None = None)
 
 
 def config_dict(obj: Any) -> Any:
-    """JSON-able description of a config or an expert (``to_dict()`` if it has one, else its dataclass
+    """JSON-able description of a config or an expert.
+
+    JSON-able description of a config or an expert (``to_dict()`` if it has one, else its dataclass
     fields); ``None`` stays ``None``. Anything else cannot key the cache and raises ``TypeError``."""
     if obj is None:
         return None
@@ -228,7 +239,9 @@ def parse_entry(raw: bytes, inputs: dict[str, Any] | None = None, modules: Seque
 
 
 def load_cached(key: str, inputs: dict[str, Any], cache_dir: Path | None = None) -> Any | None:
-    """The cached result for ``key``, or None if absent; an unusable entry is reported by name (a
+    """The cached result for ``key``, or None.
+
+    The cached result for ``key``, or None if absent; an unusable entry is reported by name (a
     ``RuntimeWarning``) and counts as absent, so the trial is recomputed and the entry replaced."""
     path = cache_path(key, cache_dir)
     if not path.is_file():

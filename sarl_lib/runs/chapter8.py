@@ -1,6 +1,7 @@
-"""Chapter 8: the thesis's open questions (Section 7-3 and one flagged number of Table 6-2) as experiments.
+"""Chapter 8's trials: the thesis's open questions as experiments.
 
-Three questions, each a set of *variants* of a chapter-6 configuration run with the same seeds:
+The open questions of Section 7-3 and one flagged number of Table 6-2. Three questions, each a set of
+*variants* of a chapter-6 configuration run with the same seeds:
 
 1. remedies for the segmented acquisition's focus on one segment (multi GP, viapoint + viaplane task with
    and without variance features): random segment queries at one or two fractions, the computer expert's
@@ -35,8 +36,10 @@ QUESTIONS = {
     "focus on one segment (thesis 7-3), and at what cost in queries and accuracy?",
     "baselines": "Does EPD earn its keep: is it more accurate than random queries and maximum predictive "
     "variance at equal numbers of queries (viapoint task)?",
-    "search": "Does stopping the hyperparameter search after 100 likelihood evaluations, as the original did, "
-    "bring the single GP's query count of Table 6-2 (above the thesis's in chapter 6) to the thesis's 20.5 ± 3.8?",
+    "search": "Does stopping the hyperparameter search after 100 likelihood evaluations, as the original "
+    "did, "
+    "bring the single GP's query count of Table 6-2 (above the thesis's in chapter 6) to the thesis's 20.5 ± "
+    "3.8?",
 }
 #: Table number (table-8-N) of each question.
 TABLES = {"remedies": 1, "baselines": 2, "search": 3}
@@ -63,7 +66,9 @@ class Plan:
 
 @dataclass(frozen=True)
 class PlanResult(TrialResult):
-    """A :class:`~sarl_lib.learner.TrialResult` with the counts of a :class:`Plan` trial: volunteered ratings,
+    """A trial result with the counts of a :class:`Plan` trial.
+
+    A :class:`~sarl_lib.learner.TrialResult` with the counts of a :class:`Plan` trial: volunteered ratings,
     hyperparameter searches and those that the cap stopped."""
 
     n_volunteered: int = 0
@@ -93,7 +98,8 @@ def run_plan(cfg: LearnerConfig, plan: Plan) -> PlanResult:
 
 
 def _answered(cfg: LearnerConfig, expert: Any) -> Learner:
-    """:func:`sarl_lib.learner.run_trial`'s loop (the same streams, so the same trial), keeping the learner."""
+    """:func:`sarl_lib.learner.run_trial`'s loop (the same streams, so the same trial), keeping the
+    learner."""
     learner = Learner(cfg)
     rng = seeding.stream(cfg.seed, "expert")
     while (query := learner.ask()) is not None:
@@ -110,7 +116,9 @@ def interrupt_choice(
     rng: np.random.Generator,
     rated: np.ndarray | None = None,
 ) -> tuple[int, int | None] | None:
-    """The computer expert's interrupt: with ``probability`` (one draw from ``rng``), the rollout index of
+    """The computer expert's interrupt: which rollout segment, if any.
+
+    The computer expert's interrupt: with ``probability`` (one draw from ``rng``), the rollout index of
     ``trajs (K, 800, 2)`` and the segment with the worst true segment return, skipping pairs marked in
     ``rated (K, S)``; segment None when ``segmented`` is False (the worst whole trajectory). None when it
     does not interrupt or every pair is rated."""
@@ -158,7 +166,9 @@ def _interrupted(cfg: LearnerConfig, plan: Plan) -> Learner:
 # -- variants ------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Variant:
-    """One arm of a question: a name, a label, the learner config and expert, and the trial function."""
+    """One arm of a chapter-8 question.
+
+    One arm of a question: a name, a label, the learner config and expert, and the trial function."""
 
     question: str
     group: str  # the chapter-6 experiment and reward model it varies, e.g. "viaplane_computer multi"
@@ -185,7 +195,9 @@ def remedy_variants(
     weight_floor: float,
     interrupt_probability: float,
 ) -> list[Variant]:
-    """Question 1 for one multi-GP configuration: the thesis's EPD, EPD with random segment queries at each
+    """Question 1's variants of one multi-GP configuration.
+
+    Question 1 for one multi-GP configuration: the thesis's EPD, EPD with random segment queries at each
     of ``fractions``, EPD weighted by the computer expert's segment weights, and EPD with interrupts."""
     out = [Variant("remedies", group, "thesis", "EPD (thesis)", cfg, expert)]
     for f in fractions:
@@ -225,7 +237,9 @@ def remedy_variants(
 
 
 def baseline_variants(group: str, cfg: LearnerConfig, expert: Any, per_update: float) -> list[Variant]:
-    """Question 2 for one configuration: the thesis's EPD, random queries and maximum predictive variance,
+    """Question 2's variants: EPD, random queries, maximum variance.
+
+    Question 2 for one configuration: the thesis's EPD, random queries and maximum predictive variance,
     the last two with ``per_update`` queries per policy update (:func:`matched_rate`)."""
     what = "rollout and segment" if cfg.reward == "multi" else "rollout"
     return [
@@ -250,7 +264,9 @@ def baseline_variants(group: str, cfg: LearnerConfig, expert: Any, per_update: f
 
 
 def search_variants(group: str, cfg: LearnerConfig, expert: Any, max_evals: int) -> list[Variant]:
-    """Question 3: the thesis's method (search to the optimum, chapter 6's trials) and the search stopped
+    """Question 3's variants: the search to the optimum and the capped one.
+
+    Question 3: the thesis's method (search to the optimum, chapter 6's trials) and the search stopped
     after ``max_evals`` likelihood evaluations per start (``LearnerConfig.gp_max_evals``: the original's
     budget of facts §6.3 on this project's bounded search), run by :func:`run_plan` so the searches the
     budget ended are counted."""
@@ -270,7 +286,9 @@ def search_variants(group: str, cfg: LearnerConfig, expert: Any, max_evals: int)
 
 
 def matched_rate(results: Sequence[Any], n_updates: int) -> float:
-    """Queries per policy update matching EPD's trials ``results``: their mean number of active queries over
+    """Queries per policy update matching EPD's trials.
+
+    Queries per policy update matching EPD's trials ``results``: their mean number of active queries over
     ``n_updates`` (the learner rounds it stochastically per update, ``LearnerConfig.queries_per_update``)."""
     return float(np.mean([sum(q.iteration > 0 for q in r.queries) for r in results])) / n_updates
 
@@ -295,9 +313,11 @@ def run_variants(
     return out
 
 
-# -- measures --------------------------------------------------------------------------------------------------
+# -- measures ------------------------------------------------------------------------------------------------
 def trial_measures(result: Any) -> dict[str, Any]:
-    """Chapter 6's measures of a trial (:func:`sarl_lib.runs.measures.trial_measures`) and chapter 8's: every
+    """Chapter 6's and chapter 8's measures of one trial.
+
+    Chapter 6's measures of a trial (:func:`sarl_lib.runs.measures.trial_measures`) and chapter 8's: every
     expert rating (``n_ratings``: every rating the learner used, asked and volunteered, initial ones included;
     the learner's ``n_queries`` already counts the volunteered ones), how the active ones were
     chosen, each segment's share of them and the focus share (the most-queried segment's), the searches

@@ -1,4 +1,4 @@
-"""A trial result as JSON plus ``.npy`` arrays: written and read without running any code from the file.
+"""A trial result as JSON plus ``.npy`` arrays, read without running code.
 
 :func:`encode` turns a result (frozen dataclasses, dicts, lists, tuples, numbers, strings, numpy arrays and
 scalars) into a JSON-able tree and a list of arrays; :func:`decode` rebuilds it exactly (same types, same
@@ -29,7 +29,8 @@ class CodecError(ValueError):
 
 
 def encode(value: Any) -> tuple[Any, list[np.ndarray]]:
-    """``(tree, arrays)``: ``tree`` is JSON-able (NaN and infinities stay floats); arrays are referenced by index."""
+    """``(tree, arrays)``: ``tree`` is JSON-able (NaN and infinities stay floats); arrays are referenced by
+    index."""
     arrays: list[np.ndarray] = []
     return _enc(value, arrays), arrays
 
@@ -65,7 +66,8 @@ def _enc(value: Any, arrays: list[np.ndarray]) -> Any:
 
 
 def decode(tree: Any, arrays: list[np.ndarray], modules: Iterable[str] = ()) -> Any:
-    """The value :func:`encode` gave ``(tree, arrays)`` for. Dataclasses only from ``sarl_lib`` or ``modules``."""
+    """The value :func:`encode` gave ``(tree, arrays)`` for. Dataclasses only from ``sarl_lib`` or
+    ``modules``."""
     return _dec(tree, arrays, ("sarl_lib", *modules))
 
 

@@ -1,11 +1,14 @@
-"""The notebook executor of ``make reproduce``: one notebook per call, never a half-run one left as done.
+"""The notebook executor of ``make reproduce``: one notebook per call.
+
+A half-run notebook is never left as done.
 
 ``python -m sarl_lib.runs.execute run --stem STEM --notebook NB --params P --output OUT --log LOG`` runs
-papermill on ``NB`` with the resolved parameters ``P`` into a temporary file beside ``OUT`` and moves it
-into place only when every cell succeeded. A failed or interrupted run (SIGINT to the process group, as
-Ctrl-C in Make sends, or SIGTERM) removes the temporary file and the old ``OUT``, so Make rebuilds exactly
-the notebooks that did not finish; a failed one leaves its traceback in ``LOG`` and the cells it ran in
-``LOG`` with the suffix ``.failed.ipynb`` (beside the log, never a target). A kernel that fails to start on a ZMQ port clash is retried once.
+papermill on ``NB`` with the resolved parameters ``P`` into a temporary file beside ``OUT`` and moves it into
+place only when every cell succeeded. A failed or interrupted run (SIGINT to the process group, as Ctrl-C in
+Make sends, or SIGTERM) removes the temporary file and the old ``OUT``, so Make rebuilds exactly the notebooks
+that did not finish; a failed one leaves its traceback in ``LOG`` and the cells it ran in ``LOG`` with the
+suffix ``.failed.ipynb`` (beside the log, never a target). A kernel that fails to start on a ZMQ port clash is
+retried once.
 
 Output: two lines on the terminal per notebook, when it starts and when it ends
 (``[3/12] ch6 viaplane_computer: 40 trials, 38 s``), and, on a terminal, one status line with a progress
@@ -137,7 +140,9 @@ def _papermill(args: argparse.Namespace, values: dict[str, Any], tmp: Path) -> N
 
 
 def _redirect(log: Path) -> TextIO:
-    """Point fds 1 and 2 (inherited by the kernel) and Python's streams at ``log``; return the terminal."""
+    """Point this process's output at ``log``; return the terminal.
+
+    Point fds 1 and 2 (inherited by the kernel) and Python's streams at ``log``; return the terminal."""
     terminal = os.fdopen(os.dup(2), "w", buffering=1)
     log.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)

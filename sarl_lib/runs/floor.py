@@ -35,7 +35,9 @@ MIN_SECONDS = 1.0
 
 
 def stepping_times(arm, repeats=REPEATS, min_seconds=MIN_SECONDS, clock=time.perf_counter):
-    """Seconds of each ``arm.step_only()`` (one rollout's ``stepSimulation`` calls alone) over at least
+    """Seconds of each timed stepping-only rollout.
+
+    Seconds of each ``arm.step_only()`` (one rollout's ``stepSimulation`` calls alone) over at least
     ``repeats`` timed runs and ``min_seconds`` of them, after one warm-up; a list of floats."""
     arm.step_only()
     times, begun = [], clock()
@@ -71,14 +73,18 @@ def _timed(cfg):
 
 
 def start_log(path, cfg=None):
-    """Time the floor of one rollout of ``cfg`` (default ArmConfig) and (re)write the run's log at
+    """Time the floor and (re)write the run's log with it.
+
+    Time the floor of one rollout of ``cfg`` (default ArmConfig) and (re)write the run's log at
     ``path`` with its start line (:func:`~sarl_lib.runs.runlog.write_start`); returns that line as a dict."""
     cfg, timed = _timed(cfg)
     return write_start(path, **timed, stepping_calls=cfg.n_samples, substeps=cfg.substeps, workers=workers())
 
 
 def end_log(path, cfg=None):
-    """Time the floor again after the run and append it to the run's log at ``path``
+    """Time the floor again after the run and log it.
+
+    Time the floor again after the run and append it to the run's log at ``path``
     (:func:`~sarl_lib.runs.runlog.write_end`); returns that line as a dict."""
     _, timed = _timed(cfg)
     return write_end(path, **timed)
@@ -89,7 +95,9 @@ SAMPLE_SECONDS = 0.3
 
 
 def sample_log(path=None, cfg=None, seconds=SAMPLE_SECONDS):
-    """Time a short sample of the floor (the fastest of ``seconds`` of repeats) and append it to the run's
+    """Time a short sample of the floor and log it.
+
+    Time a short sample of the floor (the fastest of ``seconds`` of repeats) and append it to the run's
     log at ``path`` (default ``$SARL_ROLLOUT_LOG``; nothing happens when neither is set); returns the line
     as a dict, or None."""
     path = path or os.environ.get(LOG_ENV)
@@ -102,7 +110,9 @@ def sample_log(path=None, cfg=None, seconds=SAMPLE_SECONDS):
 
 
 def import_quietly():
-    """Import pybullet with file descriptors 1 and 2 on /dev/null: its build-time banner is written by C
+    """Import pybullet without its build-time banner.
+
+    Import pybullet with file descriptors 1 and 2 on /dev/null: its build-time banner is written by C
     stdio at import (to stderr), below ``sys.stdout`` and ``sys.stderr``, and would be the only stray line
     of a quiet ``make reproduce``."""
     sys.stdout.flush()

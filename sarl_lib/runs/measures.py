@@ -15,13 +15,17 @@ from sarl_lib import tasks
 
 
 def mean_std(values: Sequence[float]) -> tuple[float, float]:
-    """Mean and standard deviation with N - 1 (MATLAB ``std``); the std of one value is NaN."""
+    """Mean and standard deviation with N - 1 (MATLAB ``std``).
+
+    The std of one value is NaN."""
     arr = np.asarray(values, dtype=float)
     return float(arr.mean()), float(arr.std(ddof=1)) if arr.size > 1 else float("nan")
 
 
 def summarize(results: Sequence[Any]) -> dict[str, float]:
-    """Mean ± std (N - 1) over trials of the measures of thesis Tables 6-2 to 6-7: viapoint distance [m],
+    """Mean ± std over trials of the measures of Tables 6-2 ... 6-7.
+
+    Mean ± std (N - 1) over trials of the measures of thesis Tables 6-2 to 6-7: viapoint distance [m],
     viaplane SSE [m^2], number of expert queries (initial ones included, as the thesis counts them)."""
     out: dict[str, float] = {"n_trials": len(results)}
     for measure in ("viapoint_distance", "viaplane_sse", "n_queries"):
@@ -35,7 +39,9 @@ def path_length(traj: np.ndarray) -> float:
 
 
 def shortest_via_length(start: Sequence[float], via: Sequence[float], goal: Sequence[float]) -> float:
-    """Length [m] of the straight path start -> viapoint -> goal: the shortest path that meets the task."""
+    """Length [m] of the straight path start -> viapoint -> goal.
+
+    The shortest path that meets the task."""
     s, v, g = (np.asarray(p, float) for p in (start, via, goal))
     return float(np.linalg.norm(v - s) + np.linalg.norm(g - v))
 
@@ -83,7 +89,9 @@ def trial_measures(result: Any) -> dict[str, Any]:
 
 
 def measures_summary(measures: Sequence[dict[str, Any]]) -> dict[str, float]:
-    """Mean and std (N - 1; NaN for one trial) over trials of each of :data:`MEASURES`, and ``n_trials``."""
+    """Mean and std over trials of each of :data:`MEASURES`.
+
+    Mean and std (N - 1; NaN for one trial) over trials of each of :data:`MEASURES`, and ``n_trials``."""
     out: dict[str, float] = {"n_trials": len(measures)}
     for key in MEASURES:
         out[f"{key}_mean"], out[f"{key}_std"] = mean_std([m[key] for m in measures])
@@ -91,7 +99,9 @@ def measures_summary(measures: Sequence[dict[str, Any]]) -> dict[str, float]:
 
 
 def noiseless_rating(expert: Any, traj: np.ndarray, segment: int | None = None) -> float:
-    """The rating ``expert`` (a computer expert or the simulated rater) gives ``traj (800, 2)`` -- whole, or
+    """The rating an expert gives a trajectory, without its noise.
+
+    The rating ``expert`` (a computer expert or the simulated rater) gives ``traj (800, 2)`` -- whole, or
     only ``segment`` -- without its rating noise: the "expert return" of a validation rollout (thesis
     6-3-2 compares the model's return with it)."""
     quiet = dataclasses.replace(expert, cfg=dataclasses.replace(expert.cfg, sigma=0.0))
@@ -99,7 +109,9 @@ def noiseless_rating(expert: Any, traj: np.ndarray, segment: int | None = None) 
 
 
 def viaplane_sse_summary(traj: np.ndarray) -> float:
-    """The original's *summary* viaplane error, sum over samples 600..800 (201 samples) of (x - 0.5)^2 [m^2]
+    """The original summary's viaplane SSE, samples 600..800 [m^2].
+
+    The original's *summary* viaplane error, sum over samples 600..800 (201 samples) of (x - 0.5)^2 [m^2]
     (facts §7.2, §9.5 item 13); the expert and :func:`sarl_lib.tasks.viaplane_sse` use 601..800."""
     first, last = tasks.PLANE_SAMPLES
     x = np.asarray(traj, float)[..., first - 2 : last, 0]
@@ -107,7 +119,9 @@ def viaplane_sse_summary(traj: np.ndarray) -> float:
 
 
 def extended_summary(trials: Any) -> dict[str, float]:
-    """:func:`summarize` plus the original's 600..800 viaplane SSE, the initial queries and the rollouts per
+    """The summary of some trials, with the original's viaplane SSE.
+
+    :func:`summarize` plus the original's 600..800 viaplane SSE, the initial queries and the rollouts per
     trial (NaN where they differ between trials) of ``trials`` (a :class:`~sarl_lib.runs.trials.Trials`)."""
     out = summarize(trials.results)
     out["viaplane_sse_summary_mean"], out["viaplane_sse_summary_std"] = mean_std(
@@ -120,7 +134,9 @@ def extended_summary(trials: Any) -> dict[str, float]:
 
 
 def band_excursion(traj: np.ndarray, low: float, high: float, *, upto: int, coordinate: int = 1) -> float:
-    """Largest distance [m] by which ``traj[:upto, coordinate]`` leaves the interval [low, high] (0 if it
+    """How far a path leaves a band of heights [m].
+
+    Largest distance [m] by which ``traj[:upto, coordinate]`` leaves the interval [low, high] (0 if it
     stays inside). With the start and viapoint heights as the interval and ``upto`` the viapoint sample,
     it measures how far a path detours vertically on its way to the viapoint (Fig. 1-1)."""
     y = np.asarray(traj, float)[:upto, coordinate]

@@ -46,7 +46,9 @@ def run_one(
 
 
 def progress_bar(name: str, total: int, done: int, enabled: bool, position: int = 0):
-    """A tqdm bar on stderr (``enabled=False``: a silent one); plain text when stderr is not a terminal."""
+    """A tqdm bar on stderr.
+
+    A tqdm bar on stderr (``enabled=False``: a silent one); plain text when stderr is not a terminal."""
     tty = hasattr(sys.stderr, "isatty") and sys.stderr.isatty()
     return tqdm(
         total=total,
@@ -66,7 +68,9 @@ def progress_bar(name: str, total: int, done: int, enabled: bool, position: int 
 def execute(
     jobs: Sequence[tuple], trial_fn: Callable, n_jobs: int, scheduler: str | None, sources: Sequence[str]
 ):
-    """Yield ``(tag, result, stale sources)`` as the ``jobs`` (``(cfg, expert, tag, name)``) finish; in this
+    """Run the jobs; yield each result as it finishes.
+
+    Yield ``(tag, result, stale sources)`` as the ``jobs`` (``(cfg, expert, tag, name)``) finish; in this
     process when one worker suffices."""
     if not jobs:
         return

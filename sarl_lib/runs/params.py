@@ -55,7 +55,9 @@ FULL = "full"
 
 
 class ParamsError(ValueError):
-    """A parameter file does not fit its notebook: the message names the key, the value and the file."""
+    """A parameter file does not fit its notebook.
+
+    The message names the key, the value and the file."""
 
 
 @dataclass(frozen=True)
@@ -101,7 +103,9 @@ def profiles(params_dir: Path | None = None) -> list[str]:
 
 
 def load_yaml(path: Path | str) -> dict[str, Any]:
-    """A YAML mapping from ``path`` (:func:`sarl_lib.thesis.load_yaml`: UTF-8 only, no duplicate keys);
+    """A YAML mapping from ``path``, read strictly.
+
+    A YAML mapping from ``path`` (:func:`sarl_lib.thesis.load_yaml`: UTF-8 only, no duplicate keys);
     errors are :class:`ParamsError` naming the file."""
     try:
         return thesis.load_yaml(path)
@@ -110,7 +114,9 @@ def load_yaml(path: Path | str) -> dict[str, Any]:
 
 
 def notebook_parameters(notebook: Path | str) -> dict[str, Any]:
-    """Names and default values of the notebook's ``parameters`` cell (see :func:`_notebook_parameters`);
+    """Names and defaults of a notebook's ``parameters`` cell.
+
+    Names and default values of the notebook's ``parameters`` cell (see :func:`_notebook_parameters`);
     read once per version of the file."""
     notebook = Path(notebook)
     try:
@@ -149,7 +155,9 @@ def _notebook_parameters(notebook: Path, mtime_ns: int, size: int) -> dict[str, 
 
 
 def _check_parameter_lines(nb, notebook: Path) -> None:
-    """papermill skips, with only a log warning, a parameter line holding more than one '=' (one in a
+    """Refuse a parameter line papermill would skip.
+
+    papermill skips, with only a log warning, a parameter line holding more than one '=' (one in a
     comment is enough); refuse it instead, naming the line."""
     for cell in nb.cells:
         if "parameters" in cell.get("metadata", {}).get("tags", []):
@@ -182,8 +190,11 @@ def _same_type(value: Any, default: Any) -> bool:
 
 
 def check_value(key: str, value: Any, default: Any, where: str) -> Any:
-    """``value`` for ``key`` if it has the default's type and passes its rule (:data:`rules.RULES`: finite
-    numbers within bounds, one of the choices, an address); else :class:`ParamsError` naming key, value, file."""
+    """``value`` for ``key``, checked against the default and the rules.
+
+    ``value`` for ``key`` if it has the default's type and passes its rule (:data:`rules.RULES`: finite
+    numbers within bounds, one of the choices, an address); else :class:`ParamsError` naming key, value,
+    file."""
     if not _same_type(value, default):
         raise ParamsError(
             f"{where}: {key} = {value!r} has type {_type_name(value)}; the notebook expects "
@@ -258,7 +269,9 @@ def resolve(
 
 
 def _check_profile_keys(shared: dict[str, Any], profile_file: Path, extra: list[Path]) -> None:
-    """Every key of a profile file must be a parameter of some notebook (or of ``extra`` notebooks), and its
+    """Check every key and value of a profile file.
+
+    Every key of a profile file must be a parameter of some notebook (or of ``extra`` notebooks), and its
     value must pass that parameter's check; errors name the profile file."""
     defaults: dict[str, Any] = {}
     for nb in [*sorted(paths.NOTEBOOKS.glob("*.ipynb")), *extra]:
@@ -298,7 +311,9 @@ def check_against_notebook(values: dict[str, Any], notebook: Path | str, where: 
 
 
 def current(notebook: str, namespace: dict[str, Any]) -> dict[str, Any]:
-    """The values of ``notebook``'s parameters as they stand in ``namespace`` (the kernel's ``globals()``),
+    """The notebook's parameters as they stand in the kernel, checked.
+
+    The values of ``notebook``'s parameters as they stand in ``namespace`` (the kernel's ``globals()``),
     checked like a parameter file, so an edited parameters cell in JupyterLab fails as early and as clearly
     as a bad file under ``make reproduce``."""
     nb = paths.NOTEBOOKS / f"{notebook}.ipynb"
@@ -331,8 +346,10 @@ def _resolved_text(params_file: Path, profile: str, values: dict[str, Any]) -> s
 def resolve_all(
     profile: str, outdir: Path | str, params_dir: Path | None = None, *, probe: bool = True
 ) -> list[str]:
-    """Check every run under every profile, then write ``<outdir>/<stem>.yaml`` for ``profile``, rewriting only
-    the files whose content changed (so Make rebuilds only those chapters). Nothing is written unless all
+    """Check every run file, then write the changed resolved files.
+
+    Check every run under every profile, then write ``<outdir>/<stem>.yaml`` for ``profile``, rewriting
+    only the files whose content changed (so Make rebuilds only those chapters). Nothing is written unless all
     pass: one bad file stops all, naming the key and the file. With ``probe``, every ``scheduler`` address of
     ``profile``'s runs must answer as a dask scheduler (:func:`rules.probe_scheduler`, a few seconds at most).
     Returns the stems rewritten."""

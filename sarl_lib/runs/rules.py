@@ -74,7 +74,9 @@ def _literal(cls_path: str, field: str) -> Callable[[], tuple[str, ...]]:
 
 
 def _protocols(reward: str | None = None, *, manual_only: bool = False) -> Callable[[], tuple[str, ...]]:
-    """Protocol names: the manual ones (``thesis.yaml``) and, unless ``manual_only``, the original computer-
+    """The protocol names a parameter may take.
+
+    Protocol names: the manual ones (``thesis.yaml``) and, unless ``manual_only``, the original computer-
     expert protocols they mirror (file stem without ``_manual.m``); only those of ``reward`` if given."""
 
     def choices() -> tuple[str, ...]:

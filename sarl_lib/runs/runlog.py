@@ -53,7 +53,9 @@ _EMPTY = {
 
 
 def write_start(path, *, floor_per_rollout_s, workers, **extra):
-    """(Re)write the run's log at ``path`` with its start line (the floor of one rollout in seconds, the
+    """(Re)write the run's log with its start line.
+
+    (Re)write the run's log at ``path`` with its start line (the floor of one rollout in seconds, the
     workers, the time, ``extra`` fields); returns the line as a dict."""
     rec = {
         "event": "start",
@@ -69,7 +71,9 @@ def write_start(path, *, floor_per_rollout_s, workers, **extra):
 
 
 def write_end(path, *, floor_per_rollout_s, **extra):
-    """Append the floor timed again after the run (``{"event": "end", ...}``) to the run's log at ``path``;
+    """Append the floor timed after the run to the log.
+
+    Append the floor timed again after the run (``{"event": "end", ...}``) to the run's log at ``path``;
     returns the line as a dict."""
     rec = {"event": "end", "time": time.time(), "floor_per_rollout_s": float(floor_per_rollout_s), **extra}
     with Path(path).open("a") as fh:
@@ -78,7 +82,9 @@ def write_end(path, *, floor_per_rollout_s, **extra):
 
 
 def write_sample(path, *, floor_per_rollout_s, **extra):
-    """Append a floor timed during the run (``{"event": "sample", ...}``, one ``O_APPEND`` write) to the run's
+    """Append a floor timed during the run to the log.
+
+    Append a floor timed during the run (``{"event": "sample", ...}``, one ``O_APPEND`` write) to the run's
     log at ``path``; returns the line as a dict."""
     rec = {
         "event": "sample",
@@ -113,7 +119,9 @@ def count_here():
 
 
 def read_log(path):
-    """The records of a run's log, in order; unreadable lines are skipped, a missing log gives []."""
+    """The records of a run's log, in order.
+
+    Unreadable lines are skipped, a missing log gives []."""
     try:
         lines = Path(path).read_text().splitlines()
     except OSError:

@@ -232,7 +232,9 @@ class _Plan:
         return [(self.cfgs[e][i], self.specs[e].expert, (e, i), self.specs[e].name) for e, i in self.todo]
 
     def keep(self, e: int, i: int, result: Any, cache_dir: Path | None) -> bool:
-        """Store trial i of spec e, unless the library is no longer the one its key hashes (False)."""
+        """Store one finished trial in the cache, if still valid.
+
+        Store trial i of spec e, unless the library is no longer the one its key hashes (False)."""
         if cache.library_hash(self.entry) != self.lib:  # the code that ran may not be the code hashed
             return False
         cache.store(self.keys[e][i], self.inputs[e][i], result, cache_dir)
