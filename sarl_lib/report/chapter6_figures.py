@@ -1,14 +1,20 @@
-"""The figures of one chapter-6 experiment (a :class:`sarl_lib.report.chapter6.Run`), each saved under
-``report/figures`` with the thesis's figure number in its name (``fig-6-N-<kind>``)."""
+"""The figures of one chapter-6 experiment, saved under ``report/figures``.
+
+Each takes the experiment's :class:`sarl_lib.runs.chapter6.Run` (and its record where it shows the typical
+trial) and has the thesis's figure number in its name (``fig-6-N-<kind>``)."""
 
 from __future__ import annotations
 
+from typing import Any, Mapping
+
 import numpy as np
 
-from sarl_lib.figures import reward as reward_plots
-from sarl_lib.figures import trajectories as plotting
-from sarl_lib.report.chapter6 import LABEL, Run, rater_comparisons, typical
-from sarl_lib.runs import trials as experiments
+from sarl_lib.figures import reward, trajectories
+from sarl_lib.figures.rater import rater_figure
+from sarl_lib.rating.compare import REFERENCE_LABELS
+from sarl_lib.report.chapter6 import rater_comparisons, typical
+from sarl_lib.runs import measures
+from sarl_lib.runs.chapter6 import LABEL, Run
 
 
 def draw_trajectories(run: Run) -> list[str]:
@@ -22,15 +28,15 @@ def draw_trajectories(run: Run) -> list[str]:
             ),
             f"PI^BB RL ({len(run.baseline)} trials)": run.baseline.final_trajs(),
         }
-        fig = plotting.trajectory_summary(
+        fig = trajectories.trajectory_summary(
             groups,
             run.task,
-            colours=dict(zip(groups, (plotting.COLOURS["sarl"], plotting.COLOURS["rl"]))),
+            colours=dict(zip(groups, (trajectories.COLOURS["sarl"], trajectories.COLOURS["rl"]))),
             title=f"Fig. 6-{run.section.figures['trajectories-' + kind]}: {run.section.title.lower()}, "
             f"{LABEL[kind]} reward model",
         )
         names.append(run.section.figure_name(f"trajectories-{kind}"))
-        plotting.save(fig, names[-1])
+        trajectories.save(fig, names[-1])
     return names
 
 
@@ -41,26 +47,27 @@ def _expert_reference(run: Run, kind: str, trial):
     ex, segmented = run.experts[kind], kind == "multi"
     return np.array(
         [
-            [experiments.noiseless_rating(ex, h["validation_traj"], s) for s in range(4)]
+            [measures.noiseless_rating(ex, h.traj, s) for s in range(4)]
             if segmented
-            else experiments.noiseless_rating(ex, h["validation_traj"])
+            else measures.noiseless_rating(ex, h.traj)
             for h in trial.history
         ]
     )
 
 
-def draw_convergence(run: Run) -> list[str]:
+def draw_convergence(run: Run, record: Mapping[str, Any]) -> list[str]:
     """Figs. 6-N+2, 6-N+3: the reward model's return of each validation rollout against the true return
-    (computer expert) or the expert's return, for the typical trial of each SARL method."""
+    (computer expert) or the expert's return, for the typical trial of each SARL method (``record``:
+    :func:`sarl_lib.report.chapter6.record` of ``run``)."""
     names = []
-    for kind, index in typical(run).items():
+    for kind, index in typical(record).items():
         trial, segmented, n = run.results[kind][index], kind == "multi", len(run.results[kind])
         number = run.section.figures[f"convergence-{kind}"]
         what = (
             f"trial {index} of {n} (median viapoint distance)" if n > 1 else f"trial {index} (the only one)"
         )
         if run.source[kind] == "computer":
-            fig = reward_plots.convergence_figure(
+            fig = reward.convergence_figure(
                 trial.history,
                 queries=trial.queries,
                 segmented=segmented,
@@ -68,7 +75,7 @@ def draw_convergence(run: Run) -> list[str]:
             )
         else:
             who = "simulated rater" if run.source[kind] == "simulated" else "human expert"
-            fig = reward_plots.expert_convergence_figure(
+            fig = reward.expert_convergence_figure(
                 trial.history,
                 trial.queries,
                 segmented=segmented,
@@ -79,33 +86,35 @@ def draw_convergence(run: Run) -> list[str]:
                 f"({'SIMULATED rater' if run.source[kind] == 'simulated' else who}), {what}",
             )
         names.append(run.section.figure_name(f"convergence-{kind}"))
-        plotting.save(fig, names[-1])
+        trajectories.save(fig, names[-1])
     return names
 
 
-def draw_reward_surfaces(run: Run) -> list[str]:
+def draw_reward_surfaces(run: Run, record: Mapping[str, Any]) -> list[str]:
     """Fig. 6-N+4: the multi GP's segment models after learning (none with variance features: four inputs)."""
     if "reward-surfaces-multi" not in run.section.figures:
         return []
-    index = typical(run)["multi"]
-    fig = reward_plots.reward_surfaces_figure(
+    index = typical(record)["multi"]
+    fig = reward.reward_surfaces_figure(
         run.results["multi"][index].model,
         task=run.task,
         queries=run.results["multi"][index].queries,
-        title=f"Fig. 6-{run.section.figures['reward-surfaces-multi']}: the multi GP reward model after learning "
+        title=f"Fig. 6-{run.section.figures['reward-surfaces-multi']}: the multi GP reward model after "
+        "learning "
         f"(trial {index}{run.tag('multi')})",
     )
     name = run.section.figure_name("reward-surfaces-multi")
-    plotting.save(fig, name)
+    trajectories.save(fig, name)
     return [name]
 
 
 def _curves(trials, key: str) -> np.ndarray:
-    return np.array([[h[key] for h in r.history] for r in trials], float)
+    return np.array([[getattr(h, key) for h in r.history] for r in trials], float)
 
 
 def draw_learning_curves(run: Run) -> list[str]:
-    """The viapoint distance (and viaplane SSE) of every update's validation rollout, mean ± std over trials."""
+    """The viapoint distance (and viaplane SSE) of every update's validation rollout, mean ± std over
+    trials."""
     keys = {"viapoint distance [m]": "viapoint_distance"}
     if run.task == "viapoint_viaplane":
         keys["viaplane SSE, samples 601-800 [m^2]"] = "viaplane_sse"
@@ -116,20 +125,19 @@ def draw_learning_curves(run: Run) -> list[str]:
         }
         for label, key in keys.items()
     }
-    fig = plotting.learning_curves(panels, ylabel="validation rollout")
+    fig = trajectories.learning_curves(panels, ylabel="validation rollout")
     fig.suptitle(f"Section {run.section.section}: {run.section.title.lower()}")
     name = f"ch6-{run.section.experiment}-learning-curves"
-    plotting.save(fig, name)
+    trajectories.save(fig, name)
     return [name]
 
 
 def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
-    """Per recorded session, its ratings against the noise-free simulated rater's of the same rollouts
+    """Draw each recorded session's ratings against the simulated rater's.
+
+    Per recorded session, its ratings against the noise-free simulated rater's of the same rollouts
     (``comparisons``: :func:`~sarl_lib.report.chapter6.rater_comparisons`, computed when not given); none
     where no session was recorded."""
-    from sarl_lib.figures.rater import rater_figure
-    from sarl_lib.rating.compare import REFERENCE_LABELS
-
     names = []
     for kind, comps in (rater_comparisons(run) if comparisons is None else comparisons).items():
         for c in comps:
@@ -137,16 +145,16 @@ def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
                 c, reference_label=REFERENCE_LABELS[c.reference], same_scale=c.reference == "simulated_human"
             )
             names.append(f"ch6-{run.section.experiment}-rater-{kind}-{c.session}")
-            plotting.save(fig, names[-1])
+            trajectories.save(fig, names[-1])
     return names
 
 
-def draw_figures(run: Run) -> list[str]:
+def draw_figures(run: Run, record: Mapping[str, Any]) -> list[str]:
     """Every figure of the experiment; returns their names."""
     return [
         *draw_trajectories(run),
-        *draw_convergence(run),
-        *draw_reward_surfaces(run),
+        *draw_convergence(run, record),
+        *draw_reward_surfaces(run, record),
         *draw_learning_curves(run),
         *draw_rater_comparison(run),
     ]

@@ -1,4 +1,5 @@
-"""Chapter 8 in the report: its record, Tables 8-1 ... 8-3, the verdict sentences and the index page's section.
+"""Chapter 8 in the report: its record, Tables 8-1 ... 8-3, the verdict sentences and the index page's
+section.
 
 The record ``report/results/ch8_beyond.json`` holds, per question (:data:`sarl_lib.runs.chapter8.QUESTIONS`)
 and group (the chapter-6 experiment and reward model it varies), every variant's per-trial measures
@@ -14,15 +15,16 @@ from __future__ import annotations
 import html
 import json
 import math
-import warnings
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 
 from sarl_lib import files, paths
-from sarl_lib.runs import chapter8 as ch8
-from sarl_lib.runs import trials as experiments
+from sarl_lib.report import stats, tables
+from sarl_lib.report.html import html_table
+from sarl_lib.runs import cache, chapter8, measures, params
 
 RECORD = "ch8_beyond.json"
 #: Measures compared by Welch tests: (key in the trial measures, column label).
@@ -36,52 +38,27 @@ SIGNIFICANT = 0.05
 
 
 def thesis_search(thesis_all: Mapping[str, Any]) -> dict[str, float]:
-    """The thesis's single-GP query count of Table 6-2 (mean, std over n = 20 trials) from
+    """The thesis's single-GP query count that question 3 tests against.
+
+    The thesis's single-GP query count of Table 6-2 (mean, std over n = 20 trials) from
     ``thesis_values.yaml``: what question 3 tests against."""
     col = thesis_all["table-6-2"]["columns"]["single_gp"]
     return {"mean": float(col["n_queries_mean"]), "std": float(col["n_queries_std"]), "n": 20}
 
 
 #: Table stems this module writes (the index shows them in its chapter-8 section).
-TABLE_STEMS = tuple(f"table-8-{n}" for n in ch8.TABLES.values())
-
-
-def welch(a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
-    """Welch's t statistic and two-sided p-value of mean(a) - mean(b) (scipy, unequal variances); NaN when
-    either side has fewer than two values or both have zero variance."""
-    from scipy import stats
-
-    a, b = (
-        np.asarray([x for x in a if x is not None], float),
-        np.asarray([x for x in b if x is not None], float),
-    )
-    if len(a) < 2 or len(b) < 2 or (a.var() == 0 and b.var() == 0):
-        return float("nan"), float("nan")
-    with warnings.catch_warnings():  # nearly equal samples: scipy warns of precision loss, the result stands
-        warnings.simplefilter("ignore", RuntimeWarning)
-        res = stats.ttest_ind(a, b, equal_var=False)
-    return float(res.statistic), float(res.pvalue)
-
-
-def welch_from_stats(
-    mean: float, std: float, n: int, t_mean: float, t_std: float, t_n: int
-) -> tuple[float, float]:
-    """Welch's test of a summary against the thesis's published mean ± std over ``t_n`` trials."""
-    from scipy import stats
-
-    if n < 2 or not (std > 0 or t_std > 0):
-        return float("nan"), float("nan")
-    res = stats.ttest_ind_from_stats(mean, std, n, t_mean, t_std, t_n, equal_var=False)
-    return float(res.statistic), float(res.pvalue)
+TABLE_STEMS = tuple(f"table-8-{n}" for n in chapter8.TABLES.values())
 
 
 def _ms(values: Sequence[Any]) -> tuple[float, float]:
     vals = [v for v in values if v is not None]
-    return experiments.mean_std(vals) if vals else (float("nan"), float("nan"))
+    return measures.mean_std(vals) if vals else (float("nan"), float("nan"))
 
 
 def summary(trials: Sequence[Mapping[str, Any]]) -> dict[str, float]:
-    """Mean and std over trials of each measure of the tables; segment shares averaged over the trials that
+    """Mean and std over trials of each measure of Tables 8-N.
+
+    Mean and std over trials of each measure of the tables; segment shares averaged over the trials that
     asked active queries."""
     out: dict[str, float] = {"n_trials": len(trials)}
     for key in (
@@ -105,28 +82,31 @@ def summary(trials: Sequence[Mapping[str, Any]]) -> dict[str, float]:
 
 
 def build_record(
-    variants: Sequence[ch8.Variant],
+    variants: Sequence[chapter8.Variant],
     trials: Mapping[str, Any],
     parameters: Mapping[str, Any],
     rates: Mapping[str, float],
 ) -> dict[str, Any]:
-    """The chapter-8 record from the variants and their trials (:func:`sarl_lib.runs.chapter8.run_variants`)."""
+    """The chapter-8 record from the variants and their trials
+    (:func:`sarl_lib.runs.chapter8.run_variants`)."""
     record: dict[str, Any] = {
         "parameters": dict(parameters),
         "queries_per_update": {k: float(v) for k, v in rates.items()},
         "questions": {},
     }
     for position, v in enumerate(variants):
-        q = record["questions"].setdefault(v.question, {"question": ch8.QUESTIONS[v.question], "groups": {}})
-        measures = [ch8.trial_measures(r) for r in trials[v.spec_name].results]
+        q = record["questions"].setdefault(
+            v.question, {"question": chapter8.QUESTIONS[v.question], "groups": {}}
+        )
+        per_trial = [chapter8.trial_measures(r) for r in trials[v.spec_name].results]
         q["groups"].setdefault(v.group, {})[v.name] = {
             "label": v.label,
             "position": position,
             "config": v.cfg.to_dict(),
-            "expert": experiments.config_dict(v.expert),
-            "trial_fn": experiments.function_name(v.trial_fn),
-            "trials": measures,
-            "summary": summary(measures),
+            "expert": cache.config_dict(v.expert),
+            "trial_fn": cache.function_name(v.trial_fn),
+            "trials": per_trial,
+            "summary": summary(per_trial),
         }
     return record
 
@@ -153,10 +133,10 @@ def ordered(variants: Mapping[str, Any]) -> list[tuple[str, Any]]:
 
 
 def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str, Any] | None = None):
-    """Table 8-N: one row per (group, variant); Welch tests against the group's ``thesis`` variant, and for
-    the search question also against the thesis's published queries (``thesis``: mean, std, n)."""
-    import pandas as pd
+    """Table 8-N of one question, with Welch tests.
 
+    Table 8-N: one row per (group, variant); Welch tests against the group's ``thesis`` variant, and for
+    the search question also against the thesis's published queries (``thesis``: mean, std, n)."""
     rows = []
     for group, variants in record["questions"][question]["groups"].items():
         ref = variants.get("thesis")
@@ -180,7 +160,7 @@ def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str
             row.update({f"share segment {k}": s[f"share_{k}"] for k in range(1, 5)})
             for key, label in TESTED:
                 t, p = (
-                    welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
+                    stats.welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
                     if ref and name != "thesis"
                     else (float("nan"), float("nan"))
                 )
@@ -188,13 +168,15 @@ def question_table(record: Mapping[str, Any], question: str, thesis: Mapping[str
             if question == "search":
                 row["searches stopped by the cap"] = s["searches_capped"]
                 if thesis:
-                    row["Welch t ratings vs thesis"], row["Welch p ratings vs thesis"] = welch_from_stats(
-                        s["n_ratings_mean"],
-                        s["n_ratings_std"],
-                        s["n_trials"],
-                        thesis["mean"],
-                        thesis["std"],
-                        thesis["n"],
+                    row["Welch t ratings vs thesis"], row["Welch p ratings vs thesis"] = (
+                        stats.welch_from_stats(
+                            s["n_ratings_mean"],
+                            s["n_ratings_std"],
+                            s["n_trials"],
+                            thesis["mean"],
+                            thesis["std"],
+                            thesis["n"],
+                        )
                     )
             rows.append(row)
     return pd.DataFrame(rows)
@@ -206,25 +188,29 @@ def save_tables(
     """Write ``table-8-N.{csv,md}`` for every question of the record."""
     written = []
     for question in record["questions"]:
-        n = ch8.TABLES[question]
+        n = chapter8.TABLES[question]
         caption = (
-            f"Table 8-{n}: {ch8.QUESTIONS[question]} Mean and std (N - 1) over trials of the final noiseless "
-            "rollout; ratings include the initial and the volunteered ones; shares are of the active queries; "
+            f"Table 8-{n}: {chapter8.QUESTIONS[question]} Mean and std (N - 1) over trials of the final "
+            "noiseless "
+            "rollout; ratings include the initial and the volunteered ones; shares are of the active "
+            "queries; "
             "Welch tests (two-sided) against the group's thesis variant."
         )
         df = question_table(record, question, thesis_search if question == "search" else None)
-        written += experiments.save_table(df, f"table-8-{n}", folder=folder, caption=caption)
+        written += tables.save_table(df, f"table-8-{n}", folder=folder, caption=caption)
     return written
 
 
-# -- verdicts ---------------------------------------------------------------------------------------------------
+# -- verdicts ------------------------------------------------------------------------------------------------
 def _finite(x: Any) -> bool:
-    """A number that is not NaN or infinite (a stored record holds NaN as null: None is not finite)."""
+    """A number that is neither NaN, infinite nor None.
+
+    A number that is not NaN or infinite (a stored record holds NaN as null: None is not finite)."""
     return x is not None and math.isfinite(x)
 
 
 def _f(x: float | None, digits: int = 2) -> str:
-    return experiments.format_number(float(x), digits) if _finite(x) else "n/a"
+    return tables.format_number(float(x), digits) if _finite(x) else "n/a"
 
 
 def _pct(x: float | None) -> str:
@@ -232,16 +218,18 @@ def _pct(x: float | None) -> str:
 
 
 def _change(v, ref, key, label, unit="") -> str:
-    t, p = welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
+    t, p = stats.welch([x[key] for x in v["trials"]], [x[key] for x in ref["trials"]])
     a, b = ref["summary"][f"{key}_mean"], v["summary"][f"{key}_mean"]
     sig = "" if not _finite(p) else (f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant"))
     return f"{label} {_f(a)} → {_f(b)}{unit}{sig}"
 
 
 def _focus(v, ref) -> str:
-    """ "<label> lowers the focus share from A to B (p = ..), at M more ratings per trial" or its negation."""
+    """Whether variant ``v`` lowers the focus share, and at what cost.
+
+    "<label> lowers the focus share from A to B (p = ..), at M more ratings per trial" or its negation."""
     a, b = ref["summary"]["focus_share_mean"], v["summary"]["focus_share_mean"]
-    _, p = welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
+    _, p = stats.welch([x["focus_share"] for x in v["trials"]], [x["focus_share"] for x in ref["trials"]])
     test = "" if not _finite(p) else f", p = {p:.2g}" + ("" if p < SIGNIFICANT else ", not significant")
     extra = v["summary"]["n_ratings_mean"] - ref["summary"]["n_ratings_mean"]
     cost = f"at {abs(extra):.1f} {'more' if extra >= 0 else 'fewer'} ratings per trial"
@@ -250,80 +238,93 @@ def _focus(v, ref) -> str:
     return f"{v['label']} does not lower the focus share ({_pct(a)} → {_pct(b)}{test}), {cost}"
 
 
+def _remedy_verdict(group: str, v: Mapping[str, Any], ref: Mapping[str, Any]) -> str:
+    """Question 1: the focus share, viapoint distance and viaplane SSE of ``v`` against the thesis's EPD."""
+    return (
+        f"{group}: {_focus(v, ref)}; "
+        + _change(v, ref, "viapoint_distance", "viapoint distance", " m")
+        + "; "
+        + _change(v, ref, "viaplane_sse_summary", "viaplane SSE", " m²")
+        + "."
+    )
+
+
+def _baseline_verdict(group: str, v: Mapping[str, Any], ref: Mapping[str, Any]) -> str:
+    """Question 2: the viapoint distance of baseline ``v`` against EPD's, at (about) equal ratings."""
+    _, p = stats.welch(
+        [x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]]
+    )
+    a, b = ref["summary"]["viapoint_distance_mean"], v["summary"]["viapoint_distance_mean"]
+    if not _finite(p):
+        verdict = "not testable (too few trials)"
+    elif p < SIGNIFICANT:
+        verdict = "EPD is more accurate" if a < b else "EPD is less accurate"
+    else:
+        verdict = "no significant difference"
+    return (
+        f"{group}: at {v['summary']['n_ratings_mean']:.1f} ratings "
+        f"(EPD {ref['summary']['n_ratings_mean']:.1f}), "
+        f"{v['label']} reaches a viapoint distance of {_f(b)} m against EPD's {_f(a)} m "
+        f"(Welch p = {p:.2g}): {verdict}."
+    )
+
+
+def _search_verdict(
+    group: str,
+    v: Mapping[str, Any],
+    ref: Mapping[str, Any],
+    max_evals: Any,
+    thesis_search: Mapping[str, Any] | None,
+) -> str:
+    """Question 3: the capped search's ratings against the search to the optimum and the thesis's."""
+    s, r = v["summary"], ref["summary"]
+    text = (
+        f"{group}: with the search stopped after {max_evals} evaluations the "
+        f"single GP needs {_f(s['n_ratings_mean'], 3)} ± {_f(s['n_ratings_std'], 3)} ratings (search to the "
+        f"optimum {_f(r['n_ratings_mean'], 3)} ± {_f(r['n_ratings_std'], 3)}"
+    )
+    if not thesis_search:
+        return text + ")."
+    _, p = stats.welch_from_stats(
+        s["n_ratings_mean"],
+        s["n_ratings_std"],
+        s["n_trials"],
+        thesis_search["mean"],
+        thesis_search["std"],
+        thesis_search["n"],
+    )
+    inside = abs(s["n_ratings_mean"] - thesis_search["mean"]) <= thesis_search["std"]
+    moved = stats.welch([x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]])[1]
+    explains = inside and _finite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
+    return text + (
+        f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "
+        + (
+            f"the cap stopped {_pct(s['searches_capped'])} of the searches: "
+            if _finite(s["searches_capped"])
+            else ""
+        )
+        + "the 100-evaluation search "
+        + ("explains" if explains else "does not explain")
+        + " Table 6-2's query count."
+    )
+
+
 def verdicts(record: Mapping[str, Any], thesis_search: Mapping[str, Any] | None = None) -> list[str]:
-    """One sentence per finding, every number from the record."""
+    """One sentence per finding, every number from the record.
+
+    Per question (remedies, baselines, search) and group, one per variant other than the group's thesis
+    variant, in the order the variants were defined."""
+    max_evals = record["parameters"].get("gp_max_evals")
+    sentence = {
+        "remedies": _remedy_verdict,
+        "baselines": _baseline_verdict,
+        "search": lambda group, v, ref: _search_verdict(group, v, ref, max_evals, thesis_search),
+    }
     out = []
-    qs = record["questions"]
-    for group, variants in qs.get("remedies", {}).get("groups", {}).items():
-        ref = variants["thesis"]
-        for name, v in ordered(variants):
-            if name != "thesis":
-                out.append(
-                    f"{group}: {_focus(v, ref)}; "
-                    + _change(v, ref, "viapoint_distance", "viapoint distance", " m")
-                    + "; "
-                    + _change(v, ref, "viaplane_sse_summary", "viaplane SSE", " m²")
-                    + "."
-                )
-    for group, variants in qs.get("baselines", {}).get("groups", {}).items():
-        ref = variants["thesis"]
-        for name, v in ordered(variants):
-            if name == "thesis":
-                continue
-            t, p = welch(
-                [x["viapoint_distance"] for x in v["trials"]], [x["viapoint_distance"] for x in ref["trials"]]
-            )
-            a, b = ref["summary"]["viapoint_distance_mean"], v["summary"]["viapoint_distance_mean"]
-            if not _finite(p):
-                verdict = "not testable (too few trials)"
-            elif p < SIGNIFICANT:
-                verdict = "EPD is more accurate" if a < b else "EPD is less accurate"
-            else:
-                verdict = "no significant difference"
-            out.append(
-                f"{group}: at {v['summary']['n_ratings_mean']:.1f} ratings (EPD {ref['summary']['n_ratings_mean']:.1f}), "
-                f"{v['label']} reaches a viapoint distance of {_f(b)} m against EPD's {_f(a)} m "
-                f"(Welch p = {p:.2g}): {verdict}."
-            )
-    for group, variants in qs.get("search", {}).get("groups", {}).items():
-        ref = variants["thesis"]
-        for name, v in ordered(variants):
-            if name == "thesis":
-                continue
-            s, r = v["summary"], ref["summary"]
-            text = (
-                f"{group}: with the search stopped after {record['parameters'].get('gp_max_evals')} evaluations the "
-                f"single GP needs {_f(s['n_ratings_mean'], 3)} ± {_f(s['n_ratings_std'], 3)} ratings (search to the "
-                f"optimum {_f(r['n_ratings_mean'], 3)} ± {_f(r['n_ratings_std'], 3)}"
-            )
-            if thesis_search:
-                _, p = welch_from_stats(
-                    s["n_ratings_mean"],
-                    s["n_ratings_std"],
-                    s["n_trials"],
-                    thesis_search["mean"],
-                    thesis_search["std"],
-                    thesis_search["n"],
-                )
-                inside = abs(s["n_ratings_mean"] - thesis_search["mean"]) <= thesis_search["std"]
-                moved = welch([x["n_ratings"] for x in v["trials"]], [x["n_ratings"] for x in ref["trials"]])[
-                    1
-                ]
-                explains = inside and _finite(p) and p >= SIGNIFICANT and moved < SIGNIFICANT
-                text += (
-                    f"; thesis {_f(thesis_search['mean'], 3)} ± {_f(thesis_search['std'], 3)}, Welch p = {p:.2g}); "
-                    + (
-                        f"the cap stopped {_pct(s['searches_capped'])} of the searches: "
-                        if _finite(s["searches_capped"])
-                        else ""
-                    )
-                    + "the 100-evaluation search "
-                    + ("explains" if explains else "does not explain")
-                    + " Table 6-2's query count."
-                )
-            else:
-                text += ")."
-            out.append(text)
+    for question, say in sentence.items():
+        for group, variants in record["questions"].get(question, {}).get("groups", {}).items():
+            ref = variants["thesis"]
+            out += [say(group, v, ref) for name, v in ordered(variants) if name != "thesis"]
     return out
 
 
@@ -340,18 +341,19 @@ COMPACT_P = ("viapoint distance", "viaplane SSE", "ratings", "focus share")
 
 
 def compact_table(df):
-    """Table 8-N narrowed for the index page (a 1024 px window): experiment and variant, trials, each measure
+    """Table 8-N narrowed for the index page.
+
+    Table 8-N narrowed for the index page (a 1024 px window): experiment and variant, trials, each measure
     as "mean ± std", and the Welch p-values against the thesis variant in one column."""
-    import pandas as pd
 
     def pm(row, mean_col):
         m, sd = row.get(mean_col), row.get(mean_col.replace(" mean", " std"))
         if m is None or not _finite(m):
             return ""
         return (
-            f"{experiments.format_number(m)} ± {experiments.format_number(sd)}"
+            f"{tables.format_number(m)} ± {tables.format_number(sd)}"
             if _finite(sd)
-            else experiments.format_number(m)
+            else tables.format_number(m)
         )
 
     rows = []
@@ -367,13 +369,10 @@ def compact_table(df):
 
 
 def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | None = None) -> str:
-    """The index page's chapter-8 section (HTML): the verdicts and, per question, the compact Table 8-N
-    (:func:`compact_table`) with links to the full table's CSV and Markdown files; empty without a record."""
-    import pandas as pd
+    """The index page's chapter-8 section (HTML).
 
-    from sarl_lib.report.html import html_table
-    from sarl_lib.runs import params
-
+    The verdicts and, per question, the compact Table 8-N (:func:`compact_table`) with links to the full
+    table's CSV and Markdown files; empty without a record."""
     report = Path(report or paths.report_dir())
     record = load_record(report / "results")
     if record is None:
@@ -385,11 +384,11 @@ def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | No
     ]
     out.append("</ul>")
     for question in record["questions"]:
-        name = f"table-8-{ch8.TABLES[question]}"
+        name = f"table-8-{chapter8.TABLES[question]}"
         csv = report / "tables" / f"{name}.csv"
         if csv.exists():
             out.append(
-                f"<h3>Table 8-{ch8.TABLES[question]}: {html.escape(ch8.QUESTIONS[question])}</h3>"
+                f"<h3>Table 8-{chapter8.TABLES[question]}: {html.escape(chapter8.QUESTIONS[question])}</h3>"
                 + html_table(compact_table(pd.read_csv(csv)))
                 + f"<p>Every column: <a href='tables/{name}.csv'>{name}.csv</a>, "
                 f"<a href='tables/{name}.md'>{name}.md</a>.</p>"

@@ -1,8 +1,11 @@
-"""``python -m sarl_lib.report tables | index | finish --started T --profile P | verdicts``: the end of
-``make reproduce`` (record the run's wall time, check the required tables, rewrite the index page)."""
+"""The report's command line, the last step of ``make reproduce``.
+
+``python -m sarl_lib.report tables | index | finish --started T --profile P | verdicts``: record the run's
+wall time, check the required tables, rewrite the index page."""
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -11,6 +14,7 @@ from sarl_lib.report.conclusions import verdict_counts
 from sarl_lib.report.index import write_index
 from sarl_lib.report.records import load_records
 from sarl_lib.report.tables import save_results_table
+from sarl_lib.runs import provenance
 
 #: The tables ``make reproduce`` must leave in report/tables (a contract with the users of the report).
 REQUIRED_TABLES = tuple(f"table-6-{n}" for n in range(1, 8))
@@ -25,17 +29,19 @@ def missing_tables(folder: Path | None = None) -> list[str]:
 
 
 def verdict_line(counts: dict[str, int] | None = None) -> str:
-    """ "5 holds, 3 partly, 2 does not hold, 2 not testable" (of :func:`verdict_counts`; "no conclusions
+    """The verdict counts of the conclusions as one line.
+
+    "5 holds, 3 partly, 2 does not hold, 2 not testable" (of :func:`verdict_counts`; "no conclusions
     checked" without records)."""
     counts = verdict_counts() if counts is None else counts
     return ", ".join(f"{n} {v}" for v, n in counts.items()) or "no conclusions checked"
 
 
 def finish(started: float, profile: str) -> dict[str, Any]:
-    """End of ``make reproduce``: record its wall time (:func:`sarl_lib.runs.provenance.record_reproduce`),
-    check that every required table exists, and rewrite the index page (which shows the run records)."""
-    from sarl_lib.runs import provenance
+    """End of ``make reproduce``: record, check the tables, rewrite the index.
 
+    End of ``make reproduce``: record its wall time (:func:`sarl_lib.runs.provenance.record_reproduce`),
+    check that every required table exists, and rewrite the index page (which shows the run records)."""
     rec = provenance.record_reproduce(started, profile)
     missing = missing_tables()
     if missing:
@@ -47,8 +53,6 @@ def finish(started: float, profile: str) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    import argparse
-
     parser = argparse.ArgumentParser(prog="python -m sarl_lib.report")
     sub = parser.add_subparsers(dest="what", required=True)
     sub.add_parser("tables", help="rewrite Tables 6-2 ... 6-7 from report/results")

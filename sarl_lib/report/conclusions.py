@@ -14,10 +14,10 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 
-import sarl_lib.report.prose as prose
-from sarl_lib.report.records import SARL, mean, sources, values
-from sarl_lib.runs import trials as experiments
+from sarl_lib.report import prose, stats, tables
+from sarl_lib.report.records import SARL, load_records, mean, sources, values
 from sarl_lib.thesis import SECTIONS
 
 COMPUTER = ("viapoint_computer", "viaplane_computer", "viaplane_var_computer")
@@ -28,7 +28,10 @@ Records = Mapping[str, Mapping[str, Any]]
 
 @dataclass(frozen=True)
 class Finding:
-    """What a check measured (text), its verdict, and a rule other than the claim's own (None: the claim's)."""
+    """What a check measured, and its verdict.
+
+    What a check measured (text), its verdict, and a rule other than the claim's own (None: the
+    claim's)."""
 
     measured: str
     verdict: str
@@ -37,7 +40,9 @@ class Finding:
 
 @dataclass(frozen=True)
 class Check:
-    """A conclusion (``key`` in conclusions.yaml), the records it needs (all of ``needs``, or any of
+    """One conclusion of the thesis and the function deciding it.
+
+    A conclusion (``key`` in conclusions.yaml), the records it needs (all of ``needs``, or any of
     ``needs_any``) and the function deciding it."""
 
     key: str
@@ -51,17 +56,8 @@ class Check:
         )
 
 
-def welch_t(a: Sequence[float], b: Sequence[float]) -> float:
-    """Welch's t statistic of mean(a) - mean(b) (NaN when a variance cannot be estimated)."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if len(a) < 2 or len(b) < 2:
-        return float("nan")
-    se = math.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b))
-    return float((a.mean() - b.mean()) / se) if se > 0 else float("nan")
-
-
 def _fmt(x: float, digits: int = 2) -> str:
-    return experiments.format_number(float(x), digits)
+    return tables.format_number(float(x), digits)
 
 
 def _all_any(ok: Sequence[bool]) -> str:
@@ -125,10 +121,11 @@ def rollouts(records: Records) -> Finding:
 
 def viapoint_single_vs_multi(records: Records) -> Finding:
     r = records["viapoint_computer"]
-    tq = welch_t(values(r, "multi", "n_queries"), values(r, "single", "n_queries"))
-    td = welch_t(values(r, "single", "viapoint_distance"), values(r, "multi", "viapoint_distance"))
+    tq, _ = stats.welch(values(r, "multi", "n_queries"), values(r, "single", "n_queries"))
+    td, _ = stats.welch(values(r, "single", "viapoint_distance"), values(r, "multi", "viapoint_distance"))
     measured = (
-        f"queries single {_fmt(mean(r, 'single', 'n_queries'), 3)} vs multi {_fmt(mean(r, 'multi', 'n_queries'), 3)} "
+        f"queries single {_fmt(mean(r, 'single', 'n_queries'), 3)} vs multi "
+        f"{_fmt(mean(r, 'multi', 'n_queries'), 3)} "
         f"(t = {tq:.1f}); distance single {_fmt(mean(r, 'single', 'viapoint_distance'))} vs multi "
         f"{_fmt(mean(r, 'multi', 'viapoint_distance'))} m (t = {td:.1f})"
     )
@@ -142,7 +139,7 @@ def segments_vs_whole(records: Records) -> Finding:
     for n in ("viaplane_computer", "viaplane_var_computer"):
         r = records[n]
         for key, unit in (("viapoint_distance", "m"), ("viaplane_sse_summary", "m^2")):
-            t = welch_t(values(r, "single", key), values(r, "multi", key))
+            t, _ = stats.welch(values(r, "single", key), values(r, "multi", key))
             similar.append(abs(t) < 2 if not math.isnan(t) else None)
             parts.append(
                 f"{_name(n)} {key.split('_')[0]}: single {_fmt(mean(r, 'single', key))} vs "
@@ -182,7 +179,8 @@ def pibb_better(records: Records) -> Finding:
         ok += [all(mean(r, "pibb", key) < mean(r, m, key) for m in SARL) for key in keys]
         parts.append(
             f"{_name(n)}: PI^BB {_fmt(mean(r, 'pibb', 'viapoint_distance'))} m vs "
-            f"{_fmt(mean(r, 'single', 'viapoint_distance'))} / {_fmt(mean(r, 'multi', 'viapoint_distance'))} m"
+            f"{_fmt(mean(r, 'single', 'viapoint_distance'))} / {_fmt(mean(r, 'multi', 'viapoint_distance'))} "
+            "m"
         )
     return Finding("; ".join(parts), _all_any(ok))
 
@@ -193,7 +191,8 @@ def variance_features_help(records: Records) -> Finding:
     for m in SARL:
         ok += [mean(b, m, key) < mean(a, m, key) for key in ("viaplane_sse_summary", "viapoint_distance")]
         parts.append(
-            f"{m} GP: SSE {_fmt(mean(a, m, 'viaplane_sse_summary'))} -> {_fmt(mean(b, m, 'viaplane_sse_summary'))} m^2, "
+            f"{m} GP: SSE {_fmt(mean(a, m, 'viaplane_sse_summary'))} -> "
+            f"{_fmt(mean(b, m, 'viaplane_sse_summary'))} m^2, "
             f"distance {_fmt(mean(a, m, 'viapoint_distance'))} -> {_fmt(mean(b, m, 'viapoint_distance'))} m"
         )
     wa, wb = a["parameters"].get("w_plane"), b["parameters"].get("w_plane")
@@ -260,10 +259,10 @@ CHECKS: tuple[Check, ...] = (
 
 
 def conclusions(records: Records):
-    """The thesis's conclusions as a DataFrame (#, claim, thesis, measured, rule, verdict), one row per
-    :data:`CHECKS` entry. Deterministic given the records."""
-    import pandas as pd
+    """The thesis's conclusions checked, one row per :data:`CHECKS` entry.
 
+    The thesis's conclusions as a DataFrame (#, claim, thesis, measured, rule, verdict), one row per
+    :data:`CHECKS` entry. Deterministic given the records."""
     rows = []
     for check in CHECKS:
         text = prose.claim(check.key)
@@ -283,12 +282,12 @@ def conclusions(records: Records):
 
 
 def verdict_counts(table=None, records: Records | None = None) -> dict[str, int]:
-    """``{verdict: number of conclusions}`` in :data:`VERDICTS` order (verdicts that occur only) -- of
+    """How many conclusions got each verdict.
+
+    ``{verdict: number of conclusions}`` in :data:`VERDICTS` order (verdicts that occur only) -- of
     ``table`` (a :func:`conclusions` table), else of the records under report/results (the make reproduce
     summary line, e.g. ``{"holds": 5, "partly": 3, ...}``)."""
     if table is None:
-        from sarl_lib.report.records import load_records
-
         table = conclusions(load_records() if records is None else records)
     counts = Counter(table["verdict"])
     return {v: counts[v] for v in VERDICTS if counts[v]}

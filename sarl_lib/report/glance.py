@@ -7,11 +7,16 @@ thesis's grey; a row reproduced with the simulated rater in place of a person ha
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+import matplotlib.pyplot as plt
+from matplotlib.lines import Line2D
+
+from sarl_lib import files
 from sarl_lib.figures import style
 from sarl_lib.report.records import METHOD_LABELS, METHODS, THESIS_COLUMNS, number
 from sarl_lib.runs import params
@@ -29,7 +34,9 @@ THESIS_COLOUR = style.METHOD_COLOURS["thesis"]
 
 @dataclass(frozen=True)
 class Point:
-    """One row of a panel: which table and method, the reproduced and the thesis's mean and std (NaN std:
+    """One row of a panel of the summary figure.
+
+    One row of a panel: which table and method, the reproduced and the thesis's mean and std (NaN std:
     none), and whether a simulated rater stood in for the person."""
 
     label: str
@@ -50,8 +57,10 @@ def _thesis(column: Mapping[str, Any], key: str) -> tuple[float, float]:
 def points(
     records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[str, Any] | None = None
 ) -> dict[str, list[Point]]:
-    """``{panel title: [Point ...]}`` over the records, in the thesis's table order; a measure a table does not
-    have, and all-zero rows (PI^BB asks no queries), are left out."""
+    """The summary figure's points per panel, in the thesis's order.
+
+    ``{panel title: [Point ...]}`` over the records, in the thesis's table order; a measure a table does
+    not have, and all-zero rows (PI^BB asks no queries), are left out."""
     thesis_all = thesis_all or params.thesis_values()
     out: dict[str, list[Point]] = {title: [] for title, *_ in PANELS}
     for name, record in records.items():
@@ -159,8 +168,6 @@ def glance_figure(records: Mapping[str, Mapping[str, Any]], thesis_all: Mapping[
         for h, lab in zip(*ax.get_legend_handles_labels()):
             keep.setdefault(lab, h)
     if any(p.simulated for rows in data.values() for p in rows):
-        from matplotlib.lines import Line2D
-
         keep["hollow, *: reproduced with the SIMULATED rater"] = Line2D(
             [],
             [],
@@ -179,12 +186,6 @@ def save_glance(
     records: Mapping[str, Mapping[str, Any]], folder: Path, thesis_all: Mapping[str, Any] | None = None
 ) -> Path:
     """Draw :func:`glance_figure` into ``<folder>/replication-at-a-glance.png`` (the index page's summary)."""
-    import io
-
-    import matplotlib.pyplot as plt
-
-    from sarl_lib import files
-
     fig = glance_figure(records, thesis_all)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)

@@ -15,17 +15,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+import pandas as pd
 from markupsafe import Markup, escape
 
-import sarl_lib.report.glance as glance
-import sarl_lib.report.pages as pages
-import sarl_lib.report.prose as prose
 from sarl_lib import files, paths
+from sarl_lib.report import glance, pages, prose
+from sarl_lib.report.chapter8 import index_section
 from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
 from sarl_lib.report.tables import FLAG, all_flagged, reproduced_column, results_table, table_caption
-from sarl_lib.runs import params
+from sarl_lib.runs import params, provenance
 from sarl_lib.thesis import SECTIONS
 
 CHAPTER_TITLES = {
@@ -87,7 +87,9 @@ class Block:
 
 
 def figure_chapter(name: str) -> tuple[int, float, str]:
-    """Sort key of a figure or table name: (chapter, number, name); chapter 99 when the name tells none."""
+    """Sort key of a figure or table name.
+
+    (chapter, number, name); chapter 99 when the name tells none."""
     m = re.match(r"(?:fig|table)-(\d+)-(\d+)", name)
     if m:
         return int(m.group(1)), float(m.group(2)), name
@@ -114,8 +116,6 @@ def _notebook_link(page: Page, stem: str) -> str:
 
 
 def _csv(path: Path):
-    import pandas as pd
-
     return pd.read_csv(path)
 
 
@@ -130,8 +130,6 @@ def short_measure(measure: str) -> str:
 
 def summary_facts(page: Page) -> dict[str, Any]:
     """The numbers of the summary: verdict counts, flagged cells, profile, trials, wall time, commit."""
-    from sarl_lib.runs import provenance
-
     flags = all_flagged(page.records, page.thesis)
     runs = provenance.reproduce_runs(page.report)
     state = provenance.git_state()
@@ -167,8 +165,6 @@ def render_summary(page: Page) -> dict[str, Any]:
 
 # -- chapter 6: one block per table ----------------------------------------------------------------------
 def _settings(record: Mapping[str, Any]) -> Markup:
-    import pandas as pd
-
     p = record["parameters"]
     rows = [{"setting": k, "value": str(p[k])} for k in SETTINGS if k in p]
     rows.insert(
@@ -231,7 +227,8 @@ def render_chapter6(page: Page) -> Block:
     intro = (
         "<p>Each reproduced number stands beside the thesis's. A red cell marked "
         f"{FLAG}"
-        " lies outside the thesis's mean ± one standard deviation; a green one inside; plain cells have no spread "
+        " lies outside the thesis's mean ± one standard deviation; a green one inside; plain cells have no "
+        "spread "
         "to compare with, or equal the thesis's count.</p>"
     )
     if t61.exists():
@@ -308,8 +305,6 @@ def render_decisions(page: Page) -> Block:
 
 
 def _provenance_rows(report: Path):
-    import pandas as pd
-
     rows = []
     for path in sorted(report.glob("**/*.provenance.json")):
         try:
@@ -333,10 +328,6 @@ def _provenance_rows(report: Path):
 
 
 def render_provenance(page: Page) -> Block:
-    import pandas as pd
-
-    from sarl_lib.runs import provenance
-
     body = []
     runs = provenance.reproduce_runs(page.report)
     if runs:
@@ -366,7 +357,8 @@ def render_provenance(page: Page) -> Block:
     if len(prov):
         body.append(
             Markup(
-                "<h3>Per notebook</h3><p>Details in <code>report/*.provenance.json</code>: commit, dirty tree, "
+                "<h3>Per notebook</h3><p>Details in <code>report/*.provenance.json</code>: commit, dirty "
+                "tree, "
                 "lock hash, solver, wall time of the run and trials computed or read from the cache.</p>"
             )
             + html_table(prov, css="wide")
@@ -378,8 +370,6 @@ def render_provenance(page: Page) -> Block:
 
 def render_chapter8(page: Page) -> Block:
     """Chapter 8's verdicts and Tables 8-N (:func:`sarl_lib.report.chapter8.index_section`)."""
-    from sarl_lib.report.chapter8 import index_section
-
     body = index_section(page.report, page.thesis) or "<p>No chapter-8 record yet.</p>"
     return Block("chapter8", "Chapter 8: beyond the thesis (Section 7-3's open questions)", Markup(body))
 
@@ -397,19 +387,24 @@ RENDERERS: tuple[Callable[[Page], Block], ...] = (
 
 
 def banner(profiles: list[str]) -> str:
-    """The "not the thesis's settings" banner (HTML) for a report built with a profile other than full."""
+    """The banner of a report built with another profile than full.
+
+    The "not the thesis's settings" banner (HTML) for a report built with a profile other than full."""
     other = [p for p in profiles if p != "full"]
     if not other:
         return ""
     style = "background:#fff3cd;border:1px solid #e0b400;padding:.45em .8em;margin:.4em 0;border-radius:4px"
     return (
-        f"<div class='banner' role='note' style='{style}'><strong>Profile {escape(', '.join(other))}: not the "
-        "thesis's settings.</strong> Fewer trials and updates than the thesis: these numbers check the pipeline, "
+        f"<div class='banner' role='note' style='{style}'><strong>Profile {escape(', '.join(other))}: not "
+        "the "
+        "thesis's settings.</strong> Fewer trials and updates than the thesis: these numbers check the "
+        "pipeline, "
         "they do not test the thesis (<code>make reproduce PROFILE=full</code> does).</div>"
     )
 
 
 def _template():
+    # late: jinja2 is needed only to render the page, not by the modules that import this one
     import jinja2
 
     env = jinja2.Environment(

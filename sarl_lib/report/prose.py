@@ -17,6 +17,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
+
 from sarl_lib import paths, thesis
 
 FILE = "conclusions.yaml"
@@ -30,7 +32,9 @@ class ProseError(ValueError):
 
 @dataclass(frozen=True)
 class Claim:
-    """One conclusion of the thesis: what it says, where, and the rule that decides it (``{name}`` fields
+    """One conclusion of the thesis and the rule that decides it.
+
+    One conclusion of the thesis: what it says, where, and the rule that decides it (``{name}`` fields
     filled from :func:`numbers`)."""
 
     key: str
@@ -41,7 +45,9 @@ class Claim:
 
 @dataclass(frozen=True)
 class Discrepancy:
-    """A point where the thesis's text and the original code (facts §9) differ, and what this project does."""
+    """A point where the thesis's text and the original code differ.
+
+    A point where the thesis's text and the original code (facts §9) differ, and what this project does."""
 
     point: str
     thesis: str
@@ -147,8 +153,6 @@ def captions() -> dict[str, str]:
 
 def discrepancy_table():
     """:func:`discrepancies` as a DataFrame (columns point, thesis, original code, project follows, how)."""
-    import pandas as pd
-
     return pd.DataFrame(
         [
             {

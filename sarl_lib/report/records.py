@@ -4,11 +4,11 @@
 A record holds only what the trials decide (no wall times, no dates): two cold runs, or runs with one or two
 workers, give byte-identical files. Layout::
 
-    {"experiment", "section", "table", "parameters",
-     "methods": {"single" | "multi" | "pibb": {"source", "config", "expert", "sessions", "trials", "summary"}}}
+    {"experiment", "section", "table", "parameters", "methods": {"single" | "multi" | "pibb": {"source",
+     "config", "expert", "sessions", "trials", "summary"}}}
 
-``trials`` holds :func:`sarl_lib.runs.trials.trial_measures` of each trial, ``summary`` their
-:func:`~sarl_lib.runs.trials.measures_summary`. NaN is written as null (strict JSON).
+``trials`` holds :func:`sarl_lib.runs.measures.trial_measures` of each trial, ``summary`` their
+:func:`~sarl_lib.runs.measures.measures_summary`. NaN is written as null (strict JSON).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sarl_lib import files, paths
-from sarl_lib.runs import trials as experiments
+from sarl_lib.runs import measures
 from sarl_lib.thesis import SECTIONS
 
 METHODS = ("single", "multi", "pibb")
@@ -55,14 +55,14 @@ def method_record(
     the programmed return)."""
     if source not in SOURCE_LABELS:
         raise ValueError(f"source must be one of {', '.join(map(repr, SOURCE_LABELS))}; got {source!r}")
-    measures = [experiments.trial_measures(r) for r in results]
+    trials = [measures.trial_measures(r) for r in results]
     return {
         "source": source,
         "config": files.plain(config, nan="none"),
         "expert": files.plain(expert, nan="none"),
         "sessions": list(sessions),
-        "trials": measures,
-        "summary": experiments.measures_summary(measures),
+        "trials": trials,
+        "summary": measures.measures_summary(trials),
     }
 
 
@@ -117,7 +117,9 @@ def mean(record: Mapping[str, Any], method: str, key: str) -> float:
 
 
 def typical_trial(trials: Sequence[Mapping[str, Any]]) -> int:
-    """Index of the trial with the median viapoint distance (the lower median for an even number): the
+    """Index of the trial with the median viapoint distance.
+
+    Index of the trial with the median viapoint distance (the lower median for an even number): the
     typical run whose convergence and reward surfaces the figures show."""
     order = sorted(range(len(trials)), key=lambda i: (trials[i]["viapoint_distance"], i))
     return order[(len(order) - 1) // 2]

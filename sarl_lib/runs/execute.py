@@ -1,11 +1,14 @@
-"""The notebook executor of ``make reproduce``: one notebook per call, never a half-run one left as done.
+"""The notebook executor of ``make reproduce``: one notebook per call.
+
+A half-run notebook is never left as done.
 
 ``python -m sarl_lib.runs.execute run --stem STEM --notebook NB --params P --output OUT --log LOG`` runs
-papermill on ``NB`` with the resolved parameters ``P`` into a temporary file beside ``OUT`` and moves it
-into place only when every cell succeeded. A failed or interrupted run (SIGINT to the process group, as
-Ctrl-C in Make sends, or SIGTERM) removes the temporary file and the old ``OUT``, so Make rebuilds exactly
-the notebooks that did not finish; a failed one leaves its traceback in ``LOG`` and the cells it ran in
-``LOG`` with the suffix ``.failed.ipynb`` (beside the log, never a target). A kernel that fails to start on a ZMQ port clash is retried once.
+papermill on ``NB`` with the resolved parameters ``P`` into a temporary file beside ``OUT`` and moves it into
+place only when every cell succeeded. A failed or interrupted run (SIGINT to the process group, as Ctrl-C in
+Make sends, or SIGTERM) removes the temporary file and the old ``OUT``, so Make rebuilds exactly the notebooks
+that did not finish; a failed one leaves its traceback in ``LOG`` and the cells it ran in ``LOG`` with the
+suffix ``.failed.ipynb`` (beside the log, never a target). A kernel that fails to start on a ZMQ port clash is
+retried once.
 
 Output: two lines on the terminal per notebook, when it starts and when it ends
 (``[3/12] ch6 viaplane_computer: 40 trials, 38 s``), and, on a terminal, one status line with a progress
@@ -22,6 +25,7 @@ disabled, so the executed notebooks hold no progress bars.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import logging
 import os
@@ -33,8 +37,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from sarl_lib import files, paths
-from sarl_lib.runs import params
-from sarl_lib.sim import runlog
+from sarl_lib.runs import floor, params, runlog
 
 #: Seconds between two plain progress lines of one notebook when stderr is not a terminal (a line is printed
 #: only when trials finished since the last one).
@@ -120,6 +123,7 @@ def _watch(console: Console, progress: Path, stop: threading.Event) -> None:
 
 
 def _papermill(args: argparse.Namespace, values: dict[str, Any], tmp: Path) -> None:
+    # late: papermill pulls in nbconvert and jupyter_client; the summary command does not need it
     import papermill
 
     papermill.execute_notebook(
@@ -136,7 +140,9 @@ def _papermill(args: argparse.Namespace, values: dict[str, Any], tmp: Path) -> N
 
 
 def _redirect(log: Path) -> TextIO:
-    """Point fds 1 and 2 (inherited by the kernel) and Python's streams at ``log``; return the terminal."""
+    """Point this process's output at ``log``; return the terminal.
+
+    Point fds 1 and 2 (inherited by the kernel) and Python's streams at ``log``; return the terminal."""
     terminal = os.fdopen(os.dup(2), "w", buffering=1)
     log.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
@@ -167,9 +173,7 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _interrupt)
     os.environ.update({"SARL_PROGRESS_FILE": str(progress.resolve()), "TQDM_DISABLE": "1"})
     values = params.load_yaml(args.params)
-    if os.environ.get(runlog.LOG_ENV):  # one more timing of the run's floor (sarl_lib.sim.runlog)
-        from sarl_lib.sim import floor
-
+    if os.environ.get(runlog.LOG_ENV):  # one more timing of the run's floor (sarl_lib.runs.runlog)
         floor.sample_log()
     for stale in (output, tmp, progress, log.with_suffix(".failed.ipynb")):
         stale.unlink(missing_ok=True)
@@ -227,8 +231,6 @@ def _first_line(exc: BaseException) -> str:
 
 def verdict_counts(report: Path) -> dict[str, int]:
     """Counts of the ``verdict`` column of ``report/tables/ch7-conclusions.csv`` (empty if absent)."""
-    import csv
-
     table = report / "tables" / "ch7-conclusions.csv"
     if not table.is_file():
         return {}

@@ -11,7 +11,7 @@ vertical x-y plane (gravity along -y, q1 measured from +x), parameters of the or
 
 Modules: ``config`` (ArmConfig), ``kinematics`` (FK, Jacobian, both IKs, the joint reference),
 ``dynamics`` (equations of motion, the controller), ``plant`` (the shared run API and rollout record),
-``analytic``, ``arm``, ``floor`` and ``runlog`` (the pybullet floor of a run and the rollouts it simulated).
+``analytic`` and ``arm``.
 """
 
 from sarl_lib.sim.analytic import AnalyticArm
