@@ -15,9 +15,9 @@ from matplotlib.colors import to_hex
 from matplotlib.ticker import NullFormatter
 
 from sarl_lib import tasks
-from sarl_lib.figures import reward as rp
-from sarl_lib.figures import style
-from sarl_lib.figures import trajectories as plotting
+from sarl_lib.figures import convergence, curves, style, trajectories
+from sarl_lib.rating.canvas import QueryFigure
+from sarl_lib.rating.plots import final_figure
 from sarl_lib.records import RatedQuery, Validation
 
 M = style.METHOD_COLOURS
@@ -60,7 +60,7 @@ def test_trajectory_summary_and_single_runs_draw_each_method_in_its_colour():
         "PI^BB RL (2 trials)": trajs(2, 0.05),
         "SARL single GP (2 trials)": trajs(2, 0.1),
     }
-    fig = plotting.trajectory_summary(groups, "viapoint_viaplane")
+    fig = trajectories.trajectory_summary(groups, "viapoint_viaplane")
     for ax in fig.axes:
         lines = colours_of(ax)
         assert lines["average SARL multi GP (2 trials)"] == M["multi"].lower()
@@ -68,7 +68,7 @@ def test_trajectory_summary_and_single_runs_draw_each_method_in_its_colour():
         assert lines["average SARL single GP (2 trials)"] == M["single"].lower()
     assert colours_of(fig.axes[0])["reference viapoint"] == style.VIAPOINT_COLOUR.lower()
     assert colours_of(fig.axes[0])["reference viaplane"] == style.VIAPLANE_COLOUR.lower()
-    fig = rp.trajectories_figure({"single GP": trajs(1)[0], "multi GP": trajs(1, 0.1)[0]})
+    fig = trajectories.trajectories_figure({"single GP": trajs(1)[0], "multi GP": trajs(1, 0.1)[0]})
     assert {"single GP": M["single"].lower(), "multi GP": M["multi"].lower()}.items() <= colours_of(
         fig.axes[0]
     ).items()
@@ -81,7 +81,7 @@ def test_learning_curves_colour_by_method_with_the_thesis_reference_and_decade_l
             "PI^BB RL": np.full((1, 6), 0.05),
         }
     }
-    fig = plotting.learning_curves(panels, reference={"viapoint distance [m]": 0.02})
+    fig = curves.learning_curves(panels, reference={"viapoint distance [m]": 0.02})
     (ax,) = fig.axes
     lines = colours_of(ax)
     assert lines["average SARL single GP (3 trials)"] == M["single"].lower()
@@ -91,6 +91,29 @@ def test_learning_curves_colour_by_method_with_the_thesis_reference_and_decade_l
     assert [c.get_label() for c in bands] == ["std SARL single GP"]  # one trial: no band
     assert isinstance(ax.yaxis.get_minor_formatter(), NullFormatter)
     assert ax.get_legend() is None and fig.legends  # the legend sits outside the panels
+
+
+@pytest.mark.parametrize("band, scale", [("std", 1.0), ("se", 1.0 / np.sqrt(4))])
+def test_learning_curves_draw_a_std_or_standard_error_band_clipped_on_a_log_axis(band, scale):
+    values = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0], [7.0, 8.0]]) * 1e-2
+    fig = curves.learning_curves({"distance": {"SARL single GP": values}}, band=band)
+    (poly,) = [c for c in fig.axes[0].collections if isinstance(c, PolyCollection)]
+    assert poly.get_label() == f"{curves.BAND_NAMES[band]} SARL single GP"
+    half = values.std(axis=0, ddof=1) * scale
+    top = poly.get_paths()[0].vertices[:, 1].max()
+    assert top == pytest.approx((values.mean(axis=0) + half).max())
+    low = poly.get_paths()[0].vertices[:, 1].min()
+    assert low == pytest.approx(max((values.mean(axis=0) - half).min(), values.min()))
+    with pytest.raises(ValueError, match="band"):
+        curves.learning_curves({"distance": {"x": values}}, band="sem")
+
+
+def test_save_writes_png_and_pdf_atomically(tmp_path):
+    fig = trajectories.task_figure("viapoint")
+    written = trajectories.save(fig, "task", folder=tmp_path)
+    assert [p.name for p in written] == ["task.png", "task.pdf"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["task.pdf", "task.png"]  # no temporary file left
+    assert written[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and written[1].read_bytes()[:4] == b"%PDF"
 
 
 def history(n):
@@ -117,7 +140,7 @@ def history(n):
 
 @pytest.mark.parametrize("segmented", [False, True])
 def test_convergence_model_line_has_the_colour_of_its_layout(segmented):
-    fig = rp.convergence_figure(history(4), segmented=segmented)
+    fig = convergence.convergence_figure(history(4), segmented=segmented)
     for ax in fig.axes:
         lines = colours_of(ax)
         assert lines["reward model return"] == M["multi" if segmented else "single"].lower()
@@ -130,7 +153,7 @@ def test_a_segment_whose_ratings_are_all_equal_gets_no_band_and_a_readable_axis(
         for i in range(3)
         for s in range(4)
     ]
-    fig = rp.convergence_figure(history(4), queries=queries, segmented=True)
+    fig = convergence.convergence_figure(history(4), queries=queries, segmented=True)
     for s, ax in enumerate(fig.axes[:4]):
         bands = [c for c in ax.collections if isinstance(c, PolyCollection)]
         assert len(bands) == (1 if s == VIA_SEG else 0)
@@ -139,24 +162,23 @@ def test_a_segment_whose_ratings_are_all_equal_gets_no_band_and_a_readable_axis(
             assert high - low > 1e-3  # not the ~1e-6 range of the flat GP's std
 
 
-def test_chapter_8_variants_take_their_method_colour_first_then_the_variant_colours():
-    from sarl_lib.figures import chapter8
-
+def test_variants_take_their_method_colour_first_then_the_variant_colours():
     rng = np.random.default_rng(3)
-    curves = {
+    panel_curves = {
         "viapoint_computer multi: viapoint distance [m]": {
             "EPD (thesis)": rng.uniform(0.01, 0.1, (3, 5)),
             "random": rng.uniform(0.01, 0.1, (3, 5)),
         },
         "viapoint_computer single: viapoint distance [m]": {"EPD (thesis)": rng.uniform(0.01, 0.1, (3, 5))},
     }
-    fig = chapter8.learning_curves(curves)
+    fig = curves.learning_curves(panel_curves, band="se", colour_by="variant")
     multi, single = fig.axes[:2]
     assert colours_of(multi) == {
-        "EPD (thesis) (3)": M["multi"].lower(),
-        "random (3)": style.VARIANT_COLOURS[0].lower(),
+        "average EPD (thesis) (3 trials)": M["multi"].lower(),
+        "average random (3 trials)": style.VARIANT_COLOURS[0].lower(),
     }
-    assert colours_of(single) == {"EPD (thesis) (3)": M["single"].lower()}
+    assert colours_of(single) == {"average EPD (thesis) (3 trials)": M["single"].lower()}
+    assert multi.get_legend() is not None  # variants: one legend per panel
     assert fig.get_size_inches()[0] == style.WIDTH and isinstance(
         multi.yaxis.get_minor_formatter(), NullFormatter
     )
@@ -164,9 +186,6 @@ def test_chapter_8_variants_take_their_method_colour_first_then_the_variant_colo
 
 
 def test_the_rating_window_draws_in_the_report_colours():
-    from sarl_lib.rating.canvas import QueryFigure
-    from sarl_lib.rating.plots import final_figure
-
     traj = trajs(1)[0]
     q = QueryFigure("viapoint_viaplane", variance=True)
     q.update(traj, None, [(trajs(1, 0.05)[0], 4.0)], "query 1")

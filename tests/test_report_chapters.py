@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from sarl_lib import gp, gp_search, report
-from sarl_lib.figures.acquisition import EPDBreakdown, EPDRound, EPDWalkthrough
+from sarl_lib.runs.walkthrough import EPDBreakdown, EPDRound, EPDWalkthrough
 
 approx = pytest.approx
 TR, LB = "trust-region-cvxpy", "lbfgsb"

@@ -1,4 +1,4 @@
-"""Figures of the reward model (sarl_lib.reward_plots): the artists each figure must hold, on small fitted
+"""Figures of the reward model (sarl_lib.figures): the artists each figure must hold, on small fitted
 models over synthetic trajectories, and the data helpers against the library functions they summarise."""
 
 from __future__ import annotations
@@ -12,14 +12,15 @@ import numpy as np
 import pytest
 from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.container import BarContainer, ErrorbarContainer
-from matplotlib.lines import Line2D
 
 from sarl_lib import epd, features, gp, gp_search, pibb, seeding, tasks
 from sarl_lib.experts import ComputerExpert, ExpertConfig
-from sarl_lib.figures import reward as rp
+from sarl_lib.figures import acquisition, convergence, gp_fit, segments, trajectories
 from sarl_lib.learner import Learner, LearnerConfig, run_trial
 from sarl_lib.records import RatedQuery, Validation
-from sarl_lib.reward_models import MultiGPModel, SingleGPModel
+from sarl_lib.report import model_inputs
+from sarl_lib.reward_models import MultiGPModel, SingleGPModel, empty_model
+from sarl_lib.runs import demonstrations, search_comparison, walkthrough
 
 H = 10.0
 VIA_SEG = tasks.segment_of(tasks.VIAPOINT_SAMPLE)
@@ -55,7 +56,7 @@ def single(data):
 
 @pytest.fixture(scope="module")
 def multi(data):
-    """A multi-GP model whose first 10 points per segment are 'initial' and the last 4 (segment 2) 'active'."""
+    """A multi-GP model: 10 'initial' points per segment, then 4 'active' ones in segment 2."""
     demos, ratings, _ = data
     model, queries = MultiGPModel.empty(False), []
     for i, traj in enumerate(demos[:10]):
@@ -96,7 +97,7 @@ def close_all():
 
 # -- segments and features ----------------------------------------------------------------------------------
 def test_segment_bounds_tile_the_trajectory():
-    bounds = rp.segment_bounds()
+    bounds = segments.segment_bounds()
     assert bounds[0][0] == 0.0 and bounds[-1][1] == pytest.approx(8.0)
     assert all(np.isclose(a[1], b[0]) for a, b in zip(bounds, bounds[1:]))
     assert [b[0] for b in bounds[1:]] == pytest.approx([2.0, 4.0, 6.0])
@@ -104,7 +105,7 @@ def test_segment_bounds_tile_the_trajectory():
 
 def test_segmentation_figure_marks_boundaries_and_every_segment_mean(data):
     trajs = data[0][:2]
-    fig = rp.segmentation_figure(trajs, labels=["a", "b"])
+    fig = segments.segmentation_figure(trajs, labels=["a", "b"])
     axes = fig.axes
     assert len(axes) == 3
     for ax in axes[:2]:
@@ -121,22 +122,22 @@ def test_segmentation_figure_marks_boundaries_and_every_segment_mean(data):
 
 def test_return_vs_features_figure_has_one_panel_per_feature(data):
     demos, ratings, _ = data
-    fig = rp.return_vs_features_figure(demos, ratings)
+    fig = segments.return_vs_features_figure(demos, ratings)
     assert len(fig.axes) == 2 * 4
-    corr = rp.correlations(demos, ratings)
+    corr = model_inputs.correlations(demos, ratings)
     names = features.feature_names(False)
     for ax, name in zip(fig.axes, names):
         assert len(ax.collections) == 1 and len(ax.collections[0].get_offsets()) == len(demos)
         assert f"{corr[name]:+.2f}" in ax.get_title()
-    assert len(rp.return_vs_features_figure(demos, ratings, variance=True).axes) == 4 * 4
+    assert len(segments.return_vs_features_figure(demos, ratings, variance=True).axes) == 4 * 4
     close_all()
 
 
 def test_linear_r2_is_one_for_a_linear_return_and_less_for_the_viapoint_bowl(data):
     demos, _, _ = data
     X = features.single_gp_inputs(features.segment_features(demos, False))
-    assert rp.linear_r2(demos, X @ np.arange(1.0, 9.0) + 0.3) == pytest.approx(1.0, abs=1e-10)
-    assert rp.linear_r2(demos, true_r(demos)) < 1.0
+    assert model_inputs.linear_r2(demos, X @ np.arange(1.0, 9.0) + 0.3) == pytest.approx(1.0, abs=1e-10)
+    assert model_inputs.linear_r2(demos, true_r(demos)) < 1.0
 
 
 @pytest.mark.parametrize(
@@ -144,26 +145,30 @@ def test_linear_r2_is_one_for_a_linear_return_and_less_for_the_viapoint_bowl(dat
     [("single", False, 1, 8), ("single", True, 1, 16), ("multi", False, 4, 2), ("multi", True, 4, 4)],
 )
 def test_model_layout_reads_the_model(kind, variance, n_gps, dim):
-    from sarl_lib.reward_models import empty_model
-
-    layout = rp.model_layout(empty_model(kind, variance))
+    layout = model_inputs.model_layout(empty_model(kind, variance))
     assert (layout["layout"], layout["n_gps"], layout["input_dim"]) == (kind, n_gps, dim)
     assert layout["n_hyperparameters"] == dim + 2
 
 
-# -- GP fit and the hyperparameter search ------------------------------------------------------------------------
+# -- GP fit and the hyperparameter search --------------------------------------------------------------------
 def test_gp_fit_figure_draws_both_sets_per_posterior_and_one_bar_per_input(single, data):
     _, _, batch = data
     post = single.gp.post
     posts = {"a": post, "b": gp.posterior(post.X, post.y, post.log_params + 0.1)}
     X_test = single.inputs(batch)
-    fig = rp.gp_fit_figure(posts, X_test, true_r(batch), input_names=features.feature_names(False))
+    fig = gp_fit.gp_fit_figure(
+        posts,
+        X_test,
+        true_r(batch),
+        spread=model_inputs.input_spread(post.X),
+        input_names=features.feature_names(False),
+    )
     parity, relevance = fig.axes
     bars = [c for c in parity.containers if isinstance(c, ErrorbarContainer)]
     assert len(bars) == 2 * len(posts)
     assert sorted(len(c.lines[0].get_xdata()) for c in bars) == sorted([len(post.y), len(batch)] * 2)
     assert [len(c) for c in relevance.containers if isinstance(c, BarContainer)] == [8, 8]
-    expected = np.log10(np.exp(post.log_params[:8]) / rp.input_spread(post.X))
+    expected = np.log10(np.exp(post.log_params[:8]) / model_inputs.input_spread(post.X))
     heights = [p.get_height() for p in relevance.containers[0]]
     np.testing.assert_allclose(heights, expected)
     bound_lines = [ln for ln in relevance.get_lines() if ln.get_linestyle() == ":"]
@@ -177,7 +182,7 @@ def test_compare_searches_fits_every_combination_from_the_same_starts(data):
     demos, ratings, _ = data
     F = features.segment_features(demos, False)
     datasets = {"seg": (F[:, VIA_SEG], ratings), "zeros": (F[:, 0], np.zeros(len(ratings)))}
-    rows, fits = rp.compare_searches(datasets, restarts=(0, 2), max_iter=100, seed=3)
+    rows, fits = search_comparison.compare_searches(datasets, restarts=(0, 2), max_iter=100, seed=3)
     assert len(rows) == len(fits) == 2 * 2 * 2
     for name in datasets:
         lmls = [fits[(name, m, 0)].lml for m in gp_search.METHODS]
@@ -199,22 +204,22 @@ def test_bound_sides_and_hyperparameter_rows_agree_with_the_fit(data):
     demos, ratings, _ = data
     X = features.segment_features(demos, False)[:, 0]
     y = np.zeros(len(ratings))
-    _, fits = rp.compare_searches({"zeros": (X, y)}, methods=("lbfgsb",), max_iter=100)
+    _, fits = search_comparison.compare_searches({"zeros": (X, y)}, methods=("lbfgsb",), max_iter=100)
     fit = fits[("zeros", "lbfgsb", 0)]
-    sides = rp.bound_sides(X, y, fit)
+    sides = search_comparison.bound_sides(X, y, fit)
     assert sorted(sides["lower"] + sides["upper"]) == sorted(fit.at_bounds)
-    rows = rp.hyperparameter_rows(X, y, {"fit": fit})
+    rows = search_comparison.hyperparameter_rows(X, y, {"fit": fit})
     assert [r["hyperparameter"] for r in rows] == list(gp.hyperparameter_names(2))
     for r, name in zip(rows, gp.hyperparameter_names(2)):
         assert r["lower bound"] <= r["fit"] * (1 + 1e-12) and r["fit"] <= r["upper bound"] * (1 + 1e-12)
         assert r["fit on bound"] == (name in fit.at_bounds)
 
 
-# -- EPD ----------------------------------------------------------------------------------------------------------
+# -- EPD -----------------------------------------------------------------------------------------------------
 def test_epd_breakdown_is_made_of_the_library_quantities(single, multi, data):
     _, _, batch = data
     for model, S in ((single, 1), (multi[0], 4)):
-        br = rp.epd_breakdown(model, batch, H)
+        br = walkthrough.epd_breakdown(model, batch, H)
         np.testing.assert_allclose(br.epd, epd.expected_policy_divergence(model, batch, batch, H))
         np.testing.assert_allclose(br.current, pibb.weights(model.returns(batch), H))
         assert br.sigma_weights.shape == (len(batch), S, 2, len(batch))
@@ -228,12 +233,12 @@ def test_epd_breakdown_is_made_of_the_library_quantities(single, multi, data):
 
 def synthetic_walkthrough(model, batch, tol):
     """An EPDWalkthrough of one pass over ``batch`` (no learner; the figure only reads the fields)."""
-    br = rp.epd_breakdown(model, batch, H)
+    br = walkthrough.epd_breakdown(model, batch, H)
     j, s = br.nominee()
-    asked = rp.EPDRound(br, j, None, "asked", -0.01)
-    stop = rp.EPDRound(br, None, None, "below threshold", None)
+    asked = walkthrough.EPDRound(br, j, None, "asked", -0.01)
+    stop = walkthrough.EPDRound(br, None, None, "below threshold", None)
     K = len(batch)
-    return rp.EPDWalkthrough(
+    return walkthrough.EPDWalkthrough(
         2,
         tuple(range(100, 100 + K)),
         tuple(k >= K // 2 for k in range(K)),
@@ -249,7 +254,7 @@ def test_epd_figure_shows_the_batch_weights_and_the_threshold(single, data):
     _, _, batch = data
     walk = synthetic_walkthrough(single, batch, tol=1e-3)
     j, _ = walk.rounds[0].breakdown.nominee()
-    fig = rp.epd_figure(walk)
+    fig = acquisition.epd_figure(walk)
     paths, returns, weights, divergence = fig.axes
     assert len(paths.get_lines()) == len(batch) + 1  # the batch and the viapoint
     assert max(paths.get_lines()[: len(batch)], key=lambda ln: ln.get_linewidth()) is paths.get_lines()[j]
@@ -268,9 +273,9 @@ def test_epd_figure_shows_the_batch_weights_and_the_threshold(single, data):
 def test_segment_epd_figure_needs_segments_and_marks_the_arg_max(single, multi, data):
     _, _, batch = data
     with pytest.raises(ValueError, match="multi-GP"):
-        rp.segment_epd_figure(synthetic_walkthrough(single, batch, 1e-3))
+        acquisition.segment_epd_figure(synthetic_walkthrough(single, batch, 1e-3))
     walk = synthetic_walkthrough(multi[0], batch, 1e-3)
-    fig = rp.segment_epd_figure(walk)
+    fig = acquisition.segment_epd_figure(walk)
     ax = fig.axes[0]
     assert ax.images[0].get_array().shape == (4, len(batch))
     j, s = walk.rounds[0].breakdown.nominee()
@@ -296,7 +301,7 @@ def small_learner_config(reward, tol, n_updates=3):
 def test_epd_walkthrough_follows_the_learner(reward):
     cfg = small_learner_config(reward, tol=1e-4)
     expert = ComputerExpert(cfg.task, ExpertConfig(sigma=0.004))
-    walk = rp.epd_walkthrough(cfg, expert)
+    walk = walkthrough.epd_walkthrough(cfg, expert)
     trial = run_trial(cfg, expert)
     learner_asked = [(q.rollout, q.segment) for q in trial.queries if q.iteration == walk.update + 1]
     ours = [(walk.rollout_ids[r.asked], r.segment) for r in walk.rounds if r.asked is not None]
@@ -315,7 +320,7 @@ def test_epd_walkthrough_follows_the_learner(reward):
 def test_epd_walkthrough_refuses_a_run_without_active_queries():
     cfg = small_learner_config("single", tol=1e9, n_updates=1)
     with pytest.raises(RuntimeError, match="no active query"):
-        rp.epd_walkthrough(cfg, ComputerExpert(cfg.task, ExpertConfig(sigma=0.004)))
+        walkthrough.epd_walkthrough(cfg, ComputerExpert(cfg.task, ExpertConfig(sigma=0.004)))
 
 
 def test_exploration_rollouts_are_the_learners_initial_demonstrations():
@@ -325,15 +330,15 @@ def test_exploration_rollouts_are_the_learners_initial_demonstrations():
         demos.append(q.traj)
         learner.tell(0.01 * len(demos))
     np.testing.assert_array_equal(
-        rp.exploration_rollouts(cfg, cfg.n_initial + 2)[: cfg.n_initial], np.stack(demos)
+        demonstrations.exploration_rollouts(cfg, cfg.n_initial + 2)[: cfg.n_initial], np.stack(demos)
     )
     expert = ComputerExpert(cfg.task, ExpertConfig(sigma=0.0))
     np.testing.assert_allclose(
-        rp.rate(expert, np.stack(demos), rng=seeding.stream(0, "expert")), true_r(np.stack(demos))
+        demonstrations.rate(expert, np.stack(demos), rng=seeding.stream(0, "expert")), true_r(np.stack(demos))
     )
 
 
-# -- convergence, surfaces, trajectories -------------------------------------------------------------------------
+# -- convergence, surfaces, trajectories ---------------------------------------------------------------------
 def fake_history(n, segmented):
     """Validation records with made-up scores (the trajectory is not drawn by the convergence figure)."""
     rng = np.random.default_rng(1)
@@ -363,7 +368,7 @@ def fake_history(n, segmented):
 def test_convergence_figure_single_panel_with_band_and_query_ticks():
     history = fake_history(6, segmented=False)
     queries = [rated(i, i, None, it) for i, it in enumerate((0, 0, 0, 2, 4))]
-    fig = rp.convergence_figure(history, queries=queries)
+    fig = convergence.convergence_figure(history, queries=queries)
     (ax,) = fig.axes
     assert len([c for c in ax.collections if isinstance(c, PolyCollection)]) == 1
     model, true, ticks = ax.get_lines()
@@ -376,7 +381,7 @@ def test_convergence_figure_single_panel_with_band_and_query_ticks():
 def test_convergence_figure_segmented_has_a_panel_per_segment():
     history = fake_history(5, segmented=True)
     queries = [rated(0, 0, VIA_SEG, 3)]
-    fig = rp.convergence_figure(history, queries=queries, segmented=True)
+    fig = convergence.convergence_figure(history, queries=queries, segmented=True)
     assert len(fig.axes) == 4
     for s, ax in enumerate(fig.axes):
         np.testing.assert_allclose(
@@ -394,7 +399,7 @@ def test_convergence_figure_draws_a_given_reference_and_the_ratings(segmented):
     queries = [
         rated(i, i, VIA_SEG if segmented else None, it, rating=0.1 * i) for i, it in enumerate((0, 0, 2, 3))
     ]
-    fig = rp.convergence_figure(
+    fig = convergence.convergence_figure(
         history,
         queries=queries,
         segmented=segmented,
@@ -409,16 +414,16 @@ def test_convergence_figure_draws_a_given_reference_and_the_ratings(segmented):
     (scatter,) = [c for c in ax.collections if c.get_label() == "ratings"]
     np.testing.assert_allclose(scatter.get_offsets(), [[0, 0.0], [0, 0.1], [2, 0.2], [3, 0.3]])
     assert all("true return" not in l.get_label() for a in fig.axes for l in a.get_lines())
-    fig = rp.convergence_figure(history, queries=queries, segmented=segmented, reference=None)
+    fig = convergence.convergence_figure(history, queries=queries, segmented=segmented, reference=None)
     assert all(len(a.get_lines()) <= 2 for a in fig.axes)  # model mean and query ticks only
     with pytest.raises(ValueError, match="shape"):
-        rp.convergence_figure(history, segmented=segmented, reference=np.zeros(3))
+        convergence.convergence_figure(history, segmented=segmented, reference=np.zeros(3))
     close_all()
 
 
 def test_surface_grid_spans_the_points_plus_their_range():
     X = np.array([[0.1, 0.5], [0.3, 0.6], [0.2, 0.9]])
-    gx, gy = rp.surface_grid(X, steps=100)
+    gx, gy = convergence.surface_grid(X, steps=100)
     assert len(gx) == len(gy) == 301
     assert (gx[0], gx[-1]) == pytest.approx((0.1 - 0.2, 0.3 + 0.2))
     assert np.diff(gy) == pytest.approx(np.full(300, 0.4 / 100))
@@ -426,7 +431,7 @@ def test_surface_grid_spans_the_points_plus_their_range():
 
 def test_reward_surfaces_mark_the_rated_rollouts_and_the_viapoint(multi):
     model, queries = multi
-    fig = rp.reward_surfaces_figure(model, queries=queries, steps=10)
+    fig = convergence.reward_surfaces_figure(model, queries=queries, steps=10)
     panels = [ax for ax in fig.axes if ax.get_title().startswith("segment")]
     assert len(panels) == 4 and len(fig.axes) == 8  # four colour bars
     for s, (ax, g) in enumerate(zip(panels, model.gps)):
@@ -438,17 +443,17 @@ def test_reward_surfaces_mark_the_rated_rollouts_and_the_viapoint(multi):
         via = [ln for ln in ax.get_lines() if ln.get_marker() == "+"]
         assert len(via) == (1 if s == VIA_SEG else 0)
     with pytest.raises(ValueError, match="MultiGPModel"):
-        rp.reward_surfaces_figure(SingleGPModel.empty(False))
+        convergence.reward_surfaces_figure(SingleGPModel.empty(False))
     close_all()
 
 
 def test_reward_surface_is_the_segment_gp_mean(multi):
     model, _ = multi
-    fig = rp.reward_surfaces_figure(model, steps=5)
+    fig = convergence.reward_surfaces_figure(model, steps=5)
     g = model.gps[VIA_SEG]
     panel = next(ax for ax in fig.axes if ax.get_title().startswith(f"segment {VIA_SEG + 1}:"))
     image = panel.images[0]
-    gx, gy = rp.surface_grid(g.X, 5)
+    gx, gy = convergence.surface_grid(g.X, 5)
     XX, YY = np.meshgrid(gx, gy)
     expected = gp.predict(g.post, np.column_stack([XX.ravel(), YY.ravel()]), noise=False)[0]
     np.testing.assert_allclose(
@@ -461,7 +466,7 @@ def test_reward_surface_is_the_segment_gp_mean(multi):
 
 def test_trajectories_figure_draws_each_run_in_three_panels(data):
     demos = data[0]
-    fig = rp.trajectories_figure({"a": demos[0], "b": demos[1]})
+    fig = trajectories.trajectories_figure({"a": demos[0], "b": demos[1]})
     assert len(fig.axes) == 3
     for ax in fig.axes:
         labelled = [ln for ln in ax.get_lines() if ln.get_label() in ("a", "b")]

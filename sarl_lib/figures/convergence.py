@@ -1,5 +1,7 @@
-"""What the reward model learned during a run: its return against a reference per policy update (thesis
-Figs. 6-5 / 6-6 and the human-expert figures), and each segment GP's mean over its inputs (thesis Fig. 6-7).
+"""What the reward model learned during a run.
+
+Its return against a reference per policy update (thesis Figs. 6-5 / 6-6 and the human-expert figures), and
+each segment GP's mean over its inputs (thesis Fig. 6-7).
 
 Both read the learner's records (:mod:`sarl_lib.records`): ``history`` (:class:`~sarl_lib.records.Validation`)
 and ``queries`` (:class:`~sarl_lib.records.RatedQuery`), as kept in :class:`sarl_lib.learner.TrialResult`.
@@ -19,7 +21,10 @@ from sarl_lib.records import RatedQuery, Validation
 
 
 def _band(ax, x, mean, std, colour: str, *, band: bool) -> None:
-    """Model mean (and, with ``band``, ± its predictive std) in the model's colour."""
+    """Model mean, and with ``band`` ± its predictive std.
+
+    Drawn in the model's colour.
+    """
     if band:
         ax.fill_between(
             x, mean - std, mean + std, color=colour, alpha=0.25, lw=0, label="std reward model return"
@@ -56,8 +61,10 @@ def convergence_figure(
     ylim: tuple[float, float] | None = None,
     title: str | None = None,
 ):
-    """Return of the validation rollout under the reward model (± predictive std) against a reference, per
-    policy update (thesis Figs. 6-5 / 6-6, the original's ``convergence_*`` figures, facts §7.3).
+    """Model return of the validation rollout against a reference, per update.
+
+    The reward model's return (± predictive std) against a reference, per policy update (thesis Figs. 6-5 /
+    6-6, the original's ``convergence_*`` figures, facts §7.3).
 
     ``history`` is :attr:`sarl_lib.learner.TrialResult.history` (one entry per update k, recorded before
     the update's sampling, plus the final one). With ``segmented`` (multi GP) there is one panel per
@@ -99,8 +106,9 @@ def convergence_figure(
         if refs is not None:
             ax.plot(k, refs[:, p], color=style.REFERENCE_COLOUR, lw=1.6, label=reference_label)
         n_active = _mark_queries(ax, panel_queries[p], ratings_label if show_ratings else None)
+        queries_text = f"{n_active} active quer{'y' if n_active == 1 else 'ies'}"
         ax.set_title(
-            f"{f'segment {p + 1}: ' if segmented else ''}{n_active} active quer{'y' if n_active == 1 else 'ies'}"
+            f"{f'segment {p + 1}: ' if segmented else ''}{queries_text}"
             + (" (every rating equal: no band)" if flat[p] else "")
         )
         if ylim is not None:
@@ -118,14 +126,19 @@ def convergence_figure(
 
 
 def _flat(queries: Sequence[RatedQuery], ref: np.ndarray | None) -> bool:
-    """Whether a panel's ratings are all equal (and its reference constant): a GP fitted to them has a
-    near-zero predictive std that would fill the panel as a band on a ~1e-6 axis."""
+    """Whether a panel's ratings are all equal (and its reference constant).
+
+    A GP fitted to them has a near-zero predictive std that would fill the panel as a band on a ~1e-6 axis.
+    """
     ratings = np.array([q.rating for q in queries], float)
     return ratings.size > 0 and np.ptp(ratings) == 0 and (ref is None or np.ptp(ref) == 0)
 
 
 def _flat_limits(axes, flat: Sequence[bool], means: np.ndarray, refs: np.ndarray | None) -> None:
-    """Give the flat panels the y-range of the others (centred on their own mean), not a ~1e-6 axis."""
+    """Give the flat panels the y-range of the others.
+
+    Centred on their own mean, not a ~1e-6 axis.
+    """
     values = [
         means[:, p] if refs is None else np.concatenate([means[:, p], refs[:, p]])
         for p in range(len(flat))
@@ -139,8 +152,10 @@ def _flat_limits(axes, flat: Sequence[bool], means: np.ndarray, refs: np.ndarray
 
 
 def _mark_queries(ax, queries: Sequence[RatedQuery], ratings_label: str | None) -> int:
-    """Ticks at the iterations of the active queries; with ``ratings_label`` every rating as a circle.
-    Returns the number of active queries."""
+    """Ticks at the active queries' iterations; returns their number.
+
+    With ``ratings_label`` every rating is also drawn as a circle.
+    """
     active = [q for q in queries if q.iteration > 0]
     if active:
         its = np.array([q.iteration for q in active], float)
@@ -178,8 +193,11 @@ def expert_convergence_figure(
     ratings_label: str,
     title: str | None = None,
 ):
-    """:func:`convergence_figure` of a human-expert run: the model against ``expert_returns`` (None: no
-    reference line), with the expert's ratings scattered (thesis Figs. 6-10, 6-11, 6-20, 6-21, 6-29, 6-30)."""
+    """:func:`convergence_figure` of a human-expert run, ratings scattered.
+
+    The model against ``expert_returns`` (None: no reference line), with the expert's ratings scattered
+    (thesis Figs. 6-10, 6-11, 6-20, 6-21, 6-29, 6-30).
+    """
     return convergence_figure(
         history,
         queries=queries,
@@ -193,8 +211,11 @@ def expert_convergence_figure(
 
 
 def surface_grid(X: np.ndarray, steps: int = 100) -> tuple[np.ndarray, np.ndarray]:
-    """Grid axes over the first two inputs of the rated points ``X (n, D)`` (facts §7.3):
-    [min - range, max + range] with step range / ``steps`` per axis (3 * steps + 1 points)."""
+    """Grid axes over the first two inputs of ``X (n, D)``.
+
+    Facts §7.3: [min - range, max + range] of the rated points with step range / ``steps`` per axis (3 * steps
+    + 1 points).
+    """
     X = np.asarray(X, float)[:, :2]
     lo, hi = X.min(axis=0), X.max(axis=0)
     rng = hi - lo
@@ -210,12 +231,14 @@ def reward_surfaces_figure(
     steps: int = 100,
     title: str | None = None,
 ):
-    """Each segment GP's posterior mean over a grid of (mean x, mean y), with the rated rollouts
-    (thesis Fig. 6-7; facts §7.3: grid [min - range, max + range] of the rated points, step range / 100,
-    variance features set to 0, flat view with a colour bar).
+    """Each segment GP's posterior mean over (mean x, mean y).
 
-    Rated rollouts are circles in the rated colour: open for the initial demonstrations D_0, filled for the active queries
-    (``queries`` = :attr:`TrialResult.queries`, in rating order, tells them apart; without it all are open).
+    With the rated rollouts (thesis Fig. 6-7; facts §7.3: grid [min - range, max + range] of the rated points,
+    step range / 100, variance features set to 0, flat view with a colour bar).
+
+    Rated rollouts are circles in the rated colour: open for the initial demonstrations D_0, filled for the
+    active queries (``queries`` = :attr:`TrialResult.queries`, in rating order, tells them apart; without it
+    all are open).
     The viapoint '+' is drawn in the segment that holds its sample; for the viaplane task the plane
     x = 0.5 m is dashed in the segment of the plane samples.
     """
@@ -224,60 +247,12 @@ def reward_surfaces_figure(
             f"reward surfaces need a MultiGPModel (one 2-D input per segment); got {type(model).__name__}"
         )
     fig, axes = style.subplots(2, 2, height=9.0)
-    via_seg = tasks.segment_of(tasks.VIAPOINT_SAMPLE)
-    plane_seg = tasks.segment_of(tasks.PLANE_SAMPLES[0])
     for s, (ax, g) in enumerate(zip(axes.ravel(), model.gps)):
-        gx, gy = surface_grid(g.X, steps)
-        XX, YY = np.meshgrid(gx, gy)
-        grid = np.zeros((XX.size, g.X.shape[1]))
-        grid[:, 0], grid[:, 1] = XX.ravel(), YY.ravel()
-        mean = gp.predict(g.post, grid, noise=False)[0].reshape(XX.shape)
-        step_x, step_y = gx[1] - gx[0], gy[1] - gy[0]
-        image = ax.imshow(
-            mean,
-            origin="lower",
-            aspect="auto",
-            cmap="viridis",
-            interpolation="nearest",
-            extent=(gx[0] - step_x / 2, gx[-1] + step_x / 2, gy[0] - step_y / 2, gy[-1] + step_y / 2),
-        )
-        fig.colorbar(image, ax=ax, label="GP mean (segment return)")
         its = [q.iteration for q in (queries or ()) if q.segment == s]
         active = np.array(its, float) > 0 if len(its) == len(g.X) else np.zeros(len(g.X), bool)
-        ax.plot(
-            g.X[~active, 0],
-            g.X[~active, 1],
-            "o",
-            mfc="none",
-            mec=RATED_COLOUR,
-            ms=6,
-            mew=1.2,
-            linestyle="none",
-            label="initial demonstrations",
-        )
-        if active.any():
-            ax.plot(
-                g.X[active, 0],
-                g.X[active, 1],
-                "o",
-                color=RATED_COLOUR,
-                mec="k",
-                ms=6,
-                linestyle="none",
-                label="active queries",
-            )
-        if s == via_seg:
-            ax.plot(
-                *tasks.VIAPOINT,
-                marker="+",
-                color=style.VIAPOINT_COLOUR,
-                ms=16,
-                mew=2.5,
-                linestyle="none",
-                label="viapoint",
-            )
-        if task == "viapoint_viaplane" and s == plane_seg:
-            ax.axvline(tasks.PLANE_X, color=style.VIAPLANE_COLOUR, ls="--", lw=1.5, label="viaplane x = 0.5")
+        _surface(fig, ax, g, steps)
+        _rated_points(ax, g.X, active)
+        _segment_references(ax, s, task)
         ax.set_title(f"segment {s + 1}: {int((~active).sum())} initial, {int(active.sum())} active ratings")
         ax.set_xlabel(f"mean x of segment {s + 1} [m]")
         ax.set_ylabel(f"mean y of segment {s + 1} [m]")
@@ -285,3 +260,73 @@ def reward_surfaces_figure(
     if title:
         fig.suptitle(title)
     return fig
+
+
+def _surface(fig, ax, g, steps: int) -> None:
+    """A segment GP's posterior mean over its grid, with a colour bar.
+
+    The grid is :func:`surface_grid` of its inputs; variance inputs are 0.
+    """
+    gx, gy = surface_grid(g.X, steps)
+    XX, YY = np.meshgrid(gx, gy)
+    grid = np.zeros((XX.size, g.X.shape[1]))
+    grid[:, 0], grid[:, 1] = XX.ravel(), YY.ravel()
+    mean = gp.predict(g.post, grid, noise=False)[0].reshape(XX.shape)
+    step_x, step_y = gx[1] - gx[0], gy[1] - gy[0]
+    image = ax.imshow(
+        mean,
+        origin="lower",
+        aspect="auto",
+        cmap="viridis",
+        interpolation="nearest",
+        extent=(gx[0] - step_x / 2, gx[-1] + step_x / 2, gy[0] - step_y / 2, gy[-1] + step_y / 2),
+    )
+    fig.colorbar(image, ax=ax, label="GP mean (segment return)")
+
+
+def _rated_points(ax, X: np.ndarray, active: np.ndarray) -> None:
+    """The rated inputs: open circles for D_0, filled for active queries.
+
+    ``X (n, D)`` and ``active (n,)``.
+    """
+    ax.plot(
+        X[~active, 0],
+        X[~active, 1],
+        "o",
+        mfc="none",
+        mec=RATED_COLOUR,
+        ms=6,
+        mew=1.2,
+        linestyle="none",
+        label="initial demonstrations",
+    )
+    if active.any():
+        ax.plot(
+            X[active, 0],
+            X[active, 1],
+            "o",
+            color=RATED_COLOUR,
+            mec="k",
+            ms=6,
+            linestyle="none",
+            label="active queries",
+        )
+
+
+def _segment_references(ax, s: int, task: str) -> None:
+    """The viapoint and viaplane in the segments that hold them.
+
+    The viapoint '+' in the segment of its sample; the viaplane x = 0.5 m in the plane's segment.
+    """
+    if s == tasks.segment_of(tasks.VIAPOINT_SAMPLE):
+        ax.plot(
+            *tasks.VIAPOINT,
+            marker="+",
+            color=style.VIAPOINT_COLOUR,
+            ms=16,
+            mew=2.5,
+            linestyle="none",
+            label="viapoint",
+        )
+    if task == "viapoint_viaplane" and s == tasks.segment_of(tasks.PLANE_SAMPLES[0]):
+        ax.axvline(tasks.PLANE_X, color=style.VIAPLANE_COLOUR, ls="--", lw=1.5, label="viaplane x = 0.5")

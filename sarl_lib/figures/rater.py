@@ -1,6 +1,7 @@
-"""A rater's ratings against a reference expert's ratings of the same rollouts: one panel per rated segment.
+"""A rater's ratings against a reference expert's, per rated segment.
 
-Takes a :class:`sarl_lib.rating.compare.RaterComparison` (read through its attributes: ``segment``, ``rater``,
+One panel per segment, the same rollouts rated by both. Takes a
+:class:`sarl_lib.rating.compare.RaterComparison` (read through its attributes: ``segment``, ``rater``,
 ``reference_ratings``, ``per_segment()``, ``session``), so this module needs nothing above the figures layer.
 """
 
@@ -12,10 +13,12 @@ from sarl_lib.figures import style
 
 
 def rater_figure(comparison, *, reference_label: str, same_scale: bool):
-    """Scatter of the rater's ratings (y) against the reference's (x), one panel per segment rated (the
-    whole trajectory for a single-GP session), each titled with n, the Pearson correlation r and the mean
-    absolute difference |diff|; with ``same_scale`` the identity line (rater = reference) is drawn.
-    Returns the figure."""
+    """Scatter of a rater's ratings against a reference's, per segment.
+
+    The rater's ratings (y) against the reference's (x), one panel per segment rated (the whole trajectory for
+    a single-GP session), each titled with n, the Pearson correlation r and the mean absolute difference
+    |diff|; with ``same_scale`` the identity line (rater = reference) is drawn. Returns the figure.
+    """
     stats = {row["group"]: row for row in comparison.per_segment()}
     groups = [g for g in stats if g != "all"]
     fig, axes = style.subplots(1, len(groups), squeeze=False)

@@ -1,10 +1,12 @@
-"""One figure style for the whole report: a fixed colour per method and per task element, one font scale,
-legends outside the data, log axes without crowded minor labels.
+"""One figure style for the whole report.
 
-Every figure function of :mod:`sarl_lib.figures` (and the rating window) takes its colours from here and
-makes its figure with :func:`subplots`, so every figure is :data:`WIDTH` inches wide: the report shows
-figures at one width, so one width and one set of font sizes give one apparent font size whether a figure
-has one panel or four.
+A fixed colour per method and per task element, one font scale, legends outside the data, log axes without
+crowded minor labels.
+
+Every figure function of :mod:`sarl_lib.figures` takes its colours from here and makes its figure with
+:func:`subplots`, so every figure is :data:`WIDTH` inches wide: the report shows figures at one width, so
+one width and one set of font sizes give one apparent font size whether a figure has one panel or four. The
+rating window takes its colours from here too; its figures have the widths of its own layout.
 
 Colours are the Okabe-Ito palette (distinguishable with the common colour-vision deficiencies):
 
@@ -43,14 +45,6 @@ SEGMENT_COLOURS = ("#56B4E9", "#F0A830", "#8C6BB1", "#A6761D")
 #: Variants of one method (chapter 8): the method's own variant (the thesis's) keeps the method colour, the
 #: others take these in order.
 VARIANT_COLOURS = ("#E69F00", "#56B4E9", "#CC79A7", "#000000", "#8C6BB1", "#A6761D")
-#: Kept for callers that index by role: SARL (the single GP's colour), RL (PI^BB), the references.
-COLOURS = {
-    "sarl": METHOD_COLOURS["single"],
-    "rl": METHOD_COLOURS["pibb"],
-    "reference": REFERENCE_COLOUR,
-    "plane": VIAPLANE_COLOUR,
-    "grey": "0.75",
-}
 #: Model colour of the reward-model figures when the model's layout is not known.
 MODEL_COLOUR = METHOD_COLOURS["single"]
 TRUE_COLOUR = REFERENCE_COLOUR
@@ -88,8 +82,10 @@ def subplots(nrows: int = 1, ncols: int = 1, *, height: float | None = None, **k
 
 
 def method_of(label: str) -> Method | None:
-    """The method a legend label names ("PI^BB ...", "... single GP ...", "... multi GP ...", "thesis ..."),
-    or None."""
+    """The method a legend label names, or None.
+
+    Labels such as "PI^BB ...", "... single GP ...", "... multi GP ...", "thesis ...".
+    """
     text = label.lower()
     for method, keys in (
         ("thesis", ("thesis",)),
@@ -108,14 +104,43 @@ def method_colour(label: str, default: str = NEUTRAL) -> str:
     return METHOD_COLOURS[method] if method else default
 
 
+def variant_colour(panel: str, i: int) -> str:
+    """Colour of the ``i``-th variant in a panel naming its method.
+
+    The first variant (the thesis's) takes the method's colour, the others :data:`VARIANT_COLOURS` in order.
+    """
+    if i == 0:
+        return method_colour(panel, NEUTRAL)
+    return VARIANT_COLOURS[(i - 1) % len(VARIANT_COLOURS)]
+
+
+def panel_grid(n: int, *, height: float | None = None):
+    """``n`` panels, two per row: (fig, flat list of n axes).
+
+    The unused last panel is hidden.
+    """
+    rows, cols = (n + 1) // 2, min(n, 2)
+    fig, axes = subplots(rows, cols, height=height, squeeze=False)
+    flat = list(axes.ravel())
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig, flat[:n]
+
+
 def log_axis(ax, axis: Literal["x", "y"] = "y") -> None:
-    """Log scale on ``axis`` with labels on the decades only (no crowded minor tick labels)."""
+    """Log scale on ``axis`` with labels on the decades only.
+
+    No crowded minor tick labels.
+    """
     (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
     (ax.yaxis if axis == "y" else ax.xaxis).set_minor_formatter(NullFormatter())
 
 
 def legend_outside(ax, **kwargs) -> None:
-    """The legend of ``ax`` to the right of its data area (constrained layout makes room for it)."""
+    """The legend of ``ax`` to the right of its data area.
+
+    Constrained layout makes room for it.
+    """
     kwargs.setdefault("loc", "upper left")
     kwargs.setdefault("bbox_to_anchor", (1.01, 1.0))
     kwargs.setdefault("borderaxespad", 0.0)
@@ -123,8 +148,10 @@ def legend_outside(ax, **kwargs) -> None:
 
 
 def figure_legend(fig, axes, **kwargs) -> None:
-    """One legend for the labelled artists of all ``axes`` (first label wins), outside the panels on the
-    right of the figure."""
+    """One legend for the labelled artists of all ``axes``.
+
+    First label wins; outside the panels on the right of the figure.
+    """
     handles, labels = [], []
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):

@@ -1,25 +1,30 @@
-"""Figures of the report (matplotlib; no plotting anywhere else in the library).
+"""Trajectory figures, and the primitives every trajectory plot draws with.
+
+The primitives -- :func:`time_axis`, :func:`three_panels`, :func:`draw_task`, :func:`draw_trajectories` --
+are shared by the report's figures and the rating window (:mod:`sarl_lib.rating`), which adds only its
+own query and progress layouts.
 
 Time axis: sample k (1-based) is the state after the k-th control period, so it is drawn at
 t_k = k * dt (facts §1.4, §9.3 item 9): the viapoint sample 300 sits at t = 3.00 s and the viaplane samples
 601..800 span 6.01..8.00 s. (The original plotted sample k at (k - 1) dt.)
 
 All figure functions return a :class:`matplotlib.figure.Figure`; :func:`save` writes it to
-``report/figures/<name>.png`` (and ``.pdf``).
+``report/figures/<name>.png`` (and ``.pdf``) through :func:`sarl_lib.files.atomic_write`.
 """
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.ticker import MaxNLocator
+from matplotlib.figure import Figure
 
-from sarl_lib import paths, tasks
+from sarl_lib import files, paths, tasks
 from sarl_lib.figures import style
-from sarl_lib.figures.style import COLOURS, METHOD_COLOURS
+from sarl_lib.figures.style import METHOD_COLOURS
 from sarl_lib.tasks import DT, N_SAMPLES
 
 PANEL_LABELS = (
@@ -34,9 +39,23 @@ def time_axis(n: int = N_SAMPLES, dt: float = DT) -> np.ndarray:
     return dt * np.arange(1, n + 1)
 
 
-def three_panels(height: float | None = None):
-    """A figure with the x–t, y–t and x–y panels of the original's trajectory plots (facts §7.3)."""
-    fig, axes = style.subplots(1, 3, height=height)
+def three_panels(
+    height: float | None = None, *, figsize: tuple[float, float] | None = None, bottom: float = 0.22
+):
+    """A figure with the x–t, y–t and x–y trajectory panels.
+
+    As the original's trajectory plots (facts §7.3). By default a pyplot figure at the report's width
+    (:func:`style.subplots`, ``height`` inches). With ``figsize`` (inches) a
+    :class:`~matplotlib.figure.Figure` outside pyplot at 100 dpi with a fixed layout whose ``bottom`` margin
+    (a fraction of the height) leaves room for a legend, as the rating window draws it: constrained layout
+    would double its render time, and the kernel never shows such a figure by itself.
+    """
+    if figsize is None:
+        fig, axes = style.subplots(1, 3, height=height)
+    else:
+        fig = Figure(figsize=figsize, dpi=100)
+        axes = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.12, 1.12, 1.0)})
+        fig.subplots_adjust(left=0.06, right=0.98, top=0.87, bottom=bottom, wspace=0.27)
     for ax, (xl, yl) in zip(axes, PANEL_LABELS):
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
@@ -44,28 +63,48 @@ def three_panels(height: float | None = None):
     return fig, axes
 
 
+#: How the references are drawn (:func:`draw_task`); legends that name them use the same styles.
+VIAPOINT_STYLE = dict(color=style.VIAPOINT_COLOUR, marker="+", markersize=14, mew=2, linestyle="none")
+VIAPLANE_STYLE = dict(color=style.VIAPLANE_COLOUR, lw=2.5)
+
+
 def draw_task(axes, task: str, *, start=None, goal=None, dt: float = DT) -> None:
-    """Viapoint '+' (t = 3 s) in every panel, the viaplane x = 0.5 over its samples for the viaplane task,
-    and optionally the start and goal of the movement."""
+    """The task's references in the x–t, y–t and x–y ``axes``.
+
+    A panel given as None is skipped. The viapoint '+' (t = 3 s) in every panel, the viaplane x = 0.5 over its
+    samples for the viaplane task, and optionally the start and goal of the movement.
+    """
+    ax_xt, ax_yt, ax_xy = axes
     vx, vy = tasks.VIAPOINT
     tv = tasks.VIAPOINT_SAMPLE * dt
-    ref = dict(color=style.VIAPOINT_COLOUR, marker="+", markersize=14, mew=2, linestyle="none", zorder=5)
-    axes[0].plot([tv], [vx], label="reference viapoint", **ref)
-    axes[1].plot([tv], [vy], **ref)
-    axes[2].plot([vx], [vy], **ref)
+    for ax, x, y, label in (
+        (ax_xt, tv, vx, "reference viapoint"),
+        (ax_yt, tv, vy, None),
+        (ax_xy, vx, vy, None),
+    ):
+        if ax is not None:
+            ax.plot([x], [y], label=label, zorder=5, **VIAPOINT_STYLE)
     if task == "viapoint_viaplane":
         first, last = tasks.PLANE_SAMPLES
         t_plane = dt * np.arange(first, last + 1)
-        axes[0].plot(
-            t_plane,
-            np.full_like(t_plane, tasks.PLANE_X),
-            color=style.VIAPLANE_COLOUR,
-            lw=2.5,
-            label="reference viaplane",
-            zorder=5,
-        )
-        axes[2].axvline(tasks.PLANE_X, color=style.VIAPLANE_COLOUR, lw=1.5, ls="--", zorder=1)
-    t_end = N_SAMPLES * dt
+        if ax_xt is not None:
+            ax_xt.plot(
+                t_plane,
+                np.full_like(t_plane, tasks.PLANE_X),
+                label="reference viaplane",
+                zorder=5,
+                **VIAPLANE_STYLE,
+            )
+        if ax_xy is not None:
+            ax_xy.axvline(tasks.PLANE_X, color=style.VIAPLANE_COLOUR, lw=1.5, ls="--", zorder=1)
+    _draw_ends(axes, start, goal, N_SAMPLES * dt)
+
+
+def _draw_ends(axes, start, goal, t_end: float) -> None:
+    """The start and goal markers of :func:`draw_task`, where given.
+
+    The start at t = 0, the goal at t = ``t_end``.
+    """
     for point, name, marker, t in ((start, "start", "o", 0.0), (goal, "goal", "s", t_end)):
         if point is None:
             continue
@@ -78,7 +117,10 @@ def draw_task(axes, task: str, *, start=None, goal=None, dt: float = DT) -> None
 def draw_trajectories(
     axes, trajs: np.ndarray, *, label: str | None = None, color=None, dt: float = DT, **line
 ) -> None:
-    """Each trajectory of ``trajs (n, 800, 2)`` (or one ``(800, 2)``) in the three panels."""
+    """Each trajectory in the three panels.
+
+    ``trajs (n, 800, 2)`` or one ``(800, 2)``.
+    """
     trajs = np.asarray(trajs, float)
     trajs = trajs[None] if trajs.ndim == 2 else trajs
     t = time_axis(trajs.shape[1], dt)
@@ -90,8 +132,11 @@ def draw_trajectories(
 
 
 def draw_mean_std(axes, trajs: np.ndarray, *, label: str, color, dt: float = DT, alpha: float = 0.3) -> None:
-    """Mean over trials ± std (N - 1) of ``trajs (n, 800, 2)`` (thesis Fig. 6-3 style). In the x–y panel the
-    band is vertical (± std of y) around the mean path, as in the original (facts §7.3)."""
+    """Mean ± std (N - 1) of the trials ``trajs (n, 800, 2)``.
+
+    Thesis Fig. 6-3 style. In the x–y panel the band is vertical (± std of y) around the mean path, as in the
+    original (facts §7.3).
+    """
     trajs = np.asarray(trajs, float)
     mean = trajs.mean(axis=0)
     std = trajs.std(axis=0, ddof=1) if len(trajs) > 1 else np.zeros_like(mean)
@@ -115,8 +160,11 @@ def task_figure(
     goal=None,
     title: str | None = None,
 ):
-    """Thesis Figs. 1-2 / 1-3: the task (viapoint, and viaplane) in the x–t, y–t and x–y panels, with
-    optional example trajectories (e.g. the initial policy theta = 0 on the arm)."""
+    """The task in the three panels, with optional example trajectories.
+
+    Thesis Figs. 1-2 / 1-3: the viapoint (and viaplane); examples such as the initial policy theta = 0 on the
+    arm.
+    """
     fig, axes = three_panels()
     if trajs is not None:
         draw_trajectories(axes, trajs, label=label, color=style.method_colour(label, "#333333"), lw=1.5)
@@ -129,8 +177,11 @@ def task_figure(
 
 
 def detour_figure(trajs: np.ndarray, *, start, goal, title: str | None = None):
-    """Thesis Fig. 1-1: final trajectories of PI^BB on the bare viapoint return, beside the straight path
-    start -> viapoint -> goal (the shortest path that meets the task)."""
+    """PI^BB's final trajectories beside the straight path via the viapoint.
+
+    Thesis Fig. 1-1: PI^BB on the bare viapoint return; the straight path start -> viapoint -> goal is the
+    shortest that meets the task.
+    """
     fig, axes = three_panels()
     draw_trajectories(
         axes, trajs, label="learned trajectories (PI^BB)", color=METHOD_COLOURS["pibb"], lw=1.2, alpha=0.8
@@ -152,10 +203,13 @@ def trajectory_summary(
     colours: Mapping[str, str] | None = None,
     title: str | None = None,
 ):
-    """Mean ± std over trials of the final trajectories of each group (``label -> (n, 800, 2)``), with the
-    task references: the original's ``trajectory_*_sum`` figures (thesis Figs. 6-3, 6-4, 6-13, 6-14).
+    """Mean ± std of each group's final trajectories, with the task.
 
-    A group's colour is ``colours[label]`` if given, else its method's (:func:`style.method_colour`)."""
+    Groups are ``label -> (n, 800, 2)``: the original's ``trajectory_*_sum`` figures (thesis Figs. 6-3, 6-4,
+    6-13, 6-14).
+
+    A group's colour is ``colours[label]`` if given, else its method's (:func:`style.method_colour`).
+    """
     fig, axes = three_panels()
     for label, trajs in groups.items():
         colour = (colours or {}).get(label) or style.method_colour(label)
@@ -167,59 +221,12 @@ def trajectory_summary(
     return fig
 
 
-def learning_curves(
-    panels: Mapping[str, Mapping[str, np.ndarray]],
-    *,
-    ylabel: str = "error = -R_true",
-    log: bool = True,
-    xlabel: str = "policy update",
-    reference: Mapping[str, float] | None = None,
-):
-    """Learning curves, mean ± std over trials: ``panels[title][label] = (n_trials, n_points)``.
-
-    Each curve has its method's colour (:func:`style.method_colour` of its label). On a log scale the
-    band's lower edge is clipped to the smallest positive value of the curves (a mean - std below zero has
-    no place on it); no band is drawn for one trial. ``reference[title]`` draws a horizontal dotted line (e.g.
-    the thesis's final value) in the thesis's colour.
-    """
-    fig, axes = style.subplots(1, len(panels), height=4.0, squeeze=False)
-    for ax, (title, curves) in zip(axes[0], panels.items()):
-        for label, values in curves.items():
-            _curve(ax, np.asarray(values, float), label, log)
-        if reference and title in reference:
-            ax.axhline(
-                reference[title], color=METHOD_COLOURS["thesis"], ls=":", lw=1.4, label="thesis (final)"
-            )
-        if log:
-            style.log_axis(ax, "y")
-        ax.set_title(title)
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel(ylabel)
-        ax.grid(alpha=0.3, which="major")
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    style.figure_legend(fig, axes[0])
-    return fig
-
-
-def _curve(ax, values: np.ndarray, label: str, log: bool) -> None:
-    """Mean ± std (N - 1) over the rows of ``values (n_trials, n_points)``, in the colour of ``label``'s method."""
-    x = np.arange(values.shape[1])
-    mean = values.mean(axis=0)
-    colour = style.method_colour(label)
-    if len(values) > 1:
-        std = values.std(axis=0, ddof=1)
-        low = mean - std
-        if log:
-            positive = values[values > 0]
-            low = np.maximum(low, positive.min() if positive.size else 1e-12)
-        ax.fill_between(x, low, mean + std, color=colour, alpha=0.25, lw=0, label=f"std {label}")
-    ax.plot(x, mean, color=colour, lw=1.8, label=f"average {label} ({len(values)} trials)")
-
-
 def trajectories_figure(trajs: Mapping[str, np.ndarray], task: str = "viapoint", *, title: str | None = None):
-    """The final noiseless rollout of each run (``label -> (800, 2)``) in the x-t, y-t and x-y panels, with
-    the task's references (one run each, so no band: compare thesis Figs. 6-3 / 6-4 for 20 runs). Each run
-    has its method's colour (:func:`style.method_colour` of its label)."""
+    """The final noiseless rollout of each run in the three panels.
+
+    Runs are ``label -> (800, 2)``, with the task's references (one run each, so no band: compare thesis Figs.
+    6-3 / 6-4 for 20 runs). Each run has its method's colour (:func:`style.method_colour` of its label).
+    """
     fig, axes = three_panels()
     for label, traj in trajs.items():
         draw_trajectories(axes, traj, label=label, color=style.method_colour(label), lw=1.6)
@@ -232,40 +239,31 @@ def trajectories_figure(trajs: Mapping[str, np.ndarray], task: str = "viapoint",
 
 
 def merged_legend(axes) -> None:
-    """One legend with the labelled artists of all ``axes`` (first label wins), outside the panels."""
+    """One legend for the labelled artists of all ``axes``.
+
+    First label wins; outside the panels.
+    """
     style.figure_legend(axes[0].figure, axes)
+
+
+def figure_bytes(fig, suffix: str = "png", dpi: float = 150) -> bytes:
+    """``fig`` rendered as ``suffix`` ("png", "pdf") at ``dpi``, as bytes."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, dpi=dpi, format=suffix)
+    return buffer.getvalue()
 
 
 def save(fig, name: str, *, pdf: bool = True, folder: Path | None = None) -> list[Path]:
     """Write ``fig`` as ``<folder>/<name>.png`` (150 dpi) and ``.pdf``; folder defaults to report/figures.
-    Each file goes to a temporary name first and is then renamed into place."""
+
+    Each file is written by :func:`sarl_lib.files.atomic_write`: a crash never leaves half a figure."""
     folder = paths.ensure(Path(folder or paths.figures_dir()))
-    written = []
-    for suffix in ("png", "pdf") if pdf else ("png",):
-        final = folder / f"{name}.{suffix}"
-        tmp = folder / f".{name}.tmp.{suffix}"
-        fig.savefig(tmp, dpi=150, format=suffix)
-        tmp.replace(final)
-        written.append(final)
-    return written
+    return [
+        files.atomic_write(folder / f"{name}.{suffix}", figure_bytes(fig, suffix))
+        for suffix in (("png", "pdf") if pdf else ("png",))
+    ]
 
 
 def close(fig) -> None:
+    """Close a pyplot figure (free its memory)."""
     plt.close(fig)
-
-
-__all__: Sequence[str] = (
-    "COLOURS",
-    "time_axis",
-    "three_panels",
-    "draw_task",
-    "draw_trajectories",
-    "draw_mean_std",
-    "task_figure",
-    "detour_figure",
-    "trajectory_summary",
-    "learning_curves",
-    "trajectories_figure",
-    "save",
-    "close",
-)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sarl_lib import features, tasks
-from sarl_lib.figures import segments
+from sarl_lib.report.model_inputs import correlations, linear_r2
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ def feature_findings(trajs: np.ndarray, returns: np.ndarray) -> FeatureFindings:
     """:class:`FeatureFindings` of rollouts ``trajs (n, 800, 2)`` and their hand-coded returns ``returns (n,)``
     (means-only segment features, :func:`sarl_lib.features.segment_features`)."""
     trajs, returns = np.asarray(trajs, float), np.asarray(returns, float)
-    corr = segments.correlations(trajs, returns)
+    corr = correlations(trajs, returns)
     finite = {k: v for k, v in corr.items() if np.isfinite(v)}
     top = max(finite, key=lambda k: abs(finite[k]))  # the first of equal ones, in feature order
     via_seg = tasks.segment_of(tasks.VIAPOINT_SAMPLE) + 1
@@ -61,7 +61,7 @@ def feature_findings(trajs: np.ndarray, returns: np.ndarray) -> FeatureFindings:
         viapoint_segment=via_seg,
         r_mean_x=corr[f"mean_x_{via_seg}"],
         r_mean_y_min=float(np.nanmin([v for k, v in corr.items() if k.startswith("mean_y")])),
-        linear_r2=segments.linear_r2(trajs, returns),
+        linear_r2=linear_r2(trajs, returns),
         below=float(np.mean(trajs[:, tasks.VIAPOINT_SAMPLE - 1, 1] < tasks.VIAPOINT[1])),
         best_mean_x_min=float(mx[best].min()),
         best_mean_x_max=float(mx[best].max()),

@@ -15,7 +15,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sarl_lib import gp, gp_search
-from sarl_lib.figures import gp_fit, segments
+from sarl_lib.report.model_inputs import input_spread
+from sarl_lib.runs import search_comparison
 
 TRUST_REGION, LBFGSB = "trust-region-cvxpy", "lbfgsb"
 
@@ -37,7 +38,9 @@ def bound_table(
                 "method": method,
                 **{
                     f"on {side} bound": ", ".join(v)
-                    for side, v in gp_fit.bound_sides(*datasets[name], fits[(name, method, 0)]).items()
+                    for side, v in search_comparison.bound_sides(
+                        *datasets[name], fits[(name, method, 0)]
+                    ).items()
                 },
             }
             for name in datasets
@@ -84,7 +87,7 @@ def _largest_difference(name: str, fits: Mapping[tuple, Any]) -> tuple[str, str,
 
 def search_findings(search, sides, fits: Mapping[tuple, Any]) -> SearchFindings:
     """:class:`SearchFindings` of ``search`` (DataFrame, one row per fit: ``dataset``, ``method``, ``starts``,
-    ``lml``, ``n_evals``, ``hit_cap``, as :func:`sarl_lib.figures.gp_fit.compare_searches`), ``sides``
+    ``lml``, ``n_evals``, ``hit_cap``, as :func:`sarl_lib.runs.search_comparison.compare_searches`), ``sides``
     (:func:`bound_table`) and ``fits`` (``(dataset, method, restarts) -> FitResult``)."""
     one = search[search["starts"] == 1]
     by_method = one.pivot(index="dataset", columns="method", values="lml")
@@ -144,9 +147,7 @@ def fit_findings(
     }
     noise = {label: float(np.exp(p.log_params[-1])) for label, p in posts.items()}
     d = len(input_names)
-    rel = {
-        label: np.log10(np.exp(p.log_params[:d]) / segments.input_spread(p.X)) for label, p in posts.items()
-    }
+    rel = {label: np.log10(np.exp(p.log_params[:d]) / input_spread(p.X)) for label, p in posts.items()}
     shortest = {label: tuple(input_names[i] for i in sorted(np.argsort(r)[:2])) for label, r in rel.items()}
     return FitFindings(
         rmse, float(y_test.min()), float(y_test.max()), noise, shortest, sigma_expert / np.sqrt(12)
@@ -190,7 +191,7 @@ class EPDFindings:
 
 
 def epd_findings(walk) -> EPDFindings:
-    """:class:`EPDFindings` of ``walk`` (a :class:`sarl_lib.figures.acquisition.EPDWalkthrough` of a single-GP
+    """:class:`EPDFindings` of ``walk`` (a :class:`sarl_lib.runs.walkthrough.EPDWalkthrough` of a single-GP
     learner: K rollouts, breakdown arrays ``mean, std, current (K,)``, ``epd (K, 1)``, ``sigma_weights
     (K, 1, 2, K)``)."""
     import scipy.stats

@@ -32,7 +32,7 @@ class SegmentEPDFindings:
 
 
 def segment_epd_findings(walk) -> SegmentEPDFindings:
-    """:class:`SegmentEPDFindings` of ``walk`` (a :class:`sarl_lib.figures.acquisition.EPDWalkthrough` of a
+    """:class:`SegmentEPDFindings` of ``walk`` (a :class:`sarl_lib.runs.walkthrough.EPDWalkthrough` of a
     multi-GP learner: breakdown arrays ``epd (K, S)`` and ``seg_std (K, S)``, S = 4 segments)."""
     br = walk.rounds[0].breakdown
     j, s = br.nominee()

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from sarl_lib.figures import reward as reward_plots
-from sarl_lib.figures import trajectories as plotting
+from sarl_lib.figures import convergence, curves, style, trajectories
+from sarl_lib.figures.rater import rater_figure
 from sarl_lib.report.chapter6 import LABEL, Run, rater_comparisons, typical
 from sarl_lib.runs import trials as experiments
 
@@ -22,15 +22,15 @@ def draw_trajectories(run: Run) -> list[str]:
             ),
             f"PI^BB RL ({len(run.baseline)} trials)": run.baseline.final_trajs(),
         }
-        fig = plotting.trajectory_summary(
+        fig = trajectories.trajectory_summary(
             groups,
             run.task,
-            colours=dict(zip(groups, (plotting.COLOURS["sarl"], plotting.COLOURS["rl"]))),
+            colours=dict(zip(groups, (style.METHOD_COLOURS["single"], style.METHOD_COLOURS["pibb"]))),
             title=f"Fig. 6-{run.section.figures['trajectories-' + kind]}: {run.section.title.lower()}, "
             f"{LABEL[kind]} reward model",
         )
         names.append(run.section.figure_name(f"trajectories-{kind}"))
-        plotting.save(fig, names[-1])
+        trajectories.save(fig, names[-1])
     return names
 
 
@@ -60,7 +60,7 @@ def draw_convergence(run: Run) -> list[str]:
             f"trial {index} of {n} (median viapoint distance)" if n > 1 else f"trial {index} (the only one)"
         )
         if run.source[kind] == "computer":
-            fig = reward_plots.convergence_figure(
+            fig = convergence.convergence_figure(
                 trial.history,
                 queries=trial.queries,
                 segmented=segmented,
@@ -68,7 +68,7 @@ def draw_convergence(run: Run) -> list[str]:
             )
         else:
             who = "simulated rater" if run.source[kind] == "simulated" else "human expert"
-            fig = reward_plots.expert_convergence_figure(
+            fig = convergence.expert_convergence_figure(
                 trial.history,
                 trial.queries,
                 segmented=segmented,
@@ -79,7 +79,7 @@ def draw_convergence(run: Run) -> list[str]:
                 f"({'SIMULATED rater' if run.source[kind] == 'simulated' else who}), {what}",
             )
         names.append(run.section.figure_name(f"convergence-{kind}"))
-        plotting.save(fig, names[-1])
+        trajectories.save(fig, names[-1])
     return names
 
 
@@ -88,7 +88,7 @@ def draw_reward_surfaces(run: Run) -> list[str]:
     if "reward-surfaces-multi" not in run.section.figures:
         return []
     index = typical(run)["multi"]
-    fig = reward_plots.reward_surfaces_figure(
+    fig = convergence.reward_surfaces_figure(
         run.results["multi"][index].model,
         task=run.task,
         queries=run.results["multi"][index].queries,
@@ -96,7 +96,7 @@ def draw_reward_surfaces(run: Run) -> list[str]:
         f"(trial {index}{run.tag('multi')})",
     )
     name = run.section.figure_name("reward-surfaces-multi")
-    plotting.save(fig, name)
+    trajectories.save(fig, name)
     return [name]
 
 
@@ -116,10 +116,13 @@ def draw_learning_curves(run: Run) -> list[str]:
         }
         for label, key in keys.items()
     }
-    fig = plotting.learning_curves(panels, ylabel="validation rollout")
-    fig.suptitle(f"Section {run.section.section}: {run.section.title.lower()}")
+    fig = curves.learning_curves(
+        panels,
+        ylabel="validation rollout",
+        title=f"Section {run.section.section}: {run.section.title.lower()}",
+    )
     name = f"ch6-{run.section.experiment}-learning-curves"
-    plotting.save(fig, name)
+    trajectories.save(fig, name)
     return [name]
 
 
@@ -127,7 +130,6 @@ def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
     """Per recorded session, its ratings against the noise-free simulated rater's of the same rollouts
     (``comparisons``: :func:`~sarl_lib.report.chapter6.rater_comparisons`, computed when not given); none
     where no session was recorded."""
-    from sarl_lib.figures.rater import rater_figure
     from sarl_lib.rating.compare import REFERENCE_LABELS
 
     names = []
@@ -137,7 +139,7 @@ def draw_rater_comparison(run: Run, comparisons=None) -> list[str]:
                 c, reference_label=REFERENCE_LABELS[c.reference], same_scale=c.reference == "simulated_human"
             )
             names.append(f"ch6-{run.section.experiment}-rater-{kind}-{c.session}")
-            plotting.save(fig, names[-1])
+            trajectories.save(fig, names[-1])
     return names
 
 
