@@ -1,5 +1,7 @@
-"""Latency of the rating window, headless: a scripted 49-update session driven through the window's own
-callbacks (the rating field's keystrokes and Enter), rated by the simulated rater.
+"""Latency of the rating window, headless, over a scripted session.
+
+A 49-update session driven through the window's own callbacks (the rating field's keystrokes and Enter), rated
+by the simulated rater.
 
 * ``rating_next_ms_initial``: median time from Enter to the next query on display (its PNG in the plot
   output) while the next query is another initial demonstration (it does not depend on the rating);
@@ -9,7 +11,7 @@ callbacks (the rating field's keystrokes and Enter), rated by the simulated rate
   shares of the active queries' total time spent in the GP fits, the EPD passes and the rollouts;
 * ``rating_undo_ms_end``: median time of Undo at the end of the session (the last rating taken back: a
   replay of the whole log, memoised) over three undo / re-rate rounds; ``rating_replay_ms_fresh``: a replay
-  of the same ratings without the memo (what Undo cost before), measured once in the same process, and
+  of the same ratings without the memo, timed once in the same process, and
   ``rating_undo_ratio`` = their quotient (comparable across machines of different load).
 
 Protocol ``viapoint_single`` with 49 updates (``SARL_BENCH_RATING_PROTOCOL`` / ``_UPDATES`` change it).
@@ -25,6 +27,10 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+
+from sarl_lib import learner
+from sarl_lib.experts import ExpertConfig, SimulatedHumanExpert
+from sarl_lib.rating import launch
 
 
 class _Timed:
@@ -42,7 +48,10 @@ class _Timed:
 
 
 def _enter(w, text: str) -> float:
-    """Type ``text`` and press Enter in the window's rating field; seconds until the next query is shown."""
+    """Type ``text`` and press Enter in the window's rating field.
+
+    Returns the seconds until the next query is shown.
+    """
     w.keys.value = text
     start = time.perf_counter()
     w.keys.value = text + "\n"  # Enter
@@ -50,10 +59,6 @@ def _enter(w, text: str) -> float:
 
 
 def run() -> dict:
-    from sarl_lib import learner as learner_module
-    from sarl_lib.experts import ExpertConfig, SimulatedHumanExpert
-    from sarl_lib.rating import launch
-
     warnings.simplefilter("ignore")
     protocol = os.environ.get("SARL_BENCH_RATING_PROTOCOL", "viapoint_single")
     n_updates = int(os.environ.get("SARL_BENCH_RATING_UPDATES", "49"))
@@ -68,8 +73,8 @@ def run() -> dict:
     )
     rater = SimulatedHumanExpert(w.cfg.task, ExpertConfig(kind="simulated_human", sigma=0.3))
     rng = np.random.default_rng(0)
-    epd = _Timed(learner_module.expected_policy_divergence)
-    learner_module.expected_policy_divergence = epd
+    epd = _Timed(learner.expected_policy_divergence)
+    learner.expected_policy_divergence = epd
     initial, active, shares = [], [], {"fit": 0.0, "epd": 0.0, "simulate": 0.0}
     try:
         while (q := w.query) is not None:
@@ -94,10 +99,10 @@ def run() -> dict:
             _enter(w, f"{last:.1f}")
         ratings = [e.rating for e in w.session.effective][:-1]
         start = time.perf_counter()
-        learner_module.Learner.replay(w.cfg, ratings)
+        learner.Learner.replay(w.cfg, ratings)
         fresh = time.perf_counter() - start
     finally:
-        learner_module.expected_policy_divergence = epd.fn
+        learner.expected_policy_divergence = epd.fn
         w.session.close()
     total = sum(active) or float("nan")
     return {

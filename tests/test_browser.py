@@ -2,10 +2,11 @@
 
 JupyterLab is started by ``make lab`` (on a free port, with a token, serving a temporary folder) and shown
 at 1366 x 768. With the keyboard only, rates five segment queries (digits + Enter, and the key for "0: no
-objective"), each typed the moment the rating field is back, undoes one, kills the kernel (a crash), lets JupyterLab restart it, runs the notebook again and
-checks -- on the log file, not on pixels -- the log and the query shown, and that the window fits the
-screen. Saves screenshots of a segment query (``report/figures/rating-window-segment.png``) and of a
-variance-protocol query (``report/figures/rating-window-variance.png``).
+objective"), each typed the moment the rating field is back, undoes one, kills the kernel (a crash), lets
+JupyterLab restart it, runs the notebook again and checks -- on the log file, not on pixels -- the log and
+the query shown, and that the window fits the screen. Saves screenshots of a segment query
+(``report/figures/rating-window-segment.png``) and of a variance-protocol query
+(``report/figures/rating-window-variance.png``).
 
 Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
 """
@@ -218,9 +219,11 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
         pytest.skip(
             f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)"
         )
+    # late: playwright drives a browser; only this test (marked browser) needs it
     from playwright.sync_api import expect, sync_playwright
 
-    # Waits, not measurements (the latencies are make bench lines): a loaded machine may take seconds per query.
+    # Waits, not measurements (the latencies are make bench lines): a loaded machine may take seconds per
+    # query.
     expect.set_options(timeout=60_000)
     name = "browser-test"
     _prepare(tmp_path, name, "viapoint_multi", "rating.ipynb")
@@ -238,40 +241,8 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
         )
         try:
             page, window = _open(context, url, token, "rating.ipynb")
-            expect(window.locator(".sarl-counters")).to_contain_text("Query 1 (index 0)")
-            assert window.locator("button.sarl-rate").is_disabled()  # nothing preset
-            for i, keys in enumerate(KEYS):  # typed the moment the field is back (the click waits for it)
-                _type(page, window, keys, enter=keys != "n")
-                expect(window.locator(".sarl-counters")).to_contain_text(f"Query {i + 2} (index {i + 1})")
-                expect(window.locator(".sarl-message")).to_contain_text(f"Saved: query {i + 1} rated")
-            _type(page, window, "u", enter=False)
-            expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
-            expect(window.locator(".sarl-message")).to_contain_text("Undone: query 5")
-            contents = sessions.read_session(log_path)
-            assert [e.event for e in contents.events] == ["rate"] * 5 + ["undo"]
-            assert [e.rating for e in contents.effective] == list(TYPED[:4])
-
-            # A kernel crash: the server restarts the kernel; the ratings are already on disk.
-            pids = _kernel_pids(url, token)
-            assert len(pids) == 1
-            os.kill(pids[0], signal.SIGKILL)
-            dialog = page.locator(".jp-Dialog")
-            dialog.wait_for()
-            dialog.locator("button.jp-mod-accept").click()
-            page.wait_for_function(
-                "window.jupyterapp.shell.currentWidget.sessionContext.session?.kernel?.status === 'idle'"
-            )
-            assert _kernel_pids(url, token) not in ([], pids)  # a new kernel process
-            _run_all(page, "rating.ipynb")
-            window = page.locator(SHOWN_WINDOW).last
-            expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
-            expect(window.locator(".sarl-message")).to_contain_text(f"Resumed session '{name}': 4 rating(s)")
-            window.locator(".sarl-plot img").wait_for()
-            window.evaluate("el => el.scrollIntoView({block: 'start'})")
-            box = window.bounding_box()
-            assert box["height"] <= VIEWPORT["height"] - 110, box  # one screen inside JupyterLab's bars
-            window.screenshot(path=str(figures / "rating-window-segment.png"))
-            shown = window.inner_text()
+            _rate_five_and_undo_one(expect, page, window, log_path)
+            shown = _crash_and_resume(expect, page, url, token, name, figures)
             page.close()
 
             page, window = _open(context, url, token, "variance.ipynb")
@@ -288,9 +259,58 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
     ]  # the crash and the resume wrote nothing
     for shot in ("rating-window-segment.png", "rating-window-variance.png"):
         assert (figures / shot).stat().st_size > 10_000
+    _check_headless_replay(log_path, contents, shown)
 
-    # The ratings typed in the browser replay headless to the learner state the window shows, and a learner
-    # fed the same ratings directly ends bit for bit where the replay does.
+
+def _rate_five_and_undo_one(expect, page, window, log_path) -> None:
+    """Rate the five segment queries by keyboard, each the moment the field is back, then undo one."""
+    expect(window.locator(".sarl-counters")).to_contain_text("Query 1 (index 0)")
+    assert window.locator("button.sarl-rate").is_disabled()  # nothing preset
+    for i, keys in enumerate(KEYS):  # typed the moment the field is back (the click waits for it)
+        _type(page, window, keys, enter=keys != "n")
+        expect(window.locator(".sarl-counters")).to_contain_text(f"Query {i + 2} (index {i + 1})")
+        expect(window.locator(".sarl-message")).to_contain_text(f"Saved: query {i + 1} rated")
+    _type(page, window, "u", enter=False)
+    expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
+    expect(window.locator(".sarl-message")).to_contain_text("Undone: query 5")
+    contents = sessions.read_session(log_path)
+    assert [e.event for e in contents.events] == ["rate"] * 5 + ["undo"]
+    assert [e.rating for e in contents.effective] == list(TYPED[:4])
+
+
+def _crash_and_resume(expect, page, url, token, name, figures) -> str:
+    """Kill the kernel, let JupyterLab restart it, run the notebook again; the resumed window's text.
+
+    The ratings are already on disk: the resumed window shows query 5 again, fits one screen, and is saved
+    as ``rating-window-segment.png``.
+    """
+    pids = _kernel_pids(url, token)
+    assert len(pids) == 1
+    os.kill(pids[0], signal.SIGKILL)
+    dialog = page.locator(".jp-Dialog")
+    dialog.wait_for()
+    dialog.locator("button.jp-mod-accept").click()
+    page.wait_for_function(
+        "window.jupyterapp.shell.currentWidget.sessionContext.session?.kernel?.status === 'idle'"
+    )
+    assert _kernel_pids(url, token) not in ([], pids)  # a new kernel process
+    _run_all(page, "rating.ipynb")
+    window = page.locator(SHOWN_WINDOW).last
+    expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
+    expect(window.locator(".sarl-message")).to_contain_text(f"Resumed session '{name}': 4 rating(s)")
+    window.locator(".sarl-plot img").wait_for()
+    window.evaluate("el => el.scrollIntoView({block: 'start'})")
+    box = window.bounding_box()
+    assert box["height"] <= VIEWPORT["height"] - 110, box  # one screen inside JupyterLab's bars
+    window.screenshot(path=str(figures / "rating-window-segment.png"))
+    return window.inner_text()
+
+
+def _check_headless_replay(log_path, contents, shown: str) -> None:
+    """The ratings typed in the browser replay headless to the learner state the window showed.
+
+    A learner fed the same ratings directly ends bit for bit where the replay does.
+    """
     replayed = sessions.replay(sessions.Session.open(log_path, readonly=True))
     pending = replayed.ask()
     assert pending.index == 4

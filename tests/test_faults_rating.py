@@ -37,7 +37,8 @@ CHILD = textwrap.dedent("""
             print("ACK", e.n, "undo", e.undoes, flush=True)
         else:
             i = len(s.effective)
-            e = s.log_rating({"query": i, "rollout": i, "segment": None, "iteration": 0}, round(rng.uniform(0, 10), 1))
+            query = {"query": i, "rollout": i, "segment": None, "iteration": 0}
+            e = s.log_rating(query, round(rng.uniform(0, 10), 1))
             print("ACK", e.n, "rate", e.rating, flush=True)
 """)
 

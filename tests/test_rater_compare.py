@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 
 from sarl_lib.experts import ExpertConfig, make_expert
+from sarl_lib.figures.rater import rater_figure
 from sarl_lib.learner import Learner
 from sarl_lib.rating import compare, sessions
 from sarl_lib.rating.sessions import RatingScale, Session
+from sarl_lib.report import rater_table
 
 #: Wide enough for the hand-coded return (the computer expert's ratings are <= 0).
 WIDE = RatingScale(low=-1e3, high=1e3, step=1e-6)
@@ -58,9 +60,6 @@ def test_against_the_simulated_rater_the_scales_differ_but_the_order_holds(compu
 
 
 def test_the_report_table_and_figure(computer_rated, tmp_path):
-    from sarl_lib.figures.rater import rater_figure
-    from sarl_lib.report import rater_table
-
     c = compare.compare_session(computer_rated[0], "computer")
     table = rater_table({"multi": [c]})
     assert list(table.index.get_level_values("segment")) == [

@@ -15,8 +15,8 @@ import pytest
 from conftest import assert_identical
 
 from sarl_lib import tasks
-from sarl_lib.rating import launch as rating
-from sarl_lib.rating import sessions
+from sarl_lib.learner import Learner
+from sarl_lib.rating import launch, sessions
 from sarl_lib.rating.sessions import SessionError
 
 NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "rating.ipynb"
@@ -33,7 +33,7 @@ def expert_rating(query, task: str = "viapoint") -> float:
 
 def _window(tmp_path, name="s", protocol="viapoint_single", n_updates=2, **kw):
     kw.setdefault("double_click_guard", 0.0)
-    return rating.open_rating(
+    return launch.open_rating(
         name, protocol, n_updates=n_updates, ratings_dir=tmp_path, results_folder=tmp_path / "results", **kw
     )
 
@@ -170,7 +170,7 @@ def test_reopening_resumes_at_the_query_where_it_stopped(tmp_path):
     assert again.query.index == 3 == expected.index
     assert (again.query.rollout_id, again.query.segment) == (expected.rollout_id, expected.segment)
     assert np.array_equal(again.query.traj, expected.traj)
-    assert [r["rating"] for r in again.learner.rated] == [2.0, 4.0, 8.0]
+    assert [q.rating for q in again.learner.queries] == [2.0, 4.0, 8.0]
     assert again.shown["n_background"] == 3 and "Resumed session 's': 3 rating(s)" in again.message_text
     _rate_by_click(again, 5.5)
     assert [e.rating for e in sessions.read_session(again.session.path).effective] == [2.0, 4.0, 8.0, 5.5]
@@ -277,7 +277,7 @@ def test_an_existing_session_with_another_experiment_is_refused(tmp_path):
 def finished(tmp_path_factory):
     """A complete 2-update session, rated through the slider and the Rate button."""
     folder = tmp_path_factory.mktemp("finished")
-    w = rating.open_rating(
+    w = launch.open_rating(
         "done",
         "viapoint_single",
         n_updates=2,
@@ -384,7 +384,7 @@ def test_the_rating_is_on_disk_before_the_learner_runs(tmp_path, monkeypatch):
 
 
 def test_the_launcher_opens_a_window_for_the_chosen_experiment(tmp_path):
-    form = rating.launcher(ratings_dir=tmp_path, n_updates=2, double_click_guard=0.0)
+    form = launch.launcher(ratings_dir=tmp_path, n_updates=2, double_click_guard=0.0)
     protocol, row, start, note, _ = form.children
     name, rater, seed, updates = row.children
     protocol.value = "advancedx_multi"
@@ -445,8 +445,6 @@ def assert_same_learner(a, b) -> None:
 
 
 def test_undo_with_the_memo_equals_a_fresh_replay_bit_for_bit(tmp_path):
-    from sarl_lib.learner import Learner
-
     w = _window(tmp_path, protocol="viapoint_multi", n_updates=1)
     while w.query is not None and w.query.iteration == 0 or (w.query is not None and w.query.index < 34):
         _rate_by_click(w, expert_rating(w.query))

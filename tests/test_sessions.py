@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
+import signal
 import subprocess
 import sys
 import textwrap
 
 import pytest
 
-from sarl_lib.rating import sessions
+from sarl_lib import files, paths
+from sarl_lib.learner import Learner
+from sarl_lib.rating import catalogue, log, reader, sessions
 from sarl_lib.rating.sessions import (
     DamagedSessionError,
     ForeignFileError,
@@ -196,8 +201,6 @@ def test_bad_session_names_are_refused(tmp_path, name):
 
 
 def test_session_path_defaults_to_the_repository_ratings_folder():
-    from sarl_lib import paths
-
     assert sessions.session_path("bob") == paths.RATINGS / "bob.jsonl"
 
 
@@ -390,8 +393,6 @@ def test_missing_session_is_named(tmp_path):
 # -- replay -------------------------------------------------------------------------------------------------
 def _record_with_learner(path, ratings, protocol="viapoint_single"):
     """Rate the first len(ratings) queries of a real learner and log them; returns the learner."""
-    from sarl_lib.learner import Learner
-
     cfg = _cfg(protocol)
     learner = Learner(cfg)
     with Session.create(path, cfg, protocol=protocol) as s:
@@ -444,7 +445,7 @@ def test_a_version_1_file_without_rater_is_still_read(recorded):
     assert contents.header.rater == "" and contents.header.version == 1 and len(contents.effective) == 3
 
 
-# -- file-system faults: copies, non-regular files, kills during create, full disks ----------------------------
+# -- file-system faults: copies, non-regular files, kills during create, full disks --------------------------
 def test_a_copied_session_file_is_refused_by_name(recorded):
     copy = recorded.with_name("bob.jsonl")
     copy.write_bytes(recorded.read_bytes())
@@ -463,8 +464,6 @@ def test_a_directory_named_like_a_session_is_refused_by_name(tmp_path):
 
 
 def test_a_fifo_is_refused_without_reading_it(tmp_path):
-    import os
-
     fifo = tmp_path / "f.jsonl"
     os.mkfifo(fifo)
     code = textwrap.dedent(f"""
@@ -493,8 +492,6 @@ def test_a_symlink_is_refused_and_its_target_untouched(recorded, tmp_path):
 
 
 def test_a_symlink_swapped_in_after_the_check_is_not_followed(recorded, tmp_path, monkeypatch):
-    from sarl_lib.rating import reader
-
     link = tmp_path / "dave.jsonl"
     link.symlink_to(recorded)
     monkeypatch.setattr(reader, "refuse_irregular", lambda path: None)  # as if the swap came after lstat
@@ -504,8 +501,6 @@ def test_a_symlink_swapped_in_after_the_check_is_not_followed(recorded, tmp_path
 
 def test_a_kill_during_create_leaves_no_session(tmp_path):
     """SIGKILL while the header is being written (os.link stalls): no session file, the name stays free."""
-    import signal
-
     code = textwrap.dedent(f"""
         import os, sys, time
         from sarl_lib.rating import sessions
@@ -528,11 +523,6 @@ def test_a_kill_during_create_leaves_no_session(tmp_path):
 
 
 def test_a_full_disk_is_reported_as_such_and_the_log_stays_intact(recorded, monkeypatch):
-    import errno
-
-    from sarl_lib import files
-    from sarl_lib.rating import log
-
     s = Session.open(recorded)
     before = recorded.read_bytes()
     real_write = log.os.write
@@ -557,7 +547,7 @@ def test_a_full_disk_is_reported_as_such_and_the_log_stays_intact(recorded, monk
     assert [e.rating for e in sessions.read_session(recorded).effective] == [4.5, 7.0, 2.5, 1.0]
 
 
-# -- which sessions count: finished, once, regular files ------------------------------------------------------
+# -- which sessions count: finished, once, regular files -----------------------------------------------------
 def _fake_finished(path, n=3, rater="", n_updates=2, protocol="viapoint_single"):
     """A session file with ``n`` ratings and a done event (no learner: only the log's own rules)."""
     with Session.create(path, _cfg(protocol, n_updates=n_updates), protocol=protocol, rater=rater) as s:
@@ -568,8 +558,6 @@ def _fake_finished(path, n=3, rater="", n_updates=2, protocol="viapoint_single")
 
 
 def test_only_finished_sessions_count_and_unfinished_ones_are_named(tmp_path):
-    from sarl_lib.rating import catalogue
-
     _fake_finished(tmp_path / "alice.jsonl", rater="Alice")
     _fake_finished(tmp_path / "bob.jsonl", rater="Bob", n_updates=3)
     with Session.create(tmp_path / "carol.jsonl", _cfg(), protocol="viapoint_single", rater="Carol") as s:
@@ -586,8 +574,6 @@ def test_only_finished_sessions_count_and_unfinished_ones_are_named(tmp_path):
 
 
 def test_a_copy_with_an_edited_name_is_counted_once_naming_both(tmp_path):
-    from sarl_lib.rating import catalogue
-
     _fake_finished(tmp_path / "alice.jsonl")
     lines = (tmp_path / "alice.jsonl").read_text().splitlines()
     header = json.loads(lines[0])
@@ -600,10 +586,6 @@ def test_a_copy_with_an_edited_name_is_counted_once_naming_both(tmp_path):
 
 
 def test_entries_that_are_not_regular_files_are_refused_by_name(tmp_path):
-    import os
-
-    from sarl_lib.rating import catalogue
-
     target = _fake_finished(tmp_path / "real" / "alice.jsonl")
     (tmp_path / "alice.jsonl").symlink_to(target)
     (tmp_path / "dir.jsonl").mkdir()
@@ -615,8 +597,6 @@ def test_entries_that_are_not_regular_files_are_refused_by_name(tmp_path):
 
 
 def test_publish_moves_a_finished_draft_into_ratings_and_never_overwrites(tmp_path):
-    from sarl_lib.rating import catalogue
-
     draft = _fake_finished(tmp_path / "drafts" / "alice.jsonl")
     s = Session.open(draft)
     moved = catalogue.publish(draft, tmp_path)

@@ -1,4 +1,6 @@
-"""Human rating sessions (thesis 6-1-2): the session log, its replay, and the JupyterLab rating window.
+"""Human rating sessions: the log, its replay, the rating window.
+
+Thesis 6-1-2.
 
 Modules, lowest first (each imports only the ones above it):
 
@@ -10,7 +12,8 @@ Modules, lowest first (each imports only the ones above it):
 * :mod:`~sarl_lib.rating.sessions` -- the public face of the five above;
 * :mod:`~sarl_lib.rating.plots`, :mod:`~sarl_lib.rating.results` -- the window's figures and the files a
   finished session writes;
-* :mod:`~sarl_lib.rating.window`, :mod:`~sarl_lib.rating.launch` -- the widget and the notebook's entry points.
+* :mod:`~sarl_lib.rating.window`, :mod:`~sarl_lib.rating.launch` -- the widget and the notebook's entry
+  points.
 
 Reading sessions (``sessions``) needs neither ipywidgets nor matplotlib.
 """

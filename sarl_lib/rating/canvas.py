@@ -1,4 +1,6 @@
-"""The rating window's query figure, kept between queries (thesis Figs. 6-1 whole trajectory, 6-2 one segment).
+"""The rating window's query figure, kept between queries.
+
+Thesis Figs. 6-1 (whole trajectory) and 6-2 (one segment).
 
 One :class:`QueryFigure` per window: the figure, its axes, the references and every artist are made once;
 each query only updates the artists' data (``set_data``, ``set_segments``, patch geometry) and redraws only
@@ -13,10 +15,12 @@ What it shows (facts §8, improved):
   segment thick orange on a shaded time band, the x-y panel zoomed on the segment;
 * the rollouts rated earlier (for a segment query: rated for that segment) on a grey scale by their rating,
   with a colour bar of the session's rating scale (darker = higher), so every grey line can be read;
-* the segment means (the reward model's features) as lines in the model colour with a diamond at the segment centre, and in
-  the x-y panel as diamonds; with variance features each segment's spread (mean +- one standard deviation:
-  a band in the time panels, an ellipse in x-y), what the model sees besides the means (thesis 7-3);
-* the viapoint as a black '+' in all three panels, the viaplane x = 0.5 m (6.01-8 s) as a line in the viaplane colour.
+* the segment means (the reward model's features) as lines in the model colour with a diamond at the
+  segment centre, and in the x-y panel as diamonds; with variance features each segment's spread (mean +-
+  one standard deviation: a band in the time panels, an ellipse in x-y), what the model sees besides the
+  means (thesis 7-3);
+* the references of :func:`sarl_lib.figures.trajectories.draw_task`: the viapoint as a black '+' in all
+  three panels, the viaplane x = 0.5 m (6.01-8 s) as a line in the viaplane colour.
 """
 
 from __future__ import annotations
@@ -33,23 +37,29 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch, Rectangle
 from PIL import Image
 
-from sarl_lib import tasks
-from sarl_lib.rating.plots import (
-    BLACK,
-    DT,
-    FEATURE,
-    PLANE,
-    TO_RATE,
-    _segment_span,
-    _three_panels,
-    draw_references,
-    segment_stats,
-    time_axis,
-)
+from sarl_lib import features, tasks
+from sarl_lib.figures import style
+from sarl_lib.figures.segments import segment_bounds
+from sarl_lib.figures.trajectories import draw_task, time_axis
+from sarl_lib.rating.plots import reference_handles, window_panels
 
 #: Earlier ratings on a grey scale: light for the scale's low end, dark for its high end.
 GREYS = ListedColormap(colormaps["Greys"](np.linspace(0.28, 0.95, 256)), name="rating-greys")
-N_SEG = len(tasks.SEGMENTS)
+N_SEG = tasks.N_SEGMENTS
+#: The colours: the rollout to rate, the segment features (the model's inputs), the references.
+TO_RATE, FEATURE, BLACK = style.RATED_COLOUR, style.MODEL_COLOUR, style.VIAPOINT_COLOUR
+#: Each segment's time span [t_first, t_last] (s) and its samples (an index into a trajectory).
+SPANS = tuple(segment_bounds())
+SLICES = tuple(slice(first - 1, last) for first, last in tasks.SEGMENTS)
+
+
+def segment_stats(traj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-segment mean and std (N - 1) of tool (x, y).
+
+    Both ``(4, 2)``: the model's features (:func:`sarl_lib.features.segment_features`).
+    """
+    feats = features.segment_features(traj, variance=True)
+    return feats[:, :2], np.sqrt(feats[:, 2:])
 
 
 class QueryFigure:
@@ -65,10 +75,10 @@ class QueryFigure:
     def __init__(self, task: str, variance: bool, low: float = 0.0, high: float = 10.0) -> None:
         self.task, self.variance = task, variance
         self.norm = Normalize(low, high)
-        self.fig, self.axes = _three_panels(figsize=(11.6, 3.0), bottom=0.28)
+        self.fig, self.axes = window_panels((11.6, 3.0), bottom=0.28)
         FigureCanvasAgg(self.fig)
         self.fig.subplots_adjust(left=0.055, right=0.935, top=0.855, bottom=0.28, wspace=0.27)
-        draw_references(self.axes, task)
+        draw_task(self.axes, task)
         self._make_rollout_artists()
         self._make_feature_artists()
         cax = self.fig.add_axes([0.948, 0.28, 0.009, 0.575])
@@ -191,11 +201,7 @@ class QueryFigure:
         h.append(Line2D([], [], color=FEATURE, lw=1.8, marker="D", ms=6, mec="white", label="segment mean"))
         if self.variance:
             h.append(Patch(color=FEATURE, alpha=0.25, label="segment mean \u00b1 std (variance features)"))
-        h.append(
-            Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)")
-        )
-        if self.task == "viapoint_viaplane":
-            h.append(Line2D([], [], color=PLANE, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
+        h.extend(reference_handles(self.task))
         legend = self.fig.legend(
             handles=h,
             loc="lower center",
@@ -212,10 +218,13 @@ class QueryFigure:
     def update(
         self, traj: np.ndarray, segment: int | None, background: list[tuple[np.ndarray, float]], title: str
     ) -> None:
-        """Show ``traj (800, 2)`` to rate (whole, or only ``segment``), with ``background`` -- (trajectory
-        ``(800, 2)``, rating) of the rollouts rated earlier -- and ``title``."""
+        """Show ``traj (800, 2)`` to rate, whole or only ``segment``.
+
+        With ``background`` -- (trajectory ``(800, 2)``, rating) of the rollouts rated earlier -- and
+        ``title``.
+        """
         t = time_axis(len(traj))
-        sl = slice(None) if segment is None else _segment_span(segment)[2]
+        sl = slice(None) if segment is None else SLICES[segment]
         whole = segment is None
         self._update_background(t, sl, background, whole)
         for i, (xs, ys) in enumerate(((t, traj[:, 0]), (t, traj[:, 1]), (traj[:, 0], traj[:, 1]))):
@@ -226,15 +235,15 @@ class QueryFigure:
             self.part[i].set_data(xs[sl], ys[sl])
             self.part[i].set_visible(not whole)
         p = traj[tasks.VIAPOINT_SAMPLE - 1]
-        t_v = tasks.VIAPOINT_SAMPLE * DT
+        t_v = tasks.VIAPOINT_SAMPLE * tasks.DT
         for artist, (x, y) in zip(self.p300, ((t_v, p[0]), (t_v, p[1]), (p[0], p[1]))):
             artist.set_data([x], [y])
             artist.set_visible(whole)
         for rect in self.span:
             if not whole:
-                t0, t1, _ = _segment_span(segment)
-                rect.set_x(t0 - DT)
-                rect.set_width(t1 - t0 + DT)
+                t0, t1 = SPANS[segment]
+                rect.set_x(t0)
+                rect.set_width(t1 - t0)
             rect.set_visible(not whole)
         self._update_features(traj, segment)
         self._key = "whole" if whole else segment
@@ -260,7 +269,7 @@ class QueryFigure:
         shown = range(N_SEG) if segment is None else (segment,)
         for s in range(N_SEG):
             on = s in shown
-            t0, t1, _ = _segment_span(s)
+            t0, t1 = SPANS[s]
             for d in range(2):
                 self.means[d][s].set_data([t0, t1], [mean[s, d]] * 2)
                 self.diamonds[d][s].set_data([(t0 + t1) / 2], [mean[s, d]])
@@ -284,7 +293,10 @@ class QueryFigure:
             line.set_visible(segment is not None)
 
     def _wanted_limits(self, traj: np.ndarray, segment: int | None, background) -> tuple:
-        """(ylim x-t, ylim y-t, (xlim, ylim) x-y) that show this query's data and references."""
+        """Limits that show this query's data and references.
+
+        (ylim x-t, ylim y-t, (xlim, ylim) x-y).
+        """
         every = np.concatenate([traj[None]] + [bg[None] for bg, _ in background])  # (m, 800, 2)
         mean, std = segment_stats(traj)
         out = []
@@ -299,7 +311,7 @@ class QueryFigure:
                 values.append([tasks.PLANE_X])
             lo, hi = min(np.min(v) for v in values), max(np.max(v) for v in values)
             out.append((lo, hi))
-        sl = slice(None) if segment is None else _segment_span(segment)[2]
+        sl = slice(None) if segment is None else SLICES[segment]
         pts = [every[:, sl].reshape(-1, 2)]
         if segment is None or segment == tasks.segment_of(tasks.VIAPOINT_SAMPLE):
             pts.append(np.array([tasks.VIAPOINT]))
@@ -308,8 +320,10 @@ class QueryFigure:
         return tuple(out)
 
     def _view(self, key, wanted: tuple) -> None:
-        """Set the limits of view ``key`` so they contain ``wanted``; they only grow (then the view's
-        static background is rendered again)."""
+        """Set the limits of view ``key`` so they contain ``wanted``.
+
+        They only grow (then the view's static background is rendered again).
+        """
         old = self._limits.get(key)
         if old is not None and _contains(old, wanted):
             limits = old
@@ -326,8 +340,11 @@ class QueryFigure:
         self.axes[2].set_ylim(centre[1] - half, centre[1] + half)
 
     def png(self) -> bytes:
-        """Render the current query (static background of its view restored, its own artists drawn on top)
-        as PNG bytes (fast zlib level)."""
+        """The current query as PNG bytes.
+
+        The static background of its view restored, its own artists drawn on top, encoded at a fast zlib
+        level.
+        """
         canvas = self.fig.canvas
         key = self._key
         if key not in self._backgrounds:
@@ -356,7 +373,10 @@ def _union(old: tuple, new: tuple) -> tuple:
 
 
 def _padded(limits: tuple) -> tuple:
-    """Limits with a margin: 8 % of the range in the time panels, 10 % of the larger side in x-y."""
+    """Limits with a margin on every side.
+
+    8 % of the range in the time panels, 10 % of the larger side in x-y.
+    """
     (a, b, (lo, hi)) = limits
     pad = lambda p: (p[0] - 0.08 * max(p[1] - p[0], 1e-3), p[1] + 0.08 * max(p[1] - p[0], 1e-3))  # noqa: E731
     side = max(max(hi[0] - lo[0], hi[1] - lo[1]), 0.04)

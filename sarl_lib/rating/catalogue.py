@@ -1,11 +1,12 @@
-"""Which recorded sessions count: the finished sessions under ``ratings/``, per protocol and rater.
+"""Which recorded sessions count, per protocol and rater.
 
-Only a finished session saved to ``ratings/`` counts (thesis 6-1-2 human-expert runs). Sessions being
-rated, or started only to try the window, live in the drafts folder (:data:`DRAFTS`, ignored by git) until
-they finish; a session under ``ratings/`` that is unfinished (e.g. undone after it finished) is listed with
-the word "unfinished" and never used. Anything named ``*.jsonl`` there that is not a regular file
-(directory, FIFO, symbolic link) is refused by name and never followed or read; two files with the same
-session content (a copy whose header was edited to the new name) are counted once, with a note naming both.
+The finished sessions under ``ratings/``. Only a finished session saved to ``ratings/`` counts (thesis 6-1-2
+human-expert runs). Sessions being rated, or started only to try the window, live in the drafts folder
+(:data:`DRAFTS`, ignored by git) until they finish; a session under ``ratings/`` that is unfinished (e.g.
+undone after it finished) is listed with the word "unfinished" and never used. Anything named ``*.jsonl``
+there that is not a regular file (directory, FIFO, symbolic link) is refused by name and never followed or
+read; two files with the same session content (a copy whose header was edited to the new name) are counted
+once, with a note naming both.
 
 ``python -m sarl_lib.rating.catalogue`` prints the finished sessions' paths, one a line (what ``make
 reproduce`` depends on, so an unfinished session never triggers a rebuild).
@@ -22,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from sarl_lib import files, paths
-from sarl_lib.rating.reader import Contents, read_session, refuse_irregular
+from sarl_lib.rating.reader import Contents, flatten, read_session, refuse_irregular
 from sarl_lib.rating.records import SessionError, final_done
 
 #: Where the rating window creates new sessions by default: ``ratings/drafts/`` (ignored by git, not read
@@ -59,8 +60,11 @@ class Entry:
 
 
 def content_key(contents: Contents) -> str:
-    """A digest of a session's content apart from its name: header (config, seed, rater, creation time) and
-    every event with its time. Two files with the same key are one session recorded once."""
+    """A digest of a session's content apart from its name.
+
+    Header (config, seed, rater, creation time) and every event with its time. Two files with the same key are
+    one session recorded once.
+    """
     header = {k: v for k, v in contents.header.to_json().items() if k != "session"}
     events = [dataclasses.asdict(e) for e in contents.events]
     text = json.dumps([header, events], sort_keys=True, allow_nan=False)
@@ -68,7 +72,10 @@ def content_key(contents: Contents) -> str:
 
 
 def scan(ratings_dir: str | os.PathLike | None = None) -> list[Entry]:
-    """Every ``*.jsonl`` entry of ``ratings_dir`` (default ``ratings/``) in name order; never modifies one."""
+    """Every ``*.jsonl`` entry of ``ratings_dir`` in name order.
+
+    ``ratings_dir`` defaults to ``ratings/``; never modifies an entry.
+    """
     folder = Path(ratings_dir or paths.RATINGS)
     entries: list[Entry] = []
     seen: dict[str, Path] = {}
@@ -96,9 +103,10 @@ def scan(ratings_dir: str | os.PathLike | None = None) -> list[Entry]:
 
 
 def _differences(stored: Any, cfg: Any) -> list[str]:
-    """Dotted config keys (apart from the seed) where the session's config differs from ``cfg``."""
-    from sarl_lib.rating.reader import flatten
+    """Dotted config keys where the session's config differs from ``cfg``.
 
+    The seed apart.
+    """
     a = flatten(dataclasses.replace(stored, seed=cfg.seed).to_dict())
     b = flatten(cfg.to_dict())
     return [
@@ -109,7 +117,9 @@ def _differences(stored: Any, cfg: Any) -> list[str]:
 def finished_sessions(
     protocol: str, cfg: Any = None, ratings_dir: str | os.PathLike | None = None
 ) -> tuple[list[Entry], list[str]]:
-    """The finished sessions of manual ``protocol`` under ``ratings_dir`` (default ``ratings/``) whose learner
+    """The finished sessions of ``protocol`` with config ``cfg``, and notes.
+
+    The finished sessions of manual ``protocol`` under ``ratings_dir`` (default ``ratings/``) whose learner
     config equals ``cfg`` apart from the seed (any config when ``cfg`` is None), and one note for every other
     entry of that protocol or of no readable protocol: refused, duplicate, unfinished, other settings.
 
@@ -144,9 +154,11 @@ def finished_paths(ratings_dir: str | os.PathLike | None = None) -> list[Path]:
 
 
 def publish(session_path: Path, ratings_dir: str | os.PathLike | None = None) -> Path:
-    """Move a finished session file from the drafts folder to ``ratings_dir`` (default ``ratings/``), keeping
-    its name; refuses to overwrite. The file keeps its inode, so an open session keeps its lock and handle.
-    Returns the new path."""
+    """Move a finished session file from drafts to ``ratings_dir``.
+
+    ``ratings_dir`` defaults to ``ratings/``; the name is kept and nothing is overwritten. The file keeps its
+    inode, so an open session keeps its lock and handle. Returns the new path.
+    """
     target = Path(ratings_dir or paths.RATINGS) / session_path.name
     refuse_irregular(session_path)
     try:

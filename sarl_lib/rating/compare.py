@@ -1,5 +1,7 @@
-"""A rater's session beside the simulated rater's: for every rating a session holds, what a noise-free
-reference expert (:mod:`sarl_lib.experts`) rates the same rollout (segment), and per segment how the two agree.
+"""A rater's session beside a noise-free reference expert's ratings.
+
+For every rating a session holds, what a noise-free reference expert (:mod:`sarl_lib.experts`) rates the same
+rollout (segment), and per segment how the two agree.
 
 The reference is the simulated rater (:class:`~sarl_lib.experts.SimulatedHumanExpert`, on the human 0-10
 scale, so the differences are in the rater's own units) or the computer expert
@@ -16,8 +18,13 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from scipy.stats import rankdata
 
 from sarl_lib import tasks
+from sarl_lib.experts import ExpertConfig, make_expert
+from sarl_lib.learner import Query
+from sarl_lib.rating.log import Session
+from sarl_lib.rating.replay import replay
 
 Reference = Literal["simulated_human", "computer"]
 #: Labels of the references, for tables and figures.
@@ -44,7 +51,10 @@ class RaterComparison:
     source: tuple[str, ...]
 
     def groups(self) -> dict[str, np.ndarray]:
-        """Boolean masks ``(n,)`` per label: "whole" or "segment k" (1-based) as rated, then "all"."""
+        """Boolean masks ``(n,)`` per group label.
+
+        "whole" or "segment k" (1-based) as rated, then "all".
+        """
         out = {
             ("whole" if s < 0 else f"segment {s + 1}"): self.segment == s for s in sorted(set(self.segment))
         }
@@ -52,8 +62,11 @@ class RaterComparison:
         return out
 
     def per_segment(self) -> list[dict]:
-        """Per group of :meth:`groups` a dict: ``group``, ``n``, ``pearson`` and ``spearman`` correlation (NaN
-        where either side is constant or n < 2) and ``mean_abs_difference`` (rater - reference, mean |.|)."""
+        """Agreement statistics per group of :meth:`groups`.
+
+        A dict per group: ``group``, ``n``, ``pearson`` and ``spearman`` correlation (NaN where either side is
+        constant or n < 2) and ``mean_abs_difference`` (rater - reference, mean |.|).
+        """
         rows = []
         for label, mask in self.groups().items():
             a, b = self.rater[mask], self.reference_ratings[mask]
@@ -70,7 +83,10 @@ class RaterComparison:
 
 
 def correlation(a: np.ndarray, b: np.ndarray) -> float:
-    """Pearson correlation of ``a (n,)`` and ``b (n,)``; NaN when n < 2 or either is constant."""
+    """Pearson correlation of ``a (n,)`` and ``b (n,)``.
+
+    NaN when n < 2 or either is constant.
+    """
     a, b = np.asarray(a, float), np.asarray(b, float)
     if len(a) < 2 or np.ptp(a) == 0 or np.ptp(b) == 0:
         return float("nan")
@@ -78,15 +94,11 @@ def correlation(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _ranks(x: np.ndarray) -> np.ndarray:
-    from scipy.stats import rankdata
-
     return rankdata(x) if len(x) else np.asarray(x, float)
 
 
 def reference_expert(task: tasks.TaskConfig, reference: Reference):
     """The noise-free reference expert (sigma 0) of ``reference`` for ``task``."""
-    from sarl_lib.experts import ExpertConfig, make_expert
-
     if reference not in REFERENCE_LABELS:
         raise ValueError(f"unknown reference {reference!r}; use one of {', '.join(REFERENCE_LABELS)}")
     return make_expert(task, ExpertConfig(kind=reference, sigma=0.0))
@@ -95,10 +107,11 @@ def reference_expert(task: tasks.TaskConfig, reference: Reference):
 def compare_learner(
     learner, reference: Reference = "simulated_human", *, session: str = ""
 ) -> RaterComparison:
-    """The ratings of ``learner`` (its :attr:`~sarl_lib.learner.Learner.queries` and rollouts) beside the
-    noise-free ``reference``'s ratings of the same rollouts and segments."""
-    from sarl_lib.learner import Query
+    """A learner's ratings beside the reference's of the same rollouts.
 
+    The ratings of ``learner`` (its :attr:`~sarl_lib.learner.Learner.queries` and rollouts) beside the
+    noise-free ``reference``'s ratings of the same rollouts and segments.
+    """
     expert = reference_expert(learner.cfg.task, reference)
     rng = np.random.default_rng(0)  # sigma 0: the draws do not change the ratings
     queries = learner.queries
@@ -118,8 +131,5 @@ def compare_learner(
 
 def compare_session(path: str | os.PathLike, reference: Reference = "simulated_human") -> RaterComparison:
     """:func:`compare_learner` for the session file at ``path``, replayed headless (read-only)."""
-    from sarl_lib.rating.log import Session
-    from sarl_lib.rating.replay import replay
-
     session = Session.open(path, readonly=True)
     return compare_learner(replay(session), reference, session=session.name)

@@ -1,4 +1,7 @@
-"""Entry points for the rating notebook: open (create or resume) a session's window, or a form to choose one."""
+"""Entry points for the rating notebook: a session's window, or a form.
+
+Open (create or resume) a session's window, or a form to choose one.
+"""
 
 from __future__ import annotations
 
@@ -9,9 +12,11 @@ from pathlib import Path
 from typing import Callable
 
 import ipywidgets as widgets
+from IPython.display import display
 
 from sarl_lib import paths
 from sarl_lib.rating import sessions
+from sarl_lib.rating.records import DEFAULT_SCALE
 from sarl_lib.rating.sessions import RatingScale, Session, SessionError
 from sarl_lib.rating.window import RatingWindow
 
@@ -25,18 +30,19 @@ def open_rating(
     rater: str = "",
     ratings_dir: str | Path | None = None,
     draft: bool = True,
-    scale: RatingScale = RatingScale(),
+    scale: RatingScale = DEFAULT_SCALE,
     double_click_guard: float = 0.4,
     results_folder: str | Path | None = None,
     clock: Callable[[], float] = time.monotonic,
 ) -> RatingWindow:
-    """Create session ``session`` for manual protocol ``protocol`` rated by ``rater`` -- or resume it.
+    """Create session ``session`` for manual protocol ``protocol``, or resume it.
 
-    ``ratings_dir`` (default ``ratings/``) holds the finished sessions that count. A new session is rated in
-    its drafts folder ``<ratings_dir>/drafts`` (ignored by git and by ``make reproduce``) and moved to
-    ``ratings_dir`` when it finishes; ``draft=False`` rates directly in ``ratings_dir``. An existing session
-    of that name (finished, or a draft) is resumed; resuming refuses when the stored configuration differs
-    from the one ``protocol``, ``seed`` and ``n_updates`` give (pick a new session name for a new experiment).
+    The session is rated by ``rater``. ``ratings_dir`` (default ``ratings/``) holds the finished sessions that
+    count. A new session is rated in its drafts folder ``<ratings_dir>/drafts`` (ignored by git and by ``make
+    reproduce``) and moved to ``ratings_dir`` when it finishes; ``draft=False`` rates directly in
+    ``ratings_dir``. An existing session of that name (finished, or a draft) is resumed; resuming refuses when
+    the stored configuration differs from the one ``protocol``, ``seed`` and ``n_updates`` give (pick a new
+    session name for a new experiment).
     """
     folder = Path(ratings_dir or paths.RATINGS)
     final, drafted = sessions.session_path(session, folder), sessions.session_path(session, folder / "drafts")
@@ -61,10 +67,10 @@ def open_rating(
 
 
 def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -> None:
-    """Refuse to resume ``s`` as a different experiment: protocol, seed, number of updates or scale.
+    """Refuse to resume ``s`` as a different experiment.
 
-    The rest of the config is the session's own (stored in its header, used by the replay), even if the
-    library's defaults have changed since it was recorded.
+    Protocol, seed, number of updates or scale differ. The rest of the config is the session's own (stored in
+    its header, used by the replay), even if the library's defaults have changed since it was recorded.
     """
     h = s.header
     stored = h.learner_config()
@@ -88,66 +94,23 @@ def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -
 def launcher(
     *, ratings_dir: str | Path | None = None, n_updates: int | None = None, double_click_guard: float = 0.4
 ) -> widgets.VBox:
-    """A small form to choose the experiment (one of the six manual protocols) and a session name, then
-    open its rating window below (new, or resumed when the name exists)."""
-    options = [(p.title, p.name) for p in sessions.MANUAL_PROTOCOLS.values()]
-    protocol = widgets.Dropdown(
-        options=options,
-        description="Experiment",
-        layout=widgets.Layout(width="640px"),
-        style={"description_width": "90px"},
-    )
-    name = widgets.Text(
-        value="",
-        placeholder="e.g. alice-viapoint-single-1",
-        description="Session",
-        layout=widgets.Layout(width="360px"),
-        style={"description_width": "90px"},
-    )
-    rater = widgets.Text(
-        value="",
-        placeholder="your name",
-        description="Rater",
-        layout=widgets.Layout(width="260px"),
-        style={"description_width": "50px"},
-    )
-    seed = widgets.BoundedIntText(
-        value=0,
-        min=0,
-        max=2**31 - 1,
-        description="Seed",
-        layout=widgets.Layout(width="200px"),
-        style={"description_width": "90px"},
-    )
-    updates = widgets.BoundedIntText(
-        value=n_updates or 49,
-        min=1,
-        max=500,
-        description="Updates",
-        layout=widgets.Layout(width="200px"),
-        style={"description_width": "90px"},
-    )
-    start = widgets.Button(description="Start / resume", button_style="primary", icon="play")
-    note = widgets.HTML()
-    area = widgets.Output()
-    folder = Path(ratings_dir or paths.RATINGS)
-    existing = [
-        f"{p.stem}{' (draft)' if p.parent.name == 'drafts' else ''}"
-        for p in sorted(folder.glob("*.jsonl")) + sorted((folder / "drafts").glob("*.jsonl"))
-    ]
-    if existing:
-        note.value = (
-            "<span style='color:#666'>existing sessions: " + html.escape(", ".join(existing)) + "</span>"
-        )
+    """A form to choose a protocol and session, then open its window.
+
+    A form to choose a manual protocol and a session name, then open its window below.
+
+    The window opens a new session, or resumes the one of that name; ``form.window`` is the last one opened.
+    """
+    f = _form_fields(n_updates)
+    note, area = widgets.HTML(_existing_note(Path(ratings_dir or paths.RATINGS))), widgets.Output()
 
     def go(_b) -> None:
         try:
             window = open_rating(
-                name.value.strip(),
-                protocol.value,
-                seed=seed.value,
-                n_updates=updates.value,
-                rater=rater.value,
+                f["name"].value.strip(),
+                f["protocol"].value,
+                seed=f["seed"].value,
+                n_updates=f["updates"].value,
+                rater=f["rater"].value,
                 ratings_dir=ratings_dir,
                 double_click_guard=double_click_guard,
             )
@@ -157,12 +120,72 @@ def launcher(
         note.value = ""
         area.outputs = ()
         with area:
-            from IPython.display import display
-
             display(window.widget)
         form.window = window
 
-    start.on_click(go)
-    form = widgets.VBox([protocol, widgets.HBox([name, rater, seed, updates]), start, note, area])
+    f["start"].on_click(go)
+    row = widgets.HBox([f["name"], f["rater"], f["seed"], f["updates"]])
+    form = widgets.VBox([f["protocol"], row, f["start"], note, area])
     form.window = None
     return form
+
+
+def _form_fields(n_updates: int | None) -> dict[str, widgets.Widget]:
+    """The launcher's inputs and its button.
+
+    Protocol, session name, rater, seed, number of updates.
+    """
+    wide = {"description_width": "90px"}
+    return {
+        "protocol": widgets.Dropdown(
+            options=[(p.title, p.name) for p in sessions.MANUAL_PROTOCOLS.values()],
+            description="Experiment",
+            layout=widgets.Layout(width="640px"),
+            style=wide,
+        ),
+        "name": widgets.Text(
+            value="",
+            placeholder="e.g. alice-viapoint-single-1",
+            description="Session",
+            layout=widgets.Layout(width="360px"),
+            style=wide,
+        ),
+        "rater": widgets.Text(
+            value="",
+            placeholder="your name",
+            description="Rater",
+            layout=widgets.Layout(width="260px"),
+            style={"description_width": "50px"},
+        ),
+        "seed": widgets.BoundedIntText(
+            value=0,
+            min=0,
+            max=2**31 - 1,
+            description="Seed",
+            layout=widgets.Layout(width="200px"),
+            style=wide,
+        ),
+        "updates": widgets.BoundedIntText(
+            value=n_updates or 49,
+            min=1,
+            max=500,
+            description="Updates",
+            layout=widgets.Layout(width="200px"),
+            style=wide,
+        ),
+        "start": widgets.Button(description="Start / resume", button_style="primary", icon="play"),
+    }
+
+
+def _existing_note(folder: Path) -> str:
+    """HTML naming the sessions in ``folder``, finished and drafts.
+
+    Empty when there are none.
+    """
+    existing = [
+        f"{p.stem}{' (draft)' if p.parent.name == 'drafts' else ''}"
+        for p in sorted(folder.glob("*.jsonl")) + sorted((folder / "drafts").glob("*.jsonl"))
+    ]
+    if not existing:
+        return ""
+    return "<span style='color:#666'>existing sessions: " + html.escape(", ".join(existing)) + "</span>"

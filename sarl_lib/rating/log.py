@@ -1,4 +1,7 @@
-"""The writable session: an append-only, fsynced, locked log (one ``write`` per line), and its repair."""
+"""The writable session: an append-only, fsynced, locked log.
+
+One ``write`` per line; and its repair.
+"""
 
 from __future__ import annotations
 
@@ -12,10 +15,11 @@ from pathlib import Path
 from typing import Any
 
 from sarl_lib import files, paths
-from sarl_lib.rating.protocols import MANUAL_PROTOCOLS
+from sarl_lib.learner import LearnerConfig
 from sarl_lib.rating.reader import OPEN_FLAGS, Contents, _dumps, open_regular, read_session, refuse_irregular
 from sarl_lib.rating.records import (
     _EVENT_KEYS,
+    DEFAULT_SCALE,
     DoneEvent,
     Event,
     Header,
@@ -34,12 +38,16 @@ from sarl_lib.rating.records import (
     final_done,
     in_effect,
 )
+from sarl_lib.thesis import MANUAL_PROTOCOLS
 
 _OPEN: "weakref.WeakValueDictionary[Path, Session]" = weakref.WeakValueDictionary()
 
 
 def _read_locked(fd: int, path: Path):
-    """Lock the open session file ``fd`` and read ``path`` under the lock; ``fd`` is closed on failure."""
+    """Lock the open session file ``fd`` and read ``path`` under it.
+
+    ``fd`` is closed on failure.
+    """
     try:
         _lock(fd, path)
         return read_session(path)
@@ -49,7 +57,9 @@ def _read_locked(fd: int, path: Path):
 
 
 class Session:
-    """An open rating session: its validated contents, and (unless read-only) the right to append.
+    """An open rating session: its contents and the right to append.
+
+    The contents are validated; a read-only session cannot append.
 
     Use :meth:`create` for a new session and :meth:`open` to resume one. A writable session holds an
     exclusive lock on its file (released when it is closed or its process ends), so two kernels cannot
@@ -73,13 +83,14 @@ class Session:
         config,
         *,
         protocol: str = "custom",
-        scale: RatingScale = RatingScale(),
+        scale: RatingScale = DEFAULT_SCALE,
         rater: str = "",
     ) -> "Session":
-        """Start a new session file at ``path`` for ``config`` (a LearnerConfig) rated by ``rater``; refuses
-        to overwrite. Atomic: a kill at any moment leaves no session or a complete header."""
-        from sarl_lib.learner import LearnerConfig
+        """Start a new session file at ``path`` for ``config``.
 
+        ``config`` is a LearnerConfig, rated by ``rater``; refuses to overwrite. Atomic: a kill at any moment
+        leaves no session or a complete header.
+        """
         path = Path(path)
         name = check_name(path.name[: -len(".jsonl")] if path.name.endswith(".jsonl") else path.name)
         if not isinstance(config, LearnerConfig):
@@ -106,10 +117,10 @@ class Session:
 
     @classmethod
     def open(cls, path: str | os.PathLike, *, readonly: bool = False) -> "Session":
-        """Open an existing session to resume it (or, ``readonly``, only to read it).
+        """Open an existing session to resume it, or only to read it.
 
-        A read-only session may have a damaged last line (shown in :attr:`damaged_tail`); a writable one
-        may not (:class:`DamagedSessionError`).
+        ``readonly`` opens it only to read. A read-only session may have a damaged last line (shown in
+        :attr:`damaged_tail`); a writable one may not (:class:`DamagedSessionError`).
         """
         path = Path(path)
         if readonly:
@@ -183,9 +194,12 @@ class Session:
         return event
 
     def log_volunteer(self, pending: int, rollout: int, segment: int | None, rating: Any) -> VolunteerEvent:
-        """Append (and fsync) a rating volunteered for ``segment`` of rollout ``rollout`` while query index
-        ``pending`` is pending; refuses a rating off the session's scale or a query that is not the pending one
-        (whether the learner takes it is :meth:`Learner.volunteer`'s to say)."""
+        """Append (and fsync) a volunteered rating while a query is pending.
+
+        A rating for ``segment`` of rollout ``rollout`` while query index ``pending`` is pending; refuses a
+        rating off the session's scale or a query that is not the pending one (whether the learner takes it is
+        :meth:`Learner.volunteer`'s to say).
+        """
         value = self.header.scale.check(rating)
         if pending != len(self.effective):
             raise SessionError(
@@ -206,8 +220,10 @@ class Session:
         return event
 
     def log_undo(self, reason: str = "expert") -> UndoEvent:
-        """Append (and fsync) an undo of the latest rating in effect (answered or volunteered); refuses when
-        there is none."""
+        """Append (and fsync) an undo of the latest rating in effect.
+
+        Answered or volunteered; refuses when there is none.
+        """
         effective = in_effect(self.events)
         if not effective:
             raise SessionError("nothing to undo: no rating is in effect")
@@ -219,7 +235,10 @@ class Session:
         return event
 
     def log_done(self, n_queries: int, viapoint_distance: float, viaplane_sse: float) -> DoneEvent:
-        """Append (and fsync) that the learner finished, with the results shown to the expert."""
+        """Append (and fsync) that the learner finished, with its results.
+
+        The results shown to the expert.
+        """
         if n_queries != len(self.effective):
             raise SessionError(
                 f"done with {n_queries} queries, but {len(self.effective)} rating(s) are in effect"
@@ -257,8 +276,10 @@ class Session:
         self.events.append(event)
 
     def _cut_back(self, exc: OSError) -> None:
-        """After a failed append: cut the log back to its last complete line (we hold the lock), and report a
-        full disk as :class:`~sarl_lib.files.DiskFullError` naming the file."""
+        """After a failed append, cut the log back to its last line.
+
+        We hold the lock; a full disk is reported as :class:`~sarl_lib.files.DiskFullError` naming the file.
+        """
         where = display_path(self.path)
         os.ftruncate(self._fd, self._size)
         os.fsync(self._fd)
@@ -272,14 +293,20 @@ class Session:
         raise exc
 
     def moved(self, path: Path) -> None:
-        """The session's file was moved (same file, new name, e.g. published from the drafts folder)."""
+        """The session's file was moved: same file, new name.
+
+        E.g. published from the drafts folder.
+        """
         if _OPEN.get(self.path.resolve()) is self:
             del _OPEN[self.path.resolve()]
         self.path = Path(path)
         _OPEN[self.path.resolve()] = self
 
     def close(self) -> None:
-        """Release the file and its lock (idempotent). The log on disk is complete after every append."""
+        """Release the file and its lock (idempotent).
+
+        The log on disk is complete after every append.
+        """
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
@@ -322,8 +349,10 @@ def _lock(fd: int, path: Path) -> None:
 
 
 def _write_all(fd: int, data: bytes) -> None:
-    """Write ``data`` with one ``write`` call and fsync it; a short write is a full disk (the kernel writes
-    what fits, the next write would fail with ``ENOSPC``)."""
+    """Write ``data`` with one ``write`` call and fsync it.
+
+    A short write is a full disk (the kernel writes what fits, the next write would fail with ``ENOSPC``).
+    """
     written = os.write(fd, data)
     if written != len(data):
         raise files.DiskFullError(errno.ENOSPC, f"short write ({written} of {len(data)} bytes)")
@@ -331,10 +360,13 @@ def _write_all(fd: int, data: bytes) -> None:
 
 
 def _create_exclusive(path: Path, data: bytes) -> None:
-    """Create ``path`` holding ``data``, atomically: the bytes are written and fsynced to a hidden temporary
-    file beside it, which is then hard-linked to ``path`` (fails if ``path`` exists: never overwrites) and
-    removed. A kill at any moment leaves either no session or a complete header; at most a hidden
-    ``.<name>.<pid>.<token>.creating`` file of a dead process, which the next create of that name removes."""
+    """Create ``path`` holding ``data``, atomically, never overwriting.
+
+    The bytes are written and fsynced to a hidden temporary file beside it, which is then hard-linked to
+    ``path`` (fails if ``path`` exists) and removed. A kill at any moment leaves either no session or a
+    complete header; at most a hidden ``.<name>.<pid>.<token>.creating`` file of a dead process, which the
+    next create of that name removes.
+    """
     folder = paths.ensure(path.parent)
     if os.path.lexists(path):
         refuse_irregular(path)  # names a symlink, directory or FIFO as such
@@ -363,7 +395,10 @@ def _create_exclusive(path: Path, data: bytes) -> None:
 
 
 def _remove_stale_temporaries(path: Path) -> None:
-    """Remove ``.<name>.<pid>.*.creating`` files of ``path`` whose process is gone (a kill during create)."""
+    """Remove the create temporaries of ``path`` whose process is gone.
+
+    ``.<name>.<pid>.*.creating`` files left by a kill during create.
+    """
     for tmp in path.parent.glob(f".{path.name}.*.creating"):
         pid = tmp.name[len(path.name) + 2 :].split(".")[0]
         if pid.isdigit() and not _alive(int(pid)):
@@ -381,11 +416,12 @@ def _alive(pid: int) -> bool:
 
 
 def repair_tail(path: str | os.PathLike) -> Path:
-    """Move a damaged last line of session ``path`` into a side file; return the side file's path.
+    """Move a damaged last line of session ``path`` into a side file.
 
-    This is the explicit decision the refusal asks for: the damaged bytes are first written (and fsynced)
-    to ``<path>.damaged-<UTC time>``, then the log is cut back to the end of its last intact line. The
-    intact lines are not touched. Refuses when the last line is not damaged or an earlier line is.
+    Returns the side file's path. This is the explicit decision the refusal asks for: the damaged bytes are
+    first written (and fsynced) to ``<path>.damaged-<UTC time>``, then the log is cut back to the end of its
+    last intact line. The intact lines are not touched. Refuses when the last line is not damaged or an
+    earlier line is.
     """
     path = Path(path)
     contents = read_session(path, allow_damaged_tail=True)

@@ -1,12 +1,13 @@
-"""Memoised pure steps of a session's learner, so that an undo (a replay of the log) recomputes nothing it has.
+"""Memoised pure steps of a session's learner, for a cheap undo.
 
-Replaying the ratings is the source of truth for a session's state (:func:`sarl_lib.rating.replay.replay`),
-but a full 49-update replay simulates some 350 rollouts and refits the GP after every rating. Both steps are
-pure and deterministic: the rollouts of given DMP parameters (thesis Alg. 1 lines 5-8) and the ML-II fit of
-given data (thesis 4-3-3; with no random restarts it draws nothing from its generator). A :class:`Memo`
-keeps their results keyed by the exact bytes of their inputs, so a replay with the memo active returns the
-very arrays a fresh computation gives (bit for bit: the same inputs, the same deterministic code) and the
-window's undo costs the EPD passes and the bookkeeping only.
+An undo (a replay of the log) recomputes nothing it has. Replaying the ratings is the source of truth for a
+session's state (:func:`sarl_lib.rating.replay.replay`), but a full 49-update replay simulates some 350
+rollouts and refits the GP after every rating. Both steps are pure and deterministic: the rollouts of given
+DMP parameters (thesis Alg. 1 lines 5-8) and the ML-II fit of given data (thesis 4-3-3; with no random
+restarts it draws nothing from its generator). A :class:`Memo` keeps their results keyed by the exact bytes of
+their inputs, so a replay with the memo active returns the very arrays a fresh computation gives (bit for bit:
+the same inputs, the same deterministic code) and the window's undo costs the EPD passes and the bookkeeping
+only.
 
 The rollouts go through the memo as the learner's simulator (``Learner(cfg, simulate=memo.simulator())``);
 the GP fits while :meth:`Memo.active` is entered, which replaces the GP search's fit function
@@ -22,9 +23,13 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
+from sarl_lib import gp_search, learner
+
 
 class Memo:
-    """Cache of rollouts and GP fits of one session (see the module docstring).
+    """Cache of rollouts and GP fits of one session.
+
+    See the module docstring.
 
     Attributes
     ----------
@@ -41,7 +46,10 @@ class Memo:
         self.seconds = {"simulate": 0.0, "fit": 0.0}
 
     def simulate(self, real: Callable, thetas: np.ndarray, cfg: Any) -> np.ndarray:
-        """``real(thetas, cfg)`` -- trajectories ``(n, 800, 2)`` of ``thetas (n, 2, n_basis)`` -- memoised."""
+        """``real(thetas, cfg)``, memoised.
+
+        Trajectories ``(n, 800, 2)`` of ``thetas (n, 2, n_basis)``.
+        """
         thetas = np.ascontiguousarray(thetas)
         key = (cfg.arm, cfg.dmp, thetas.dtype.str, thetas.shape, thetas.tobytes())
         found = self._rollouts.get(key)
@@ -65,8 +73,11 @@ class Memo:
         n_restarts: int = 0,
         **options: Any,
     ):
-        """``real(X, y, rng=..., ...)`` (:func:`sarl_lib.gp_search.fit`) memoised when it draws nothing from ``rng``
-        (no restarts) and uses the default box and iterations; any other call is passed through."""
+        """``real(X, y, rng=..., ...)`` memoised where it draws nothing.
+
+        ``real`` is :func:`sarl_lib.gp_search.fit`; a call is memoised when it draws nothing from ``rng`` (no
+        restarts) and uses the default box and iterations; any other call is passed through.
+        """
         if n_restarts != 0 or options:
             return real(X, y, rng=rng, method=method, n_restarts=n_restarts, **options)
         X, y = np.ascontiguousarray(X), np.ascontiguousarray(y)
@@ -88,17 +99,16 @@ class Memo:
         table[key] = value
 
     def simulator(self) -> Callable:
-        """The learner's default simulator (the pybullet arm) through this memo: pass as ``simulate=``."""
-        from sarl_lib import learner
+        """The learner's default simulator through this memo.
 
+        The pybullet arm; pass as ``simulate=``.
+        """
         real = learner.simulate
         return lambda thetas, cfg: self.simulate(real, thetas, cfg)
 
     @contextlib.contextmanager
     def active(self) -> Iterator["Memo"]:
         """Within this context the GP fits go through this memo."""
-        from sarl_lib import gp_search
-
         real_fit = gp_search.fit
         gp_search.fit = lambda X, y, **kw: self.fit(real_fit, X, y, **kw)
         try:

@@ -1,4 +1,7 @@
-"""The rating window's text and widgets: the question, the counters, the key hint, the controls, PNG outputs."""
+"""The rating window's text and widgets.
+
+The question, the counters, the key hint, the controls, PNG outputs.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +11,8 @@ import html
 import ipywidgets as widgets
 
 from sarl_lib import tasks
-from sarl_lib.rating.plots import DT, PLANE, TO_RATE, _segment_span
+from sarl_lib.figures import style
+from sarl_lib.figures.segments import segment_bounds
 from sarl_lib.rating.records import RatingScale
 
 #: Keys of the keyboard field: digits (and '.') type a rating, Enter rates it, these act at once.
@@ -16,13 +20,20 @@ KEY_UNDO, KEY_ZERO = "u", "n"
 
 
 def question(task: str, segment: int | None) -> str:
-    """What the expert is asked (HTML), for a whole trajectory or one segment of the ``task``."""
+    """What the expert is asked (HTML), whole trajectory or segment.
+
+    For one segment of the ``task`` when ``segment`` is given.
+    """
     point = "pass the viapoint <b>+</b> at t = 3 s"
-    plane = f"stay on the viaplane x = 0.5 m (<span style='color:{PLANE}'><b>purple</b></span>) from 6 to 8 s"
+    plane = (
+        f"stay on the viaplane x = 0.5 m (<span style='color:{style.VIAPLANE_COLOUR}'><b>purple</b></span>) "
+        "from 6 to 8 s"
+    )
+    to_rate = style.RATED_COLOUR
     if segment is None:
         goal = point if task == "viapoint" else f"{point} and {plane}"
-        return f"How well does the <span style='color:{TO_RATE}'><b>orange rollout</b></span> {goal}?"
-    seg = f"<span style='color:{TO_RATE}'><b>segment {segment + 1}</b></span>"
+        return f"How well does the <span style='color:{to_rate}'><b>orange rollout</b></span> {goal}?"
+    seg = f"<span style='color:{to_rate}'><b>segment {segment + 1}</b></span>"
     if segment == tasks.segment_of(tasks.VIAPOINT_SAMPLE):
         return f"How well does the orange {seg} {point}?"
     if task == "viapoint_viaplane" and segment == tasks.segment_of(tasks.PLANE_SAMPLES[0]):
@@ -34,12 +45,15 @@ def question(task: str, segment: int | None) -> str:
 
 
 def query_title(q) -> str:
-    """The figure title of query ``q`` (1-based number, what to rate, the rollout's id)."""
+    """The figure title of query ``q``.
+
+    Its 1-based number, what to rate, the rollout's id.
+    """
     if q.segment is None:
         what = f"rate the whole trajectory (rollout id {q.rollout_id})"
     else:
-        t0, t1, _ = _segment_span(q.segment)
-        what = f"rate segment {q.segment + 1} (t = {t0 - DT:.0f}\u2013{t1:.0f} s) (rollout id {q.rollout_id})"
+        t0, t1 = segment_bounds()[q.segment]
+        what = f"rate segment {q.segment + 1} (t = {t0:.0f}\u2013{t1:.0f} s) (rollout id {q.rollout_id})"
     return f"Query {q.index + 1}: {what}"
 
 
@@ -53,8 +67,11 @@ def counters_html(
     n_updates: int,
     n_volunteered: int = 0,
 ) -> str:
-    """One line: the query (1-based), where in the session it is, rollouts used, ratings in effect (answered,
-    and volunteered if any)."""
+    """One line of counters: query, progress, rollouts, ratings in effect.
+
+    The query (1-based), where in the session it is, rollouts used, ratings in effect (answered, and
+    volunteered if any).
+    """
     if q is None:
         head = f"<b>Finished</b> after {n_effective} queries"
         where = f"{n_updates} of {n_updates} policy updates done"
@@ -92,14 +109,20 @@ def chosen_html(value: float | None) -> str:
             "<span class='sarl-chosen' style='color:#999;font-size:13px;white-space:nowrap'>rating: not "
             "chosen</span>"
         )
-    return f"<span class='sarl-chosen' style='font-size:13px;white-space:nowrap'>rating: <b>{value:.1f}</b></span>"
+    return (
+        "<span class='sarl-chosen' style='font-size:13px;white-space:nowrap'>"
+        f"rating: <b>{value:.1f}</b></span>"
+    )
 
 
 def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
-    """The slider (no readout: its value counts only once the rater chose), the keyboard field and buttons.
+    """The slider, the keyboard field and the buttons.
+
+    The slider has no readout: its value counts only once the rater chose.
 
     The slider's range starts one step below the scale: its rest position there means "not chosen", so
-    any position on the scale, the low end included, is a change the window sees."""
+    any position on the scale, the low end included, is a change the window sees.
+    """
     small = {"description_width": "0px"}
     return {
         "slider": widgets.FloatSlider(
@@ -147,8 +170,10 @@ def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
 
 
 def show_png(out: widgets.Output, png: bytes, alt: str, width: int) -> None:
-    """Replace what ``out`` shows by one PNG in one assignment (``clear_output(wait=True)`` + display, no
-    flicker), displayed ``width`` px wide."""
+    """Replace what ``out`` shows by one PNG, ``width`` px wide.
+
+    In one assignment (``clear_output(wait=True)`` + display, no flicker).
+    """
     out.outputs = (
         {
             "output_type": "display_data",

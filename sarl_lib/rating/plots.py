@@ -1,12 +1,20 @@
-"""The rating window's figures (thesis Figs. 6-1 / 6-2): the query, the learning progress, the final rollout.
+"""The rating window's progress and final figures.
 
-Drawn with :class:`matplotlib.figure.Figure` (no pyplot state).
+Thesis Figs. 6-1 / 6-2, 6-8 / 6-9.
+
+Drawn with the report's primitives (:mod:`sarl_lib.figures.trajectories`: time axis, three panels, task
+references; :mod:`sarl_lib.figures.segments`: segment borders; :mod:`sarl_lib.figures.style`: colours) on
+a :class:`matplotlib.figure.Figure` outside pyplot with a fixed layout. The window's widths are its own:
+11 inches at 100 dpi is 1100 px, the width of a notebook in JupyterLab, so text is shown at its size.
+
+Colours: the rollout to rate in the rated-rollout colour (:data:`style.RATED_COLOUR`), the segment
+features and the model in the model colour, the references in theirs. (The original's windows drew them
+red, blue, black and cyan; the layout is theirs, the colours the report's.)
 """
 
 from __future__ import annotations
 
-import io
-from typing import Any
+from typing import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -14,103 +22,47 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
 from sarl_lib import tasks
-from sarl_lib.figures import style
+from sarl_lib.figures import style, trajectories
+from sarl_lib.figures.segments import draw_segment_borders
+from sarl_lib.records import RatedQuery, Validation
 
-DT = 0.01
-#: Colours, the report's (:mod:`sarl_lib.figures.style`): the rollout to rate in the rated-rollout colour,
-#: the segment features in the model colour, the viapoint black, the viaplane in its colour. (The original's
-#: windows drew them red, blue, black and cyan; the layout is theirs, the colours the report's.)
-TO_RATE, FEATURE, PLANE, BLACK = (
-    style.RATED_COLOUR,
-    style.MODEL_COLOUR,
-    style.VIAPLANE_COLOUR,
-    style.VIAPOINT_COLOUR,
-)
-SEGMENT_EDGES = tuple(last * DT for _, last in tasks.SEGMENTS)
-#: Colours of the segments' ratings in the learning curve (the report's segment colours).
-SEGMENT_COLOURS = style.SEGMENT_COLOURS
+#: PNG resolution relative to the figure's layout (1.5: crisp on high-density screens, shown at 100 dpi).
+SCALE = 1.5
+#: The window's light grid (the report's grid would compete with the rollout to rate).
+GRID = dict(color="0.93", lw=0.6, alpha=1.0)
 
 
-def time_axis(n: int = tasks.N_SAMPLES) -> np.ndarray:
-    """``(n,)`` times t_k = k * dt of the 1-based samples k (sample 300, the viapoint, at t = 3 s)."""
-    return DT * np.arange(1, n + 1)
+def window_panels(figsize: tuple[float, float], bottom: float):
+    """:func:`~sarl_lib.figures.trajectories.three_panels` as the window shows them.
 
-
-def segment_stats(traj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-segment mean ``(4, 2)`` and standard deviation ``(4, 2)`` (N - 1) of tool (x, y) (thesis 5-1-2)."""
-    blocks = np.asarray(traj, float).reshape(len(tasks.SEGMENTS), -1, 2)
-    return blocks.mean(axis=1), blocks.std(axis=1, ddof=1)
-
-
-def _segment_span(s: int) -> tuple[float, float, slice]:
-    first, last = tasks.SEGMENTS[s]
-    return first * DT, last * DT, slice(first - 1, last)
-
-
-# -- figures ---------------------------------------------------------------------------------------------------
-def _three_panels(figsize=(11.0, 4.1), bottom: float = 0.22):
-    # A fixed layout: matplotlib's constrained layout would double the time to render (about 0.2 s).
-    # 11 inches at 100 dpi: 1100 px, the width of a notebook in JupyterLab, so text is shown at its size.
-    fig = Figure(figsize=figsize, dpi=100)
-    axes = fig.subplots(1, 3, gridspec_kw={"width_ratios": (1.12, 1.12, 1.0)})
-    fig.subplots_adjust(left=0.06, right=0.98, top=0.87, bottom=bottom, wspace=0.27)
-    for ax, (xl, yl) in zip(
-        axes,
-        (
-            ("t [s]", "tool position x [m]"),
-            ("t [s]", "tool position y [m]"),
-            ("tool position x [m]", "tool position y [m]"),
-        ),
-    ):
-        ax.set_xlabel(xl)
-        ax.set_ylabel(yl)
-        ax.grid(True, color="0.93", lw=0.6)
+    A fixed layout of ``figsize`` inches with room for a legend below (``bottom``), a light grid, the time
+    panels over 0-8 s with the segment borders and names S1-S4, the x-y panel at equal scales.
+    """
+    fig, axes = trajectories.three_panels(figsize=figsize, bottom=bottom)
+    for ax in axes:
+        ax.grid(True, **GRID)
         ax.set_axisbelow(True)
     for ax in axes[:2]:
-        ax.set_xlim(0, 8.0)
-        for edge in SEGMENT_EDGES[:-1]:
-            ax.axvline(edge, color="0.75", lw=0.8, ls=(0, (2, 3)), zorder=0)
-        for s, (first, last) in enumerate(tasks.SEGMENTS):
-            ax.text(
-                (first - 1 + last) / 2 * DT,
-                1.0,
-                f"S{s + 1}",
-                transform=ax.get_xaxis_transform(),
-                ha="center",
-                va="bottom",
-                fontsize=8,
-                color="0.45",
-            )
+        ax.set_xlim(0, tasks.N_SAMPLES * tasks.DT)
+    names = [f"S{s + 1}" for s in range(tasks.N_SEGMENTS)]
+    draw_segment_borders(axes[:2], names=names, fontsize=8, color="0.45")
     axes[2].set_aspect("equal", adjustable="datalim")
     return fig, axes
 
 
-def draw_references(axes, task: str) -> None:
-    """The viapoint '+' in all three panels; the viaplane (its colour) for the viapoint/viaplane task (facts §8.3)."""
-    ax_xt, ax_yt, ax_xy = axes
-    t_v = tasks.VIAPOINT_SAMPLE * DT
-    vx, vy = tasks.VIAPOINT
-    cross = dict(marker="+", color=BLACK, ms=16, mew=2.6, ls="none", zorder=9)
-    ax_xt.plot([t_v], [vx], **cross)
-    ax_yt.plot([t_v], [vy], **cross)
-    ax_xy.plot([vx], [vy], **cross)
+def reference_handles(task: str) -> list[Line2D]:
+    """Legend entries of the references :func:`~sarl_lib.figures.trajectories.draw_task` draws."""
+    handles = [Line2D([], [], **trajectories.VIAPOINT_STYLE, label="viapoint (t = 3 s)")]
     if task == "viapoint_viaplane":
-        first, last = tasks.PLANE_SAMPLES
-        ax_xt.plot(
-            [first * DT, last * DT],
-            [tasks.PLANE_X] * 2,
-            color=PLANE,
-            lw=5,
-            alpha=0.6,
-            zorder=3,
-            solid_capstyle="butt",
-        )
-        ax_xy.axvline(tasks.PLANE_X, color=PLANE, lw=4, alpha=0.45, zorder=1)
+        handles.append(Line2D([], [], **trajectories.VIAPLANE_STYLE, label="viaplane x = 0.5 m (6-8 s)"))
+    return handles
 
 
 def _finish_limits(axes, xy_points: np.ndarray) -> None:
-    """Fix every panel's limits so labels can be placed: the time panels to their data, the x-y panel to a
-    square around ``xy_points (m, 2)`` (equal scales)."""
+    """Fix every panel's limits so labels can be placed.
+
+    The time panels to their data, the x-y panel to a square around ``xy_points (m, 2)`` (equal scales).
+    """
     ax_xt, ax_yt, ax_xy = axes
     for ax in (ax_xt, ax_yt):
         ax.relim()
@@ -126,17 +78,20 @@ def _finish_limits(axes, xy_points: np.ndarray) -> None:
 
 
 def progress_figure(
-    history: list[dict[str, Any]],
-    rated: list[dict[str, Any]],
+    history: Sequence[Validation],
+    queries: Sequence[RatedQuery],
     *,
     task: str,
     n_updates: int,
     compact: bool = False,
 ) -> Figure:
-    """Learning progress: the current noiseless rollout (x-y), the learning curve, the hand-coded measures.
+    """Learning progress: the current rollout, learning curve and task measures.
 
-    ``history`` and ``rated`` are :attr:`Learner.history` and :attr:`Learner.rated`. ``compact``: the
-    rollout and the learning curve only, small enough to sit beside the window's controls.
+    The current noiseless rollout (x-y), the learning curve, the hand-coded measures.
+
+    ``history`` and ``queries`` are :attr:`Learner.history` and :attr:`Learner.queries` (or those of a
+    :class:`~sarl_lib.records.TrialResult`). ``compact``: the rollout and the learning curve only, small
+    enough to sit beside the window's controls.
     """
     if compact:
         fig = Figure(figsize=(5.6, 1.8), dpi=100)
@@ -148,7 +103,7 @@ def progress_figure(
         fig.subplots_adjust(left=0.06, right=0.99, top=0.9, bottom=0.15, wspace=0.3)
         _progress_measures(ax_err, history, task, n_updates)
     _progress_rollouts(ax_xy, history, task, n_updates)
-    _progress_curve(ax_curve, history, rated, n_updates)
+    _progress_curve(ax_curve, history, queries, n_updates)
     if compact:
         for ax in (ax_xy, ax_curve):
             ax.title.set_fontsize(8)
@@ -159,26 +114,25 @@ def progress_figure(
     return fig
 
 
-def _progress_rollouts(ax_xy, history: list[dict[str, Any]], task: str, n_updates: int) -> None:
-    """The noiseless rollouts of the updates so far in x-y, the latest in the feature colour, with the references."""
+def _progress_rollouts(ax_xy, history: Sequence[Validation], task: str, n_updates: int) -> None:
+    """The noiseless rollouts so far in x-y, with the references.
+
+    The latest in the model colour.
+    """
     n = len(history)
     for i, h in enumerate(history):
-        traj = h["validation_traj"]
         last = i == n - 1
         ax_xy.plot(
-            traj[:, 0],
-            traj[:, 1],
-            color=FEATURE if last else "0.7",
+            h.traj[:, 0],
+            h.traj[:, 1],
+            color=style.MODEL_COLOUR if last else "0.7",
             lw=2.4 if last else 0.8,
             alpha=1.0 if last else 0.3 + 0.5 * i / max(n - 1, 1),
             zorder=5 if last else 2,
         )
-    vx, vy = tasks.VIAPOINT
-    ax_xy.plot([vx], [vy], marker="+", color=BLACK, ms=14, mew=2.4, ls="none", zorder=9)
-    if task == "viapoint_viaplane":
-        ax_xy.axvline(tasks.PLANE_X, color=PLANE, lw=2.2, alpha=0.75, zorder=1)
+    trajectories.draw_task((None, None, ax_xy), task)
     if history:
-        pts = _reference_points(np.concatenate([h["validation_traj"] for h in history]), task)
+        pts = _reference_points(np.concatenate([h.traj for h in history]), task)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         c, half = (lo + hi) / 2, 0.55 * float(np.max(hi - lo))
         ax_xy.set_xlim(c[0] - half, c[0] + half)
@@ -186,38 +140,44 @@ def _progress_rollouts(ax_xy, history: list[dict[str, Any]], task: str, n_update
     ax_xy.set_aspect("equal", adjustable="box")
     ax_xy.set_xlabel("tool position x [m]")
     ax_xy.set_ylabel("tool position y [m]")
-    k = history[-1]["iteration"] if history else 0
+    k = history[-1].iteration if history else 0
     ax_xy.set_title(f"noiseless rollout after {k} of {n_updates} updates", fontsize=10)
 
 
 def _progress_curve(
-    ax_curve, history: list[dict[str, Any]], rated: list[dict[str, Any]], n_updates: int
+    ax_curve, history: Sequence[Validation], queries: Sequence[RatedQuery], n_updates: int
 ) -> None:
-    """The reward model's return of each update's noiseless rollout (+- std) and the ratings given."""
-    its = np.array([h["iteration"] for h in history], float)
-    if history and "model_return" in history[0]:
-        mean = np.array([h["model_return"] for h in history])
-        std = np.array([h["model_std"] for h in history])
+    """The model's return of each update's rollout, and the ratings.
+
+    The reward model's return (+- std) of each update's noiseless rollout and the ratings given.
+    """
+    its = np.array([h.iteration for h in history], float)
+    if history and history[0].model_return is not None:
+        mean = np.array([h.model_return for h in history])
+        std = np.array([h.model_std for h in history])
         ax_curve.fill_between(
-            its, mean - std, mean + std, color=FEATURE, alpha=0.18, lw=0, label="\u00b1 std"
+            its, mean - std, mean + std, color=style.MODEL_COLOUR, alpha=0.18, lw=0, label="\u00b1 std"
         )
-        multi = any(r["segment"] is not None for r in rated)
+        multi = any(q.segment is not None for q in queries)
         ax_curve.plot(
             its,
             mean,
-            color=FEATURE,
+            color=style.MODEL_COLOUR,
             lw=1.8,
             marker="o",
             ms=3,
             label="reward model return" + (" (sum of the 4 segment GPs)" if multi else ""),
         )
-    segs = sorted({r["segment"] for r in rated}, key=lambda s: -1 if s is None else s)
-    for s in segs:
-        pts = [(r["iteration"], r["rating"]) for r in rated if r["segment"] == s]
-        x, y = np.array(pts, float).T
-        label = "ratings" if s is None else f"ratings, segment {s + 1}"
+    for s in sorted({q.segment for q in queries}, key=lambda s: -1 if s is None else s):
+        x, y = np.array([(q.iteration, q.rating) for q in queries if q.segment == s], float).T
         ax_curve.scatter(
-            x, y, s=14, color="0.15" if s is None else SEGMENT_COLOURS[s], alpha=0.75, zorder=4, label=label
+            x,
+            y,
+            s=14,
+            color="0.15" if s is None else style.SEGMENT_COLOURS[s],
+            alpha=0.75,
+            zorder=4,
+            label="ratings" if s is None else f"ratings, segment {s + 1}",
         )
     ax_curve.set_xlim(-0.5, max(n_updates, 1) + 0.5)
     ax_curve.xaxis.set_major_locator(MaxNLocator(integer=True))
@@ -225,17 +185,17 @@ def _progress_curve(
     ax_curve.set_ylabel("return / rating")
     ax_curve.set_title("learning curve", fontsize=10)
     ax_curve.legend(fontsize=7.5, loc="best", frameon=False)
-    ax_curve.grid(True, color="0.93", lw=0.6)
+    ax_curve.grid(True, **GRID)
 
 
-def _progress_measures(ax_err, history: list[dict[str, Any]], task: str, n_updates: int) -> None:
+def _progress_measures(ax_err, history: Sequence[Validation], task: str, n_updates: int) -> None:
     """The hand-coded task measures of each update's noiseless rollout (log scale)."""
-    its = np.array([h["iteration"] for h in history], float)
+    its = np.array([h.iteration for h in history], float)
     if history:
         ax_err.semilogy(
             its,
-            [max(h["viapoint_distance"], 1e-6) for h in history],
-            color=TO_RATE,
+            [max(h.viapoint_distance, 1e-6) for h in history],
+            color=style.RATED_COLOUR,
             marker="o",
             ms=3,
             label="viapoint distance [m]",
@@ -243,8 +203,8 @@ def _progress_measures(ax_err, history: list[dict[str, Any]], task: str, n_updat
         if task == "viapoint_viaplane":
             ax_err.semilogy(
                 its,
-                [max(h["viaplane_sse"], 1e-8) for h in history],
-                color=PLANE,
+                [max(h.viaplane_sse, 1e-8) for h in history],
+                color=style.VIAPLANE_COLOUR,
                 marker="o",
                 ms=3,
                 label="viaplane SSE [m\u00b2]",
@@ -254,30 +214,37 @@ def _progress_measures(ax_err, history: list[dict[str, Any]], task: str, n_updat
     ax_err.set_xlabel("policy update")
     ax_err.set_title("task measures of the noiseless rollout", fontsize=10)
     ax_err.legend(fontsize=7.5, loc="best", frameon=False)
-    ax_err.grid(True, which="both", color="0.93", lw=0.6)
+    ax_err.grid(True, which="both", **GRID)
 
 
 def final_figure(traj: np.ndarray, *, task: str, title: str) -> Figure:
-    """The session's final noiseless rollout in the three panels, with the references (thesis Figs. 6-8/6-9)."""
-    fig, axes = _three_panels((11.0, 3.9), bottom=0.2)
-    t = time_axis(len(traj))
-    for ax, xs, ys in zip(axes, (t, t, traj[:, 0]), (traj[:, 0], traj[:, 1], traj[:, 1])):
-        ax.plot(xs, ys, color=FEATURE, lw=2.2, zorder=5)
+    """The session's final noiseless rollout in the three panels.
+
+    With the references (thesis Figs. 6-8 / 6-9).
+    """
+    fig, axes = window_panels((11.0, 3.9), bottom=0.2)
+    trajectories.draw_trajectories(axes, traj, color=style.MODEL_COLOUR, lw=2.2, zorder=5)
     p = traj[tasks.VIAPOINT_SAMPLE - 1]
-    for ax, xy in zip(axes, ((tasks.VIAPOINT_SAMPLE * DT, p[0]), (tasks.VIAPOINT_SAMPLE * DT, p[1]), p)):
-        ax.plot([xy[0]], [xy[1]], "o", color=FEATURE, mec=BLACK, mew=0.9, ms=6, zorder=10)
-    draw_references(axes, task)
+    t_v = tasks.VIAPOINT_SAMPLE * tasks.DT
+    for ax, (x, y) in zip(axes, ((t_v, p[0]), (t_v, p[1]), p)):
+        ax.plot([x], [y], "o", color=style.MODEL_COLOUR, mec=style.VIAPOINT_COLOUR, mew=0.9, ms=6, zorder=10)
+    trajectories.draw_task(axes, task)
     _finish_limits(axes, _reference_points(traj, task))
     fig.suptitle(title, fontsize=11.5, x=0.01, y=0.985, ha="left")
     handles = [
-        Line2D([], [], color=FEATURE, lw=2.2, label="final noiseless rollout"),
+        Line2D([], [], color=style.MODEL_COLOUR, lw=2.2, label="final noiseless rollout"),
         Line2D(
-            [], [], color=FEATURE, marker="o", mec=BLACK, ms=6, ls="none", label="its position at t = 3 s"
+            [],
+            [],
+            color=style.MODEL_COLOUR,
+            marker="o",
+            mec=style.VIAPOINT_COLOUR,
+            ms=6,
+            ls="none",
+            label="its position at t = 3 s",
         ),
-        Line2D([], [], color=BLACK, marker="+", ms=12, mew=2.4, ls="none", label="viapoint (t = 3 s)"),
+        *reference_handles(task),
     ]
-    if task == "viapoint_viaplane":
-        handles.append(Line2D([], [], color=PLANE, lw=5, alpha=0.6, label="viaplane x = 0.5 m (6-8 s)"))
     fig.legend(
         handles=handles,
         loc="lower center",
@@ -290,19 +257,16 @@ def final_figure(traj: np.ndarray, *, task: str, title: str) -> Figure:
 
 
 def _reference_points(traj: np.ndarray, task: str) -> np.ndarray:
-    """Points an x-y panel must show: the trajectory, the viapoint and (viaplane task) the plane's line."""
+    """Points an x-y panel must show.
+
+    The trajectory, the viapoint and (viaplane task) the plane's line.
+    """
     pts = [np.asarray(traj, float), np.array([tasks.VIAPOINT])]
     if task == "viapoint_viaplane":
         pts.append(np.array([[tasks.PLANE_X + 0.02, traj[-1, 1]]]))
     return np.concatenate(pts)
 
 
-#: PNG resolution relative to the figure's layout (1.5: crisp on high-density screens, shown at 100 dpi).
-SCALE = 1.5
-
-
 def figure_png(fig: Figure, scale: float = SCALE) -> bytes:
     """``fig`` as PNG bytes, rendered at ``scale`` times its dpi."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=fig.dpi * scale)
-    return buf.getvalue()
+    return trajectories.figure_bytes(fig, "png", dpi=fig.dpi * scale)

@@ -1,8 +1,13 @@
-"""The six human-expert protocols of the thesis (the original's manual variants) and their learner configs."""
+"""The learner configs of the six human-expert protocols.
+
+The protocols (the original's manual variants) are data: :data:`sarl_lib.thesis.MANUAL_PROTOCOLS`, read from
+``params/thesis.yaml``.
+"""
 
 from __future__ import annotations
 
-from sarl_lib.thesis import MANUAL_PROTOCOLS, ManualProtocol  # noqa: F401 -- data: params/thesis.yaml
+from sarl_lib import learner, pibb, tasks
+from sarl_lib.thesis import MANUAL_PROTOCOLS
 
 
 def manual_config(protocol: str, *, seed: int = 0, n_updates: int | None = None):
@@ -11,8 +16,6 @@ def manual_config(protocol: str, *, seed: int = 0, n_updates: int | None = None)
     ``n_updates`` (default: PI^BB's 49) shortens a session, e.g. for a first look or a test; it is part of
     the stored config, so a short session replays as short.
     """
-    from sarl_lib import learner, pibb, tasks
-
     if protocol not in MANUAL_PROTOCOLS:
         raise ValueError(
             f"unknown protocol {protocol!r}; the manual protocols are: {', '.join(MANUAL_PROTOCOLS)}"

@@ -1,4 +1,7 @@
-"""Reading and validating a session file: never modifies it; refuses damaged or foreign files by name."""
+"""Reading and validating a session file; never modifies it.
+
+Damaged or foreign files are refused by name.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 from sarl_lib import files
-from sarl_lib.rating.protocols import MANUAL_PROTOCOLS
 from sarl_lib.rating.records import (
     _EVENT_KEYS,
     _HEADER_KEYS,
@@ -34,6 +36,7 @@ from sarl_lib.rating.records import (
     effective_ratings,
     effective_volunteered,
 )
+from sarl_lib.thesis import MANUAL_PROTOCOLS
 
 
 def _reject_constant(token: str) -> float:
@@ -54,8 +57,11 @@ OPEN_FLAGS = os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
 
 
 def refuse_irregular(path: Path) -> None:
-    """A :class:`SessionError` naming ``path`` unless it is a regular file (``lstat``: a symlink is refused,
-    not followed; a directory or FIFO is refused, not read). A missing file is reported as such."""
+    """A :class:`SessionError` naming ``path`` unless it is a regular file.
+
+    ``lstat``: a symlink is refused, not followed; a directory or FIFO is refused, not read. A missing file is
+    reported as such.
+    """
     try:
         mode = os.lstat(path).st_mode
     except FileNotFoundError:
@@ -82,8 +88,11 @@ def _kind(mode: int) -> str:
 
 
 def open_regular(path: Path, flags: int) -> int:
-    """``os.open(path, flags)`` of a regular file only: refused by name (:func:`refuse_irregular`) before it
-    is opened, and checked again on the open descriptor (``fstat``), so a file swapped in between is refused."""
+    """``os.open(path, flags)`` of a regular file only.
+
+    Refused by name (:func:`refuse_irregular`) before it is opened, and checked again on the open descriptor
+    (``fstat``), so a file swapped in between is refused.
+    """
     refuse_irregular(path)
     try:
         fd = os.open(path, flags | OPEN_FLAGS)
@@ -100,7 +109,10 @@ def open_regular(path: Path, flags: int) -> int:
 
 
 def read_regular(path: Path) -> bytes:
-    """The bytes of the regular file ``path`` (:func:`open_regular`); never follows a symlink or reads a FIFO."""
+    """The bytes of the regular file ``path``.
+
+    Via :func:`open_regular`; never follows a symlink or reads a FIFO.
+    """
     fd = open_regular(path, os.O_RDONLY)
     try:
         chunks = []
@@ -180,8 +192,11 @@ def read_session(path: str | os.PathLike, *, allow_damaged_tail: bool = False) -
 def _split_lines(
     data: bytes, where: str, path: Path
 ) -> tuple[list[tuple[int, Any]], tuple[int, bytes] | None, int]:
-    """The JSON records ``(line number, object)`` of the complete lines, the damaged last line (or None) and
-    the size of the intact part. A damaged line before the last one is refused."""
+    """The complete lines' JSON records, the damaged last line, the intact size.
+
+    Records are ``(line number, object)``; the damaged last line is None when there is none. A damaged line
+    before the last one is refused.
+    """
     lines = data.split(b"\n")
     complete = lines[:-1]  # the text after the last newline is an unfinished line (normally empty)
     tail = lines[-1]
@@ -377,7 +392,10 @@ _TYPES = {
 
 
 def _check_types(obj: dict[str, Any], bad: str) -> None:
-    """Refuse a field of the wrong JSON type, strictly: ``true`` or ``1.0`` is not an integer."""
+    """Refuse a field of the wrong JSON type, strictly.
+
+    ``true`` or ``1.0`` is not an integer.
+    """
     for key, value in obj.items():
         kind = _TYPES[key]
         if kind == "number":
@@ -397,7 +415,10 @@ def _check_types(obj: dict[str, Any], bad: str) -> None:
 
 
 def _check_rating_fields(obj: dict[str, Any], header: Header, n_effective: int, bad: str) -> float:
-    """The checks a rate and a volunteer event share; returns the rating (on the session's scale)."""
+    """The checks a rate and a volunteer event share.
+
+    Returns the rating (on the session's scale).
+    """
     for key in ("query", "rollout", "iteration"):
         if key in obj and (isinstance(obj[key], bool) or not isinstance(obj[key], int) or obj[key] < 0):
             raise SessionError(f"{bad}: {key} must be an integer >= 0; got {obj[key]!r}")

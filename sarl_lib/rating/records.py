@@ -1,4 +1,6 @@
-"""The records of a rating session file: its header, its events, the rating scale, the errors (thesis 6-1-2).
+"""The records of a rating session file.
+
+Its header, its events, the rating scale, the errors (thesis 6-1-2).
 
 The file format is described in :mod:`sarl_lib.rating.sessions`; this module holds the values one line of it
 becomes, and the pure functions over them (the ratings in effect, the final done event, session names).
@@ -17,6 +19,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from sarl_lib import paths
+from sarl_lib.learner import LearnerConfig
 
 FORMAT = "sarl-rating-session"
 #: The format version this module writes and reads (3: volunteered ratings, ``volunteer`` events).
@@ -49,15 +52,23 @@ _EVENT_KEYS = {
 
 # -- errors -------------------------------------------------------------------------------------------
 class SessionError(ValueError):
-    """A rating session file or a request to it is refused (the message says why and what to do)."""
+    """A rating session file or a request to it is refused.
+
+    The message says why and what to do.
+    """
 
 
 class ForeignFileError(SessionError):
-    """The file is not a sarl rating session (wrong marker, not JSON, not a header)."""
+    """The file is not a sarl rating session.
+
+    Wrong marker, not JSON, not a header.
+    """
 
 
 class DamagedSessionError(SessionError):
-    """The file is a session but a line is damaged. Nothing was changed.
+    """The file is a session but a line is damaged.
+
+    Nothing was changed.
 
     Attributes
     ----------
@@ -73,21 +84,33 @@ class DamagedSessionError(SessionError):
 
 
 class IncompleteSessionError(SessionError):
-    """The session's ratings end before the learner has finished (it is still being recorded)."""
+    """The session's ratings end before the learner has finished.
+
+    It is still being recorded.
+    """
 
 
 class ReplayMismatchError(SessionError):
-    """Replaying the session asks different queries than the ones recorded (config or code changed)."""
+    """Replaying the session asks other queries than the recorded ones.
+
+    The config or the code changed.
+    """
 
 
 class ReplayResultWarning(UserWarning):
-    """A replay finished, but its results differ (beyond a relative 1e-6) from the ones recorded."""
+    """A replay finished, but its results differ from the recorded ones.
+
+    Beyond a relative 1e-6.
+    """
 
 
 # -- the records -------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class RatingScale:
-    """The rating scale the expert uses (the thesis's human scale: about 0 = bad ... 10 = good, one decimal)."""
+    """The rating scale the expert uses.
+
+    The thesis's human scale: about 0 = bad ... 10 = good, one decimal.
+    """
 
     low: float = 0.0
     high: float = 10.0
@@ -104,7 +127,10 @@ class RatingScale:
             raise SessionError(f"rating scale step must be in (0, high - low]; got {self.step!r}")
 
     def check(self, rating: Any) -> float:
-        """``rating`` as a float, or a :class:`SessionError` naming it unless it is finite and within the scale."""
+        """``rating`` as a float, if finite and within the scale.
+
+        Otherwise a :class:`SessionError` naming it.
+        """
         if isinstance(rating, bool) or not isinstance(rating, (int, float)) and not _is_numpy_number(rating):
             raise SessionError(f"a rating must be a number; got {rating!r}")
         value = float(rating)
@@ -113,6 +139,10 @@ class RatingScale:
         if not self.low <= value <= self.high:
             raise SessionError(f"rating {value!r} is outside the scale {self.low:g} ... {self.high:g}")
         return value
+
+
+#: The thesis's human scale, the default of every new session.
+DEFAULT_SCALE = RatingScale()
 
 
 def _is_numpy_number(x: Any) -> bool:
@@ -136,8 +166,6 @@ class Header:
 
     def learner_config(self):
         """The session's :class:`~sarl_lib.learner.LearnerConfig` (validated)."""
-        from sarl_lib.learner import LearnerConfig
-
         return LearnerConfig.from_dict(self.config)
 
     def to_json(self) -> dict[str, Any]:
@@ -148,7 +176,10 @@ class Header:
 
 @dataclass(frozen=True)
 class RateEvent:
-    """The expert rated query ``query`` (rollout ``rollout``, ``segment`` or None = whole) with ``rating``."""
+    """The expert rated query ``query`` with ``rating``.
+
+    Rollout ``rollout``, ``segment`` or None = whole.
+    """
 
     n: int
     query: int
@@ -175,8 +206,11 @@ class RateEvent:
 
 @dataclass(frozen=True)
 class VolunteerEvent:
-    """The expert volunteered ``rating`` for ``segment`` of rollout ``rollout`` while query ``query`` was
-    pending (:meth:`~sarl_lib.learner.Learner.volunteer`; the query stays pending)."""
+    """The expert volunteered a rating while query ``query`` was pending.
+
+    ``rating`` for ``segment`` of rollout ``rollout`` (:meth:`~sarl_lib.learner.Learner.volunteer`; the query
+    stays pending).
+    """
 
     n: int
     query: int
@@ -203,7 +237,10 @@ class VolunteerEvent:
 
 @dataclass(frozen=True)
 class UndoEvent:
-    """Rating event ``undoes`` (a rate or a volunteer event, made at query ``query``) is taken back."""
+    """Rating event ``undoes`` is taken back.
+
+    A rate or a volunteer event, made at query ``query``.
+    """
 
     n: int
     undoes: int
@@ -229,8 +266,10 @@ Event = RateEvent | VolunteerEvent | UndoEvent | DoneEvent
 
 
 def in_effect(events: Iterable[Event]) -> list[RateEvent | VolunteerEvent]:
-    """The rate and volunteer events still in effect: every undo takes back the latest one (pure; events
-    in file order)."""
+    """The rate and volunteer events still in effect.
+
+    Every undo takes back the latest one (pure; events in file order).
+    """
     stack: list[RateEvent | VolunteerEvent] = []
     for e in events:
         if isinstance(e, (RateEvent, VolunteerEvent)):
@@ -241,7 +280,10 @@ def in_effect(events: Iterable[Event]) -> list[RateEvent | VolunteerEvent]:
 
 
 def effective_ratings(events: Iterable[Event]) -> list[RateEvent]:
-    """The rate events still in effect (:func:`in_effect`), one per query answered, in order."""
+    """The rate events still in effect, one per query answered.
+
+    In order (:func:`in_effect`).
+    """
     return [e for e in in_effect(events) if isinstance(e, RateEvent)]
 
 
@@ -251,7 +293,10 @@ def effective_volunteered(events: Iterable[Event]) -> list[VolunteerEvent]:
 
 
 def final_done(events: Iterable[Event]) -> DoneEvent | None:
-    """The done event that still holds (no rating or undo after it), or None."""
+    """The done event that still holds, or None.
+
+    No rating or undo after it.
+    """
     last = None
     for e in events:
         last = e if isinstance(e, DoneEvent) else None
@@ -260,26 +305,34 @@ def final_done(events: Iterable[Event]) -> DoneEvent | None:
 
 # -- paths ---------------------------------------------------------------------------------------------------
 def display_path(path: Path) -> str:
-    """``path`` for messages, relative to the repository when inside it; the last component is never
-    resolved (a symbolic link is named, not its target)."""
+    """``path`` for messages, relative to the repository when inside it.
+
+    The last component is never resolved (a symbolic link is named, not its target).
+    """
     path = Path(path)
     parent = paths.relative(path.parent)
     return path.name if parent == "." else f"{parent}/{path.name}"
 
 
 def check_rater(rater: Any) -> str:
-    """``rater`` if it names a rater (a string of at most 100 printable characters; "" = not named)."""
+    """``rater`` if it names a rater.
+
+    A string of at most 100 printable characters; "" = not named.
+    """
     if not isinstance(rater, str) or len(rater) > 100 or not rater.isprintable():
         raise SessionError(f"a rater must be a name of at most 100 printable characters; got {rater!r}")
     return rater.strip()
 
 
 def check_name(name: str) -> str:
-    """``name`` if it is a valid session name (it becomes ``<name>.jsonl``), else a :class:`SessionError`."""
+    """``name`` if it is a valid session name.
+
+    It becomes ``<name>.jsonl``; otherwise a :class:`SessionError`.
+    """
     if not isinstance(name, str) or not NAME_PATTERN.match(name) or name.endswith(".jsonl"):
         raise SessionError(
-            f"invalid session name {name!r}: use 1-100 letters, digits, '_', '.', '-', starting with a letter "
-            f"or digit, without the .jsonl extension"
+            f"invalid session name {name!r}: use 1-100 letters, digits, '_', '.', '-', starting with a "
+            "letter or digit, without the .jsonl extension"
         )
     return name
 

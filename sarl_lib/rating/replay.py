@@ -1,4 +1,7 @@
-"""Replaying a session headless: the learner after its ratings, and the session's chapter-6 results."""
+"""Replaying a session headless: the learner and its chapter-6 results.
+
+The learner after the session's ratings.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from sarl_lib import paths
+from sarl_lib.learner import Learner
 from sarl_lib.rating.log import Session
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.reader import read_session
@@ -22,6 +26,7 @@ from sarl_lib.rating.records import (
     VolunteerEvent,
     final_done,
 )
+from sarl_lib.records import TrialResult
 from sarl_lib.threads import one_blas_thread
 
 
@@ -31,18 +36,19 @@ def _check_queries(asked: list[dict[str, Any]], effective: list[RateEvent], wher
             raise ReplayMismatchError(
                 f"{where}: replay diverged at query {event.query}: the log rated {event.describe()}, but the "
                 f"learner now asks rollout {q.get('rollout')}, segment {q.get('segment')}, iteration "
-                f"{q.get('iteration')}. The session was recorded with a different configuration or code version"
+                f"{q.get('iteration')}. The session was recorded with a different configuration or code "
+                "version"
             )
 
 
 def replay(session: Session, memo: Memo | None = None):
-    """The learner of ``session`` after its effective ratings and volunteered ones (:meth:`Learner.replay`),
-    queries checked.
+    """The learner of ``session`` after its ratings, queries checked.
 
-    With ``memo`` (:class:`~sarl_lib.rating.memo.Memo`) the rollouts and GP fits it holds are not recomputed
-    (the result is the same bit for bit) and the new ones are added to it. Raises
-    :class:`ReplayMismatchError` if a replayed query is not the recorded one (or the learner refuses the
-    ratings). An unfinished session is fine: the returned learner has its next query pending.
+    Its effective ratings and volunteered ones (:meth:`Learner.replay`). With ``memo``
+    (:class:`~sarl_lib.rating.memo.Memo`) the rollouts and GP fits it holds are not recomputed (the result is
+    the same bit for bit) and the new ones are added to it. Raises :class:`ReplayMismatchError` if a replayed
+    query is not the recorded one (or the learner refuses the ratings). An unfinished session is fine: the
+    returned learner has its next query pending.
     """
     return _replayed(session.learner_config(), session.effective, session.volunteered, session.path, memo)
 
@@ -50,10 +56,11 @@ def replay(session: Session, memo: Memo | None = None):
 def _replayed(
     cfg, effective: list[RateEvent], volunteered: list[VolunteerEvent], path, memo: Memo | None | bool = None
 ):
-    """The learner after ``effective`` and ``volunteered`` (memoised in ``memo``; a new Memo for None, none
-    for False), its queries checked against the recorded ones."""
-    from sarl_lib.learner import Learner
+    """The learner after ``effective`` and ``volunteered``, queries checked.
 
+    Memoised in ``memo`` (a new Memo for None, none for False); its queries are checked against the recorded
+    ones.
+    """
     where = paths.relative(path)
     memo = Memo() if memo is None else memo
     try:
@@ -80,8 +87,6 @@ def session_results(path: str | os.PathLike):
     from the recorded ones (:class:`ReplayMismatchError`); warns (:class:`ReplayResultWarning`) if the
     results differ from those recorded in the done event.
     """
-    from sarl_lib.learner import TrialResult
-
     path = Path(path)
     where = paths.relative(path)
     contents = read_session(path)
@@ -101,8 +106,10 @@ def session_results(path: str | os.PathLike):
 
 
 def answered_queries(result) -> int:
-    """The queries of ``result`` the expert answered (its ratings without the volunteered ones): what a
-    done event counts."""
+    """The number of queries of ``result`` the expert answered.
+
+    Its ratings without the volunteered ones: what a done event counts.
+    """
     return sum(q.source != "volunteered" for q in result.queries)
 
 
@@ -123,10 +130,13 @@ def _compare_done(done: DoneEvent, result, where: str) -> None:
 
 
 def results_summary(result) -> dict[str, Any]:
-    """The chapter-6 measures of one session as plain JSON types (thesis Tables 6-3, 6-5, 6-7)."""
+    """The chapter-6 measures of one session as plain JSON types.
+
+    Thesis Tables 6-3, 6-5, 6-7.
+    """
     per_segment: dict[str, int] = {}
     for q in result.queries:
-        key = "whole" if q["segment"] is None else f"segment {q['segment'] + 1}"
+        key = "whole" if q.segment is None else f"segment {q.segment + 1}"
         per_segment[key] = per_segment.get(key, 0) + 1
     return {
         "viapoint_distance": float(result.viapoint_distance),

@@ -1,4 +1,7 @@
-"""A finished session's results: the chapter-6 table (HTML) and the files written at its end."""
+"""A finished session's results: its table and its files.
+
+The chapter-6 table (HTML) and the files written at its end.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +12,7 @@ from typing import Any
 from sarl_lib import files, paths, tasks
 from sarl_lib.rating.plots import figure_png, final_figure, progress_figure
 from sarl_lib.rating.replay import results_summary
+from sarl_lib.records import Validation
 
 #: The learning-curve entries a session's results file keeps (per policy update).
 CURVE_KEYS = (
@@ -33,7 +37,10 @@ def final_title(session: str, result, task: str) -> str:
 
 
 def results_table_html(summary: dict[str, Any], task: str) -> str:
-    """The chapter-6 measures (thesis Tables 6-3, 6-5, 6-7) of one session as an HTML table."""
+    """The chapter-6 measures of one session as an HTML table.
+
+    Thesis Tables 6-3, 6-5, 6-7.
+    """
     rows = [("Distance viapoint", f"{summary['viapoint_distance']:.2e}", "m")]
     if task == "viapoint_viaplane":
         rows.append(("SSE viaplane", f"{summary['viaplane_sse']:.2e}", "m\u00b2"))
@@ -70,7 +77,7 @@ def save_results(session: str, result, *, folder: str | Path | None = None) -> d
         "config": cfg,
         "results": summary,
         "final_p300": [float(v) for v in result.final_traj[tasks.VIAPOINT_SAMPLE - 1]],
-        "learning_curve": [{k: h[k] for k in CURVE_KEYS if k in h} for h in result.history],
+        "learning_curve": [_curve_entry(h) for h in result.history],
         "queries": list(result.queries),
     }
     out = {
@@ -83,11 +90,18 @@ def save_results(session: str, result, *, folder: str | Path | None = None) -> d
         out["trajectory"],
         figure_png(final_figure(result.final_traj, task=task, title=final_title(session, result, task))),
     )
-    rated = [dict(q) for q in result.queries]
     files.atomic_write(
         out["progress"],
         figure_png(
-            progress_figure(list(result.history), rated, task=task, n_updates=cfg["pibb"]["n_updates"])
+            progress_figure(result.history, result.queries, task=task, n_updates=cfg["pibb"]["n_updates"])
         ),
     )
     return out
+
+
+def _curve_entry(h: Validation) -> dict[str, Any]:
+    """The :data:`CURVE_KEYS` of one validation record.
+
+    A model value the run has not (None) is left out.
+    """
+    return {k: getattr(h, k) for k in CURVE_KEYS if getattr(h, k) is not None}

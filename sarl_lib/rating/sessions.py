@@ -38,7 +38,7 @@ session), :mod:`~sarl_lib.rating.replay` (replay and results) and :mod:`~sarl_li
 from __future__ import annotations
 
 from sarl_lib.rating.log import Session, repair_tail
-from sarl_lib.rating.protocols import MANUAL_PROTOCOLS, ManualProtocol, manual_config
+from sarl_lib.rating.protocols import manual_config
 from sarl_lib.rating.reader import Contents, flatten, read_session
 from sarl_lib.rating.records import (
     FORMAT,
@@ -65,6 +65,7 @@ from sarl_lib.rating.records import (
     session_path,
 )
 from sarl_lib.rating.replay import replay, results_summary, session_results
+from sarl_lib.thesis import MANUAL_PROTOCOLS, ManualProtocol
 from sarl_lib.threads import one_blas_thread
 
 __all__ = [

@@ -1,5 +1,7 @@
-"""Rate a segment now: a rating the rater volunteers for a rollout of the current batch, outside the
-acquisition (thesis 7-3, "expert interrupts"; :meth:`sarl_lib.learner.Learner.volunteer`).
+"""Rate a segment now: a volunteered rating outside the acquisition.
+
+A rating the rater volunteers for a rollout of the current batch (thesis 7-3, "expert interrupts";
+:meth:`sarl_lib.learner.Learner.volunteer`).
 
 The rating window of a segment protocol shows one row for it: the rollout (of the batch of the policy update
 in progress), the segment, the rating and a button. Like an answered query, the rating is checked, logged and
@@ -22,8 +24,11 @@ from sarl_lib.threads import one_blas_thread
 
 
 def check(window, rollout: Any, segment: Any, rating: Any) -> float:
-    """The rating, on the session's scale, of a volunteer ``window`` may log now for ``segment`` (0-based)
-    of ``rollout``; a :class:`SessionError` naming the problem otherwise (nothing is logged)."""
+    """The rating a volunteer ``window`` may log now, on the session's scale.
+
+    For ``segment`` (0-based) of ``rollout``; a :class:`SessionError` naming the problem otherwise (nothing is
+    logged).
+    """
     learner, q = window.learner, window.query
     if window.cfg.reward != "multi":
         raise SessionError(
@@ -56,8 +61,11 @@ def check(window, rollout: Any, segment: Any, rating: Any) -> float:
 
 
 def volunteer(window, rollout: Any, segment: Any, rating: Any) -> VolunteerEvent:
-    """Check (:func:`check`), log and fsync, then tell the learner a volunteered rating; returns the event.
-    If the learner refuses it after all, the logged rating is taken back (an undo event) and the reason raised."""
+    """Check, log and fsync, then tell the learner a volunteered rating.
+
+    Checked by :func:`check`; returns the event. If the learner refuses it after all, the logged rating is
+    taken back (an undo event) and the reason raised.
+    """
     value = check(window, rollout, segment, rating)
     q = window.query
     event = window.session.log_volunteer(q.index, rollout, segment, value)
@@ -77,7 +85,10 @@ def volunteer(window, rollout: Any, segment: Any, rating: Any) -> VolunteerEvent
 
 
 def parse_rating(text: str) -> float:
-    """The rating typed in the row's field (a :class:`SessionError` when it is not a number)."""
+    """The rating typed in the row's field.
+
+    A :class:`SessionError` when it is not a number.
+    """
     text = str(text).strip()
     if not text:
         raise SessionError("type the rating of the segment first; nothing was logged")
@@ -113,7 +124,10 @@ class VolunteerRow:
         )
 
     def refresh(self, learner, enabled: bool) -> None:
-        """Offer the rollouts of ``learner``'s current batch; disabled unless ``enabled`` and one is current."""
+        """Offer the rollouts of ``learner``'s current batch.
+
+        Disabled unless ``enabled`` and one is current.
+        """
         q = learner.ask()
         batch = learner.current_batch if q is not None and q.iteration > 0 else ()
         options = [(f"id {i}" + (" (asked)" if i == q.rollout_id else ""), i) for i in batch]

@@ -1,4 +1,6 @@
-"""The interactive rating window (ipywidgets) for human-expert sessions (thesis 6-1-2, Figs. 6-1 / 6-2).
+"""The interactive rating window for human-expert sessions.
+
+An ipywidgets window (thesis 6-1-2, Figs. 6-1 / 6-2).
 
 The third driver of the one learning loop (docs/design.md): the Rate callback logs the rating
 (:mod:`sarl_lib.rating.sessions`, fsynced), says at once that it is saved and what the learner computes next,
@@ -19,9 +21,9 @@ of the query appearing is ignored (as is a key action after a click made with th
 
 Fast: the query figure is a :class:`~sarl_lib.rating.canvas.QueryFigure` kept between queries (only its
 changing artists are redrawn), so a query that does not depend on the rating (the initial demonstrations)
-appears a few tens of milliseconds after Rate; and the learner's pure steps go through a
-:class:`~sarl_lib.rating.memo.Memo`, so Undo -- a replay of the log, which stays the source of truth -- only
-recomputes what it has not computed before.
+appears after one blit and one PNG encoding (``make bench``: ``rating_next_ms_initial``); and the learner's
+pure steps go through a :class:`~sarl_lib.rating.memo.Memo`, so Undo -- a replay of the log, which stays the
+source of truth -- only recomputes what it has not computed before.
 
 Below the figure: the question, the controls, the key hint, in a segment protocol the "rate a segment now"
 row (:mod:`sarl_lib.rating.volunteer`: a volunteered rating of a rollout of the current batch, logged and
@@ -41,16 +43,18 @@ from pathlib import Path
 from typing import Any, Callable
 
 import ipywidgets as widgets
+from IPython.display import display
 
 from sarl_lib import paths
 from sarl_lib.rating import catalogue, panels, volunteer
 from sarl_lib.rating.canvas import QueryFigure
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.plots import figure_png, final_figure, progress_figure
-from sarl_lib.rating.protocols import MANUAL_PROTOCOLS
 from sarl_lib.rating.records import RateEvent, RatingScale, SessionError, UndoEvent, in_effect
 from sarl_lib.rating.replay import answered_queries, replay, results_summary
 from sarl_lib.rating.results import final_title, results_table_html, save_results
+from sarl_lib.records import TrialResult
+from sarl_lib.thesis import MANUAL_PROTOCOLS
 from sarl_lib.threads import one_blas_thread
 
 #: Width (px) at which the figures are shown: the window fits 1366 x 768 inside JupyterLab.
@@ -158,8 +162,6 @@ class RatingWindow:
         ).add_class("sarl-window")
 
     def _ipython_display_(self) -> None:  # pragma: no cover - exercised in the browser test
-        from IPython.display import display
-
         display(self.widget)
 
     def _title_html(self) -> str:
@@ -168,17 +170,22 @@ class RatingWindow:
         what = proto.title if proto else f"{self.task}, {cfg.reward} GP"
         rater = f" &middot; rater {html.escape(h.rater)}" if h.rater else ""
         return (
-            f"<div style='font-size:14px'><b>Rating session <code>{html.escape(h.session)}</code></b>{rater} "
-            f"&middot; {html.escape(what)} &middot; &lambda;<sub>a</sub> = {cfg.tol:g} &middot; seed {h.seed} "
+            "<div style='font-size:14px'><b>Rating session "
+            f"<code>{html.escape(h.session)}</code></b>{rater} "
+            f"&middot; {html.escape(what)} &middot; &lambda;<sub>a</sub> = {cfg.tol:g} "
+            f"&middot; seed {h.seed} "
             f"<span style='font-size:11px;color:#777'>&middot; log: "
             f"{html.escape(Path(self.session.path).parent.name + '/' + Path(self.session.path).name)}"
             f"</span></div>"
         )
 
-    # -- choosing a rating --------------------------------------------------------------------------------------
+    # -- choosing a rating -----------------------------------------------------------------------------------
     def choose(self, value: Any) -> float | None:
-        """Make ``value`` the chosen rating of the shown query (None, or a value off the scale: none chosen);
-        Rate is enabled exactly when a rating is chosen. Returns the chosen rating."""
+        """Make ``value`` the chosen rating of the shown query.
+
+        None, or a value off the scale: none chosen. Rate is enabled exactly when a rating is chosen. Returns
+        the chosen rating.
+        """
         try:
             self.chosen = None if value is None else self.scale.check(value)
         except SessionError:
@@ -241,9 +248,12 @@ class RatingWindow:
             self._guarded(self.rate, clocked=clocked, keys=raw)
 
     def _stale_keys(self, raw: str) -> bool:
-        """Whether the field's text ``raw`` extends the text the last action was taken on: then it was typed
-        before the browser received the emptied field (a repeated Enter or key meant for the query acted on).
-        Any other text is new typing for the shown query; from then on nothing is stale (messages keep order)."""
+        """Whether the field's text ``raw`` extends the text last acted on.
+
+        Then it was typed before the browser received the emptied field (a repeated Enter or key meant for the
+        query acted on). Any other text is new typing for the shown query; from then on nothing is stale
+        (messages keep order).
+        """
         acted = self._acted_keys
         if acted and raw.startswith(acted) and raw != acted:
             return True
@@ -251,17 +261,21 @@ class RatingWindow:
             self._acted_keys = None
         return False
 
-    # -- public actions -----------------------------------------------------------------------------------------
+    # -- public actions --------------------------------------------------------------------------------------
     def rate_zero(self) -> None:
-        """Rate the shown query 0 ("no objective in this segment"; the scale's low end if 0 is off it)."""
+        """Rate the shown query 0, no objective in this segment.
+
+        The scale's low end if 0 is off it.
+        """
         self.rate(0.0 if self.scale.low <= 0.0 <= self.scale.high else self.scale.low)
 
     def rate(self, value: Any = None) -> None:
-        """Rate the shown query with ``value`` (default: the chosen rating), then show the next query.
+        """Rate the shown query with ``value``, then show the next query.
 
-        The rating is logged and fsynced first, then told to the learner (which computes up to its next
-        query). Raises :class:`SessionError` naming the problem -- no rating chosen, NaN, infinity, a value
-        outside the scale, a shown query that is not the pending one; nothing is logged then.
+        ``value`` defaults to the chosen rating. The rating is logged and fsynced first, then told to the
+        learner (which computes up to its next query). Raises :class:`SessionError` naming the problem -- no
+        rating chosen, NaN, infinity, a value outside the scale, a shown query that is not the pending one;
+        nothing is logged then.
         """
         if value is None and self.chosen is None:
             raise SessionError(
@@ -298,10 +312,13 @@ class RatingWindow:
         )
 
     def volunteer(self, rollout: Any, segment: Any, rating: Any) -> None:
-        """Volunteer ``rating`` for ``segment`` (0-based) of rollout ``rollout`` of the current batch, outside
-        the acquisition (:func:`sarl_lib.rating.volunteer.volunteer`: checked, logged and fsynced, then told to
-        the learner); the query shown stays pending. Raises :class:`SessionError` naming the problem (nothing
-        is logged then)."""
+        """Volunteer ``rating`` for a segment of a rollout of the current batch.
+
+        For ``segment`` (0-based) of rollout ``rollout``, outside the acquisition
+        (:func:`sarl_lib.rating.volunteer.volunteer`: checked, logged and fsynced, then told to the learner);
+        the query shown stays pending. Raises :class:`SessionError` naming the problem (nothing is logged
+        then).
+        """
         event = volunteer.volunteer(self, rollout, segment, rating)
         self._draw_query(self.query)  # the segment's earlier ratings may have one more
         self._show_counters()
@@ -335,7 +352,10 @@ class RatingWindow:
             raise
 
     def _waiting_for(self, q) -> str:
-        """What the learner computes after the rating of ``q`` (shown while it does)."""
+        """What the learner computes after the rating of ``q``.
+
+        Shown while it does.
+        """
         per = 1 if q.segment is None else 4
         if q.iteration == 0 and q.index + 1 < self.cfg.n_initial * per:
             return "Next demonstration\u2026"
@@ -346,8 +366,11 @@ class RatingWindow:
         )
 
     def undo(self) -> None:
-        """Take back the last rating in effect: log an undo event, rebuild the learner by replaying the log
-        (memoised: nothing computed before is computed again), show that query again."""
+        """Take back the last rating in effect and show that query again.
+
+        Logs an undo event and rebuilds the learner by replaying the log (memoised: nothing computed before is
+        computed again).
+        """
         effective = in_effect(self.session.events)
         if not effective:
             raise SessionError("nothing to undo: no rating is in effect")
@@ -368,7 +391,7 @@ class RatingWindow:
             + (" is shown again." if isinstance(last, RateEvent) else "; the same query is pending."),
         )
 
-    # -- callbacks (never raise into the kernel: show the message) ---------------------------------------------
+    # -- callbacks (never raise into the kernel: show the message) -------------------------------------------
     def _on_rate(self, _button=None) -> None:
         self._clicked(self.rate)
 
@@ -379,12 +402,18 @@ class RatingWindow:
         self._clicked(self.undo)
 
     def _clicked(self, action: Callable[[], None]) -> None:
-        """A button's action: guarded by the clock; keys that extend the field's text now are stale after it."""
+        """A button's action, guarded by the clock.
+
+        Keys that extend the field's text now are stale after it.
+        """
         self._guarded(action, keys=str(self.keys.value).lower())
 
     def _guarded(self, action: Callable[[], None], *, clocked: bool = True, keys: str) -> None:
-        """Run ``action`` (unless ``clocked`` and the query appeared less than the guard ago), taken on the
-        field's text ``keys``; show what it refused or what failed (never raises into the kernel)."""
+        """Run ``action`` unless the query appeared less than the guard ago.
+
+        The guard applies when ``clocked``; the action is taken on the field's text ``keys``. Shows what it
+        refused or what failed (never raises into the kernel).
+        """
         since = self.clock() - self._shown_at
         if clocked and since < self.double_click_guard:
             self._say(
@@ -413,7 +442,7 @@ class RatingWindow:
         finally:
             self._set_enabled(True)
 
-    # -- display ------------------------------------------------------------------------------------------------
+    # -- display ---------------------------------------------------------------------------------------------
     def _set_enabled(self, on: bool) -> None:
         open_query = on and self.query is not None and self._broken is None
         self.rate_button.disabled = not open_query or self.chosen is None
@@ -428,7 +457,10 @@ class RatingWindow:
         self.message.value = panels.say_html(kind, text)
 
     def _show_current(self) -> None:
-        """Show the pending query (or the results), the counters and, after a policy update, the progress."""
+        """Show the pending query or the results, counters and progress.
+
+        The progress after a policy update.
+        """
         L = self.learner
         self.query = q = L.ask()
         self._reset_choice()
@@ -456,9 +488,11 @@ class RatingWindow:
         )
 
     def _show_progress(self) -> None:
-        """The progress at the start of the current policy update: its ``k`` records and the ratings given
-        before it (iteration < k). A pure function of k and those ratings, so it is kept per k; an undo drops
-        the entries of later updates (their ratings may change)."""
+        """The progress at the start of the current policy update.
+
+        Its ``k`` records and the ratings given before it (iteration < k). A pure function of k and those
+        ratings, so it is kept per k; an undo drops the entries of later updates (their ratings may change).
+        """
         L = self.learner
         k = len(L.history)
         for later in [key for key in self._progress_cache if key > k]:
@@ -470,9 +504,9 @@ class RatingWindow:
             self.progress.outputs = ()
             return
         if k not in self._progress_cache:
-            rated = [r for r in L.rated if r["iteration"] < k]
+            queries = [q for q in L.queries if q.iteration < k]
             fig = progress_figure(
-                L.history, rated, task=self.task, n_updates=self.cfg.pibb.n_updates, compact=True
+                L.history, queries, task=self.task, n_updates=self.cfg.pibb.n_updates, compact=True
             )
             self._progress_cache[k] = figure_png(fig, scale=1.25)
         panels.show_png(
@@ -480,7 +514,8 @@ class RatingWindow:
         )
 
     def _draw_query(self, q) -> None:
-        background = [(r["traj"], r["rating"]) for r in self.learner.rated if r["segment"] == q.segment]
+        L = self.learner
+        background = [(L.rollouts[r.rollout].traj, r.rating) for r in L.queries if r.segment == q.segment]
         self.question.value = (
             f"<div style='font-size:14px;margin:0 0 2px 0'>{panels.question(self.task, q.segment)}</div>"
         )
@@ -496,8 +531,6 @@ class RatingWindow:
         }
 
     def _show_results(self) -> None:
-        from sarl_lib.learner import TrialResult
-
         self.result = result = TrialResult.from_learner(self.learner)
         summary = results_summary(result)
         if self.session.done is None:
@@ -522,7 +555,10 @@ class RatingWindow:
         self.shown = {"query": None}
 
     def _publish(self) -> str:
-        """Move a finished draft to the ratings folder (once); say where the session is."""
+        """Move a finished draft to the ratings folder, once.
+
+        Returns where the session is.
+        """
         if self.publish_to is None or Path(self.session.path).parent == Path(self.publish_to):
             return f"session log {paths.relative(self.session.path)}"
         try:
