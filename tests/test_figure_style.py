@@ -174,11 +174,12 @@ def test_variants_take_their_method_colour_first_then_the_variant_colours():
     fig = curves.learning_curves(panel_curves, band="se", colour_by="variant")
     multi, single = fig.axes[:2]
     assert colours_of(multi) == {
-        "average EPD (thesis) (3 trials)": M["multi"].lower(),
-        "average random (3 trials)": style.VARIANT_COLOURS[0].lower(),
+        "EPD (thesis) (3)": M["multi"].lower(),
+        "random (3)": style.VARIANT_COLOURS[0].lower(),
     }
-    assert colours_of(single) == {"average EPD (thesis) (3 trials)": M["single"].lower()}
-    assert multi.get_legend() is not None  # variants: one legend per panel
+    assert colours_of(single) == {"EPD (thesis) (3)": M["single"].lower()}
+    legend = multi.get_legend()  # variants: one compact legend per panel, the means only
+    assert [t.get_text() for t in legend.get_texts()] == ["EPD (thesis) (3)", "random (3)"]
     assert fig.get_size_inches()[0] == style.WIDTH and isinstance(
         multi.yaxis.get_minor_formatter(), NullFormatter
     )

@@ -59,8 +59,9 @@ def learning_curves(
     """Learning curves, ``panels[title][label] = (n_trials, n_points)``, two panels per row.
 
     ``colour_by="method"``: each curve in its method's colour (:func:`style.method_colour` of its label),
-    one legend for the figure; ``"variant"``: the curves of a panel are variants of the method its title
-    names (:func:`style.variant_colour`, the first the thesis's), one legend per panel.
+    one legend for the figure naming each mean and band; ``"variant"``: the curves of a panel are variants
+    of the method its title names (:func:`style.variant_colour`, the first the thesis's), one compact legend
+    per panel (a panel may hold many variants): "label (n)" per mean, the bands unnamed.
     ``reference[title]`` draws a horizontal dotted line (e.g. the thesis's final value) in the thesis's
     colour.
     """
@@ -70,7 +71,12 @@ def learning_curves(
     for ax, (panel, curves) in zip(axes, panels.items()):
         for i, (label, values) in enumerate(curves.items()):
             colour = style.method_colour(label) if colour_by == "method" else style.variant_colour(panel, i)
-            _curve(ax, np.asarray(values, float), label, colour, band=band, log=log)
+            values = np.asarray(values, float)
+            if colour_by == "method":
+                names = (f"average {label} ({len(values)} trials)", f"{BAND_NAMES[band]} {label}")
+            else:
+                names = (f"{label} ({len(values)})", None)
+            _curve(ax, values, colour, names, band=band, log=log)
         if reference and panel in reference:
             ax.axhline(
                 reference[panel], color=style.METHOD_COLOURS["thesis"], ls=":", lw=1.4, label="thesis (final)"
@@ -91,8 +97,11 @@ def learning_curves(
     return fig
 
 
-def _curve(ax, values: np.ndarray, label: str, colour: str, *, band: Band, log: bool) -> None:
-    """Mean ± ``band`` over the rows of ``values (n_trials, n_points)`` in ``colour``."""
+def _curve(ax, values: np.ndarray, colour: str, names: tuple, *, band: Band, log: bool) -> None:
+    """Mean ± ``band`` over the rows of ``values (n_trials, n_points)`` in ``colour``.
+
+    ``names``: the legend labels of the mean and of the band (None: unnamed).
+    """
     x = np.arange(values.shape[1])
     mean, half = mean_band(values, band)
     if len(values) > 1:
@@ -100,7 +109,5 @@ def _curve(ax, values: np.ndarray, label: str, colour: str, *, band: Band, log: 
         if log:
             positive = values[values > 0]
             low = np.maximum(low, positive.min() if positive.size else 1e-12)
-        ax.fill_between(
-            x, low, mean + half, color=colour, alpha=0.25, lw=0, label=f"{BAND_NAMES[band]} {label}"
-        )
-    ax.plot(x, mean, color=colour, lw=1.8, label=f"average {label} ({len(values)} trials)")
+        ax.fill_between(x, low, mean + half, color=colour, alpha=0.25, lw=0, label=names[1])
+    ax.plot(x, mean, color=colour, lw=1.8, label=names[0])

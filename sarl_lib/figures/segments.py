@@ -28,18 +28,21 @@ def segment_bounds(dt: float = tasks.DT) -> list[tuple[float, float]]:
     return [((first - 1) * dt, last * dt) for first, last in tasks.SEGMENTS]
 
 
-def draw_segment_borders(axes, *, names: Sequence[str] | None = None, shade: bool = False, **text) -> None:
+def draw_segment_borders(
+    axes, *, names: Sequence[str] | None = None, shade: bool = False, border: dict | None = None, **text
+) -> None:
     """Segment borders and names in the time panels ``axes``.
 
     ``names`` default to "segment 1" ... "segment 4"; ``shade`` tints each span in its segment colour;
-    ``text`` styles the names (default: small font).
+    ``border`` styles the borders (default :data:`style.SEGMENT_BORDER`), ``text`` the names (default: small
+    font).
     """
     bounds = segment_bounds()
     names = names or [f"segment {s + 1}" for s in range(len(bounds))]
     text = {"fontsize": "small", **text}
     for ax in axes:
         for t0, _ in bounds[1:]:
-            ax.axvline(t0, **style.SEGMENT_BORDER)
+            ax.axvline(t0, **(border or style.SEGMENT_BORDER))
         for s, (t0, t1) in enumerate(bounds):
             if shade:
                 ax.axvspan(t0, t1, color=SEGMENT_COLOURS[s], alpha=0.06, lw=0)

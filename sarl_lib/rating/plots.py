@@ -28,8 +28,9 @@ from sarl_lib.records import RatedQuery, Validation
 
 #: PNG resolution relative to the figure's layout (1.5: crisp on high-density screens, shown at 100 dpi).
 SCALE = 1.5
-#: The window's light grid (the report's grid would compete with the rollout to rate).
+#: The window's light grid and segment borders (the report's would compete with the rollout to rate).
 GRID = dict(color="0.93", lw=0.6, alpha=1.0)
+BORDER = dict(color="0.75", lw=0.8, ls=(0, (2, 3)), zorder=0)
 
 
 def window_panels(figsize: tuple[float, float], bottom: float):
@@ -45,7 +46,7 @@ def window_panels(figsize: tuple[float, float], bottom: float):
     for ax in axes[:2]:
         ax.set_xlim(0, tasks.N_SAMPLES * tasks.DT)
     names = [f"S{s + 1}" for s in range(tasks.N_SEGMENTS)]
-    draw_segment_borders(axes[:2], names=names, fontsize=8, color="0.45")
+    draw_segment_borders(axes[:2], names=names, border=BORDER, fontsize=8, color="0.45")
     axes[2].set_aspect("equal", adjustable="datalim")
     return fig, axes
 
