@@ -168,8 +168,14 @@ def _text_of(path: Path) -> str:
 
 def test_no_retired_name():
     own = Path(__file__).resolve()
-    paths = _files(".py", ".ipynb", ".md", ".yaml", ".mk", trees=("sarl_lib", "tests", "benchmarks",
-                   "notebooks", "docs", "params", "mk", "README.md"))
+    paths = _files(
+        ".py",
+        ".ipynb",
+        ".md",
+        ".yaml",
+        ".mk",
+        trees=("sarl_lib", "tests", "benchmarks", "notebooks", "docs", "params", "mk", "README.md"),
+    )
     found = []
     for p in paths:
         if p.resolve() == own:

@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 
 from sarl_lib import gp, gp_search
-from sarl_lib.figures.acquisition import EPDBreakdown, EPDRound, EPDWalkthrough
 from sarl_lib.report import chapter1, chapter2, chapter3, chapter4, chapter5
+from sarl_lib.runs.walkthrough import EPDBreakdown, EPDRound, EPDWalkthrough
 
 approx = pytest.approx
 TR, LB = "trust-region-cvxpy", "lbfgsb"

@@ -9,7 +9,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from sarl_lib.figures import reward, trajectories
+from sarl_lib.figures import convergence, curves, style, trajectories
 from sarl_lib.figures.rater import rater_figure
 from sarl_lib.rating.compare import REFERENCE_LABELS
 from sarl_lib.report.chapter6 import rater_comparisons, typical
@@ -31,7 +31,7 @@ def draw_trajectories(run: Run) -> list[str]:
         fig = trajectories.trajectory_summary(
             groups,
             run.task,
-            colours=dict(zip(groups, (trajectories.COLOURS["sarl"], trajectories.COLOURS["rl"]))),
+            colours=dict(zip(groups, (style.METHOD_COLOURS["single"], style.METHOD_COLOURS["pibb"]))),
             title=f"Fig. 6-{run.section.figures['trajectories-' + kind]}: {run.section.title.lower()}, "
             f"{LABEL[kind]} reward model",
         )
@@ -67,7 +67,7 @@ def draw_convergence(run: Run, record: Mapping[str, Any]) -> list[str]:
             f"trial {index} of {n} (median viapoint distance)" if n > 1 else f"trial {index} (the only one)"
         )
         if run.source[kind] == "computer":
-            fig = reward.convergence_figure(
+            fig = convergence.convergence_figure(
                 trial.history,
                 queries=trial.queries,
                 segmented=segmented,
@@ -75,7 +75,7 @@ def draw_convergence(run: Run, record: Mapping[str, Any]) -> list[str]:
             )
         else:
             who = "simulated rater" if run.source[kind] == "simulated" else "human expert"
-            fig = reward.expert_convergence_figure(
+            fig = convergence.expert_convergence_figure(
                 trial.history,
                 trial.queries,
                 segmented=segmented,
@@ -95,7 +95,7 @@ def draw_reward_surfaces(run: Run, record: Mapping[str, Any]) -> list[str]:
     if "reward-surfaces-multi" not in run.section.figures:
         return []
     index = typical(record)["multi"]
-    fig = reward.reward_surfaces_figure(
+    fig = convergence.reward_surfaces_figure(
         run.results["multi"][index].model,
         task=run.task,
         queries=run.results["multi"][index].queries,
@@ -125,8 +125,11 @@ def draw_learning_curves(run: Run) -> list[str]:
         }
         for label, key in keys.items()
     }
-    fig = trajectories.learning_curves(panels, ylabel="validation rollout")
-    fig.suptitle(f"Section {run.section.section}: {run.section.title.lower()}")
+    fig = curves.learning_curves(
+        panels,
+        ylabel="validation rollout",
+        title=f"Section {run.section.section}: {run.section.title.lower()}",
+    )
     name = f"ch6-{run.section.experiment}-learning-curves"
     trajectories.save(fig, name)
     return [name]
