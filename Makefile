@@ -19,11 +19,12 @@ export MPLBACKEND := Agg
 
 LIB_SOURCES := $(wildcard sarl_lib/*.py sarl_lib/*/*.py sarl_lib/*/*.urdf) pyproject.toml environment.lock
 
-.PHONY: help venv test test-fast reproduce bench lab lock clean
+.PHONY: help venv lint test test-fast reproduce bench lab lock clean
 
 help:
 	@echo "make reproduce [PROFILE=quick|full]  rebuild every table and figure into report/"
-	@echo "make test                           run the test suite (library, notebooks, browser)"
+	@echo "make test                           ruff, then the test suite (library, notebooks, browser)"
+	@echo "make lint                           ruff check and ruff format --check"
 	@echo "make test-fast                      all but notebook runs, kill-and-restart fault runs and the browser"
 	@echo "make bench                          print name: value benchmark lines"
 	@echo "make lab                            JupyterLab with the rating notebook"
@@ -51,7 +52,12 @@ lock: $(STAMP)
 	$(VENV)/bin/uv pip compile --quiet --generate-hashes --python-version 3.11.7 \
 	    --python-platform x86_64-manylinux_2_28 requirements.in -o environment.lock
 
-test: $(STAMP)
+# ruff's lint and format checks ([tool.ruff] in pyproject.toml), then the tests.
+lint: $(STAMP)
+	$(VENV)/bin/ruff check --quiet .
+	$(VENV)/bin/ruff format --check --quiet .
+
+test: lint
 	$(PY) -m pytest -q
 
 # Everything but the tests marked slow (notebook runs, many rollouts, kill-and-restart fault runs) or browser

@@ -1,6 +1,6 @@
 # Numbers published in the thesis "Segmented active reward learning" (MSc thesis, R. Olsthoorn), by table.
 # Data, not parameters: the notebooks print them beside this project's results. Keys of a column are the
-# names of the measures in sarl_lib.experiments.summarize(); the thesis gives the viaplane SSE the unit "m"
+# names of the measures in sarl_lib.runs.measures.summarize(); the thesis gives the viaplane SSE the unit "m"
 # although a sum of squared distances is in m^2.
 
 table-6-1:

@@ -20,7 +20,7 @@ DESIGN = paths.ROOT / "docs" / "design.md"
 # Counted on ruff-formatted code, which puts one argument per line once a call passes 110 columns: the
 # hand-wrapped code had 500 / 60, and the format added about a fifth to every module.
 MAX_MODULE_LINES = 600
-MAX_FUNCTION_LINES = 85
+MAX_FUNCTION_LINES = 75
 #: Functions allowed past MAX_FUNCTION_LINES, with the reason (keep this short).
 FUNCTION_EXCEPTIONS: dict[str, str] = {}
 

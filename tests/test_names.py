@@ -43,10 +43,10 @@ LATE_ALLOWED = {
 
 #: Names that left the project, and what replaced them.
 RETIRED = {
-    r"\bas experiments\b": "import sarl_lib.runs.trials as trials",
+    r"\bimport .*\bas experiments\b": "from sarl_lib.runs import trials",
     r"\bexperiments\.(?!ipynb)\w": "the module's own name (trials, measures, report.tables)",
     r"\bas plotting\b": "sarl_lib.figures.trajectories, by its name",
-    r"\bplotting\.\w": "sarl_lib.figures.trajectories, by its name",
+    r"\bplotting\.(?!py\b)\w": "sarl_lib.figures.trajectories, by its name",
     r"\breward_plots\b": "the figures module that draws it, by its name",
     r"\bas ch8\b": "sarl_lib.runs.chapter8, by its name",
     r"\bas _cache\b": "sarl_lib.runs.cache, by its name",
@@ -60,13 +60,13 @@ RETIRED = {
     r"\bsarl_lib\.sim\.(?:floor|runlog)\b": "sarl_lib.runs (run accounting)",
     r"\bgp_max_iter = 99\b": "LearnerConfig.gp_max_evals",
     r"\.rated\b": "Learner.queries and Learner.rollouts (records by attribute)",
-    r"\[\"(?:validation_traj|epd)\"\]": "the record's attribute (Validation.traj, RatedQuery.value)",
+    r"\[\"validation_traj\"\]|\bdict\(q\)": "the record's attribute (Validation.traj, RatedQuery.value)",
 }
 
 #: Ideas with one home: a function of this name is defined once in sarl_lib.
 ONE_DEFINITION = ("learning_curves", "atomic_write", "markdown_table", "save_table", "beside_thesis")
 
-SKIP = {"__pycache__", ".ipynb_checkpoints", ".venv", ".cache", "report", ".git", "ratings"}
+SKIP = {"__pycache__", ".ipynb_checkpoints"}
 
 
 def _files(*suffixes: str, trees=("sarl_lib", "tests", "benchmarks", "notebooks")) -> list[Path]:
