@@ -121,3 +121,26 @@ def assert_identical(a, b, where="result"):
         assert b != b, where
     else:
         assert a == b, where
+
+
+#: Fixtures that run a whole ``make reproduce``: a test that uses one is ``slow`` (minutes of setup).
+REPRODUCE_FIXTURES = frozenset({"tiny_report"})
+
+
+def unmarked_reproduce_tests(items) -> list[str]:
+    """Node ids of collected tests that need a whole reproduce but are not marked ``slow``."""
+    return [
+        item.nodeid
+        for item in items
+        if REPRODUCE_FIXTURES & set(getattr(item, "fixturenames", ()))
+        and item.get_closest_marker("slow") is None
+    ]
+
+
+def pytest_collection_modifyitems(config, items):
+    """Refuse a test run whose fast set would pull in a whole reproduce (make test-fast stays fast)."""
+    bad = unmarked_reproduce_tests(items)
+    if bad:
+        raise pytest.UsageError(
+            "tests that run a whole make reproduce must be marked slow: " + ", ".join(bad)
+        )

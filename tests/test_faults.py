@@ -540,6 +540,7 @@ def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(t
     )
 
 
+@pytest.mark.slow
 def test_a_reproduce_times_its_floor_before_every_notebook_and_counts_the_lowest(tiny_report):
     """The run's log holds the start timing, one sample per notebook (written by each notebook's executor)
     and the end timing; the run's record counts the samples and takes the lowest of all as its floor."""
