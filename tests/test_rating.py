@@ -437,8 +437,10 @@ def test_a_keyboard_session_replays_headless_to_the_same_learner_state(tmp_path)
 def assert_same_learner(a, b) -> None:
     """Bit-for-bit equality of two learners' state: events, rated rollouts, policy, history, reward model."""
     assert a.events == b.events
-    for name in ("rated", "history", "theta", "model", "n_rollouts"):
+    for name in ("queries", "history", "theta", "model", "n_rollouts"):
         assert_identical(getattr(a, name), getattr(b, name), name)
+    rated = [[x.rollouts[q.rollout].traj for q in x.queries] for x in (a, b)]
+    assert_identical(*rated, "rated rollouts")
     assert_identical(a.ask(), b.ask(), "pending query")
     if a.ask() is not None:
         assert np.array_equal(a.ask().traj, b.ask().traj)
