@@ -69,7 +69,7 @@ REPORT_CLI := sarl_lib.report$(if $(wildcard sarl_lib/report/__main__.py),,.core
 reproduce: $(STAMP)
 	@mkdir -p $(REPORT)/logs && rm -rf $(REPORT)/logs/.status
 	@$(PY) -m sarl_lib.runs.floor start $(REPORT)/logs/rollouts.jsonl
-	@SARL_ROLLOUT_LOG=$(abspath $(REPORT))/logs/rollouts.jsonl $(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
+	@SARL_ROLLOUT_LOG="$(abspath $(REPORT))/logs/rollouts.jsonl" $(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
 	@$(PY) -m sarl_lib.runs.floor end $(REPORT)/logs/rollouts.jsonl
 	@$(PY) -m $(REPORT_CLI) finish --started $(REPRODUCE_START) --profile $(PROFILE) > $(REPORT)/logs/finish.log 2>&1 \
 	    || { tail -n 5 $(REPORT)/logs/finish.log; echo "error: finishing the report failed; log in $(REPORT)/logs/finish.log"; exit 1; }
@@ -106,4 +106,4 @@ $(REPORT)/%.ipynb: notebooks/$$(firstword $$(subst /, ,$$*)).ipynb $(REPORT)/par
                 params/thesis.yaml $(wildcard params/conclusions.yaml) $(LIB_SOURCES) | $(STAMP)
 	@mkdir -p $(@D) $(REPORT)/logs/$(*D)
 	@$(PY) -m sarl_lib.runs.execute run --stem $* --notebook $< --params $(REPORT)/params/$*.yaml --output $@ \
-	    --log $(REPORT)/logs/$*.log --cwd $(CURDIR) --execution-timeout $(CELL_TIMEOUT) --start-timeout $(START_TIMEOUT)
+	    --log $(REPORT)/logs/$*.log --cwd "$(CURDIR)" --execution-timeout $(CELL_TIMEOUT) --start-timeout $(START_TIMEOUT)

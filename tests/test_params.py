@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from sarl_lib import paths
-from sarl_lib.runs import params
+from sarl_lib.runs import params, rules
 
 RUNS = params.runs()
 PROFILES = params.profiles()
@@ -301,3 +301,18 @@ def test_thesis_yaml_is_checked_field_by_field(tmp_path):
         r"exactly the fields .*missing \['first_figure'\]",
     ):
         thesis.sections(tmp_path)
+
+
+# -- names that end in a newline (issue 22: `$` matches before a final newline) ------------------------------
+@pytest.mark.parametrize(
+    "value", ["bob\n", "bob\n.jsonl", "a/b", "../x", "..", "a b", ".hidden", "x" * 65, "ok\nmore"]
+)
+def test_a_session_parameter_that_is_no_plain_name_is_refused(value):
+    assert rules.problem("session", value, "") is not None
+    assert rules.problem("session", "bob", "") is None and rules.problem("session", "", "") is None
+
+
+def test_a_scheduler_address_ending_in_a_newline_is_refused():
+    assert rules.problem("scheduler", "tcp://host:8786", "") is None
+    assert rules.problem("scheduler", "tcp://host:8786\n", "") is not None
+    assert rules.probe_scheduler("tcp://127.0.0.1:8786\n", timeout=0.1) == "not an address"

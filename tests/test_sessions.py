@@ -10,7 +10,7 @@ import textwrap
 
 import pytest
 
-from sarl_lib.rating import sessions
+from sarl_lib.rating import catalogue, sessions
 from sarl_lib.rating.sessions import (
     DamagedSessionError,
     ForeignFileError,
@@ -189,7 +189,9 @@ def test_create_never_overwrites(recorded):
     assert recorded.read_bytes() == before
 
 
-@pytest.mark.parametrize("name", ["", "../x", ".hidden", "a b", "x.jsonl", "a/b"])
+@pytest.mark.parametrize(
+    "name", ["", "../x", "..", ".hidden", "a b", "x.jsonl", "a/b", "bob\n", "bob\n.jsonl", "a\nb"]
+)
 def test_bad_session_names_are_refused(tmp_path, name):
     with pytest.raises(SessionError, match="invalid session name"):
         sessions.session_path(name, tmp_path)
@@ -444,7 +446,7 @@ def test_a_version_1_file_without_rater_is_still_read(recorded):
     assert contents.header.rater == "" and contents.header.version == 1 and len(contents.effective) == 3
 
 
-# -- file-system faults: copies, non-regular files, kills during create, full disks ----------------------------
+# -- file-system faults: copies, non-regular files, kills during create, full disks --------------------------
 def test_a_copied_session_file_is_refused_by_name(recorded):
     copy = recorded.with_name("bob.jsonl")
     copy.write_bytes(recorded.read_bytes())
@@ -557,7 +559,7 @@ def test_a_full_disk_is_reported_as_such_and_the_log_stays_intact(recorded, monk
     assert [e.rating for e in sessions.read_session(recorded).effective] == [4.5, 7.0, 2.5, 1.0]
 
 
-# -- which sessions count: finished, once, regular files ------------------------------------------------------
+# -- which sessions count: finished, once, regular files ----------------------------------------------------
 def _fake_finished(path, n=3, rater="", n_updates=2, protocol="viapoint_single"):
     """A session file with ``n`` ratings and a done event (no learner: only the log's own rules)."""
     with Session.create(path, _cfg(protocol, n_updates=n_updates), protocol=protocol, rater=rater) as s:
@@ -597,6 +599,25 @@ def test_a_copy_with_an_edited_name_is_counted_once_naming_both(tmp_path):
     assert [e.path.name for e in found] == ["alice.jsonl"]
     assert len(notes) == 1 and notes[0].startswith("bob.jsonl") and "same session as alice.jsonl" in notes[0]
     assert [p.name for p in catalogue.finished_paths(tmp_path)] == ["alice.jsonl"]
+
+
+def test_a_finished_session_whose_name_ends_in_a_newline_is_refused_by_name(tmp_path):
+    """``bob\\n.jsonl`` (header session ``bob\\n``) is never counted, so ``make reproduce`` never lists it."""
+    _fake_finished(tmp_path / "bob.jsonl")
+    lines = (tmp_path / "bob.jsonl").read_text().splitlines()
+    header = json.loads(lines[0])
+    header["session"] = "bob\n"
+    (tmp_path / "bob\n.jsonl").write_text("\n".join([json.dumps(header)] + lines[1:]) + "\n")
+    (tmp_path / "bob.jsonl").unlink()
+    with pytest.raises(SessionError, match=r"line 1 \(header\): invalid session name 'bob\\n'"):
+        sessions.read_session(tmp_path / "bob\n.jsonl")
+    assert catalogue.finished_paths(tmp_path) == []
+    found, notes = catalogue.finished_sessions("viapoint_single", None, tmp_path)
+    assert found == [] and len(notes) == 1 and "invalid session name 'bob\\n'" in notes[0]
+    listed = subprocess.run(
+        [sys.executable, "-m", "sarl_lib.rating.catalogue", str(tmp_path)], capture_output=True, text=True
+    )
+    assert listed.returncode == 0 and listed.stdout == ""
 
 
 def test_entries_that_are_not_regular_files_are_refused_by_name(tmp_path):

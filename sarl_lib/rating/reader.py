@@ -260,7 +260,7 @@ def _parse_header(obj: Any, where: str) -> Header:
             f"{where} is not a sarl rating session: line 1 has format={marker!r}, expected {FORMAT!r}"
         )
     _check_header_keys(obj, where)
-    if not isinstance(obj["session"], str) or not NAME_PATTERN.match(obj["session"]):
+    if not isinstance(obj["session"], str) or not NAME_PATTERN.fullmatch(obj["session"]):
         raise SessionError(f"{where} line 1 (header): invalid session name {obj['session']!r}")
     if obj["protocol"] not in MANUAL_PROTOCOLS and obj["protocol"] != "custom":
         raise SessionError(

@@ -22,7 +22,7 @@ FORMAT = "sarl-rating-session"
 #: The format version this module writes and reads (3: volunteered ratings, ``volunteer`` events).
 VERSION = 3
 #: Allowed session names (they become file names): letters, digits, ``_ . -``; no leading dot.
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 
 #: Header keys of format version 1 (no rater) and of the current version (2: the header names its rater).
 _HEADER_KEYS_V1 = (
@@ -276,7 +276,7 @@ def check_rater(rater: Any) -> str:
 
 def check_name(name: str) -> str:
     """``name`` if it is a valid session name (it becomes ``<name>.jsonl``), else a :class:`SessionError`."""
-    if not isinstance(name, str) or not NAME_PATTERN.match(name) or name.endswith(".jsonl"):
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name) or name.endswith(".jsonl"):
         raise SessionError(
             f"invalid session name {name!r}: use 1-100 letters, digits, '_', '.', '-', starting with a letter "
             f"or digit, without the .jsonl extension"

@@ -90,23 +90,23 @@ def _protocols(reward: str | None = None, *, manual_only: bool = False) -> Calla
 
 
 _ADDRESS = re.compile(
-    r"^(?:(?P<scheme>tcp|tls)://)?(?P<host>[A-Za-z0-9.\-]+|\[[0-9A-Fa-f:]+\]):(?P<port>\d{1,5})$"
+    r"(?:(?P<scheme>tcp|tls)://)?(?P<host>[A-Za-z0-9.\-]+|\[[0-9A-Fa-f:]+\]):(?P<port>\d{1,5})"
 )
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$")
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}")
 
 
 def scheduler_address(v: Any) -> str | None:
     """ "" (local workers) or ``[tcp://|tls://]host:port`` with a port in 1..65535."""
     if v == "":
         return None
-    match = _ADDRESS.match(v) if isinstance(v, str) else None
+    match = _ADDRESS.fullmatch(v) if isinstance(v, str) else None
     if not match or not 1 <= int(match["port"]) <= 65535:
         return 'must be "" (local workers) or a dask scheduler address such as "tcp://host:8786"'
     return None
 
 
 def _session_name(v: Any) -> str | None:
-    ok = isinstance(v, str) and (v == "" or _NAME.match(v) is not None)
+    ok = isinstance(v, str) and (v == "" or _NAME.fullmatch(v) is not None)
     return None if ok else "must be \"\" or a name of letters, digits, '_', '.', '-' (at most 64)"
 
 
@@ -203,7 +203,7 @@ def probe_scheduler(address: str, timeout: float = PROBE_TIMEOUT) -> str | None:
     """None if a dask scheduler answers at ``address`` within about ``timeout`` seconds, else what went
     wrong. A TCP connection is tried first; the dask handshake then runs in a child process (killed after
     the timeout), so an endpoint that is not a dask scheduler can neither hang nor exhaust this process."""
-    match = _ADDRESS.match(address)
+    match = _ADDRESS.fullmatch(address)
     if not match:
         return "not an address"
     host = match["host"].strip("[]")
