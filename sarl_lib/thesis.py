@@ -8,7 +8,8 @@ The one module that reads ``params/thesis.yaml`` and ``params/thesis_values.yaml
   ``protocols``;
 - :func:`thesis_values`: the thesis's published numbers, by table (``thesis_values.yaml``);
 - :func:`load_yaml`: the strict YAML reader every data and parameter file goes through (UTF-8 only,
-  duplicate keys refused, a mapping at the top; each error names the file).
+  duplicate keys refused, numbers only as plain decimals, a mapping at the top; each error names the file);
+  :func:`dump_yaml` writes what it reads back unchanged.
 
 Base layer: imports nothing of sarl_lib but ``paths``, so every layer above may read the catalogue.
 """
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -38,11 +40,111 @@ class DataFileError(ValueError):
     """
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses a key given twice in a mapping.
+class NumberFormatError(yaml.YAMLError):
+    """An unquoted scalar reads as a number but is not written as a plain decimal.
 
-    PyYAML itself keeps the last of them.
+    The message names the key, the line and the value as written (the file is added by :func:`load_yaml`).
     """
+
+
+_INT_TAG = "tag:yaml.org,2002:int"
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+#: The tag :class:`_PlainNumbers` gives a number written in any other way (refused when read).
+_ODD_NUMBER_TAG = "tag:sarl,2026:odd-number"
+#: An integer as JSON writes it: an optional minus, no leading zero, no '+', '_', base prefix or ':'.
+PLAIN_INT = re.compile(r"-?(?:0|[1-9][0-9]*)")
+#: A real as JSON writes it (a point with digits on both sides and/or an exponent), or YAML's infinities
+#: and NaN (``.inf``, ``-.inf``, ``.nan``: a parameter's rule refuses them where a finite number is needed).
+PLAIN_FLOAT = re.compile(
+    r"-?(?:0|[1-9][0-9]*)(?:\.[0-9]+(?:[eE][-+]?[0-9]+)?|[eE][-+]?[0-9]+)|-?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN)"
+)
+#: Numbers of the YAML 1.2 core schema (what a YAML 1.2 reader takes for one).
+_YAML12_INT = re.compile(r"[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+")
+_YAML12_FLOAT = re.compile(
+    r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN)"
+)
+
+
+class _PlainNumbers:
+    """Resolver: a number only as a plain decimal (:data:`PLAIN_INT`, :data:`PLAIN_FLOAT`).
+
+    An unquoted scalar that YAML 1.1 (PyYAML) or YAML 1.2 reads as a number but that is written any other
+    way (``1:30``: 90 to PyYAML, text to YAML 1.2; ``0x10``; ``0o17``; ``010``: 8 or 10; ``1_000``; ``+5``;
+    ``.5``) gets :data:`_ODD_NUMBER_TAG` and is refused when read. A plain decimal is read as YAML 1.2
+    reads it (``1e-3`` is 0.001, where PyYAML alone keeps the text)."""
+
+    def resolve(self, kind: type, value: str, implicit: tuple[bool, bool]) -> str:
+        if kind is yaml.ScalarNode and implicit[0]:
+            if PLAIN_INT.fullmatch(value):
+                return _INT_TAG
+            if PLAIN_FLOAT.fullmatch(value):
+                return _FLOAT_TAG
+            tag = super().resolve(kind, value, implicit)  # type: ignore[misc]
+            if tag in (_INT_TAG, _FLOAT_TAG) or _yaml12_number(value) is not None:
+                return _ODD_NUMBER_TAG
+            return tag
+        return super().resolve(kind, value, implicit)  # type: ignore[misc]
+
+
+def _yaml12_number(text: str) -> int | float | None:
+    """The number a YAML 1.2 (core schema) reader takes ``text`` for, or None for text."""
+    if _YAML12_INT.fullmatch(text):
+        return int(text, 8 if text.startswith("0o") else 16) if text[:2] in ("0o", "0x") else int(text)
+    if _YAML12_FLOAT.fullmatch(text):
+        return float(text.lower().replace(".inf", "inf").replace(".nan", "nan"))
+    return None
+
+
+def _yaml11_reading(text: str) -> str:
+    """What PyYAML (YAML 1.1) reads the unquoted scalar ``text`` as, for messages."""
+    loader = yaml.SafeLoader("")
+    try:
+        value = loader.construct_object(
+            yaml.ScalarNode(yaml.SafeLoader.resolve(loader, yaml.ScalarNode, text, (True, False)), text)
+        )
+    finally:
+        loader.dispose()
+    return repr(value) if isinstance(value, (int, float)) else f"the text {text!r}"
+
+
+def _refuse_odd_numbers(node: yaml.Node, where: str, seen: set[int]) -> None:
+    """Raise :class:`NumberFormatError` at the first odd number under ``node`` (``where``: its key path)."""
+    if id(node) in seen:
+        return
+    seen.add(id(node))
+    if isinstance(node, yaml.ScalarNode) and node.tag == _ODD_NUMBER_TAG:
+        y12 = _yaml12_number(node.value)
+        readings = f"YAML 1.1 (PyYAML) reads it as {_yaml11_reading(node.value)}" + (
+            f", YAML 1.2 as {y12!r}" if y12 is not None else ", YAML 1.2 as text"
+        )
+        raise NumberFormatError(
+            f"line {node.start_mark.line + 1}: {where or 'the document'} = {node.value} is not a plain "
+            f"decimal number ({readings}); write an integer as 20 or -1, a real as 0.5 or 1.5e-3, "
+            f'or quote a text ("{node.value}")'
+        )
+    if isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _refuse_odd_numbers(item, f"{where}[{i}]", seen)
+    elif isinstance(node, yaml.MappingNode):
+        for key, value in node.value:
+            name = key.value if isinstance(key, yaml.ScalarNode) else "?"
+            _refuse_odd_numbers(key, f"{where} (a key)" if where else "a key", seen)
+            _refuse_odd_numbers(value, f"{where}.{name}" if where else name, seen)
+
+
+class _StrictLoader(_PlainNumbers, yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses a key given twice and a number not written as a plain decimal.
+
+    PyYAML itself keeps the last of two equal keys, and reads ``1:30`` as 90 and ``0x10`` as 16.
+    """
+
+    def construct_document(self, node: yaml.Node) -> Any:
+        _refuse_odd_numbers(node, "", set())
+        return super().construct_document(node)
+
+
+class _StrictDumper(_PlainNumbers, yaml.SafeDumper):
+    """``yaml.SafeDumper`` that quotes every text :class:`_StrictLoader` would read as a number."""
 
 
 def _no_duplicates(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
@@ -70,7 +172,9 @@ def load_yaml(path: Path | str) -> dict[str, Any]:
     """The YAML mapping in ``path`` (an empty file is an empty mapping).
 
     Raises :class:`DataFileError` naming the file when it is missing, not a regular file, not UTF-8, not
-    valid YAML, holds a key twice in one mapping, or is not a mapping at the top."""
+    valid YAML, holds a key twice in one mapping, writes a number other than as a plain decimal
+    (:class:`_PlainNumbers`: the message names the key, the line and the value as written), or is not a
+    mapping at the top."""
     path = Path(path)
     where = paths.relative(path)
     if not path.exists():
@@ -85,6 +189,8 @@ def load_yaml(path: Path | str) -> dict[str, Any]:
         ) from None
     try:
         data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 -- a SafeLoader subclass
+    except NumberFormatError as exc:
+        raise DataFileError(f"{where} {exc}") from None
     except yaml.YAMLError as exc:
         raise DataFileError(f"{where}: not valid YAML: {exc}") from None
     if data is None:
@@ -92,6 +198,11 @@ def load_yaml(path: Path | str) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise DataFileError(f"{where}: expected a mapping of key: value, got {type(data).__name__}")
     return data
+
+
+def dump_yaml(data: Any) -> str:
+    """``data`` as YAML text that :func:`load_yaml` reads back to the same values (keys in order)."""
+    return yaml.dump(data, Dumper=_StrictDumper, sort_keys=False)
 
 
 # -- the experiment catalogue ----------------------------------------------------------------------------

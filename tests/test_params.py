@@ -7,7 +7,7 @@ import nbformat
 import pytest
 import yaml
 
-from sarl_lib import paths
+from sarl_lib import paths, thesis
 from sarl_lib.runs import params, rules
 
 RUNS = params.runs()
@@ -301,6 +301,88 @@ def test_thesis_yaml_is_checked_field_by_field(tmp_path):
         r"exactly the fields .*missing \['first_figure'\]",
     ):
         thesis.sections(tmp_path)
+
+
+# -- numbers as written (issue 22: YAML 1.1 read `1:30` as 90 and `0x10` as 16 without a word) ---------------
+def _write_full(tmp_path, n_trials: str, w_plane: str = "3.0"):
+    path = tmp_path / "params" / "demo.yaml"
+    lines = [f"n_trials: {n_trials}", "n_updates: 49", "task: viapoint", f"w_plane: {w_plane}", "flag: false"]
+    path.write_text("full:\n" + "".join(f"  {line}\n" for line in lines))
+    return path
+
+
+@pytest.mark.parametrize(
+    "written, readings",
+    [
+        ("1:30", "YAML 1.1 (PyYAML) reads it as 90, YAML 1.2 as text"),
+        ("0x10", "YAML 1.1 (PyYAML) reads it as 16, YAML 1.2 as 16"),
+        ("1_000", "YAML 1.1 (PyYAML) reads it as 1000, YAML 1.2 as text"),
+        ("0o17", "YAML 1.1 (PyYAML) reads it as the text '0o17', YAML 1.2 as 15"),
+        ("+5", "YAML 1.1 (PyYAML) reads it as 5, YAML 1.2 as 5"),
+        ("010", "YAML 1.1 (PyYAML) reads it as 8, YAML 1.2 as 10"),
+        ("20.", "YAML 1.1 (PyYAML) reads it as 20.0, YAML 1.2 as 20.0"),
+    ],
+)
+def test_numbers_not_written_as_plain_decimals_are_refused_naming_key_value_and_file(
+    tree, tmp_path, written, readings
+):
+    path = _write_full(tmp_path, written)
+    with pytest.raises(params.ParamsError) as caught:
+        params.resolve(path, "full", notebook=tree["notebook"], params_dir=tmp_path / "params")
+    assert str(caught.value) == (
+        f"{paths.relative(path)} line 2: full.n_trials = {written} is not a plain decimal number "
+        f"({readings}); "
+        f'write an integer as 20 or -1, a real as 0.5 or 1.5e-3, or quote a text ("{written}")'
+    )
+
+
+def test_a_real_for_an_integer_key_is_refused_naming_key_value_and_file(tree, tmp_path):
+    path = _write_full(tmp_path, "1.0")
+    with pytest.raises(
+        params.ParamsError,
+        match=r"demo\.yaml: n_trials = 1\.0 has type float; the notebook expects int \(default 20\); "
+        r"write an integer as a plain decimal \(20, -1\)",
+    ):
+        params.resolve(path, "full", notebook=tree["notebook"], params_dir=tmp_path / "params")
+
+
+@pytest.mark.parametrize("written, value", [("1.5e-3", 1.5e-3), ("1e-3", 1e-3), ("2", 2.0), ("0.25", 0.25)])
+def test_reals_are_read_in_decimal_and_scientific_notation(tree, tmp_path, written, value):
+    path = _write_full(tmp_path, "20", w_plane=written)
+    resolved = params.resolve(path, "full", notebook=tree["notebook"], params_dir=tmp_path / "params")
+    assert resolved["w_plane"] == value and type(resolved["w_plane"]) is float
+
+
+def test_an_odd_number_in_a_profile_or_a_list_names_its_file_and_place(tree, tmp_path):
+    (tmp_path / "params" / "profiles" / "quick.yaml").write_text("n_trials: 0x2\n")
+    with pytest.raises(params.ParamsError, match=r"quick\.yaml line 1: n_trials = 0x2 is not a plain"):
+        tree["resolve"]({"full": tree["full"]}, "quick")
+    data = tmp_path / "data.yaml"
+    data.write_text("table:\n  rows: [1, 2, 1_0]\n")
+    with pytest.raises(params.ParamsError, match=r"data\.yaml line 2: table\.rows\[2\] = 1_0 is not a plain"):
+        params.load_yaml(data)
+
+
+@pytest.mark.parametrize("path", sorted(paths.PARAMS.rglob("*.yaml")), ids=lambda p: p.name)
+def test_the_committed_files_read_as_yaml_1_1_reads_them(path):
+    """The strict reader changes no value of a committed file: each is what PyYAML's safe_load reads."""
+
+    def typed(v):
+        if isinstance(v, dict):
+            return {k: typed(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [typed(x) for x in v]
+        return (type(v).__name__, v)
+
+    assert typed(params.load_yaml(path)) == typed(yaml.safe_load(path.read_text()) or {})
+
+
+@pytest.mark.parametrize("text", ["1e3", "0o17", "1:30", "+5", "010", "1_000", "20", "-1", "yes", "6-3-1"])
+def test_the_resolved_files_keep_texts_that_look_like_numbers(tmp_path, text):
+    out = tmp_path / "x.yaml"
+    values = {"session": text, "n": 5, "x": 1e-05, "inf": float("inf"), "flag": True, "none": None}
+    out.write_text(thesis.dump_yaml(values))
+    assert params.load_yaml(out) == values
 
 
 # -- names that end in a newline (issue 22: `$` matches before a final newline) ------------------------------

@@ -26,7 +26,10 @@ cell exactly (papermill only warns on unknown names): an unknown or a missing ke
 (an int is accepted for a float) and pass its rule in :data:`sarl_lib.runs.rules.RULES` (finite numbers
 within bounds, choices, addresses); the ``full`` block is checked on its own too, so a bad thesis value is
 refused even under a profile that overrides it. Files are read strictly (UTF-8, no duplicate keys;
-:func:`sarl_lib.thesis.load_yaml`). ``resolve-all`` checks every run under every profile and probes each
+:func:`sarl_lib.thesis.load_yaml`), and a number must be written as a plain decimal: an integer as ``20``
+or ``-1``, a real as ``0.5`` or ``1.5e-3``; any other form (PyYAML's YAML 1.1 reads ``1:30`` as 90,
+``0x10`` as 16 and ``010`` as 8) is refused naming the key, the value as written and the file.
+``resolve-all`` checks every run under every profile and probes each
 ``scheduler`` address before it writes anything, so a bad file stops ``make reproduce`` before any kernel
 starts, with a message naming the key, the value and the file.
 """
@@ -40,8 +43,6 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import yaml
 
 from sarl_lib import files, paths, thesis
 from sarl_lib.runs import rules
@@ -196,9 +197,10 @@ def check_value(key: str, value: Any, default: Any, where: str) -> Any:
     numbers within bounds, one of the choices, an address); else :class:`ParamsError` naming key, value,
     file."""
     if not _same_type(value, default):
+        hint = "; write an integer as a plain decimal (20, -1)" if type(default) is int else ""
         raise ParamsError(
             f"{where}: {key} = {value!r} has type {_type_name(value)}; the notebook expects "
-            f"{_type_name(default)} (default {default!r})"
+            f"{_type_name(default)} (default {default!r}){hint}"
         )
     problem = rules.problem(key, value, default)
     if problem:
@@ -339,7 +341,7 @@ def write_resolved(params_file: Path | str, profile: str, output: Path | str) ->
 def _resolved_text(params_file: Path, profile: str, values: dict[str, Any]) -> str:
     return (
         f"# Resolved from {paths.relative(params_file)} with profile {profile!r} by sarl_lib.runs.params.\n"
-        + yaml.safe_dump(values, sort_keys=False)
+        + thesis.dump_yaml(values)
     )
 
 
