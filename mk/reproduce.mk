@@ -69,7 +69,7 @@ REPORT_CLI := sarl_lib.report$(if $(wildcard sarl_lib/report/__main__.py),,.core
 reproduce: $(STAMP)
 	@mkdir -p $(REPORT)/logs && rm -rf $(REPORT)/logs/.status
 	@$(PY) -m sarl_lib.runs.floor start $(REPORT)/logs/rollouts.jsonl
-	@SARL_ROLLOUT_LOG=$(abspath $(REPORT))/logs/rollouts.jsonl $(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
+	@SARL_ROLLOUT_LOG="$(abspath $(REPORT))/logs/rollouts.jsonl" $(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks
 	@$(PY) -m sarl_lib.runs.floor end $(REPORT)/logs/rollouts.jsonl
 	@$(PY) -m $(REPORT_CLI) finish --started $(REPRODUCE_START) --profile $(PROFILE) > $(REPORT)/logs/finish.log 2>&1 \
 	    || { tail -n 5 $(REPORT)/logs/finish.log; echo "error: finishing the report failed; log in $(REPORT)/logs/finish.log"; exit 1; }
@@ -80,8 +80,11 @@ reproduce-notebooks: $(CHAPTERS)
 
 # Fail fast: every run file checked for this profile before the first notebook starts, and the resolved files
 # written (only those that changed), in one process.
+# Under `make reproduce` it first prints the profile's trials x updates estimate when the run would take more
+# than an hour, and stops one past a day unless CONFIRM=1 (sarl_lib/runs/estimate.py).
+ESTIMATE = $(if $(filter reproduce-notebooks,$(MAKECMDGOALS)),--estimate $(REPORT)$(if $(filter 1,$(CONFIRM)), --confirm))
 resolve-params: $(STAMP)
-	@$(PY) -m sarl_lib.runs.params resolve-all --profile $(PROFILE) --outdir $(REPORT)/params
+	@$(PY) -m sarl_lib.runs.params resolve-all --profile $(PROFILE) --outdir $(REPORT)/params $(ESTIMATE)
 check-params: resolve-params
 
 $(REPORT)/params/%.yaml: resolve-params ;
@@ -106,4 +109,4 @@ $(REPORT)/%.ipynb: notebooks/$$(firstword $$(subst /, ,$$*)).ipynb $(REPORT)/par
                 params/thesis.yaml $(wildcard params/conclusions.yaml) $(LIB_SOURCES) | $(STAMP)
 	@mkdir -p $(@D) $(REPORT)/logs/$(*D)
 	@$(PY) -m sarl_lib.runs.execute run --stem $* --notebook $< --params $(REPORT)/params/$*.yaml --output $@ \
-	    --log $(REPORT)/logs/$*.log --cwd $(CURDIR) --execution-timeout $(CELL_TIMEOUT) --start-timeout $(START_TIMEOUT)
+	    --log $(REPORT)/logs/$*.log --cwd "$(CURDIR)" --execution-timeout $(CELL_TIMEOUT) --start-timeout $(START_TIMEOUT)

@@ -38,4 +38,3 @@ def test_an_unmarked_test_that_needs_a_reproduce_is_refused(tmp_path):
     assert done.returncode != 0
     assert "test_unmarked" in done.stdout + done.stderr
     assert "test_marked" not in (done.stdout + done.stderr).split("marked slow:")[-1]
-
