@@ -33,13 +33,18 @@
 # order-only prerequisites below keep two notebooks from computing the same cached trials at once.
 #
 # REPORT=<dir> builds into another folder (the generated folders only; `make bench` uses it for a cold
-# quick run); SARL_CACHE_DIR moves the trial cache.
+# quick run); SARL_CACHE_DIR moves the trial cache; RATINGS=<dir> reads the recorded sessions from another
+# folder (the tests give a run its own).
 
 CELL_TIMEOUT  ?= 21600
 START_TIMEOUT ?= 120
 REPORT        ?= report
 ifneq ($(REPORT),report)
 export SARL_REPORT_DIR := $(abspath $(REPORT))
+endif
+RATINGS       ?= ratings
+ifneq ($(RATINGS),ratings)
+export SARL_RATINGS_DIR := $(abspath $(RATINGS))
 endif
 # When this make started (for the wall time of the whole run).
 REPRODUCE_START := $(shell date +%s.%N)
@@ -52,7 +57,7 @@ RESOLVED  := $(patsubst %,$(REPORT)/params/%.yaml,$(RUN_STEMS))
 GATHER    := $(REPORT)/ch7_conclusions.ipynb
 CH6_RUNS  := $(filter $(REPORT)/ch6_experiments/%,$(CHAPTERS))
 # Only finished sessions count (sarl_lib.rating.catalogue): an unfinished one never triggers a rebuild.
-SESSIONS  := $(if $(wildcard ratings/*.jsonl),$(shell $(PY) -m sarl_lib.rating.catalogue 2>/dev/null))
+SESSIONS  := $(if $(wildcard $(RATINGS)/*.jsonl),$(shell $(PY) -m sarl_lib.rating.catalogue $(RATINGS) 2>/dev/null))
 # Kept after the build (Make would delete them as intermediates): they record what each chapter ran with.
 .SECONDARY: $(RESOLVED)
 

@@ -3,11 +3,13 @@
 papermill, nbmake and JupyterLab each start kernels in a different folder, so every path the library
 writes or reads is derived from this file's location: ``ROOT`` is the folder that holds ``sarl_lib/``.
 
-Two environment variables redirect the generated (never the committed) folders, so that the test suite
-can execute the chapter notebooks without touching the real report or trial cache:
+Environment variables redirect folders, so that the test suite can execute the chapter notebooks without
+touching the real report, trial cache or recorded sessions:
 
 - ``SARL_REPORT_DIR``: replaces ``report/`` (tables, figures, executed notebooks, provenance);
-- ``SARL_CACHE_DIR``: replaces ``.cache/trials`` (the trial cache, :mod:`sarl_lib.runs.cache`).
+- ``SARL_CACHE_DIR``: replaces ``.cache/trials`` (the trial cache, :mod:`sarl_lib.runs.cache`);
+- ``SARL_RATINGS_DIR``: replaces ``ratings/`` as the recorded sessions the chapter-6 runs read (never
+  written: the rating window keeps :data:`RATINGS`).
 
 They are read at call time (the functions below), so a test may set them after import.
 """
@@ -34,6 +36,11 @@ LOCK: Path = ROOT / "environment.lock"
 def report_dir() -> Path:
     """``report/`` (or ``$SARL_REPORT_DIR``): everything ``make reproduce`` regenerates."""
     return Path(os.environ.get("SARL_REPORT_DIR") or ROOT / "report")
+
+
+def ratings_dir() -> Path:
+    """``ratings/`` (or ``$SARL_RATINGS_DIR``): the recorded sessions the human-expert runs replay."""
+    return Path(os.environ.get("SARL_RATINGS_DIR") or RATINGS)
 
 
 def tables_dir() -> Path:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import signal
 import socket
@@ -15,6 +16,10 @@ import numpy as np
 import pytest
 
 from sarl_lib import paths
+from sarl_lib.experts import ExpertConfig, SimulatedHumanExpert
+from sarl_lib.learner import Learner
+from sarl_lib.rating import sessions
+from sarl_lib.tasks import TaskConfig
 
 
 @pytest.fixture
@@ -53,11 +58,12 @@ def tcp_endpoint():
 
 @dataclass(frozen=True)
 class Reproduced:
-    """A report built by ``make reproduce PROFILE=tiny REPORT=<report>``: where, its trial cache, and what
-    it printed."""
+    """A report built by ``make reproduce PROFILE=tiny REPORT=<report> RATINGS=<ratings>``: where, its trial
+    cache, its ratings folder (:func:`hostile_ratings`) and what it printed."""
 
     report: Path
     cache: Path
+    ratings: Path
     lines: tuple[str, ...]
 
 
@@ -68,16 +74,20 @@ def default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def make_reproduce(report: Path, cache_dir: Path, profile: str = "tiny", **popen) -> subprocess.Popen:
-    """Start ``make reproduce PROFILE=<profile> REPORT=<report>`` of this checkout.
+def make_reproduce(
+    report: Path, cache_dir: Path, profile: str = "tiny", ratings: Path | None = None, **popen
+) -> subprocess.Popen:
+    """Start ``make reproduce PROFILE=<profile> REPORT=<report> [RATINGS=<ratings>]`` of this checkout.
 
-    With its own trial cache, in a new process group with SIGINT at its default (so a test can interrupt it
-    as a terminal's Ctrl-C would); stdout and stderr together.
+    With its own trial cache (and ratings folder, when given), in a new process group with SIGINT at its
+    default (so a test can interrupt it as a terminal's Ctrl-C would); stdout and stderr together.
     """
     env = {**os.environ, "SARL_CACHE_DIR": str(cache_dir)}
     env.pop("SARL_REPORT_DIR", None)
+    env.pop("SARL_RATINGS_DIR", None)
+    folder = [f"RATINGS={ratings}"] if ratings is not None else []
     return subprocess.Popen(
-        ["make", "--no-print-directory", "reproduce", f"PROFILE={profile}", f"REPORT={report}"],
+        ["make", "--no-print-directory", "reproduce", f"PROFILE={profile}", f"REPORT={report}", *folder],
         cwd=paths.ROOT,
         env=env,
         stdout=subprocess.PIPE,
@@ -89,15 +99,69 @@ def make_reproduce(report: Path, cache_dir: Path, profile: str = "tiny", **popen
     )
 
 
+def finished_session(path: Path, protocol: str, n_updates: int = 1, seed: int = 5, rater: str = ""):
+    """Rate a real learner of manual ``protocol`` to the end with the simulated rater and log it at ``path``
+    (a finished session, as the rating window leaves it); returns the learner's config."""
+    cfg = sessions.manual_config(protocol, seed=seed, n_updates=n_updates)
+    who = SimulatedHumanExpert(
+        TaskConfig(task=cfg.task.task), ExpertConfig(kind="simulated_human", sigma=0.3)
+    )
+    learner, rng = Learner(cfg), np.random.default_rng(0)
+    with sessions.Session.create(path, cfg, protocol=protocol, rater=rater) as s:
+        while (q := learner.ask()) is not None:
+            r = who.rate(q, rng=rng)
+            s.log_rating(q.describe(), r)
+            learner.tell(r, query_index=q.index)
+        s.log_done(
+            learner.n_queries,
+            float(learner.history[-1].viapoint_distance),
+            float(learner.history[-1].viaplane_sse),
+        )
+    return cfg
+
+
+#: Scripts a hostile session file would run in a page; each calls alert(), so a page that runs one opens a
+#: dialog. ``onerror`` fires where an ``<img src=x>`` is made an element.
+HOSTILE = {
+    "bytes": "<img src=x onerror=alert('bytes')>",
+    "name": "<img src=x onerror=alert('name')>&\"q",
+    "rater": "<img src=x onerror=alert('rater')>",
+    "markdown": "![i](x)[link](javascript:alert('markdown'))",
+}
+
+
+def hostile_ratings(folder: Path, n_updates: int = 3) -> Path:
+    """A ratings folder as an attacker leaves it, beside one good session.
+
+    ``alice.jsonl``: finished, recorded with the tiny profile's settings of the viapoint single-GP protocol
+    (so the viapoint human-expert run replays it); ``bob.jsonl`` and ``carol.jsonl``: unfinished, with
+    :data:`HOSTILE` rater names (HTML, Markdown link and image); ``x.jsonl``: a foreign file whose marker is
+    HTML (the attack of issue 22); a file whose name is HTML, quotes and an ampersand."""
+    folder.mkdir(parents=True, exist_ok=True)
+    finished_session(folder / "alice.jsonl", "viapoint_single", n_updates=n_updates, rater="alice")
+    for name, protocol, rater, segment in (
+        ("bob", "viapoint_single", HOSTILE["rater"], None),
+        ("carol", "viapoint_multi", HOSTILE["markdown"], 0),
+    ):
+        cfg = sessions.manual_config(protocol, seed=5, n_updates=n_updates)
+        with sessions.Session.create(folder / f"{name}.jsonl", cfg, protocol=protocol, rater=rater) as s:
+            s.log_rating({"query": 0, "rollout": 0, "segment": segment, "iteration": 0}, 1.0)
+    (folder / "x.jsonl").write_text(json.dumps({"format": HOSTILE["bytes"]}) + "\n")
+    (folder / f"{HOSTILE['name']}.jsonl").write_text("not a session\n")
+    return folder
+
+
 @pytest.fixture(scope="session")
 def tiny_report(tmp_path_factory) -> Reproduced:
-    """One cold ``make reproduce PROFILE=tiny`` per test session (a scratch report folder and trial cache),
-    shared by the report's browser test and the interrupted-run test."""
+    """One cold ``make reproduce PROFILE=tiny`` per test session (a scratch report folder, trial cache and
+    the ratings folder of :func:`hostile_ratings`), shared by the report's browser test, the interrupted-run
+    test and the session-change test."""
     root = tmp_path_factory.mktemp("reproduce")
-    proc = make_reproduce(root / "report", root / "cache")
+    ratings = hostile_ratings(root / "ratings")
+    proc = make_reproduce(root / "report", root / "cache", ratings=ratings)
     said, _ = proc.communicate(timeout=7200)
     assert proc.returncode == 0, said[-3000:]
-    return Reproduced(root / "report", root / "cache", tuple(said.strip().splitlines()))
+    return Reproduced(root / "report", root / "cache", ratings, tuple(said.strip().splitlines()))
 
 
 def assert_identical(a, b, where="result"):

@@ -513,7 +513,7 @@ def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(t
     assert lines[-1].startswith("open ") and "index.html" in lines[-1]
     print(f"\nmake reproduce PROFILE=tiny printed {len(lines)} lines")
     resumed = tmp_path / "resumed"
-    proc = make_reproduce(resumed, tmp_path / "cache-b")
+    proc = make_reproduce(resumed, tmp_path / "cache-b", ratings=tiny_report.ratings)
     deadline = time.monotonic() + 3600
     while not (resumed / "ch2_policy_learning.ipynb").exists() and time.monotonic() < deadline:
         time.sleep(1)
@@ -529,7 +529,7 @@ def test_interrupted_make_reproduce_then_resume_gives_the_uninterrupted_tables(t
             if c.cell_type == "code"
         )
     kept = sorted(p.relative_to(resumed).as_posix() for p in resumed.rglob("*.ipynb"))
-    proc = make_reproduce(resumed, tmp_path / "cache-b")
+    proc = make_reproduce(resumed, tmp_path / "cache-b", ratings=tiny_report.ratings)
     said, _ = proc.communicate(timeout=7200)
     assert proc.returncode == 0, said[-3000:]
     assert _tables(resumed) == _tables(straight)

@@ -36,6 +36,7 @@ LATE_ALLOWED = {
     "papermill": "about a second to import; only the notebook executor needs it",
     "nbformat": "only the notebook executor and the page converter need it",
     "nbconvert": "about a second to import; only the page converter needs it",
+    "turbohtml": "nbconvert's HTML sanitiser; only the page converter needs it",
     "dask": "only a run with a scheduler address needs it",
     "IPython": "only a running kernel has it to display with",
     "ipywidgets": "only a running kernel draws widgets",
@@ -168,8 +169,14 @@ def _text_of(path: Path) -> str:
 
 def test_no_retired_name():
     own = Path(__file__).resolve()
-    paths = _files(".py", ".ipynb", ".md", ".yaml", ".mk", trees=("sarl_lib", "tests", "benchmarks",
-                   "notebooks", "docs", "params", "mk", "README.md"))
+    paths = _files(
+        ".py",
+        ".ipynb",
+        ".md",
+        ".yaml",
+        ".mk",
+        trees=("sarl_lib", "tests", "benchmarks", "notebooks", "docs", "params", "mk", "README.md"),
+    )
     found = []
     for p in paths:
         if p.resolve() == own:

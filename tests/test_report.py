@@ -9,6 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import finished_session
 
 from sarl_lib import paths, thesis
 from sarl_lib.rating import sessions
@@ -425,34 +426,11 @@ def test_resolve_all_rewrites_only_what_changed(tmp_path):
 
 
 # -- sessions ------------------------------------------------------------------------------------------
-def _finished_session(path, protocol, n_updates=1, seed=5):
-    from sarl_lib.experts import ExpertConfig, SimulatedHumanExpert
-    from sarl_lib.learner import Learner
-    from sarl_lib.tasks import TaskConfig
-
-    cfg = sessions.manual_config(protocol, seed=seed, n_updates=n_updates)
-    rater = SimulatedHumanExpert(
-        TaskConfig(task=cfg.task.task), ExpertConfig(kind="simulated_human", sigma=0.3)
-    )
-    learner, rng = Learner(cfg), np.random.default_rng(0)
-    with sessions.Session.create(path, cfg, protocol=protocol) as s:
-        while (q := learner.ask()) is not None:
-            r = rater.rate(q, rng=rng)
-            s.log_rating(q.describe(), r)
-            learner.tell(r, query_index=q.index)
-        s.log_done(
-            learner.n_queries,
-            float(learner.history[-1].viapoint_distance),
-            float(learner.history[-1].viaplane_sse),
-        )
-    return cfg
-
-
 @pytest.mark.slow
 def test_recorded_sessions_of_the_protocol_with_the_runs_settings_are_found(tmp_path):
-    cfg = _finished_session(tmp_path / "alice.jsonl", "viapoint_single")
-    _finished_session(tmp_path / "bob.jsonl", "viapoint_single", n_updates=2)
-    _finished_session(tmp_path / "carol.jsonl", "viapoint_multi")
+    cfg = finished_session(tmp_path / "alice.jsonl", "viapoint_single")
+    finished_session(tmp_path / "bob.jsonl", "viapoint_single", n_updates=2)
+    finished_session(tmp_path / "carol.jsonl", "viapoint_multi")
     like = sessions.manual_config("viapoint_single", seed=0, n_updates=1)
     found, notes = recorded_sessions("viapoint_single", like, tmp_path)
     assert [p.name for p in found] == ["alice.jsonl"]

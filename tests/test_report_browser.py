@@ -5,6 +5,10 @@ every contents link lands on a section, the summary figure and the verdict count
 the records, no table is wider than a 1024 px window, and the non-full profile carries the banner. Saves a
 screenshot of the top of the page (1440 x 900) to that report's ``figures/index-top.png``.
 
+The report was built with a hostile ratings folder (``conftest.hostile_ratings``: HTML and Markdown in a
+session file's bytes, a file name and rater names): every page -- the index and each executed notebook's --
+is opened, and none may open a dialog or hold an element or attribute the files' text would make.
+
 Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
 """
 
@@ -14,6 +18,7 @@ from pathlib import Path
 from urllib.parse import unquote, urlparse
 
 import pytest
+from conftest import HOSTILE
 
 from sarl_lib import paths
 from sarl_lib.report import conclusions, records
@@ -136,3 +141,36 @@ def test_a_profile_other_than_full_says_so_on_every_page(browser, index):
         other.goto(link, wait_until="domcontentloaded")
         assert "not the thesis's settings" in other.locator(".banner").first.inner_text()
         other.close()
+
+
+#: Elements and attributes the hostile files' text would make: images of src "x", javascript: links, and any
+#: event-handler attribute.
+INJECTED = """() => [...document.querySelectorAll('*')].filter(e =>
+    (e.tagName === 'IMG' && e.getAttribute('src') === 'x')
+    || (e.tagName === 'A' && (e.getAttribute('href') || '').trim().toLowerCase().startsWith('javascript:'))
+    || [...e.attributes].some(a => a.name.toLowerCase().startsWith('on'))
+).map(e => e.outerHTML.slice(0, 200))"""
+
+
+def test_no_script_or_markup_from_a_session_file_reaches_any_page(browser, index, tiny_report):
+    pages = [index, *sorted((index.parent / "notebooks").rglob("*.html"))]
+    assert len(pages) >= 14, pages
+    found = {}
+    for path in pages:
+        page = browser.new_page()
+        dialogs = []
+        page.on("dialog", lambda d, seen=dialogs: (seen.append(d.message), d.dismiss()))
+        page.route("http*://**", lambda route: route.abort())  # offline: no CDN scripts, no waiting
+        page.goto(path.as_uri(), wait_until="load")
+        page.wait_for_function("() => [...document.images].every(i => i.complete)", timeout=60_000)
+        page.wait_for_timeout(200)
+        injected = page.evaluate(INJECTED)
+        if dialogs or injected:
+            found[path.relative_to(index.parent).as_posix()] = (dialogs, injected)
+        if (path.parent.name == "ch6_experiments" and path.stem.endswith("_human")) or path == index:
+            text = page.inner_text("body")
+            assert HOSTILE["name"] in text, f"{path.name} does not name the refused file as text"
+            if path.stem == "viapoint_human":
+                assert HOSTILE["rater"] in text and HOSTILE["markdown"] in text
+        page.close()
+    assert found == {}, found

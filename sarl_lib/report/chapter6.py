@@ -14,6 +14,7 @@ import pandas as pd
 
 from sarl_lib.rating.compare import compare_session
 from sarl_lib.report import records, tables
+from sarl_lib.report.untrusted import markdown_text
 from sarl_lib.runs import cache, params
 from sarl_lib.runs.chapter6 import LABEL, Run
 from sarl_lib.thesis import SECTIONS, Section
@@ -188,7 +189,10 @@ def method_lines(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | None
 def run_shows(
     record: Mapping[str, Any], notes: tuple[str, ...] = (), thesis_all: Mapping[str, Any] | None = None
 ) -> str:
-    """The "what the thesis claims, and what this run shows" Markdown of an experiment's record."""
+    """The "what the thesis claims, and what this run shows" Markdown of an experiment's record.
+
+    ``notes`` (on the sessions not used; they quote file names, rater names and file bytes) are shown as
+    text (:func:`~sarl_lib.report.untrusted.markdown_text`)."""
     section = SECTIONS[record["experiment"]]
     p = record["parameters"]
     f = tables.format_number
@@ -222,6 +226,6 @@ def run_shows(
             *method_lines(record, thesis_all),
             "",
             f"Outside the thesis's mean ± std: {flags}.",
-            "" if not notes else "Sessions not used: " + "; ".join(notes),
+            "" if not notes else "Sessions not used: " + "; ".join(map(markdown_text, notes)),
         ]
     )

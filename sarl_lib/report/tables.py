@@ -34,6 +34,7 @@ from sarl_lib.report.records import (
     number,
     sources,
 )
+from sarl_lib.report.untrusted import markdown_text
 from sarl_lib.runs import params
 
 FLAG = "†"
@@ -212,7 +213,7 @@ def table_caption(record: Mapping[str, Any], thesis_all: Mapping[str, Any] | Non
         )
     if "human" in sources(record):
         names = sorted({s for m in SARL for s in record["methods"][m]["sessions"]})
-        parts.append(f"Human expert: recorded sessions {', '.join(names)} (ratings/).")
+        parts.append(f"Human expert: recorded sessions {', '.join(map(markdown_text, names))} (ratings/).")
     parts.append(
         f"{FLAG} = reproduced mean outside the thesis's mean ± one standard deviation (its trial-to-trial "
         "spread; rows without a thesis spread are not marked)."

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from sarl_lib import pibb, tasks
+from sarl_lib import paths, pibb, tasks
 from sarl_lib.experts import ExpertConfig, make_expert
 from sarl_lib.learner import LearnerConfig
 from sarl_lib.rating import catalogue, sessions
@@ -74,21 +74,22 @@ def recorded_sessions(
 ) -> tuple[list[Path], list[str]]:
     """The finished rating sessions of manual ``protocol`` recorded with ``cfg``'s settings.
 
-    Sessions under ``ratings/`` whose learner config equals ``cfg`` apart from the seed, and a note for each
-    session of that protocol that was left out (unfinished, other settings, unreadable, a duplicate):
-    :func:`sarl_lib.rating.catalogue.finished_sessions`."""
-    found, notes = catalogue.finished_sessions(protocol, cfg, ratings_dir)
+    Sessions under ``ratings_dir`` (default :func:`sarl_lib.paths.ratings_dir`) whose learner config equals
+    ``cfg`` apart from the seed, and a note for each session of that protocol that was left out (unfinished,
+    other settings, unreadable, a duplicate): :func:`sarl_lib.rating.catalogue.finished_sessions`."""
+    found, notes = catalogue.finished_sessions(protocol, cfg, ratings_dir or paths.ratings_dir())
     return [e.path for e in found], notes
 
 
 def sessions_used(p: Mapping[str, Any], configs: Mapping[str, Any]):
-    """Per SARL method the recorded sessions used (paths) and the notes on those left out."""
+    """Per SARL method the recorded sessions used (paths) and the notes on those left out (each once: a
+    refused file is a note of both methods' protocols)."""
     found, notes = {}, []
     for kind in LABEL:
         paths_, skipped = (
             recorded_sessions(p[f"protocol_{kind}"], configs[kind]) if p["use_sessions"] else ([], [])
         )
-        found[kind], notes = paths_, notes + skipped
+        found[kind], notes = paths_, notes + [n for n in skipped if n not in notes]  # a refusal once
     return found, notes
 
 
