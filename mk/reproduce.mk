@@ -16,8 +16,11 @@
 #   - the chapter-6 runs read the PI^BB baseline trials of chapter 2 from the cache, so they wait for it
 #     (order only: a rebuilt chapter 2 does not force them to rebuild);
 #   - each chapter-6 run writes its record report/results/<experiment>.json and its table table-6-N
-#     (N = 2 ... 7); table-6-1 comes from chapter 2; the human-expert runs also depend on the recorded
-#     sessions ratings/*.jsonl;
+#     (N = 2 ... 7); table-6-1 comes from chapter 2; the human-expert runs also depend on the catalogue stamp
+#     of the recorded sessions, report/logs/ratings.json (sarl_lib/runs/ratings_stamp.py: every
+#     ratings/*.jsonl's name, hash and status), computed first on every run and rewritten only when it
+#     changes, so a session added, changed, damaged or deleted rebuilds them and an unchanged ratings/
+#     rebuilds nothing; the step prints one line per session file that is not used and why;
 #   - chapter 7 (the gathering notebook) depends on every other notebook: it reads the records, checks the
 #     thesis's conclusions and writes report/index.html;
 #   - `reproduce` finally records the run's wall time and its pybullet floor (report/logs/reproduce.jsonl), checks that all seven
@@ -56,14 +59,13 @@ CHAPTERS  := $(patsubst %,$(REPORT)/%.ipynb,$(RUN_STEMS))
 RESOLVED  := $(patsubst %,$(REPORT)/params/%.yaml,$(RUN_STEMS))
 GATHER    := $(REPORT)/ch7_conclusions.ipynb
 CH6_RUNS  := $(filter $(REPORT)/ch6_experiments/%,$(CHAPTERS))
-# Only finished sessions count (sarl_lib.rating.catalogue): an unfinished one never triggers a rebuild.
-SESSIONS  := $(if $(wildcard $(RATINGS)/*.jsonl),$(shell $(PY) -m sarl_lib.rating.catalogue $(RATINGS) 2>/dev/null))
+RATINGS_STAMP := $(REPORT)/logs/ratings.json
 # Kept after the build (Make would delete them as intermediates): they record what each chapter ran with.
 .SECONDARY: $(RESOLVED)
 
 JOBS          ?= 2
 
-.PHONY: reproduce reproduce-notebooks check-params resolve-params
+.PHONY: reproduce reproduce-notebooks check-params resolve-params catalogue-ratings
 
 # The report's command line (python -m sarl_lib.report; its core module while the package has no __main__).
 REPORT_CLI := sarl_lib.report$(if $(wildcard sarl_lib/report/__main__.py),,.core)
@@ -81,7 +83,8 @@ reproduce: $(STAMP)
 	@tail -n 1 $(REPORT)/logs/finish.log
 	@$(PY) -m sarl_lib.runs.execute summary --report $(REPORT) --profile $(PROFILE)
 
-reproduce-notebooks: $(CHAPTERS)
+# The stamp first: its lines about sessions not used come before the notebooks' lines.
+reproduce-notebooks: $(RATINGS_STAMP) $(CHAPTERS)
 
 # Fail fast: every run file checked for this profile before the first notebook starts, and the resolved files
 # written (only those that changed), in one process.
@@ -91,12 +94,18 @@ check-params: resolve-params
 
 $(REPORT)/params/%.yaml: resolve-params ;
 
+# The catalogue stamp of the recorded sessions, the same way: computed on every run, rewritten only when its
+# content changes (Make re-reads its time after the empty recipe, so an unchanged stamp rebuilds nothing).
+catalogue-ratings: $(STAMP)
+	@$(PY) -m sarl_lib.runs.ratings_stamp "$(RATINGS_STAMP)"
+$(RATINGS_STAMP): catalogue-ratings ;
+
 # chapter 2's first baseline trials are chapter 1's; chapter 6 reads chapter 2's, and its viapoint run's
 # trial 0 is chapter 5's runs
 $(REPORT)/ch2_policy_learning.ipynb: | $(REPORT)/ch1_introduction.ipynb
 $(CH6_RUNS): | $(REPORT)/ch2_policy_learning.ipynb
 $(REPORT)/ch6_experiments/viapoint_computer.ipynb: | $(REPORT)/ch5_segmented_arl.ipynb
-$(filter %_human.ipynb,$(CH6_RUNS)): $(SESSIONS)
+$(filter %_human.ipynb,$(CH6_RUNS)): $(RATINGS_STAMP)
 # chapter 8 reads the computer-expert runs' settings and reuses their trials (its thesis variants)
 $(REPORT)/ch8_beyond.ipynb: $(patsubst %,$(REPORT)/params/ch6_experiments/%.yaml,viapoint_computer viaplane_computer viaplane_var_computer) \
                             | $(filter %_computer.ipynb,$(CH6_RUNS))

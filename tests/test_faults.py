@@ -31,7 +31,7 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
-from conftest import default_sigint, make_reproduce
+from conftest import HOSTILE, default_sigint, make_reproduce
 
 from sarl_lib import paths
 from sarl_lib.runs import cache, params, runlog, trials
@@ -551,6 +551,69 @@ def test_a_reproduce_times_its_floor_before_every_notebook_and_counts_the_lowest
     run = json.loads((tiny_report.report / "logs" / "reproduce.jsonl").read_text().splitlines()[-1])
     lowest = min([records[0]["floor_per_rollout_s"], records[-1]["floor_per_rollout_s"], *samples])
     assert run["floor_samples"] == len(samples) and run["floor_per_rollout_s"] == round(lowest, 6)
+
+
+# -- a session change rebuilds what used it ---------------------------------------------------------------
+def _rerun(report: Path, cache_dir: Path, ratings: Path) -> tuple[list[str], str]:
+    """``make reproduce`` once more on ``report``: the notebooks it rebuilt and what it printed."""
+    proc = make_reproduce(report, cache_dir, ratings=ratings)
+    said, _ = proc.communicate(timeout=3600)
+    assert proc.returncode == 0, said[-3000:]
+    run = json.loads((report / "logs" / "reproduce.jsonl").read_text().splitlines()[-1])
+    return sorted(run["notebooks_rebuilt"]), said
+
+
+@pytest.mark.slow
+def test_every_session_not_used_is_one_line_of_make_reproduce(tiny_report):
+    """One line per refused or unfinished ``ratings/*.jsonl``, naming it and why, printed once per run."""
+    lines = [line for line in tiny_report.lines if " is not used: " in line]
+    named = sorted(line.split(" is not used: ")[0].rsplit("/", 1)[-1] for line in lines)
+    assert named == sorted(["bob.jsonl", "carol.jsonl", "x.jsonl", f"{HOSTILE['name']}.jsonl"]), lines
+    assert all(line.startswith("warning: ") for line in lines)
+    x = next(line for line in lines if "/x.jsonl is not used" in line)
+    assert "is not a sarl rating session" in x and HOSTILE["bytes"] in x
+    bob = next(line for line in lines if "/bob.jsonl is not used" in line)
+    assert bob.endswith("unfinished (1 rating(s) so far)")
+
+
+@pytest.mark.slow
+def test_a_session_change_rebuilds_the_runs_that_used_it_and_no_change_rebuilds_nothing(
+    tmp_path, tiny_report
+):
+    """Damaging, then deleting the session the viapoint human-expert run replayed rebuilds the three
+    human-expert runs and chapter 7 (which gathers them); an unchanged ratings folder rebuilds nothing. On a
+    copy of the tiny report (``copy2`` keeps the times Make compares) with the same ratings folder, restored
+    afterwards."""
+    report, cache_dir, ratings = tmp_path / "report", tmp_path / "cache", tiny_report.ratings
+    shutil.copytree(tiny_report.report, report, symlinks=True)
+    shutil.copytree(tiny_report.cache, cache_dir, symlinks=True)
+    stamp = report / "logs" / "ratings.json"
+    caption = report / "tables" / "table-6-3.md"
+    assert "recorded sessions alice.jsonl" in caption.read_text()
+    before = stamp.stat().st_mtime_ns
+    rebuilt, said = _rerun(report, cache_dir, ratings)
+    assert rebuilt == [] and stamp.stat().st_mtime_ns == before, said[-3000:]
+    used = sorted(
+        f"ch6_experiments/{p.stem}.ipynb" for p in (paths.PARAMS / "ch6_experiments").glob("*_human.yaml")
+    )
+    expected = sorted([*used, "ch7_conclusions.ipynb"])
+    alice = ratings / "alice.jsonl"
+    kept = alice.read_bytes()
+    try:
+        alice.write_bytes(kept + b'{"event": "rate", "rat')  # a write cut short: refused
+        rebuilt, said = _rerun(report, cache_dir, ratings)
+        assert rebuilt == expected, said[-3000:]
+        assert "alice.jsonl is not used: " in said and "cut short" in said
+        assert "recorded sessions alice.jsonl" not in caption.read_text()
+        status = {e["file"]: e["status"] for e in json.loads(stamp.read_text())["sessions"]}
+        assert status["alice.jsonl"] == "refused"
+        alice.unlink()
+        rebuilt, said = _rerun(report, cache_dir, ratings)
+        assert rebuilt == expected, said[-3000:]
+        assert "alice.jsonl" not in stamp.read_text() and "alice.jsonl" not in said
+    finally:
+        alice.write_bytes(kept)
+    print(f"\nsession damaged, then deleted: {len(expected)} notebooks rebuilt each time; unchanged: none")
 
 
 def test_the_floor_step_of_make_reproduce_prints_one_line_and_no_pybullet_banner(tmp_path):

@@ -7,8 +7,8 @@ the word "unfinished" and never used. Anything named ``*.jsonl`` there that is n
 (directory, FIFO, symbolic link) is refused by name and never followed or read; two files with the same
 session content (a copy whose header was edited to the new name) are counted once, with a note naming both.
 
-``python -m sarl_lib.rating.catalogue`` prints the finished sessions' paths, one a line (what ``make
-reproduce`` depends on, so an unfinished session never triggers a rebuild).
+``python -m sarl_lib.rating.catalogue`` prints the finished sessions' paths, one a line (``make reproduce``
+depends on the stamp of every entry instead: :mod:`sarl_lib.runs.ratings_stamp`).
 """
 
 from __future__ import annotations
@@ -139,7 +139,7 @@ def finished_sessions(
 
 
 def finished_paths(ratings_dir: str | os.PathLike | None = None) -> list[Path]:
-    """The finished, counted sessions of every protocol (what ``make reproduce`` depends on)."""
+    """The finished, counted sessions of every protocol."""
     return [e.path for e in scan(ratings_dir) if e.problem is None and e.finished]
 
 
@@ -162,7 +162,7 @@ def publish(session_path: Path, ratings_dir: str | os.PathLike | None = None) ->
     return target
 
 
-if __name__ == "__main__":  # used by mk/reproduce.mk: python -m sarl_lib.rating.catalogue [folder]
+if __name__ == "__main__":  # python -m sarl_lib.rating.catalogue [folder]
     import sys
 
     for p in finished_paths(sys.argv[1] if len(sys.argv) > 1 else None):

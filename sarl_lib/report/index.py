@@ -3,7 +3,8 @@
 Order: the summary (the "replication at a glance" figure, the verdict counts, the flagged cells, profile,
 trials, wall time, commit), the contents, each Table 6-N with its experiment's settings, the thesis's claim,
 its figures and its details, chapters 1-5 (figures and tables), the conclusions, the flagged numbers, and
-at the end the thesis-vs-code decisions and the provenance. One renderer per section (:data:`RENDERERS`);
+at the end the thesis-vs-code decisions and the provenance (with the recorded sessions and why any is not
+used). One renderer per section (:data:`RENDERERS`);
 the page only reads ``report/``.
 """
 
@@ -25,7 +26,7 @@ from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
 from sarl_lib.report.tables import FLAG, all_flagged, reproduced_column, results_table, table_caption
-from sarl_lib.runs import params, provenance
+from sarl_lib.runs import params, provenance, ratings_stamp
 from sarl_lib.thesis import SECTIONS
 
 CHAPTER_TITLES = {
@@ -327,6 +328,28 @@ def _provenance_rows(report: Path):
     return pd.DataFrame(rows)
 
 
+def render_sessions(report: Path) -> Markup:
+    """The recorded sessions this report's last run saw (``logs/ratings.json``): every file, its status
+    and why it is not used; empty without a stamp."""
+    made = ratings_stamp.load(report / "logs" / ratings_stamp.NAME)
+    if made is None:
+        return Markup("")
+    unused = ratings_stamp.not_used(made)
+    intro = Markup(
+        f"<h3 id='sessions'>Recorded rating sessions</h3><p>{len(made['sessions'])} session file(s) under "
+        f"<code>{escape(made['folder'])}/</code>, {len(unused)} not used (report/logs/ratings.json; the "
+        "human-expert runs replay the finished ones recorded with their settings).</p>"
+    )
+    if not made["sessions"]:
+        return intro
+    rows = [
+        {"file": e["file"], "status": e["status"], "why not used": e.get("reason") or ""}
+        for e in made["sessions"]
+    ]
+    classes = {(i, "status"): "outside" for i, e in enumerate(made["sessions"]) if e.get("reason")}
+    return intro + html_table(pd.DataFrame(rows), classes, css="wide sessions")
+
+
 def render_provenance(page: Page) -> Block:
     body = []
     runs = provenance.reproduce_runs(page.report)
@@ -363,6 +386,9 @@ def render_provenance(page: Page) -> Block:
             )
             + html_table(prov, css="wide")
         )
+    sessions = render_sessions(page.report)
+    if sessions:
+        body.append(sessions)
     return Block(
         "provenance", "Provenance", Markup("\n").join(body) or Markup("<p>No provenance records yet.</p>")
     )
