@@ -36,6 +36,7 @@ LATE_ALLOWED = {
     "papermill": "about a second to import; only the notebook executor needs it",
     "nbformat": "only the notebook executor and the page converter need it",
     "nbconvert": "about a second to import; only the page converter needs it",
+    "turbohtml": "nbconvert's HTML sanitiser; only the page converter needs it",
     "dask": "only a run with a scheduler address needs it",
     "IPython": "only a running kernel has it to display with",
     "ipywidgets": "only a running kernel draws widgets",
