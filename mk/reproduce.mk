@@ -80,8 +80,11 @@ reproduce-notebooks: $(CHAPTERS)
 
 # Fail fast: every run file checked for this profile before the first notebook starts, and the resolved files
 # written (only those that changed), in one process.
+# Under `make reproduce` it first prints the profile's trials x updates estimate when the run would take more
+# than an hour, and stops one past a day unless CONFIRM=1 (sarl_lib/runs/estimate.py).
+ESTIMATE = $(if $(filter reproduce-notebooks,$(MAKECMDGOALS)),--estimate $(REPORT)$(if $(filter 1,$(CONFIRM)), --confirm))
 resolve-params: $(STAMP)
-	@$(PY) -m sarl_lib.runs.params resolve-all --profile $(PROFILE) --outdir $(REPORT)/params
+	@$(PY) -m sarl_lib.runs.params resolve-all --profile $(PROFILE) --outdir $(REPORT)/params $(ESTIMATE)
 check-params: resolve-params
 
 $(REPORT)/params/%.yaml: resolve-params ;

@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any
 
 from sarl_lib import files, paths, thesis
-from sarl_lib.runs import rules
+from sarl_lib.runs import estimate, rules
 
 #: Keys the resolver sets itself; every notebook declares them and no run file may.
 RESERVED = ("profile",)
@@ -350,27 +350,38 @@ def resolve_all(
 ) -> list[str]:
     """Check every run file, then write the changed resolved files.
 
-    Check every run under every profile, then write ``<outdir>/<stem>.yaml`` for ``profile``, rewriting
-    only the files whose content changed (so Make rebuilds only those chapters). Nothing is written unless all
-    pass: one bad file stops all, naming the key and the file. With ``probe``, every ``scheduler`` address of
-    ``profile``'s runs must answer as a dask scheduler (:func:`rules.probe_scheduler`, a few seconds at most).
-    Returns the stems rewritten."""
-    outdir = Path(outdir)
+    Check every run under every profile (:func:`check_all`), then write ``<outdir>/<stem>.yaml`` for
+    ``profile`` (:func:`write_all`): nothing is written unless all pass. Returns the stems rewritten."""
+    return write_all(check_all(profile, params_dir, probe=probe)[profile], profile, outdir)
+
+
+def check_all(
+    profile: str, params_dir: Path | None = None, *, probe: bool = True
+) -> dict[str, dict[Run, dict[str, Any]]]:
+    """Every run resolved under every profile: ``{profile name: {run: values}}``.
+
+    One bad file stops all, naming the key and the file. With ``probe``, every ``scheduler`` address of
+    ``profile``'s runs must answer as a dask scheduler (:func:`rules.probe_scheduler`, seconds at most)."""
     names = profiles(params_dir)
     if profile not in names:
         raise ParamsError(
             f"unknown profile {profile!r}; profiles: {', '.join(names)} (files params/profiles/*.yaml)"
         )
-    chosen = {}
+    resolved: dict[str, dict[Run, dict[str, Any]]] = {name: {} for name in names}
     for run in runs(params_dir):
         for name in names:
-            values = resolve(run.params_file, name, params_dir=params_dir)
-            if name == profile:
-                chosen[run] = values
+            resolved[name][run] = resolve(run.params_file, name, params_dir=params_dir)
     if probe:
-        check_schedulers(chosen)
+        check_schedulers(resolved[profile])
+    return resolved
+
+
+def write_all(chosen: dict[Run, dict[str, Any]], profile: str, outdir: Path | str) -> list[str]:
+    """Write ``<outdir>/<stem>.yaml`` of each run's values for ``profile``, only where the content changed.
+
+    So Make rebuilds only those chapters. Returns the stems rewritten."""
     texts = {run.stem: _resolved_text(run.params_file, profile, values) for run, values in chosen.items()}
-    return [stem for stem, text in texts.items() if _write_if_changed(outdir / f"{stem}.yaml", text)]
+    return [stem for stem, text in texts.items() if _write_if_changed(Path(outdir) / f"{stem}.yaml", text)]
 
 
 def check_schedulers(resolved: dict[Run, dict[str, Any]], timeout: float = rules.PROBE_TIMEOUT) -> None:
@@ -404,7 +415,9 @@ def thesis_values(table: str | None = None, params_dir: Path | None = None) -> d
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sarl_lib.runs.params resolve FILE --profile P --output OUT`` | ``check`` | ``runs``."""
+    """``python -m sarl_lib.runs.params resolve FILE --profile P --output OUT`` | ``check`` | ``runs`` |
+    ``resolve-all --profile P --outdir DIR [--estimate REPORT [--confirm]]`` (:mod:`~sarl_lib.runs.estimate`).
+    """
     parser = argparse.ArgumentParser(prog="python -m sarl_lib.runs.params")
     sub = parser.add_subparsers(dest="cmd", required=True)
     res = sub.add_parser("resolve", help="check a run file and write the YAML papermill reads")
@@ -417,12 +430,26 @@ def main(argv: list[str] | None = None) -> int:
     rall = sub.add_parser("resolve-all", help="check every run and write OUTDIR/<stem>.yaml where it changed")
     rall.add_argument("--profile", default=FULL)
     rall.add_argument("--outdir", required=True)
+    rall.add_argument(
+        "--estimate", metavar="REPORT", help="first the run's cost from REPORT/logs (see estimate)"
+    )
+    rall.add_argument(
+        "--confirm", action="store_true", help="with --estimate: start a run of more than a day"
+    )
     args = parser.parse_args(argv)
     try:
         if args.cmd == "resolve":
             write_resolved(args.params_file, args.profile, args.output)
         elif args.cmd == "resolve-all":
-            changed = resolve_all(args.profile, args.outdir)
+            resolved = check_all(args.profile)
+            if args.estimate is not None:
+                found = {name: list(by_run.values()) for name, by_run in resolved.items()}
+                stop = estimate.announce(
+                    estimate.estimate(args.profile, found, Path(args.estimate)), args.confirm
+                )
+                if stop:
+                    return stop
+            changed = write_all(resolved[args.profile], args.profile, args.outdir)
             print(
                 f"parameters: {len(runs())} runs checked under {len(profiles())} profiles; "
                 f"{len(changed)} resolved files for {args.profile!r} changed"
