@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from sarl_lib import paths
+from sarl_lib.runs import params
 
 pytestmark = pytest.mark.slow
 
@@ -77,7 +78,7 @@ def test_every_absolute_path_of_a_recipe_is_one_word(checkout):
             assert "space" not in word or str(checkout) in word, (word, line)
     cwds = [line[line.index("--cwd") + 1] for line in words if "--cwd" in line]
     logs = [w for line in words for w in line if w.startswith("SARL_ROLLOUT_LOG=")]
-    assert len(cwds) == 13 and set(cwds) == {str(checkout)}
+    assert len(cwds) == len(params.runs()) and set(cwds) == {str(checkout)}
     assert logs == [f"SARL_ROLLOUT_LOG={checkout}/report/logs/rollouts.jsonl"]
 
 

@@ -11,6 +11,8 @@ import pytest
 from sarl_lib import paths
 from sarl_lib.runs import estimate, params
 
+#: The runs under params/ (each resolve-all writes one file per run).
+N_RUNS = len(params.runs())
 #: A cold thesis-scale run as recorded in report/logs/reproduce.jsonl (the slowest of docs/performance.md's).
 FULL_RUN = {
     "profile": "full",
@@ -79,10 +81,10 @@ def test_the_full_profile_prints_and_asks_nothing(tmp_path, monkeypatch, capsys,
     assert estimate.estimate("full", _resolved(), report).hours < estimate.PRINT_HOURS
     code, out = _resolve_all(tmp_path, "full", "--estimate", str(report))
     assert code == 0 and capsys.readouterr() == (
-        "parameters: 13 runs checked under 3 profiles; 13 resolved files for 'full' changed\n",
+        f"parameters: {N_RUNS} runs checked under 3 profiles; {N_RUNS} resolved files for 'full' changed\n",
         "",
     )
-    assert len(list(out.rglob("*.yaml"))) == 13
+    assert len(list(out.rglob("*.yaml"))) == N_RUNS
 
 
 def test_the_cost_comes_from_the_latest_run_that_measured_trials(tmp_path, tree):
@@ -114,10 +116,14 @@ def test_a_run_of_hours_prints_its_estimate_and_starts(tmp_path, tree, capsys):
     assert estimate.PRINT_HOURS < est.hours < estimate.CONFIRM_HOURS
     code, out = _resolve_all(tmp_path, "long", "--estimate", str(tmp_path / "report"))
     said, err = capsys.readouterr()
-    assert code == 0 and err == "" and said.startswith(f"estimate: {est.text()}\nparameters: 13 runs checked")
+    assert (
+        code == 0
+        and err == ""
+        and said.startswith(f"estimate: {est.text()}\nparameters: {N_RUNS} runs checked")
+    )
     assert said.startswith(f"estimate: PROFILE=long has {est.trial_updates:,} trials x updates over ")
     assert f"about {est.hours:,.1f} hours on this machine" in said
-    assert len(list(out.rglob("*.yaml"))) == 13
+    assert len(list(out.rglob("*.yaml"))) == N_RUNS
 
 
 def test_a_run_past_a_day_stops_unless_confirmed(tmp_path, tree, capsys):
@@ -133,11 +139,11 @@ def test_a_run_past_a_day_stops_unless_confirmed(tmp_path, tree, capsys):
     )
     code, out = _resolve_all(tmp_path, "huge", "--estimate", report, "--confirm")
     said, err = capsys.readouterr()
-    assert code == 0 and err == "" and said.startswith(f"estimate: {est.text()}\nparameters: 13 runs")
-    assert len(list(out.rglob("*.yaml"))) == 13
+    assert code == 0 and err == "" and said.startswith(f"estimate: {est.text()}\nparameters: {N_RUNS} runs")
+    assert len(list(out.rglob("*.yaml"))) == N_RUNS
 
 
 def test_without_estimate_resolve_all_prints_and_asks_nothing(tmp_path, tree, capsys):
     """``make check-params`` and a single chapter's build resolve without the estimate."""
     code, _ = _resolve_all(tmp_path, "huge")
-    assert code == 0 and capsys.readouterr().out.startswith("parameters: 13 runs checked")
+    assert code == 0 and capsys.readouterr().out.startswith(f"parameters: {N_RUNS} runs checked")
