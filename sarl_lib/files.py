@@ -1,18 +1,21 @@
 """Crash-safe file writes and the library's one JSON conversion.
 
 :func:`atomic_write` is the one way the library writes a file (tables, records, figures, provenance, cache
-entries): a reader sees the old file or the new one, never a part of either. :func:`plain` and
-:func:`dumps` turn results into JSON types and deterministic JSON text.
+entries): a reader sees the old file or the new one, never a part of either, and a new file gets the
+umask's mode. Its temporary files have unique names that :func:`is_temporary` recognises, so nothing counts
+or publishes them. :func:`plain` and :func:`dumps` turn results into JSON types and deterministic JSON text.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import errno
 import json
 import math
 import os
-import tempfile
+import re
+import secrets
 from pathlib import Path
 from typing import Any, Callable
 
@@ -44,38 +47,46 @@ def fsync_dir(folder: Path) -> None:
 #: A writer for :func:`atomic_write`: writes the whole content into the temporary file at the path given.
 Writer = Callable[[Path], object]
 
+#: The name of every temporary file this module makes: ``.<name>.<8 hex digits>.tmp`` and a writer's suffix.
+_TEMPORARY = re.compile(r"\..+\.[0-9a-f]{8}\.tmp(?:\.[A-Za-z0-9]+)*")
 
-def atomic_write(path: Path | str, data: bytes | str | Writer) -> Path:
+
+def atomic_write(path: Path | str, data: bytes | str | Writer, *, suffix: str = "") -> Path:
     """Write ``data`` to ``path`` atomically and durably; returns ``path``.
 
     ``data`` is bytes, a str (UTF-8 encoded) or a :data:`Writer` callback, called with the path of the
     temporary file for writers that want a file name: ``atomic_write(out, lambda tmp: fig.savefig(tmp,
-    format="png"))``. The temporary file's name ends in ``.tmp``, so a writer that infers a format from the
-    name must be given it.
+    format="png"))``. The temporary file is ``.<name>.<8 hex digits>.tmp`` followed by ``suffix`` (for a
+    writer that infers a format from the name, e.g. ``".ipynb"``), unique to this call.
 
     Contract: the content goes to a temporary file in the target's folder (created if needed), is fsynced,
     renamed over ``path``, and the folder is fsynced, so a reader or a crash sees the old file or the new
-    one. On any failure (an exception of the writer included) the temporary file is removed and the target
-    is left as it was; the exception propagates with a note naming ``path``, and a full disk or quota is
-    raised as :class:`DiskFullError` naming it.
+    one. The file gets the mode ``0o666`` less the process's umask, as ``open()`` gives a new file, also when
+    it replaces one (a replacement is a new file). On any failure (an exception of the writer included) the
+    temporary file is removed and the target is left as it was; the exception propagates with a note naming
+    ``path``, and a full disk or quota is raised as :class:`DiskFullError` naming it.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     raw = None if callable(data) else data.encode("utf-8") if isinstance(data, str) else bytes(data)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = _create(path.parent, path.name, suffix)
     try:
         if raw is None:
             os.close(fd)
-            data(Path(tmp))
+            fd = -1
+            data(tmp)
             _fsync_file(tmp)
         else:
-            with os.fdopen(fd, "wb") as handle:
-                handle.write(raw)
-                handle.flush()
-                os.fsync(handle.fileno())
+            _write_all(fd, raw)
+            os.fsync(fd)
+            closing, fd = fd, -1
+            os.close(closing)
         os.replace(tmp, path)
     except BaseException as exc:
-        with _suppress_missing():
+        if fd >= 0:
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
             raise DiskFullError(
@@ -88,21 +99,67 @@ def atomic_write(path: Path | str, data: bytes | str | Writer) -> Path:
     return path
 
 
-def _fsync_file(name: str) -> None:
+def scratch_file(folder: Path | str, name: str) -> Path:
+    """An empty new file ``.<name>.<8 hex digits>.tmp`` in ``folder``, unique to this call.
+
+    Its mode comes from the umask, as for :func:`atomic_write`; the caller removes it
+    (:func:`remove_temporaries` sweeps those a killed process left)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp = _create(folder, name, "")
+    os.close(fd)
+    return tmp
+
+
+def is_temporary(path: Path | str) -> bool:
+    """Whether ``path`` is named as a temporary file of this module: never a result to count or publish."""
+    return _TEMPORARY.fullmatch(Path(path).name) is not None
+
+
+def remove_temporaries(folder: Path | str) -> list[Path]:
+    """Remove the temporary files of this module under ``folder`` (and its folders); returns them.
+
+    They are what killed processes left; call it only while no writer is at work in ``folder`` (as the
+    holder of its lock, :mod:`sarl_lib.runs.lock`). Dot-folders (a cache, a virtual environment) are not
+    searched."""
+    found = []
+    for top, dirs, names in os.walk(folder):
+        dirs[:] = [d for d in dirs if not d.startswith(".")]
+        found += [Path(top, n) for n in names if _TEMPORARY.fullmatch(n)]
+    for path in sorted(found):
+        path.unlink(missing_ok=True)
+    return sorted(found)
+
+
+def _create(folder: Path, name: str, suffix: str) -> tuple[int, Path]:
+    """A new temporary file for ``name`` in ``folder``, open for writing: ``(fd, path)``.
+
+    Created with ``O_EXCL`` and mode ``0o666``, so the kernel applies the umask, as for ``open()``: read
+    atomically, unlike ``os.umask``, which sets the process-wide mask to read it."""
+    flags = os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
+    for _ in range(100):
+        tmp = folder / f".{name}.{secrets.token_hex(4)}.tmp{suffix}"
+        try:
+            return os.open(tmp, flags, 0o666), tmp
+        except FileExistsError:
+            continue
+    raise FileExistsError(errno.EEXIST, f"no free temporary name for {name} in {folder}")
+
+
+def _write_all(fd: int, raw: bytes) -> None:
+    """Write all of ``raw`` to ``fd`` (``os.write`` may write less than it is given)."""
+    view = memoryview(raw)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+def _fsync_file(name: Path) -> None:
     """fsync the file ``name`` (what a :data:`Writer` wrote through its own handle)."""
     fd = os.open(name, os.O_RDONLY)
     try:
         os.fsync(fd)
     finally:
         os.close(fd)
-
-
-class _suppress_missing:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, kind, value, tb):
-        return kind is not None and issubclass(kind, FileNotFoundError)
 
 
 def plain(value: Any, *, nan: Any = "keep") -> Any:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import errno
 import os
 import signal
 import socket
@@ -121,3 +122,26 @@ def assert_identical(a, b, where="result"):
         assert b != b, where
     else:
         assert a == b, where
+
+
+# -- a full disk ---------------------------------------------------------------------------------------------
+def fill_disk_under(monkeypatch, folder, room=0):
+    """``os.write`` to files under ``folder`` as on a full disk: ``room`` bytes go in, then ENOSPC.
+
+    Other writes (pytest's, the terminal's) are untouched."""
+    real, left = os.write, [room]
+
+    def write(fd, data):
+        try:
+            inside = Path(os.readlink(f"/proc/self/fd/{fd}")).is_relative_to(folder)
+        except OSError:
+            inside = False
+        if not inside:
+            return real(fd, data)
+        if left[0] <= 0:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        n = real(fd, bytes(data[: left[0]]))
+        left[0] -= n
+        return n
+
+    monkeypatch.setattr(os, "write", write)
