@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import errno
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -145,3 +146,37 @@ def fill_disk_under(monkeypatch, folder, room=0):
         return n
 
     monkeypatch.setattr(os, "write", write)
+
+
+def on_a_full_disk(disk: Path, command: list[str], size: str = "1m", timeout: float = 600):
+    """Run ``command`` with a fresh tmpfs of ``size`` mounted at ``disk`` (an empty folder), then unmounted.
+
+    The mount lives in a private mount namespace (``unshare``, root), so it vanishes with the command and
+    nothing else sees it; the command reports what it found on stdout. Skips the test where no tmpfs can be
+    mounted (no ``unshare``, not root, a container without the capability). Returns the completed process
+    (stdout and stderr as text)."""
+    disk.mkdir(parents=True, exist_ok=True)
+    unshare = ["unshare", "--mount", "--propagation", "private"]
+    mount = 'mount -t tmpfs -o size="$1" tmpfs "$2" && shift 2 && exec "$@"'
+    if shutil.which("unshare") is None:
+        pytest.skip("no unshare to mount a small tmpfs")
+    probe = subprocess.run([*unshare, "sh", "-c", mount, "sh", "64k", str(disk), "true"], capture_output=True)
+    if probe.returncode:
+        pytest.skip(f"cannot mount a small tmpfs: {probe.stderr.decode(errors='replace').strip()}")
+    return subprocess.run(
+        [*unshare, "sh", "-c", mount, "sh", size, str(disk), *command],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+#: Python source of ``fill(folder, room)``: fill the disk of ``folder`` but for ``room`` bytes.
+FILL = """
+import os
+from pathlib import Path
+def fill(folder, room=0):
+    Path(folder, "filler").unlink(missing_ok=True)
+    st = os.statvfs(folder)
+    Path(folder, "filler").write_bytes(b"x" * max(st.f_bavail * st.f_frsize - room, 0))
+"""

@@ -31,10 +31,10 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
-from conftest import default_sigint, make_reproduce
+from conftest import FILL, default_sigint, fill_disk_under, make_reproduce, on_a_full_disk
 
-from sarl_lib import paths
-from sarl_lib.runs import cache, params, runlog, trials
+from sarl_lib import files, paths
+from sarl_lib.runs import cache, execute, params, provenance, runlog, trials
 
 PY = sys.executable
 
@@ -488,17 +488,144 @@ def test_the_executor_leaves_no_target_when_interrupted_or_failed_and_stays_quie
     )
     text = log.read_text()
     assert "cell output" in text and "a warning" in text and "fd-level banner" in text  # only in the log
-    assert not list(out.parent.glob(".*partial*"))
+    assert not _temporaries(out.parent.parent)
     code, out, log, said = _execute(tmp_path, "fail", 0.0)
     assert code == 1 and not out.exists() and "FAILED" in said and "boom" in said
     assert "notebook failed" in log.read_text() and "boom" in log.read_text(), "the traceback is in the log"
     assert log.with_suffix(".failed.ipynb").exists(), (
         "the cells run up to the failure are kept beside the log"
     )
+    assert not _temporaries(out.parent.parent)
     code, out, log, said = _execute(tmp_path, "ok", 60.0, interrupt_after=1.0)
     assert code != 0 and not out.exists(), said
-    assert not list(out.parent.glob(".*partial*")), "a half-run notebook was left behind"
+    assert not _temporaries(out.parent.parent), "a half-run notebook or a progress file was left behind"
     print("\nexecutor: 1 success, 1 failure, 1 interrupt; 0 targets left by the failure and the interrupt")
+
+
+def _temporaries(folder: Path) -> list[Path]:
+    return [p for p in folder.rglob(".*") if files.is_temporary(p)]
+
+
+# -- a full disk under report/
+# ------------------------------------------------------------------------------------------
+def test_provenance_on_a_full_disk_names_the_file_and_changes_nothing(tmp_path, monkeypatch):
+    """Both provenance writers go through the atomic writer: a full disk names the file and leaves no
+    temporary file, no half line in the run history and the old files as they were."""
+    report = tmp_path / "report"
+    (report / "logs").mkdir(parents=True)
+    (report / "logs" / "reproduce.jsonl").write_text('{"profile": "tiny"}\n')
+    before = {p: p.read_bytes() for p in report.rglob("*") if p.is_file()}
+    fill_disk_under(monkeypatch, report, room=100)
+    with pytest.raises(files.DiskFullError, match=r"disk full while writing .*ch9_demo\.provenance\.json"):
+        provenance.Provenance("ch9_demo", {"n": 1}).write(report / "ch9_demo.provenance.json")
+    with pytest.raises(files.DiskFullError, match=r"disk full while writing .*reproduce\.jsonl"):
+        provenance.record_reproduce(time.time(), "tiny", report=report)
+    assert {p: p.read_bytes() for p in report.rglob("*") if p.is_file()} == before
+
+
+def test_a_failed_run_keeps_its_notebook_only_whole(tmp_path, monkeypatch):
+    """The cells a failed run executed are kept beside its log only as a whole notebook: not when papermill's
+    last save was cut short, and not half-written when the disk fills while they are kept."""
+    failed = tmp_path / "logs" / "ch9_demo.failed.ipynb"
+    whole = nbformat.writes(nbformat.v4.new_notebook()).encode()
+    assert "cut short" in execute._keep_failed([whole[: len(whole) // 2]], failed) and not failed.exists()
+    assert "no notebook" in execute._keep_failed([], failed) and not failed.exists()
+    said = execute._keep_failed([whole], failed)
+    assert "ch9_demo.failed.ipynb" in said and failed.read_bytes() == whole
+    failed.unlink()
+    fill_disk_under(monkeypatch, tmp_path, room=10)
+    said = execute._keep_failed([whole], failed)
+    assert "disk full while writing" in said and "ch9_demo.failed.ipynb" in said
+    assert list((tmp_path / "logs").iterdir()) == []
+
+
+FULL_DISK_DRIVER = (
+    FILL
+    + """
+import json, subprocess, sys
+from sarl_lib.runs import provenance
+
+def whole(p):
+    try:
+        return p.suffix not in (".ipynb", ".json") or bool(json.loads(p.read_bytes()))
+    except ValueError:
+        return False
+
+disk, notebook = Path(sys.argv[1]), sys.argv[2]
+report = disk / "report"
+(report / "logs").mkdir(parents=True)
+out = {}
+for room in (8192, 0):
+    (disk / "params.yaml").write_text(f"disk: {str(disk)!r}\\nroom: {room}\\n")
+    cmd = [sys.executable, "-m", "sarl_lib.runs.execute", "run", "--stem", "ch9_demo", "--notebook", notebook,
+           "--params", str(disk / "params.yaml"), "--output", str(report / "ch9_demo.ipynb"),
+           "--log", str(report / "logs" / "ch9_demo.log")]
+    env = {**os.environ, "SARL_REPORT_DIR": str(report)}
+    run = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    found = {str(p.relative_to(report)): whole(p) for p in sorted(report.rglob("*")) if p.is_file()}
+    out[room] = {"code": run.returncode, "said": run.stdout + run.stderr, "files": found}
+fill(disk)
+try:
+    provenance.Provenance("ch9_demo", {}).write(report / "ch9_demo.provenance.json")
+except OSError as exc:
+    out["provenance"] = f"{type(exc).__name__}: {exc}"
+out["left"] = sorted(str(p.relative_to(disk)) for p in disk.rglob("*") if p.is_file())
+print(json.dumps(out))
+"""
+)
+
+
+def _filling_notebook(path: Path) -> Path:
+    """A notebook that fills the disk ``disk`` but for ``room`` bytes, then writes a table on it."""
+    nb = nbformat.v4.new_notebook(
+        metadata={"kernelspec": {"name": "python3", "display_name": "P", "language": "python"}}
+    )
+    cell = nbformat.v4.new_code_cell("disk = ''\nroom = 0")
+    cell.metadata["tags"] = ["parameters"]
+    nb.cells = [
+        cell,
+        nbformat.v4.new_code_cell(FILL + "fill(disk, room)"),
+        nbformat.v4.new_code_cell(
+            "from sarl_lib import files\n"
+            "files.atomic_write(Path(disk, 'report', 'tables', 'table-6-2.csv'), 'x' * 100_000)"
+        ),
+    ]
+    nbformat.write(nb, path)
+    return path
+
+
+@pytest.mark.slow
+def test_a_full_disk_under_the_report_names_the_file_and_keeps_no_truncated_notebook(tmp_path):
+    """On a real full disk (a 1 MB tmpfs, where one can be mounted): a notebook whose table does not fit
+    fails naming the table, and its executed cells are kept whole; when papermill's own save of the
+    notebook does not fit, the failure names the notebook and nothing truncated is kept. Nothing temporary is
+    left, and the provenance writer raises DiskFullError, not a bare OSError."""
+    notebook = _filling_notebook(tmp_path / "fill.ipynb")
+    proc = on_a_full_disk(
+        tmp_path / "disk", [PY, "-c", FULL_DISK_DRIVER, str(tmp_path / "disk"), str(notebook)]
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    seen = json.loads(proc.stdout.strip().splitlines()[-1])
+    room, none = seen["8192"], seen["0"]
+    assert room["code"] == 1 and "DiskFullError" in room["said"] and "table-6-2.csv" in room["said"], room
+    assert room["files"].get("logs/ch9_demo.failed.ipynb") is True, room  # kept, and whole
+    assert none["code"] == 1 and "disk full while writing" in none["said"], none
+    assert "ch9_demo.ipynb" in none["said"].split("disk full while writing")[1].split(";")[0], none
+    for files_left in (room["files"], none["files"]):
+        assert "ch9_demo.ipynb" not in files_left and all(files_left.values()), (
+            files_left
+        )  # nothing cut short
+        assert not [name for name in files_left if files.is_temporary(name)], files_left
+    assert "logs/ch9_demo.failed.ipynb" not in none["files"], none
+    assert (
+        seen["provenance"].startswith("DiskFullError: ") and "ch9_demo.provenance.json" in seen["provenance"]
+    )
+    assert not [name for name in seen["left"] if files.is_temporary(name) or "provenance" in name], seen[
+        "left"
+    ]
+    print(
+        "\nfull disk: a table that did not fit and a notebook that did not fit, each named; nothing cut short"
+    )
 
 
 # -- make reproduce, interrupted and resumed

@@ -3,20 +3,22 @@
 A half-run notebook is never left as done.
 
 ``python -m sarl_lib.runs.execute run --stem STEM --notebook NB --params P --output OUT --log LOG`` runs
-papermill on ``NB`` with the resolved parameters ``P`` into a temporary file beside ``OUT`` and moves it into
-place only when every cell succeeded. A failed or interrupted run (SIGINT to the process group, as Ctrl-C in
-Make sends, or SIGTERM) removes the temporary file and the old ``OUT``, so Make rebuilds exactly the notebooks
-that did not finish; a failed one leaves its traceback in ``LOG`` and the cells it ran in ``LOG`` with the
-suffix ``.failed.ipynb`` (beside the log, never a target). A kernel that fails to start on a ZMQ port clash is
-retried once.
+papermill on ``NB`` with the resolved parameters ``P`` into a temporary file beside ``OUT`` (a unique name of
+:func:`sarl_lib.files.atomic_write`) and moves it into place only when every cell succeeded. A failed or
+interrupted run (SIGINT to the process group, as Ctrl-C in Make sends, or SIGTERM) removes the temporary file
+and the old ``OUT``, so Make rebuilds exactly the notebooks that did not finish; a failed one leaves its
+traceback in ``LOG`` and the cells it ran in ``LOG`` with the suffix ``.failed.ipynb`` (beside the log, never
+a target), if they are a whole notebook: a notebook cut short by a full disk is not kept. A full disk ends
+the run with :class:`sarl_lib.files.DiskFullError` naming the file being written. A kernel that fails to
+start on a ZMQ port clash is retried once.
 
 Output: two lines on the terminal per notebook, when it starts and when it ends
 (``[3/12] ch6 viaplane_computer: 40 trials, 38 s``), and, on a terminal, one status line with a progress
 bar per running notebook (plain occasional lines when stderr is not a terminal). Everything else -- the
 papermill cell log, kernel output, pybullet banners, warnings -- goes to ``LOG`` only, because the
 executor points its own stdout and stderr (which the kernel inherits) at it. Kernels started here report
-trial progress to a file (``$SARL_PROGRESS_FILE``, see :mod:`sarl_lib.runs.trials`) and run with tqdm
-disabled, so the executed notebooks hold no progress bars.
+trial progress to a file (``$SARL_PROGRESS_FILE``, a scratch file of a unique name beside the log, see
+:mod:`sarl_lib.runs.trials`) and run with tqdm disabled, so the executed notebooks hold no progress bars.
 
 ``python -m sarl_lib.runs.execute summary --report DIR --profile P`` prints the last line of
 ``make reproduce``: where to look and the verdict counts of the conclusions table, if there is one.
@@ -25,6 +27,7 @@ disabled, so the executed notebooks hold no progress bars.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import logging
@@ -93,9 +96,14 @@ class Console:
         """Record this notebook's progress; on a terminal redraw the bars of every running notebook."""
         if not self.tty:
             return
-        files.atomic_write(self.status_dir / self.name, json.dumps([done, total, time.time()]))
+        try:
+            files.atomic_write(self.status_dir / self.name, json.dumps([done, total, time.time()]))
+        except OSError:
+            return  # a full disk: no status line, the run goes on
         bars = []
         for entry in sorted(self.status_dir.glob("*")):
+            if files.is_temporary(entry):
+                continue
             try:
                 d, t, when = json.loads(entry.read_text())
             except (OSError, ValueError):
@@ -122,6 +130,51 @@ def _watch(console: Console, progress: Path, stop: threading.Event) -> None:
             last_plain, last = time.monotonic(), (done, total)
 
 
+def _execute(args: argparse.Namespace, values: dict[str, Any], tmp: Path, partial: list[bytes]) -> None:
+    """Run papermill into ``tmp``; on an exception, append what ``tmp`` holds to ``partial`` first."""
+    try:
+        _papermill(args, values, tmp)
+    except Exception:
+        with contextlib.suppress(OSError):
+            partial.append(tmp.read_bytes())
+        raise
+
+
+def _keep_failed(partial: list[bytes], failed: Path) -> str:
+    """Keep the cells a failed run executed as ``failed`` if they are a whole notebook; says what became of
+    them."""
+    if not partial or not partial[-1]:
+        return "it wrote no notebook"
+    try:
+        json.loads(partial[-1])
+    except ValueError:
+        return f"its notebook was cut short ({len(partial[-1])} bytes) and is not kept"
+    try:
+        files.atomic_write(failed, partial[-1])
+    except OSError as exc:
+        return f"its notebook is not kept: {exc}"
+    return f"the cells it ran are in {paths.relative(failed)}"
+
+
+def _note(text: str) -> None:
+    """Print ``text`` to the log; on a full disk the log loses it and the run goes on."""
+    with contextlib.suppress(OSError):
+        print(text, flush=True)
+
+
+def _close_log() -> None:
+    """Flush the log; on a full disk drop what it could not take, so the exit code stays the run's."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except OSError:
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, stream.fileno())
+            os.close(null)
+            with contextlib.suppress(OSError):
+                stream.flush()
+
+
 def _papermill(args: argparse.Namespace, values: dict[str, Any], tmp: Path) -> None:
     # late: papermill pulls in nbconvert and jupyter_client; the summary command does not need it
     import papermill
@@ -145,7 +198,7 @@ def _redirect(log: Path) -> TextIO:
     Point fds 1 and 2 (inherited by the kernel) and Python's streams at ``log``; return the terminal."""
     terminal = os.fdopen(os.dup(2), "w", buffering=1)
     log.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
     os.dup2(fd, 1)
     os.dup2(fd, 2)
     os.close(fd)
@@ -164,44 +217,43 @@ def _interrupt(signum: int, frame: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Execute one notebook (module docstring); 0 on success, 1 on failure, 130 when interrupted."""
     output, log = Path(args.output), Path(args.log)
-    tmp = output.with_name(f".{output.stem}.partial.ipynb")
-    progress = log.with_suffix(".progress")
+    failed = log.with_suffix(".failed.ipynb")
     name = label(args.stem)
     k, n = position(args.stem)
     terminal = _redirect(log)
     console = Console(terminal, paths.ensure(paths.report_dir() / "logs" / ".status"), name)
     signal.signal(signal.SIGTERM, _interrupt)
-    os.environ.update({"SARL_PROGRESS_FILE": str(progress.resolve()), "TQDM_DISABLE": "1"})
-    values = params.load_yaml(args.params)
-    if os.environ.get(runlog.LOG_ENV):  # one more timing of the run's floor (sarl_lib.runs.runlog)
-        floor.sample_log()
-    for stale in (output, tmp, progress, log.with_suffix(".failed.ipynb")):
+    for stale in (output, failed):
         stale.unlink(missing_ok=True)
-    paths.ensure(output.parent)
+    progress = files.scratch_file(log.parent, f"{log.stem}.progress")
+    os.environ.update({"SARL_PROGRESS_FILE": str(progress.resolve()), "TQDM_DISABLE": "1"})
+    try:
+        values = params.load_yaml(args.params)
+        if os.environ.get(runlog.LOG_ENV):  # one more timing of the run's floor (sarl_lib.runs.runlog)
+            floor.sample_log()
+        paths.ensure(output.parent)
+    except BaseException:
+        progress.unlink(missing_ok=True)
+        raise
     console.line(f"[{k}/{n}] {name}: started")
     start, stop = time.monotonic(), threading.Event()
     watcher = threading.Thread(target=_watch, args=(console, progress, stop), daemon=True)
     watcher.start()
-    code, outcome = 1, ""
+    code, outcome, partial = 1, "", []
     try:
         for attempt in (1, 2):
-            try:
-                _papermill(args, values, tmp)
+            try:  # papermill writes into a temporary file that becomes ``output`` only on success
+                files.atomic_write(output, lambda tmp: _execute(args, values, tmp, partial), suffix=".ipynb")
             except Exception as exc:  # noqa: BLE001 -- reported, and the run counts as failed
                 clash = attempt == 1 and "Address already in use" in log.read_text(errors="replace")
                 if clash:
-                    print(f"ZMQ port clash, retrying once ({exc!r})", flush=True)
-                    tmp.unlink(missing_ok=True)
+                    _note(f"ZMQ port clash, retrying once ({exc!r})")
+                    partial.clear()
                     continue
                 outcome = f"FAILED ({type(exc).__name__}: {_first_line(exc)})"
-                print(
-                    f"notebook failed: {type(exc).__name__}\n{exc}", flush=True
-                )  # the traceback, in the log
-                if tmp.exists():  # the executed cells up to the failure, beside the log (never a target)
-                    os.replace(tmp, log.with_suffix(".failed.ipynb"))
+                _note(f"notebook failed: {type(exc).__name__}\n{exc}")  # the traceback, in the log
+                _note(f"the failed run: {_keep_failed(partial, failed)}")  # never a target
                 break
-            os.replace(tmp, output)
-            files.fsync_dir(output.parent)
             code = 0
             break
     except KeyboardInterrupt:
@@ -209,14 +261,13 @@ def run(args: argparse.Namespace) -> int:
     finally:
         stop.set()
         watcher.join(timeout=2)
-        tmp.unlink(missing_ok=True)
         console.clear()
+        done, total = read_progress(progress)
+        progress.unlink(missing_ok=True)
     seconds = time.monotonic() - start
-    done, total = read_progress(progress)
     if code == 0:
         what = f"{total} trials" if total else "done"
         console.line(f"[{k}/{n}] {name}: {what}, {seconds:.0f} s")
-        progress.unlink(missing_ok=True)
     else:
         console.line(f"[{k}/{n}] {name}: {outcome} after {seconds:.0f} s; log: {paths.relative(log)}")
     return code
@@ -272,7 +323,12 @@ def main(argv: list[str] | None = None) -> int:
     last.add_argument("--report", default=str(paths.report_dir()))
     last.add_argument("--profile", default="full")
     args = parser.parse_args(argv)
-    return run(args) if args.cmd == "run" else summary(args)
+    if args.cmd != "run":
+        return summary(args)
+    try:
+        return run(args)
+    finally:
+        _close_log()
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sarl_lib import boxqp, paths
+from sarl_lib import boxqp, files, paths
 from sarl_lib.runs import runlog
 
 #: Distributions whose versions are recorded.
@@ -116,11 +116,9 @@ class Provenance:
     def write(self, path: Path | None = None) -> Path:
         """Write the record as JSON (default ``report/<chapter>.provenance.json``) atomically."""
         path = Path(path or paths.report_dir() / f"{self.chapter}.provenance.json")
-        paths.ensure(path.parent)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(self.record(), indent=2, sort_keys=False, default=str) + "\n")
-        os.replace(tmp, path)
-        return path
+        return files.atomic_write(
+            path, json.dumps(self.record(), indent=2, sort_keys=False, default=str) + "\n"
+        )
 
 
 def start(chapter: str, parameters: dict[str, Any]) -> Provenance:
@@ -140,7 +138,8 @@ def record_reproduce(started: float, profile: str, report: Path | None = None) -
     pybullet floor (:func:`floor_fields`).
 
     Appended as one JSON line to ``report/logs/reproduce.jsonl`` (every run, so a cold full run's time is kept
-    after later no-change runs) and written as ``report/reproduce.provenance.json`` (the latest).
+    after later no-change runs; the file is rewritten whole by :func:`sarl_lib.files.atomic_write`, so a full
+    disk leaves no half line) and written as ``report/reproduce.provenance.json`` (the latest).
     """
     report = Path(report or paths.report_dir())
     notebooks = sorted(p for p in report.glob("**/*.ipynb") if "params" not in p.relative_to(report).parts)
@@ -167,13 +166,12 @@ def record_reproduce(started: float, profile: str, report: Path | None = None) -
         "trials_cached": cached,
     }
     rec.update(floor_fields(report, started, rec["wall_time_s"]))
-    logs = paths.ensure(report / "logs")
-    with (logs / "reproduce.jsonl").open("a") as fh:
-        fh.write(json.dumps(rec, sort_keys=True) + "\n")
-    final = report / "reproduce.provenance.json"
-    tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(rec, indent=2) + "\n")
-    os.replace(tmp, final)
+    history = report / "logs" / "reproduce.jsonl"
+    earlier = history.read_bytes() if history.is_file() else b""
+    if earlier and not earlier.endswith(b"\n"):
+        earlier += b"\n"  # a line cut short by hand: the new record starts on its own line
+    files.atomic_write(history, earlier + (json.dumps(rec, sort_keys=True) + "\n").encode("utf-8"))
+    files.atomic_write(report / "reproduce.provenance.json", json.dumps(rec, indent=2) + "\n")
     return rec
 
 

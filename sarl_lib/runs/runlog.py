@@ -36,6 +36,7 @@ import os
 import time
 from pathlib import Path
 
+from sarl_lib import files
 from sarl_lib.sim import arm
 
 LOG_ENV = "SARL_ROLLOUT_LOG"
@@ -64,9 +65,7 @@ def write_start(path, *, floor_per_rollout_s, workers, **extra):
         "workers": int(workers),
         **extra,
     }
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(rec) + "\n")
+    files.atomic_write(path, json.dumps(rec) + "\n")
     return rec
 
 
