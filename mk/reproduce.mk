@@ -63,10 +63,18 @@ JOBS          ?= 2
 # The report's command line (python -m sarl_lib.report; its core module while the package has no __main__).
 REPORT_CLI := sarl_lib.report$(if $(wildcard sarl_lib/report/__main__.py),,.core)
 
+# One run at a time per report folder: the whole run holds the lock $(REPORT)/.reproduce.lock (an flock,
+# sarl_lib/runs/lock.py; freed even when the run is killed); a second `make reproduce` into the same folder
+# names the holder and stops at once. The run itself is reproduce-locked, with this make's start time.
+reproduce: $(STAMP)
+	@$(PY) -m sarl_lib.runs.lock "$(REPORT)" --what "make reproduce PROFILE=$(PROFILE) REPORT=$(REPORT)" \
+	    -- $(MAKE) --no-print-directory reproduce-locked REPRODUCE_START=$(REPRODUCE_START)
+
 # The run's pybullet floor is timed first, in its own process, briefly again by each notebook's executor before
 # its kernel starts, and again after the last notebook (the lowest counts); the notebooks count the rollouts
 # they simulate into the run's log (sarl_lib/runs/runlog.py); `finish` turns them into floor_ratio.
-reproduce: $(STAMP)
+.PHONY: reproduce-locked
+reproduce-locked: $(STAMP)
 	@mkdir -p $(REPORT)/logs && rm -rf $(REPORT)/logs/.status
 	@$(PY) -m sarl_lib.runs.floor start $(REPORT)/logs/rollouts.jsonl
 	@SARL_ROLLOUT_LOG=$(abspath $(REPORT))/logs/rollouts.jsonl $(MAKE) --no-print-directory -j$(JOBS) reproduce-notebooks

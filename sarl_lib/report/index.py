@@ -244,14 +244,15 @@ def render_chapter6(page: Page) -> Block:
 
 
 # -- chapters 1-5 --------------------------------------------------------------------------------------
+def _published(folder: Path, pattern: str) -> list[Path]:
+    """The files of ``folder`` matching ``pattern`` that the page shows: no dot-file (a temporary one)."""
+    return sorted(p for p in folder.glob(pattern) if not p.name.startswith(".")) if folder.is_dir() else []
+
+
 def render_chapters(page: Page) -> Block:
     caps, folder = prose.captions(), page.report / "figures"
-    names = {p.stem for p in folder.glob("*.png")} if folder.exists() else set()
-    tables = (
-        {p.stem: p for p in (page.report / "tables").glob("*.csv")}
-        if (page.report / "tables").exists()
-        else {}
-    )
+    names = {p.stem for p in _published(folder, "*.png")}
+    tables = {p.stem: p for p in _published(page.report / "tables", "*.csv")}
     children = []
     for ch in range(1, 6):
         figs = sorted((n for n in names if figure_chapter(n)[0] == ch), key=figure_chapter)
@@ -306,7 +307,7 @@ def render_decisions(page: Page) -> Block:
 
 def _provenance_rows(report: Path):
     rows = []
-    for path in sorted(report.glob("**/*.provenance.json")):
+    for path in _published(report, "**/*.provenance.json"):
         try:
             rec = json.loads(path.read_text())
         except (OSError, ValueError):

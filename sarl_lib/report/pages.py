@@ -1,7 +1,8 @@
 """The executed notebooks of ``report/`` as HTML pages (nbconvert), for the links of the index page.
 
 ``report/<stem>.ipynb`` becomes ``report/notebooks/<stem>.html``; a page is rebuilt only when its notebook is
-newer. Pages of a run with a profile other than ``full`` carry the same banner as the index.
+newer. Only the runs' own notebooks get a page (:func:`sarl_lib.runs.params.executed`), and the folder keeps
+no other page. Pages of a run with a profile other than ``full`` carry the same banner as the index.
 """
 
 from __future__ import annotations
@@ -9,17 +10,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from sarl_lib import files
+from sarl_lib.runs import params
 
 FOLDER = "notebooks"
 
 
 def notebooks(report: Path) -> list[Path]:
-    """The executed notebooks under ``report`` (not the resolved parameters), sorted."""
-    return sorted(
-        p
-        for p in report.glob("**/*.ipynb")
-        if not {"params", FOLDER, ".ipynb_checkpoints"} & set(p.relative_to(report).parts)
-    )
+    """The executed notebooks of ``report``, sorted: the runs' targets, no temporary or failed one."""
+    return params.executed(report)
 
 
 def page_path(report: Path, notebook: Path) -> Path:
@@ -29,7 +27,9 @@ def page_path(report: Path, notebook: Path) -> Path:
 
 def write_pages(report: Path, banner: str = "") -> dict[str, Path]:
     """Convert every executed notebook whose page is missing or older; ``{notebook stem: page}`` of all.
-    ``banner`` (HTML) is put at the top of each page's body."""
+
+    ``banner`` (HTML) is put at the top of each page's body. Any other page in the folder (of a notebook
+    that is gone, or of a temporary one) is removed."""
     out = {}
     for nb in notebooks(report):
         page = page_path(report, nb)
@@ -37,6 +37,10 @@ def write_pages(report: Path, banner: str = "") -> dict[str, Path]:
         if not page.exists() or page.stat().st_mtime < nb.stat().st_mtime:
             files.atomic_write(page, _convert(nb, banner))
         out[stem] = page
+    folder, kept = report / FOLDER, set(out.values())
+    for stray in sorted(folder.rglob("*.html")) if folder.is_dir() else ():
+        if stray not in kept:
+            stray.unlink(missing_ok=True)
     return out
 
 

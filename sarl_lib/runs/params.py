@@ -97,6 +97,15 @@ def run_for(params_file: Path | str, params_dir: Path | None = None) -> Run:
     return Run(params_file.parent.name, params_file.stem, params_file)
 
 
+def executed(report: Path | None = None, params_dir: Path | None = None) -> list[Path]:
+    """The executed notebooks of ``report``: ``<report>/<stem>.ipynb`` of each run, those that exist.
+
+    Sorted by stem. Only these are counted and published: a temporary, failed or stray notebook in the
+    folder is not (the executor's temporary and failed notebooks are never named ``<stem>.ipynb``)."""
+    report = Path(report or paths.report_dir())
+    return [nb for run in runs(params_dir) if (nb := report / f"{run.stem}.ipynb").is_file()]
+
+
 def profiles(params_dir: Path | None = None) -> list[str]:
     """Names of the profiles, from ``params/profiles/*.yaml``."""
     return sorted(p.stem for p in (Path(params_dir or paths.PARAMS) / "profiles").glob("*.yaml"))

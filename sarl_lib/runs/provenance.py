@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from sarl_lib import boxqp, files, paths
-from sarl_lib.runs import runlog
+from sarl_lib.runs import params, runlog
 
 #: Distributions whose versions are recorded.
 PACKAGES = ("numpy", "scipy", "cvxpy", "pybullet", "matplotlib", "pandas", "papermill", "joblib", "dask")
@@ -139,10 +139,11 @@ def record_reproduce(started: float, profile: str, report: Path | None = None) -
 
     Appended as one JSON line to ``report/logs/reproduce.jsonl`` (every run, so a cold full run's time is kept
     after later no-change runs; the file is rewritten whole by :func:`sarl_lib.files.atomic_write`, so a full
-    disk leaves no half line) and written as ``report/reproduce.provenance.json`` (the latest).
+    disk leaves no half line) and written as ``report/reproduce.provenance.json`` (the latest). The notebooks
+    counted are the runs' targets (:func:`sarl_lib.runs.params.executed`).
     """
     report = Path(report or paths.report_dir())
-    notebooks = sorted(p for p in report.glob("**/*.ipynb") if "params" not in p.relative_to(report).parts)
+    notebooks = params.executed(report)
     rebuilt = [p for p in notebooks if p.stat().st_mtime >= started - 1.0]
     computed = cached = 0
     for nb in rebuilt:
