@@ -156,8 +156,10 @@ PNG = "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8BQDwAEhQGAh
 
 
 def test_a_notebook_page_keeps_its_prose_tables_and_figures_and_runs_nothing(tmp_path):
-    _notebook(tmp_path / "ch9_test.ipynb")
-    page = pages.write_pages(tmp_path, banner="<div class='banner'>tiny</div>")["ch9_test"].read_text()
+    # a run's own stem: only the runs' notebooks get a page (runs.params.executed)
+    _notebook(tmp_path / "ch1_introduction.ipynb")
+    written = pages.write_pages(tmp_path, banner="<div class='banner'>tiny</div>")
+    page = written["ch1_introduction"].read_text()
     body = page[page.index("<body") :]
     parsed = Parsed(body)
     tags = [t for t, _ in parsed.tags]
