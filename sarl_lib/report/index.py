@@ -26,7 +26,7 @@ from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
 from sarl_lib.report.tables import FLAG, all_flagged, reproduced_column, results_table, table_caption
-from sarl_lib.runs import params, provenance, ratings_stamp
+from sarl_lib.runs import params, provenance, ratings_stamp, runlog
 from sarl_lib.thesis import SECTIONS
 
 CHAPTER_TITLES = {
@@ -132,7 +132,7 @@ def short_measure(measure: str) -> str:
 def summary_facts(page: Page) -> dict[str, Any]:
     """The numbers of the summary: verdict counts, flagged cells, profile, trials, wall time, commit."""
     flags = all_flagged(page.records, page.thesis)
-    runs = provenance.reproduce_runs(page.report)
+    runs = runlog.reproduce_runs(page.report)
     state = provenance.git_state()
     trials = {
         r["table"].replace("table-", "Table "): "/".join(
@@ -353,7 +353,7 @@ def render_sessions(report: Path) -> Markup:
 
 def render_provenance(page: Page) -> Block:
     body = []
-    runs = provenance.reproduce_runs(page.report)
+    runs = runlog.reproduce_runs(page.report)
     if runs:
         keys = (
             "started_at",

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
-from sarl_lib.runs import provenance
+from sarl_lib.runs import runlog
 
 #: CPU-seconds per trial-update without a measured run: the ``full`` profile's 11,221 trial-updates took
 #: 969-1,158 s cold on 2 cores (docs/performance.md, "Whole runs").
@@ -143,7 +143,7 @@ def estimate(
     cores = cores or os.cpu_count() or 1
     work, counted, per_worker = trial_updates(resolved[profile], cores)
     by_profile = {name: trial_updates(found, cores)[0] for name, found in resolved.items()}
-    cost, basis = cost_per_trial_update(provenance.reproduce_runs(report), by_profile, cores)
+    cost, basis = cost_per_trial_update(runlog.reproduce_runs(report), by_profile, cores)
     return Estimate(profile, work, counted, cost, basis, work * cost / 3600, per_worker * cost / 3600)
 
 

@@ -182,19 +182,5 @@ def floor_fields(report: Path, started: float, wall_time_s: float) -> dict[str, 
     return runlog.run_summary(Path(report) / "logs" / "rollouts.jsonl", started, wall_time_s)
 
 
-def reproduce_runs(report: Path | None = None) -> list[dict[str, Any]]:
-    """Every recorded ``make reproduce`` (``report/logs/reproduce.jsonl``), oldest first."""
-    path = Path(report or paths.report_dir()) / "logs" / "reproduce.jsonl"
-    if not path.exists():
-        return []
-    out = []
-    for line in path.read_text().splitlines():
-        try:
-            out.append(json.loads(line))
-        except ValueError:
-            continue
-    return out
-
-
 if __name__ == "__main__":  # pragma: no cover - handy for a look
     json.dump(collect(), sys.stdout, indent=2)

@@ -35,8 +35,9 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import Any
 
-from sarl_lib import files
+from sarl_lib import files, paths
 from sarl_lib.sim import arm
 
 LOG_ENV = "SARL_ROLLOUT_LOG"
@@ -167,3 +168,17 @@ def run_summary(path, started, wall_time_s):
         "floor_s": round(floor_s, 3),
         "floor_ratio": round(wall_time_s / floor_s, 3) if floor_s > 0 else None,
     }
+
+
+def reproduce_runs(report: Path | None = None) -> list[dict[str, Any]]:
+    """Every recorded ``make reproduce`` (``report/logs/reproduce.jsonl``), oldest first."""
+    path = Path(report or paths.report_dir()) / "logs" / "reproduce.jsonl"
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except ValueError:
+            continue
+    return out
