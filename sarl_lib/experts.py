@@ -7,11 +7,22 @@
   return, with human-sized judgement noise. Results that use it are labelled simulated.
 * :class:`ReplayExpert` -- the ratings of a recorded session, in order.
 
-All experts share one method, ``rate(query, *, rng) -> float``.
+All experts share one method, ``rate(query, *, rng) -> float``; for a comparison query (``query.kind ==
+"comparison"``: is rollout A, ``query.traj``, or B, ``query.other_traj``, better -- in ``query.segment`` or
+whole) they answer ``compare(query, *, rng) -> "a" | "b" | "tie"``.
+
+Comparison noise. A comparison is answered from the noisy difference d = R(A) - R(B) + sigma_c z, z ~ N(0,
+1): "tie" when |d| < ``tie_threshold``, else "a" if d > 0, "b" if d < 0. The default sigma_c = sqrt(2) times
+the rating noise's standard deviation (``sigma`` for Gaussian noise, ``sigma / sqrt(12)`` for the uniform
+one) gives a comparison exactly the noise of the difference of two independent ratings, so a comparison and
+a rating of the same expert carry the same information about R: what chapter 9 compares is then the query
+type, not two experts of different skill. A segment that carries no objective is rated exactly 0 with no
+noise; two such segments are compared exactly, as "tie".
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal, Sequence
 
@@ -34,15 +45,52 @@ class ExpertConfig:
         ``sigma * U(0, 1)`` -- biased, mean sigma/2 -- which is what the original code's viapoint
         single-GP expert used (facts §2.3, §9.2 item 5), while the thesis text says zero-mean Gaussian.
     noise : "gaussian" or "uniform".
+    sigma_c : probit noise std of a comparison (module docstring), on the rating's scale; None: sqrt(2) x
+        the rating noise's std (:meth:`comparison_noise`).
+    tie_threshold : a comparison whose noisy difference is below this in magnitude is answered "tie";
+        0 (the default) never ties, except on segments without an objective.
     """
 
     kind: Literal["computer", "simulated_human"] = "computer"
     sigma: float = 0.004
     noise: Noise = "gaussian"
+    # options added after sessions were recorded (config.added): their defaults leave ratings unchanged
+    sigma_c: float | None = config.added(None)
+    tie_threshold: float = config.added(0.0)
 
     def __post_init__(self) -> None:
         config.check_literals(self)
         config.check_real("ExpertConfig.sigma", self.sigma, 0.0)
+        if self.sigma_c is not None:
+            config.check_real("ExpertConfig.sigma_c", self.sigma_c, 0.0)
+        config.check_real("ExpertConfig.tie_threshold", self.tie_threshold, 0.0)
+
+    def comparison_noise(self) -> float:
+        """sigma_c: the configured one, or sqrt(2) x the rating noise's std (module docstring)."""
+        if self.sigma_c is not None:
+            return float(self.sigma_c)
+        std = self.sigma / math.sqrt(12.0) if self.noise == "uniform" else self.sigma
+        return math.sqrt(2.0) * std
+
+
+Answer = Literal["a", "b", "tie"]
+#: The answers of a comparison query, in the order the models code them (+1, -1, 0).
+ANSWERS: tuple[str, ...] = ("a", "b", "tie")
+
+
+def check_answer(answer) -> str:
+    """``answer`` if it is one of :data:`ANSWERS`; ``ValueError`` naming it otherwise."""
+    if not isinstance(answer, str) or answer not in ANSWERS:
+        raise ValueError(f"a comparison answer must be one of 'a', 'b', 'tie'; got {answer!r}")
+    return answer
+
+
+def _judge(diff: float, noise_std: float, tie_threshold: float, *, rng: np.random.Generator) -> str:
+    """The answer of a noisy difference R(A) - R(B) (module docstring); draws one normal from ``rng``."""
+    d = diff + noise_std * float(rng.standard_normal())
+    if abs(d) < tie_threshold:
+        return "tie"
+    return "a" if d > 0 else "b"
 
 
 def objective_segments(task: tasks.TaskConfig) -> tuple[int, ...]:
@@ -96,6 +144,22 @@ class ComputerExpert:
             value += self.noise(rng=rng)
         return value
 
+    def compare(self, query, *, rng: np.random.Generator) -> str:
+        """The answer ("a", "b" or "tie") to a comparison query: true (segment) returns, probit noise.
+
+        See the module docstring.
+        """
+        if query.segment is None:
+            diff = float(
+                tasks.true_return(query.traj, self.task) - tasks.true_return(query.other_traj, self.task)
+            )
+        elif query.segment in objective_segments(self.task):
+            a = tasks.true_segment_returns(query.traj, self.task)[query.segment]
+            diff = float(a - tasks.true_segment_returns(query.other_traj, self.task)[query.segment])
+        else:
+            return "tie"
+        return _judge(diff, self.cfg.comparison_noise(), self.cfg.tie_threshold, rng=rng)
+
 
 @dataclass
 class ReplayExpert:
@@ -106,11 +170,18 @@ class ReplayExpert:
     asks differently is refused instead of silently answered with the wrong ratings.
     """
 
-    ratings: Sequence[float]
+    ratings: Sequence[float | str]
     queries: Sequence[dict] | None = None
     position: int = 0
 
     def rate(self, query, *, rng: np.random.Generator | None = None) -> float:
+        return float(self._next(query))
+
+    def compare(self, query, *, rng: np.random.Generator | None = None) -> str:
+        """The recorded answer ("a", "b" or "tie") of a comparison query."""
+        return check_answer(self._next(query))
+
+    def _next(self, query):
         if self.position >= len(self.ratings):
             raise ValueError(
                 f"the recorded session has {len(self.ratings)} ratings but the learner asked query "
@@ -121,7 +192,7 @@ class ReplayExpert:
                 f"replay mismatch at rating {self.position}: the learner asked {query.describe()}, "
                 f"the session recorded {dict(self.queries[self.position])}"
             )
-        value = float(self.ratings[self.position])
+        value = self.ratings[self.position]
         self.position += 1
         return value
 
@@ -150,14 +221,31 @@ class SimulatedHumanExpert:
     scale: float = 0.15
 
     def rate(self, query, *, rng: np.random.Generator) -> float:
-        if query.segment is None:
-            value = float(tasks.true_return(query.traj, self.task))
-        elif query.segment in objective_segments(self.task):
-            value = float(tasks.true_segment_returns(query.traj, self.task)[query.segment])
-        else:
+        score = self._score(query.traj, query.segment)
+        if score is None:
             return 0.0
-        score = 10.0 * np.exp(-np.sqrt(max(-value, 0.0)) / self.scale)
         return float(np.clip(np.round(score + self.cfg.sigma * rng.standard_normal(), 1), 0.0, 10.0))
+
+    def compare(self, query, *, rng: np.random.Generator) -> str:
+        """The answer ("a", "b" or "tie"): the difference of the two (unrounded) scores plus judgement noise.
+
+        Noise std sigma_c on the 0-10 scale (default sqrt(2) ``cfg.sigma``, the difference of two
+        ratings' noise), ties below ``cfg.tie_threshold``; segments without an objective tie. Simulated.
+        """
+        a, b = self._score(query.traj, query.segment), self._score(query.other_traj, query.segment)
+        if a is None:
+            return "tie"
+        return _judge(a - b, self.cfg.comparison_noise(), self.cfg.tie_threshold, rng=rng)
+
+    def _score(self, traj: np.ndarray, segment: int | None) -> float | None:
+        """The noiseless 0-10 score of ``traj`` (or its segment); None for a segment without an objective."""
+        if segment is None:
+            value = float(tasks.true_return(traj, self.task))
+        elif segment in objective_segments(self.task):
+            value = float(tasks.true_segment_returns(traj, self.task)[segment])
+        else:
+            return None
+        return float(10.0 * np.exp(-np.sqrt(max(-value, 0.0)) / self.scale))
 
 
 def make_expert(task: tasks.TaskConfig, cfg: ExpertConfig):

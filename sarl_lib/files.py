@@ -21,6 +21,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from sarl_lib import config
+
 
 class DiskFullError(OSError):
     """The disk or quota was full while writing the named file.
@@ -162,15 +164,27 @@ def _fsync_file(name: Path) -> None:
         os.close(fd)
 
 
+def _same(value: Any, default: Any) -> bool:
+    """Whether a field's value is its default (same type and value; arrays are never a default)."""
+    return type(value) is type(default) and not isinstance(value, np.ndarray) and value == default
+
+
 def plain(value: Any, *, nan: Any = "keep") -> Any:
     """``value`` converted to JSON types, recursively.
 
     Dataclasses (their fields) and mappings become dicts, tuples and arrays lists, numpy scalars Python
-    numbers, Paths strings. ``nan="none"`` turns NaN and infinities into ``None`` (strict JSON); by default
+    numbers, Paths strings. A dataclass field added after records were written (``config.added``) is left
+    out while it holds its neutral default, as :func:`sarl_lib.config.to_dict` does, so the JSON of an
+    old record keeps its bytes.
+    ``nan="none"`` turns NaN and infinities into ``None`` (strict JSON); by default
     they stay floats (Python's json writes them as NaN/Infinity).
     """
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
+        value = {
+            f.name: getattr(value, f.name)
+            for f in dataclasses.fields(value)
+            if not (f.metadata.get(config.ADDED) and _same(getattr(value, f.name), f.default))
+        }
     if isinstance(value, dict):
         return {str(k): plain(v, nan=nan) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

@@ -19,13 +19,14 @@ The simulator is passed in (``Learner(cfg, simulate=...)``); the default one run
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Callable, Generator, Literal
+from typing import Any, Generator
 
 import numpy as np
 
-from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks, threads
-from sarl_lib.epd import expected_policy_divergence
+from sarl_lib import dmp, pibb, queries, reward_models, seeding, tasks, threads
+from sarl_lib.epd import expected_comparison_divergence, expected_policy_divergence
+from sarl_lib.learner_config import LearnerConfig, Simulator
+from sarl_lib.queries import Query, check_rating
 from sarl_lib.records import (
     AcquisitionPass,
     RatedQuery,
@@ -35,124 +36,7 @@ from sarl_lib.records import (
     UpdateRecord,
     Validation,
 )
-from sarl_lib.sim import Arm, ArmConfig
-
-#: A simulator: DMP parameters ``thetas (n, 2, n_basis)`` and the config -> tool trajectories ``(n, 800, 2)``.
-Simulator = Callable[[np.ndarray, "LearnerConfig"], np.ndarray]
-
-
-@dataclass(frozen=True, kw_only=True)
-class LearnerConfig:
-    """Everything that decides a learning run.
-
-    Attributes
-    ----------
-    task : the task and its objective weights (thesis 6-1-1).
-    reward : "single" (Alg. 2 with the grouped-feature GP, thesis 5-1), "multi" (Alg. 3, one GP per
-        segment, thesis 5-2) or "true" (PI^BB on the hand-coded return: the thesis's RL baseline).
-    variance_features : add each segment's variance of x and y to the features (thesis 6-5).
-    tol : EPD threshold lambda_a (Alg. 2/3 line 12).
-    n_initial : initial demonstrations D_0, rated whole (single) or per segment (multi).
-    gp_method, gp_restarts : hyperparameter search (see :func:`sarl_lib.gp_search.fit`).
-    gp_max_iter : iterations per start of the search (None: :func:`sarl_lib.gp_search.fit`'s default).
-    gp_max_evals : likelihood evaluations per start of the search (None: no cap; the original capped its
-        searches at 100, facts §6.3).
-    seed : the trial's seed; spawned into named streams (:mod:`sarl_lib.seeding`).
-    acquisition : how the query loop picks a rollout (segment) of the batch: "epd" (thesis 4-4-1 / 5-3, while
-        the largest value exceeds ``tol``), or, as baselines with a budget of ``queries_per_update`` queries
-        per update (stochastically rounded from the ``acquisition`` stream), "random" (uniform over the
-        unrated rollouts / segments) or "max_variance" (largest predictive std, uncertainty sampling).
-    queries_per_update : the budget of "random" and "max_variance" (match it to EPD's mean count).
-    random_segment_fraction : each pass of the query loop asks, with this probability (``acquisition``
-        stream), a uniformly drawn unrated rollout segment of the batch instead (thesis 7-3, "random segment
-        queries", like exploration noise); 0 leaves the loop as the thesis's.
-    segment_weights : one weight per segment multiplying the acquisition values before the arg max and the
-        threshold (thesis 7-3, "expert-weighted segments"; :func:`sarl_lib.experts.objective_weights`), or
-        None.
-    """
-
-    task: tasks.TaskConfig = tasks.TaskConfig(task="viapoint")
-    reward: Literal["single", "multi", "true"] = "single"
-    variance_features: bool = False
-    tol: float = 0.1
-    n_initial: int = 8
-    pibb: pibb.PIBBConfig = pibb.PIBBConfig()
-    dmp: dmp.DMPConfig = dmp.DMPConfig()
-    arm: ArmConfig = ArmConfig()
-    gp_method: reward_models.GPMethod = "trust-region-cvxpy"
-    gp_restarts: int = 0
-    seed: int = 0
-    # options added after sessions were recorded: their defaults are the thesis's loop (config.added)
-    gp_max_iter: int | None = config.added(None)
-    gp_max_evals: int | None = config.added(None)
-    acquisition: Literal["epd", "random", "max_variance"] = config.added("epd")
-    queries_per_update: float = config.added(1.0)
-    random_segment_fraction: float = config.added(0.0)
-    segment_weights: tuple[float, ...] | None = config.added(None)
-
-    def __post_init__(self) -> None:
-        config.check_literals(self)
-        config.check_real("LearnerConfig.tol", self.tol, 0.0)
-        config.check_int("LearnerConfig.n_initial", self.n_initial, 2)  # a GP needs data
-        config.check_int("LearnerConfig.gp_restarts", self.gp_restarts, 0)
-        if self.gp_max_iter is not None:
-            config.check_int("LearnerConfig.gp_max_iter", self.gp_max_iter, 1)
-        if self.gp_max_evals is not None:
-            config.check_int("LearnerConfig.gp_max_evals", self.gp_max_evals, 2)
-        config.check_int("LearnerConfig.seed", self.seed, 0)
-        config.check_real("LearnerConfig.queries_per_update", self.queries_per_update, 0.0)
-        config.check_real("LearnerConfig.random_segment_fraction", self.random_segment_fraction, 0.0, 1.0)
-        if self.segment_weights is not None:
-            n = tasks.N_SEGMENTS if self.reward == "multi" else 1
-            weights = tuple(
-                config.check_real(f"LearnerConfig.segment_weights[{i}]", w, 0.0, low_open=True)
-                for i, w in enumerate(self.segment_weights)
-            )
-            if len(weights) != n:
-                raise ValueError(
-                    f"LearnerConfig.segment_weights needs {n} weight(s) for reward={self.reward!r}; "
-                    f"got {self.segment_weights!r}"
-                )
-            object.__setattr__(self, "segment_weights", weights)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The config as plain JSON types (:func:`sarl_lib.config.to_dict`)."""
-        return config.to_dict(self)
-
-    @staticmethod
-    def from_dict(data: dict[str, Any]) -> "LearnerConfig":
-        """The config of a stored dict, strictly (:func:`sarl_lib.config.from_dict`)."""
-        return config.from_dict(LearnerConfig, data)
-
-
-@dataclass(frozen=True)
-class Query:
-    """A question for the expert: rate rollout ``rollout_id`` (whole, or only ``segment``).
-
-    Attributes
-    ----------
-    index : 0-based number of the query in the session.
-    rollout_id : id of the rollout (every simulated exploration rollout gets the next id).
-    segment : 0-based segment to rate, or None for the whole trajectory.
-    iteration : 0 for the initial demonstrations, k + 1 for a query during policy update k.
-    traj : ndarray (800, 2), tool positions.
-    """
-
-    index: int
-    rollout_id: int
-    segment: int | None
-    iteration: int
-    traj: np.ndarray = field(repr=False, compare=False)
-
-    def describe(self) -> dict[str, Any]:
-        """The query as the session file's dict: query, rollout, segment, iteration."""
-        return {
-            "query": self.index,
-            "rollout": self.rollout_id,
-            "segment": self.segment,
-            "iteration": self.iteration,
-        }
-
+from sarl_lib.sim import Arm
 
 _ARMS: dict = {}
 
@@ -201,6 +85,7 @@ class Learner:
         self._updates: list[UpdateRecord] = []
         self._search_stops: list[str] = []
         self._rated_keys: set[tuple[int, int | None]] = set()
+        self._compared_keys: set[tuple[int, int, int | None]] = set()
         self._n_asked = 0
         self._batch: tuple[int, ...] = ()
         self._pending: Query | None = None
@@ -255,14 +140,18 @@ class Learner:
         """The pending query, or None when learning is done (idempotent)."""
         return self._pending
 
-    def tell(self, rating: float, query_index: int | None = None) -> None:
+    def tell(self, answer: float | str, query_index: int | None = None) -> None:
         """Answer the pending query; run the loop to the next one.
+
+        ``answer`` is a rating (a finite number) for a rating query, "a", "b" or "tie" for a comparison
+        (:attr:`Query.kind`). Logged as ``{"event": "tell", "query", "rating"}`` or ``{"event": "tell",
+        "query", "answer"}``.
 
         Raises
         ------
         ValueError
-            if nothing is pending, ``query_index`` is not the pending query's index, or ``rating`` is not
-            a finite number. The learner's state is unchanged when it raises.
+            if nothing is pending, ``query_index`` is not the pending query's index, or ``answer`` is not
+            an answer of the pending query's kind. The learner's state is unchanged when it raises.
         """
         if self._pending is None:
             raise ValueError("no query is pending: learning is done" if self._done else "no query is pending")
@@ -270,9 +159,13 @@ class Learner:
             raise ValueError(
                 f"rating answers query {query_index}, but the pending query is {self._pending.index}"
             )
-        rating = _check_rating(rating)
-        self.events.append({"event": "tell", "query": self._pending.index, "rating": rating})
-        self._advance(rating)
+        if self._pending.kind == "comparison":
+            answer = queries.check_answer(answer)
+            self.events.append({"event": "tell", "query": self._pending.index, "answer": answer})
+        else:
+            answer = check_rating(answer)
+            self.events.append({"event": "tell", "query": self._pending.index, "rating": answer})
+        self._advance(answer)
 
     def volunteer(self, rollout_id: int, segment: int | None, rating: float) -> None:
         """Add a rating the expert volunteers, outside the acquisition function.
@@ -301,7 +194,9 @@ class Learner:
             raise ValueError(f"segment {segment!r} cannot be rated by the {self.cfg.reward} model")
         if (rollout_id, segment) in self._rated_keys:
             raise ValueError(f"rollout {rollout_id}, segment {segment} is rated already")
-        rating = _check_rating(rating)
+        if self.cfg.feedback == "comparisons":
+            raise ValueError("a learner with feedback='comparisons' takes no ratings")
+        rating = check_rating(rating)
         self.events.append(
             {
                 "event": "volunteer",
@@ -340,7 +235,7 @@ class Learner:
             raise ValueError(f"replay: volunteered rating(s) for queries never asked: {extra}")
         return learner
 
-    def _advance(self, rating: float | None) -> None:
+    def _advance(self, rating: float | str | None) -> None:
         # One BLAS thread: the hyperparameter search amplifies last-bit differences between thread
         # counts, and a session must replay identically whichever driver runs it.
         try:
@@ -373,14 +268,24 @@ class Learner:
             self._batch = ()
         self._validate(cfg.pibb.n_updates)
 
-    def _initial_demonstrations(self) -> Generator[Query, float, None]:
-        """D_0: ``n_initial`` rollouts at theta_0 (first exploration std), all rated."""
+    def _initial_demonstrations(self) -> Generator[Query, float | str, None]:
+        """D_0: ``n_initial`` rollouts at theta_0 (first exploration std), all rated (or compared in a chain).
+
+        With feedback "comparisons" each pair of :func:`sarl_lib.queries.chain_pairs` is compared, whole
+        (single GP) or segment by segment (multi GP); otherwise every demonstration is rated.
+        """
         demos = self._sample(self.cfg.n_initial, pibb.exploration_std(self.cfg.pibb, 0))
         segments = [None] if self.cfg.reward == "single" else list(range(tasks.N_SEGMENTS))
-        for rollout in demos:
-            for segment in segments:
-                rating = yield self._query(rollout, segment, 0)
-                self._add(rollout, segment, rating, 0, None, "initial")
+        if self.cfg.feedback == "comparisons":
+            for i, j in queries.chain_pairs(len(demos)):
+                for segment in segments:
+                    answer = yield self._query(demos[i], segment, 0, demos[j])
+                    self._add_comparison(demos[i], demos[j], segment, answer, 0, None, "initial")
+        else:
+            for rollout in demos:
+                for segment in segments:
+                    rating = yield self._query(rollout, segment, 0)
+                    self._add(rollout, segment, rating, 0, None, "initial")
         self.model = self._refit(None)
 
     def _nominee_loop(
@@ -392,6 +297,9 @@ class Learner:
         or a random segment: :class:`LearnerConfig`).
         """
         trajs = np.stack([r.traj for r in batch])
+        if self.cfg.feedback != "ratings":
+            yield from self._choice_loop(batch, trajs, k, passes)
+            return
         budget = None if self.cfg.acquisition == "epd" else self._budget()
         while True:
             done = self._pass(batch, trajs, budget, passes)
@@ -405,6 +313,48 @@ class Learner:
             self._add(
                 batch[j], segment, rating, k + 1, value, "acquisition" if value is not None else "random"
             )
+            self.model = self._refit(segment)
+
+    def _choice_loop(
+        self, batch: list[Rollout], trajs: np.ndarray, k: int, passes: list[AcquisitionPass]
+    ) -> Generator[Query, float | str, None]:
+        """The query loop of feedback "comparisons" / "mixed": EPD of ratings and pairs, per unit cost.
+
+        Each pass scores the rating candidates (unless feedback is "comparisons") and the pairs of the batch
+        (:func:`sarl_lib.epd.expected_comparison_divergence`), divides by ``query_cost`` and asks the arg max
+        while it is new and above tol (:func:`sarl_lib.queries.choose`).
+        """
+        cfg = self.cfg
+        cost_r, cost_c = cfg.query_cost if cfg.query_cost is not None else (1.0, 1.0)
+        first, second = queries.batch_pairs(len(batch))
+        segs = [None] if cfg.reward == "single" else list(range(tasks.N_SEGMENTS))
+        while True:
+            pv = expected_comparison_divergence(self.model, trajs, cfg.pibb.h) / cost_c
+            if cfg.feedback == "comparisons":
+                u = np.full((len(batch), len(segs)), np.nan)
+            else:
+                u = expected_policy_divergence(self.model, trajs, trajs, cfg.pibb.h) / cost_r
+            rated = np.array([[(r.id, s) in self._rated_keys for s in segs] for r in batch], bool)
+            compared = np.array(
+                [
+                    [_pair_key(batch[a], batch[b], s) in self._compared_keys for s in segs]
+                    for a, b in zip(first, second)
+                ],
+                bool,
+            ).reshape(len(first), len(segs))
+            done = queries.choose(u, pv, rated, compared, cfg.tol, self._n_asked)
+            passes.append(done)
+            if done.query is None:
+                return
+            j, s = done.nominee
+            segment = segs[s]
+            if done.kind == "rating":
+                rating = yield self._query(batch[j], segment, k + 1)
+                self._add(batch[j], segment, rating, k + 1, float(u[j, s]), "acquisition")
+            else:
+                a, b = batch[first[j]], batch[second[j]]
+                answer = yield self._query(a, segment, k + 1, b)
+                self._add_comparison(a, b, segment, answer, k + 1, float(pv[j, s]), "acquisition")
             self.model = self._refit(segment)
 
     def _pass(
@@ -527,9 +477,42 @@ class Learner:
         self.rollouts.update((r.id, r) for r in out)
         return out
 
-    def _query(self, rollout: Rollout, segment: int | None, iteration: int) -> Query:
+    def _query(
+        self, rollout: Rollout, segment: int | None, iteration: int, other: Rollout | None = None
+    ) -> Query:
         self._n_asked += 1
-        return Query(self._n_asked - 1, rollout.id, segment, iteration, rollout.traj)
+        if other is None:
+            return Query(self._n_asked - 1, rollout.id, segment, iteration, rollout.traj)
+        return Query(
+            self._n_asked - 1,
+            rollout.id,
+            segment,
+            iteration,
+            rollout.traj,
+            "comparison",
+            other.id,
+            other.traj,
+        )
+
+    def _add_comparison(
+        self, a: Rollout, b: Rollout, segment, answer: str, iteration: int, value, source: Source
+    ) -> None:
+        self.model = self.model.add_comparison(a.traj, b.traj, answer, segment)
+        self._queries.append(
+            RatedQuery(
+                self._n_asked - 1,
+                a.id,
+                segment,
+                iteration,
+                math.nan,
+                value,
+                source,
+                "comparison",
+                b.id,
+                answer,
+            )
+        )
+        self._compared_keys.add(_pair_key(a, b, segment))
 
     def _add(
         self, rollout: Rollout, segment, rating: float, iteration: int, value: float | None, source: Source
@@ -574,19 +557,21 @@ class Learner:
         )
 
 
-def _check_rating(rating: Any) -> float:
-    """``rating`` as a float; ``ValueError`` unless it is a finite number."""
-    if isinstance(rating, bool) or not isinstance(rating, (int, float, np.floating, np.integer)):
-        raise ValueError(f"a rating must be a number; got {rating!r}")
-    if not math.isfinite(float(rating)):
-        raise ValueError(f"a rating must be finite; got {rating!r}")
-    return float(rating)
+def _pair_key(a: Rollout, b: Rollout, segment: int | None) -> tuple[int, int, int | None]:
+    """The key of a compared pair: the two ids in ascending order and the segment."""
+    return min(a.id, b.id), max(a.id, b.id), segment
 
 
 def run_trial(cfg: LearnerConfig, expert, *, simulate: Simulator | None = None) -> TrialResult:
-    """One run, an expert answering every query (``expert.rate(query, rng=...)``)."""
+    """One run, an expert answering every query.
+
+    ``expert.rate(query, rng=...)`` for a rating query, ``expert.compare(query, rng=...)`` for a comparison.
+    """
     learner = Learner(cfg, simulate=simulate)
     rng = seeding.stream(cfg.seed, "expert")
     while (query := learner.ask()) is not None:
-        learner.tell(expert.rate(query, rng=rng))
+        if query.kind == "comparison":
+            learner.tell(expert.compare(query, rng=rng))
+        else:
+            learner.tell(expert.rate(query, rng=rng))
     return TrialResult.from_learner(learner)

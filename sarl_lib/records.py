@@ -33,6 +33,8 @@ from sarl_lib.tasks import viaplane_sse, viapoint_distance
 #: How a rated rollout (segment) was chosen: an initial demonstration (D_0), the arg max of the
 #: acquisition function, a random draw from the batch, or a rating the expert volunteered.
 Source = Literal["initial", "acquisition", "random", "volunteered"]
+#: What a query asks: a rating (0-10, of a rollout or segment) or a comparison of two rollouts (segments).
+QueryKind = Literal["rating", "comparison"]
 #: What a pass of the query loop did with its arg max.
 Decision = Literal["asked", "below threshold", "already rated", "random", "budget spent"]
 
@@ -61,8 +63,11 @@ class RatedQuery:
     iteration : 0 for the initial demonstrations, k + 1 for a rating during policy update k.
     rating : the expert's value.
     value : the acquisition value (EPD, unless the learner was configured otherwise) of the rated rollout
-        (segment) when it was chosen; None for D_0, a random query and a volunteered rating.
+        (segment) when it was chosen; None for D_0, a random query and a volunteered rating. With
+        ``query_cost`` it is the value per unit cost the loop compared.
     source : how it was chosen (:data:`Source`).
+    kind : "rating", or "comparison": then ``rollout`` is A, ``other`` is B, ``answer`` is "a" (A is
+        better), "b" or "tie", and ``rating`` is NaN.
     """
 
     query: int | None
@@ -72,6 +77,14 @@ class RatedQuery:
     rating: float
     value: float | None
     source: Source
+    kind: QueryKind = "rating"
+    other: int | None = None
+    answer: str | None = None
+
+
+def queries_by_kind(queries) -> dict[str, int]:
+    """``{"rating": n, "comparison": m}``: how many of ``queries`` (:class:`RatedQuery`) are of each kind."""
+    return {kind: sum(q.kind == kind for q in queries) for kind in ("rating", "comparison")}
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,12 +101,18 @@ class AcquisitionPass:
     decision : "asked", "below threshold" (line 12: not above lambda_a) or "already rated" (in D); "random"
         (a random segment query, ``random_segment_fraction``) or "budget spent" (the baselines' budget).
     query : index of the query asked (None when the pass asked nothing).
+    pair_values : ndarray (P, S) or None: the acquisition values of the comparison candidates, the pairs
+        (i, j), i < j, of the batch in ``numpy.triu_indices(K, 1)`` order (None without comparisons).
+        With ``query_cost`` both arrays are values per unit cost.
+    kind : "comparison" when the nominee is a pair: then ``nominee`` is (pair index, segment index).
     """
 
     values: np.ndarray
     nominee: tuple[int, int]
     decision: Decision
     query: int | None
+    pair_values: np.ndarray | None = None
+    kind: QueryKind = "rating"
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,6 +195,11 @@ class TrialResult:
     history: tuple[Validation, ...]
     updates: tuple[UpdateRecord, ...] = ()
     model: Any = None
+
+    @property
+    def queries_by_kind(self) -> dict[str, int]:
+        """Queries of each kind, initial ones included (:func:`queries_by_kind`)."""
+        return queries_by_kind(self.queries)
 
     @staticmethod
     def from_learner(learner) -> "TrialResult":
