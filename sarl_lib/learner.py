@@ -210,6 +210,29 @@ class Learner:
             self._add(self.rollouts[rollout_id], segment, rating, pending.iteration, None, "volunteered")
             self.model = self._refit(segment)
 
+    def volunteer_comparison(self, rollout_id: int, other_id: int, segment: int | None, answer: str) -> None:
+        """Add a comparison the expert volunteers (A ``rollout_id``, B ``other_id``), as :meth:`volunteer`.
+
+        Allowed while a query of a policy update is pending and feedback is not "ratings"; checked by
+        :func:`sarl_lib.queries.check_comparison` (unknown rollout, a = b, a segment the model does not
+        have, an answer not "a", "b", "tie": ``ValueError``, state unchanged). Logged as ``{"event":
+        "volunteer", "kind": "comparison", "query", "rollout", "other", "segment", "answer"}``.
+        """
+        pending = self._pending
+        if pending is None or pending.iteration == 0 or self.cfg.feedback == "ratings":
+            raise ValueError(
+                "a comparison can be volunteered only during a policy update, feedback not 'ratings'"
+            )
+        answer = queries.check_comparison(
+            self.rollouts, rollout_id, other_id, segment, self.cfg.reward, answer
+        )
+        event = {"event": "volunteer", "kind": "comparison", "query": pending.index, "rollout": rollout_id}
+        self.events.append(event | {"other": other_id, "segment": segment, "answer": answer})
+        a, b = self.rollouts[rollout_id], self.rollouts[other_id]
+        with threads.one_blas_thread():
+            self._add_comparison(a, b, segment, answer, pending.iteration, None, "volunteered")
+            self.model = self._refit(segment)
+
     @classmethod
     def replay(
         cls, cfg: LearnerConfig, ratings, *, volunteered=(), simulate: Simulator | None = None
@@ -228,7 +251,10 @@ class Learner:
                 raise ValueError(f"replay: {len(ratings)} ratings given but the session ended after {i}")
             while extra and extra[0]["query"] == learner.ask().index:
                 e = extra.pop(0)
-                learner.volunteer(e["rollout"], e["segment"], e["rating"])
+                if e.get("kind") == "comparison":
+                    learner.volunteer_comparison(e["rollout"], e["other"], e["segment"], e["answer"])
+                else:
+                    learner.volunteer(e["rollout"], e["segment"], e["rating"])
             if rating is not None:
                 learner.tell(rating)
         if extra:
@@ -498,20 +524,9 @@ class Learner:
         self, a: Rollout, b: Rollout, segment, answer: str, iteration: int, value, source: Source
     ) -> None:
         self.model = self.model.add_comparison(a.traj, b.traj, answer, segment)
-        self._queries.append(
-            RatedQuery(
-                self._n_asked - 1,
-                a.id,
-                segment,
-                iteration,
-                math.nan,
-                value,
-                source,
-                "comparison",
-                b.id,
-                answer,
-            )
-        )
+        index = None if source == "volunteered" else self._n_asked - 1
+        fields = (index, a.id, segment, iteration, math.nan, value, source, "comparison", b.id, answer)
+        self._queries.append(RatedQuery(*fields))
         self._compared_keys.add(_pair_key(a, b, segment))
 
     def _add(

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from scipy.special import log_ndtr, ndtri
+from scipy.special import erfcx, log_ndtr, ndtri
 
 from sarl_lib import gp
 
@@ -63,8 +63,10 @@ TIE_BAND = float(ndtri(2.0 / 3.0))
 ANSWER_CODES = {"a": 1, "b": -1, "tie": 0}
 RATING = 2
 _LOG_SQRT_2PI = 0.5 * float(np.log(2.0 * np.pi))
-#: Newton on u stops when the objective changes by less than this (relative) and the step is this small.
-NEWTON_TOL, NEWTON_MAX = 1e-13, 100
+#: Newton on u stops when the objective changes by less than NEWTON_TOL (relative; quadratic convergence
+#: puts the next step at rounding level), after NEWTON_MAX steps, or when HALVINGS halvings of a step
+#: cannot keep the objective from falling (by more than NEWTON_TOL: the mode at working precision).
+NEWTON_TOL, NEWTON_MAX, HALVINGS = 1e-13, 100, 20
 
 
 @dataclass(frozen=True)
@@ -161,6 +163,18 @@ def _probit_terms(t: np.ndarray, code: np.ndarray, band: float) -> tuple[np.ndar
 
     r1, xr1, xxr1 = ratio(x1)
     r0, xr0, xxr0 = ratio(x0)
+    # one-sided answers: the inverse Mills ratio phi(x) / Phi(x) = sqrt(2 / pi) / erfcx(-x / sqrt 2), exact in
+    # the far tail, where exp(log phi - log Phi) loses |x|^2 u of its precision
+    one = code != 0
+    if one.any():
+        mills = np.sqrt(2.0 / np.pi) / erfcx(np.where(code == 1, -x1, x0) / np.sqrt(2.0))
+        r1, r0 = (
+            np.where(code == 1, mills, np.where(one, 0.0, r1)),
+            np.where(code == -1, mills, np.where(one, 0.0, r0)),
+        )
+        x1f, x0f = np.where(code == 1, x1, 0.0), np.where(code == -1, x0, 0.0)
+        xr1, xr0 = np.where(one, x1f * r1, xr1), np.where(one, x0f * r0, xr0)
+        xxr1, xxr0 = np.where(one, x1f * x1f * r1, xxr1), np.where(one, x0f * x0f * r0, xxr0)
     p1, p2, p3 = r1 - r0, -xr1 + xr0, (xxr1 - r1) - (xxr0 - r0)
     g1 = p1
     g2 = p2 - p1 * p1
@@ -271,15 +285,15 @@ def laplace(data: PrefData, log_params: np.ndarray, a0: np.ndarray | None = None
         L = _chol_B(Ku, sW)
         b = W * u + terms[1]
         a_new = b - sW * scipy.linalg.cho_solve((L, True), sW * (Ku @ b))
-        step = a_new - a
-        for _ in range(30):
+        step, tol = a_new - a, NEWTON_TOL * max(1.0, abs(psi))
+        for _ in range(HALVINGS):
             psi_new, u_new, terms_new = _psi(a + step, Ku, data, lp)
-            if psi_new >= psi - NEWTON_TOL * max(1.0, abs(psi)) and np.isfinite(psi_new):
+            if np.isfinite(psi_new) and psi_new >= psi - tol:
                 break
             step *= 0.5
-        converged = abs(psi_new - psi) <= NEWTON_TOL * max(1.0, abs(psi)) and float(np.max(np.abs(step))) <= (
-            1e-9 * max(1.0, float(np.max(np.abs(a))))
-        )
+        else:
+            break  # no step gains at working precision: a is the mode
+        converged = abs(psi_new - psi) <= tol
         a, psi, u, terms = a + step, psi_new, u_new, terms_new
         if converged:
             break
@@ -370,7 +384,8 @@ def answer_probabilities(mu: np.ndarray, var: np.ndarray, sp: float, band: float
     scale = np.sqrt(s * s + np.asarray(var, float))
     pa = np.exp(log_ndtr((mu - band * s) / scale))
     pb = np.exp(log_ndtr((-mu - band * s) / scale))
-    return np.stack([pa, pb, np.maximum(1.0 - pa - pb, 0.0)], axis=-1)
+    tie = np.maximum(1.0 - pa - pb, 0.0) if band > 0 else np.zeros(np.shape(pa))
+    return np.stack([pa, pb, tie], axis=-1)
 
 
 def hypothetical_means(st: Laplace, C: np.ndarray, y_c: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -388,16 +403,31 @@ def hypothetical_means(st: Laplace, C: np.ndarray, y_c: np.ndarray, B: np.ndarra
 
 
 def _one_term_mode(mu: np.ndarray, var: np.ndarray, code: int, s: float, band: float) -> np.ndarray:
-    """argmax_d of -(d - mu)^2 / (2 var) + log P(answer ``code`` | d), by Newton (concave), per entry."""
+    """argmax_d of psi(d) = -(d - mu)^2 / (2 var) + log P(answer ``code`` | d), per entry.
+
+    psi is concave, so its derivative psi'(d) = -(d - mu) / var + g(d) falls monotonically and its root
+    lies between mu and mu + var g(mu) (g = d log P / dd is non-increasing). Newton's step is taken inside
+    that bracket and bisection otherwise (a probit much narrower than the prior makes plain Newton
+    oscillate across its edge); the bracket shrinks by the sign of psi' at every step.
+    """
+    codes = np.full(mu.shape, code)
+
+    def slope(x):
+        _, g1, g2, _ = _probit_terms(x / s, codes, band)
+        return -(x - mu) / var + g1 / s, -1.0 / var + g2 / (s * s)
+
+    edge = mu + var * slope(mu)[0]
+    lo, hi = np.minimum(mu, edge), np.maximum(mu, edge)
     d = mu.copy()
-    codes = np.full(d.shape, code)
     for _ in range(NEWTON_MAX):
-        _, g1, g2, _ = _probit_terms(d / s, codes, band)
-        grad = -(d - mu) / var + g1 / s
-        curv = 1.0 / var - g2 / (s * s)  # > 0
-        step = grad / curv
-        d = d + step
-        if float(np.max(np.abs(step) / np.sqrt(var))) <= 1e-12:
+        f1, f2 = slope(d)
+        lo, hi = np.where(f1 > 0, d, lo), np.where(f1 > 0, hi, d)
+        newton = d - f1 / f2
+        inside = (newton >= lo) & (newton <= hi)
+        d_new = np.where(inside, newton, 0.5 * (lo + hi))
+        done = float(np.max(np.abs(d_new - d) / (np.sqrt(var) + s))) <= 1e-12
+        d = d_new
+        if done:
             break
     return d
 

@@ -5,8 +5,8 @@ Newton trust region with cvxpy box steps, or L-BFGS-B), on f = -log q, the negat
 :func:`sarl_lib.pref_gp.evidence`, and its exact gradient. The trust region's curvature is a BFGS matrix,
 not an exact Hessian: the implicit terms make the evidence's Hessian need fourth derivatives of the
 likelihood and one more solve per hyperparameter pair; BFGS updates from the gradients at the accepted
-points (curvature pairs with s'y <= 1e-10 |s| |y| skipped, identity at each start) keep one evaluation per
-point, as the trust region on the LML.
+points (curvature pairs with s'y <= 1e-10 |s| |y| skipped; the identity at each start, scaled by y'y / s'y
+at the first pair, Nocedal & Wright Eq. 6.20) keep one evaluation per point, as the trust region on the LML.
 
 Start and box (:func:`start_and_bounds`) extend :func:`sarl_lib.gp_search.initial_log_params` and
 :class:`sarl_lib.gp_search.Bounds` to the items of the comparisons: s_d is the std of feature d over all
@@ -58,11 +58,11 @@ class _Evidence(gp_search._Objective):
 
     def __init__(self, data: pref_gp.PrefData, callback: Callable | None, max_evals: int | None):
         super().__init__(data.X, data.y, callback, max_evals)
-        self.data, self._a, self._bfgs = data, None, None
+        self.data, self._a, self._bfgs, self._first = data, None, None, True
 
     def new_start(self) -> None:
         super().new_start()
-        self._bfgs = None
+        self._bfgs, self._first = None, True
 
     def _evaluate(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         self._count(x)
@@ -90,6 +90,8 @@ class _Evidence(gp_search._Objective):
             s, y = x - x0, g - g0
             sy = float(s @ y)
             if sy > 1e-10 * np.linalg.norm(s) * np.linalg.norm(y):
+                if self._first:  # scale the identity first (Nocedal & Wright Eq. 6.20)
+                    H, self._first = np.eye(len(x)) * float(y @ y) / sy, False
                 Hs = H @ s
                 H = H - np.outer(Hs, Hs) / float(s @ Hs) + np.outer(y, y) / sy
         self._bfgs = (x, g, H)

@@ -73,6 +73,24 @@ def check_rating(rating: Any) -> float:
     return float(rating)
 
 
+def check_comparison(known, a: Any, b: Any, segment: Any, reward: str, answer: Any) -> str:
+    """``answer`` of a comparison of rollouts ``a`` and ``b`` (ids in ``known``) in ``segment``, checked.
+
+    ``ValueError`` naming the bad value for an unknown rollout, a = b, a segment the ``reward`` model
+    ("single": None only; "multi": 0..3) does not have, or an answer other than "a", "b", "tie".
+    """
+    for name, rollout in (("a", a), ("b", b)):
+        if rollout not in known:
+            raise ValueError(
+                f"unknown rollout {rollout!r} (comparison's {name}); {len(known)} were simulated"
+            )
+    if a == b:
+        raise ValueError(f"a comparison needs two different rollouts; got a = b = {a!r}")
+    if (segment is not None) if reward == "single" else segment not in range(4):
+        raise ValueError(f"segment {segment!r} cannot be compared by the {reward} model")
+    return check_answer(answer)
+
+
 def chain_pairs(n: int) -> list[tuple[int, int]]:
     """The initial demonstrations' comparisons: ``n`` demos compared in a chain, (0, 1), (1, 2), ...
 
