@@ -10,8 +10,10 @@ at the first pair, Nocedal & Wright Eq. 6.20) keep one evaluation per point, as 
 
 Start and box (:func:`start_and_bounds`) extend :func:`sarl_lib.gp_search.initial_log_params` and
 :class:`sarl_lib.gp_search.Bounds` to the items of the comparisons: s_d is the std of feature d over all
-items, s_y the std of the ratings when at least two differ, else 1 (comparisons alone fix no unit: the
-latent is then in units of its prior std). l_d in s_d [1e-2, 1e2], sigma_f in s_y [1e-3, 1e2], sigma_n and
+items, s_y the std of the ratings (with :func:`sarl_lib.gp_search.initial_log_params`' fallback for
+constant ratings), or 1 without ratings (comparisons alone fix no unit: the latent is then in units of its
+prior std). With ratings only, start and box are gp_search's, plus sigma_p.
+l_d in s_d [1e-2, 1e2], sigma_f in s_y [1e-3, 1e2], sigma_n and
 sigma_p in s_y [1e-4, 2] (a comparison's noise bounded as a rating's); the start is l_d = s_d, sigma_f =
 s_y, sigma_n = sigma_p = s_y / 10 (the rating rule's sigma_n, and for sigma_p the same guess, which
 :mod:`sarl_lib.experts`' default comparison noise matches). With comparisons alone the evidence depends on
@@ -31,9 +33,11 @@ __all__ = ["fit", "start_and_bounds"]
 
 
 def _latent_scale(data: pref_gp.PrefData) -> float:
-    y = data.y[data.is_rating]
-    sy = float(gp_search._std(y[:, None])[0]) if len(y) >= 2 else 0.0
-    return sy if sy > 0 else 1.0
+    """s_y: the rating scale of :func:`sarl_lib.gp_search.initial_log_params`, or 1 without ratings."""
+    rated = data.is_rating
+    if not rated.any():
+        return 1.0
+    return gp_search._rating_scale(data.X[: int(rated.sum())], data.y[rated])
 
 
 def start_and_bounds(data: pref_gp.PrefData) -> tuple[np.ndarray, gp_search.Bounds]:
@@ -45,7 +49,8 @@ def start_and_bounds(data: pref_gp.PrefData) -> tuple[np.ndarray, gp_search.Boun
     sn_lo, sn_hi = (np.log(v) for v in gp_search.NOISE_STD_RANGE)
     lo = np.r_[sx + ls_lo, sy + sf_lo, sy + sn_lo, sy + sn_lo]
     hi = np.r_[sx + ls_hi, sy + sf_hi, sy + sn_hi, sy + sn_hi]
-    start = np.r_[sx, sy, sy - np.log(10.0), sy - np.log(10.0)]
+    scale = _latent_scale(data)
+    start = np.log(np.r_[gp_search._feature_scales(data.X), scale, scale / 10.0, scale / 10.0])
     return start, gp_search.Bounds(lo, hi)
 
 

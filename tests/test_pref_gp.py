@@ -154,6 +154,16 @@ def test_noise_free_comparisons_recover_the_ranking_and_shrink_the_variance():
     assert diff_var[2] < 0.5 * diff_var[0]
 
 
+def test_with_ratings_only_the_start_and_box_are_the_gps():
+    X = _items(12)
+    y = _utility(X)
+    start, bounds = pref_search.start_and_bounds(pref_gp.pref_data(X, y))
+    gp_box = gp_search.Bounds.from_data(X, y)
+    np.testing.assert_array_equal(start[:-1], gp_search.initial_log_params(X, y))
+    np.testing.assert_array_equal(bounds.lower[:-1], gp_box.lower)
+    np.testing.assert_array_equal(bounds.upper[:-1], gp_box.upper)
+
+
 def test_search_matches_lbfgsb_and_stays_in_its_box():
     data = _mixed()
     rng = np.random.default_rng(0)
