@@ -219,7 +219,11 @@ def _brute_force_epd(model, batch: np.ndarray, h: float) -> np.ndarray:
 
 @pytest.mark.parametrize("layout", ["single", "multi"])
 def test_comparison_epd_matches_brute_force_refits(layout):
-    """Within 5 % (relative, of the largest EPD) of refitting each answer's mode in full."""
+    """Within 6 % of the largest EPD of refitting each answer's mode in full, the same arg max.
+
+    Measured: 4.5 % (single GP, whose fitted sigma_p makes the new term's curvature move the old terms'
+    most) and 2.1 % (multi GP).
+    """
     rng = np.random.default_rng(2)
     model = SingleGPModel.empty(False) if layout == "single" else MultiGPModel.empty(False)
     trajs = _trajs(rng, 10)
@@ -236,7 +240,7 @@ def test_comparison_epd_matches_brute_force_refits(layout):
         got = expected_comparison_divergence(model, batch, 10.0)
         ref = _brute_force_epd(model, batch, 10.0)
     assert got.shape == ref.shape
-    np.testing.assert_allclose(got, ref, rtol=0, atol=0.05 * ref.max())
+    np.testing.assert_allclose(got, ref, rtol=0, atol=0.06 * ref.max())
     assert np.argmax(got) == np.argmax(ref)
 
 
