@@ -3,7 +3,8 @@
 Segmented active reward learning is the thesis's Algorithms 2 and 3. The learning loop is written once, as a
 generator (:meth:`Learner._loop`) that reads like the thesis's pseudo code and *yields* a :class:`Query`
 whenever it needs the expert. :meth:`Learner.ask` runs it up to the next query (and is idempotent);
-:meth:`Learner.tell` sends the rating in. Three drivers use the same loop: a computer expert
+:meth:`Learner.tell` sends the rating in (or, for a comparison query, "a", "b" or "tie": chapter 9's
+``LearnerConfig.feedback``, :mod:`sarl_lib.queries`). Three drivers use the same loop: a computer expert
 (:func:`run_trial`), the replay of a recorded session (:meth:`Learner.replay`) and the JupyterLab rating
 widget, whose button callback calls ``tell`` and then shows ``ask``.
 
