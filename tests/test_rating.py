@@ -6,6 +6,7 @@ figures by replacing ``Output.outputs``, so what it displays can be read back he
 
 from __future__ import annotations
 
+import html
 import json
 import math
 from pathlib import Path
@@ -16,7 +17,7 @@ from conftest import assert_identical
 
 from sarl_lib import tasks
 from sarl_lib.learner import Learner
-from sarl_lib.rating import launch, sessions
+from sarl_lib.rating import launch, panels, sessions
 from sarl_lib.rating.sessions import SessionError
 
 NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "rating.ipynb"
@@ -215,13 +216,13 @@ def test_keys_typed_the_moment_a_query_appears_are_taken_repeated_ones_are_not(t
     ratings = lambda: [e["rating"] for e in _events(w.session.path)]  # noqa: E731
     _rate_by_keys(w, "6.5")  # 0 s after the query appeared: taken
     assert ratings() == [6.5] and w.query.index == 1 and w.keys.value == ""
-    for stale in ("6.5\n\n", "6.5\n\nn"):  # a second Enter, then a key, sent before the field was emptied
+    for stale in ("6.5\n\n", "6.5\n\nz"):  # a second Enter, then a key, sent before the field was emptied
         w.keys.value = stale
-        assert "Ignored: keys typed before this query appeared" in w.message_text
+        assert "was typed before the query appeared, not used" in w.message_text
         assert ratings() == [6.5] and w.query.index == 1 and w.keys.value == "" and w.chosen is None
-    w.keys.value = "n"  # new typing (the same key as the one acted on): taken
+    w.keys.value = "z"  # new typing: taken
     assert ratings() == [6.5, 0.0] and w.query.index == 2
-    w.keys.value = "nn"  # a repeated key
+    w.keys.value = "zz"  # a repeated key
     assert ratings() == [6.5, 0.0] and "Ignored" in w.message_text
     w.keys.value = "3"
     now[0] += 1.0
@@ -233,7 +234,8 @@ def test_keys_typed_the_moment_a_query_appears_are_taken_repeated_ones_are_not(t
     now[0] += 1.0
     w.zero_button.click()  # a click with the field empty: only the clock can tell a key sent just after it
     _rate_by_keys(w, "5")
-    assert ratings() == [6.5, 0.0, 3.0, 3.0, 0.0] and "Ignored: this query appeared only" in w.message_text
+    assert ratings() == [6.5, 0.0, 3.0, 3.0, 0.0]
+    assert "Ignored: '5' was typed before the query appeared, not used" in w.message_text
     now[0] += 1.0
     w.keys.value = "5\n\n"  # Enter again, later: taken
     assert ratings() == [6.5, 0.0, 3.0, 3.0, 0.0, 5.0]
@@ -400,7 +402,7 @@ def test_the_launcher_opens_a_window_for_the_chosen_experiment(tmp_path):
 
 
 # -- keyboard ------------------------------------------------------------------------------------------------
-def test_digits_and_enter_rate_n_rates_zero_u_undoes(tmp_path):
+def test_digits_and_enter_rate_z_rates_zero_u_undoes(tmp_path):
     w = _window(tmp_path, protocol="viapoint_multi")
     w.keys.value = "7."  # typing: each keystroke reaches the kernel
     assert w.chosen == 7.0 and not w.rate_button.disabled and abs(w.slider.value - 7.0) < 1e-9
@@ -411,13 +413,73 @@ def test_digits_and_enter_rate_n_rates_zero_u_undoes(tmp_path):
     assert w.keys.value == "" and w.chosen is None
     w.keys.value = "\n"  # Enter with nothing typed: refused, nothing logged
     assert "choose a rating first" in w.message_text and len(_events(w.session.path)) == 1
-    w.keys.value = "n"  # segment 2 of rollout 0 ... the key rates 0 at once
+    w.keys.value = "z"  # segment 2 of rollout 0 ... the key rates 0 at once
     assert [e["rating"] for e in _events(w.session.path)] == [6.5, 0.0] and w.query.index == 2
     w.keys.value = "u"
     assert [e["event"] for e in _events(w.session.path)] == ["rate", "rate", "undo"] and w.query.index == 1
     assert w.keys.value == "" and "Undone: query 2" in w.message_text
     w.zero_button.click()
     assert [e.rating for e in w.session.effective] == [6.5, 0.0]
+
+
+def test_the_field_is_a_number_field_letters_act_only_alone(tmp_path):
+    """Typing nan / inf never acts; Enter refuses what is no rating with its reason and logs nothing."""
+    w = _window(tmp_path, protocol="viapoint_multi")
+    for typed, reason in [
+        ("nan", "'nan' is not a rating"),
+        ("inf", "'inf' is not a rating"),
+        ("1e1", "'1e1' is not a rating"),
+        ("11", "11 is outside 0\u201310"),
+        ("7,5", "use a point, not a comma: 7.5"),
+        ("7.25", "one decimal: 7.25"),
+    ]:
+        for i in range(1, len(typed) + 1):  # every keystroke reaches the kernel: none acts
+            w.keys.value = typed[:i]
+            assert _events(w.session.path) == [] and w.query.index == 0, typed[:i]
+        assert w.chosen is None and w.rate_button.disabled and html.escape(reason) in w.chosen_label.value
+        w.keys.value = typed + "\n"
+        assert w.message_text.startswith(f"Refused: {reason}") and "nothing was logged" in w.message_text
+        assert _events(w.session.path) == [] and w.query.index == 0 and w.keys.value == ""
+    w.keys.value = "7.3"
+    assert "rating: <b>7.3</b>" in w.chosen_label.value  # the readout shows the rating as logged
+    w.keys.value = "7.3\n"
+    assert [e["rating"] for e in _events(w.session.path)] == [7.3]
+    assert w.message_text == "Saved: query 1 rated 7.3. Now query 2."
+    w.keys.value = "-0\n"
+    assert json.dumps(_events(w.session.path)[-1]["rating"]) == "0.0"
+    with pytest.raises(SessionError, match="one decimal: 7.25"):  # the window's API checks the step too
+        w.rate(7.25)
+
+
+def test_the_field_keeps_the_focus_while_the_learner_works_and_reports_keys_typed_then(tmp_path):
+    """Not disabled, in its wait state, while the learner computes; keys typed then are not used, said so."""
+    w = _window(tmp_path)
+    seen = []
+    tell = w.learner.tell
+
+    def watched(*args, **kwargs):
+        k = w.keys
+        seen.append((k.disabled, "sarl-wait" in k._dom_classes, k.placeholder, k.style.background))
+        return tell(*args, **kwargs)
+
+    w.learner.tell = watched
+    _rate_by_keys(w, "7")
+    assert seen == [(False, True, "wait\u2026", panels.WAIT_BACKGROUND)]
+    k = w.keys
+    assert (k.disabled, "sarl-wait" in k._dom_classes, k.placeholder, k.style.background) == (
+        False,
+        False,
+        panels.FIELD_PLACEHOLDER,
+        None,
+    )
+    for late in ("7\n4", "7\n4\n"):  # "4" and Enter typed while the learner worked, delivered after
+        w.keys.value = late
+        assert (
+            "Ignored: '4" in w.message_text and "typed before the query appeared, not used" in w.message_text
+        )
+        assert [e["rating"] for e in _events(w.session.path)] == [7.0] and w.query.index == 1
+    _rate_by_keys(w, "4")  # typed once the query is shown: taken
+    assert [e["rating"] for e in _events(w.session.path)] == [7.0, 4.0]
 
 
 def test_a_keyboard_session_replays_headless_to_the_same_learner_state(tmp_path):

@@ -13,10 +13,14 @@ import ipywidgets as widgets
 from sarl_lib import tasks
 from sarl_lib.figures import style
 from sarl_lib.figures.segments import segment_bounds
+from sarl_lib.rating import field
 from sarl_lib.rating.records import RatingScale
 
-#: Keys of the keyboard field: digits (and '.') type a rating, Enter rates it, these act at once.
-KEY_UNDO, KEY_ZERO = "u", "n"
+#: Keys of the keyboard field (:data:`field.KEYS`): digits and a point type a rating, Enter rates it,
+#: these act at once when typed into the empty field.
+KEY_UNDO, KEY_ZERO = ({a: k for k, a in field.KEYS.items()}[a] for a in ("undo", "zero"))
+#: The rating field's placeholder, and its background while the learner works (the wait state).
+FIELD_PLACEHOLDER, WAIT_BACKGROUND = "rating, Enter", "#fff1c2"
 
 
 def question(task: str, segment: int | None) -> str:
@@ -39,8 +43,9 @@ def question(task: str, segment: int | None) -> str:
     if task == "viapoint_viaplane" and segment == tasks.segment_of(tasks.PLANE_SAMPLES[0]):
         return f"How well does the orange {seg} {plane}?"
     return (
-        f"The orange {seg} holds no objective of this task: press <b>{KEY_ZERO}</b> (or the <i>0: no "
-        f"objective</i> button) to rate it 0, as the thesis's expert did, or rate it as you judge."
+        f"The orange {seg} holds no objective of this task: press <b>{KEY_ZERO}</b> in the empty rating "
+        f"field (or the <i>0: no objective</i> button) to rate it 0, as the thesis's expert did, or rate it "
+        "as you judge."
     )
 
 
@@ -98,21 +103,37 @@ def counters_html(
 def key_hint(scale: RatingScale) -> str:
     return (
         f"<span style='color:#555;font-size:12px;white-space:nowrap'>Keys in the field: {scale.low:g}&ndash;"
-        f"{scale.high:g} then <b>Enter</b> = rate &middot; <b>{KEY_ZERO}</b> = 0 (no objective in this "
-        f"segment) &middot; <b>{KEY_UNDO}</b> = undo</span>"
+        f"{scale.high:g} then <b>Enter</b> = rate &middot; in the empty field <b>{KEY_ZERO}</b> = 0 (no "
+        f"objective in this segment), <b>{KEY_UNDO}</b> = undo</span>"
     )
 
 
-def chosen_html(value: float | None) -> str:
+def chosen_html(value: float | None, problem: str | None = None) -> str:
+    """The readout of the chosen rating, as it will be logged (or why the field's text is none)."""
     if value is None:
+        why = f" ({html.escape(problem)})" if problem else ""
         return (
             "<span class='sarl-chosen' style='color:#999;font-size:13px;white-space:nowrap'>rating: not "
-            "chosen</span>"
+            f"chosen{why}</span>"
         )
     return (
         "<span class='sarl-chosen' style='font-size:13px;white-space:nowrap'>"
-        f"rating: <b>{value:.1f}</b></span>"
+        f"rating: <b>{html.escape(field.logged(value))}</b></span>"
     )
+
+
+def field_wait(keys: widgets.Textarea, wait: bool) -> None:
+    """Show the rating field ``keys`` in its wait state (``wait``) or ready for a rating.
+
+    The wait state: class ``sarl-wait``, a yellow background and the placeholder "wait". The field stays
+    enabled (and focused) either way; the window does not use what is typed while it waits.
+    """
+    if wait:
+        keys.add_class("sarl-wait")
+    else:
+        keys.remove_class("sarl-wait")
+    keys.placeholder = "wait\u2026" if wait else FIELD_PLACEHOLDER
+    keys.style.background = WAIT_BACKGROUND if wait else None
 
 
 def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
@@ -140,7 +161,7 @@ def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
         # still queued in the front end's state throttle).
         "keys": widgets.Textarea(
             value="",
-            placeholder="rating, Enter",
+            placeholder=FIELD_PLACEHOLDER,
             continuous_update=True,
             rows=1,
             layout=widgets.Layout(width="150px", height="30px"),
@@ -156,14 +177,15 @@ def make_controls(scale: RatingScale) -> dict[str, widgets.Widget]:
         ).add_class("sarl-rate"),
         "zero": widgets.Button(
             description="0: no objective",
-            tooltip=f"Rate 0 (key {KEY_ZERO})",
+            tooltip=f"Rate 0 (key {KEY_ZERO} in the empty rating field)",
             layout=widgets.Layout(width="130px"),
         ).add_class("sarl-zero"),
         "undo": widgets.Button(
             description="Undo",
             button_style="warning",
             icon="undo",
-            tooltip=f"Take back the last rating (key {KEY_UNDO}; logged as an undo event)",
+            tooltip=f"Take back the last rating (key {KEY_UNDO} in the empty rating field; logged as an undo "
+            "event)",
             layout=widgets.Layout(width="90px"),
         ).add_class("sarl-undo"),
     }

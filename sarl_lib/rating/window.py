@@ -7,17 +7,22 @@ The third driver of the one learning loop (docs/design.md): the Rate callback lo
 calls :meth:`Learner.tell` and then shows :meth:`Learner.ask`. Nothing waits for a click -- a waiting loop
 would deadlock the kernel, which holds widget messages back while code runs -- so every step is a callback.
 
-Keyboard first: in the rating field digits type a rating and Enter rates it, ``n`` rates 0 ("no objective
-in this segment") and ``u`` undoes; the field has the focus whenever a query appears. The slider is the
-mouse's way to the same choice. Nothing is preset: Rate stays disabled until the rater chose a value for
-this query (a rating is never one the rater did not give).
+Keyboard first: the rating field is a number field (:mod:`sarl_lib.rating.field` reads its text): digits
+and a point type a rating, Enter rates it or refuses it saying why ("11 is outside 0\u201310", "one
+decimal: 7.25"), and the keys of :data:`field.KEYS` -- ``z`` rates 0 ("no objective in this segment"), ``u``
+undoes -- act only when typed into the empty field. The field has the focus whenever a query appears, and
+keeps it while the learner works: it is never disabled then (the focus would fall to the page and the keys
+be lost) but shown in a wait state. The slider is the mouse's way to the same choice. Nothing is preset: Rate
+stays disabled until the rater chose a value for this query (a rating is never one the rater did not give),
+and the readout shows the rating as it will be logged.
 
 Repeated input: a second click (or Enter) sent while the kernel still ran the first one waits in its queue
 and would act on the *next* query. The field's input is told apart by its text, not by the clock: the field
-sends its whole text and the window empties it when it acts, so a text that extends the one acted on was
-typed before the browser got the emptied field -- it is ignored, and a rating typed the moment the next
-query's field is back is always taken. Clicks carry no text: a click within ``double_click_guard`` seconds
-of the query appearing is ignored (as is a key action after a click made with the field empty).
+sends its whole text and the window empties it when the next query appears, so a text that extends the one
+acted on was typed before that (while the learner worked) -- it is not used, and the window says so; a rating
+typed the moment the next query's field is back is always taken. Clicks carry no text: a click within
+``double_click_guard`` seconds of the query appearing is ignored (as is a key action after a click made with
+the field empty).
 
 Fast: the query figure is a :class:`~sarl_lib.rating.canvas.QueryFigure` kept between queries (only its
 changing artists are redrawn), so a query that does not depend on the rating (the initial demonstrations)
@@ -39,6 +44,7 @@ import json
 import math
 import time
 import traceback
+from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
@@ -46,7 +52,7 @@ import ipywidgets as widgets
 from IPython.display import display
 
 from sarl_lib import paths
-from sarl_lib.rating import catalogue, panels, volunteer
+from sarl_lib.rating import catalogue, field, panels, volunteer
 from sarl_lib.rating.canvas import QueryFigure
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.plots import figure_png, final_figure, progress_figure
@@ -81,6 +87,7 @@ class RatingWindow:
     widget : the :class:`ipywidgets.VBox` to display.  query : the query shown (None when finished).
     chosen : the rating chosen for the shown query, or None.  message_text : the last message (plain text).
     memo : the :class:`~sarl_lib.rating.memo.Memo` of the learner's pure steps.
+    key_actions : the field's key actions (the names of :data:`field.KEYS`) -> the method each calls.
     """
 
     def __init__(
@@ -113,6 +120,8 @@ class RatingWindow:
         self._syncing = False
         #: the field's text the last action was taken on ("" after a click with the field empty; None: none)
         self._acted_keys: str | None = None
+        #: what the field's keys do: action name of field.KEYS -> method
+        self.key_actions: dict[str, Callable[[], None]] = {"zero": self.rate_zero, "undo": self.undo}
         self._build_widgets()
         self._show_current()
         n = len(session.effective)
@@ -180,17 +189,18 @@ class RatingWindow:
         )
 
     # -- choosing a rating -----------------------------------------------------------------------------------
-    def choose(self, value: Any) -> float | None:
+    def choose(self, value: Any, problem: str | None = None) -> float | None:
         """Make ``value`` the chosen rating of the shown query.
 
-        None, or a value off the scale: none chosen. Rate is enabled exactly when a rating is chosen. Returns
-        the chosen rating.
+        None, or a value off the scale or between its steps (:func:`field.check_rating`): none chosen, and
+        the readout says why (``problem``: the field's reason, when its text is no rating). Rate is enabled
+        exactly when a rating is chosen. Returns the chosen rating.
         """
         try:
-            self.chosen = None if value is None else self.scale.check(value)
-        except SessionError:
-            self.chosen = None
-        self.chosen_label.value = panels.chosen_html(self.chosen)
+            self.chosen = None if value is None else field.check_rating(value, self.scale)
+        except SessionError as exc:
+            self.chosen, problem = None, str(exc)
+        self.chosen_label.value = panels.chosen_html(self.chosen, problem)
         self.rate_button.disabled = self.chosen is None or self.query is None or self._broken is not None
         return self.chosen
 
@@ -215,51 +225,55 @@ class RatingWindow:
         self.choose(value if value >= self.scale.low else None)
 
     def _on_keys(self, change) -> None:
+        """The rating field's text changed: act on it as :func:`field.read` reads it.
+
+        A key of the table acts at once (:attr:`key_actions`), Enter rates the number typed (or refuses it
+        with the reason), typing shows the number chosen so far; a text typed before this query appeared is
+        not used, and the window says so.
+        """
         if self._syncing:
             return
         raw = str(change["new"]).lower()
-        if self._stale_keys(raw):
+        got = field.read(raw, self._acted_keys, scale=self.scale)
+        if got.kind == "stale":
             self._reset_choice()
             self._say(
                 "warn",
-                "Ignored: keys typed before this query appeared (a repeated Enter or key?). Type "
-                "the rating again to rate it.",
+                f"Ignored: {got.text!r} was {field.TYPED_EARLY} (keys typed while the learner worked). "
+                "Type the rating again to rate this query.",
             )
             return
-        text, enter = raw.split("\n", 1)[0].strip(), "\n" in raw
-        clocked = self._acted_keys == ""
-        if panels.KEY_UNDO in text or panels.KEY_ZERO in text:
-            self._reset_choice()
-            self._guarded(self.undo if panels.KEY_UNDO in text else self.rate_zero, clocked=clocked, keys=raw)
+        clocked = self._acted_keys == ""  # after a click made with the field empty only the clock can tell
+        if self._acted_keys:  # new typing for the shown query: from here on nothing is stale
+            self._acted_keys = None
+        if got.kind == "key":
+            self._act_on_keys(self.key_actions[got.action], raw, clocked)
             return
-        try:
-            value = float(text) if text else None
-        except ValueError:
-            value = None
-        if self.choose(value) is not None:
+        if self.choose(got.value, problem=got.problem) is not None:
             self._syncing = True
             try:
                 self.slider.value = self.chosen
             finally:
                 self._syncing = False
-        if enter:  # Enter in the rating field: rate what was typed (refused, and cleared, if nothing valid)
-            if self.chosen is None:
-                self._reset_choice()
-            self._guarded(self.rate, clocked=clocked, keys=raw)
+        if got.kind == "enter":  # rate what was typed (refused with the parser's reason, and cleared)
+            action = self.rate if got.problem is None and got.text else partial(self._refuse, got)
+            self._act_on_keys(action, raw, clocked)
+            if got.late:
+                self._say("warn", f"{self.message_text} Ignored: {got.late!r} was {field.TYPED_EARLY}.")
 
-    def _stale_keys(self, raw: str) -> bool:
-        """Whether the field's text ``raw`` extends the text last acted on.
+    def _act_on_keys(self, action: Callable[[], None], raw: str, clocked: bool) -> None:
+        """Run a key's action on the field's text ``raw``; the field is emptied if the action left it."""
+        self._guarded(action, clocked=clocked, keys=raw, from_keys=True)
+        if str(self.keys.value).lower() == raw:
+            self._reset_choice()
 
-        Then it was typed before the browser received the emptied field (a repeated Enter or key meant for the
-        query acted on). Any other text is new typing for the shown query; from then on nothing is stale
-        (messages keep order).
-        """
-        acted = self._acted_keys
-        if acted and raw.startswith(acted) and raw != acted:
-            return True
-        if acted:
-            self._acted_keys = None
-        return False
+    def _refuse(self, got: field.FieldInput) -> None:
+        if not got.text:
+            raise SessionError(
+                "choose a rating first: type it in the rating field (Enter rates) or move the "
+                "slider; nothing was logged"
+            )
+        raise SessionError(f"{got.problem}; nothing was logged")
 
     # -- public actions --------------------------------------------------------------------------------------
     def rate_zero(self) -> None:
@@ -274,8 +288,8 @@ class RatingWindow:
 
         ``value`` defaults to the chosen rating. The rating is logged and fsynced first, then told to the
         learner (which computes up to its next query). Raises :class:`SessionError` naming the problem -- no
-        rating chosen, NaN, infinity, a value outside the scale, a shown query that is not the pending one;
-        nothing is logged then.
+        rating chosen, NaN, infinity, a value outside the scale or between its steps, a shown query that is
+        not the pending one; nothing is logged then.
         """
         if value is None and self.chosen is None:
             raise SessionError(
@@ -293,7 +307,7 @@ class RatingWindow:
             raise SessionError(
                 "the session is finished: there is nothing left to rate (Undo reopens the last query)"
             )
-        rating = self.scale.check(value)
+        rating = field.check_rating(value, self.scale)
         pending = self.learner.ask()
         if pending is None or pending.index != q.index:
             waits = "nothing" if pending is None else f"query index {pending.index}"
@@ -302,12 +316,12 @@ class RatingWindow:
             )
         self.session.log_rating(q.describe(), rating)
         self._set_enabled(False)
-        self._say("busy", f"Saved: query {q.index + 1} rated {rating:g}. {self._waiting_for(q)}")
+        self._say("busy", f"Saved: query {q.index + 1} rated {field.logged(rating)}. {self._waiting_for(q)}")
         self._tell(rating, q)
         self._show_current()
         self._say(
             "ok",
-            f"Saved: query {q.index + 1} rated {rating:g}."
+            f"Saved: query {q.index + 1} rated {field.logged(rating)}."
             + (f" Now query {self.query.index + 1}." if self.query is not None else ""),
         )
 
@@ -408,7 +422,9 @@ class RatingWindow:
         """
         self._guarded(action, keys=str(self.keys.value).lower())
 
-    def _guarded(self, action: Callable[[], None], *, clocked: bool = True, keys: str) -> None:
+    def _guarded(
+        self, action: Callable[[], None], *, clocked: bool = True, keys: str, from_keys: bool = False
+    ) -> None:
         """Run ``action`` unless the query appeared less than the guard ago.
 
         The guard applies when ``clocked``; the action is taken on the field's text ``keys``. Shows what it
@@ -419,7 +435,10 @@ class RatingWindow:
             self._say(
                 "warn",
                 f"Ignored: this query appeared only {since:.2f} s ago (a double click or a repeated "
-                f"key?). Act again to act on it.",
+                f"key?). Act again to act on it."
+                if not from_keys
+                else f"Ignored: {keys.strip()!r} was {field.TYPED_EARLY} (it reached the window {since:.2f} "
+                "s after the query). Type it again to act on this query.",
             )
             self._shown_at = -math.inf
             return
@@ -448,7 +467,12 @@ class RatingWindow:
         self.rate_button.disabled = not open_query or self.chosen is None
         self.zero_button.disabled = not open_query
         self.undo_button.disabled = not on or not in_effect(self.session.events)
-        self.slider.disabled = self.keys.disabled = not open_query
+        self.slider.disabled = not open_query
+        # While the learner works (not on) the field keeps the focus in a visible wait state: a disabled field
+        # would drop the focus to the page, where the keys are lost (or taken by JupyterLab's shortcuts).
+        # What is typed then extends the text acted on, so field.read finds it stale and the window says so.
+        self.keys.disabled = on and not open_query
+        panels.field_wait(self.keys, not on)
         if self.volunteer_row is not None:
             self.volunteer_row.refresh(self.learner, open_query)
 
