@@ -1,12 +1,20 @@
 """The rating notebook in a real browser: JupyterLab on loopback, Debian's chromium driven by Playwright.
 
 JupyterLab is started by ``make lab`` (on a free port, with a token, serving a temporary folder) and shown
-at 1366 x 768. With the keyboard only, rates five segment queries (digits + Enter, and the key for "0: no
-objective"), each typed the moment the rating field is back, undoes one, kills the kernel (a crash), lets
+at 1366 x 768. With the keyboard only, types what is no rating (``nan``, ``11``, ``7.25``: refused with the
+reason, nothing logged), rates five segment queries (digits + Enter, and the key for "0: no objective"),
+each typed the moment the rating field is back, one of them with "4" and Enter typed straight after its
+Enter (while the learner works: the field keeps the focus, and the window says those keys were not used),
+undoes one, kills the kernel (a crash), lets
 JupyterLab restart it, runs the notebook again and checks -- on the log file, not on pixels -- the log and
 the query shown, and that the window fits the screen. Saves screenshots of a segment query
 (``report/figures/rating-window-segment.png``) and of a variance-protocol query
 (``report/figures/rating-window-variance.png``).
+
+Latency, measured in the browser: from the keydown of each rating's Enter to the next query's plot shown
+(its new image decoded), for the initial demonstrations; written with the machine's load to
+``report/logs/rating-browser.json`` (:data:`LATENCY_LOG`), which ``make bench`` reads
+(``rating_keydown_to_plot_ms_initial``). Not asserted: speed is a benchmark, not a test.
 
 Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/run`` installs it.
 """
@@ -19,6 +27,7 @@ import os
 import secrets
 import signal
 import socket
+import statistics
 import subprocess
 import time
 import urllib.request
@@ -27,9 +36,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sarl_lib import paths
+from sarl_lib import files, paths
 from sarl_lib.learner import Learner
-from sarl_lib.rating import sessions
+from sarl_lib.rating import field, sessions
 
 pytestmark = pytest.mark.browser
 
@@ -45,9 +54,15 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-#: What is typed for the five queries (segments 1-4 of rollout 0, segment 1 of rollout 1): "n" rates 0.
-KEYS = ("1.5", "7", "n", "n", "2.5")
+#: What is typed for the five queries (segments 1-4 of rollout 0, segment 1 of rollout 1): "z" rates 0.
+KEYS = ("1.5", "7", "z", "z", "2.5")
 TYPED = (1.5, 7.0, 0.0, 0.0, 2.5)
+#: Typed into the first query's field, then Enter: no rating, refused with this reason, nothing logged.
+REFUSED = {"nan": "'nan' is not a rating", "11": "11 is outside 0\u201310", "7.25": "one decimal: 7.25"}
+#: The query (0-based) whose Enter is followed at once by "4" and Enter, typed while the learner works.
+EARLY_AFTER = 1
+#: Where the browser-measured latency goes (make bench: benchmarks/bench_rating_browser.py).
+LATENCY_LOG = Path("logs") / "rating-browser.json"
 VIEWPORT = {"width": 1366, "height": 768}
 #: The rating window of the notebook on display (a notebook restored in a hidden tab has one too).
 SHOWN_WINDOW = ".jp-NotebookPanel:not(.lm-mod-hidden) .sarl-window"
@@ -241,7 +256,7 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
         )
         try:
             page, window = _open(context, url, token, "rating.ipynb")
-            _rate_five_and_undo_one(expect, page, window, log_path)
+            latencies = _rate_five_and_undo_one(expect, page, window, log_path)
             shown = _crash_and_resume(expect, page, url, token, name, figures)
             page.close()
 
@@ -260,22 +275,84 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
     for shot in ("rating-window-segment.png", "rating-window-variance.png"):
         assert (figures / shot).stat().st_size > 10_000
     _check_headless_replay(log_path, contents, shown)
+    _log_latency(latencies)
 
 
-def _rate_five_and_undo_one(expect, page, window, log_path) -> None:
-    """Rate the five segment queries by keyboard, each the moment the field is back, then undo one."""
-    expect(window.locator(".sarl-counters")).to_contain_text("Query 1 (index 0)")
+#: Every keydown (time, key, whether the rating field had it) and every query plot shown (time its image was
+#: decoded), in the page's own clock.
+_WATCH = """(selector) => {
+    const seen = {down: [], shown: []};
+    window.sarlSeen = seen;
+    document.addEventListener('keydown', (e) => seen.down.push(
+        {t: performance.now(), key: e.key, field: !!(e.target.closest && e.target.closest('.sarl-keys'))}
+    ), true);
+    const plot = [...document.querySelectorAll(selector + ' .sarl-plot')].pop();
+    let last = (plot.querySelector('img') || {}).src;
+    new MutationObserver(() => {  // a new image element, or the same one given a new src
+        const img = plot.querySelector('img');
+        if (img && img.src !== last) {
+            last = img.src;
+            img.decode().then(() => seen.shown.push(performance.now()), () => {});
+        }
+    }).observe(plot, {subtree: true, childList: true, attributes: true, attributeFilter: ['src']});
+}"""
+
+
+def _rate_five_and_undo_one(expect, page, window, log_path) -> list[float]:
+    """Refuse what is no rating; rate the five segment queries by keyboard, each the moment the field is back,
+    one followed at once by keys typed while the learner works; then undo one.
+
+    Returns the keydown -> next plot shown latencies (ms) of the five ratings (initial demonstrations).
+    """
+    counters, message = window.locator(".sarl-counters"), window.locator(".sarl-message")
+    expect(counters).to_contain_text("Query 1 (index 0)")
     assert window.locator("button.sarl-rate").is_disabled()  # nothing preset
+    for typed, reason in REFUSED.items():  # every keystroke reaches the kernel: none acts; Enter refuses
+        _type(page, window, typed, enter=True)
+        expect(message).to_contain_text(f"Refused: {reason}")
+        expect(window.locator(".sarl-keys textarea")).to_have_value("")
+    assert sessions.read_session(log_path).events == ()
+    page.evaluate(_WATCH, SHOWN_WINDOW)
+    acting = []
     for i, keys in enumerate(KEYS):  # typed the moment the field is back (the click waits for it)
-        _type(page, window, keys, enter=keys != "n")
-        expect(window.locator(".sarl-counters")).to_contain_text(f"Query {i + 2} (index {i + 1})")
-        expect(window.locator(".sarl-message")).to_contain_text(f"Saved: query {i + 1} rated")
+        before = page.evaluate("window.sarlSeen.down.length")
+        _type(page, window, keys, enter=keys != "z")
+        acting.append(before + len(keys) - (keys == "z"))  # the Enter (or the key) that rates
+        if i == EARLY_AFTER:  # "4" and Enter at once: typed while the learner works on the rating
+            page.keyboard.type("4")
+            page.keyboard.press("Enter")
+        expect(counters).to_contain_text(f"Query {i + 2} (index {i + 1})")
+        if i == EARLY_AFTER:  # the last of the early keys' updates holds the Enter
+            expect(message).to_contain_text(f"\u23ce' was {field.TYPED_EARLY}")
+            expect(window.locator(".sarl-keys textarea")).to_have_value("")
+            page.wait_for_timeout(500)  # settle: no update of the early keys still on its way
+        else:
+            expect(message).to_contain_text(f"Saved: query {i + 1} rated")
+    seen = page.evaluate("window.sarlSeen")
+    assert all(d["field"] for d in seen["down"]), seen["down"]  # no key went to the page, busy or not
     _type(page, window, "u", enter=False)
-    expect(window.locator(".sarl-counters")).to_contain_text("Query 5 (index 4)")
-    expect(window.locator(".sarl-message")).to_contain_text("Undone: query 5")
+    expect(counters).to_contain_text("Query 5 (index 4)")
+    expect(message).to_contain_text("Undone: query 5")
     contents = sessions.read_session(log_path)
-    assert [e.event for e in contents.events] == ["rate"] * 5 + ["undo"]
+    assert [e.event for e in contents.events] == ["rate"] * 5 + ["undo"]  # the early "4" was not logged
     assert [e.rating for e in contents.effective] == list(TYPED[:4])
+    shown = seen["shown"]
+    return [min(t for t in shown if t > seen["down"][k]["t"]) - seen["down"][k]["t"] for k in acting]
+
+
+def _log_latency(latencies: list[float]) -> None:
+    """Write the browser-measured latencies, with the machine's load, for make bench."""
+    files.write_json(
+        paths.ensure(paths.report_dir() / LATENCY_LOG.parent) / LATENCY_LOG.name,
+        {
+            "what": "keydown of a rating's Enter -> the next initial demonstration's plot shown, in chromium",
+            "keydown_to_plot_ms_initial": [round(ms, 1) for ms in latencies],
+            "median_ms": round(statistics.median(latencies), 1),
+            "loadavg_1min": os.getloadavg()[0],
+            "cpus": os.cpu_count(),
+            "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        },
+    )
 
 
 def _crash_and_resume(expect, page, url, token, name, figures) -> str:
