@@ -8,7 +8,8 @@
 # all in one process, into report/params/<stem>.yaml; a file is rewritten only when its content changes, so
 # switching PROFILE rebuilds the chapters and re-running the same profile does not. Every chapter also depends
 # on params/thesis_values.yaml and params/thesis.yaml, the thesis's data the notebooks print beside their own
-# (params/conclusions.yaml too, when present: data, not runs). Tables and figures
+# (params/conclusions.yaml too, when present: data, not runs; params/profiles/ and params/tasks/ are data too,
+# not runs). Tables and figures
 # land in report/tables and report/figures as by-products; the trial cache (.cache/trials) makes a rebuild
 # after a library edit that does not touch the simulation (plotting, tables) cheap.
 #
@@ -53,7 +54,7 @@ endif
 REPRODUCE_START := $(shell date +%s.%N)
 
 RUN_FILES := $(filter-out params/thesis_values.yaml params/thesis.yaml params/conclusions.yaml,$(wildcard params/*.yaml)) \
-             $(filter-out params/profiles/%,$(wildcard params/*/*.yaml))
+             $(filter-out params/profiles/% params/tasks/%,$(wildcard params/*/*.yaml))
 RUN_STEMS := $(sort $(patsubst params/%.yaml,%,$(RUN_FILES)))
 CHAPTERS  := $(patsubst %,$(REPORT)/%.ipynb,$(RUN_STEMS))
 RESOLVED  := $(patsubst %,$(REPORT)/params/%.yaml,$(RUN_STEMS))

@@ -48,8 +48,13 @@ class ExpertConfig:
 def objective_segments(task: tasks.TaskConfig) -> tuple[int, ...]:
     """0-based segments that carry an objective term.
 
-    The viapoint's segment 1, and the viaplane's segment 3.
+    The viapoint's segment 1, and the viaplane's segment 3; for a task file (``task.spec``) the segments
+    holding its viapoints' samples and its plane's first sample.
     """
+    if task.spec:
+        spec = tasks.load_task(task.spec)
+        held = [s for _, _, s in spec.viapoints] + ([spec.plane[1]] if spec.plane else [])
+        return tuple(sorted({spec.segment_of(sample) for sample in held}))
     return (1,) if task.task == "viapoint" else (1, 3)
 
 

@@ -49,8 +49,8 @@ from sarl_lib.runs import estimate, rules
 
 #: Keys the resolver sets itself; every notebook declares them and no run file may.
 RESERVED = ("profile",)
-#: Files under params/ that are not runs.
-NOT_RUNS = ("thesis_values.yaml", "thesis.yaml", "conclusions.yaml", "profiles")
+#: Files and folders under params/ that are not runs (tasks/: task data, sarl_lib.tasks.load_task).
+NOT_RUNS = ("thesis_values.yaml", "thesis.yaml", "conclusions.yaml", "profiles", "tasks")
 #: The block of a run file that holds the thesis values.
 FULL = "full"
 
