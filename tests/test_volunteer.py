@@ -113,7 +113,12 @@ def test_bad_volunteers_are_refused_and_log_nothing(tmp_path):
     # through the row: a text that is not a number, and NaN, are refused in the message
     row = w.volunteer_row
     row.rollout.value, row.segment.value = _free(w)
-    for text, reason in [("abc", "'abc' is not a number"), ("nan", "finite number"), ("", "type the rating")]:
+    for text, reason in [
+        ("abc", "'abc' is not a rating"),
+        ("nan", "'nan' is not a rating"),
+        ("7.25", "one decimal: 7.25"),
+        ("", "type the rating"),
+    ]:
         row.rating.value = text
         row.button.click()
         assert (

@@ -18,7 +18,8 @@ from typing import Any
 import ipywidgets as widgets
 
 from sarl_lib import tasks
-from sarl_lib.rating.records import SessionError, VolunteerEvent
+from sarl_lib.rating import field
+from sarl_lib.rating.records import RatingScale, SessionError, VolunteerEvent
 from sarl_lib.rating.replay import replay
 from sarl_lib.threads import one_blas_thread
 
@@ -55,7 +56,7 @@ def check(window, rollout: Any, segment: Any, rating: Any) -> float:
     if any(r.rollout == rollout and r.segment == segment for r in learner.queries):
         raise SessionError(f"rollout {rollout}, segment {segment + 1} is rated already; nothing was logged")
     try:
-        return window.scale.check(rating)
+        return field.check_rating(rating, window.scale)
     except SessionError as exc:
         raise SessionError(f"{exc}; nothing was logged") from None
 
@@ -84,18 +85,18 @@ def volunteer(window, rollout: Any, segment: Any, rating: Any) -> VolunteerEvent
     return event
 
 
-def parse_rating(text: str) -> float:
-    """The rating typed in the row's field.
+def parse_rating(text: str, scale: RatingScale) -> float:
+    """The rating typed in the row's field, read as the rating field reads it (:func:`field.parse_rating`).
 
-    A :class:`SessionError` when it is not a number.
+    A :class:`SessionError` naming what is wrong when it is no rating on ``scale``.
     """
     text = str(text).strip()
     if not text:
         raise SessionError("type the rating of the segment first; nothing was logged")
     try:
-        return float(text)
-    except ValueError:
-        raise SessionError(f"{text!r} is not a number; nothing was logged") from None
+        return field.parse_rating(text, scale)
+    except field.FieldError as exc:
+        raise SessionError(f"{exc}; nothing was logged") from None
 
 
 class VolunteerRow:
@@ -137,6 +138,6 @@ class VolunteerRow:
         for w in (self.rollout, self.segment, self.rating, self.button):
             w.disabled = not on
 
-    def values(self) -> tuple[Any, int, float]:
-        """(rollout, segment, rating) as chosen in the row."""
-        return self.rollout.value, self.segment.value, parse_rating(self.rating.value)
+    def values(self, scale: RatingScale) -> tuple[Any, int, float]:
+        """(rollout, segment, rating) as chosen in the row, the rating on ``scale``."""
+        return self.rollout.value, self.segment.value, parse_rating(self.rating.value, scale)

@@ -344,7 +344,7 @@ class RatingWindow:
 
     def _on_volunteer(self, _button=None) -> None:
         def act() -> None:
-            self.volunteer(*self.volunteer_row.values())
+            self.volunteer(*self.volunteer_row.values(self.scale))
             self.volunteer_row.rating.value = ""
 
         self._clicked(act)
