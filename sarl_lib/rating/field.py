@@ -167,6 +167,11 @@ def read(raw: str, acted: str | None, keys: Mapping[str, str] = KEYS, *, scale: 
     return FieldInput("enter" if enter else "typing", text, value=value, problem=problem, late=late)
 
 
+def refuse(got: FieldInput) -> None:
+    """Raise the :class:`FieldError` of a text that is no rating (``got.problem``): nothing is logged."""
+    raise FieldError(f"{got.problem}; nothing was logged")
+
+
 def logged(value: float) -> str:
     """A rating as the session log holds it (its float's shortest decimal: 7.3, 0.0, 10.0)."""
     if not math.isfinite(value):

@@ -256,7 +256,7 @@ class RatingWindow:
             finally:
                 self._syncing = False
         if got.kind == "enter":  # rate what was typed (refused with the parser's reason, and cleared)
-            action = self.rate if got.problem is None and got.text else partial(self._refuse, got)
+            action = self.rate if got.problem is None else partial(field.refuse, got)  # rate: None chosen
             self._act_on_keys(action, raw, clocked)
             if got.late:
                 self._say("warn", f"{self.message_text} Ignored: {got.late!r} was {field.TYPED_EARLY}.")
@@ -266,14 +266,6 @@ class RatingWindow:
         self._guarded(action, clocked=clocked, keys=raw, from_keys=True)
         if str(self.keys.value).lower() == raw:
             self._reset_choice()
-
-    def _refuse(self, got: field.FieldInput) -> None:
-        if not got.text:
-            raise SessionError(
-                "choose a rating first: type it in the rating field (Enter rates) or move the "
-                "slider; nothing was logged"
-            )
-        raise SessionError(f"{got.problem}; nothing was logged")
 
     # -- public actions --------------------------------------------------------------------------------------
     def rate_zero(self) -> None:
