@@ -7,13 +7,14 @@ fails naming its key.
 
 from __future__ import annotations
 
+import subprocess
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from sarl_lib import config, tasks
-from sarl_lib.runs import own_task
+from sarl_lib import config, paths, tasks
+from sarl_lib.runs import own_task, params
 from sarl_lib.thesis import DataFileError
 
 THESIS = {
@@ -143,3 +144,14 @@ def test_the_example_task_runs_with_both_learners_from_its_file_alone(tmp_path, 
     assert "single GP: viapoint 1 distance m" in out and "multi GP: viapoint 1 distance m" in out
     written = (tmp_path / "report" / "own-tasks" / "viapoint_400-tiny.json").read_text()
     assert '"task": "viapoint_400"' in written
+
+
+def test_task_files_are_data_not_runs():
+    """Neither the run list nor make reproduce's notebook list holds params/tasks/ (make's own database)."""
+    assert (paths.PARAMS / "tasks" / "viapoint_400.yaml").exists()
+    assert not [r for r in params.runs() if r.notebook == "tasks" or "tasks" in r.params_file.parts]
+    db = subprocess.run(
+        ["make", "-pnq", "-o", ".venv/.installed", "help"], cwd=paths.ROOT, capture_output=True, text=True
+    ).stdout
+    (chapters,) = [line for line in db.splitlines() if line.startswith("CHAPTERS :=")]
+    assert "ch1_introduction" in chapters and "tasks" not in chapters
