@@ -15,6 +15,7 @@ Hyperparameters are ``log_params (D + 2,)`` = [log l_1..l_D, log sigma_f, log si
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 from typing import Callable, Literal, NamedTuple
@@ -22,7 +23,7 @@ from typing import Callable, Literal, NamedTuple
 import numpy as np
 import scipy.optimize
 
-from sarl_lib import boxqp
+from sarl_lib import boxqp, cg_minimize
 from sarl_lib.gp import _as_data, hessian_from_terms, hyperparameter_names, lml, lml_terms, sq_diffs
 from sarl_lib.tr_step import cauchy_step, curvature_model, region_step, tail_step
 
@@ -130,10 +131,7 @@ class Bounds:
 
     @staticmethod
     def from_data(X: np.ndarray, y: np.ndarray) -> "Bounds":
-        """The documented data-scaled box for ``X (n, D)``, ``y (n,)``.
-
-        The rule is in the class docstring.
-        """
+        """The documented data-scaled box for ``X (n, D)``, ``y (n,)`` (the rule: the class docstring)."""
         X, y = np.asarray(X, float), np.asarray(y, float)
         sx, sy = np.log(_feature_scales(X)), np.log(_rating_scale(X, y))
         lo = np.r_[
@@ -164,7 +162,7 @@ class Bounds:
 # ----------------------------------------------------------------------------------------------------------
 # ML-II search (thesis 4-3-3) inside the box
 # ----------------------------------------------------------------------------------------------------------
-Method = Literal["trust-region-cvxpy", "lbfgsb"]
+Method = Literal["trust-region-cvxpy", "lbfgsb", "trust-region-ftol", "trust-region-open", "cg-gpml"]
 #: Stationarity: both searches stop when the projected gradient (inf-norm of P(x - g) - x, P the projection
 #: onto the box, g the gradient of -lml in log space) is <= GTOL (scipy's L-BFGS-B default pgtol). L-BFGS-B
 #: also stops on a relative decrease of -lml <= FTOL in one iteration (its default factr * eps); the trust
@@ -299,10 +297,8 @@ def projected_gradient(x: np.ndarray, g: np.ndarray, bounds: Bounds) -> float:
 
 
 def _new_radius(r: float, rho: float, step: float) -> float:
-    """Trust-region radius update (N&W Alg. 4.1).
-
-    Shrink to a quarter of the step (l2 length, at most r) if rho < 1/4; double (up to the maximum) if
-    rho > 3/4 and the step reached the region's edge; else keep.
+    """Trust-region radius update (N&W Alg. 4.1): shrink to a quarter of the step (l2 length, at most r)
+    if rho < 1/4; double (up to the maximum) if rho > 3/4 and the step reached the region's edge; else keep.
     """
     if rho < 0.25:
         return 0.25 * min(step, r)
@@ -358,7 +354,9 @@ def _step(
     return s, pred, 1
 
 
-def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
+def trust_region(
+    fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int, ftol: float | None = None
+) -> _Outcome:
     """Minimise ``fun`` in the box by a Newton trust-region method.
 
     N&W Alg. 4.1 on the exact Hessian.
@@ -371,7 +369,8 @@ def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int)
     predicts no decrease (nothing left to gain at working precision), or after ``max_iter`` steps. The
     first time the projected gradient is <= GTOL, the entries still heading for a bound are tried on it
     (:func:`sarl_lib.tr_step.tail_step`, one step, kept if f decreases; the search goes on from there if
-    the gradient rule no longer holds).
+    the gradient rule no longer holds). With ``ftol`` it also stops, as the previous round's search did,
+    when an accepted step decreases f by <= ftol max(|f|, |f_new|, 1) ("decrease").
     """
     x = bounds.clip(np.asarray(x0, float))
     f, g, at_x = fun.with_terms(x)
@@ -410,7 +409,10 @@ def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int)
         rho = _ratio(f, f_new, g, g_new, s, pred)
         r = _new_radius(r, rho, float(np.sqrt(s @ s)))
         if rho > TR_ETA:
+            small = ftol is not None and f - f_new <= ftol * max(abs(f), abs(f_new), 1.0)
             x, f, g, at_x, H = x + s, f_new, g_new, terms, None
+            if small:
+                return _Outcome(x, f, n_qp, k + 1, "decrease", g)
         if r < TR_RADIUS_MIN:
             return _Outcome(x, f, n_qp, k + 1, "step", g)
     done = projected_gradient(x, g, bounds) <= GTOL
@@ -418,9 +420,7 @@ def trust_region(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int)
 
 
 def lbfgsb(fun: _Objective, x0: np.ndarray, bounds: Bounds, max_iter: int) -> _Outcome:
-    """scipy's L-BFGS-B on the same objective and box.
-
-    With its default tolerances (GTOL, FTOL).
+    """scipy's L-BFGS-B on the same objective and box, with its default tolerances (GTOL, FTOL).
 
     With an evaluation budget the search ends at the best point evaluated when the budget is spent.
     """
@@ -460,12 +460,30 @@ def _lbfgsb_stop(res) -> str:
     return "cap" if res.status == 1 else "failed"
 
 
+#: The original's lower clamp of every log hyperparameter (facts §6.3); OPEN_UPPER (e^30 ~ 1e13) stands in
+#: for its missing upper limit.
+ORIGINAL_CLAMP, OPEN_UPPER = -10.0, 30.0
+
+
+def open_bounds(X: np.ndarray, y: np.ndarray) -> Bounds:
+    """The original's box ``(D + 2,)``: log hyperparameters >= ORIGINAL_CLAMP, <= OPEN_UPPER."""
+    return Bounds(np.full(np.shape(X)[1] + 2, ORIGINAL_CLAMP), np.full(np.shape(X)[1] + 2, OPEN_UPPER))
+
+
+#: The box of the methods that do not use :meth:`Bounds.from_data` (chapter 10's ablations).
+BOUND_RULES = {"trust-region-open": open_bounds, "cg-gpml": open_bounds}
+
+
 #: The bounded searches, by method name: ``search(fun, x0 (D + 2,), bounds, max_iter) -> _Outcome`` minimising
 #: ``fun(x) -> (-lml, -grad)`` (``fun.with_terms`` and ``fun.hessian`` add the Hessian) inside ``bounds`` from
 #: ``x0``.
 OPTIMISERS: dict[str, Callable[..., _Outcome]] = {
     "trust-region-cvxpy": trust_region,
     "lbfgsb": lbfgsb,
+    # chapter 10's ablations: the previous round's stopping rule, the original's box, the original's search
+    "trust-region-ftol": functools.partial(trust_region, ftol=FTOL),
+    "trust-region-open": trust_region,
+    "cg-gpml": cg_minimize.gp_search_method,
 }
 METHODS: tuple[str, ...] = tuple(OPTIMISERS)
 
@@ -518,7 +536,7 @@ def fit(
     method : "trust-region-cvxpy" (Newton trust region whose box-decided steps are cvxpy QPs, see
         :func:`trust_region`) or "lbfgsb" (scipy's L-BFGS-B: same objective, box, starts)
     n_restarts : int >= 0
-    bounds : Bounds, default :meth:`Bounds.from_data`
+    bounds : Bounds, default :meth:`Bounds.from_data` (:data:`BOUND_RULES` for the methods with another)
     max_iter : int >= 1, iterations per start (trust region: steps tried; L-BFGS-B: its iterations)
     max_evals : int >= 1 or None (no budget), likelihood evaluations per start
     callback : called with a copy ``(D + 2,)`` of every point at which the likelihood is evaluated
@@ -527,7 +545,7 @@ def fit(
     X, y, _ = _as_data(X, y, np.zeros(np.shape(X)[-1] + 2))
     if len(y) == 0:
         raise ValueError("fit needs at least one rating; got X of shape (0, D)")
-    bounds = Bounds.from_data(X, y) if bounds is None else bounds
+    bounds = BOUND_RULES.get(method, Bounds.from_data)(X, y) if bounds is None else bounds
     if bounds.lower.shape != (X.shape[1] + 2,):
         raise ValueError(f"bounds must have shape ({X.shape[1] + 2},); got {bounds.lower.shape}")
     starts = [initial_log_params(X, y)] + [bounds.sample(rng=rng) for _ in range(n_restarts)]
@@ -575,7 +593,7 @@ def _result(
         n_qp,
         on,
         method,
-        boxqp.QP_SOLVER if method == "trust-region-cvxpy" else None,
+        boxqp.QP_SOLVER if method.startswith("trust-region") else None,
         n_steps,
         best.stop,
         projected_gradient(x, -grad, bounds),
