@@ -17,7 +17,7 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from sarl_lib import config, tasks
+from sarl_lib import config, deviations, tasks
 
 Noise = Literal["gaussian", "uniform"]
 
@@ -34,11 +34,14 @@ class ExpertConfig:
         ``sigma * U(0, 1)`` -- biased, mean sigma/2 -- which is what the original code's viapoint
         single-GP expert used (facts §2.3, §9.2 item 5), while the thesis text says zero-mean Gaussian.
     noise : "gaussian" or "uniform".
+    deviations : the switches of chapter 10 (:class:`sarl_lib.deviations.ExpertDeviations`); the default
+        is the original's expert.
     """
 
     kind: Literal["computer", "simulated_human"] = "computer"
     sigma: float = 0.004
     noise: Noise = "gaussian"
+    deviations: deviations.ExpertDeviations = config.added(deviations.ExpertDeviations())
 
     def __post_init__(self) -> None:
         config.check_literals(self)
@@ -92,7 +95,8 @@ class ComputerExpert:
         if query.segment is None:
             return float(tasks.true_return(query.traj, self.task)) + self.noise(rng=rng)
         value = float(tasks.true_segment_returns(query.traj, self.task)[query.segment])
-        if query.segment in objective_segments(self.task):
+        noisy = self.cfg.deviations.objectiveless_segments == "noisy"
+        if noisy or query.segment in objective_segments(self.task):
             value += self.noise(rng=rng)
         return value
 

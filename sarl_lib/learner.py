@@ -24,7 +24,7 @@ from typing import Any, Callable, Generator, Literal
 
 import numpy as np
 
-from sarl_lib import config, dmp, pibb, reward_models, seeding, tasks, threads
+from sarl_lib import config, deviations, dmp, pibb, reward_models, seeding, tasks, threads
 from sarl_lib.epd import expected_policy_divergence
 from sarl_lib.records import (
     AcquisitionPass,
@@ -69,6 +69,7 @@ class LearnerConfig:
     segment_weights : one weight per segment multiplying the acquisition values before the arg max and the
         threshold (thesis 7-3, "expert-weighted segments"; :func:`sarl_lib.experts.objective_weights`), or
         None.
+    deviations : chapter 10's switches (:class:`sarl_lib.deviations.LoopDeviations`), default this loop.
     """
 
     task: tasks.TaskConfig = tasks.TaskConfig(task="viapoint")
@@ -89,6 +90,7 @@ class LearnerConfig:
     queries_per_update: float = config.added(1.0)
     random_segment_fraction: float = config.added(0.0)
     segment_weights: tuple[float, ...] | None = config.added(None)
+    deviations: deviations.LoopDeviations = config.added(deviations.LoopDeviations())
 
     def __post_init__(self) -> None:
         config.check_literals(self)
@@ -194,6 +196,8 @@ class Learner:
         self.model = (
             None if cfg.reward == "true" else reward_models.empty_model(cfg.reward, cfg.variance_features)
         )
+        if self.model is not None and cfg.deviations.sigma_points == "latent":  # chapter 10's ablation
+            self.model = reward_models.with_sigma_points(self.model, noise=False)
         self.events: list[dict[str, Any]] = []
         self.rollouts: dict[int, Rollout] = {}
         self._queries: list[RatedQuery] = []
@@ -410,10 +414,7 @@ class Learner:
     def _pass(
         self, batch: list[Rollout], trajs: np.ndarray, budget: int | None, passes: list[AcquisitionPass]
     ) -> AcquisitionPass:
-        """One pass of the query loop over the batch.
-
-        The acquisition values of the batch and what the loop does with them.
-        """
+        """One pass of the query loop over the batch: its acquisition values and what the loop does."""
         cfg, rng = self.cfg, self.rng["acquisition"]
         u = self._acquisition_values(trajs)  # (K, S)
         rated = np.array(
@@ -422,11 +423,16 @@ class Learner:
                 for r in batch
             ]
         )
+        rated = deviations.in_demonstrations(cfg.deviations, rated)
         if cfg.random_segment_fraction > 0 and rng.random() < cfg.random_segment_fraction and not rated.all():
             free = np.argwhere(~rated)
             j, s = (int(i) for i in free[int(rng.integers(len(free)))])
             return AcquisitionPass(u, (j, s), "random", self._n_asked)
-        j, s = (int(i) for i in np.unravel_index(int(np.argmax(u)), u.shape))
+        queried = [p.nominee[0] for p in passes if p.decision in ("asked", "random")]
+        pick = deviations.candidate_values(cfg.deviations, u, queried)
+        if pick is None:  # the original's loop with every candidate queried (so rated): it ends
+            return AcquisitionPass(u, passes[-1].nominee, "already rated", None)
+        j, s = (int(i) for i in np.unravel_index(int(np.argmax(pick)), u.shape))
         if budget is not None:  # the baselines: a fixed number of queries, never a rated one twice
             if sum(p.decision == "asked" for p in passes) >= budget or rated.all():
                 return AcquisitionPass(u, (j, s), "budget spent", None)

@@ -26,7 +26,7 @@ import numpy as np
 from sarl_lib import features, gp, gp_search
 from sarl_lib.tasks import N_SEGMENTS
 
-GPMethod = Literal["trust-region-cvxpy", "lbfgsb"]
+GPMethod = Literal["trust-region-cvxpy", "lbfgsb", "trust-region-ftol", "trust-region-open", "cg-gpml"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,9 @@ class SegmentGP:
     post: gp.Posterior | None = None
     at_bounds: tuple[str, ...] = ()
     stop: str = ""  # why the last hyperparameter search stopped (gp_search.STOPS; "" before the first)
+    #: EPD's sigma points: the predictive std with the likelihood noise (True, the original's) or without
+    #: it (the latent std; chapter 10's ablation, :class:`sarl_lib.deviations.LoopDeviations`)
+    sigma_noise: bool = True
 
     @staticmethod
     def empty(dim: int) -> "SegmentGP":
@@ -93,13 +96,14 @@ class SegmentGP:
         ``B (K, D)``; each candidate of ``C (c, D)`` is added at its two sigma points.
 
         The sigma points are m(c) +- s(c), with s the predictive std including the noise (thesis 4-4-1;
-        the original's EPD); the closed form is :func:`sarl_lib.gp.hypothetical_means`.
+        the original's EPD), or without it when ``sigma_noise`` is False; the closed form is
+        :func:`sarl_lib.gp.hypothetical_means`.
 
         Returns
         -------
         ndarray (c, 2, K): index 1 is (+sigma, -sigma).
         """
-        mean_c, std_c = self.predict(C)
+        mean_c, std_c = gp.predict(self.post, C, noise=self.sigma_noise)
         sigma_points = np.stack([mean_c + std_c, mean_c - std_c], axis=1)
         return gp.hypothetical_means(self.post, C, sigma_points, B)
 
@@ -280,3 +284,11 @@ def empty_model(kind: Literal["single", "multi"], variance: bool) -> RewardModel
     if kind == "multi":
         return MultiGPModel.empty(variance)
     raise ValueError(f"reward model must be 'single' or 'multi'; got {kind!r}")
+
+
+def with_sigma_points(model: RewardModel, *, noise: bool) -> RewardModel:
+    """``model`` with EPD's sigma points on the predictive std with (``noise``) or without the likelihood
+    noise in every GP (:attr:`SegmentGP.sigma_noise`)."""
+    if isinstance(model, SingleGPModel):
+        return dataclasses.replace(model, gp=dataclasses.replace(model.gp, sigma_noise=noise))
+    return dataclasses.replace(model, gps=tuple(dataclasses.replace(g, sigma_noise=noise) for g in model.gps))
