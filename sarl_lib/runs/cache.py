@@ -31,7 +31,7 @@ import warnings
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from sarl_lib import files, paths
+from sarl_lib import config, files, paths
 from sarl_lib.runs import codec
 
 #: Format of a cache entry; bump when the entry layout changes (it is part of the key).
@@ -155,13 +155,18 @@ def config_dict(obj: Any) -> Any:
     """JSON-able description of a config or an expert.
 
     JSON-able description of a config or an expert (``to_dict()`` if it has one, else its dataclass
-    fields); ``None`` stays ``None``. Anything else cannot key the cache and raises ``TypeError``."""
+    fields, nested ones included, by :func:`sarl_lib.config.to_dict`: an option added later is left out
+    while it has its neutral default, so it keys no cache entry anew); ``None`` stays ``None``. Anything
+    else cannot key the cache and raises ``TypeError``."""
     if obj is None:
         return None
     if hasattr(obj, "to_dict"):
         return files.plain(obj.to_dict())
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {"__class__": f"{type(obj).__module__}.{type(obj).__qualname__}", **files.plain(obj)}
+        return {
+            "__class__": f"{type(obj).__module__}.{type(obj).__qualname__}",
+            **files.plain(config.to_dict(obj)),
+        }
     raise TypeError(
         f"cannot key the trial cache on a {type(obj).__name__}: give it a to_dict() or make it a dataclass"
     )
