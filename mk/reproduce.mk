@@ -120,6 +120,9 @@ $(filter %_human.ipynb,$(CH6_RUNS)): $(RATINGS_STAMP)
 # chapter 8 reads the computer-expert runs' settings and reuses their trials (its thesis variants)
 $(REPORT)/ch8_beyond.ipynb: $(patsubst %,$(REPORT)/params/ch6_experiments/%.yaml,viapoint_computer viaplane_computer viaplane_var_computer) \
                             | $(filter %_computer.ipynb,$(CH6_RUNS))
+# chapter 10 likewise: its baselines are the computer-expert runs' trials
+$(REPORT)/ch10_deviations.ipynb: $(patsubst %,$(REPORT)/params/ch6_experiments/%.yaml,viapoint_computer viaplane_computer viaplane_var_computer) \
+                                 | $(filter %_computer.ipynb,$(CH6_RUNS))
 $(GATHER): $(filter-out $(GATHER),$(CHAPTERS))
 
 # Each notebook is executed by sarl_lib.runs.execute: papermill into a temporary file, moved into place only when

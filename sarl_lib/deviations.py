@@ -4,7 +4,7 @@ Chapter 10 ablates every decision of the report's table "Where the thesis and th
 (``params/conclusions.yaml``) that can move a number. Most have a configuration field already (the
 rating noise and its level: :class:`sarl_lib.experts.ExpertConfig`; lambda_a: ``LearnerConfig.tol``; the
 singularity penalty: :class:`sarl_lib.tasks.TaskConfig`; the controller quirk and the 1 mm IK:
-:class:`sarl_lib.sim.ArmConfig`; the hyperparameter search: ``LearnerConfig.gp_method``). The rest live
+:class:`sarl_lib.sim.config.ArmConfig`; the hyperparameter search: ``LearnerConfig.gp_method``). The rest live
 here, in two frozen dataclasses held by one ``config.added`` field each (``LearnerConfig.deviations``,
 ``ExpertConfig.deviations``): every default is the behaviour from before the switch existed, so a default
 instance changes no stored config, cache key or number.

@@ -13,7 +13,7 @@ import numpy as np
 from sarl_lib import config
 
 #: Stream names, in a fixed order: the position is the spawn key, so never reorder, only append.
-STREAMS = ("exploration", "expert", "restarts", "rater", "acquisition", "interrupt")
+STREAMS = ("exploration", "expert", "restarts", "rater", "acquisition", "interrupt", "bootstrap")
 
 
 def trial_seed(master_seed: int, trial: int) -> int:

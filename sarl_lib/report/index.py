@@ -20,7 +20,7 @@ import pandas as pd
 from markupsafe import Markup, escape
 
 from sarl_lib import files, paths
-from sarl_lib.report import glance, pages, prose
+from sarl_lib.report import chapter10, glance, pages, prose
 from sarl_lib.report.chapter8 import index_section
 from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
@@ -298,11 +298,37 @@ def render_flags(page: Page) -> Block:
     )
 
 
+#: The decisions table's column of chapter 10's measured effects.
+EFFECT_COLUMN = "effect of the other side: largest |Δ| in thesis stds (chapter 10)"
+
+
 def render_decisions(page: Page) -> Block:
+    """The decisions table, with chapter 10's measured effect of each point's other side when it has run."""
+    table = prose.discrepancy_table()
+    record = chapter10.load_record(page.report / "results")
+    note = Markup("")
+    if record is not None:
+        measured = chapter10.decision_effects(record, page.thesis)
+        table[EFFECT_COLUMN] = [measured.get(p, float("nan")) for p in table["point"]]
+        link = _notebook_link(page, "ch10_deviations")
+        note = Markup(
+            "<p>The last column is measured in chapter 10: each point's other side run on chapter 6's seeds "
+            "(blank: not ablated, the chapter says why).</p>"
+        ) + Markup(link)
     return Block(
         "decisions",
         "Where the thesis and the original code differ, and what this project follows",
-        html_table(prose.discrepancy_table(), css="wide"),
+        html_table(table, css="wide") + note,
+    )
+
+
+def render_chapter10(page: Page) -> Block:
+    """Chapter 10's verdicts (:func:`sarl_lib.report.chapter10.index_section`), linked to its notebook."""
+    body = chapter10.index_section(page.report, page.thesis) or "<p>No chapter-10 record yet.</p>"
+    return Block(
+        "chapter10",
+        "Chapter 10: the thesis-versus-code decisions, ablated",
+        Markup(body) + Markup(_notebook_link(page, "ch10_deviations")),
     )
 
 
@@ -407,6 +433,7 @@ RENDERERS: tuple[Callable[[Page], Block], ...] = (
     render_chapters,
     render_conclusions,
     render_chapter8,
+    render_chapter10,
     render_flags,
     render_decisions,
     render_provenance,

@@ -95,6 +95,15 @@ _ADDRESS = re.compile(
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}")
 
 
+def _ablations() -> tuple[str, ...]:
+    return tuple(importlib.import_module("sarl_lib.runs.chapter10").BY_NAME)
+
+
+def _computer_cells() -> tuple[str, ...]:
+    """Chapter 10's cells: "<computer-expert experiment> <single | multi>"."""
+    return tuple(f"{e} {k}" for e, s in thesis.SECTIONS.items() if not s.human for k in ("single", "multi"))
+
+
 def scheduler_address(v: Any) -> str | None:
     """ "" (local workers) or ``[tcp://|tls://]host:port`` with a port in 1..65535."""
     if v == "":
@@ -169,6 +178,15 @@ RULES: dict[str, Rule] = {
     "weight_floor": real(0.0, 1.0),
     "interrupt_probability": real(0.0, 1.0),
     "gp_max_evals": integer(2, 100_000),
+    # chapter 10
+    "n_trials_flagged": integer(1, MAX_COUNT),
+    "n_trials_other": integer(1, MAX_COUNT),
+    "flagged_cells": one_of(_computer_cells),
+    "other_cells": one_of(_computer_cells),
+    "flagged_ablations": one_of(_ablations),
+    "other_ablations": one_of(_ablations),
+    "tol_factor": real(0.0, 100.0, low_open=True),
+    "thesis_exploration_std": real(0.0, 1e4, low_open=True),
 }
 
 
