@@ -480,18 +480,18 @@ BOUND_RULES = {"trust-region-open": open_bounds, "cg-gpml": open_bounds}
 OPTIMISERS: dict[str, Callable[..., _Outcome]] = {
     "trust-region-cvxpy": trust_region,
     "lbfgsb": lbfgsb,
-    # chapter 10's ablations: the previous round's stopping rule, the original's box, the original's search
     "trust-region-ftol": functools.partial(trust_region, ftol=FTOL),
     "trust-region-open": trust_region,
     "cg-gpml": cg_minimize.gp_search_method,
 }
-METHODS: tuple[str, ...] = tuple(OPTIMISERS)
+#: The searches in the data-scaled box (chapter 4 compares them); the others are chapter 10's ablations.
+METHODS: tuple[str, ...] = ("trust-region-cvxpy", "lbfgsb")
 
 
 def _check_options(method: str, n_restarts: int, max_iter: int, max_evals: int | None) -> None:
     """ValueError quoting a bad option and the allowed values."""
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}; got {method!r}")
+    if method not in OPTIMISERS:
+        raise ValueError(f"method must be one of {', '.join(map(repr, OPTIMISERS))}; got {method!r}")
     for name, value in (("n_restarts", n_restarts), ("max_iter", max_iter), ("max_evals", max_evals)):
         if name == "max_evals" and value is None:
             continue
