@@ -191,5 +191,18 @@ def gp_search_method(fun: Any, x0: np.ndarray, bounds: Any, max_iter: int) -> Ou
     method is :func:`sarl_lib.gp_search.open_bounds`, the original's clamp at -10.
     """
     length = min(ORIGINAL_LENGTH, fun.max_evals or ORIGINAL_LENGTH)
-    x, f, _, n_ls, stop = minimize(fun, np.asarray(x0, float), length)
+    with np.errstate(all="ignore"):  # far out, lml is not finite: the line search bisects back
+        x, f, _, n_ls, stop = minimize(fun, np.asarray(x0, float), length)
     return Outcome(x, f, 0, n_ls, stop)
+
+
+def quietly(search: Callable[..., Any]) -> Callable[..., Any]:
+    """``search`` (a method of :data:`sarl_lib.gp_search.OPTIMISERS`) with numpy's floating-point warnings
+    off: in the original's open box the likelihood overflows far out, which the search handles (a
+    non-finite value is a rejected step)."""
+
+    def run(*args, **kwargs):
+        with np.errstate(all="ignore"):
+            return search(*args, **kwargs)
+
+    return run

@@ -481,7 +481,7 @@ OPTIMISERS: dict[str, Callable[..., _Outcome]] = {
     "trust-region-cvxpy": trust_region,
     "lbfgsb": lbfgsb,
     "trust-region-ftol": functools.partial(trust_region, ftol=FTOL),
-    "trust-region-open": trust_region,
+    "trust-region-open": cg_minimize.quietly(trust_region),
     "cg-gpml": cg_minimize.gp_search_method,
 }
 #: The searches in the data-scaled box (chapter 4 compares them); the others are chapter 10's ablations.
