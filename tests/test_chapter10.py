@@ -18,7 +18,7 @@ import scipy.stats
 from sarl_lib import deviations, paths, seeding, thesis
 from sarl_lib.experts import ComputerExpert, ExpertConfig
 from sarl_lib.learner import Query, run_trial
-from sarl_lib.report import index
+from sarl_lib.report import index, prose
 from sarl_lib.report.chapter10 import decision_effects, flags, sampling, save_record, verdict
 from sarl_lib.runs import cache, chapter6, chapter10, params
 
@@ -224,3 +224,31 @@ def test_decisions_column_on_the_index(tmp_path):
     html = str(index.render_decisions(page).body)
     assert index.EFFECT_COLUMN in html and f"{effects['EPD threshold lambda_a']:.3g}" in html
     assert "explained by" in str(index.render_chapter10(page).body)
+
+
+@pytest.mark.slow
+def test_notebook_builds_the_tables_and_figure_on_the_tiny_profile(tmp_path, monkeypatch):
+    import pandas as pd
+    import papermill
+
+    for var, sub in (("SARL_REPORT_DIR", "report"), ("SARL_CACHE_DIR", "cache")):
+        monkeypatch.setenv(var, str(tmp_path / sub))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    values = params.resolve(paths.PARAMS / "ch10_deviations.yaml", "tiny")
+    (tmp_path / "cwd").mkdir()
+    papermill.execute_notebook(
+        str(paths.NOTEBOOKS / "ch10_deviations.ipynb"),
+        str(tmp_path / "out.ipynb"),
+        parameters=values,
+        kernel_name="python3",
+        cwd=str(tmp_path / "cwd"),
+        progress_bar=False,
+        execution_timeout=1800,
+    )
+    tables = tmp_path / "report" / "tables"
+    # the tiny run's viapoint single-GP query count is flagged (3 updates): sampling, its ablations (chapter 6
+    # + 2), the unflagged cells' effects, the decisions table (one row per point of conclusions.yaml)
+    assert len(pd.read_csv(tables / "table-10-2.csv")) == 3
+    assert len(pd.read_csv(tables / "table-10-4.csv")) == len(prose.discrepancies())
+    assert (tmp_path / "report" / "figures" / "fig-10-1-ablation-effects.png").stat().st_size > 10_000
+    assert not list((tmp_path / "cwd").iterdir())
