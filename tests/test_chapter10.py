@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from sarl_lib import deviations, paths, seeding, thesis
+from sarl_lib import deviations, paths, reward_models, seeding, thesis
 from sarl_lib.experts import ComputerExpert, ExpertConfig
 from sarl_lib.learner import Query, run_trial
 from sarl_lib.report import index, prose
@@ -252,3 +252,42 @@ def test_notebook_builds_the_tables_and_figure_on_the_tiny_profile(tmp_path, mon
     assert len(pd.read_csv(tables / "table-10-4.csv")) == len(prose.discrepancies())
     assert (tmp_path / "report" / "figures" / "fig-10-1-ablation-effects.png").stat().st_size > 10_000
     assert not list((tmp_path / "cwd").iterdir())
+
+
+def test_the_original_query_loop_goes_on_where_the_thesis_loop_stops(monkeypatch):
+    # EPD stubbed to decrease over the batch and stay above lambda_a: the thesis's loop asks the first
+    # rollout, finds it (rated now) still the arg max and stops; the original's drops it and asks every
+    # other one of the first update's fresh batch in turn.
+    def epd(model, cands, batch, h):
+        return np.tile(np.linspace(1.0, 0.5, len(cands))[:, None], (1, 1))
+
+    monkeypatch.setattr("sarl_lib.learner.expected_policy_divergence", epd)
+    _, cfg, expert = chapter6_cell("viapoint_computer single")
+    cfg = dataclasses.replace(cfg, pibb=dataclasses.replace(cfg.pibb, n_updates=1))
+    active = {}
+    for loop in ("thesis", "next_candidate"):
+        c = dataclasses.replace(cfg, deviations=deviations.LoopDeviations(query_loop=loop))
+        res = run_trial(c, expert)
+        active[loop] = [q.rollout for q in res.queries if q.iteration > 0]
+    assert len(active["thesis"]) == 1
+    assert (
+        active["next_candidate"][0] == active["thesis"][0]
+        and len(set(active["next_candidate"])) == cfg.pibb.n_first
+    )
+
+
+def test_latent_sigma_points_drop_the_noise_from_the_spread():
+    # The sigma points' spread m(+) - m(-) at a candidate's own input: with the latent std it is smaller
+    # than with the predictive std (which adds sigma_n^2), and with_sigma_points sets every GP of a model.
+    rng = np.random.default_rng(2)
+    X, y = rng.uniform(0, 1, (12, 2)), rng.normal(0, 0.01, 12)
+    model = reward_models.empty_model("multi", False)
+    for x, r in zip(X, y):
+        model = model.add(np.tile(x, (800, 1)), float(r), 1)
+    model = model.refit(1, rng=rng, method="trust-region-cvxpy")
+    latent = reward_models.with_sigma_points(model, noise=False)
+    assert [g.sigma_noise for g in latent.gps] == [False] * 4 and model.gps[1].sigma_noise
+    C = X[:3]
+    wide, narrow = (m.gps[1].hypothetical_means(C, C) for m in (model, latent))
+    spread = lambda h: np.abs(h[:, 0] - h[:, 1]).diagonal()  # noqa: E731
+    assert np.all(spread(narrow) < spread(wide))
