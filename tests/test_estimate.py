@@ -9,7 +9,7 @@ import shutil
 import pytest
 
 from sarl_lib import paths
-from sarl_lib.runs import estimate, params
+from sarl_lib.runs import chapter10, estimate, params
 
 #: The runs under params/ (each resolve-all writes one file per run).
 N_RUNS = len(params.runs())
@@ -64,7 +64,12 @@ def test_trials_x_updates_counts_every_local_run():
     runs = _resolved()["full"]
     work, counted, per_worker = estimate.trial_updates(runs, cores=2)
     expected = sum(
-        (v.get("n_trials", 1) + v.get("baseline_n_trials", 0)) * v["n_updates"]
+        (
+            chapter10.planned_trials(v)
+            if "flagged_cells" in v
+            else v.get("n_trials", 1) + v.get("baseline_n_trials", 0)
+        )
+        * v["n_updates"]
         for v in runs
         if "n_updates" in v
     )

@@ -18,7 +18,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
-from sarl_lib import deviations
+from sarl_lib import deviations, thesis
 from sarl_lib.learner import LearnerConfig
 from sarl_lib.runs import trials
 
@@ -318,3 +318,19 @@ def coverage(points: Sequence[str], run: Sequence[str]) -> list[dict[str, str]]:
             why = "not ablated: " + NOT_ABLATED.get(point, "no other side that can be run here")
         out.append({"point": point, "ablation": why})
     return out
+
+
+def planned_trials(values: Mapping[str, Any]) -> int:
+    """The ablation trials a resolved chapter-10 run computes (its baselines are chapter 6's trials): per
+    cell of ``flagged_cells`` / ``other_cells``, ``n_trials_flagged`` / ``n_trials_other`` per ablation of
+    ``flagged_ablations`` / ``other_ablations`` that affects it."""
+    total = 0
+    for cells, names, n in (
+        (values["flagged_cells"], values["flagged_ablations"], values["n_trials_flagged"]),
+        (values["other_cells"], values["other_ablations"], values["n_trials_other"]),
+    ):
+        for cell in cells:
+            experiment, kind = cell.split()
+            task = thesis.SECTIONS[experiment].task
+            total += n * sum(BY_NAME[a].affects(experiment, task, kind) for a in names)
+    return total

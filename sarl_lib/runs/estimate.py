@@ -2,7 +2,8 @@
 
 A profile's work is its **trials x updates**: over every run resolved for it (:mod:`sarl_lib.runs.params`),
 ``(n_trials + baseline_n_trials) x n_updates`` (one trial where a run has ``n_updates`` but no ``n_trials``,
-as chapter 5's learner runs; nothing where it has no ``n_updates``). A run with a ``scheduler`` address is
+as chapter 5's learner runs; chapter 10's :func:`sarl_lib.runs.chapter10.planned_trials`; nothing where it
+has no ``n_updates``). A run with a ``scheduler`` address is
 left out: its trials run on the cluster. Each trial-update costs :func:`cost_per_trial_update` CPU-seconds:
 the CPU time (wall time x cores) per trial-update of the latest run recorded in
 ``report/logs/reproduce.jsonl`` that measured trials (:func:`measured`), else
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
-from sarl_lib.runs import runlog
+from sarl_lib.runs import chapter10, runlog
 
 #: CPU-seconds per trial-update without a measured run: the ``full`` profile's 11,221 trial-updates took
 #: 969-1,158 s cold on 2 cores (docs/performance.md, "Whole runs").
@@ -84,7 +85,11 @@ def trial_updates(runs: Iterable[dict[str, Any]], cores: int) -> tuple[int, int,
     for values in runs:
         if values.get("scheduler") or "n_updates" not in values:
             continue
-        work = (values.get("n_trials", 1) + values.get("baseline_n_trials", 0)) * values["n_updates"]
+        if "flagged_cells" in values:  # chapter 10: its ablations on the cells they affect
+            trials = chapter10.planned_trials(values)
+        else:
+            trials = values.get("n_trials", 1) + values.get("baseline_n_trials", 0)
+        work = trials * values["n_updates"]
         total += work
         counted += 1
         per_worker += work / _workers(values, cores)
