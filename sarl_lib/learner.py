@@ -35,7 +35,7 @@ from sarl_lib.records import (
     UpdateRecord,
     Validation,
 )
-from sarl_lib.sim import Arm, ArmConfig
+from sarl_lib.sim import AnalyticArm, Arm, ArmConfig
 
 #: A simulator: DMP parameters ``thetas (n, 2, n_basis)`` and the config -> tool trajectories ``(n, 800, 2)``.
 Simulator = Callable[[np.ndarray, "LearnerConfig"], np.ndarray]
@@ -168,7 +168,8 @@ def simulate(thetas: np.ndarray, cfg: LearnerConfig) -> np.ndarray:
     """
     arm = _ARMS.get(cfg.arm)
     if arm is None:
-        arm = _ARMS[cfg.arm] = Arm(cfg.arm)
+        rk4 = cfg.arm.plant == "analytic_rk4"
+        arm = _ARMS[cfg.arm] = AnalyticArm(cfg.arm, integrator="rk4") if rk4 else Arm(cfg.arm)
     return arm.run_batch(dmp.rollout_batch(thetas, cfg.dmp))
 
 

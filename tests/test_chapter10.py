@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from sarl_lib import deviations, paths, reward_models, seeding, thesis
+from sarl_lib import deviations, learner, paths, reward_models, seeding, thesis
 from sarl_lib.experts import ComputerExpert, ExpertConfig
 from sarl_lib.learner import Query, run_trial
 from sarl_lib.report import index, prose
@@ -43,7 +43,7 @@ CHANGES = {
     "plane_weight": {"cfg.task.w_plane", "expert.task.w_plane"},
     "singularity": {"cfg.task.singularity_penalty", "expert.task.singularity_penalty"},
     "exploration": {"cfg.pibb.std"},
-    "plant": {"cfg.arm.controller_quirk", "cfg.arm.ik"},
+    "plant": {"cfg.arm.controller_quirk", "cfg.arm.ik", "cfg.arm.plant", "cfg.arm.substeps"},
 }
 
 
@@ -291,3 +291,14 @@ def test_latent_sigma_points_drop_the_noise_from_the_spread():
     wide, narrow = (m.gps[1].hypothetical_means(C, C) for m in (model, latent))
     spread = lambda h: np.abs(h[:, 0] - h[:, 1]).diagonal()  # noqa: E731
     assert np.all(spread(narrow) < spread(wide))
+
+
+def test_the_original_plant_is_the_rk4_analytic_arm():
+    # The analytic plant with RK4 over 2 sub-steps follows pybullet's within 2 mm (the sub-step error of
+    # sim.ArmConfig's docstring is about 1 mm) and is a different trajectory (> 1e-5 m somewhere).
+    _, cfg, _ = chapter6_cell("viapoint_computer single")
+    thetas = np.random.default_rng(0).normal(0, 100, (2, 2, cfg.dmp.n_basis))
+    rk4 = dataclasses.replace(cfg, arm=dataclasses.replace(cfg.arm, plant="analytic_rk4", substeps=2))
+    a, b = learner.simulate(thetas, cfg), learner.simulate(thetas, rk4)
+    gap = np.abs(a - b).max()
+    assert 1e-5 < gap < 2e-3

@@ -258,6 +258,8 @@ def decision_effects(record: Mapping[str, Any] | None, thesis_all: Mapping[str, 
     df = effects(record, thesis_all)
     df = df[df["effect / thesis std"].apply(_finite)]
     out = {k: float(g["effect / thesis std"].abs().max()) for k, g in df.groupby("decision")}
+    for a in chapter10.ABLATIONS:  # the points one change covers together
+        out.update({point: out[a.point] for point in a.also if a.point in out})
     sse = []
     for cell, c in record["cells"].items():
         thesis = thesis_cell(thesis_all, c["table"], cell).get("viaplane_sse_summary")

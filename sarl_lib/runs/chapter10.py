@@ -40,6 +40,8 @@ class Ablation:
     kinds : the SARL methods it can change ("single", "multi").
     tasks : the tasks it can change ("viapoint", "viapoint_viaplane").
     experiments : only these chapter-6 experiments (empty: every one of the tasks).
+    also : further decisions-table points the one change covers (the original's plant is its integration,
+        controller and IK together).
     change : ``(cfg, expert, parameters) -> (cfg, expert)``, the one change.
     """
 
@@ -50,6 +52,7 @@ class Ablation:
     tasks: tuple[str, ...]
     change: Change
     experiments: tuple[str, ...] = ()
+    also: tuple[str, ...] = ()
 
     def affects(self, experiment: str, task: str, kind: str) -> bool:
         return (
@@ -100,9 +103,13 @@ def _tol(cfg, expert, p):
 
 
 def _plant(cfg, expert, p):
-    return dataclasses.replace(
-        cfg, arm=dataclasses.replace(cfg.arm, controller_quirk=True, ik="jacobian_1mm")
-    ), expert
+    """The original's plant (facts §1.2, §1.5, §1.6): its RK4 integration over 2 sub-steps (the analytic
+    plant; its factor-2 gravity term sits in plant and controller alike and cancels, facts §9.3 item 7),
+    the controller quirk and the 1 mm IK."""
+    arm = dataclasses.replace(
+        cfg.arm, plant="analytic_rk4", substeps=2, controller_quirk=True, ik="jacobian_1mm"
+    )
+    return dataclasses.replace(cfg, arm=arm), expert
 
 
 def _exploration(cfg, expert, p):
@@ -214,11 +221,12 @@ ABLATIONS: tuple[Ablation, ...] = (
     ),
     Ablation(
         "plant",
-        "Controller and IK",
-        "the original's controller quirk and 1 mm IK (facts §1.5, §1.6)",
+        "Plant",
+        "the original's plant: RK4 (2 sub-steps), controller quirk, 1 mm IK (facts §1.2, §1.5, §1.6)",
         BOTH,
         ALL_TASKS,
         _plant,
+        also=("Controller and IK",),
     ),
 )
 BY_NAME = {a.name: a for a in ABLATIONS}
@@ -292,9 +300,6 @@ NOT_ABLATED = {
     "Viaplane SSE of the tables": "a definition of the measure: both sums are computed on chapter 6's "
     "trials (effect without new trials)",
     "GP kernel": "both agree (ARD squared exponential)",
-    "Plant": "the factor-2 gravity term is in the original's plant and controller alike and cancels (facts "
-    "§9.3 item 7); its RK4 integration differs from this plant by < 1 mm (sim.ArmConfig); its controller "
-    "and IK quirks are the 'Controller and IK' ablation",
     "Policy updates": "both run 49 updates (258 rollouts); the thesis's '250 or less' is a bound, not a "
     "choice",
     "Time of sample k": "a plotting convention: every table measure uses the same samples either way",
@@ -306,7 +311,7 @@ def coverage(points: Sequence[str], run: Sequence[str]) -> list[dict[str, str]]:
     """Per decisions-table point: the ablations of it (those of ``run`` first) or why there is none."""
     out = []
     for point in points:
-        names = [a.name for a in ABLATIONS if a.point == point]
+        names = [a.name for a in ABLATIONS if point in (a.point, *a.also)]
         ran = [n for n in names if n in run]
         if names:
             why = (

@@ -9,7 +9,7 @@ import dataclasses
 import math
 from typing import Literal
 
-from sarl_lib.config import check_int, check_literals, check_pair, check_real
+from sarl_lib.config import added, check_int, check_literals, check_pair, check_real
 
 START_JOINT = (math.pi / 6.0, 2.0 * math.pi / 3.0)
 LENGTHS = (0.5, 0.5)
@@ -39,6 +39,9 @@ class ArmConfig:
       deviations and run times per setting is in docs/performance.md). The learners adapt to whichever plant
       they are given; use 8 or 16 where the physics itself matters. ``dt / substeps`` must split ``dt``
       exactly in doubles (Bullet's sub-step accumulator).
+    - ``plant``: ``"pybullet"`` (:class:`~sarl_lib.sim.arm.Arm`) or ``"analytic_rk4"`` (the original's own
+      integration, classical RK4 over the sub-steps, :class:`~sarl_lib.sim.analytic.AnalyticArm`; chapter
+      10's plant ablation). Added after configs were stored: left out of them at its default.
     """
 
     lengths: tuple[float, float] = LENGTHS
@@ -55,6 +58,7 @@ class ArmConfig:
     ik: Literal["analytic", "jacobian_1mm"] = "analytic"
     controller_quirk: bool = False
     substeps: int = 4
+    plant: Literal["pybullet", "analytic_rk4"] = added("pybullet")
 
     def __post_init__(self):
         put = object.__setattr__
