@@ -302,3 +302,11 @@ def test_the_original_plant_is_the_rk4_analytic_arm():
     a, b = learner.simulate(thetas, cfg), learner.simulate(thetas, rk4)
     gap = np.abs(a - b).max()
     assert 1e-5 < gap < 2e-3
+
+
+def test_two_trials_are_judged_by_welch_alone():
+    # Two trials cannot be resampled: the bootstrap p is NaN and the verdict rests on Welch's test.
+    s = sampling([30.0, 31.0], 20.5, 3.8, seed=1)
+    assert math.isnan(s["bootstrap p"]) and s["Welch p vs thesis"] < 0.05
+    wide = record([10.0, 40.0], [10.0, 40.0])
+    assert "consistent with chance" in verdict(wide, "viapoint_computer single", "n_queries", THESIS)

@@ -13,7 +13,7 @@ chapter 6's, and its summary with the thesis's (mean, std, 20 trials).
 Sampling as a cause (:func:`sampling`): with our trials shifted to the thesis's mean (the null: the same
 distribution, centred there), the bootstrap probability that two 20-trial means differ by at least the
 observed |ours - thesis| (both means drawn from the shifted trials, so the thesis's own sampling counts), and
-Welch's test of our summary against the thesis's.
+Welch's test of our summary against the thesis's (the bootstrap needs MIN_BOOTSTRAP trials).
 
 A flag's verdict (:func:`verdict`): *explained by X* when ablation X moves the mean significantly (p < 0.05
 against chapter 6) into the thesis's spread and Welch's test no longer separates it from the thesis's
@@ -47,6 +47,8 @@ MEASURES = (
     ("n_queries", "n_queries_mean", "expert queries"),
 )
 N_BOOTSTRAP = 20_000
+#: Fewest trials the bootstrap resamples (below, only Welch's test speaks for sampling).
+MIN_BOOTSTRAP = 5
 THESIS_N = 20
 
 
@@ -56,6 +58,10 @@ def _ms(values: Sequence[float]) -> tuple[float, float]:
 
 def _finite(x: Any) -> bool:
     return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def _p(p: float) -> str:
+    return f"{p:.2g}" if _finite(p) else "n/a (too few trials)"
 
 
 def build_record(
@@ -127,17 +133,20 @@ def sampling(ours: Sequence[float], t_mean: float, t_std: float, *, seed: int) -
     """Sampling as the cause of |mean(ours) - t_mean| (module docstring): bootstrap and Welch p.
 
     ``N_BOOTSTRAP`` resamples of two THESIS_N-trial means from ``ours`` shifted to mean ``t_mean`` (stream
-    ``bootstrap`` of ``seed``); ``bootstrap p`` is the share whose difference is at least the observed one.
+    ``bootstrap`` of ``seed``); ``bootstrap p`` is the share whose difference is at least the observed one
+    (NaN below MIN_BOOTSTRAP trials).
     """
     x = np.asarray(ours, float)
     m, s = _ms(x)
+    _, p_welch = stats.welch_from_stats(m, s, len(x), t_mean, t_std, THESIS_N)
+    if len(x) < MIN_BOOTSTRAP:  # resampling two or three trials says nothing
+        return {"mean": m, "std": s, "n": len(x), "bootstrap p": float("nan"), "Welch p vs thesis": p_welch}
     rng = seeding.stream(seed, "bootstrap")
     centred = x - m + t_mean
     a = rng.choice(centred, size=(N_BOOTSTRAP, THESIS_N)).mean(axis=1)
     b = rng.choice(centred, size=(N_BOOTSTRAP, THESIS_N)).mean(axis=1)
     observed = abs(m - t_mean)
     p_boot = float(np.mean(np.abs(a - b) >= observed - 1e-12 * max(1.0, observed)))
-    _, p_welch = stats.welch_from_stats(m, s, len(x), t_mean, t_std, THESIS_N)
     return {"mean": m, "std": s, "n": len(x), "bootstrap p": p_boot, "Welch p vs thesis": p_welch}
 
 
@@ -233,14 +242,15 @@ def verdict(record: Mapping[str, Any], cell: str, measure: str, thesis_all: Mapp
     s = sampling(
         values(c["variants"]["chapter6"], measure), t_mean, t_std, seed=record["parameters"]["master_seed"]
     )
-    if s["Welch p vs thesis"] >= SIGNIFICANT and s["bootstrap p"] >= SIGNIFICANT:
+    boot_ok = not _finite(s["bootstrap p"]) or s["bootstrap p"] >= SIGNIFICANT
+    if s["Welch p vs thesis"] >= SIGNIFICANT and boot_ok:
         return (
             f"{head}: consistent with chance (p = {s['Welch p vs thesis']:.2g}, Welch; bootstrap p = "
-            f"{s['bootstrap p']:.2g})."
+            f"{_p(s['bootstrap p'])})."
         )
     return (
         f"{head}: not explained by any of the {len(rest)} ablations tried (sampling: Welch p = "
-        f"{s['Welch p vs thesis']:.2g}, bootstrap p = {s['bootstrap p']:.2g})."
+        f"{s['Welch p vs thesis']:.2g}, bootstrap p = {_p(s['bootstrap p'])})."
     )
 
 
