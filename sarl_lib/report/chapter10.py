@@ -352,7 +352,9 @@ def save_tables(record: Mapping[str, Any], thesis_all: Mapping[str, Any], points
         sampling_table(record, thesis_all),
         "table-10-1",
         folder=folder,
-        caption="Table 10-1: sampling as the cause of each flag (module chapter10).",
+        caption="Table 10-1: sampling as the cause of each flag: the bootstrap probability that two "
+        "20-trial means of chapter 6's trials, centred on the thesis's mean, differ as much as ours and the "
+        "thesis's, and Welch's test of our mean ± std against the thesis's (n = 20).",
     )
     n = 2
     for cell, measure in flags(record, thesis_all):
@@ -360,14 +362,17 @@ def save_tables(record: Mapping[str, Any], thesis_all: Mapping[str, Any], points
             cell_table(record, cell, measure, thesis_all),
             f"table-10-{n}",
             folder=folder,
-            caption=f"Table 10-{n}: every ablation of {cell}, {measure}.",
+            caption=f"Table 10-{n}: every ablation of {cell}, {measure}: mean ± std (N - 1), the difference "
+            "from chapter 6 (also in thesis stds), Welch p against chapter 6's trials and the thesis's "
+            "summary, and whether the mean lies within the thesis's mean ± std.",
         )
         n += 1
     out += tables.save_table(
         unflagged_table(record, thesis_all),
         f"table-10-{n}",
         folder=folder,
-        caption=f"Table 10-{n}: the unflagged cells' largest ablation effects.",
+        caption=f"Table 10-{n}: per unflagged cell and measure, the three ablations that move it most "
+        "(difference from chapter 6 in thesis stds).",
     )
     out += tables.save_table(
         decisions_table(record, thesis_all, points, ran),
