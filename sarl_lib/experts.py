@@ -28,7 +28,7 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from sarl_lib import config, tasks
+from sarl_lib import config, deviations, tasks
 
 Noise = Literal["gaussian", "uniform"]
 
@@ -49,6 +49,8 @@ class ExpertConfig:
         the rating noise's std (:meth:`comparison_noise`).
     tie_threshold : a comparison whose noisy difference is below this in magnitude is answered "tie";
         0 (the default) never ties, except on segments without an objective.
+    deviations : the switches of chapter 10 (:class:`sarl_lib.deviations.ExpertDeviations`); the default
+        is the original's expert.
     """
 
     kind: Literal["computer", "simulated_human"] = "computer"
@@ -57,6 +59,7 @@ class ExpertConfig:
     # options added after sessions were recorded (config.added): their defaults leave ratings unchanged
     sigma_c: float | None = config.added(None)
     tie_threshold: float = config.added(0.0)
+    deviations: deviations.ExpertDeviations = config.added(deviations.ExpertDeviations())
 
     def __post_init__(self) -> None:
         config.check_literals(self)
@@ -145,7 +148,8 @@ class ComputerExpert:
         if query.segment is None:
             return float(tasks.true_return(query.traj, self.task)) + self.noise(rng=rng)
         value = float(tasks.true_segment_returns(query.traj, self.task)[query.segment])
-        if query.segment in objective_segments(self.task):
+        noisy = self.cfg.deviations.objectiveless_segments == "noisy"
+        if noisy or query.segment in objective_segments(self.task):
             value += self.noise(rng=rng)
         return value
 

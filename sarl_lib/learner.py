@@ -24,7 +24,7 @@ from typing import Any, Generator
 
 import numpy as np
 
-from sarl_lib import dmp, pibb, queries, reward_models, seeding, tasks, threads
+from sarl_lib import deviations, dmp, pibb, queries, reward_models, seeding, tasks, threads
 from sarl_lib.epd import expected_comparison_divergence, expected_policy_divergence
 from sarl_lib.learner_config import LearnerConfig, Simulator
 from sarl_lib.queries import Query, check_rating
@@ -37,7 +37,7 @@ from sarl_lib.records import (
     UpdateRecord,
     Validation,
 )
-from sarl_lib.sim import Arm
+from sarl_lib.sim import AnalyticArm, Arm
 
 _ARMS: dict = {}
 
@@ -51,7 +51,8 @@ def simulate(thetas: np.ndarray, cfg: LearnerConfig) -> np.ndarray:
     """
     arm = _ARMS.get(cfg.arm)
     if arm is None:
-        arm = _ARMS[cfg.arm] = Arm(cfg.arm)
+        rk4 = cfg.arm.plant == "analytic_rk4"
+        arm = _ARMS[cfg.arm] = AnalyticArm(cfg.arm, integrator="rk4") if rk4 else Arm(cfg.arm)
     return arm.run_batch(dmp.rollout_batch(thetas, cfg.dmp))
 
 
@@ -79,6 +80,8 @@ class Learner:
         self.model = (
             None if cfg.reward == "true" else reward_models.empty_model(cfg.reward, cfg.variance_features)
         )
+        if self.model is not None and cfg.deviations.sigma_points == "latent":  # chapter 10's ablation
+            self.model = reward_models.with_sigma_points(self.model, noise=False)
         self.events: list[dict[str, Any]] = []
         self.rollouts: dict[int, Rollout] = {}
         self._queries: list[RatedQuery] = []
@@ -387,10 +390,7 @@ class Learner:
     def _pass(
         self, batch: list[Rollout], trajs: np.ndarray, budget: int | None, passes: list[AcquisitionPass]
     ) -> AcquisitionPass:
-        """One pass of the query loop over the batch.
-
-        The acquisition values of the batch and what the loop does with them.
-        """
+        """One pass of the query loop over the batch: its acquisition values and what the loop does."""
         cfg, rng = self.cfg, self.rng["acquisition"]
         u = self._acquisition_values(trajs)  # (K, S)
         rated = np.array(
@@ -399,11 +399,16 @@ class Learner:
                 for r in batch
             ]
         )
+        rated = deviations.in_demonstrations(cfg.deviations, rated)
         if cfg.random_segment_fraction > 0 and rng.random() < cfg.random_segment_fraction and not rated.all():
             free = np.argwhere(~rated)
             j, s = (int(i) for i in free[int(rng.integers(len(free)))])
             return AcquisitionPass(u, (j, s), "random", self._n_asked)
-        j, s = (int(i) for i in np.unravel_index(int(np.argmax(u)), u.shape))
+        queried = [p.nominee[0] for p in passes if p.decision in ("asked", "random")]
+        pick = deviations.candidate_values(cfg.deviations, u, queried)
+        if pick is None:  # the original's loop with every candidate queried (so rated): it ends
+            return AcquisitionPass(u, passes[-1].nominee, "already rated", None)
+        j, s = (int(i) for i in np.unravel_index(int(np.argmax(pick)), u.shape))
         if budget is not None:  # the baselines: a fixed number of queries, never a rated one twice
             if sum(p.decision == "asked" for p in passes) >= budget or rated.all():
                 return AcquisitionPass(u, (j, s), "budget spent", None)

@@ -11,7 +11,7 @@ from typing import Any, Callable, Literal
 
 import numpy as np
 
-from sarl_lib import config, dmp, pibb, reward_models, tasks
+from sarl_lib import config, deviations, dmp, pibb, reward_models, tasks
 from sarl_lib.sim import ArmConfig
 
 #: A simulator: DMP parameters ``thetas (n, 2, n_basis)`` and the config -> tool trajectories ``(n, 800, 2)``.
@@ -52,6 +52,7 @@ class LearnerConfig:
         the last two need acquisition "epd" and no random segment queries.
     query_cost : (cost of a rating, cost of a comparison) dividing the EPD of each candidate, so that tol
         applies to value per unit cost; None: EPD undivided.
+    deviations : chapter 10's switches (:class:`sarl_lib.deviations.LoopDeviations`), default this loop.
     """
 
     task: tasks.TaskConfig = tasks.TaskConfig(task="viapoint")
@@ -74,6 +75,7 @@ class LearnerConfig:
     segment_weights: tuple[float, ...] | None = config.added(None)
     feedback: Literal["ratings", "comparisons", "mixed"] = config.added("ratings")
     query_cost: tuple[float, float] | None = config.added(None)
+    deviations: deviations.LoopDeviations = config.added(deviations.LoopDeviations())
 
     def __post_init__(self) -> None:
         config.check_literals(self)

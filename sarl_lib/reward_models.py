@@ -34,7 +34,7 @@ import numpy as np
 from sarl_lib import features, gp, gp_search, pref_gp, pref_search
 from sarl_lib.tasks import N_SEGMENTS
 
-GPMethod = Literal["trust-region-cvxpy", "lbfgsb"]
+GPMethod = Literal["trust-region-cvxpy", "lbfgsb", "trust-region-ftol", "trust-region-open", "cg-gpml"]
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,9 @@ class SegmentGP:
     Xa: np.ndarray | None = None
     Xb: np.ndarray | None = None
     codes: np.ndarray | None = None
+    #: EPD's sigma points: the predictive std with the likelihood noise (True, the original's) or without
+    #: it (the latent std; chapter 10's ablation, :class:`sarl_lib.deviations.LoopDeviations`)
+    sigma_noise: bool = True
 
     @staticmethod
     def empty(dim: int) -> "SegmentGP":
@@ -122,14 +125,14 @@ class SegmentGP:
         post = gp.posterior(self.X, self.y, fit.log_params)
         return dataclasses.replace(self, post=post, at_bounds=tuple(fit.at_bounds), stop=fit.stop)
 
-    def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def predict(self, X: np.ndarray, noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Predictive mean and std at ``X (m, D)``.
 
-        The std includes the noise, as the original's EPD.
+        The std includes the noise (the default, as the original's EPD) or not (the latent's).
         """
         if isinstance(self.post, pref_gp.Laplace):
-            return pref_gp.predict(self.post, X, noise=True)
-        return gp.predict(self.post, X, noise=True)
+            return pref_gp.predict(self.post, X, noise=noise)
+        return gp.predict(self.post, X, noise=noise)
 
     def latent(self, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Posterior mean ``(K,)`` and covariance ``(K, K)`` of the latent at ``B (K, D)`` (no noise)."""
@@ -164,13 +167,14 @@ class SegmentGP:
         ``B (K, D)``; each candidate of ``C (c, D)`` is added at its two sigma points.
 
         The sigma points are m(c) +- s(c), with s the predictive std including the noise (thesis 4-4-1;
-        the original's EPD); the closed form is :func:`sarl_lib.gp.hypothetical_means`.
+        the original's EPD), or without it when ``sigma_noise`` is False; the closed form is
+        :func:`sarl_lib.gp.hypothetical_means`.
 
         Returns
         -------
         ndarray (c, 2, K): index 1 is (+sigma, -sigma).
         """
-        mean_c, std_c = self.predict(C)
+        mean_c, std_c = self.predict(C, noise=self.sigma_noise)
         sigma_points = np.stack([mean_c + std_c, mean_c - std_c], axis=1)
         if isinstance(self.post, pref_gp.Laplace):
             return pref_gp.hypothetical_means(self.post, C, sigma_points, B)
@@ -394,3 +398,11 @@ def empty_model(kind: Literal["single", "multi"], variance: bool) -> RewardModel
     if kind == "multi":
         return MultiGPModel.empty(variance)
     raise ValueError(f"reward model must be 'single' or 'multi'; got {kind!r}")
+
+
+def with_sigma_points(model: RewardModel, *, noise: bool) -> RewardModel:
+    """``model`` with EPD's sigma points on the predictive std with (``noise``) or without the likelihood
+    noise in every GP (:attr:`SegmentGP.sigma_noise`)."""
+    if isinstance(model, SingleGPModel):
+        return dataclasses.replace(model, gp=dataclasses.replace(model.gp, sigma_noise=noise))
+    return dataclasses.replace(model, gps=tuple(dataclasses.replace(g, sigma_noise=noise) for g in model.gps))
