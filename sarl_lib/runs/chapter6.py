@@ -22,7 +22,7 @@ from sarl_lib import paths, pibb, tasks
 from sarl_lib.experts import ExpertConfig, make_expert
 from sarl_lib.learner import LearnerConfig
 from sarl_lib.rating import catalogue, sessions
-from sarl_lib.runs import trials
+from sarl_lib.runs import params, trials
 from sarl_lib.thesis import SECTIONS, Section
 
 #: The two SARL methods of every chapter-6 experiment and their labels.
@@ -67,6 +67,23 @@ def configure(section: Section, p: Mapping[str, Any]):
         w_plane=p["baseline_w_plane"] if section.task == "viapoint_viaplane" else 1.0,
     )
     return configs, experts, baseline
+
+
+def computer_method(experiment: str, kind: str, profile: str, overrides: Mapping[str, Any]):
+    """The learner and expert of SARL method ``kind`` of computer-expert run ``experiment``.
+
+    Read from ``params/ch6_experiments/<experiment>.yaml`` resolved for ``profile``, with ``overrides`` (e.g.
+    another chapter's ``n_trials``, ``master_seed``, ``n_updates``, ``n_initial``) replacing its keys; so a
+    later chapter's variant of it is built by :func:`configure`, as chapter 6's. Returns ``(config, expert,
+    same)``: ``same`` is True when every override equals chapter 6's value (its trials are chapter 6's)."""
+    p = params.resolve(paths.PARAMS / "ch6_experiments" / f"{experiment}.yaml", profile)
+    if p["expert"] != "computer":
+        raise ValueError(f"{experiment}: a computer-expert run is needed; it has expert {p['expert']!r}")
+    unknown = sorted(set(overrides) - set(p))
+    if unknown:
+        raise ValueError(f"{experiment}: overrides of unknown parameter(s) {unknown}")
+    configs, experts, _ = configure(SECTIONS[experiment], {**p, **overrides})
+    return configs[kind], experts[kind], all(p[k] == v for k, v in overrides.items())
 
 
 def recorded_sessions(

@@ -73,6 +73,16 @@ def _literal(cls_path: str, field: str) -> Callable[[], tuple[str, ...]]:
     return choices
 
 
+def _names(path: str) -> Callable[[], tuple[str, ...]]:
+    """The keys of mapping ``module:NAME`` (read when checked, so the rules import no chapter module)."""
+
+    def choices() -> tuple[str, ...]:
+        module, name = path.split(":")
+        return tuple(getattr(importlib.import_module(module), name))
+
+    return choices
+
+
 def _protocols(reward: str | None = None, *, manual_only: bool = False) -> Callable[[], tuple[str, ...]]:
     """The protocol names a parameter may take.
 
@@ -169,6 +179,11 @@ RULES: dict[str, Rule] = {
     "weight_floor": real(0.0, 1.0),
     "interrupt_probability": real(0.0, 1.0),
     "gp_max_evals": integer(2, 100_000),
+    # chapter 9
+    "feedback_experiments": one_of(lambda: thesis.SECTIONS),
+    "feedback_variants": one_of(_names("sarl_lib.runs.chapter9:VARIANTS")),
+    "target_distance": real(0.0, 1.0, low_open=True),
+    "assumed_cost": real(0.0, 3600.0, low_open=True),
 }
 
 
