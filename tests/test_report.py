@@ -13,7 +13,18 @@ from conftest import finished_session
 
 from sarl_lib import paths, thesis
 from sarl_lib.rating import sessions
-from sarl_lib.report import chapter6, chapter7, cli, conclusions, index, prose, records, stats, tables
+from sarl_lib.report import (
+    chapter6,
+    chapter7,
+    chapter9,
+    cli,
+    conclusions,
+    index,
+    prose,
+    records,
+    stats,
+    tables,
+)
 from sarl_lib.runs import cache, measures, params, trials
 from sarl_lib.runs.chapter6 import recorded_sessions
 
@@ -328,6 +339,12 @@ def test_index_shows_every_table_and_figure_with_the_flags(tmp_path):
     assert order == sorted(order)
     assert "not the thesis's settings" not in page  # profile full
     assert (rep / "figures" / "replication-at-a-glance.png").stat().st_size > 10_000
+    # chapter 9's tables are required too
+    assert cli.missing_tables(rep / "tables") == [
+        f"{stem}.{ext}" for stem in chapter9.TABLE_STEMS for ext in ("csv", "md")
+    ]
+    for stem in chapter9.TABLE_STEMS:
+        tables.save_table(pd.DataFrame({"a": [1.0]}), stem, folder=rep / "tables")
     assert cli.missing_tables(rep / "tables") == []
     (rep / "tables" / "table-6-7.md").unlink()
     assert cli.missing_tables(rep / "tables") == ["table-6-7.md"]

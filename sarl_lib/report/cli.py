@@ -10,14 +10,16 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from sarl_lib import paths
+from sarl_lib.report import chapter9
 from sarl_lib.report.conclusions import verdict_counts
 from sarl_lib.report.index import write_index
 from sarl_lib.report.records import load_records
 from sarl_lib.report.tables import save_results_table
 from sarl_lib.runs import provenance
 
-#: The tables ``make reproduce`` must leave in report/tables (a contract with the users of the report).
-REQUIRED_TABLES = tuple(f"table-6-{n}" for n in range(1, 8))
+#: The tables ``make reproduce`` must leave in report/tables (a contract with the users of the report): the
+#: thesis's Tables 6-1 ... 6-7 and chapter 9's.
+REQUIRED_TABLES = tuple(f"table-6-{n}" for n in range(1, 8)) + chapter9.TABLE_STEMS
 
 
 def missing_tables(folder: Path | None = None) -> list[str]:
