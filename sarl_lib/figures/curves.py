@@ -55,6 +55,7 @@ def learning_curves(
     xlabel: str = "policy update",
     reference: Mapping[str, float] | None = None,
     title: str = "",
+    x: Sequence[float] | None = None,
 ):
     """Learning curves, ``panels[title][label] = (n_trials, n_points)``, two panels per row.
 
@@ -63,7 +64,8 @@ def learning_curves(
     of the method its title names (:func:`style.variant_colour`, the first the thesis's), one compact legend
     per panel (a panel may hold many variants): "label (n)" per mean, the bands unnamed.
     ``reference[title]`` draws a horizontal dotted line (e.g. the thesis's final value) in the thesis's
-    colour.
+    colour. ``x (n_points,)`` places the points (e.g. query budgets, with ``xlabel``); default 0, 1, ...
+    (policy updates).
     """
     config.check_choice("band", band, get_args(Band))
     config.check_choice("colour_by", colour_by, get_args(ColourBy))
@@ -76,7 +78,7 @@ def learning_curves(
                 names = (f"average {label} ({len(values)} trials)", f"{BAND_NAMES[band]} {label}")
             else:
                 names = (f"{label} ({len(values)})", None)
-            _curve(ax, values, colour, names, band=band, log=log)
+            _curve(ax, values, colour, names, band=band, log=log, x=x)
         if reference and panel in reference:
             ax.axhline(
                 reference[panel], color=style.METHOD_COLOURS["thesis"], ls=":", lw=1.4, label="thesis (final)"
@@ -97,12 +99,16 @@ def learning_curves(
     return fig
 
 
-def _curve(ax, values: np.ndarray, colour: str, names: tuple, *, band: Band, log: bool) -> None:
-    """Mean ± ``band`` over the rows of ``values (n_trials, n_points)`` in ``colour``.
+def _curve(
+    ax, values: np.ndarray, colour: str, names: tuple, *, band: Band, log: bool, x: Sequence[float] | None
+) -> None:
+    """Mean ± ``band`` over the rows of ``values (n_trials, n_points)`` in ``colour``, at ``x``.
 
-    ``names``: the legend labels of the mean and of the band (None: unnamed).
+    ``names``: the legend labels of the mean and of the band (None: unnamed); ``x`` None: 0, 1, ...
     """
-    x = np.arange(values.shape[1])
+    x = np.arange(values.shape[1]) if x is None else np.asarray(x, float)
+    if x.shape != (values.shape[1],):
+        raise ValueError(f"x has shape {x.shape}; the curves have {values.shape[1]} points")
     mean, half = mean_band(values, band)
     if len(values) > 1:
         low = mean - half
