@@ -23,8 +23,8 @@
 #     rebuilds nothing; the step prints one line per session file that is not used and why;
 #   - chapter 7 (the gathering notebook) depends on every other notebook: it reads the records, checks the
 #     thesis's conclusions and writes report/index.html;
-#   - `reproduce` finally records the run's wall time and its pybullet floor (report/logs/reproduce.jsonl), checks that all seven
-#     tables exist and rewrites the index page (its output in report/logs/finish.log), then prints one line:
+#   - `reproduce` finally records the run's wall time and its pybullet floor (report/logs/reproduce.jsonl), checks that the
+#     required tables exist (Tables 6-1 ... 6-7 and chapter 9's 9-N) and rewrites the index page (its output in report/logs/finish.log), then prints one line:
 #     where to look and the verdict counts of the conclusions.
 #
 # Output: one line per notebook when it starts and one when it ends, a status line of progress bars on a
@@ -120,6 +120,10 @@ $(filter %_human.ipynb,$(CH6_RUNS)): $(RATINGS_STAMP)
 # chapter 8 reads the computer-expert runs' settings and reuses their trials (its thesis variants)
 $(REPORT)/ch8_beyond.ipynb: $(patsubst %,$(REPORT)/params/ch6_experiments/%.yaml,viapoint_computer viaplane_computer viaplane_var_computer) \
                             | $(filter %_computer.ipynb,$(CH6_RUNS))
+# chapter 9 reads the settings of the two computer-expert runs it varies and reuses their trials (its
+# ratings-only variants)
+$(REPORT)/ch9_feedback.ipynb: $(patsubst %,$(REPORT)/params/ch6_experiments/%.yaml,viapoint_computer viaplane_computer) \
+                              | $(patsubst %,$(REPORT)/ch6_experiments/%.ipynb,viapoint_computer viaplane_computer)
 $(GATHER): $(filter-out $(GATHER),$(CHAPTERS))
 
 # Each notebook is executed by sarl_lib.runs.execute: papermill into a temporary file, moved into place only when

@@ -20,7 +20,7 @@ import pandas as pd
 from markupsafe import Markup, escape
 
 from sarl_lib import files, paths
-from sarl_lib.report import glance, pages, prose
+from sarl_lib.report import chapter9, glance, pages, prose
 from sarl_lib.report.chapter8 import index_section
 from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
@@ -401,12 +401,59 @@ def render_chapter8(page: Page) -> Block:
     return Block("chapter8", "Chapter 8: beyond the thesis (Section 7-3's open questions)", Markup(body))
 
 
+def _chapter9_table(page: Page, key: str, record: Mapping[str, Any]) -> Block | None:
+    """Table 9-N from its CSV file (the compact form for the two tasks' tables), with its caption and
+    links to both files; None when the file is missing."""
+    stem = f"table-9-{chapter9.TABLES[key]}"
+    csv = page.report / "tables" / f"{stem}.csv"
+    if not csv.exists():
+        return None
+    df = _csv(csv)
+    table = chapter9.compact_table(df) if key in chapter9.TASKS else df
+    caption = chapter9.table_caption(record, key)
+    title, _, rest = caption.partition(": ")
+    links = Markup(
+        "<p>Every column: <a href='tables/{0}.csv'>{0}.csv</a>, <a href='tables/{0}.md'>{0}.md</a>.</p>"
+    )
+    return Block(
+        stem,
+        f"{title}: {rest.split('. ')[0].removesuffix('.')}",
+        Markup("<p class='caption'>{}</p>").format(inline(caption))
+        + html_table(table, css="wide")
+        + links.format(stem),
+    )
+
+
+def render_chapter9(page: Page) -> Block:
+    """Chapter 9's section: its verdicts, Tables 9-N and figures, and the link to the chapter's notebook.
+
+    Every text read from the record or the table files is escaped (``Markup.format``, :func:`inline`,
+    :func:`html_table`)."""
+    title = "Chapter 9: ratings or comparisons, which feedback buys the most accuracy per query"
+    record = chapter9.load_record(page.report / "results")
+    if record is None:
+        return Block("chapter9", title, Markup("<p>No chapter-9 record yet.</p>"))
+    items = Markup("").join(Markup("<li>{}</li>").format(v) for v in chapter9.verdicts(record))
+    verdicts = Block("chapter9-verdicts", "Chapter 9: the answers", Markup("<ul>{}</ul>").format(items))
+    blocks = [b for b in (_chapter9_table(page, k, record) for k in chapter9.TABLES) if b is not None]
+    figures = [
+        Markup(_figure(page, page.report / "figures" / f"{name}.png", f"Fig. 9-{i}: {caption}."))
+        for i, (name, caption) in enumerate(chapter9.FIGURES.items(), 1)
+        if (page.report / "figures" / f"{name}.png").exists()
+    ]
+    if figures:
+        blocks.append(Block("chapter9-figures", "Chapter 9: figures", Markup("\n").join(figures)))
+    intro = Markup(_notebook_link(page, "ch9_feedback"))
+    return Block("chapter9", title, intro, (verdicts, *blocks))
+
+
 #: The sections of the page after the summary, in order.
 RENDERERS: tuple[Callable[[Page], Block], ...] = (
     render_chapter6,
     render_chapters,
     render_conclusions,
     render_chapter8,
+    render_chapter9,
     render_flags,
     render_decisions,
     render_provenance,
