@@ -32,6 +32,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from sarl_lib import records
 from sarl_lib.learner import LearnerConfig
 from sarl_lib.runs import measures, trials
 
@@ -183,19 +184,13 @@ def run_variants(
 
 
 # -- measures ------------------------------------------------------------------------------------------------
-def query_kind(query: Any) -> str:
-    """The kind of a recorded query ("rating" or "comparison"); records from before comparisons are
-    ratings."""
-    return getattr(query, "kind", "rating")
-
-
 def queries_by_kind(result: Any) -> dict[str, int]:
-    """How many queries of each kind (:data:`KINDS`) a trial asked, the initial ones included."""
-    kinds = [query_kind(q) for q in result.queries]
-    unknown = sorted(set(kinds) - set(KINDS))
-    if unknown:
-        raise ValueError(f"queries of unknown kind(s) {unknown}")
-    return {k: kinds.count(k) for k in KINDS}
+    """How many queries of each kind (:data:`KINDS`) a trial asked, the initial ones included
+    (:func:`sarl_lib.records.queries_by_kind` of its records)."""
+    counts = records.queries_by_kind(result.queries)
+    if sum(counts.values()) != len(result.queries):
+        raise ValueError(f"queries of a kind other than {', '.join(KINDS)} in the trial's records")
+    return {k: int(counts[k]) for k in KINDS}
 
 
 def effort(counts: Mapping[str, int], costs: Costs) -> float:
