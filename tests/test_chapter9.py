@@ -353,3 +353,17 @@ def test_learning_curves_against_queries_place_the_points_at_the_budgets():
     with pytest.raises(ValueError, match="x has shape"):
         curves.learning_curves({"single GP": {"ratings": values}}, x=budgets[:3])
     plt.close("all")
+
+
+def test_a_comparisons_trial_counts_its_queries_by_kind():
+    """Comparisons only: the initial demonstrations are a chain of n_initial - 1 comparisons, and every
+    query is a comparison; the effort is at the comparison's cost."""
+    task = tasks.TaskConfig(task="viapoint")
+    cfg = LearnerConfig(task=task, reward="single", tol=0.1, pibb=pibb.PIBBConfig(n_updates=2), seed=3)
+    cfg = feedback_config(cfg, "comparisons", COSTS)
+    res = run_trial(cfg, ComputerExpert(task, ExpertConfig(sigma=0.004, noise="uniform")))
+    m = trial_measures(res, costs=COSTS, target=0.01)
+    assert (m["n_rating"], m["n_comparison"]) == (0, res.n_queries) and m["n_initial_queries"] == 7
+    assert m["curve_n_queries"][0] == 7 and m["effort"] == 12.0 * res.n_queries
+    mixed = feedback_config(cfg, "mixed_cost", COSTS)
+    assert (mixed.feedback, mixed.query_cost) == ("mixed", (1.0, 1.2))
