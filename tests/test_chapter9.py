@@ -367,3 +367,31 @@ def test_a_comparisons_trial_counts_its_queries_by_kind():
     assert m["curve_n_queries"][0] == 7 and m["effort"] == 12.0 * res.n_queries
     mixed = feedback_config(cfg, "mixed_cost", COSTS)
     assert (mixed.feedback, mixed.query_cost) == ("mixed", (1.0, 1.2))
+
+
+@pytest.mark.slow
+def test_notebook_builds_the_tables_and_figures_on_the_tiny_profile(tmp_path, monkeypatch):
+    import papermill  # about a second to import; only this test runs a notebook
+
+    for var, sub in (("SARL_REPORT_DIR", "report"), ("SARL_CACHE_DIR", "cache")):
+        monkeypatch.setenv(var, str(tmp_path / sub))
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    values = params.resolve(params.paths.PARAMS / "ch9_feedback.yaml", "tiny")
+    (tmp_path / "cwd").mkdir()
+    papermill.execute_notebook(
+        str(params.paths.NOTEBOOKS / "ch9_feedback.ipynb"),
+        str(tmp_path / "out.ipynb"),
+        parameters=values,
+        kernel_name="python3",
+        cwd=str(tmp_path / "cwd"),
+        progress_bar=False,
+        execution_timeout=1800,
+    )
+    tables = tmp_path / "report" / "tables"
+    rows = {n: len(pd.read_csv(tables / f"table-9-{n}.csv")) for n in (1, 2, 3, 4)}
+    n = len(values["feedback_variants"])
+    assert rows == {1: 2 * n, 2: 2 * n, 3: 4 * len(chapter9.PAIRS), 4: 4 * n}
+    figures = sorted(p.stem for p in (tmp_path / "report" / "figures").glob("fig-9-*.png"))
+    assert figures == sorted(chapter9.FIGURES) and not list((tmp_path / "cwd").iterdir())
+    record = chapter9.load_record(tmp_path / "report" / "results")
+    assert record["costs"]["assumed"] and len(record["groups"]) == 4

@@ -4,7 +4,8 @@ Chapter 9's figure of which feedback buys the most accuracy per query (its learn
 are :func:`sarl_lib.figures.curves.learning_curves` with ``x`` the query budgets). Each trial is a faint
 point; each variant's mean a marker with mean ± standard error bars on both axes (the question is whether
 variants differ). A goal region (e.g. the moonshot: distance and queries at most given values) is shaded and
-reference points (e.g. the thesis's) are drawn as open squares.
+reference points (e.g. the thesis's) are drawn as open squares. The variants' means have shrinking markers
+(:data:`MARKERS`), so that two equal means stay visible.
 
 Inputs are plain arrays keyed by panel title and variant label, the reference variant first; a panel title
 names its method ("single GP" / "multi GP"), whose colour the first variant takes
@@ -18,11 +19,16 @@ from typing import Mapping, Sequence
 from sarl_lib.figures import style
 from sarl_lib.figures.curves import mean_se
 
+#: Marker and size of the i-th variant's mean: shrinking, so that equal means (a variant that asks as
+#: another) stay visible one inside the other.
+MARKERS = (("D", 11), ("o", 8), ("^", 6), ("v", 4))
+
 
 def _goal(ax, queries: float, accuracy: float) -> None:
     """Shade queries <= ``queries`` and accuracy <= ``accuracy`` within the panel's data limits (the
     region reaches the bottom of the panel, never zero on a log axis); the goal stays in view."""
-    ax.plot([queries], [accuracy], alpha=0)  # brings the goal's corner into the autoscaled limits
+    # brings the goal's corner, and room below it, into the autoscaled limits
+    ax.plot([queries, 0], [accuracy, accuracy / 3], alpha=0)
     bottom, top = ax.get_ylim()
     ax.fill_between(
         [0, queries], [accuracy] * 2, [bottom] * 2, color=style.NEUTRAL, alpha=0.25, lw=0, label="goal"
@@ -53,8 +59,17 @@ def accuracy_vs_queries(
             colour = style.variant_colour(panel, i)
             ax.plot(x, y, "o", ms=3, alpha=0.3, color=colour, mec="none")
             (mx, sx), (my, sy) = mean_se(x), mean_se(y)
+            marker, size = MARKERS[i % len(MARKERS)]
             ax.errorbar(
-                mx, my, xerr=sx, yerr=sy, fmt="D", ms=7, capsize=3, color=colour, label=f"{label} ({len(x)})"
+                mx,
+                my,
+                xerr=sx,
+                yerr=sy,
+                fmt=marker,
+                ms=size,
+                capsize=3,
+                color=colour,
+                label=f"{label} ({len(x)})",
             )
         for label, (q, a) in references.get(panel, {}).items():
             ax.plot(q, a, "s", ms=8, mfc="none", mew=1.6, color=style.REFERENCE_COLOUR, label=label)

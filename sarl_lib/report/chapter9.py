@@ -437,10 +437,12 @@ def moonshot_verdict(record: Mapping[str, Any]) -> str:
             f"{name[j]}, "
             f"{_f(df['final viapoint distance [m] mean'][j])} m at {_f(df['queries mean'][j], 3)} queries"
         )
-    j = int(df["final viapoint distance [m] mean"].idxmin())
+    best = int(df["final viapoint distance [m] mean"].idxmin())
+    if len(cheap) and best == int(cheap["final viapoint distance [m] mean"].idxmin()):
+        return text + "; it is also the lowest final distance of all."
     return text + (
-        f"; lowest final distance of all: {name[j]}, {_f(df['final viapoint distance [m] mean'][j])} m at "
-        f"{_f(df['queries mean'][j], 3)} queries."
+        f"; lowest final distance of all: {name[best]}, "
+        f"{_f(df['final viapoint distance [m] mean'][best])} m at {_f(df['queries mean'][best], 3)} queries."
     )
 
 
