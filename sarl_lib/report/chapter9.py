@@ -35,6 +35,13 @@ from sarl_lib.runs import cache, chapter9, measures
 RECORD = "ch9_feedback.json"
 #: Table number (table-9-N) of each table: the two tasks' (by chapter-6 experiment), then the two across both.
 TABLES = {**chapter9.EXPERIMENTS, "equal_queries": 3, "moonshot": 4}
+#: A short title of each table (the index page's headings).
+TITLES = {
+    "viapoint_computer": "the viapoint task (Table 6-2's setting)",
+    "viaplane_computer": "viapoint + viaplane (Table 6-4's setting)",
+    "equal_queries": "at equal queries",
+    "moonshot": "the moonshot (<= 5 mm with <= 20 queries)",
+}
 #: The keys of :data:`TABLES` whose table is one task's (Tables 9-1, 9-2: :func:`feedback_table`).
 TASKS = tuple(chapter9.EXPERIMENTS)
 #: Table stems this module writes (the finish step requires them; the index shows them).

@@ -411,13 +411,12 @@ def _chapter9_table(page: Page, key: str, record: Mapping[str, Any]) -> Block | 
     df = _csv(csv)
     table = chapter9.compact_table(df) if key in chapter9.TASKS else df
     caption = chapter9.table_caption(record, key)
-    title, _, rest = caption.partition(": ")
     links = Markup(
         "<p>Every column: <a href='tables/{0}.csv'>{0}.csv</a>, <a href='tables/{0}.md'>{0}.md</a>.</p>"
     )
     return Block(
         stem,
-        f"{title}: {rest.split('. ')[0].removesuffix('.')}",
+        f"Table 9-{chapter9.TABLES[key]}: {chapter9.TITLES[key]}",
         Markup("<p class='caption'>{}</p>").format(inline(caption))
         + html_table(table, css="wide")
         + links.format(stem),
