@@ -350,6 +350,13 @@ def test_learning_curves_against_queries_place_the_points_at_the_budgets():
     line = fig.axes[0].get_lines()[0]
     np.testing.assert_array_equal(line.get_xdata(), budgets)
     np.testing.assert_allclose(line.get_ydata(), values.mean(axis=0))
+    two = curves.learning_curves(
+        {"single GP": {"ratings": values, "mixed": values}},
+        band="se",
+        colour_by="variant",
+        line_styles=("-", "--"),
+    )
+    assert [ln.get_linestyle() for ln in two.axes[0].get_lines()] == ["-", "--"]
     with pytest.raises(ValueError, match="x has shape"):
         curves.learning_curves({"single GP": {"ratings": values}}, x=budgets[:3])
     plt.close("all")

@@ -56,6 +56,7 @@ def learning_curves(
     reference: Mapping[str, float] | None = None,
     title: str = "",
     x: Sequence[float] | None = None,
+    line_styles: Sequence[str] | None = None,
 ):
     """Learning curves, ``panels[title][label] = (n_trials, n_points)``, two panels per row.
 
@@ -65,7 +66,8 @@ def learning_curves(
     per panel (a panel may hold many variants): "label (n)" per mean, the bands unnamed.
     ``reference[title]`` draws a horizontal dotted line (e.g. the thesis's final value) in the thesis's
     colour. ``x (n_points,)`` places the points (e.g. query budgets, with ``xlabel``); default 0, 1, ...
-    (policy updates).
+    (policy updates). ``line_styles[i]`` draws a panel's i-th curve in that matplotlib line style (e.g. so
+    that equal curves of two variants both show); default solid.
     """
     config.check_choice("band", band, get_args(Band))
     config.check_choice("colour_by", colour_by, get_args(ColourBy))
@@ -78,7 +80,8 @@ def learning_curves(
                 names = (f"average {label} ({len(values)} trials)", f"{BAND_NAMES[band]} {label}")
             else:
                 names = (f"{label} ({len(values)})", None)
-            _curve(ax, values, colour, names, band=band, log=log, x=x)
+            dash = line_styles[i % len(line_styles)] if line_styles else "-"
+            _curve(ax, values, colour, names, band=band, log=log, x=x, ls=dash)
         if reference and panel in reference:
             ax.axhline(
                 reference[panel], color=style.METHOD_COLOURS["thesis"], ls=":", lw=1.4, label="thesis (final)"
@@ -100,7 +103,15 @@ def learning_curves(
 
 
 def _curve(
-    ax, values: np.ndarray, colour: str, names: tuple, *, band: Band, log: bool, x: Sequence[float] | None
+    ax,
+    values: np.ndarray,
+    colour: str,
+    names: tuple,
+    *,
+    band: Band,
+    log: bool,
+    x: Sequence[float] | None,
+    ls: str = "-",
 ) -> None:
     """Mean ± ``band`` over the rows of ``values (n_trials, n_points)`` in ``colour``, at ``x``.
 
@@ -116,4 +127,4 @@ def _curve(
             positive = values[values > 0]
             low = np.maximum(low, positive.min() if positive.size else 1e-12)
         ax.fill_between(x, low, mean + half, color=colour, alpha=0.25, lw=0, label=names[1])
-    ax.plot(x, mean, color=colour, lw=1.8, label=names[0])
+    ax.plot(x, mean, color=colour, lw=1.8, ls=ls, label=names[0])
