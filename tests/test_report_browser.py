@@ -5,6 +5,12 @@ every contents link lands on a section, the summary figure and the verdict count
 the records, no table is wider than a 1024 px window, and the non-full profile carries the banner. Saves a
 screenshot of the top of the page (1440 x 900) to that report's ``figures/index-top.png``.
 
+Every page renders as HTML: the visible text of the index and of each notebook page's Markdown and outputs
+holds no tag (``<h3>``, ``<span class=...>``) and no character reference (``&#x27;``, ``&amp;``) -- text
+escaped twice, or HTML put into a page as text -- apart from the hostile files' own text, which must show as
+typed. Every figure a chapter writes (``figures/*.png``) is on the index, every executed notebook's page is
+linked from it, and chapter 8's tables come in their order.
+
 The report was built with a hostile ratings folder (``conftest.hostile_ratings``: HTML and Markdown in a
 session file's bytes, a file name and rater names): every page -- the index and each executed notebook's --
 is opened, and none may open a dialog or hold an element or attribute the files' text would make.
@@ -14,6 +20,7 @@ Only Debian's ``/usr/bin/chromium`` is used (never a browser download); ``.ci/ru
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
@@ -21,7 +28,8 @@ import pytest
 from conftest import HOSTILE
 
 from sarl_lib import paths
-from sarl_lib.report import conclusions, records
+from sarl_lib.report import conclusions, pages, records
+from sarl_lib.runs import params
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]  # slow: it needs a tiny `make reproduce`
 
@@ -174,3 +182,73 @@ def test_no_script_or_markup_from_a_session_file_reaches_any_page(browser, index
                 assert HOSTILE["rater"] in text and HOSTILE["markdown"] in text
         page.close()
     assert found == {}, found
+
+
+#: Markup shown as text: a tag (``<h3>``, ``</p>``, ``<span class='x'>``) or a character reference.
+LITERAL_MARKUP = re.compile(
+    r"</?[A-Za-z][A-Za-z0-9]*(?:\s[^<>]*)?/?>|&(?:[A-Za-z][A-Za-z0-9]*|#[0-9]+|#[xX][0-9A-Fa-f]+);"
+)
+#: The rendered text of a page: a notebook page's Markdown cells and outputs (its code is shown as code,
+#: where tags are legitimate text), the whole body of the index.
+RENDERED_TEXT = """() => {
+    const parts = [...document.querySelectorAll('.jp-RenderedMarkdown, .jp-OutputArea-output')];
+    return (parts.length ? parts : [document.body]).map(e => e.innerText).join('\\n');
+}"""
+
+
+def literal_markup(text: str) -> list[str]:
+    """The tags and character references in a page's visible ``text``, the hostile files' own text apart."""
+    for value in HOSTILE.values():
+        text = text.replace(value, " ")
+    return LITERAL_MARKUP.findall(text)
+
+
+def test_literal_markup_is_what_the_check_finds():
+    # the complaints of issue 23: tags and an entity shown as text; plain prose and comparisons pass
+    shown = "Table 8-2: x <h3>Table 8-2</h3> GP&#x27;s <span class='simulated'>SIMULATED</span> &amp;"
+    assert literal_markup(shown) == [
+        "<h3>",
+        "</h3>",
+        "&#x27;",
+        "<span class='simulated'>",
+        "</span>",
+        "&amp;",
+    ]
+    assert literal_markup("p < 0.05 and 3 > 2, R&D, AT&T, a->b, mean ± std") == []
+    assert literal_markup(f"refused: {HOSTILE['name']}.jsonl") == []
+
+
+def test_no_page_shows_markup_as_text(browser, index):
+    found = {}
+    for path in [index, *sorted((index.parent / "notebooks").rglob("*.html"))]:
+        page = browser.new_page()
+        page.route("http*://**", lambda route: route.abort())
+        page.goto(path.as_uri(), wait_until="load")
+        shown = literal_markup(page.evaluate(RENDERED_TEXT))
+        if shown:
+            found[path.relative_to(index.parent).as_posix()] = shown[:10]
+        page.close()
+    assert found == {}, found
+
+
+def test_every_figure_of_a_chapter_is_on_the_index_and_every_notebook_linked(browser, index):
+    report = index.parent
+    page = _open(browser, index, 1440)
+    shown = {
+        Path(unquote(urlparse(src).path)).resolve()
+        for src in page.evaluate("() => [...document.images].map(i => i.src)")
+    }
+    written = {p.resolve() for p in (report / "figures").glob("*.png") if p.name != SCREENSHOT}
+    assert any(p.name.startswith("fig-8-") for p in written)
+    assert sorted(p.name for p in written - shown) == []
+    linked = {
+        Path(unquote(urlparse(href).path)).resolve()
+        for href in page.evaluate("() => [...document.querySelectorAll('a[href]')].map(a => a.href)")
+    }
+    pages_of = {nb: pages.page_path(report, nb).resolve() for nb in params.executed(report)}
+    assert len(pages_of) >= 14
+    assert sorted(nb.name for nb, html in pages_of.items() if html not in linked) == []
+    tables = page.evaluate(
+        "() => [...document.querySelectorAll('#chapter8 h3')].map(h => h.innerText.split(':')[0])"
+    )
+    assert tables == ["Table 8-1", "Table 8-2", "Table 8-3"], tables

@@ -12,14 +12,15 @@ chapter-6 records, the record and tables hold only what the trials decide: equal
 
 from __future__ import annotations
 
-import html
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
+from markupsafe import Markup
 
 from sarl_lib import files, paths
 from sarl_lib.report import stats, tables
@@ -368,29 +369,54 @@ def compact_table(df):
     return pd.DataFrame(rows)
 
 
-def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | None = None) -> str:
-    """The index page's chapter-8 section (HTML).
+#: Captions of the figures the chapter-8 notebook writes, by the kind that ends their stem
+#: (``fig-8-<n>-<question>-<kind>``); the question is named before it.
+FIGURE_KINDS = {
+    "accuracy": "final viapoint distance (and viaplane SSE) against the expert ratings of every variant, "
+    "mean ± standard error over trials",
+    "segment-shares": "share of the multi GP's active queries that went to each segment, per variant",
+    "learning-curves": "learning curves of every variant: each update's validation rollout, mean ± standard "
+    "error over trials",
+}
 
-    The verdicts and, per question, the compact Table 8-N (:func:`compact_table`) with links to the full
-    table's CSV and Markdown files; empty without a record."""
+
+def figure_caption(stem: str) -> str:
+    """The index page's caption of a chapter-8 figure ``fig-8-<n>-<question>-<kind>`` (the stem if it is
+    none of :data:`FIGURE_KINDS`)."""
+    m = re.fullmatch(r"fig-8-(\d+)-([a-z]+)-(.+)", stem)
+    if not m or m.group(3) not in FIGURE_KINDS or m.group(2) not in chapter8.QUESTIONS:
+        return stem
+    number, question, kind = m.groups()
+    return f"Fig. 8-{number} ({question}: {chapter8.QUESTIONS[question]}): {FIGURE_KINDS[kind]}."
+
+
+def index_section(report: Path | None = None, thesis_all: Mapping[str, Any] | None = None) -> Markup:
+    """The index page's chapter-8 section (HTML; empty without a record).
+
+    The verdicts and, per question in table order (8-1, 8-2, 8-3), the compact Table 8-N
+    (:func:`compact_table`) with links to the full table's CSV and Markdown files. Every text is escaped:
+    the pieces are :class:`markupsafe.Markup`, so joining them never escapes HTML twice."""
     report = Path(report or paths.report_dir())
     record = load_record(report / "results")
     if record is None:
-        return ""
-    out = ["<ul>"]
+        return Markup("")
+    out = [Markup("<ul>")]
     out += [
-        f"<li>{html.escape(v)}</li>"
+        Markup("<li>{}</li>").format(v)
         for v in verdicts(record, thesis_search(thesis_all or params.thesis_values()))
     ]
-    out.append("</ul>")
-    for question in record["questions"]:
-        name = f"table-8-{chapter8.TABLES[question]}"
+    out.append(Markup("</ul>"))
+    for question in sorted(record["questions"], key=lambda q: chapter8.TABLES[q]):
+        n = chapter8.TABLES[question]
+        name = f"table-8-{n}"
         csv = report / "tables" / f"{name}.csv"
         if csv.exists():
             out.append(
-                f"<h3>Table 8-{chapter8.TABLES[question]}: {html.escape(chapter8.QUESTIONS[question])}</h3>"
+                Markup("<h3 id='{}'>Table 8-{}: {}</h3>").format(name, n, chapter8.QUESTIONS[question])
                 + html_table(compact_table(pd.read_csv(csv)))
-                + f"<p>Every column: <a href='tables/{name}.csv'>{name}.csv</a>, "
-                f"<a href='tables/{name}.md'>{name}.md</a>.</p>"
+                + Markup(
+                    "<p>Every column: <a href='tables/{0}.csv'>{0}.csv</a>, "
+                    "<a href='tables/{0}.md'>{0}.md</a>.</p>"
+                ).format(name)
             )
-    return "\n".join(out)
+    return Markup("\n").join(out)

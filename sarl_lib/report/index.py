@@ -20,8 +20,7 @@ import pandas as pd
 from markupsafe import Markup, escape
 
 from sarl_lib import files, paths
-from sarl_lib.report import glance, pages, prose
-from sarl_lib.report.chapter8 import index_section
+from sarl_lib.report import chapter8, glance, pages, prose
 from sarl_lib.report.conclusions import conclusions, verdict_counts
 from sarl_lib.report.html import html_table, inline, results_html
 from sarl_lib.report.records import METHOD_LABELS, METHODS, load_records, sources
@@ -200,8 +199,9 @@ def render_table(page: Page, name: str) -> Block:
     record, sec = page.records[name], SECTIONS[name]
     table, flags = results_table(record, page.thesis)
     cols = [(m, reproduced_column(record, m), f"{METHOD_LABELS[m]}: thesis") for m in METHODS]
+    # Markup.replace would escape a plain-str replacement: the tag is Markup too.
     caption = inline(table_caption(record, page.thesis)).replace(
-        "SIMULATED", "<span class='simulated'>SIMULATED</span>"
+        "SIMULATED", Markup("<span class='simulated'>SIMULATED</span>")
     )
     details = page.report / "tables" / f"ch6-{name}-details.csv"
     body = [
@@ -250,21 +250,35 @@ def _published(folder: Path, pattern: str) -> list[Path]:
     return sorted(p for p in folder.glob(pattern) if not p.name.startswith(".")) if folder.is_dir() else []
 
 
-def render_chapters(page: Page) -> Block:
+def chapter_figures(page: Page, ch: int, caption: Callable[[str], str] | None = None) -> list[Markup]:
+    """Every figure of chapter ``ch`` in ``report/figures`` (stems ``fig-<ch>-N-...`` or ``ch<ch>-...``), in
+    figure order, as HTML; ``caption(stem)`` gives a caption (default: the captions of
+    ``params/conclusions.yaml``, else the stem). A chapter's section shows all of them (the browser test
+    checks that no figure a chapter writes is missing from the page)."""
     caps, folder = prose.captions(), page.report / "figures"
-    names = {p.stem for p in _published(folder, "*.png")}
+    caption = caption or (lambda stem: caps.get(stem, stem))
+    stems = sorted(
+        (p.stem for p in _published(folder, "*.png") if figure_chapter(p.stem)[0] == ch), key=figure_chapter
+    )
+    return [Markup(_figure(page, folder / f"{stem}.png", caption(stem))) for stem in stems]
+
+
+def chapter_notebook(page: Page, ch: int) -> Markup:
+    """The link to chapter ``ch``'s executed notebook page (``ch<ch>_*``; empty when there is none)."""
+    return Markup(_notebook_link(page, next((s for s in page.notebooks if s.startswith(f"ch{ch}_")), "")))
+
+
+def render_chapters(page: Page) -> Block:
     tables = {p.stem: p for p in _published(page.report / "tables", "*.csv")}
     children = []
     for ch in range(1, 6):
-        figs = sorted((n for n in names if figure_chapter(n)[0] == ch), key=figure_chapter)
+        figs = chapter_figures(page, ch)
         tabs = sorted((n for n in tables if figure_chapter(n)[0] == ch), key=figure_chapter)
         if not figs and not tabs:
             continue
-        body = [Markup(_figure(page, folder / f"{n}.png", caps.get(n, n))) for n in figs]
+        body = list(figs)
         body += [Markup(f"<h4>{escape(n)}</h4>") + html_table(_csv(tables[n]), css="wide") for n in tabs]
-        body.append(
-            Markup(_notebook_link(page, next((s for s in page.notebooks if s.startswith(f"ch{ch}_")), "")))
-        )
+        body.append(chapter_notebook(page, ch))
         children.append(
             Block(f"chapter-{ch}", f"Chapter {ch}: {CHAPTER_TITLES[ch]}", Markup("\n").join(body))
         )
@@ -396,9 +410,14 @@ def render_provenance(page: Page) -> Block:
 
 
 def render_chapter8(page: Page) -> Block:
-    """Chapter 8's verdicts and Tables 8-N (:func:`sarl_lib.report.chapter8.index_section`)."""
-    body = index_section(page.report, page.thesis) or "<p>No chapter-8 record yet.</p>"
-    return Block("chapter8", "Chapter 8: beyond the thesis (Section 7-3's open questions)", Markup(body))
+    """Chapter 8: its verdicts and Tables 8-1 ... 8-3 (:func:`sarl_lib.report.chapter8.index_section`), its
+    figures (``fig-8-*``) and its notebook page."""
+    body = [chapter8.index_section(page.report, page.thesis) or Markup("<p>No chapter-8 record yet.</p>")]
+    body += chapter_figures(page, 8, chapter8.figure_caption)
+    body.append(chapter_notebook(page, 8))
+    return Block(
+        "chapter8", "Chapter 8: beyond the thesis (Section 7-3's open questions)", Markup("\n").join(body)
+    )
 
 
 #: The sections of the page after the summary, in order.
