@@ -33,17 +33,19 @@ def epd_figure(walk, *, round_index: int = 0, title: str | None = None):
     """
     br = walk.rounds[round_index].breakdown
     ticks = [f"{rid}{'*' if r else ''}" for rid, r in zip(walk.rollout_ids, walk.reused)]
+    # the model's method colour: a batch scored per segment (EPD of shape (K, 4)) is the multi GP's
+    colour = style.METHOD_COLOURS["multi" if np.ndim(br.epd) == 2 and br.epd.shape[1] > 1 else "single"]
     fig, axes = style.subplots(2, 2, height=8.0)
-    _batch_panel(axes[0, 0], walk, br.nominee()[0])
-    _model_panel(axes[0, 1], walk, br, ticks)
+    _batch_panel(axes[0, 0], walk, br.nominee()[0], colour)
+    _model_panel(axes[0, 1], walk, br, ticks, colour)
     _weights_panel(axes[1, 0], walk, br, ticks)
-    _passes_panel(axes[1, 1], walk, round_index, ticks)
+    _passes_panel(axes[1, 1], walk, round_index, ticks, colour)
     if title:
         fig.suptitle(title)
     return fig
 
 
-def _batch_panel(ax, walk, j: int) -> None:
+def _batch_panel(ax, walk, j: int, colour: str = MODEL_COLOUR) -> None:
     """Panel (a): the batch in x-y, nominee ``j`` highlighted.
 
     Reused rollouts are dashed.
@@ -53,7 +55,7 @@ def _batch_panel(ax, walk, j: int) -> None:
         ax.plot(
             walk.batch[k, :, 0],
             walk.batch[k, :, 1],
-            color=MODEL_COLOUR if k == j else style.NEUTRAL,
+            color=colour if k == j else style.NEUTRAL,
             lw=2.0 if k == j else 0.9,
             ls="--" if walk.reused[k] else "-",
             zorder=3 if k == j else 2,
@@ -71,12 +73,10 @@ def _batch_panel(ax, walk, j: int) -> None:
     style.legend_outside(ax)
 
 
-def _model_panel(ax, walk, br, ticks) -> None:
+def _model_panel(ax, walk, br, ticks, colour: str = MODEL_COLOUR) -> None:
     """Panel (b): model return ± std beside the noiseless true return."""
     x, j = np.arange(len(ticks)), br.nominee()[0]
-    ax.errorbar(
-        x, br.mean, yerr=br.std, fmt="o", color=MODEL_COLOUR, capsize=3, label="model return, mean ± std"
-    )
+    ax.errorbar(x, br.mean, yerr=br.std, fmt="o", color=colour, capsize=3, label="model return, mean ± std")
     ax.plot(x, walk.true_returns, "x", color=TRUE_COLOUR, ms=8, mew=2, label="true return (noiseless)")
     ax.plot([j], [br.mean[j]], "o", ms=13, mfc="none", mec="k", label="nominee")
     ax.set_xticks(x, ticks)
@@ -113,7 +113,7 @@ def _weights_panel(ax, walk, br, ticks) -> None:
     style.legend_outside(ax)
 
 
-def _passes_panel(ax, walk, round_index: int, ticks) -> None:
+def _passes_panel(ax, walk, round_index: int, ticks, colour: str = MODEL_COLOUR) -> None:
     """Panel (d): EPD of every rollout in every pass, against lambda_a.
 
     For the multi GP, the EPD of each rollout's best segment.
@@ -123,7 +123,7 @@ def _passes_panel(ax, walk, round_index: int, ticks) -> None:
     ax.bar(
         x,
         np.maximum(best[round_index], 1e-300),
-        color=MODEL_COLOUR,
+        color=colour,
         alpha=0.6,
         label=f"pass {round_index + 1}",
     )

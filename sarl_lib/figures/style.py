@@ -1,7 +1,8 @@
 """One figure style for the whole report.
 
 A fixed colour per method and per task element, one font scale, legends outside the data, log axes without
-crowded minor labels.
+crowded minor labels, and "PI^BB" typeset as PI with a superscript BB in every text of a figure
+(:func:`typeset`, applied when a figure is saved).
 
 Every figure function of :mod:`sarl_lib.figures` takes its colours from here and makes its figure with
 :func:`subplots`, so every figure is :data:`WIDTH` inches wide: the report shows figures at one width, so
@@ -12,6 +13,8 @@ Colours are the Okabe-Ito palette (distinguishable with the common colour-vision
 
 * methods (:data:`METHOD_COLOURS`): PI^BB on the hand-coded return vermillion, the single GP blue, the multi
   GP bluish green, the thesis's values grey; :func:`method_of` tells a method from a legend label;
+* the multi GP is bluish green in every figure (trajectories, convergence, EPD, curves, the glance figure);
+  the single GP's blue is also the colour of a model whose layout is not known (:data:`MODEL_COLOUR`);
 * elements: the viapoint and the reference return black, the viaplane reddish purple, segment borders grey
   dashed, the rated rollouts orange.
 """
@@ -22,6 +25,7 @@ from typing import Literal
 
 import matplotlib as mpl
 import matplotlib.pyplot as plt
+from matplotlib.text import Text
 from matplotlib.ticker import NullFormatter
 
 Method = Literal["pibb", "single", "multi", "thesis"]
@@ -96,6 +100,25 @@ def method_of(label: str) -> Method | None:
         if any(k in text for k in keys):
             return method  # type: ignore[return-value]
     return None
+
+
+#: The report's plain-text spelling of the thesis's PI^BB, and its mathtext form in figures.
+PIBB_TEXT, PIBB_MATH = "PI^BB", r"PI$^{BB}$"
+
+
+def typeset(fig) -> None:
+    """Write every "PI^BB" in ``fig``'s texts (titles, labels, legends, ticks) as mathtext ``PI$^{BB}$``.
+
+    Labels are written in the report's plain spelling (they double as legend keys and in tests); only the
+    drawn text changes. Text already inside ``$...$`` is left alone."""
+    for text in fig.findobj(Text):
+        old = text.get_text()
+        if PIBB_TEXT not in old:
+            continue
+        parts = old.split("$")
+        text.set_text(
+            "$".join(p.replace(PIBB_TEXT, PIBB_MATH) if i % 2 == 0 else p for i, p in enumerate(parts))
+        )
 
 
 def method_colour(label: str, default: str = NEUTRAL) -> str:

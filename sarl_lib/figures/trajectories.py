@@ -247,7 +247,9 @@ def merged_legend(axes) -> None:
 
 
 def figure_bytes(fig, suffix: str = "png", dpi: float = 150) -> bytes:
-    """``fig`` rendered as ``suffix`` ("png", "pdf") at ``dpi``, as bytes."""
+    """``fig`` rendered as ``suffix`` ("png", "pdf") at ``dpi``, as bytes, "PI^BB" typeset
+    (:func:`sarl_lib.figures.style.typeset`)."""
+    style.typeset(fig)
     buffer = io.BytesIO()
     fig.savefig(buffer, dpi=dpi, format=suffix)
     return buffer.getvalue()

@@ -31,7 +31,7 @@ def draw_trajectories(run: Run) -> list[str]:
         fig = trajectories.trajectory_summary(
             groups,
             run.task,
-            colours=dict(zip(groups, (style.METHOD_COLOURS["single"], style.METHOD_COLOURS["pibb"]))),
+            colours=dict(zip(groups, (style.METHOD_COLOURS[kind], style.METHOD_COLOURS["pibb"]))),
             title=f"Fig. 6-{run.section.figures['trajectories-' + kind]}: {run.section.title.lower()}, "
             f"{LABEL[kind]} reward model",
         )
