@@ -18,7 +18,8 @@
 #   - each chapter-6 run writes its record report/results/<experiment>.json and its table table-6-N
 #     (N = 2 ... 7); table-6-1 comes from chapter 2; the human-expert runs also depend on the catalogue stamp
 #     of the recorded sessions, report/logs/ratings.json (sarl_lib/runs/ratings_stamp.py: every
-#     ratings/*.jsonl's name, hash and status), computed first on every run and rewritten only when it
+#     ratings/*.jsonl's name, hash and status, a finished session that fits no run of $(PROFILE) marked
+#     "other settings"), computed first on every run and rewritten only when it
 #     changes, so a session added, changed, damaged or deleted rebuilds them and an unchanged ratings/
 #     rebuilds nothing; the step prints one line per session file that is not used and why;
 #   - chapter 7 (the gathering notebook) depends on every other notebook: it reads the records, checks the
@@ -108,7 +109,7 @@ $(REPORT)/params/%.yaml: resolve-params ;
 # The catalogue stamp of the recorded sessions, the same way: computed on every run, rewritten only when its
 # content changes (Make re-reads its time after the empty recipe, so an unchanged stamp rebuilds nothing).
 catalogue-ratings: $(STAMP)
-	@$(PY) -m sarl_lib.runs.ratings_stamp "$(RATINGS_STAMP)"
+	@$(PY) -m sarl_lib.runs.ratings_stamp "$(RATINGS_STAMP)" --profile "$(PROFILE)"
 $(RATINGS_STAMP): catalogue-ratings ;
 
 # chapter 2's first baseline trials are chapter 1's; chapter 6 reads chapter 2's, and its viapoint run's

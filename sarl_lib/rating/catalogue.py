@@ -102,7 +102,7 @@ def scan(ratings_dir: str | os.PathLike | None = None) -> list[Entry]:
     return entries
 
 
-def _differences(stored: Any, cfg: Any) -> list[str]:
+def differences(stored: Any, cfg: Any) -> list[str]:
     """Dotted config keys where the session's config differs from ``cfg``.
 
     The seed apart.
@@ -138,7 +138,7 @@ def finished_sessions(
             continue
         why = [] if entry.finished else [f"unfinished ({len(entry.contents.effective)} rating(s) so far)"]
         if cfg is not None:
-            diff = _differences(entry.contents.header.learner_config(), cfg)
+            diff = differences(entry.contents.header.learner_config(), cfg)
             if diff:
                 why.append("recorded with other settings than this run: " + ", ".join(diff[:3]))
         if why:

@@ -34,6 +34,7 @@ def open_rating(
     double_click_guard: float = 0.4,
     results_folder: str | Path | None = None,
     clock: Callable[[], float] = time.monotonic,
+    publish_check: Callable[[sessions.Header], str | None] | None = None,
 ) -> RatingWindow:
     """Create session ``session`` for manual protocol ``protocol``, or resume it.
 
@@ -42,7 +43,8 @@ def open_rating(
     reproduce``) and moved to ``ratings_dir`` when it finishes; ``draft=False`` rates directly in
     ``ratings_dir``. An existing session of that name (finished, or a draft) is resumed; resuming refuses when
     the stored configuration differs from the one ``protocol``, ``seed`` and ``n_updates`` give (pick a new
-    session name for a new experiment).
+    session name for a new experiment). ``publish_check`` (see :class:`RatingWindow`) can keep a finished
+    draft that would not count in ``drafts``; the rating notebook passes the chapter-6 runs' check.
     """
     folder = Path(ratings_dir or paths.RATINGS)
     final, drafted = sessions.session_path(session, folder), sessions.session_path(session, folder / "drafts")
@@ -63,6 +65,7 @@ def open_rating(
         results_folder=results_folder,
         clock=clock,
         publish_to=folder,
+        publish_check=publish_check,
     )
 
 
@@ -92,7 +95,11 @@ def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -
 
 
 def launcher(
-    *, ratings_dir: str | Path | None = None, n_updates: int | None = None, double_click_guard: float = 0.4
+    *,
+    ratings_dir: str | Path | None = None,
+    n_updates: int | None = None,
+    double_click_guard: float = 0.4,
+    publish_check: Callable[[sessions.Header], str | None] | None = None,
 ) -> widgets.VBox:
     """A form to choose a protocol and session, then open its window.
 
@@ -113,6 +120,7 @@ def launcher(
                 rater=f["rater"].value,
                 ratings_dir=ratings_dir,
                 double_click_guard=double_click_guard,
+                publish_check=publish_check,
             )
         except (SessionError, ValueError) as exc:
             note.value = f"<span style='color:#b00020'>Refused: {html.escape(str(exc))}</span>"

@@ -75,6 +75,9 @@ class RatingWindow:
     clock : time source for the guard (tests pass a fake).
     results_folder : where :func:`~sarl_lib.rating.results.save_results` writes at the end.
     publish_to : when given, the finished session file is moved there (:func:`catalogue.publish`).
+    publish_check : when given, asked with the session's header before the move: a text (why the session
+        would not count, e.g. recorded with other settings than every chapter-6 run) keeps the file where it
+        is and the window says so (:func:`sarl_lib.runs.session_fit.publish_check`).
 
     Attributes
     ----------
@@ -92,6 +95,7 @@ class RatingWindow:
         clock: Callable[[], float] = time.monotonic,
         results_folder: str | Path | None = None,
         publish_to: str | Path | None = None,
+        publish_check: Callable[[Any], str | None] | None = None,
     ) -> None:
         if session.readonly:
             raise SessionError(f"session {session.name!r} is open read-only; open it writable to rate")
@@ -101,6 +105,7 @@ class RatingWindow:
         self.scale: RatingScale = session.header.scale
         self.double_click_guard = float(double_click_guard)
         self.clock, self.results_folder, self.publish_to = clock, results_folder, publish_to
+        self.publish_check = publish_check
         self.memo = Memo()
         self.learner = learner if learner is not None else replay(session, self.memo)
         self.query = self.result = self.chosen = None
@@ -561,6 +566,12 @@ class RatingWindow:
         """
         if self.publish_to is None or Path(self.session.path).parent == Path(self.publish_to):
             return f"session log {paths.relative(self.session.path)}"
+        why = self.publish_check(self.session.header) if self.publish_check else None
+        if why:
+            return (
+                f"kept in {paths.relative(self.session.path)}, not moved to "
+                f"{paths.relative(self.publish_to)}: {why}; it does not count in make reproduce"
+            )
         try:
             target = catalogue.publish(self.session.path, self.publish_to)
         except SessionError as exc:
