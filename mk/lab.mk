@@ -9,6 +9,8 @@
 # JUPYTER_PATH puts the virtual environment's kernelspec ("python3", the sarl kernel) first, ahead of any
 # user-level kernel of the same name. The application settings folder mk/lab-settings holds overrides.json:
 # no news fetching and no update check, so no notification toast covers the rating window's buttons.
+# mk/lab_config.py makes JupyterLab save the committed notebooks (notebooks/*.ipynb) without outputs
+# (sarl_lib/rating/lab_save.py), so rating in JupyterLab leaves the working tree clean.
 LAB_ROOT ?= $(CURDIR)
 LAB_NOTEBOOK ?= notebooks/rating.ipynb
 LAB_ARGS ?=
@@ -23,5 +25,5 @@ lab: $(STAMP)
 	JUPYTER_PATH="$(CURDIR)/$(VENV)/share/jupyter$${JUPYTER_PATH:+:$$JUPYTER_PATH}" \
 	exec "$(CURDIR)/$(VENV)/bin/jupyter" lab --ServerApp.ip=127.0.0.1 --ServerApp.port="$$port" \
 	    --ServerApp.port_retries=0 --ServerApp.root_dir="$(LAB_ROOT)" $(LAB_ALLOW_ROOT) $(LAB_NO_BROWSER) \
-	    --LabApp.app_settings_dir="$(CURDIR)/mk/lab-settings" \
+	    --LabApp.app_settings_dir="$(CURDIR)/mk/lab-settings" --config="$(CURDIR)/mk/lab_config.py" \
 	    $(LAB_ARGS) $(LAB_NOTEBOOK)
