@@ -1,0 +1,44 @@
+# make chapter CH=<chapter or run> [PROFILE=...] [FORCE=1]: one chapter at a time.
+#
+#   CH=ch3                              report/ch3_reward_learning.ipynb (any run stem starting "ch3_")
+#   CH=ch6                              every chapter-6 run (report/ch6_experiments/*.ipynb)
+#   CH=ch6_experiments/viapoint_computer  one run
+#
+# The chosen runs are rebuilt exactly as `make reproduce` would (same rules, prerequisites and lock: one run
+# at a time per report folder), then, when any of them changed, their HTML pages and report/index.html are
+# rewritten (python -m sarl_lib.report index). When none changed it says "up to date" and writes nothing.
+# FORCE=1 first removes the chosen runs' targets, so they run again even when up to date.
+#
+# PROFILE defaults to the profile the report folder was last built with (its report/params/*.yaml), else full:
+# switching profile would re-resolve every run's parameters and leave the other chapters stale. Only the
+# chosen runs are rebuilt: chapter 7's notebook (the gathering one) is not rerun, the index is rewritten from
+# the records as they now stand. The virtual environment is a normal prerequisite (built once, never forced).
+CH ?=
+FORCE ?=
+REPORT_PROFILE := $(shell sed -n 's/^profile: //p' $(firstword $(wildcard $(REPORT)/params/*.yaml)) /dev/null 2>/dev/null | head -n 1)
+CHAPTER_PROFILE := $(if $(filter command line environment,$(origin PROFILE)),$(PROFILE),$(or $(REPORT_PROFILE),full))
+CH_STEMS := $(filter $(CH) $(CH)_% $(CH)/%,$(RUN_STEMS))
+CH_TARGETS := $(patsubst %,$(REPORT)/%.ipynb,$(CH_STEMS))
+
+.PHONY: chapter chapter-locked
+
+chapter: $(STAMP)
+	@test -n "$(CH)" || { echo "error: make chapter needs CH=<chapter or run>, e.g. CH=ch3, CH=ch6 or CH=ch6_experiments/viapoint_computer"; exit 2; }
+	@test -n "$(CH_STEMS)" || { echo "error: CH=$(CH) names no run; runs: $(RUN_STEMS)"; exit 2; }
+	@$(PY) -m sarl_lib.runs.lock "$(REPORT)" --what "make chapter CH=$(CH) PROFILE=$(CHAPTER_PROFILE) REPORT=$(REPORT)" \
+	    -- $(MAKE) --no-print-directory chapter-locked CH="$(CH)" PROFILE="$(CHAPTER_PROFILE)"
+
+# The targets' modification times before and after the build tell whether anything was rebuilt.
+chapter-locked: $(STAMP)
+	@mkdir -p $(REPORT)/logs
+	@$(if $(filter 1,$(FORCE)),rm -f $(CH_TARGETS);) \
+	before="$$(ls -l --time-style=+%s.%N $(CH_TARGETS) 2>/dev/null || true)"; \
+	$(MAKE) --no-print-directory -j$(JOBS) $(RATINGS_STAMP) $(CH_TARGETS); \
+	after="$$(ls -l --time-style=+%s.%N $(CH_TARGETS) 2>/dev/null || true)"; \
+	if [ "$$before" = "$$after" ]; then \
+	    echo "make chapter CH=$(CH): up to date ($(words $(CH_TARGETS)) notebook(s), profile $(PROFILE))"; \
+	else \
+	    $(PY) -m $(REPORT_CLI) index > $(REPORT)/logs/chapter-index.log 2>&1 \
+	        || { tail -n 5 $(REPORT)/logs/chapter-index.log; echo "error: rewriting the index failed; log in $(REPORT)/logs/chapter-index.log"; exit 1; }; \
+	    echo "make chapter CH=$(CH): rebuilt, pages and $(REPORT)/index.html rewritten (profile $(PROFILE))"; \
+	fi
