@@ -188,11 +188,16 @@ def test_no_script_or_markup_from_a_session_file_reaches_any_page(browser, index
 LITERAL_MARKUP = re.compile(
     r"</?[A-Za-z][A-Za-z0-9]*(?:\s[^<>]*)?/?>|&(?:[A-Za-z][A-Za-z0-9]*|#[0-9]+|#[xX][0-9A-Fa-f]+);"
 )
-#: The rendered text of a page: a notebook page's Markdown cells and outputs (its code is shown as code,
-#: where tags are legitimate text), the whole body of the index.
+#: The rendered text of a page: a notebook page's Markdown cells and outputs (its code cells are shown as
+#: code, where tags are legitimate text), the whole body of the index; without code spans, which show paths
+#: such as ``report/results/<experiment>.json`` as typed.
 RENDERED_TEXT = """() => {
     const parts = [...document.querySelectorAll('.jp-RenderedMarkdown, .jp-OutputArea-output')];
-    return (parts.length ? parts : [document.body]).map(e => e.innerText).join('\\n');
+    return (parts.length ? parts : [document.body]).map(e => {
+        const copy = e.cloneNode(true);
+        copy.querySelectorAll('code, script, style').forEach(c => c.remove());
+        return copy.textContent;
+    }).join('\\n');
 }"""
 
 
