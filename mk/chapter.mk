@@ -5,7 +5,7 @@
 #   CH=ch6_experiments/viapoint_computer  one run
 #
 # The chosen runs are rebuilt exactly as `make reproduce` would (same rules, prerequisites and lock: one run
-# at a time per report folder), then, when any of them changed, their HTML pages and report/index.html are
+# at a time per report folder; the other chapters' notebooks are kept as they are), then, when any of them changed, their HTML pages and report/index.html are
 # rewritten (python -m sarl_lib.report index). When none changed it says "up to date" and writes nothing.
 # FORCE=1 first removes the chosen runs' targets, so they run again even when up to date.
 #
@@ -19,6 +19,10 @@ REPORT_PROFILE := $(shell sed -n 's/^profile: //p' $(firstword $(wildcard $(REPO
 CHAPTER_PROFILE := $(if $(filter command line environment,$(origin PROFILE)),$(PROFILE),$(or $(REPORT_PROFILE),full))
 CH_STEMS := $(filter $(CH) $(CH)_% $(CH)/%,$(RUN_STEMS))
 CH_TARGETS := $(patsubst %,$(REPORT)/%.ipynb,$(CH_STEMS))
+# Every other chapter's existing notebook is taken as it is (make -o): the reproduce rules order the runs
+# (chapter 6 after chapter 2, ...), and Make would otherwise also rebuild a stale prerequisite run; one that is
+# missing is built, since the chosen runs read its cached trials.
+CH_KEEP := $(foreach t,$(filter-out $(CH_TARGETS),$(wildcard $(CHAPTERS))),-o $(t))
 
 .PHONY: chapter chapter-locked
 
@@ -33,7 +37,7 @@ chapter-locked: $(STAMP)
 	@mkdir -p $(REPORT)/logs
 	@$(if $(filter 1,$(FORCE)),rm -f $(CH_TARGETS);) \
 	before="$$(ls -l --time-style=+%s.%N $(CH_TARGETS) 2>/dev/null || true)"; \
-	$(MAKE) --no-print-directory -j$(JOBS) $(RATINGS_STAMP) $(CH_TARGETS); \
+	$(MAKE) --no-print-directory -j$(JOBS) $(CH_KEEP) $(RATINGS_STAMP) $(CH_TARGETS); \
 	after="$$(ls -l --time-style=+%s.%N $(CH_TARGETS) 2>/dev/null || true)"; \
 	if [ "$$before" = "$$after" ]; then \
 	    echo "make chapter CH=$(CH): up to date ($(words $(CH_TARGETS)) notebook(s), profile $(PROFILE))"; \
