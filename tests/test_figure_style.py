@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from matplotlib.collections import PolyCollection
 from matplotlib.colors import to_hex
-from matplotlib.ticker import NullFormatter
 
 from sarl_lib import tasks
 from sarl_lib.figures import convergence, curves, style, trajectories
@@ -74,7 +73,7 @@ def test_trajectory_summary_and_single_runs_draw_each_method_in_its_colour():
     ).items()
 
 
-def test_learning_curves_colour_by_method_with_the_thesis_reference_and_decade_labels_only():
+def test_learning_curves_colour_by_method_with_the_thesis_reference_and_log_tick_labels():
     panels = {
         "viapoint distance [m]": {
             "SARL single GP": np.abs(np.random.default_rng(1).normal(0.1, 0.02, (3, 6))),
@@ -89,7 +88,7 @@ def test_learning_curves_colour_by_method_with_the_thesis_reference_and_decade_l
     assert lines["thesis (final)"] == M["thesis"].lower()
     bands = [c for c in ax.collections if isinstance(c, PolyCollection)]
     assert [c.get_label() for c in bands] == ["std SARL single GP"]  # one trial: no band
-    assert isinstance(ax.yaxis.get_minor_formatter(), NullFormatter)
+    assert tick_labels(ax)  # the curves span less than a decade: labelled all the same
     assert ax.get_legend() is None and fig.legends  # the legend sits outside the panels
 
 
@@ -180,8 +179,10 @@ def test_variants_take_their_method_colour_first_then_the_variant_colours():
     assert colours_of(single) == {"EPD (thesis) (3)": M["single"].lower()}
     legend = multi.get_legend()  # variants: one compact legend per panel, the means only
     assert [t.get_text() for t in legend.get_texts()] == ["EPD (thesis) (3)", "random (3)"]
-    assert fig.get_size_inches()[0] == style.WIDTH and isinstance(
-        multi.yaxis.get_minor_formatter(), NullFormatter
+    assert fig.get_size_inches()[0] == style.WIDTH and tick_labels(multi)
+    # one panel per row beside its legend: the data keep more than half the figure's width
+    assert multi.get_position().width > 0.5 and multi.get_position().x1 < legend.get_window_extent().x0 / (
+        fig.dpi * style.WIDTH
     )
     assert not set(style.VARIANT_COLOURS) & set(M.values())
 
@@ -200,3 +201,35 @@ def test_the_rating_window_draws_in_the_report_colours():
         style.MODEL_COLOUR.lower(),
         style.VIAPOINT_COLOUR.lower(),
     }
+
+
+def tick_labels(ax, axis: str = "y") -> list[str]:
+    """The non-empty tick labels (major and minor) ``ax`` draws on ``axis``."""
+    ax.figure.canvas.draw()
+    which = ax.yaxis if axis == "y" else ax.xaxis
+    return [t.get_text() for t in which.get_ticklabels() + which.get_ticklabels(minor=True) if t.get_text()]
+
+
+def test_a_log_axis_has_tick_labels_within_a_decade_and_decades_only_across_many():
+    fig, (narrow, wide) = style.subplots(1, 2)
+    narrow.plot([0, 1], [0.031, 0.072])  # no decade inside: matplotlib's plain log axis labels none
+    wide.plot([0, 1], [1e-4, 10.0])
+    for ax in (narrow, wide):
+        style.log_axis(ax)
+    assert len(tick_labels(narrow)) >= 2
+    assert set(tick_labels(wide)) <= {f"$\\mathdefault{{10^{{{k}}}}}$" for k in range(-5, 3)}
+
+
+def test_pibb_is_typeset_in_every_saved_text():
+    fig, ax = style.subplots()
+    ax.plot([0, 1], [0, 1], label="PI^BB RL (20 trials)")
+    ax.plot([0, 1], [1, 0], label="$x$ PI^BB $y$")
+    ax.set_title("SARL against PI^BB")
+    ax.legend()
+    trajectories.figure_bytes(fig)
+    assert ax.get_title() == "SARL against PI$^{BB}$"
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        "PI$^{BB}$ RL (20 trials)",
+        "$x$ PI$^{BB}$ $y$",
+    ]
+    trajectories.close(fig)

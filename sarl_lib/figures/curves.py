@@ -20,6 +20,8 @@ Band = Literal["std", "se"]
 ColourBy = Literal["method", "variant"]
 #: Legend name of each band.
 BAND_NAMES: dict[str, str] = {"std": "std", "se": "s.e."}
+#: Height (inches) of one panel of variants (``colour_by="variant"``: one panel per row).
+VARIANT_PANEL_HEIGHT = 3.0
 
 
 def mean_se(values: Sequence[float] | np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -60,14 +62,20 @@ def learning_curves(
 
     ``colour_by="method"``: each curve in its method's colour (:func:`style.method_colour` of its label),
     one legend for the figure naming each mean and band; ``"variant"``: the curves of a panel are variants
-    of the method its title names (:func:`style.variant_colour`, the first the thesis's), one compact legend
-    per panel (a panel may hold many variants): "label (n)" per mean, the bands unnamed.
+    of the method its title names (:func:`style.variant_colour`, the first the thesis's), one panel per row
+    with its compact legend to its right (a panel may hold many variants): "label (n)" per mean, the bands
+    unnamed.
     ``reference[title]`` draws a horizontal dotted line (e.g. the thesis's final value) in the thesis's
     colour.
     """
     config.check_choice("band", band, get_args(Band))
     config.check_choice("colour_by", colour_by, get_args(ColourBy))
-    fig, axes = style.panel_grid(len(panels))
+    # variants: one panel per row beside its own (long) legend; methods: two per row, one figure legend
+    fig, axes = (
+        style.panel_grid(len(panels))
+        if colour_by == "method"
+        else style.panel_grid(len(panels), columns=1, height=VARIANT_PANEL_HEIGHT * len(panels))
+    )
     for ax, (panel, curves) in zip(axes, panels.items()):
         for i, (label, values) in enumerate(curves.items()):
             colour = style.method_colour(label) if colour_by == "method" else style.variant_colour(panel, i)

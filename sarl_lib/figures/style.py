@@ -26,7 +26,7 @@ from typing import Literal
 import matplotlib as mpl
 import matplotlib.pyplot as plt
 from matplotlib.text import Text
-from matplotlib.ticker import NullFormatter
+from matplotlib.ticker import LogFormatterSciNotation
 
 Method = Literal["pibb", "single", "multi", "thesis"]
 
@@ -137,12 +137,13 @@ def variant_colour(panel: str, i: int) -> str:
     return VARIANT_COLOURS[(i - 1) % len(VARIANT_COLOURS)]
 
 
-def panel_grid(n: int, *, height: float | None = None):
-    """``n`` panels, two per row: (fig, flat list of n axes).
+def panel_grid(n: int, *, height: float | None = None, columns: int = 2):
+    """``n`` panels, ``columns`` per row (two by default): (fig, flat list of n axes).
 
-    The unused last panel is hidden.
+    The unused last panel is hidden. One column leaves each panel the figure's width beside its own legend
+    (panels with long legends, chapter 8's variants).
     """
-    rows, cols = (n + 1) // 2, min(n, 2)
+    rows, cols = -(-n // columns), min(n, columns)
     fig, axes = subplots(rows, cols, height=height, squeeze=False)
     flat = list(axes.ravel())
     for ax in flat[n:]:
@@ -151,12 +152,15 @@ def panel_grid(n: int, *, height: float | None = None):
 
 
 def log_axis(ax, axis: Literal["x", "y"] = "y") -> None:
-    """Log scale on ``axis`` with labels on the decades only.
+    """Log scale on ``axis``, every axis with tick labels.
 
-    No crowded minor tick labels.
+    Labels on the decades; minor ticks are labelled only when the axis spans less than a decade (a subset
+    below one decade, all below 0.4: matplotlib's ``minor_thresholds``), so an axis within one decade is
+    never left without numbers and a wide one is not crowded.
     """
     (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
-    (ax.yaxis if axis == "y" else ax.xaxis).set_minor_formatter(NullFormatter())
+    formatter = LogFormatterSciNotation(labelOnlyBase=False, minor_thresholds=(1, 0.4))
+    (ax.yaxis if axis == "y" else ax.xaxis).set_minor_formatter(formatter)
 
 
 def legend_outside(ax, **kwargs) -> None:

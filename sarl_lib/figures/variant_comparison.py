@@ -4,7 +4,9 @@ Chapter 8's figures (its learning curves are :func:`sarl_lib.figures.curves.lear
 ``band="se"``). Each draws mean ± standard error over trials: the question is whether variants differ, so
 the uncertainty of the mean is drawn, not the trial-to-trial spread.
 
-Inputs are plain arrays keyed by panel title and variant label, the thesis's variant first; a panel title
+One panel per row, the legend to its right: the variants' labels are long, and two panels and two legends
+to a row left the data a third of the width and clipped the titles. Inputs are plain arrays keyed by panel
+title and variant label, the thesis's variant first; a panel title
 names its method ("single GP" / "multi GP"), whose colour (:data:`style.METHOD_COLOURS`) the first variant
 takes, the others :data:`style.VARIANT_COLOURS` in order (:func:`style.variant_colour`).
 :func:`sarl_lib.figures.trajectories.save` writes them.
@@ -18,6 +20,9 @@ import numpy as np
 
 from sarl_lib.figures import style
 from sarl_lib.figures.curves import mean_se
+
+#: Height (inches) of one panel: one panel per row, its legend to its right (long variant labels).
+PANEL_HEIGHT = 3.0
 
 
 def _finish(fig, axes, panels, *, xlabel: str, ylabel: str, log: bool, title: str):
@@ -50,7 +55,7 @@ def accuracy_vs_ratings(
     One panel per title: for each variant label ``(ratings (n,), accuracy (n,))`` over its n trials, a point
     at the means with mean ± standard error bars on both axes.
     """
-    fig, axes = style.panel_grid(len(panels))
+    fig, axes = style.panel_grid(len(panels), columns=1, height=PANEL_HEIGHT * len(panels))
     for ax, (panel, variants) in zip(axes, panels.items()):
         for i, (label, (x, y)) in enumerate(variants.items()):
             (mx, sx), (my, sy) = mean_se(x), mean_se(y)
