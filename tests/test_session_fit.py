@@ -13,6 +13,7 @@ from test_rating import expert_rating
 
 from sarl_lib import pibb
 from sarl_lib.rating import launch, sessions
+from sarl_lib.report import index
 from sarl_lib.runs import ratings_stamp, session_fit
 
 
@@ -80,3 +81,8 @@ def test_the_stamp_marks_a_finished_session_of_other_settings(tmp_path):
     assert entry["status"] == "other settings" and "pibb.n_updates 3 (this run: 49)" in entry["reason"]
     assert ratings_stamp.stamp(tmp_path, "tiny")["sessions"][0]["status"] == "finished"
     assert ratings_stamp.lines(ratings_stamp.stamp(tmp_path, "full"))[0].endswith(entry["reason"])
+    # the index names it, with the reason, among the sessions not used
+    report = tmp_path / "report"
+    ratings_stamp.write(report / "logs" / ratings_stamp.NAME, tmp_path, "full")
+    html = str(index.render_sessions(report))
+    assert "1 not used" in html and "other settings" in html and "pibb.n_updates 3 (this run: 49)" in html
