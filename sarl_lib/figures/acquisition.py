@@ -108,7 +108,7 @@ def _weights_panel(ax, walk, br, ticks) -> None:
     ax.set_xlabel("rollout id (* reused)")
     ax.set_ylabel("PI^BB weight")
     seg = "" if br.epd.shape[1] == 1 else f", segment {s + 1}"
-    ax.set_title(f"(c) weights if rollout {walk.rollout_ids[j]}{seg} were rated at its sigma points")
+    ax.set_title(f"(c) weights if rollout {walk.rollout_ids[j]}{seg}\nwere rated at its sigma points")
     ax.grid(alpha=0.3, axis="y")
     style.legend_outside(ax)
 
@@ -129,7 +129,7 @@ def _passes_panel(ax, walk, round_index: int, ticks, colour: str = MODEL_COLOUR)
     )
     for i, values in enumerate(best):
         if i != round_index:
-            ax.plot(x, values, "o-", ms=4, lw=0.8, label=f"pass {i + 1}")
+            ax.plot(x, values, "o-", ms=4, lw=0.8, color=style.NEUTRAL, label=f"pass {i + 1}")
     for i, r in enumerate(walk.rounds):
         if r.asked is not None:
             ax.plot(
