@@ -192,6 +192,17 @@ def _section_figures(page: Page, name: str) -> list[str]:
         out.append(
             _figure(page, curves, f"Section {sec.section}: {caps['learning-curves']} (not in the thesis).")
         )
+    # a recorded session's ratings against the noise-free reference rater's (chapter6_figures, per session)
+    for png in _published(page.report / "figures", f"ch6-{name}-rater-*.png"):
+        kind, _, session = png.stem.removeprefix(f"ch6-{name}-rater-").partition("-")
+        out.append(
+            _figure(
+                page,
+                png,
+                f"Section {sec.section}: the ratings of session {session} ({kind} GP) against the noise-free "
+                "reference rater's for the same rollouts and segments (not in the thesis).",
+            )
+        )
     return out
 
 
