@@ -251,7 +251,9 @@ def test_every_figure_of_a_chapter_is_on_the_index_and_every_notebook_linked(bro
         for href in page.evaluate("() => [...document.querySelectorAll('a[href]')].map(a => a.href)")
     }
     pages_of = {nb: pages.page_path(report, nb).resolve() for nb in params.executed(report)}
-    assert len(pages_of) >= 14
+    assert len(pages_of) == len(
+        params.runs()
+    )  # every run executed (13: chapters 1-5, 7, 8, six chapter-6 runs)
     assert sorted(nb.name for nb, html in pages_of.items() if html not in linked) == []
     tables = page.evaluate(
         "() => [...document.querySelectorAll('#chapter8 h3')].map(h => h.innerText.split(':')[0])"
