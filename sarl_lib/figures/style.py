@@ -1,7 +1,8 @@
 """One figure style for the whole report.
 
 A fixed colour per method and per task element, one font scale, legends outside the data, log axes without
-crowded minor labels.
+crowded minor labels, and "PI^BB" typeset as PI with a superscript BB in every text of a figure
+(:func:`typeset`, applied when a figure is saved).
 
 Every figure function of :mod:`sarl_lib.figures` takes its colours from here and makes its figure with
 :func:`subplots`, so every figure is :data:`WIDTH` inches wide: the report shows figures at one width, so
@@ -12,6 +13,8 @@ Colours are the Okabe-Ito palette (distinguishable with the common colour-vision
 
 * methods (:data:`METHOD_COLOURS`): PI^BB on the hand-coded return vermillion, the single GP blue, the multi
   GP bluish green, the thesis's values grey; :func:`method_of` tells a method from a legend label;
+* the multi GP is bluish green in every figure (trajectories, convergence, EPD, curves, the glance figure);
+  the single GP's blue is also the colour of a model whose layout is not known (:data:`MODEL_COLOUR`);
 * elements: the viapoint and the reference return black, the viaplane reddish purple, segment borders grey
   dashed, the rated rollouts orange.
 """
@@ -22,7 +25,8 @@ from typing import Literal
 
 import matplotlib as mpl
 import matplotlib.pyplot as plt
-from matplotlib.ticker import NullFormatter
+from matplotlib.text import Text
+from matplotlib.ticker import LogFormatterSciNotation
 
 Method = Literal["pibb", "single", "multi", "thesis"]
 
@@ -98,6 +102,25 @@ def method_of(label: str) -> Method | None:
     return None
 
 
+#: The report's plain-text spelling of the thesis's PI^BB, and its mathtext form in figures.
+PIBB_TEXT, PIBB_MATH = "PI^BB", r"PI$^{BB}$"
+
+
+def typeset(fig) -> None:
+    """Write every "PI^BB" in ``fig``'s texts (titles, labels, legends, ticks) as mathtext ``PI$^{BB}$``.
+
+    Labels are written in the report's plain spelling (they double as legend keys and in tests); only the
+    drawn text changes. Text already inside ``$...$`` is left alone."""
+    for text in fig.findobj(Text):
+        old = text.get_text()
+        if PIBB_TEXT not in old:
+            continue
+        parts = old.split("$")
+        text.set_text(
+            "$".join(p.replace(PIBB_TEXT, PIBB_MATH) if i % 2 == 0 else p for i, p in enumerate(parts))
+        )
+
+
 def method_colour(label: str, default: str = NEUTRAL) -> str:
     """The colour of the method ``label`` names (:func:`method_of`), ``default`` for none."""
     method = method_of(label)
@@ -114,12 +137,13 @@ def variant_colour(panel: str, i: int) -> str:
     return VARIANT_COLOURS[(i - 1) % len(VARIANT_COLOURS)]
 
 
-def panel_grid(n: int, *, height: float | None = None):
-    """``n`` panels, two per row: (fig, flat list of n axes).
+def panel_grid(n: int, *, height: float | None = None, columns: int = 2):
+    """``n`` panels, ``columns`` per row (two by default): (fig, flat list of n axes).
 
-    The unused last panel is hidden.
+    The unused last panel is hidden. One column leaves each panel the figure's width beside its own legend
+    (panels with long legends, chapter 8's variants).
     """
-    rows, cols = (n + 1) // 2, min(n, 2)
+    rows, cols = -(-n // columns), min(n, columns)
     fig, axes = subplots(rows, cols, height=height, squeeze=False)
     flat = list(axes.ravel())
     for ax in flat[n:]:
@@ -128,12 +152,15 @@ def panel_grid(n: int, *, height: float | None = None):
 
 
 def log_axis(ax, axis: Literal["x", "y"] = "y") -> None:
-    """Log scale on ``axis`` with labels on the decades only.
+    """Log scale on ``axis``, every axis with tick labels.
 
-    No crowded minor tick labels.
+    Labels on the decades; minor ticks are labelled only when the axis spans less than a decade (a subset
+    below one decade, all below 0.4: matplotlib's ``minor_thresholds``), so an axis within one decade is
+    never left without numbers and a wide one is not crowded.
     """
     (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
-    (ax.yaxis if axis == "y" else ax.xaxis).set_minor_formatter(NullFormatter())
+    formatter = LogFormatterSciNotation(labelOnlyBase=False, minor_thresholds=(1, 0.4))
+    (ax.yaxis if axis == "y" else ax.xaxis).set_minor_formatter(formatter)
 
 
 def legend_outside(ax, **kwargs) -> None:
