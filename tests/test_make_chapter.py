@@ -38,7 +38,10 @@ def _make_chapter(*args: str, report=None, ratings=None, cache=None) -> subproce
 def test_a_chapter_that_names_no_run_is_refused(tmp_path):
     done = _make_chapter("CH=ch99", report=tmp_path / "report")
     assert done.returncode == 2
-    assert "CH=ch99 names no run; runs: ch1_introduction" in done.stdout + done.stderr
+    said = done.stdout + done.stderr
+    assert "CH=ch99 names no run; runs: " in said
+    listed = said.split("runs: ", 1)[1].split("\n", 1)[0].split()
+    assert {"ch1_introduction", "ch6_experiments/viapoint_computer", "ch9_feedback"} <= set(listed)
     done = _make_chapter(report=tmp_path / "report")
     assert done.returncode == 2 and "make chapter needs CH=" in done.stdout + done.stderr
     assert not (tmp_path / "report").exists()
