@@ -12,11 +12,13 @@ medians over interleaved repeats after a warm-up (which compiles the QP).
 * ``pref_epd_ms``        the comparison EPD of all 45 pairs of a 10-rollout batch, single GP fitted to 8
   ratings and 10 comparisons (:func:`sarl_lib.epd.expected_comparison_divergence`)
 * ``pref_trial_ratio``   CPU time of a mixed viapoint trial (single GP, feedback "mixed") over a ratings
-  trial's, same seed and settings (8 initial demonstrations, tol 0.1, 20 updates; target <= 1.5)
+  trial's, same seed and settings (8 initial demonstrations, tol 0.1, 20 updates; target <= 1.5), each
+  the lowest of two runs after a warm-up trial
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 
@@ -100,12 +102,13 @@ def bench_epd() -> dict[str, float]:
     }
 
 
-def bench_trial() -> dict[str, float]:
+def bench_trial(repeats: int = 2) -> dict[str, float]:
+    """Each trial's CPU time the lowest of ``repeats`` runs, the two kinds alternating, after one warm-up
+    trial (the arm's pybullet client and the first imports are not a trial's cost)."""
     task = tasks.TaskConfig(task="viapoint")
     expert = make_expert(task, ExpertConfig())
-    cpu = {}
-    for feedback in ("ratings", "mixed"):
-        cfg = LearnerConfig(
+    cfgs = {
+        feedback: LearnerConfig(
             task=task,
             reward="single",
             tol=0.1,
@@ -114,9 +117,15 @@ def bench_trial() -> dict[str, float]:
             seed=seeding.trial_seed(1, 0),
             feedback=feedback,
         )
-        t0 = time.process_time()
-        run_trial(cfg, expert)
-        cpu[feedback] = time.process_time() - t0
+        for feedback in ("ratings", "mixed")
+    }
+    run_trial(dataclasses.replace(cfgs["ratings"], pibb=pibb.PIBBConfig(n_updates=1)), expert)
+    cpu = {feedback: float("inf") for feedback in cfgs}
+    for _ in range(repeats):
+        for feedback, cfg in cfgs.items():
+            t0 = time.process_time()
+            run_trial(cfg, expert)
+            cpu[feedback] = min(cpu[feedback], time.process_time() - t0)
     return {"pref_trial_ratio": cpu["mixed"] / cpu["ratings"]}
 
 
