@@ -122,8 +122,9 @@ $(filter %_human.ipynb,$(CH6_RUNS)): $(RATINGS_STAMP)
 $(REPORT)/ch8_beyond.ipynb: $(patsubst %,$(REPORT)/params/ch6_experiments/%.yaml,viapoint_computer viaplane_computer viaplane_var_computer) \
                             | $(filter %_computer.ipynb,$(CH6_RUNS))
 # chapter 9 reads the settings of the two computer-expert runs it varies and reuses their trials (its
-# ratings-only variants)
+# ratings-only variants); its costs are the recorded sessions' seconds where they timed their queries
 $(REPORT)/ch9_feedback.ipynb: $(patsubst %,$(REPORT)/params/ch6_experiments/%.yaml,viapoint_computer viaplane_computer) \
+                              $(RATINGS_STAMP) \
                               | $(patsubst %,$(REPORT)/ch6_experiments/%.ipynb,viapoint_computer viaplane_computer)
 # chapter 10 likewise: its baselines are the computer-expert runs' trials
 $(REPORT)/ch10_deviations.ipynb: $(patsubst %,$(REPORT)/params/ch6_experiments/%.yaml,viapoint_computer viaplane_computer viaplane_var_computer) \

@@ -709,7 +709,8 @@ def test_a_session_change_rebuilds_the_runs_that_used_it_and_no_change_rebuilds_
     tmp_path, tiny_report
 ):
     """Damaging, then deleting the session the viapoint human-expert run replayed rebuilds the three
-    human-expert runs and chapter 7 (which gathers them); an unchanged ratings folder rebuilds nothing. On a
+    human-expert runs, chapter 9 (whose costs are the sessions' recorded seconds where they timed their
+    queries) and chapter 7 (which gathers them); an unchanged ratings folder rebuilds nothing. On a
     copy of the tiny report (``copy2`` keeps the times Make compares) with the same ratings folder, restored
     afterwards."""
     report, cache_dir, ratings = tmp_path / "report", tmp_path / "cache", tiny_report.ratings
@@ -724,7 +725,7 @@ def test_a_session_change_rebuilds_the_runs_that_used_it_and_no_change_rebuilds_
     used = sorted(
         f"ch6_experiments/{p.stem}.ipynb" for p in (paths.PARAMS / "ch6_experiments").glob("*_human.yaml")
     )
-    expected = sorted([*used, "ch7_conclusions.ipynb"])
+    expected = sorted([*used, "ch7_conclusions.ipynb", "ch9_feedback.ipynb"])
     alice = ratings / "alice.jsonl"
     kept = alice.read_bytes()
     try:

@@ -89,7 +89,7 @@ def test_round_trip_header_events_and_effective_ratings(recorded):
     lines = recorded.read_text().splitlines()
     header = json.loads(lines[0])
     assert header["format"] == sessions.FORMAT == "sarl-rating-session"
-    assert header["version"] == sessions.VERSION == 3 and header["rater"] == "alice"
+    assert header["version"] == sessions.VERSION == 4 and header["rater"] == "alice"
     assert header["config"] == _cfg().to_dict() and header["seed"] == 3
     assert header["session"] == "alice" and header["protocol"] == "viapoint_single"
     assert header["scale"] == {"low": 0.0, "high": 10.0, "step": 0.1}
@@ -306,7 +306,7 @@ def _rewrite(path, line_index, change):
     "change, error, needle",
     [
         (lambda h: h.update(format="something-else"), ForeignFileError, "format='something-else'"),
-        (lambda h: h.update(version=4), SessionError, "format version 4"),
+        (lambda h: h.update(version=5), SessionError, "format version 5"),
         (lambda h: h.update(version=True), SessionError, "format version True"),
         (lambda h: h.update(session="bob"), SessionError, "file name says session 'alice'.*header.*'bob'"),
         (lambda h: h.update(created=20240101), SessionError, "created must be a string"),
@@ -442,7 +442,8 @@ def test_a_version_1_file_without_rater_is_still_read(recorded):
     header = json.loads(lines[0])
     header.pop("rater")
     header["version"] = 1
-    recorded.write_text("\n".join([json.dumps(header)] + lines[1:]) + "\n")
+    events = [{k: v for k, v in json.loads(line).items() if k != "seconds"} for line in lines[1:]]  # v4's
+    recorded.write_text("\n".join([json.dumps(header)] + [json.dumps(e) for e in events]) + "\n")
     contents = sessions.read_session(recorded)
     assert contents.header.rater == "" and contents.header.version == 1 and len(contents.effective) == 3
 

@@ -59,7 +59,7 @@ def test_a_volunteered_rating_is_logged_and_replays_bit_for_bit(volunteered):
     assert [(e["rollout"], e["segment"], e["rating"]) for e in vol][0] == (rollout, segment, 7.5) and len(
         vol
     ) == 2
-    assert json.loads(w.session.path.read_text().splitlines()[0])["version"] == 3
+    assert json.loads(w.session.path.read_text().splitlines()[0])["version"] == 4
     assert [(v.rollout, v.segment) for v in w.session.volunteered] == [(rollout, segment)]
     assert [q.source for q in w.learner.queries].count("volunteered") == 1
     headless = sessions.replay(sessions.Session.open(w.session.path, readonly=True))
@@ -145,7 +145,8 @@ def test_the_reader_checks_volunteer_events(volunteered, tmp_path):
     lines = w.session.path.read_text().splitlines()
     header = json.loads(lines[0])
     copy = tmp_path / "vol.jsonl"
-    copy.write_text("\n".join([json.dumps({**header, "version": 2})] + lines[1:]) + "\n")
+    older = [json.dumps({k: v for k, v in json.loads(line).items() if k != "seconds"}) for line in lines[1:]]
+    copy.write_text("\n".join([json.dumps({**header, "version": 2})] + older) + "\n")  # as version 2 wrote
     with pytest.raises(SessionError, match="volunteer event in a file of format version 2"):
         sessions.read_session(copy)
     i = next(i for i, line in enumerate(lines) if '"volunteer"' in line)

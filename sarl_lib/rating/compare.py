@@ -8,7 +8,10 @@ scale, so the differences are in the rater's own units) or the computer expert
 (:class:`~sarl_lib.experts.ComputerExpert`, the hand-coded return: its scale is not a person's, so against it
 only the correlations say something), both without noise. The session is replayed headless
 (:func:`~sarl_lib.rating.replay.replay`) to get the rated rollouts; every rating in effect counts, the
-initial demonstrations and the volunteered ones included.
+initial demonstrations and the volunteered ones included; comparisons are not ratings and are left out.
+
+The seconds a person took per query (:func:`query_seconds`, :func:`session_seconds`): per session and query
+kind, the median and quartiles of the ``seconds`` its answers recorded (format version 4).
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ from sarl_lib import tasks
 from sarl_lib.experts import ExpertConfig, make_expert
 from sarl_lib.learner import Query
 from sarl_lib.rating.log import Session
+from sarl_lib.rating.reader import read_session
+from sarl_lib.rating.records import effective_ratings, final_done
 from sarl_lib.rating.replay import replay
 
 Reference = Literal["simulated_human", "computer"]
@@ -114,7 +119,7 @@ def compare_learner(
     """
     expert = reference_expert(learner.cfg.task, reference)
     rng = np.random.default_rng(0)  # sigma 0: the draws do not change the ratings
-    queries = learner.queries
+    queries = [q for q in learner.queries if q.kind == "rating"]
     ref = [
         expert.rate(Query(i, q.rollout, q.segment, q.iteration, learner.rollouts[q.rollout].traj), rng=rng)
         for i, q in enumerate(queries)
@@ -133,3 +138,59 @@ def compare_session(path: str | os.PathLike, reference: Reference = "simulated_h
     """:func:`compare_learner` for the session file at ``path``, replayed headless (read-only)."""
     session = Session.open(path, readonly=True)
     return compare_learner(replay(session), reference, session=session.name)
+
+
+# -- seconds per query ---------------------------------------------------------------------------------------
+#: The query kinds whose answers are timed, in table order (``RateEvent.kind``, ``CompareEvent.kind``).
+QUERY_KINDS = ("rating", "comparison")
+
+
+@dataclass(frozen=True)
+class QuerySeconds:
+    """The seconds a person took per answered query of one session, per query kind.
+
+    Attributes
+    ----------
+    session : the session's name.  finished : True when its done event holds.
+    seconds : query kind -> ``(n,)`` float seconds, from the query fully drawn to the answer, of the answers
+        in effect that recorded them (format version >= 4; undone answers do not count, the retaken one does).
+    """
+
+    session: str
+    finished: bool
+    seconds: dict[str, np.ndarray]
+
+    def rows(self) -> list[dict]:
+        """One row per query kind with timed answers: ``session``, ``kind``, ``n``, ``median`` and the spread
+        ``q25`` / ``q75`` (the quartiles, numpy's linear interpolation) in seconds."""
+        return [
+            {
+                "session": self.session,
+                "kind": kind,
+                "n": len(values),
+                "median": float(np.median(values)),
+                "q25": float(np.percentile(values, 25)),
+                "q75": float(np.percentile(values, 75)),
+            }
+            for kind, values in self.seconds.items()
+            if len(values)
+        ]
+
+
+def query_seconds(contents) -> QuerySeconds:
+    """The :class:`QuerySeconds` of a session's contents (a :class:`~sarl_lib.rating.log.Session` or
+    :class:`~sarl_lib.rating.reader.Contents`: its header, events and answers in effect); no replay."""
+    seconds = {kind: [] for kind in QUERY_KINDS}
+    for e in effective_ratings(contents.events):
+        if e.seconds is not None:
+            seconds[e.kind].append(e.seconds)
+    return QuerySeconds(
+        contents.header.session,
+        final_done(contents.events) is not None,
+        {kind: np.asarray(values, float) for kind, values in seconds.items()},
+    )
+
+
+def session_seconds(path: str | os.PathLike) -> QuerySeconds:
+    """:func:`query_seconds` of the session file at ``path`` (read and validated, never changed)."""
+    return query_seconds(read_session(path))

@@ -19,7 +19,11 @@ from sarl_lib.learner import LearnerConfig
 from sarl_lib.rating.reader import OPEN_FLAGS, Contents, _dumps, open_regular, read_session, refuse_irregular
 from sarl_lib.rating.records import (
     _EVENT_KEYS,
+    COMPARISON_ANSWERS,
     DEFAULT_SCALE,
+    TIMED,
+    Answer,
+    CompareEvent,
     DoneEvent,
     Event,
     Header,
@@ -32,9 +36,11 @@ from sarl_lib.rating.records import (
     _sarl_version,
     check_name,
     check_rater,
+    check_seconds,
     display_path,
     effective_ratings,
     effective_volunteered,
+    event_keys,
     final_done,
     in_effect,
 )
@@ -146,8 +152,8 @@ class Session:
         return self._fd is None
 
     @property
-    def effective(self) -> list[RateEvent]:
-        """The ratings in effect (rate events minus the undone ones), in order."""
+    def effective(self) -> list[Answer]:
+        """The answers in effect (rate and compare events minus the undone ones), in order."""
         return effective_ratings(self.events)
 
     @property
@@ -156,9 +162,16 @@ class Session:
         return effective_volunteered(self.events)
 
     @property
-    def ratings(self) -> list[float]:
-        """The effective ratings' values, in query order (what :meth:`Learner.replay` takes)."""
-        return [e.rating for e in self.effective]
+    def ratings(self) -> list[float | str]:
+        """The effective answers' values (ratings, "a" / "b" / "tie"), in query order.
+
+        What :meth:`Learner.replay` takes."""
+        return [e.value for e in self.effective]
+
+    @property
+    def timed(self) -> bool:
+        """True when the session's answers record their seconds (format version >= 4)."""
+        return self.header.version >= TIMED
 
     @property
     def done(self) -> DoneEvent | None:
@@ -169,18 +182,28 @@ class Session:
         return self.header.learner_config()
 
     # -- appending -----------------------------------------------------------------------------------------
-    def log_rating(self, query: dict[str, Any], rating: Any) -> RateEvent:
-        """Append (and fsync) the rating of ``query`` (a :meth:`Query.describe` dict) before returning.
-
-        Refuses a rating that is not a finite number within the session's scale, or a query that is not
-        the pending one (its index must equal the number of ratings in effect).
-        """
-        value = self.header.scale.check(rating)
+    def _check_pending(self, query: dict[str, Any], kind: str) -> None:
         expected = len(self.effective)
         if query.get("query") != expected:
             raise SessionError(
-                f"the rating answers query {query.get('query')!r}, but the pending query is {expected}"
+                f"the {kind} answers query {query.get('query')!r}, but the pending query is {expected}; "
+                f"nothing was logged"
             )
+        asked = query.get("kind", "rating")
+        if asked != kind:
+            raise SessionError(f"query {expected} asks for a {asked}, not a {kind}; nothing was logged")
+
+    def log_rating(self, query: dict[str, Any], rating: Any, seconds: Any = None) -> RateEvent:
+        """Append (and fsync) the rating of ``query`` (a :meth:`Query.describe` dict) before returning.
+
+        ``seconds``: from the query fully drawn to the answer (None: not measured); logged only in a session
+        of format version >= 4 (an older one keeps its format). Refuses a rating that is not a finite number
+        within the session's scale, a comparison query, bad seconds, or a query that is not the pending one
+        (its index must equal the number of answers in effect).
+        """
+        value = self.header.scale.check(rating)
+        seconds = check_seconds(seconds)
+        self._check_pending(query, "rating")
         event = RateEvent(
             n=len(self.events) + 1,
             query=query["query"],
@@ -189,8 +212,47 @@ class Session:
             iteration=int(query["iteration"]),
             rating=value,
             time=_now(),
+            seconds=seconds if self.timed else None,
         )
-        self._append(event, {k: getattr(event, k) for k in _EVENT_KEYS["rate"]})
+        self._append(event, {k: getattr(event, k) for k in event_keys("rate", self.header.version)})
+        return event
+
+    def log_comparison(self, query: dict[str, Any], answer: Any, seconds: Any = None) -> CompareEvent:
+        """Append (and fsync) the answer to comparison ``query`` (a :meth:`Query.describe` dict).
+
+        ``answer`` "a" (A better), "b" (B better) or "tie" (about equal); ``seconds`` as in
+        :meth:`log_rating`. Refuses another answer, a rating query, a comparison of a rollout with itself, a
+        session of format version < 4 (its format has no comparisons), or a query that is not the pending
+        one; nothing is logged then.
+        """
+        if not isinstance(answer, str) or answer not in COMPARISON_ANSWERS:
+            raise SessionError(
+                f"a comparison's answer must be one of {', '.join(map(repr, COMPARISON_ANSWERS))}; "
+                f"got {answer!r}; nothing was logged"
+            )
+        seconds = check_seconds(seconds)
+        if not self.timed:
+            raise SessionError(
+                f"session {self.name!r} is of format version {self.header.version}, which has no "
+                f"comparisons (version {TIMED} does); nothing was logged"
+            )
+        self._check_pending(query, "comparison")
+        if query.get("rollout") == query.get("other"):
+            raise SessionError(
+                f"a comparison of rollout {query.get('rollout')!r} with itself; nothing was logged"
+            )
+        event = CompareEvent(
+            n=len(self.events) + 1,
+            query=query["query"],
+            rollout=int(query["rollout"]),
+            other=int(query["other"]),
+            segment=query["segment"],
+            iteration=int(query["iteration"]),
+            answer=answer,
+            seconds=seconds,
+            time=_now(),
+        )
+        self._append(event, {k: getattr(event, k) for k in _EVENT_KEYS["compare"]})
         return event
 
     def log_volunteer(self, pending: int, rollout: int, segment: int | None, rating: Any) -> VolunteerEvent:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import errno
 import json
+import math
 import os
 import stat
 from dataclasses import dataclass
@@ -18,9 +19,12 @@ from sarl_lib.rating.records import (
     _EVENT_KEYS,
     _HEADER_KEYS,
     _HEADER_KEYS_V1,
+    COMPARISON_ANSWERS,
     FORMAT,
     NAME_PATTERN,
     READS,
+    TIMED,
+    CompareEvent,
     DamagedSessionError,
     DoneEvent,
     Event,
@@ -32,9 +36,11 @@ from sarl_lib.rating.records import (
     UndoEvent,
     VolunteerEvent,
     check_rater,
+    check_seconds,
     display_path,
     effective_ratings,
     effective_volunteered,
+    event_keys,
 )
 from sarl_lib.thesis import MANUAL_PROTOCOLS
 
@@ -141,7 +147,7 @@ class Contents:
     damaged_tail: tuple[int, bytes] | None = None
 
     @property
-    def effective(self) -> list[RateEvent]:
+    def effective(self) -> list[RateEvent | CompareEvent]:
         return effective_ratings(self.events)
 
     @property
@@ -333,13 +339,18 @@ def _parse_header(obj: Any, where: str) -> Header:
 
 def _parse_events(records: list[tuple[int, Any]], header: Header, where: str) -> list[Event]:
     events: list[Event] = []
-    stack: list[RateEvent | VolunteerEvent] = []  # in effect
+    stack: list[RateEvent | CompareEvent | VolunteerEvent] = []  # in effect
     for line_no, obj in records:
         bad = f"{where} line {line_no}"
         if not isinstance(obj, dict) or obj.get("event") not in _EVENT_KEYS:
             kind = obj.get("event") if isinstance(obj, dict) else type(obj).__name__
             raise SessionError(f"{bad}: unknown event {kind!r}; expected one of {', '.join(_EVENT_KEYS)}")
-        keys = _EVENT_KEYS[obj["event"]]
+        if obj["event"] == "compare" and header.version < TIMED:
+            raise SessionError(
+                f"{bad}: a compare event in a file of format version {header.version} (comparisons came "
+                f"with version {TIMED})"
+            )
+        keys = event_keys(obj["event"], header.version)
         if set(obj) != set(keys):
             missing, unknown = sorted(set(keys) - set(obj)), sorted(set(obj) - set(keys))
             raise SessionError(
@@ -351,9 +362,12 @@ def _parse_events(records: list[tuple[int, Any]], header: Header, where: str) ->
                 f"{bad}: event number n={obj['n']!r}, expected {len(events) + 1} "
                 f"(events must be numbered 1, 2, ... in file order)"
             )
-        n_rated = sum(isinstance(s, RateEvent) for s in stack)
+        n_rated = sum(isinstance(s, (RateEvent, CompareEvent)) for s in stack)
         if obj["event"] in ("rate", "volunteer"):
             e = (_parse_rate if obj["event"] == "rate" else _parse_volunteer)(obj, header, n_rated, bad)
+            stack.append(e)
+        elif obj["event"] == "compare":
+            e = _parse_compare(obj, header, n_rated, bad)
             stack.append(e)
         elif obj["event"] == "undo":
             if not stack:
@@ -381,6 +395,9 @@ _TYPES = {
     "iteration": int,
     "undoes": int,
     "n_queries": int,
+    "other": int,
+    "answer": str,
+    "seconds": "seconds",
     "time": str,
     "reason": str,
     "event": str,
@@ -402,12 +419,15 @@ def _check_types(obj: dict[str, Any], bad: str) -> None:
             ok = type(value) in (int, float)
         elif kind == "segment":
             ok = value is None or type(value) is int
+        elif kind == "seconds":
+            ok = value is None or type(value) in (int, float)
         else:
             ok = type(value) is kind
         if not ok:
             want = {
                 "number": "a number",
                 "segment": "null or an integer 0..3",
+                "seconds": "null or a number",
                 int: "an integer",
                 str: "a string",
             }[kind]
@@ -419,7 +439,7 @@ def _check_rating_fields(obj: dict[str, Any], header: Header, n_effective: int, 
 
     Returns the rating (on the session's scale).
     """
-    for key in ("query", "rollout", "iteration"):
+    for key in ("query", "rollout", "other", "iteration"):
         if key in obj and (isinstance(obj[key], bool) or not isinstance(obj[key], int) or obj[key] < 0):
             raise SessionError(f"{bad}: {key} must be an integer >= 0; got {obj[key]!r}")
     if obj["segment"] is not None and (
@@ -427,13 +447,16 @@ def _check_rating_fields(obj: dict[str, Any], header: Header, n_effective: int, 
     ):
         raise SessionError(f"{bad}: segment must be null or 0..3; got {obj['segment']!r}")
     if obj["query"] != n_effective:
-        what = "rating for" if obj["event"] == "rate" else "volunteered rating while"
+        what = {"rate": "rating for", "compare": "comparison answering"}.get(
+            obj["event"], "volunteered rating while"
+        )
         raise SessionError(
             f"{bad}: {what} query {obj['query']}, but {n_effective} rating(s) are in effect, so the "
             f"pending query was {n_effective}"
         )
     try:
-        return header.scale.check(obj["rating"])
+        check_seconds(obj.get("seconds"))
+        return header.scale.check(obj["rating"]) if "rating" in obj else math.nan
     except SessionError as exc:
         raise SessionError(f"{bad}: {exc}") from None
 
@@ -441,12 +464,40 @@ def _check_rating_fields(obj: dict[str, Any], header: Header, n_effective: int, 
 def _parse_rate(obj: dict[str, Any], header: Header, n_effective: int, bad: str) -> RateEvent:
     rating = _check_rating_fields(obj, header, n_effective, bad)
     return RateEvent(
+        seconds=check_seconds(obj.get("seconds")),
         n=obj["n"],
         query=obj["query"],
         rollout=obj["rollout"],
         segment=obj["segment"],
         iteration=obj["iteration"],
         rating=rating,
+        time=obj["time"],
+    )
+
+
+def _parse_compare(obj: dict[str, Any], header: Header, n_effective: int, bad: str) -> CompareEvent:
+    """A compare event (format version 4), checked: a comparison of two different rollouts, one answer."""
+    _check_rating_fields(obj, header, n_effective, bad)
+    if obj["rollout"] == obj["other"]:
+        raise SessionError(
+            f"{bad}: a comparison of rollout {obj['rollout']} with itself (rollout = other); a comparison "
+            f"needs two different rollouts"
+        )
+    if obj["answer"] not in COMPARISON_ANSWERS:
+        raise SessionError(
+            f"{bad}: answer must be one of {', '.join(map(repr, COMPARISON_ANSWERS))}; got {obj['answer']!r}"
+        )
+    if header.learner_config().feedback == "ratings":
+        raise SessionError(f"{bad}: a compare event in a session whose config asks ratings only (feedback)")
+    return CompareEvent(
+        n=obj["n"],
+        query=obj["query"],
+        rollout=obj["rollout"],
+        other=obj["other"],
+        segment=obj["segment"],
+        iteration=obj["iteration"],
+        answer=obj["answer"],
+        seconds=check_seconds(obj["seconds"]),
         time=obj["time"],
     )
 

@@ -22,8 +22,10 @@ from sarl_lib import paths
 from sarl_lib.learner import LearnerConfig
 
 FORMAT = "sarl-rating-session"
-#: The format version this module writes and reads (3: volunteered ratings, ``volunteer`` events).
-VERSION = 3
+#: The format version this module writes (4: ``compare`` events and the ``seconds`` of every answer; 3:
+#: volunteered ratings, ``volunteer`` events). A session keeps the version it was created with: events
+#: appended to an older file are written in its version (no ``seconds``).
+VERSION = 4
 #: Allowed session names (they become file names): letters, digits, ``_ . -``; no leading dot.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 
@@ -41,13 +43,50 @@ _HEADER_KEYS_V1 = (
 )
 _HEADER_KEYS = _HEADER_KEYS_V1 + ("rater",)
 #: The format versions this module reads.
-READS = (1, 2, 3)
+READS = (1, 2, 3, 4)
+#: The first format version whose answers carry ``seconds`` and which has ``compare`` events.
+TIMED = 4
 _EVENT_KEYS = {
     "rate": ("n", "event", "query", "rollout", "segment", "iteration", "rating", "time"),
+    "compare": (
+        "n",
+        "event",
+        "query",
+        "rollout",
+        "other",
+        "segment",
+        "iteration",
+        "answer",
+        "seconds",
+        "time",
+    ),
     "volunteer": ("n", "event", "query", "rollout", "segment", "rating", "time"),
     "undo": ("n", "event", "undoes", "query", "reason", "time"),
     "done": ("n", "event", "n_queries", "viapoint_distance", "viaplane_sse", "time"),
 }
+#: The rate event's keys from format version :data:`TIMED` on.
+_RATE_KEYS_TIMED = _EVENT_KEYS["rate"] + ("seconds",)
+#: The answers of a comparison query (:data:`sarl_lib.experts.ANSWERS`): A better, B better, about equal.
+COMPARISON_ANSWERS = ("a", "b", "tie")
+
+
+def event_keys(event: str, version: int) -> tuple[str, ...]:
+    """The keys of an ``event`` line in a file of format ``version``."""
+    return _RATE_KEYS_TIMED if event == "rate" and version >= TIMED else _EVENT_KEYS[event]
+
+
+def check_seconds(seconds: Any) -> float | None:
+    """``seconds`` (the time from the query fully drawn to the answer) as a float, or None (not measured).
+
+    A :class:`SessionError` naming it unless None or a finite number >= 0."""
+    if seconds is None:
+        return None
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) and not _is_numpy_number(seconds):
+        raise SessionError(f"seconds must be a number or null; got {seconds!r}")
+    value = float(seconds)
+    if not math.isfinite(value) or value < 0:
+        raise SessionError(f"seconds must be a finite number >= 0; got {value!r}")
+    return value
 
 
 # -- errors -------------------------------------------------------------------------------------------
@@ -189,10 +228,26 @@ class RateEvent:
     rating: float
     time: str
     event: str = "rate"
+    #: seconds from the query fully drawn to the answer (None: not measured, format version < 4)
+    seconds: float | None = None
+
+    @property
+    def kind(self) -> str:
+        return "rating"
+
+    @property
+    def value(self) -> float:
+        """What :meth:`Learner.replay` takes for this answer: the rating."""
+        return self.rating
 
     def same_query(self, q: dict[str, Any]) -> bool:
         """True when ``q`` (a :meth:`Query.describe` dict) is the query this rating answered."""
-        return (q.get("query"), q.get("rollout"), q.get("segment"), q.get("iteration")) == (
+        return q.get("kind", "rating") == "rating" and (
+            q.get("query"),
+            q.get("rollout"),
+            q.get("segment"),
+            q.get("iteration"),
+        ) == (
             self.query,
             self.rollout,
             self.segment,
@@ -202,6 +257,57 @@ class RateEvent:
     def describe(self) -> str:
         what = "whole trajectory" if self.segment is None else f"segment {self.segment + 1}"
         return f"query {self.query} (rollout {self.rollout}, {what}, iteration {self.iteration})"
+
+
+@dataclass(frozen=True)
+class CompareEvent:
+    """The expert answered comparison query ``query``: ``answer`` "a" (A better), "b" or "tie" (about equal).
+
+    A is rollout ``rollout``, B rollout ``other`` (never the same), ``segment`` or None = whole trajectory;
+    ``seconds`` from the query fully drawn to the answer (None: not measured). Format version 4.
+    """
+
+    n: int
+    query: int
+    rollout: int
+    other: int
+    segment: int | None
+    iteration: int
+    answer: str
+    seconds: float | None
+    time: str
+    event: str = "compare"
+
+    @property
+    def kind(self) -> str:
+        return "comparison"
+
+    @property
+    def value(self) -> str:
+        """What :meth:`Learner.replay` takes for this answer: "a", "b" or "tie"."""
+        return self.answer
+
+    @property
+    def rating(self) -> float:
+        """NaN: a comparison has no rating (as :attr:`sarl_lib.records.RatedQuery.rating`)."""
+        return math.nan
+
+    def same_query(self, q: dict[str, Any]) -> bool:
+        """True when ``q`` (a :meth:`Query.describe` dict) is the comparison this event answered."""
+        return q.get("kind") == "comparison" and (
+            q.get("query"),
+            q.get("rollout"),
+            q.get("other"),
+            q.get("segment"),
+            q.get("iteration"),
+        ) == (self.query, self.rollout, self.other, self.segment, self.iteration)
+
+    def describe(self) -> str:
+        what = "whole trajectories" if self.segment is None else f"segment {self.segment + 1}"
+        return (
+            f"query {self.query} (comparison of rollouts {self.rollout} and {self.other}, {what}, "
+            f"iteration {self.iteration})"
+        )
 
 
 @dataclass(frozen=True)
@@ -262,29 +368,31 @@ class DoneEvent:
     event: str = "done"
 
 
-Event = RateEvent | VolunteerEvent | UndoEvent | DoneEvent
+Event = RateEvent | CompareEvent | VolunteerEvent | UndoEvent | DoneEvent
+#: An answer to a query: a rating or a comparison.
+Answer = RateEvent | CompareEvent
 
 
-def in_effect(events: Iterable[Event]) -> list[RateEvent | VolunteerEvent]:
-    """The rate and volunteer events still in effect.
+def in_effect(events: Iterable[Event]) -> list[RateEvent | CompareEvent | VolunteerEvent]:
+    """The rate, compare and volunteer events still in effect.
 
     Every undo takes back the latest one (pure; events in file order).
     """
-    stack: list[RateEvent | VolunteerEvent] = []
+    stack: list[RateEvent | CompareEvent | VolunteerEvent] = []
     for e in events:
-        if isinstance(e, (RateEvent, VolunteerEvent)):
+        if isinstance(e, (RateEvent, CompareEvent, VolunteerEvent)):
             stack.append(e)
         elif isinstance(e, UndoEvent):
             stack.pop()
     return stack
 
 
-def effective_ratings(events: Iterable[Event]) -> list[RateEvent]:
-    """The rate events still in effect, one per query answered.
+def effective_ratings(events: Iterable[Event]) -> list[Answer]:
+    """The answers (rate and compare events) still in effect, one per query answered.
 
     In order (:func:`in_effect`).
     """
-    return [e for e in in_effect(events) if isinstance(e, RateEvent)]
+    return [e for e in in_effect(events) if isinstance(e, (RateEvent, CompareEvent))]
 
 
 def effective_volunteered(events: Iterable[Event]) -> list[VolunteerEvent]:

@@ -18,6 +18,7 @@ from sarl_lib.rating.log import Session
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.reader import read_session
 from sarl_lib.rating.records import (
+    CompareEvent,
     DoneEvent,
     IncompleteSessionError,
     RateEvent,
@@ -30,15 +31,26 @@ from sarl_lib.records import TrialResult
 from sarl_lib.threads import one_blas_thread
 
 
-def _check_queries(asked: list[dict[str, Any]], effective: list[RateEvent], where: str) -> None:
+def _check_queries(
+    asked: list[dict[str, Any]], effective: list[RateEvent | CompareEvent], where: str
+) -> None:
     for event, q in zip(effective, asked):
         if not event.same_query(q):
             raise ReplayMismatchError(
-                f"{where}: replay diverged at query {event.query}: the log rated {event.describe()}, but the "
-                f"learner now asks rollout {q.get('rollout')}, segment {q.get('segment')}, iteration "
-                f"{q.get('iteration')}. The session was recorded with a different configuration or code "
-                "version"
+                f"{where}: replay diverged at query {event.query}: the log answered {event.describe()}, but "
+                f"the learner now asks {_asked(q)}. The session was recorded with a different configuration "
+                "or code version"
             )
+
+
+def _asked(q: dict[str, Any]) -> str:
+    """A :meth:`Query.describe` dict in words (for the mismatch message)."""
+    what = (
+        f"a comparison of rollouts {q.get('rollout')} and {q.get('other')}"
+        if "other" in q
+        else (f"rollout {q.get('rollout')}")
+    )
+    return f"{what}, segment {q.get('segment')}, iteration {q.get('iteration')}"
 
 
 def replay(session: Session, memo: Memo | None = None):
@@ -54,7 +66,11 @@ def replay(session: Session, memo: Memo | None = None):
 
 
 def _replayed(
-    cfg, effective: list[RateEvent], volunteered: list[VolunteerEvent], path, memo: Memo | None | bool = None
+    cfg,
+    effective: list[RateEvent | CompareEvent],
+    volunteered: list[VolunteerEvent],
+    path,
+    memo: Memo | None | bool = None,
 ):
     """The learner after ``effective`` and ``volunteered``, queries checked.
 
@@ -67,7 +83,7 @@ def _replayed(
         with one_blas_thread(), memo.active() if memo else contextlib.nullcontext():
             learner = Learner.replay(
                 cfg,
-                [e.rating for e in effective],
+                [e.value for e in effective],
                 volunteered=[e.learner_event() for e in volunteered],
                 simulate=memo.simulator() if memo else None,
             )

@@ -114,7 +114,7 @@ class RatingWindow:
         self.message_text = ""
         self.canvas: QueryFigure | None = None
         self._broken: str | None = None
-        self._shown_at = -math.inf
+        self._shown_at = self._drawn_at = -math.inf
         self._history_shown = -1
         self._progress_cache: dict[int, bytes] = {}
         self._syncing = False
@@ -306,7 +306,7 @@ class RatingWindow:
             raise SessionError(
                 f"query index {q.index} is not pending (the learner waits for {waits}); nothing was logged"
             )
-        self.session.log_rating(q.describe(), rating)
+        self.session.log_rating(q.describe(), rating, seconds=self.seconds_shown())
         self._set_enabled(False)
         self._say("busy", f"Saved: query {q.index + 1} rated {field.logged(rating)}. {self._waiting_for(q)}")
         self._tell(rating, q)
@@ -488,8 +488,16 @@ class RatingWindow:
             self._draw_query(q)
         self._show_progress()
         self._set_enabled(True)
-        self._shown_at = self.clock()
+        self._shown_at = self._drawn_at = self.clock()
         self.keys.focus()
+
+    def seconds_shown(self) -> float | None:
+        """Seconds (``clock``) since the shown query was fully drawn: an answer's ``seconds`` in the log.
+
+        The clock restarts whenever a query is drawn again (after an undo, in a reopened window), so the
+        time a session was closed never counts; None before any query was drawn."""
+        since = self.clock() - self._drawn_at
+        return round(since, 3) if math.isfinite(since) else None
 
     def _show_counters(self) -> None:
         s = self.session

@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 import pandas as pd
 
-from sarl_lib.rating.compare import compare_session
+from sarl_lib.rating.compare import compare_session, session_seconds
 from sarl_lib.report import records, tables
 from sarl_lib.report.untrusted import markdown_text
 from sarl_lib.runs import cache, params
@@ -109,6 +109,29 @@ def rater_table(comparisons: Mapping[str, list]):
         for r in c.per_segment()
     ]
     return pd.DataFrame(rows).set_index(["method", "session", "segment"]) if rows else None
+
+
+def seconds_table(run: Run):
+    """The seconds a person took per query of the recorded sessions, per method, session and query kind.
+
+    One row per method, session and kind with timed answers (format version 4,
+    :func:`sarl_lib.rating.compare.session_seconds`): answers, median and quartiles in seconds from the
+    query fully drawn to the answer (a DataFrame; None when no session timed its queries)."""
+    rows = [
+        {
+            "method": LABEL[k],
+            "session": r["session"],
+            "query kind": r["kind"],
+            "answers": r["n"],
+            "median [s]": r["median"],
+            "q25 [s]": r["q25"],
+            "q75 [s]": r["q75"],
+        }
+        for k, files in run.sessions.items()
+        for f in files
+        for r in session_seconds(f).rows()
+    ]
+    return pd.DataFrame(rows).set_index(["method", "session", "query kind"]) if rows else None
 
 
 def details_caption(section: Section) -> str:

@@ -27,13 +27,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sarl_lib import records
+from sarl_lib import paths, records
 from sarl_lib.learner import LearnerConfig
+from sarl_lib.rating import catalogue, compare
 from sarl_lib.runs import measures, trials
 
 QUESTION = (
@@ -96,20 +98,54 @@ class Costs:
         return dataclasses.asdict(self)
 
 
-def query_costs(parameters: Mapping[str, Any]) -> Costs:
+def query_costs(parameters: Mapping[str, Any], ratings_dir: str | os.PathLike | None = None) -> Costs:
     """The per-kind costs chapter 9 uses, and where they come from.
 
     The one place the costs are decided: the effort of every trial and the cost-aware variant's
-    ``query_cost`` use them. Today they are the parameter ``assumed_cost`` ``[rating, comparison]`` in
-    seconds, an assumption; recorded rating sessions that time their queries are to replace it here with
-    measured seconds per query kind. ``parameters`` is the chapter's resolved parameters."""
+    ``query_cost`` use them. A kind's cost is the median of the seconds per query recorded by the finished
+    sessions of ``ratings_dir`` (default :func:`sarl_lib.paths.ratings_dir`; their answers in effect that
+    carry ``seconds``, format version 4, :func:`sarl_lib.rating.compare.query_seconds`), pooled over the
+    sessions; a kind no finished session timed keeps the parameter ``assumed_cost`` ``[rating, comparison]``
+    in seconds, an assumption. ``source`` says which each kind used; ``assumed`` is True while any kind is
+    assumed. With no timed session (none ships) the result is exactly the parameter's, so chapter 9's tables
+    do not change. ``parameters`` is the chapter's resolved parameters."""
     value = parameters.get("assumed_cost")
     if not isinstance(value, (list, tuple)) or len(value) != len(KINDS):
         raise ValueError(
             f"assumed_cost must be a list of {len(KINDS)} costs [rating, comparison] in seconds; "
             f"got {value!r}"
         )
-    return Costs(*value, source="assumption (parameter assumed_cost of params/ch9_feedback.yaml)")
+    assumption = "assumption (parameter assumed_cost of params/ch9_feedback.yaml)"
+    pooled, sessions = recorded_seconds(ratings_dir)
+    if not any(len(pooled[kind]) for kind in KINDS):
+        return Costs(*value, source=assumption)
+    costs, sources = [], []
+    for kind, assumed in zip(KINDS, value):
+        if len(pooled[kind]):
+            costs.append(float(np.median(pooled[kind])))
+            sources.append(
+                f"{kind}: measured, median of {len(pooled[kind])} timed answers in "
+                f"{sessions[kind]} finished session(s)"
+            )
+        else:
+            costs.append(assumed)
+            sources.append(f"{kind}: {assumption}")
+    return Costs(*costs, source="; ".join(sources), assumed=any(not len(pooled[k]) for k in KINDS))
+
+
+def recorded_seconds(ratings_dir: str | os.PathLike | None = None) -> tuple[dict, dict]:
+    """The timed answers of the finished sessions of ``ratings_dir``: ``(kind -> (n,) seconds pooled, kind ->
+    number of sessions that timed that kind)``; refused, duplicate and unfinished entries do not count."""
+    pooled = {kind: [] for kind in KINDS}
+    sessions = dict.fromkeys(KINDS, 0)
+    for entry in catalogue.scan(ratings_dir or paths.ratings_dir()):
+        if entry.problem or not entry.finished:
+            continue
+        timed = compare.query_seconds(entry.contents).seconds
+        for kind in KINDS:
+            pooled[kind].extend(timed[kind].tolist())
+            sessions[kind] += bool(len(timed[kind]))
+    return {kind: np.asarray(v, float) for kind, v in pooled.items()}, sessions
 
 
 # -- variants ------------------------------------------------------------------------------------------------
