@@ -215,3 +215,25 @@ def say_html(kind: str, text: str) -> str:
     colour = {"ok": "#1b7f3b", "info": "#333", "busy": "#8a6d00", "warn": "#b35c00", "error": "#b00020"}[kind]
     body = html.escape(text).replace("\n", "<br>")
     return f"<div style='color:{colour};font-size:13px;white-space:pre-wrap'>{body}</div>"
+
+
+def waiting_for(q, cfg) -> str:
+    """What the learner computes after the answer to ``q`` (config ``cfg``), shown while it does.
+
+    The initial demonstrations (rated, or compared in a chain: one pair fewer than demos) need no learner."""
+    per = 1 if q.segment is None else 4
+    n_initial = cfg.n_initial - (cfg.feedback == "comparisons")
+    if q.iteration == 0 and q.index + 1 < n_initial * per:
+        return "Next demonstration\u2026"
+    return (
+        "Waiting for the learner: fitting the reward model, choosing the next query by its expected "
+        "policy divergence, and simulating the next batch after a policy update when no rollout is "
+        f"above \u03bb_a = {cfg.tol:g}\u2026"
+    )
+
+
+def answer_text(event) -> str:
+    """An answer event in words: "rating 7.5" or "answer 'a'" (a comparison)."""
+    if event.event == "compare":
+        return f"answer {event.answer!r}"
+    return f"rating {event.rating:g}"

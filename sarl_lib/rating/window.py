@@ -52,11 +52,10 @@ import ipywidgets as widgets
 from IPython.display import display
 
 from sarl_lib import paths
-from sarl_lib.rating import catalogue, field, panels, volunteer
-from sarl_lib.rating.canvas import QueryFigure
+from sarl_lib.rating import catalogue, field, pair_view, panels, volunteer
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.plots import figure_png, final_figure, progress_figure
-from sarl_lib.rating.records import RateEvent, RatingScale, SessionError, UndoEvent, in_effect
+from sarl_lib.rating.records import RatingScale, SessionError, UndoEvent, VolunteerEvent, in_effect
 from sarl_lib.rating.replay import answered_queries, replay, results_summary
 from sarl_lib.rating.results import final_title, results_table_html, save_results
 from sarl_lib.records import TrialResult
@@ -112,7 +111,7 @@ class RatingWindow:
         self.learner = learner if learner is not None else replay(session, self.memo)
         self.query = self.result = self.chosen = None
         self.message_text = ""
-        self.canvas: QueryFigure | None = None
+        self.canvas: pair_view.PairFigure | None = None
         self._broken: str | None = None
         self._shown_at = self._drawn_at = -math.inf
         self._history_shown = -1
@@ -122,6 +121,7 @@ class RatingWindow:
         self._acted_keys: str | None = None
         #: what the field's keys do: action name of field.KEYS -> method
         self.key_actions: dict[str, Callable[[], None]] = {"zero": self.rate_zero, "undo": self.undo}
+        self.key_actions |= {a: partial(pair_view.answer, self, a) for a in ("a", "b", "tie")}
         self._build_widgets()
         self._show_current()
         n = len(session.effective)
@@ -141,6 +141,9 @@ class RatingWindow:
         self.progress = widgets.Output().add_class("sarl-progress")
         self.results = widgets.Output().add_class("sarl-results")
         self.volunteer_row = volunteer.VolunteerRow() if self.cfg.reward == "multi" else None
+        self.pair_row = pair_view.PairRow()
+        for answer, button in self.pair_row.buttons.items():
+            button.on_click(lambda _b, a=answer: self._clicked(partial(pair_view.answer, self, a)))
         self.rate_button.on_click(self._on_rate)
         self.zero_button.on_click(self._on_zero)
         self.undo_button.on_click(self._on_undo)
@@ -159,6 +162,7 @@ class RatingWindow:
                 self.question,
                 widgets.HBox([self.slider, ends, self.chosen_label], layout=row),
                 widgets.HBox([self.keys, self.rate_button, self.zero_button, self.undo_button], layout=row),
+                self.pair_row.widget,
                 widgets.HTML(panels.key_hint(sc)),
                 *([self.volunteer_row.widget] if self.volunteer_row else []),
                 self.message,
@@ -234,7 +238,7 @@ class RatingWindow:
         if self._syncing:
             return
         raw = str(change["new"]).lower()
-        got = field.read(raw, self._acted_keys, scale=self.scale)
+        got = field.read(raw, self._acted_keys, pair_view.keys_for(self.query), scale=self.scale)
         if got.kind == "stale":
             self._reset_choice()
             self._say(
@@ -246,8 +250,11 @@ class RatingWindow:
         clocked = self._acted_keys == ""  # after a click made with the field empty only the clock can tell
         if self._acted_keys:  # new typing for the shown query: from here on nothing is stale
             self._acted_keys = None
-        if got.kind == "key":
-            self._act_on_keys(self.key_actions[got.action], raw, clocked)
+        if got.kind == "key" or (pair_view.is_pair(self.query) and got.text):  # a pair takes keys only
+            action = (
+                self.key_actions[got.action] if got.kind == "key" else partial(pair_view.not_an_answer, got)
+            )
+            self._act_on_keys(action, raw, clocked)
             return
         if self.choose(got.value, problem=got.problem) is not None:
             self._syncing = True
@@ -358,18 +365,7 @@ class RatingWindow:
             raise
 
     def _waiting_for(self, q) -> str:
-        """What the learner computes after the rating of ``q``.
-
-        Shown while it does.
-        """
-        per = 1 if q.segment is None else 4
-        if q.iteration == 0 and q.index + 1 < self.cfg.n_initial * per:
-            return "Next demonstration\u2026"
-        return (
-            "Waiting for the learner: fitting the reward model, choosing the next query by its expected "
-            "policy divergence, and simulating the next batch after a policy update when no rollout is "
-            f"above \u03bb_a = {self.cfg.tol:g}\u2026"
-        )
+        return panels.waiting_for(q, self.cfg)
 
     def undo(self) -> None:
         """Take back the last rating in effect and show that query again.
@@ -381,20 +377,21 @@ class RatingWindow:
         if not effective:
             raise SessionError("nothing to undo: no rating is in effect")
         last = effective[-1]
-        what = f"query {last.query + 1}" if isinstance(last, RateEvent) else f"the {last.describe()}"
+        what = f"the {last.describe()}" if isinstance(last, VolunteerEvent) else f"query {last.query + 1}"
         self.session.log_undo()
         self._set_enabled(False)
         self._say(
             "busy",
-            f"Undo of {what} (rating {last.rating:g}) saved; replaying {len(effective) - 1} rating(s)\u2026",
+            f"Undo of {what} ({panels.answer_text(last)}) saved; replaying {len(effective) - 1} "
+            "answer(s)\u2026",
         )
         self.learner = replay(self.session, self.memo)
         self._broken = None
         self._show_current()
         self._say(
             "ok",
-            f"Undone: {what} (was rated {last.rating:g})"
-            + (" is shown again." if isinstance(last, RateEvent) else "; the same query is pending."),
+            f"Undone: {what} (was {panels.answer_text(last)})"
+            + ("; the same query is pending." if isinstance(last, VolunteerEvent) else " is shown again."),
         )
 
     # -- callbacks (never raise into the kernel: show the message) -------------------------------------------
@@ -467,6 +464,7 @@ class RatingWindow:
         panels.field_wait(self.keys, not on)
         if self.volunteer_row is not None:
             self.volunteer_row.refresh(self.learner, open_query)
+        self.pair_row.refresh(self.query, open_query)
 
     def _say(self, kind: str, text: str) -> None:
         self.message_text = text
@@ -538,13 +536,21 @@ class RatingWindow:
         )
 
     def _draw_query(self, q) -> None:
+        if self.canvas is None:
+            self.canvas = pair_view.PairFigure(
+                self.task, self.cfg.variance_features, self.scale.low, self.scale.high
+            )
+        if pair_view.is_pair(q):
+            return pair_view.draw(self, q)
         L = self.learner
-        background = [(L.rollouts[r.rollout].traj, r.rating) for r in L.queries if r.segment == q.segment]
+        background = [
+            (L.rollouts[r.rollout].traj, r.rating)
+            for r in L.queries
+            if r.segment == q.segment and r.kind == "rating"
+        ]
         self.question.value = (
             f"<div style='font-size:14px;margin:0 0 2px 0'>{panels.question(self.task, q.segment)}</div>"
         )
-        if self.canvas is None:
-            self.canvas = QueryFigure(self.task, self.cfg.variance_features, self.scale.low, self.scale.high)
         self.canvas.update(q.traj, q.segment, background, panels.query_title(q))
         panels.show_png(self.plot, self.canvas.png(), f"rating window, query {q.index}", PLOT_WIDTH)
         self.shown = {
