@@ -7,7 +7,9 @@ import json
 
 import numpy as np
 import pytest
+from conftest import assert_identical
 
+from sarl_lib.learner import Learner
 from sarl_lib.rating import pair_view, sessions
 from sarl_lib.rating.sessions import Session, SessionError
 from sarl_lib.rating.window import RatingWindow
@@ -106,3 +108,21 @@ def test_a_rating_query_refuses_a_comparison_answer_and_keeps_its_keys(tmp_path)
     _type(w, "")
     _type(w, "z")
     assert [e["rating"] for e in _events(w)] == [0.0]
+
+
+def test_undo_of_a_comparison_with_the_memo_equals_a_fresh_replay_bit_for_bit(tmp_path):
+    """The Laplace GP fits go through the memo too (the undo's replay takes them from it)."""
+    w = _window(tmp_path, n_updates=2)
+    rng = np.random.default_rng(1)
+    while w.query is not None and w.query.index < 12:
+        _type(w, "")
+        _type(w, rng.choice(["a", "b", "="]))
+    assert w.memo.misses["fit"] > 0
+    hits = dict(w.memo.hits)
+    w.undo_button.click()
+    assert w.memo.hits["fit"] > hits["fit"] and w.memo.hits["simulate"] > hits["simulate"]
+    fresh = Learner.replay(w.cfg, w.session.ratings)  # no memo: computed anew
+    assert fresh.events == w.learner.events
+    for name in ("queries", "history", "theta", "model", "n_rollouts"):
+        assert_identical(getattr(fresh, name), getattr(w.learner, name), name)
+    assert_identical(fresh.ask(), w.learner.ask(), "pending query")

@@ -11,8 +11,9 @@ only.
 
 The rollouts go through the memo as the learner's simulator (``Learner(cfg, simulate=memo.simulator())``);
 the GP fits while :meth:`Memo.active` is entered, which replaces the GP search's fit function
-(:func:`sarl_lib.gp_search.fit`) by a memoising wrapper and restores it on exit (the learner takes no fit
-hook of its own).
+(:func:`sarl_lib.gp_search.fit`, and for a GP with comparisons the Laplace GP's
+:func:`sarl_lib.pref_search.fit`, keyed by all of its :class:`~sarl_lib.pref_gp.PrefData`) by a memoising
+wrapper and restores it on exit (the learner takes no fit hook of its own).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
-from sarl_lib import gp_search, learner
+from sarl_lib import gp_search, learner, pref_search
 
 
 class Memo:
@@ -92,6 +93,33 @@ class Memo:
             self.hits["fit"] += 1
         return found
 
+    def pref_fit(
+        self,
+        real: Callable,
+        data,
+        *,
+        rng,
+        method: str = "trust-region-cvxpy",
+        n_restarts: int = 0,
+        **options: Any,
+    ):
+        """``real(data, rng=..., ...)`` (:func:`sarl_lib.pref_search.fit`) memoised where it draws nothing.
+
+        As :meth:`fit`, keyed by the exact bytes of ``data``'s items, answer rows, ratings, codes and band."""
+        if n_restarts != 0 or options:
+            return real(data, rng=rng, method=method, n_restarts=n_restarts, **options)
+        arrays = [np.ascontiguousarray(a) for a in (data.X, data.A, data.y, data.code)]
+        key = ("pref", method, float(data.band), *((a.dtype.str, a.shape, a.tobytes()) for a in arrays))
+        found = self._fits.get(key)
+        if found is None:
+            start = time.perf_counter()
+            found = real(data, rng=rng, method=method, n_restarts=0)
+            self.seconds["fit"] += time.perf_counter() - start
+            self._store(self._fits, key, found, "fit")
+        else:
+            self.hits["fit"] += 1
+        return found
+
     def _store(self, table: dict, key: tuple, value: Any, kind: str) -> None:
         self.misses[kind] += 1
         if len(table) >= self.max_entries:  # a bound, never reached by a 49-update session (about 400)
@@ -109,9 +137,10 @@ class Memo:
     @contextlib.contextmanager
     def active(self) -> Iterator["Memo"]:
         """Within this context the GP fits go through this memo."""
-        real_fit = gp_search.fit
+        real_fit, real_pref = gp_search.fit, pref_search.fit
         gp_search.fit = lambda X, y, **kw: self.fit(real_fit, X, y, **kw)
+        pref_search.fit = lambda data, **kw: self.pref_fit(real_pref, data, **kw)
         try:
             yield self
         finally:
-            gp_search.fit = real_fit
+            gp_search.fit, pref_search.fit = real_fit, real_pref
