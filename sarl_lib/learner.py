@@ -91,7 +91,7 @@ class Learner:
         self._rated_keys: set[tuple[int, int | None]] = set()
         self._compared_keys: set[tuple[int, int, int | None]] = set()
         self._n_asked = 0
-        self._batch: tuple[int, ...] = ()
+        self._batch, self._passes = (), []
         self._pending: Query | None = None
         self._done = False
         self._loop_gen = self._loop()
@@ -133,12 +133,13 @@ class Learner:
 
     @property
     def current_batch(self) -> tuple[int, ...]:
-        """Rollout ids of the batch of the update in progress.
-
-        New rollouts first, then the reused ones; () outside an update. Its record (:attr:`updates`) is
-        appended when the update finishes.
-        """
+        """Rollout ids of the batch of the update in progress (new first; () outside an update)."""
         return self._batch
+
+    @property
+    def current_passes(self) -> tuple[AcquisitionPass, ...]:
+        """The acquisition passes of the update in progress so far: the last one chose the pending query."""
+        return tuple(self._passes)
 
     def ask(self) -> Query | None:
         """The pending query, or None when learning is done (idempotent)."""
@@ -290,12 +291,12 @@ class Learner:
             std = pibb.exploration_std(cfg.pibb, k)
             batch = self._sample(n_new, std) + reused  # lines 5-6
             self._batch = tuple(r.id for r in batch)
-            passes: list[AcquisitionPass] = []
+            self._passes = passes = []
             first_query = self.n_queries
             if self.model is not None:
                 yield from self._nominee_loop(batch, k, passes)  # lines 8-17
             reused = self._update(k, std, batch, len(reused), passes, first_query)  # lines 19-21
-            self._batch = ()
+            self._batch, self._passes = (), []
         self._validate(cfg.pibb.n_updates)
 
     def _initial_demonstrations(self) -> Generator[Query, float | str, None]:

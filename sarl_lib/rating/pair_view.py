@@ -224,7 +224,7 @@ def answer(window, value: Any) -> None:
     window.session.log_comparison(q.describe(), value, seconds=window.seconds_shown())
     window._set_enabled(False)
     said = f"Saved: query {q.index + 1}, {SAYS[value]}."
-    window._say("busy", f"{said} {window._waiting_for(q)}")
+    window._say("busy", f"{said} {panels.waiting_for(q, window.cfg)}")
     window._tell(value, q)
     window._show_current()
     window._say("ok", said + (f" Now query {window.query.index + 1}." if window.query is not None else ""))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import base64
 import html
+from pathlib import Path
 
 import ipywidgets as widgets
 
@@ -15,6 +16,7 @@ from sarl_lib.figures import style
 from sarl_lib.figures.segments import segment_bounds
 from sarl_lib.rating import field
 from sarl_lib.rating.records import RatingScale
+from sarl_lib.thesis import MANUAL_PROTOCOLS
 
 #: Keys of the keyboard field (:data:`field.KEYS`): digits and a point type a rating, Enter rates it,
 #: these act at once when typed into the empty field.
@@ -237,3 +239,20 @@ def answer_text(event) -> str:
     if event.event == "compare":
         return f"answer {event.answer!r}"
     return f"rating {event.rating:g}"
+
+
+def title_html(session, cfg, task: str) -> str:
+    """The window's title line (HTML): session, rater, protocol, lambda_a, seed and the log's file."""
+    h = session.header
+    proto = MANUAL_PROTOCOLS.get(h.protocol)
+    what = proto.title if proto else f"{task}, {cfg.reward} GP"
+    rater = f" &middot; rater {html.escape(h.rater)}" if h.rater else ""
+    return (
+        "<div style='font-size:14px'><b>Rating session "
+        f"<code>{html.escape(h.session)}</code></b>{rater} "
+        f"&middot; {html.escape(what)} &middot; &lambda;<sub>a</sub> = {cfg.tol:g} "
+        f"&middot; seed {h.seed} "
+        f"<span style='font-size:11px;color:#777'>&middot; log: "
+        f"{html.escape(Path(session.path).parent.name + '/' + Path(session.path).name)}"
+        f"</span></div>"
+    )

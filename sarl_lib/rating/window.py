@@ -52,14 +52,13 @@ import ipywidgets as widgets
 from IPython.display import display
 
 from sarl_lib import paths
-from sarl_lib.rating import catalogue, field, pair_view, panels, volunteer
+from sarl_lib.rating import catalogue, field, pair_view, panels, volunteer, why_panel
 from sarl_lib.rating.memo import Memo
 from sarl_lib.rating.plots import figure_png, final_figure, progress_figure
 from sarl_lib.rating.records import RatingScale, SessionError, UndoEvent, VolunteerEvent, in_effect
 from sarl_lib.rating.replay import answered_queries, replay, results_summary
 from sarl_lib.rating.results import final_title, results_table_html, save_results
 from sarl_lib.records import TrialResult
-from sarl_lib.thesis import MANUAL_PROTOCOLS
 from sarl_lib.threads import one_blas_thread
 
 #: Width (px) at which the figures are shown: the window fits 1366 x 768 inside JupyterLab.
@@ -136,6 +135,8 @@ class RatingWindow:
         self.title = widgets.HTML(self._title_html()).add_class("sarl-title")
         self.counters = widgets.HTML().add_class("sarl-counters")
         self.plot = widgets.Output().add_class("sarl-plot")
+        self.why = why_panel.WhyPanel(self.cfg)
+        self.plots = widgets.HBox([self.plot, self.why.widget])
         self.question = widgets.HTML().add_class("sarl-question")
         self.message = widgets.HTML().add_class("sarl-message")
         self.progress = widgets.Output().add_class("sarl-progress")
@@ -170,7 +171,7 @@ class RatingWindow:
             layout=widgets.Layout(width="600px", margin="0 8px 0 0"),
         )
         self.widget = widgets.VBox(
-            [self.title, self.counters, self.plot, widgets.HBox([left, self.progress]), self.results],
+            [self.title, self.counters, self.plots, widgets.HBox([left, self.progress]), self.results],
             layout=widgets.Layout(border="1px solid #ddd", padding="4px 6px"),
         ).add_class("sarl-window")
 
@@ -178,19 +179,7 @@ class RatingWindow:
         display(self.widget)
 
     def _title_html(self) -> str:
-        h, cfg = self.session.header, self.cfg
-        proto = MANUAL_PROTOCOLS.get(h.protocol)
-        what = proto.title if proto else f"{self.task}, {cfg.reward} GP"
-        rater = f" &middot; rater {html.escape(h.rater)}" if h.rater else ""
-        return (
-            "<div style='font-size:14px'><b>Rating session "
-            f"<code>{html.escape(h.session)}</code></b>{rater} "
-            f"&middot; {html.escape(what)} &middot; &lambda;<sub>a</sub> = {cfg.tol:g} "
-            f"&middot; seed {h.seed} "
-            f"<span style='font-size:11px;color:#777'>&middot; log: "
-            f"{html.escape(Path(self.session.path).parent.name + '/' + Path(self.session.path).name)}"
-            f"</span></div>"
-        )
+        return panels.title_html(self.session, self.cfg, self.task)
 
     # -- choosing a rating -----------------------------------------------------------------------------------
     def choose(self, value: Any, problem: str | None = None) -> float | None:
@@ -315,7 +304,10 @@ class RatingWindow:
             )
         self.session.log_rating(q.describe(), rating, seconds=self.seconds_shown())
         self._set_enabled(False)
-        self._say("busy", f"Saved: query {q.index + 1} rated {field.logged(rating)}. {self._waiting_for(q)}")
+        self._say(
+            "busy",
+            f"Saved: query {q.index + 1} rated {field.logged(rating)}. {panels.waiting_for(q, self.cfg)}",
+        )
         self._tell(rating, q)
         self._show_current()
         self._say(
@@ -363,9 +355,6 @@ class RatingWindow:
             self._broken = f"{type(exc).__name__}: {exc}"
             self._set_enabled(True)
             raise
-
-    def _waiting_for(self, q) -> str:
-        return panels.waiting_for(q, self.cfg)
 
     def undo(self) -> None:
         """Take back the last rating in effect and show that query again.
@@ -484,6 +473,7 @@ class RatingWindow:
         else:
             self.results.outputs = ()
             self._draw_query(q)
+        self.why.show(L, q)
         self._show_progress()
         self._set_enabled(True)
         self._shown_at = self._drawn_at = self.clock()
