@@ -10,7 +10,7 @@ import pytest
 from conftest import assert_identical
 
 from sarl_lib.learner import Learner
-from sarl_lib.rating import pair_view, sessions
+from sarl_lib.rating import memo, pair_view, sessions
 from sarl_lib.rating.sessions import Session, SessionError
 from sarl_lib.rating.window import RatingWindow
 
@@ -111,7 +111,8 @@ def test_a_rating_query_refuses_a_comparison_answer_and_keeps_its_keys(tmp_path)
 
 
 def test_undo_of_a_comparison_with_the_memo_equals_a_fresh_replay_bit_for_bit(tmp_path):
-    """The Laplace GP fits go through the memo too (the undo's replay takes them from it)."""
+    """The Laplace GP fits and the comparisons' EPD go through the memo too (the undo's replay takes them
+    from it), and the result is a fresh replay's bit for bit."""
     w = _window(tmp_path, n_updates=2)
     rng = np.random.default_rng(1)
     while w.query is not None and w.query.index < 12:
@@ -121,8 +122,22 @@ def test_undo_of_a_comparison_with_the_memo_equals_a_fresh_replay_bit_for_bit(tm
     hits = dict(w.memo.hits)
     w.undo_button.click()
     assert w.memo.hits["fit"] > hits["fit"] and w.memo.hits["simulate"] > hits["simulate"]
+    assert w.memo.hits["epd"] > hits["epd"]  # the comparisons' EPD passes too
     fresh = Learner.replay(w.cfg, w.session.ratings)  # no memo: computed anew
     assert fresh.events == w.learner.events
     for name in ("queries", "history", "theta", "model", "n_rollouts"):
         assert_identical(getattr(fresh, name), getattr(w.learner, name), name)
     assert_identical(fresh.ask(), w.learner.ask(), "pending query")
+
+
+def test_the_memo_fingerprint_is_the_exact_value():
+    a = sessions.manual_config("viapoint_single")  # a frozen dataclass tree
+    x = np.arange(6.0).reshape(2, 3)
+    assert memo.fingerprint((x, a, 0.1, None)) == memo.fingerprint((x.copy(), a, 0.1, None))
+    y = x.copy()
+    y[1, 2] = np.nextafter(y[1, 2], 9.0)  # one ulp
+    assert memo.fingerprint(y) != memo.fingerprint(x)
+    assert memo.fingerprint(x.astype(np.float32)) != memo.fingerprint(x)
+    assert memo.fingerprint(0.1) != memo.fingerprint(0.1 + 1e-17 + 2**-56)
+    with pytest.raises(TypeError, match="cannot fingerprint a object"):
+        memo.fingerprint(object())

@@ -13,12 +13,15 @@ The rollouts go through the memo as the learner's simulator (``Learner(cfg, simu
 the GP fits while :meth:`Memo.active` is entered, which replaces the GP search's fit function
 (:func:`sarl_lib.gp_search.fit`, and for a GP with comparisons the Laplace GP's
 :func:`sarl_lib.pref_search.fit`, keyed by all of its :class:`~sarl_lib.pref_gp.PrefData`) by a memoising
-wrapper and restores it on exit (the learner takes no fit hook of its own).
+wrapper and restores it on exit (the learner takes no fit hook of its own). Likewise the comparisons' EPD
+(:func:`sarl_lib.epd.expected_comparison_divergence`, the costliest step of a comparisons session's
+replay), keyed by the exact value of the reward model (:func:`fingerprint`), the batch and h.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import time
 from typing import Any, Callable, Iterator
 
@@ -42,9 +45,10 @@ class Memo:
         self._rollouts: dict[tuple, np.ndarray] = {}
         self._fits: dict[tuple, Any] = {}
         self.max_entries = int(max_entries)
-        self.hits = {"simulate": 0, "fit": 0}
-        self.misses = {"simulate": 0, "fit": 0}
-        self.seconds = {"simulate": 0.0, "fit": 0.0}
+        self._epd: dict[tuple, np.ndarray] = {}
+        self.hits = {"simulate": 0, "fit": 0, "epd": 0}
+        self.misses = {"simulate": 0, "fit": 0, "epd": 0}
+        self.seconds = {"simulate": 0.0, "fit": 0.0, "epd": 0.0}
 
     def simulate(self, real: Callable, thetas: np.ndarray, cfg: Any) -> np.ndarray:
         """``real(thetas, cfg)``, memoised.
@@ -120,6 +124,25 @@ class Memo:
             self.hits["fit"] += 1
         return found
 
+    def comparison_epd(self, real: Callable, model, trajs: np.ndarray, h: float) -> np.ndarray:
+        """``real(model, trajs, h)`` (:func:`sarl_lib.epd.expected_comparison_divergence`, ``(P, S)``),
+        memoised by the exact value of ``model`` (:func:`fingerprint`; a model it cannot key is passed
+        through)."""
+        try:
+            trajs = np.ascontiguousarray(trajs)
+            key = (fingerprint(model), trajs.dtype.str, trajs.shape, trajs.tobytes(), float(h).hex())
+        except TypeError:
+            return real(model, trajs, h)
+        found = self._epd.get(key)
+        if found is None:
+            start = time.perf_counter()
+            found = np.array(real(model, trajs, h))
+            self.seconds["epd"] += time.perf_counter() - start
+            self._store(self._epd, key, found, "epd")
+        else:
+            self.hits["epd"] += 1
+        return found.copy()
+
     def _store(self, table: dict, key: tuple, value: Any, kind: str) -> None:
         self.misses[kind] += 1
         if len(table) >= self.max_entries:  # a bound, never reached by a 49-update session (about 400)
@@ -137,10 +160,29 @@ class Memo:
     @contextlib.contextmanager
     def active(self) -> Iterator["Memo"]:
         """Within this context the GP fits go through this memo."""
-        real_fit, real_pref = gp_search.fit, pref_search.fit
+        real_fit, real_pref, real_epd = gp_search.fit, pref_search.fit, learner.expected_comparison_divergence
         gp_search.fit = lambda X, y, **kw: self.fit(real_fit, X, y, **kw)
         pref_search.fit = lambda data, **kw: self.pref_fit(real_pref, data, **kw)
+        learner.expected_comparison_divergence = lambda m, t, h: self.comparison_epd(real_epd, m, t, h)
         try:
             yield self
         finally:
             gp_search.fit, pref_search.fit = real_fit, real_pref
+            learner.expected_comparison_divergence = real_epd
+
+
+def fingerprint(obj: Any) -> tuple:
+    """The exact value of ``obj`` as a hashable key: frozen dataclasses field by field, arrays by dtype,
+    shape and bytes, floats by their hex, tuples, ints, strings, bools and None; anything else is a
+    ``TypeError`` (the caller then does not memoise)."""
+    if isinstance(obj, np.ndarray):
+        return ("array", obj.dtype.str, obj.shape, np.ascontiguousarray(obj).tobytes())
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return (type(obj).__qualname__, *(fingerprint(getattr(obj, f.name)) for f in dataclasses.fields(obj)))
+    if isinstance(obj, (tuple, list)):
+        return ("seq", *(fingerprint(x) for x in obj))
+    if isinstance(obj, (float, np.floating)):
+        return ("float", float(obj).hex())
+    if obj is None or isinstance(obj, (bool, int, str, np.integer, np.bool_)):
+        return (type(obj).__name__, obj)
+    raise TypeError(f"cannot fingerprint a {type(obj).__name__}")
