@@ -15,7 +15,9 @@ the GP fits while :meth:`Memo.active` is entered, which replaces the GP search's
 :func:`sarl_lib.pref_search.fit`, keyed by all of its :class:`~sarl_lib.pref_gp.PrefData`) by a memoising
 wrapper and restores it on exit (the learner takes no fit hook of its own). Likewise the comparisons' EPD
 (:func:`sarl_lib.epd.expected_comparison_divergence`, the costliest step of a comparisons session's
-replay), keyed by the exact value of the reward model (:func:`fingerprint`), the batch and h.
+replay), keyed by the exact value of the reward model (:func:`fingerprint`), the batch and h; and the
+Laplace posterior at the fitted hyperparameters (:func:`sarl_lib.pref_gp.laplace` called with data and
+hyperparameters only -- the evidence's warm-started calls inside a fit pass a start and are not kept).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
-from sarl_lib import gp_search, learner, pref_search
+from sarl_lib import gp_search, learner, pref_gp, pref_search
 
 
 class Memo:
@@ -143,6 +145,23 @@ class Memo:
             self.hits["epd"] += 1
         return found.copy()
 
+    def laplace(self, real: Callable, data, log_params: np.ndarray, *start):
+        """``real(data, log_params)`` (:func:`sarl_lib.pref_gp.laplace`) memoised; a call with a start
+        ``a0`` (the evidence's, inside a fit) is passed through."""
+        if start:
+            return real(data, log_params, *start)
+        arrays = [np.ascontiguousarray(a) for a in (data.X, data.A, data.y, data.code, log_params)]
+        key = ("laplace", float(data.band).hex(), *((a.dtype.str, a.shape, a.tobytes()) for a in arrays))
+        found = self._fits.get(key)
+        if found is None:
+            start_time = time.perf_counter()
+            found = real(data, log_params)
+            self.seconds["fit"] += time.perf_counter() - start_time
+            self._store(self._fits, key, found, "fit")
+        else:
+            self.hits["fit"] += 1
+        return found
+
     def _store(self, table: dict, key: tuple, value: Any, kind: str) -> None:
         self.misses[kind] += 1
         if len(table) >= self.max_entries:  # a bound, never reached by a 49-update session (about 400)
@@ -164,11 +183,14 @@ class Memo:
         gp_search.fit = lambda X, y, **kw: self.fit(real_fit, X, y, **kw)
         pref_search.fit = lambda data, **kw: self.pref_fit(real_pref, data, **kw)
         learner.expected_comparison_divergence = lambda m, t, h: self.comparison_epd(real_epd, m, t, h)
+        real_laplace = pref_gp.laplace
+        pref_gp.laplace = lambda data, lp, *a0: self.laplace(real_laplace, data, lp, *a0)
         try:
             yield self
         finally:
             gp_search.fit, pref_search.fit = real_fit, real_pref
             learner.expected_comparison_divergence = real_epd
+            pref_gp.laplace = real_laplace
 
 
 def fingerprint(obj: Any) -> tuple:
