@@ -89,7 +89,7 @@ class WhyPanel:
         self.cfg, self.multi = cfg, cfg.reward == "multi"
         self.fig = Figure(figsize=(3.0, 3.4 if self.multi else 2.2), dpi=100)
         FigureCanvasAgg(self.fig)
-        self.ax = self.fig.add_axes([0.36, 0.62 if self.multi else 0.25, 0.6, 0.3 if self.multi else 0.6])
+        self.ax = self.fig.add_axes([0.36, 0.6 if self.multi else 0.25, 0.6, 0.26 if self.multi else 0.56])
         self.bars = self.ax.barh(range(N_SHOWN), [0.0] * N_SHOWN, color=style.NEUTRAL)
         self.ax.invert_yaxis()
         self.tol = self.ax.axvline(cfg.tol, color=style.VIAPOINT_COLOUR, ls="--", lw=1.0)
