@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import base64
 import html
+from pathlib import Path
 
 import ipywidgets as widgets
 
@@ -15,6 +16,7 @@ from sarl_lib.figures import style
 from sarl_lib.figures.segments import segment_bounds
 from sarl_lib.rating import field
 from sarl_lib.rating.records import RatingScale
+from sarl_lib.thesis import MANUAL_PROTOCOLS
 
 #: Keys of the keyboard field (:data:`field.KEYS`): digits and a point type a rating, Enter rates it,
 #: these act at once when typed into the empty field.
@@ -215,3 +217,42 @@ def say_html(kind: str, text: str) -> str:
     colour = {"ok": "#1b7f3b", "info": "#333", "busy": "#8a6d00", "warn": "#b35c00", "error": "#b00020"}[kind]
     body = html.escape(text).replace("\n", "<br>")
     return f"<div style='color:{colour};font-size:13px;white-space:pre-wrap'>{body}</div>"
+
+
+def waiting_for(q, cfg) -> str:
+    """What the learner computes after the answer to ``q`` (config ``cfg``), shown while it does.
+
+    The initial demonstrations (rated, or compared in a chain: one pair fewer than demos) need no learner."""
+    per = 1 if q.segment is None else 4
+    n_initial = cfg.n_initial - (cfg.feedback == "comparisons")
+    if q.iteration == 0 and q.index + 1 < n_initial * per:
+        return "Next demonstration\u2026"
+    return (
+        "Waiting for the learner: fitting the reward model, choosing the next query by its expected "
+        "policy divergence, and simulating the next batch after a policy update when no rollout is "
+        f"above \u03bb_a = {cfg.tol:g}\u2026"
+    )
+
+
+def answer_text(event) -> str:
+    """An answer event in words: "rating 7.5" or "answer 'a'" (a comparison)."""
+    if event.event == "compare":
+        return f"answer {event.answer!r}"
+    return f"rating {event.rating:g}"
+
+
+def title_html(session, cfg, task: str) -> str:
+    """The window's title line (HTML): session, rater, protocol, lambda_a, seed and the log's file."""
+    h = session.header
+    proto = MANUAL_PROTOCOLS.get(h.protocol)
+    what = proto.title if proto else f"{task}, {cfg.reward} GP"
+    rater = f" &middot; rater {html.escape(h.rater)}" if h.rater else ""
+    return (
+        "<div style='font-size:14px'><b>Rating session "
+        f"<code>{html.escape(h.session)}</code></b>{rater} "
+        f"&middot; {html.escape(what)} &middot; &lambda;<sub>a</sub> = {cfg.tol:g} "
+        f"&middot; seed {h.seed} "
+        f"<span style='font-size:11px;color:#777'>&middot; log: "
+        f"{html.escape(Path(session.path).parent.name + '/' + Path(session.path).name)}"
+        f"</span></div>"
+    )
