@@ -167,6 +167,28 @@ def test_one_mm_ik_gets_stuck_out_of_reach():
         kinematics.ik_jacobian_1mm(np.array([[1.5, 0.0]]), ArmConfig().start_joint)
 
 
+def test_clipped_one_mm_ik_reaches_what_the_arm_can_and_points_at_the_rest():
+    # The target a chapter-10 plant trial met (facts §9.3 item 14: the original's run failed there): 1.1 mm
+    # beyond the stretched arm (0.5 + 0.5 m). Reachable points are left exactly as they are.
+    far = np.array([[0.20599520963310192, 0.979731187514356]])
+    with pytest.raises(kinematics.IKStuckError):
+        kinematics.ik_jacobian_1mm(far, ArmConfig().start_joint)
+    ref = dmp_theta0()
+    assert np.array_equal(kinematics.clip_to_reach(ref), ref)
+    inside = kinematics.clip_to_reach(np.array([[1.5, 0.0], [0.0, 0.0], [0.0, 1e-4]]))
+    assert np.allclose(np.hypot(*inside.T), [1.0 - 1e-3, 0.0, 1e-3])  # the origin has no direction to keep
+    clipped = kinematics.clip_to_reach(far)
+    assert np.hypot(*clipped[0]) == pytest.approx(1.0 - 1e-3, abs=1e-12)  # 1 mm inside the stretched arm
+    q = kinematics.ik_jacobian_1mm(clipped, ArmConfig().start_joint)
+    tool = kinematics.forward_kinematics(q)[0]
+    assert np.linalg.norm(tool - clipped[0]) <= 1e-3  # the IK's own 1 mm tolerance
+    assert abs(math.atan2(tool[1], tool[0]) - math.atan2(far[0, 1], far[0, 0])) < 2e-3  # pointing at it
+    q_ref, _, _ = kinematics.joint_reference(
+        np.vstack([ref[:-1], far]), ArmConfig(ik="jacobian_1mm_clipped")
+    )  # the option clips; ik="jacobian_1mm" would raise here
+    assert np.all(np.isfinite(q_ref))
+
+
 @pytest.mark.parametrize("ik", ["analytic", "jacobian_1mm"])
 def test_joint_reference_backward_differences(ik):
     cfg = ArmConfig(ik=ik)

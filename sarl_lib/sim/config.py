@@ -55,7 +55,7 @@ class ArmConfig:
     start_joint: tuple[float, float] = START_JOINT
     kp: float = 0.1
     kd: float = 1.0
-    ik: Literal["analytic", "jacobian_1mm"] = "analytic"
+    ik: Literal["analytic", "jacobian_1mm", "jacobian_1mm_clipped"] = "analytic"
     controller_quirk: bool = False
     substeps: int = 4
     plant: Literal["pybullet", "analytic_rk4"] = added("pybullet")

@@ -119,6 +119,21 @@ def ik_jacobian_1mm(tool, q_start, *, lengths=LENGTHS):
     return np.array(out, dtype=float).reshape(-1, 2)
 
 
+def clip_to_reach(tool, *, lengths=LENGTHS, margin=IK_STEP):
+    """Tool points ``(..., 2)`` moved radially into the annulus the arm reaches, ``margin`` inside its edges.
+
+    The 1 mm IK cannot reach a point beyond the stretched or inside the folded arm (it raises
+    :class:`IKStuckError`, where the original's run failed, facts §9.3 item 14); clipped first, such a point
+    lands where :func:`ik_analytic` puts the arm (pointing at it), and reachable points are unchanged.
+    """
+    tool = np.asarray(tool, dtype=float)
+    l1, l2 = (float(v) for v in lengths)
+    r = np.hypot(tool[..., 0], tool[..., 1])[..., None]
+    lo, hi = abs(l1 - l2) + margin, l1 + l2 - margin
+    scale = np.where(r > hi, hi / np.maximum(r, 1e-300), np.where(r < lo, lo / np.maximum(r, 1e-300), 1.0))
+    return tool * scale
+
+
 def joint_reference(tool_ref, cfg):
     """Joint reference of tool references (facts §1.6).
 
@@ -131,7 +146,9 @@ def joint_reference(tool_ref, cfg):
     start = np.asarray(cfg.start_joint, dtype=float)
     if cfg.ik == "analytic":
         solved = ik_analytic(tool_ref[..., 1:, :], start, lengths=cfg.lengths)
-    else:
+    else:  # "jacobian_1mm", or "jacobian_1mm_clipped": out-of-reach points first clipped (clip_to_reach)
+        if cfg.ik == "jacobian_1mm_clipped":
+            tool_ref = clip_to_reach(tool_ref, lengths=cfg.lengths)
         solved = np.stack(
             [
                 ik_jacobian_1mm(r[1:], start, lengths=cfg.lengths)
