@@ -328,6 +328,11 @@ def _rate_five_and_undo_one(expect, page, window, log_path) -> list[float]:
             page.wait_for_timeout(500)  # settle: no update of the early keys still on its way
         else:
             expect(message).to_contain_text(f"Saved: query {i + 1} rated")
+    # the last rating's next plot is decoded asynchronously, after its counters show: wait for it (under
+    # load it may come after the message) before reading what the page saw
+    page.wait_for_function(
+        "(k) => window.sarlSeen.shown.some((t) => t > window.sarlSeen.down[k].t)", arg=acting[-1]
+    )
     seen = page.evaluate("window.sarlSeen")
     assert all(d["field"] for d in seen["down"]), seen["down"]  # no key went to the page, busy or not
     _type(page, window, "u", enter=False)
