@@ -168,7 +168,7 @@ def test_one_mm_ik_gets_stuck_out_of_reach():
 
 
 def test_clipped_one_mm_ik_reaches_what_the_arm_can_and_points_at_the_rest():
-    # The target a chapter-10 plant trial met (facts §9.3 item 14: the original's run failed there): 1.1 mm
+    # The target a chapter-10 plant trial met (facts §9.5 item 14: the original's run failed there): 1.1 mm
     # beyond the stretched arm (0.5 + 0.5 m). Reachable points are left exactly as they are.
     far = np.array([[0.20599520963310192, 0.979731187514356]])
     with pytest.raises(kinematics.IKStuckError):

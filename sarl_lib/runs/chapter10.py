@@ -106,7 +106,7 @@ def _plant(cfg, expert, p):
     """The original's plant (facts §1.2, §1.5, §1.6): its RK4 integration over 2 sub-steps (the analytic
     plant; its factor-2 gravity term sits in plant and controller alike and cancels, facts §9.3 item 7),
     the controller quirk and the 1 mm IK. Where a rollout's reference leaves the arm's reach the original's
-    run failed (facts §9.3 item 14) and the 1 mm IK raises; here such points are first clipped to the reach,
+    run failed (facts §9.5 item 14) and the 1 mm IK raises; here such points are first clipped to the reach,
     as the default analytic IK does (``ik="jacobian_1mm_clipped"``), so every trial runs."""
     arm = dataclasses.replace(
         cfg.arm, plant="analytic_rk4", substeps=2, controller_quirk=True, ik="jacobian_1mm_clipped"

@@ -123,7 +123,7 @@ def clip_to_reach(tool, *, lengths=LENGTHS, margin=IK_STEP):
     """Tool points ``(..., 2)`` moved radially into the annulus the arm reaches, ``margin`` inside its edges.
 
     The 1 mm IK cannot reach a point beyond the stretched or inside the folded arm (it raises
-    :class:`IKStuckError`, where the original's run failed, facts §9.3 item 14); clipped first, such a point
+    :class:`IKStuckError`, where the original's run failed, facts §9.5 item 14); clipped first, such a point
     lands where :func:`ik_analytic` puts the arm (pointing at it), and reachable points are unchanged.
     """
     tool = np.asarray(tool, dtype=float)
