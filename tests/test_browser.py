@@ -11,6 +11,14 @@ the query shown, and that the window fits the screen. Saves screenshots of a seg
 (``report/figures/rating-window-segment.png``) and of a variance-protocol query
 (``report/figures/rating-window-variance.png``).
 
+A mixed session (ratings and comparisons, EPD picking the kind), keyboard only: the initial demonstrations
+rated, a comparison answered with ``→`` (B), undone with ``u``, the page reloaded in the middle (the kernel
+lives on; the notebook is run again and resumes the session), the comparison answered with ``←`` (A), a
+rating, an "about equal" (``=``); then its log replayed headless to the same final policy, its seconds per
+query written as a table (``report/logs/rating-browser-seconds.md``), and screenshots of the pair view
+(``report/figures/rating-pair-view.png``) and of the why-this-query panel
+(``report/figures/rating-why-panel.png``).
+
 Latency, measured in the browser: from the keydown of each rating's Enter to the next query's plot shown
 (its new image decoded), for the initial demonstrations; written with the machine's load to
 ``report/logs/rating-browser.json`` (:data:`LATENCY_LOG`), which ``make bench`` reads
@@ -183,8 +191,9 @@ def _run_all(page, file: str) -> None:
     )
 
 
-def _prepare(tmp_path, name: str, protocol: str, file: str) -> None:
-    """The rating notebook with this test's parameters (a short session) injected, not executed."""
+def _prepare(tmp_path, name: str, protocol: str, file: str, **extra) -> None:
+    """The rating notebook with this test's parameters (a short session; ``extra`` notebook parameters)
+    injected, not executed."""
     import papermill
 
     papermill.execute_notebook(
@@ -198,6 +207,7 @@ def _prepare(tmp_path, name: str, protocol: str, file: str) -> None:
             "protocol": protocol,
             "n_updates": 1,
             "ratings_dir": str(tmp_path / "ratings"),
+            **extra,
         },
     )
 
@@ -218,6 +228,16 @@ def _open(context, url: str, token: str, file: str):
     window.scroll_into_view_if_needed()
     window.evaluate("el => el.scrollIntoView({block: 'start'})")
     return page, window
+
+
+def _launch(pw, tmp_path):
+    return pw.chromium.launch_persistent_context(
+        str(tmp_path / "chromium-profile"),
+        executable_path=str(CHROMIUM),
+        headless=True,
+        args=CHROMIUM_ARGS,
+        viewport=VIEWPORT,
+    )
 
 
 def _type(page, window, keys: str, enter: bool) -> None:
@@ -247,13 +267,7 @@ def test_keyboard_only_rating_undo_kill_and_resume(tmp_path):
     figures = paths.ensure(paths.figures_dir())
 
     with _make_lab(tmp_path, "rating.ipynb") as (url, token), sync_playwright() as pw:
-        context = pw.chromium.launch_persistent_context(
-            str(tmp_path / "chromium-profile"),
-            executable_path=str(CHROMIUM),
-            headless=True,
-            args=CHROMIUM_ARGS,
-            viewport=VIEWPORT,
-        )
+        context = _launch(pw, tmp_path)
         try:
             page, window = _open(context, url, token, "rating.ipynb")
             latencies = _rate_five_and_undo_one(expect, page, window, log_path)
@@ -400,3 +414,156 @@ def _check_headless_replay(log_path, contents, shown: str) -> None:
     assert f"rollouts used {replayed.n_rollouts}" in shown
     direct = Learner.replay(contents.header.learner_config(), list(TYPED[:4]))
     assert direct.events == replayed.events and np.array_equal(direct.ask().traj, pending.traj)
+
+
+#: The mixed session: viapoint, single GP, seed 0, one policy update, EPD choosing between a rating and a
+#: comparison at a fifth of a rating's cost. For the answers below it asks 8 ratings (the initial
+#: demonstrations), then a comparison (answered B, undone, answered A after the reload), a rating, a
+#: comparison (about equal); then the session is finished.
+MIXED = {"seed": 0, "feedback": "mixed", "query_cost": [1.0, 0.2]}
+MIXED_RATINGS = ("6.5", "3", "8", "2.5", "5", "7.5", "1", "4")
+#: The answers in effect at the end, in order (what the headless replay is fed).
+MIXED_ANSWERS = (6.5, 3.0, 8.0, 2.5, 5.0, 7.5, 1.0, 4.0, "a", 6.0, "tie")
+SECONDS_TABLE = "rating-browser-seconds"
+
+
+def _press(page, window, key: str) -> None:
+    """Press ``key`` (e.g. ``ArrowLeft``) in the rating field, clicked once first."""
+    window.locator(".sarl-keys textarea").click()
+    page.keyboard.press(key)
+
+
+def test_keyboard_only_mixed_session_with_a_reload(tmp_path):
+    if not CHROMIUM.exists():
+        pytest.skip(
+            f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium; .ci/run does)"
+        )
+    from playwright.sync_api import expect, sync_playwright
+
+    expect.set_options(timeout=60_000)
+    name, file = "browser-mixed", "mixed.ipynb"
+    _prepare(tmp_path, name, "viapoint_single", file, **MIXED)
+    drafts = tmp_path / "ratings" / "drafts"
+    figures = paths.ensure(paths.figures_dir())
+
+    with _make_lab(tmp_path, file) as (url, token), sync_playwright() as pw:
+        context = _launch(pw, tmp_path)
+        try:
+            page, window = _open(context, url, token, file)
+            page.on("dialog", lambda d: d.accept())  # "leave the page?" on the reload: yes
+            counters, message = window.locator(".sarl-counters"), window.locator(".sarl-message")
+            pair = window.locator(".sarl-pair")
+            for i, keys in enumerate(MIXED_RATINGS):  # the initial demonstrations: ratings
+                expect(pair).to_be_hidden()
+                _type(page, window, keys, enter=True)
+                expect(counters).to_contain_text(f"Query {i + 2} (index {i + 1})")
+                expect(message).to_contain_text(f"Saved: query {i + 1} rated")
+            expect(pair).to_be_visible()  # query 9 compares two rollouts
+            expect(window.locator(".sarl-question")).to_contain_text("Which rollout is better")
+            _press(page, window, "ArrowRight")
+            expect(message).to_contain_text("Saved: query 9, B is better")
+            expect(counters).to_contain_text("Query 10 (index 9)")
+            _type(page, window, "u", enter=False)
+            expect(message).to_contain_text("Undone: query 9 (was answer 'b')")
+            expect(counters).to_contain_text("Query 9 (index 8)")
+
+            reloaded = time.monotonic()  # the page reloaded in the middle: the kernel and its log live on
+            page.reload()
+            page.wait_for_function(
+                "window.jupyterapp && window.jupyterapp.shell.currentWidget "
+                "&& window.jupyterapp.shell.currentWidget.sessionContext"
+            )
+            _run_all(page, file)
+            window = page.locator(SHOWN_WINDOW).last
+            counters, message = window.locator(".sarl-counters"), window.locator(".sarl-message")
+            pair = window.locator(".sarl-pair")
+            expect(message).to_contain_text(f"Resumed session '{name}': 8 rating(s) replayed")
+            expect(counters).to_contain_text("Query 9 (index 8)")
+            expect(pair).to_be_visible()
+            window.locator(".sarl-plot img").wait_for()
+            window.locator(".sarl-why img").wait_for()  # the why-this-query panel: a figure
+            window.evaluate("el => el.scrollIntoView({block: 'start'})")
+            window.screenshot(path=str(figures / "rating-pair-view.png"))
+            window.locator(".sarl-why").screenshot(path=str(figures / "rating-why-panel.png"))
+            _press(page, window, "ArrowLeft")
+            expect(message).to_contain_text("Saved: query 9, A is better")
+            answered = time.monotonic()
+            expect(counters).to_contain_text("Query 10 (index 9)")
+            expect(pair).to_be_hidden()  # query 10 asks for a rating
+            _type(page, window, "6", enter=True)
+            expect(message).to_contain_text("Saved: query 10 rated 6.0")
+            expect(pair).to_be_visible()  # query 11 compares again
+            _type(page, window, "=", enter=False)
+            expect(message).to_contain_text("Saved: query 11, about equal")
+            expect(window.locator(".sarl-results")).to_contain_text("Session results")
+        finally:
+            context.close()
+
+    log_path = sessions.session_path(name, drafts)  # one update: not a chapter-6 protocol, kept a draft
+    contents = sessions.read_session(log_path)
+    assert [e.event for e in contents.events] == ["rate"] * 8 + [
+        "compare",
+        "undo",
+        "compare",
+        "rate",
+        "compare",
+        "done",
+    ]
+    effective = [e.answer if e.event == "compare" else e.rating for e in contents.effective]
+    assert effective == list(MIXED_ANSWERS)
+    # the retaken answer's seconds start when the resumed window drew the query, after the reload began:
+    # counting from the first drawing (before the reload) would give more than answered - reloaded
+    assert 0.0 < contents.effective[8].seconds < answered - reloaded
+    for shot in ("rating-pair-view.png", "rating-why-panel.png"):
+        assert (figures / shot).stat().st_size > 5_000
+    _check_mixed_replay(tmp_path, name, log_path, contents)
+    _write_seconds(log_path)
+
+
+def _check_mixed_replay(tmp_path, name: str, log_path: Path, contents) -> None:
+    """The browser session's log replayed headless ends at the final policy the window reported.
+
+    The window wrote its results (``report/sessions/<name>.json``: final rollout at sample 300, learning
+    curve, queries) at the end; the headless replay writes the same record, and a learner fed the answers
+    directly ends bit for bit where the replay does."""
+    from sarl_lib.rating import results
+
+    window_record = json.loads((paths.report_dir() / "sessions" / f"{name}.json").read_text())
+    headless = results.save_results(name, sessions.session_results(log_path), folder=tmp_path / "headless")
+    replayed = json.loads(headless["json"].read_text())
+    for key in ("final_p300", "learning_curve", "queries", "results"):
+        assert replayed[key] == window_record[key], key
+    direct = Learner.replay(contents.header.learner_config(), list(MIXED_ANSWERS))
+    assert direct.events == sessions.replay(sessions.Session.open(log_path, readonly=True)).events
+
+
+def _write_seconds(log_path: Path) -> None:
+    """The browser session's seconds per query, per kind, as a table under ``report/logs`` (timings: out of
+    ``report/tables``, which two runs must give byte-identical)."""
+    import pandas as pd
+
+    from sarl_lib.rating import compare
+    from sarl_lib.report import tables
+
+    rows = compare.session_seconds(log_path).rows()
+    assert {r["kind"]: r["n"] for r in rows} == {"rating": 9, "comparison": 2}
+    assert all(0.0 < r["q25"] <= r["median"] <= r["q75"] for r in rows)
+    df = pd.DataFrame(rows).rename(
+        columns={
+            "kind": "query kind",
+            "n": "answers",
+            "median": "median [s]",
+            "q25": "q25 [s]",
+            "q75": "q75 [s]",
+        }
+    )
+    tables.save_table(
+        df,
+        SECONDS_TABLE,
+        folder=paths.ensure(paths.report_dir() / "logs"),
+        caption=(
+            "Seconds per query of the browser test's mixed session (keyboard only, in chromium), from the "
+            "query fully drawn to the answer, per query kind. Typed by the test at machine speed: the "
+            "window's own round trip and the test's waits, not a person's thinking time."
+        ),
+    )

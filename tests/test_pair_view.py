@@ -141,3 +141,16 @@ def test_the_memo_fingerprint_is_the_exact_value():
     assert memo.fingerprint(0.1) != memo.fingerprint(0.1 + 1e-17 + 2**-56)
     with pytest.raises(TypeError, match="cannot fingerprint a object"):
         memo.fingerprint(object())
+
+
+def test_a_comparison_hides_the_rating_controls_and_maps_the_arrow_keys(tmp_path):
+    """While a comparison is shown the slider, Rate and 0 are hidden (in place); the page script that turns
+    the arrow keys into ``a`` / ``b`` is in the pair row's output (the browser test presses them)."""
+    w = _window(tmp_path)
+    for control in (w.slider, w.rate_button, w.zero_button):
+        assert control.layout.visibility == "hidden"
+    script = w.pair_row.script.outputs[0]["data"]["application/javascript"]
+    assert script == pair_view.ARROW_KEYS_JS and "ArrowLeft: 'a', ArrowRight: 'b'" in script
+    rated = _window(tmp_path / "r", feedback="ratings")
+    for control in (rated.slider, rated.rate_button, rated.zero_button):
+        assert control.layout.visibility == "visible"

@@ -387,7 +387,8 @@ def test_the_rating_is_on_disk_before_the_learner_runs(tmp_path, monkeypatch):
 
 def test_the_launcher_opens_a_window_for_the_chosen_experiment(tmp_path):
     form = launch.launcher(ratings_dir=tmp_path, n_updates=2, double_click_guard=0.0)
-    protocol, row, start, note, _ = form.children
+    top, row, start, note, _ = form.children
+    protocol, feedback = top.children
     name, rater, seed, updates = row.children
     protocol.value = "advancedx_multi"
     name.value = "bad name"
@@ -399,6 +400,14 @@ def test_the_launcher_opens_a_window_for_the_chosen_experiment(tmp_path):
     assert w.session.header.protocol == "advancedx_multi" and w.cfg.tol == 0.03 and w.cfg.pibb.n_updates == 2
     assert w.query.segment == 0 and (tmp_path / "drafts" / "carol.jsonl").exists()  # a draft until finished
     assert w.session.header.rater == "Carol" and not (tmp_path / "carol.jsonl").exists()
+    assert w.cfg.feedback == "ratings"
+    # the feedback is the session's: a resume with another one is refused by name, a new name takes it
+    feedback.value = "mixed"
+    start.click()
+    assert form.window is w and "feedback &#x27;ratings&#x27; (asked: &#x27;mixed&#x27;)" in note.value
+    name.value = "carol-both"
+    start.click()
+    assert form.window.cfg.feedback == "mixed" and form.window.session.header.protocol == "advancedx_multi"
 
 
 # -- keyboard ------------------------------------------------------------------------------------------------

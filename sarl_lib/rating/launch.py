@@ -27,6 +27,8 @@ def open_rating(
     *,
     seed: int = 0,
     n_updates: int | None = None,
+    feedback: str = "ratings",
+    query_cost: tuple[float, float] | None = None,
     rater: str = "",
     ratings_dir: str | Path | None = None,
     draft: bool = True,
@@ -43,13 +45,18 @@ def open_rating(
     reproduce``) and moved to ``ratings_dir`` when it finishes; ``draft=False`` rates directly in
     ``ratings_dir``. An existing session of that name (finished, or a draft) is resumed; resuming refuses when
     the stored configuration differs from the one ``protocol``, ``seed`` and ``n_updates`` give (pick a new
-    session name for a new experiment). ``publish_check`` (see :class:`RatingWindow`) can keep a finished
-    draft that would not count in ``drafts``; the rating notebook passes the chapter-6 runs' check.
+    session name for a new experiment). ``feedback`` and ``query_cost`` ask for comparisons too (see
+    :func:`~sarl_lib.rating.protocols.manual_config`; the window shows a comparison as the pair view,
+    :mod:`~sarl_lib.rating.pair_view`); they are part of the experiment a resume checks. ``publish_check``
+    (see :class:`RatingWindow`) can keep a finished draft that would not count in ``drafts``; the rating
+    notebook passes the chapter-6 runs' check.
     """
     folder = Path(ratings_dir or paths.RATINGS)
     final, drafted = sessions.session_path(session, folder), sessions.session_path(session, folder / "drafts")
     path = next((p for p in (final, drafted) if os.path.lexists(p)), None)
-    cfg = sessions.manual_config(protocol, seed=seed, n_updates=n_updates)
+    cfg = sessions.manual_config(
+        protocol, seed=seed, n_updates=n_updates, feedback=feedback, query_cost=query_cost
+    )
     if path is not None:
         s = Session.open(path)
         try:
@@ -72,8 +79,9 @@ def open_rating(
 def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -> None:
     """Refuse to resume ``s`` as a different experiment.
 
-    Protocol, seed, number of updates or scale differ. The rest of the config is the session's own (stored in
-    its header, used by the replay), even if the library's defaults have changed since it was recorded.
+    Protocol, seed, number of updates, feedback, query cost or scale differ. The rest of the config is the
+    session's own (stored in its header, used by the replay), even if the library's defaults have changed
+    since it was recorded.
     """
     h = s.header
     stored = h.learner_config()
@@ -84,6 +92,9 @@ def _check_same_experiment(s: Session, protocol: str, cfg, scale: RatingScale) -
         diffs.append(f"seed {stored.seed!r} (asked: {cfg.seed!r})")
     if stored.pibb.n_updates != cfg.pibb.n_updates:
         diffs.append(f"n_updates {stored.pibb.n_updates!r} (asked: {cfg.pibb.n_updates!r})")
+    for name in ("feedback", "query_cost"):
+        if getattr(stored, name) != getattr(cfg, name):
+            diffs.append(f"{name} {getattr(stored, name)!r} (asked: {getattr(cfg, name)!r})")
     if h.scale != scale:
         diffs.append(f"scale {h.scale} (asked: {scale})")
     if diffs:
@@ -117,6 +128,7 @@ def launcher(
                 f["protocol"].value,
                 seed=f["seed"].value,
                 n_updates=f["updates"].value,
+                feedback=f["feedback"].value,
                 rater=f["rater"].value,
                 ratings_dir=ratings_dir,
                 double_click_guard=double_click_guard,
@@ -133,7 +145,7 @@ def launcher(
 
     f["start"].on_click(go)
     row = widgets.HBox([f["name"], f["rater"], f["seed"], f["updates"]])
-    form = widgets.VBox([f["protocol"], row, f["start"], note, area])
+    form = widgets.VBox([widgets.HBox([f["protocol"], f["feedback"]]), row, f["start"], note, area])
     form.window = None
     return form
 
@@ -141,7 +153,7 @@ def launcher(
 def _form_fields(n_updates: int | None) -> dict[str, widgets.Widget]:
     """The launcher's inputs and its button.
 
-    Protocol, session name, rater, seed, number of updates.
+    Protocol, session name, rater, seed, number of updates, feedback (ratings, comparisons or both).
     """
     wide = {"description_width": "90px"}
     return {
@@ -180,6 +192,13 @@ def _form_fields(n_updates: int | None) -> dict[str, widgets.Widget]:
             description="Updates",
             layout=widgets.Layout(width="200px"),
             style=wide,
+        ),
+        "feedback": widgets.Dropdown(
+            options=[("ratings", "ratings"), ("comparisons", "comparisons"), ("both (EPD picks)", "mixed")],
+            value="ratings",
+            description="Feedback",
+            layout=widgets.Layout(width="240px"),
+            style={"description_width": "70px"},
         ),
         "start": widgets.Button(description="Start / resume", button_style="primary", icon="play"),
     }

@@ -9,7 +9,12 @@ their ratings, as for a rating query.
 
 Answers, from the keyboard (the rating field's key table :data:`KEYS`, read by :func:`field.read`: a key acts
 only typed alone into the empty field, so a repeated key is stale and refused by the field's rule) or the
-buttons of :class:`PairRow`: ``a`` A is better, ``b`` B is better, ``=`` about equal ("tie"), ``u`` undo.
+buttons of :class:`PairRow`: ``a`` (or ``←``) A is better, ``b`` (or ``→``) B is better, ``=`` about equal
+("tie"), ``u`` undo. An arrow key types nothing into a text field, so :data:`ARROW_KEYS_JS` (shown once, in
+the pair row, run by JupyterLab's trusted output) turns ``←`` / ``→`` pressed in the *empty* field of a window
+showing a comparison into the keys ``a`` / ``b``: the kernel sees the same text as for the letter, so the
+field's rules (alone in an empty field, stale when typed early) hold for both, and elsewhere the arrows move
+the cursor as usual.
 Anything else typed while a comparison is shown is refused by name and nothing is logged. An answer is logged
 (:meth:`~sarl_lib.rating.log.Session.log_comparison`, fsynced, with its seconds) *before* the learner is told,
 as a rating is.
@@ -25,6 +30,7 @@ from typing import Any, Mapping
 
 import ipywidgets as widgets
 import numpy as np
+from IPython.display import Javascript
 from matplotlib.lines import Line2D
 
 from sarl_lib.figures.segments import segment_bounds
@@ -37,6 +43,27 @@ from sarl_lib.rating.records import COMPARISON_ANSWERS, SessionError
 KEYS: Mapping[str, str] = {"a": "a", "b": "b", "=": "tie", "u": "undo"}
 #: Rollout A in the window's colour of the rollout to rate, B in sky blue (Okabe-Ito; no method colour).
 COLOUR_A, COLOUR_B = TO_RATE, "#56B4E9"
+#: ``←`` / ``→`` in the empty rating field of a window showing a comparison (its pair row displayed) type
+#: ``a`` / ``b`` there (an ``input`` event, as typing does); installed once per page.
+ARROW_KEYS_JS = """
+(() => {
+  if (window.sarlArrowKeys) { return; }
+  window.sarlArrowKeys = true;
+  document.addEventListener('keydown', (e) => {
+    const key = {ArrowLeft: 'a', ArrowRight: 'b'}[e.key];
+    const field = e.target;
+    if (!key || e.altKey || e.ctrlKey || e.metaKey || !field.matches || !field.matches('.sarl-keys textarea')
+        || field.value !== '') { return; }
+    const win = field.closest('.sarl-window');
+    const row = win && win.querySelector('.sarl-pair');
+    if (!row || row.offsetParent === null) { return; }
+    e.preventDefault();
+    e.stopPropagation();
+    field.value = key;
+    field.dispatchEvent(new Event('input', {bubbles: true}));
+  }, true);
+})();
+"""
 #: What each answer says, for the buttons and the messages.
 SAYS = {"a": "A is better", "b": "B is better", "tie": "about equal"}
 
@@ -140,8 +167,8 @@ def question(task: str, segment: int | None) -> str:
     )
     where = "" if segment is None else f" in <b>segment {segment + 1}</b> (shaded)"
     return (
-        f"Which rollout is better{where}: {a} or {b}? (The better one {goal}.) Type <b>a</b> or <b>b</b>, "
-        "<b>=</b> for about equal, <b>u</b> to undo."
+        f"Which rollout is better{where}: {a} or {b}? (The better one {goal}.) Type <b>a</b> / <b>\u2190</b> "
+        "or <b>b</b> / <b>\u2192</b>, <b>=</b> for about equal, <b>u</b> to undo."
     )
 
 
@@ -156,9 +183,13 @@ def title(q) -> str:
 
 
 class PairRow:
-    """The buttons of a comparison: A, B, about equal (Undo is the window's); shown only for comparisons."""
+    """The buttons of a comparison: A, B, about equal (Undo is the window's); shown only for comparisons.
 
-    def __init__(self) -> None:
+    ``rating_controls`` (the window's slider, Rate and 0 buttons) are hidden while a comparison is shown
+    (``visibility``, so nothing moves), shown again for a rating."""
+
+    def __init__(self, rating_controls: tuple[widgets.Widget, ...] = ()) -> None:
+        self.rating_controls = rating_controls
         self.buttons = {
             answer: widgets.Button(
                 description=label,
@@ -166,15 +197,22 @@ class PairRow:
                 layout=widgets.Layout(width="120px"),
             ).add_class(f"sarl-pair-{answer}")
             for answer, label, key in (
-                ("a", "A is better", "a"),
-                ("b", "B is better", "b"),
+                ("a", "A is better", "a or \u2190"),
+                ("b", "B is better", "b or \u2192"),
                 ("tie", "= about equal", "="),
             )
         }
-        self.widget = widgets.HBox(list(self.buttons.values()), layout=widgets.Layout(display="none"))
+        #: runs :data:`ARROW_KEYS_JS` wherever the window is drawn (again after a page reload)
+        self.script = widgets.Output(layout=widgets.Layout(width="0px", height="0px", overflow="hidden"))
+        self.script.append_display_data(Javascript(ARROW_KEYS_JS))
+        self.widget = widgets.HBox(
+            [*self.buttons.values(), self.script], layout=widgets.Layout(display="none")
+        ).add_class("sarl-pair")
 
     def refresh(self, query, enabled: bool) -> None:
         self.widget.layout.display = "flex" if is_pair(query) else "none"
+        for control in self.rating_controls:
+            control.layout.visibility = "hidden" if is_pair(query) else "visible"
         for button in self.buttons.values():
             button.disabled = not (enabled and is_pair(query))
 

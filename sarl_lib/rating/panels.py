@@ -241,6 +241,18 @@ def answer_text(event) -> str:
     return f"rating {event.rating:g}"
 
 
+def resumed_text(session) -> str:
+    """What a reopened window says of ``session``'s answers replayed (its effective rating and compare
+    events): "Resumed session 'x': 4 rating(s) replayed from its log." ("... and 2 comparison(s)" when it
+    has any)."""
+    kinds = [e.event for e in session.effective]
+    n_compared = kinds.count("compare")
+    also = f" and {n_compared} comparison(s)" if n_compared else ""
+    return (
+        f"Resumed session {session.name!r}: {len(kinds) - n_compared} rating(s){also} replayed from its log."
+    )
+
+
 def title_html(session, cfg, task: str) -> str:
     """The window's title line (HTML): session, rater, protocol, lambda_a, seed and the log's file."""
     h = session.header

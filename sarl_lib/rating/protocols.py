@@ -10,11 +10,21 @@ from sarl_lib import learner, pibb, tasks
 from sarl_lib.thesis import MANUAL_PROTOCOLS
 
 
-def manual_config(protocol: str, *, seed: int = 0, n_updates: int | None = None):
+def manual_config(
+    protocol: str,
+    *,
+    seed: int = 0,
+    n_updates: int | None = None,
+    feedback: str = "ratings",
+    query_cost: tuple[float, float] | None = None,
+):
     """The :class:`~sarl_lib.learner.LearnerConfig` of manual protocol ``protocol``.
 
     ``n_updates`` (default: PI^BB's 49) shortens a session, e.g. for a first look or a test; it is part of
-    the stored config, so a short session replays as short.
+    the stored config, so a short session replays as short. ``feedback`` ("ratings", the protocol's own;
+    "comparisons"; "mixed") and ``query_cost`` ((rating, comparison) cost dividing EPD, or None) are
+    :class:`~sarl_lib.learner.LearnerConfig`'s (chapter 9): a session with comparisons is no chapter-6
+    protocol's any more, so it stays a draft (:mod:`sarl_lib.runs.session_fit`).
     """
     if protocol not in MANUAL_PROTOCOLS:
         raise ValueError(
@@ -29,4 +39,6 @@ def manual_config(protocol: str, *, seed: int = 0, n_updates: int | None = None)
         tol=p.tol,
         pibb=pibb_cfg,
         seed=int(seed),
+        feedback=feedback,
+        query_cost=None if query_cost is None or len(query_cost) == 0 else tuple(query_cost),
     )

@@ -128,9 +128,8 @@ class RatingWindow:
         self.key_actions |= {a: partial(pair_view.answer, self, a) for a in ("a", "b", "tie")}
         self._build_widgets()
         self._show_current()
-        n = len(session.effective)
-        if n:
-            self._say("info", f"Resumed session {session.name!r}: {n} rating(s) replayed from its log.")
+        if session.effective:
+            self._say("info", panels.resumed_text(session))
 
     # -- widgets ------------------------------------------------------------------------------------------
     def _build_widgets(self) -> None:
@@ -147,7 +146,7 @@ class RatingWindow:
         self.progress = widgets.Output().add_class("sarl-progress")
         self.results = widgets.Output().add_class("sarl-results")
         self.volunteer_row = volunteer.VolunteerRow() if self.cfg.reward == "multi" else None
-        self.pair_row = pair_view.PairRow()
+        self.pair_row = pair_view.PairRow((self.slider, self.rate_button, self.zero_button))
         for answer, button in self.pair_row.buttons.items():
             button.on_click(lambda _b, a=answer: self._clicked(partial(pair_view.answer, self, a)))
         self.rate_button.on_click(self._on_rate)

@@ -83,6 +83,13 @@ def _names(path: str) -> Callable[[], tuple[str, ...]]:
     return choices
 
 
+def _task_files() -> tuple[str, ...]:
+    """The task files of ``params/tasks/`` (stems)."""
+    from sarl_lib import tasks
+
+    return tuple(sorted(p.stem for p in tasks.TASKS_DIR.glob("*.yaml")))
+
+
 def _protocols(reward: str | None = None, *, manual_only: bool = False) -> Callable[[], tuple[str, ...]]:
     """The protocol names a parameter may take.
 
@@ -193,6 +200,11 @@ RULES: dict[str, Rule] = {
     "feedback_variants": one_of(_names("sarl_lib.runs.chapter9:VARIANTS")),
     "target_distance": real(0.0, 1.0, low_open=True),
     "assumed_cost": real(0.0, 3600.0, low_open=True),
+    # the rating notebook: comparisons beside ratings (chapter 9's feedback, LearnerConfig's)
+    "feedback": one_of(_literal("sarl_lib.learner_config:LearnerConfig", "feedback")),
+    "query_cost": real(0.0, 3600.0, low_open=True),
+    # your own task (notebooks/own_task.ipynb): a file of params/tasks/
+    "task_file": one_of(_task_files),
     # chapter 10
     "n_trials_flagged": integer(1, MAX_COUNT),
     "n_trials_other": integer(1, MAX_COUNT),
