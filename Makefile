@@ -23,7 +23,7 @@ LIB_SOURCES := $(wildcard sarl_lib/*.py sarl_lib/*/*.py sarl_lib/*/*.urdf) pypro
 
 help:
 	@echo "make reproduce [PROFILE=quick|full]  rebuild every table and figure into report/"
-	@echo "make chapter CH=ch3 [FORCE=1]        rebuild one chapter (or CH=ch6, CH=ch6_experiments/<run>), its page, the index"
+	@echo "make chapter CH=ch3 [FORCE=1]        rebuild one chapter (or CH=ch6, CH=ch6_experiments/<run>, CH=tasks/<task>), its page, the index"
 	@echo "make test                           ruff, then the test suite (library, notebooks, browser)"
 	@echo "make lint                           ruff check and ruff format --check"
 	@echo "make test-fast                      all but notebook runs, kill-and-restart fault runs and the browser"

@@ -3,6 +3,11 @@
 #   CH=ch3                              report/ch3_reward_learning.ipynb (any run stem starting "ch3_")
 #   CH=ch6                              every chapter-6 run (report/ch6_experiments/*.ipynb)
 #   CH=ch6_experiments/viapoint_computer  one run
+#   CH=tasks/viapoint_400               your own task (params/tasks/<task>.yaml, docs/your-own-task.md): both
+#                                       learners with chapter 6's viapoint_computer settings (TASK_EXPERIMENT=
+#                                       another computer-expert run), notebooks/own_task.ipynb executed into
+#                                       report/tasks/<task>.ipynb; not part of `make reproduce`, always run
+#                                       (its trials come from the cache when nothing changed)
 #
 # The chosen runs are rebuilt exactly as `make reproduce` would (same rules, prerequisites and lock: one run
 # at a time per report folder; the other chapters' notebooks are kept as they are), then, when any of them changed, their HTML pages and report/index.html are
@@ -15,6 +20,8 @@
 # the records as they now stand. The virtual environment is a normal prerequisite (built once, never forced).
 CH ?=
 FORCE ?=
+TASK_EXPERIMENT ?= viapoint_computer
+CH_TASK := $(patsubst tasks/%,%,$(filter tasks/%,$(CH)))
 REPORT_PROFILE := $(shell sed -n 's/^profile: //p' $(firstword $(wildcard $(REPORT)/params/*.yaml)) /dev/null 2>/dev/null | head -n 1)
 CHAPTER_PROFILE := $(if $(filter command line environment,$(origin PROFILE)),$(PROFILE),$(or $(REPORT_PROFILE),full))
 CH_STEMS := $(filter $(CH) $(CH)_% $(CH)/%,$(RUN_STEMS))
@@ -24,13 +31,32 @@ CH_TARGETS := $(patsubst %,$(REPORT)/%.ipynb,$(CH_STEMS))
 # missing is built, since the chosen runs read its cached trials.
 CH_KEEP := $(foreach t,$(filter-out $(CH_TARGETS),$(wildcard $(CHAPTERS))),-o $(t))
 
-.PHONY: chapter chapter-locked
+.PHONY: chapter chapter-locked chapter-task
 
+ifneq ($(CH_TASK),)
+chapter: $(STAMP)
+	@$(PY) -m sarl_lib.runs.lock "$(REPORT)" --what "make chapter CH=$(CH) PROFILE=$(CHAPTER_PROFILE) REPORT=$(REPORT)" \
+	    -- $(MAKE) --no-print-directory chapter-task CH="$(CH)" PROFILE="$(CHAPTER_PROFILE)"
+else
 chapter: $(STAMP)
 	@test -n "$(CH)" || { echo "error: make chapter needs CH=<chapter or run>, e.g. CH=ch3, CH=ch6 or CH=ch6_experiments/viapoint_computer"; exit 2; }
 	@test -n "$(CH_STEMS)" || { echo "error: CH=$(CH) names no run; runs: $(RUN_STEMS)"; exit 2; }
 	@$(PY) -m sarl_lib.runs.lock "$(REPORT)" --what "make chapter CH=$(CH) PROFILE=$(CHAPTER_PROFILE) REPORT=$(REPORT)" \
 	    -- $(MAKE) --no-print-directory chapter-locked CH="$(CH)" PROFILE="$(CHAPTER_PROFILE)"
+
+endif
+
+# Your own task: its parameters checked and written (task file, profile, experiment), then the notebook run
+# as every chapter is (sarl_lib.runs.execute: papermill into a temporary file, its log in report/logs/tasks/).
+chapter-task: $(STAMP)
+	@mkdir -p $(REPORT)/tasks $(REPORT)/logs/tasks
+	@$(PY) -m sarl_lib.runs.own_task "$(CH_TASK)" --profile "$(PROFILE)" --experiment "$(TASK_EXPERIMENT)" \
+	    --params-out $(REPORT)/params/tasks/$(CH_TASK).yaml
+	@$(PY) -m sarl_lib.runs.execute run --stem tasks/$(CH_TASK) --notebook notebooks/own_task.ipynb \
+	    --params $(REPORT)/params/tasks/$(CH_TASK).yaml --output $(REPORT)/tasks/$(CH_TASK).ipynb \
+	    --log $(REPORT)/logs/tasks/$(CH_TASK).log --cwd "$(CURDIR)" --execution-timeout $(CELL_TIMEOUT) \
+	    --start-timeout $(START_TIMEOUT)
+	@echo "make chapter CH=$(CH): $(REPORT)/tasks/$(CH_TASK).ipynb, $(REPORT)/figures/own-task-$(CH_TASK).png, $(REPORT)/own-tasks/$(CH_TASK)-$(PROFILE).json (profile $(PROFILE))"
 
 # The targets' modification times before and after the build tell whether anything was rebuilt.
 chapter-locked: $(STAMP)

@@ -65,3 +65,26 @@ def test_up_to_date_then_forced_rebuilds_the_page_and_the_index(tiny_report):
     assert "ch3 reward_learning" in done.stdout + done.stderr and "rebuilt" in done.stdout
     assert all(p.stat().st_mtime_ns > before[p] for p in before)
     assert {p.name: p.read_bytes() for p in (report / "tables").glob("*")} == tables
+
+
+@pytest.mark.slow  # both learners on the task (tiny profile), the notebook run once
+def test_your_own_task_runs_from_its_file_through_make_chapter(tmp_path, monkeypatch):
+    """``make chapter CH=tasks/viapoint_400`` runs notebooks/own_task.ipynb on the task file alone: the
+    executed notebook, its figure and the summary, whose numbers are those the runner computes (same cache);
+    a task file that does not exist is refused naming it, before any notebook runs."""
+    import json
+
+    from sarl_lib.runs import own_task
+
+    report, cache = tmp_path / "report", tmp_path / "cache"
+    done = _make_chapter("CH=tasks/viapoint_400", "PROFILE=tiny", report=report, cache=cache)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert (report / "tasks" / "viapoint_400.ipynb").exists()
+    assert (report / "figures" / "own-task-viapoint_400.png").stat().st_size > 10_000
+    written = json.loads((report / "own-tasks" / "viapoint_400-tiny.json").read_text())
+    monkeypatch.setenv("SARL_CACHE_DIR", str(cache))
+    direct = own_task.run("viapoint_400", "tiny")
+    assert written == json.loads(json.dumps(direct))
+    done = _make_chapter("CH=tasks/no_such_task", "PROFILE=tiny", report=report, cache=cache)
+    assert done.returncode != 0 and "no_such_task" in done.stdout + done.stderr
+    assert not (report / "tasks" / "no_such_task.ipynb").exists()

@@ -1,6 +1,8 @@
 """Run both SARL learners on a task of ``params/tasks/`` (docs/your-own-task.md).
 
-``python -m sarl_lib.runs.own_task <task> [--profile tiny|quick|full] [--experiment viapoint_computer]``
+``python -m sarl_lib.runs.own_task <task> [--profile tiny|quick|full] [--experiment viapoint_computer]``,
+or as a notebook: ``make chapter CH=tasks/<task>`` executes ``notebooks/own_task.ipynb`` (its parameters
+written by ``--params-out``) into ``report/tasks/<task>.ipynb``.
 
 The learners, the computer expert and the trial counts are those of a chapter-6 experiment's parameter
 file (``params/ch6_experiments/<experiment>.yaml``, resolved for the profile by
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -46,10 +49,17 @@ def summary(spec: tasks.TaskSpec, results) -> dict[str, Any]:
 
 def run(name: str, profile: str = "tiny", experiment: str = "viapoint_computer") -> dict[str, Any]:
     """Both learners on task file ``name`` with ``experiment``'s settings under ``profile``; the summary."""
+    return run_results(name, profile, experiment)[0]
+
+
+def run_results(name: str, profile: str = "tiny", experiment: str = "viapoint_computer"):
+    """:func:`run`'s summary and the trials behind it: ``(summary, {kind: [TrialResult, ...]})``, kind
+    "single" / "multi" (:data:`sarl_lib.runs.chapter6.LABEL`)."""
     spec = tasks.load_task(name)
     p = params.resolve(paths.PARAMS / "ch6_experiments" / f"{experiment}.yaml", profile)
     task_cfg = tasks.TaskConfig(task="viapoint" if spec.plane is None else "viapoint_viaplane", spec=name)
     out: dict[str, Any] = {"task": name, "title": spec.title, "profile": profile, "experiment": experiment}
+    kept = {}
     for kind, label in chapter6.LABEL.items():
         cfg = chapter6.method_config(kind, task_cfg, p, variance_features=False)
         expert = chapter6.method_expert(kind, task_cfg, p, who=p["expert"])
@@ -61,8 +71,23 @@ def run(name: str, profile: str = "tiny", experiment: str = "viapoint_computer")
             name=f"{name} {label}",
             n_jobs=p["n_jobs"],
         )
-        out[kind] = summary(spec, got.results)
-    return out
+        out[kind], kept[kind] = summary(spec, got.results), list(got.results)
+    return out, kept
+
+
+def write_summary(out: dict[str, Any]) -> Path:
+    """Write :func:`run`'s summary to ``report/own-tasks/<task>-<profile>.json``; the path."""
+    folder = paths.ensure(paths.report_dir() / "own-tasks")
+    return files.write_json(folder / f"{out['task']}-{out['profile']}.json", out)
+
+
+def write_params(name: str, profile: str, experiment: str, path: str | Path) -> Path:
+    """Check the task file, the profile and the experiment, then write the notebook's parameters
+    (``task_file``, ``profile``, ``experiment``) to ``path`` (YAML) for ``make chapter CH=tasks/<name>``."""
+    tasks.load_task(name)
+    params.resolve(paths.PARAMS / "ch6_experiments" / f"{experiment}.yaml", profile)
+    text = f"task_file: {name}\nprofile: {profile}\nexperiment: {experiment}\n"
+    return files.atomic_write(paths.ensure(Path(path).parent) / Path(path).name, text)
 
 
 def _line(label: str, s: dict[str, Any]) -> str:
@@ -82,8 +107,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("task", help="a task file of params/tasks/ (its stem, e.g. viapoint_400)")
     ap.add_argument("--profile", default="tiny", help="params/profiles/<profile>.yaml (default tiny)")
     ap.add_argument("--experiment", default="viapoint_computer", help="chapter-6 run whose settings are used")
+    ap.add_argument("--params-out", help="only check, and write the notebook's parameters to this YAML file")
     a = ap.parse_args(argv)
     try:
+        if a.params_out:
+            written = write_params(a.task, a.profile, a.experiment, a.params_out)
+            print(f"parameters of task {a.task}: {paths.relative(written)}")
+            return 0
         out = run(a.task, a.profile, a.experiment)
     except (tasks.TaskFileError, params.ParamsError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -91,9 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"task {a.task}: {out['title']} (profile {a.profile}, settings of {a.experiment})")
     for kind, label in chapter6.LABEL.items():
         print(_line(label, out[kind]))
-    where = files.write_json(
-        paths.ensure(paths.report_dir() / "own-tasks") / f"{a.task}-{a.profile}.json", out
-    )
+    where = write_summary(out)
     print(f"written to {paths.relative(where)}")
     return 0
 
