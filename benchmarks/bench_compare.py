@@ -18,20 +18,13 @@ Protocol ``viapoint_single`` with 49 updates (``SARL_BENCH_COMPARE_PROTOCOL`` / 
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import statistics
-import tempfile
 import time
 import warnings
-from pathlib import Path
 
-import numpy as np
-
+from benchmarks.window import field_seconds, scripted_window
 from sarl_lib import learner
-from sarl_lib.experts import ExpertConfig, SimulatedHumanExpert
-from sarl_lib.rating import sessions
-from sarl_lib.rating.window import RatingWindow
 
 #: The field's key of each answer (:data:`sarl_lib.rating.pair_view.KEYS`).
 KEY = {"a": "a", "b": "b", "tie": "="}
@@ -39,24 +32,14 @@ KEY = {"a": "a", "b": "b", "tie": "="}
 
 def _press(w, key: str) -> float:
     """Press ``key`` in the window's empty field; the seconds until the next query is shown."""
-    w.keys.value = ""
-    start = time.perf_counter()
-    w.keys.value = key
-    return time.perf_counter() - start
+    return field_seconds(w, "", key)
 
 
 def run() -> dict:
     warnings.simplefilter("ignore")
     protocol = os.environ.get("SARL_BENCH_COMPARE_PROTOCOL", "viapoint_single")
     n_updates = int(os.environ.get("SARL_BENCH_COMPARE_UPDATES", "49"))
-    folder = Path(tempfile.mkdtemp(prefix="bench-compare-"))
-    cfg = dataclasses.replace(
-        sessions.manual_config(protocol, seed=0, n_updates=n_updates), feedback="comparisons"
-    )
-    session = sessions.Session.create(folder / "bench.jsonl", cfg, protocol=protocol)
-    w = RatingWindow(session, double_click_guard=0.0, results_folder=folder / "results")
-    rater = SimulatedHumanExpert(cfg.task, ExpertConfig(kind="simulated_human", sigma=0.3))
-    rng = np.random.default_rng(0)
+    w, rater, rng = scripted_window("bench-compare-", protocol, n_updates, feedback="comparisons")
     initial, active = [], []
     try:
         while (q := w.query) is not None:

@@ -21,16 +21,11 @@ from __future__ import annotations
 
 import os
 import statistics
-import tempfile
 import time
 import warnings
-from pathlib import Path
 
-import numpy as np
-
+from benchmarks.window import field_seconds, scripted_window
 from sarl_lib import learner
-from sarl_lib.experts import ExpertConfig, SimulatedHumanExpert
-from sarl_lib.rating import launch
 
 
 class _Timed:
@@ -52,27 +47,14 @@ def _enter(w, text: str) -> float:
 
     Returns the seconds until the next query is shown.
     """
-    w.keys.value = text
-    start = time.perf_counter()
-    w.keys.value = text + "\n"  # Enter
-    return time.perf_counter() - start
+    return field_seconds(w, text, text + "\n")  # Enter
 
 
 def run() -> dict:
     warnings.simplefilter("ignore")
     protocol = os.environ.get("SARL_BENCH_RATING_PROTOCOL", "viapoint_single")
     n_updates = int(os.environ.get("SARL_BENCH_RATING_UPDATES", "49"))
-    folder = Path(tempfile.mkdtemp(prefix="bench-rating-"))
-    w = launch.open_rating(
-        "bench",
-        protocol,
-        n_updates=n_updates,
-        ratings_dir=folder,
-        double_click_guard=0.0,
-        results_folder=folder / "results",
-    )
-    rater = SimulatedHumanExpert(w.cfg.task, ExpertConfig(kind="simulated_human", sigma=0.3))
-    rng = np.random.default_rng(0)
+    w, rater, rng = scripted_window("bench-rating-", protocol, n_updates)
     epd = _Timed(learner.expected_policy_divergence)
     learner.expected_policy_divergence = epd
     initial, active, shares = [], [], {"fit": 0.0, "epd": 0.0, "simulate": 0.0}

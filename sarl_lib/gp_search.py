@@ -550,15 +550,22 @@ def fit(
         raise ValueError(f"bounds must have shape ({X.shape[1] + 2},); got {bounds.lower.shape}")
     starts = [initial_log_params(X, y)] + [bounds.sample(rng=rng) for _ in range(n_restarts)]
     fun = _Objective(X, y, callback, max_evals)
-    search = OPTIMISERS[method]
-    best, n_qp, n_steps = None, 0, 0
+    best, n_qp, n_steps = multi_start(fun, starts, bounds, method, max_iter)
+    return _result(best, X, y, bounds, fun.n_evals, n_qp, n_steps, method)
+
+
+def multi_start(fun, starts, bounds: Bounds, method: str, max_iter: int) -> tuple[_Outcome, int, int]:
+    """The best end point of ``OPTIMISERS[method]`` from each of ``starts`` (the first of equal ``f``) and
+    the QP solves and steps of all starts; ``fun`` (an objective with ``new_start()``, called before each
+    start) counts the evaluations and spends each start's budget. :func:`fit` and the ratings-and-comparisons
+    search (:func:`sarl_lib.pref_search.fit`) share it."""
+    search, best, n_qp, n_steps = OPTIMISERS[method], None, 0, 0
     for x0 in starts:
         fun.new_start()
         out = search(fun, x0, bounds, max_iter)
         n_qp, n_steps = n_qp + out.n_qp, n_steps + out.n_steps
-        if best is None or out.f < best.f:
-            best = out
-    return _result(best, X, y, bounds, fun.n_evals, n_qp, n_steps, method)
+        best = out if best is None or out.f < best.f else best
+    return best, n_qp, n_steps
 
 
 def _result(
@@ -586,15 +593,6 @@ def _result(
             stacklevel=3,
         )
     value, grad = lml(x, X, y) if best.g is None else (-best.f, -best.g)  # the search's own figures at x
-    return FitResult(
-        np.array(x),
-        float(value),
-        n_evals,
-        n_qp,
-        on,
-        method,
-        boxqp.QP_SOLVER if method.startswith("trust-region") else None,
-        n_steps,
-        best.stop,
-        projected_gradient(x, -grad, bounds),
-    )
+    solver = boxqp.QP_SOLVER if method.startswith("trust-region") else None
+    pg = projected_gradient(x, -grad, bounds)
+    return FitResult(np.array(x), float(value), n_evals, n_qp, on, method, solver, n_steps, best.stop, pg)

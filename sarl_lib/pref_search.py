@@ -123,14 +123,7 @@ def fit(
     start, bounds = start_and_bounds(data)
     starts = [start] + [bounds.sample(rng=rng) for _ in range(n_restarts)]
     fun = _Evidence(data, callback, max_evals)
-    search = gp_search.OPTIMISERS[method]
-    best, n_qp, n_steps = None, 0, 0
-    for x0 in starts:
-        fun.new_start()
-        out = search(fun, x0, bounds, max_iter)
-        n_qp, n_steps = n_qp + out.n_qp, n_steps + out.n_steps
-        if best is None or out.f < best.f:
-            best = out
+    best, n_qp, n_steps = gp_search.multi_start(fun, starts, bounds, method, max_iter)
     x = bounds.clip(best.x)
     value, grad, _ = pref_gp.evidence(x, data)
     names = pref_gp.hyperparameter_names(data.X.shape[1])

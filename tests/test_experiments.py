@@ -287,6 +287,23 @@ def test_run_many_gives_each_experiment_what_run_trials_gives_it(tmp_path):
         trials.Spec(FakeConfig(), None, 0, 7)
 
 
+def test_run_named_keys_the_chapters_variants_by_name(tmp_path):
+    """run_named is run_many keyed by spec name, one pool per trial function; refuses repeated names and a
+    trial function list of another length."""
+    specs = [trials.Spec(FakeConfig(), None, 2, 7, "a"), trials.Spec(FakeConfig(scale=2.0), None, 1, 9, "b")]
+    named = trials.run_named(
+        specs, trial_fns=[fake_trial, fake_trial], n_jobs=1, cache_dir=tmp_path, progress=False
+    )
+    many = trials.run_many(specs, n_jobs=1, cache_dir=tmp_path, trial_fn=fake_trial, progress=False)
+    assert list(named) == ["a", "b"]
+    for got, want in zip(named.values(), many):
+        assert got.keys == want.keys and got.seeds == want.seeds
+    with pytest.raises(ValueError, match="repeated: \\['a'\\]"):
+        trials.run_named([specs[0], specs[0]], trial_fns=[fake_trial] * 2, cache_dir=tmp_path)
+    with pytest.raises(ValueError, match="one trial function per spec: 1 for 2 specs"):
+        trials.run_named(specs, trial_fns=[fake_trial], cache_dir=tmp_path)
+
+
 def test_real_trial_round_trips_through_the_cache_bit_for_bit(tmp_path):
     from sarl_lib import experts, learner, pibb, tasks
 

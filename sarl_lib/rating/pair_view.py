@@ -219,15 +219,8 @@ class PairRow:
 
 def draw(window, q) -> None:
     """Draw comparison ``q`` in ``window``'s plot: its figure, question and the ``shown`` record."""
-    L = window.learner
-    background = [
-        (L.rollouts[r.rollout].traj, r.rating)
-        for r in L.queries
-        if r.segment == q.segment and r.kind == "rating"
-    ]
-    window.question.value = (
-        f"<div style='font-size:14px;margin:0 0 2px 0'>{question(window.task, q.segment)}</div>"
-    )
+    background = panels.rated_background(window.learner, q.segment)
+    window.question.value = panels.question_html(question(window.task, q.segment))
     window.canvas.update_pair(q.traj, q.other_traj, q.segment, background, title(q))
     panels.show_png(window.plot, window.canvas.png(), f"rating window, comparison query {q.index}", 1160)
     window.shown = {

@@ -234,6 +234,21 @@ def waiting_for(q, cfg) -> str:
     )
 
 
+def rated_background(learner, segment: int | None) -> list:
+    """The earlier ratings drawn behind a query of ``segment`` (None: whole trajectories): ``(traj (800, 2),
+    rating)`` of each rating query of that segment the learner holds, in the order asked."""
+    return [
+        (learner.rollouts[r.rollout].traj, r.rating)
+        for r in learner.queries
+        if r.segment == segment and r.kind == "rating"
+    ]
+
+
+def question_html(text: str) -> str:
+    """The window's question line (HTML) around the question ``text`` (HTML)."""
+    return f"<div style='font-size:14px;margin:0 0 2px 0'>{text}</div>"
+
+
 def answer_text(event) -> str:
     """An answer event in words: "rating 7.5" or "answer 'a'" (a comparison)."""
     if event.event == "compare":

@@ -536,15 +536,8 @@ class RatingWindow:
             )
         if pair_view.is_pair(q):
             return pair_view.draw(self, q)
-        L = self.learner
-        background = [
-            (L.rollouts[r.rollout].traj, r.rating)
-            for r in L.queries
-            if r.segment == q.segment and r.kind == "rating"
-        ]
-        self.question.value = (
-            f"<div style='font-size:14px;margin:0 0 2px 0'>{panels.question(self.task, q.segment)}</div>"
-        )
+        background = panels.rated_background(self.learner, q.segment)
+        self.question.value = panels.question_html(panels.question(self.task, q.segment))
         self.canvas.update(q.traj, q.segment, background, panels.query_title(q))
         panels.show_png(self.plot, self.canvas.png(), f"rating window, query {q.index}", PLOT_WIDTH)
         self.shown = {

@@ -33,9 +33,9 @@ import pandas as pd
 from markupsafe import escape
 
 from sarl_lib import files, paths, seeding
-from sarl_lib.report import stats, tables
+from sarl_lib.report import records, stats, tables
 from sarl_lib.report.records import THESIS_COLUMNS
-from sarl_lib.runs import cache, chapter10, measures, params
+from sarl_lib.runs import chapter10, measures, params
 
 RECORD = "ch10_deviations.json"
 NOTEBOOK_PAGE = "ch10_deviations.html"
@@ -77,14 +77,8 @@ def build_record(
         cell = record["cells"].setdefault(v.cell, {"table": tables_of[v.cell], "variants": {}})
         point = chapter10.BY_NAME[v.ablation].point if v.ablation in chapter10.BY_NAME else ""
         per_trial = [measures.trial_measures(r) for r in trials[v.spec_name].results]
-        cell["variants"][v.ablation] = {
-            "label": v.label,
-            "point": point,
-            "position": position,
-            "config": v.cfg.to_dict(),
-            "expert": cache.config_dict(v.expert),
-            "trials": [{k: t[k] for k in (*(m for m, _, _ in MEASURES), "viaplane_sse")} for t in per_trial],
-        }
+        kept = [{k: t[k] for k in (*(m for m, _, _ in MEASURES), "viaplane_sse")} for t in per_trial]
+        cell["variants"][v.ablation] = records.variant_entry(v, position, kept, point=point)
     return record
 
 

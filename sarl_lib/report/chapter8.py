@@ -23,7 +23,7 @@ import pandas as pd
 from markupsafe import Markup
 
 from sarl_lib import files, paths
-from sarl_lib.report import stats, tables
+from sarl_lib.report import records, stats, tables
 from sarl_lib.report.html import html_table
 from sarl_lib.runs import cache, chapter8, measures, params
 
@@ -100,15 +100,9 @@ def build_record(
             v.question, {"question": chapter8.QUESTIONS[v.question], "groups": {}}
         )
         per_trial = [chapter8.trial_measures(r) for r in trials[v.spec_name].results]
-        q["groups"].setdefault(v.group, {})[v.name] = {
-            "label": v.label,
-            "position": position,
-            "config": v.cfg.to_dict(),
-            "expert": cache.config_dict(v.expert),
-            "trial_fn": cache.function_name(v.trial_fn),
-            "trials": per_trial,
-            "summary": summary(per_trial),
-        }
+        q["groups"].setdefault(v.group, {})[v.name] = records.variant_entry(
+            v, position, per_trial, trial_fn=cache.function_name(v.trial_fn), summary=summary(per_trial)
+        )
     return record
 
 

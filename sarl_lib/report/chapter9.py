@@ -29,8 +29,8 @@ import numpy as np
 import pandas as pd
 
 from sarl_lib import files, paths
-from sarl_lib.report import stats, tables
-from sarl_lib.runs import cache, chapter9, measures
+from sarl_lib.report import records, stats, tables
+from sarl_lib.runs import chapter9, measures
 
 RECORD = "ch9_feedback.json"
 #: Table number (table-9-N) of each table: the two tasks' (by chapter-6 experiment), then the two across both.
@@ -130,14 +130,7 @@ def build_record(
         per_trial = [
             chapter9.trial_measures(r, costs=costs, target=target) for r in trials[v.spec_name].results
         ]
-        group["variants"][v.name] = {
-            "label": v.label,
-            "position": position,
-            "config": v.cfg.to_dict(),
-            "expert": cache.config_dict(v.expert),
-            "trials": per_trial,
-            "summary": summary(per_trial),
-        }
+        group["variants"][v.name] = records.variant_entry(v, position, per_trial, summary=summary(per_trial))
     return record
 
 

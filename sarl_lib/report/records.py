@@ -20,7 +20,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sarl_lib import files, paths
-from sarl_lib.runs import measures
+from sarl_lib.runs import cache, measures
 from sarl_lib.thesis import SECTIONS
 
 METHODS = ("single", "multi", "pibb")
@@ -63,6 +63,20 @@ def method_record(
         "sessions": list(sessions),
         "trials": trials,
         "summary": measures.measures_summary(trials),
+    }
+
+
+def variant_entry(variant: Any, position: int, trials: list[dict], **extra: Any) -> dict[str, Any]:
+    """One variant of a chapter-8, -9 or -10 record: ``variant``'s label, its ``position`` among the
+    chapter's variants, its learner config and expert (plain JSON, :func:`sarl_lib.runs.cache.config_dict`),
+    its ``trials``' measures and the chapter's ``extra`` fields (a summary, the trial function, ...)."""
+    return {
+        "label": variant.label,
+        "position": position,
+        "config": variant.cfg.to_dict(),
+        "expert": cache.config_dict(variant.expert),
+        "trials": trials,
+        **extra,
     }
 
 

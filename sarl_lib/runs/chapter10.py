@@ -284,9 +284,9 @@ def cell_variants(
 def run_variants(
     variants: Sequence[Variant], *, master_seed: int, n_jobs: int = -1, scheduler: str | None = None
 ) -> dict[str, trials.Trials]:
-    """Every variant's trials (cached, one pool of workers), by :attr:`Variant.spec_name`."""
-    done = trials.run_many([v.spec(master_seed) for v in variants], n_jobs=n_jobs, scheduler=scheduler)
-    return {t.name: t for t in done}
+    """Every variant's trials (cached, one pool of workers), by :attr:`Variant.spec_name`
+    (:func:`~sarl_lib.runs.trials.run_named`)."""
+    return trials.run_named([v.spec(master_seed) for v in variants], n_jobs=n_jobs, scheduler=scheduler)
 
 
 #: Why each point of the decisions table without an ablation here is not ablated.

@@ -301,16 +301,11 @@ def run_variants(
     n_jobs: int = -1,
     scheduler: str | None = None,
 ) -> dict[str, trials.Trials]:
-    """Every variant's trials (cached, parallel: one :func:`~sarl_lib.runs.trials.run_many` per trial
+    """Every variant's trials (cached, parallel: :func:`~sarl_lib.runs.trials.run_named`, one pool per trial
     function), by :attr:`Variant.spec_name`."""
-    out: dict[str, trials.Trials] = {}
-    for fn in dict.fromkeys(v.trial_fn for v in variants):
-        group = [v for v in variants if v.trial_fn is fn]
-        done = trials.run_many(
-            [v.spec(n_trials, master_seed) for v in group], n_jobs=n_jobs, scheduler=scheduler, trial_fn=fn
-        )
-        out.update({t.name: t for t in done})
-    return out
+    specs = [v.spec(n_trials, master_seed) for v in variants]
+    fns = [v.trial_fn for v in variants]
+    return trials.run_named(specs, trial_fns=fns, n_jobs=n_jobs, scheduler=scheduler)
 
 
 # -- measures ------------------------------------------------------------------------------------------------

@@ -212,11 +212,10 @@ def run_variants(
     n_jobs: int = -1,
     scheduler: str | None = None,
 ) -> dict[str, trials.Trials]:
-    """Every variant's trials in one pool of workers (cached per trial), by :attr:`Variant.spec_name`."""
-    done = trials.run_many(
-        [v.spec(n_trials, master_seed) for v in variants], n_jobs=n_jobs, scheduler=scheduler
-    )
-    return {t.name: t for t in done}
+    """Every variant's trials in one pool of workers (cached per trial), by :attr:`Variant.spec_name`
+    (:func:`~sarl_lib.runs.trials.run_named`)."""
+    specs = [v.spec(n_trials, master_seed) for v in variants]
+    return trials.run_named(specs, n_jobs=n_jobs, scheduler=scheduler)
 
 
 # -- measures ------------------------------------------------------------------------------------------------

@@ -191,6 +191,36 @@ def run_many(
     return [plan.outcome(j, n_cached[j], (finished[j] or now) - start) for j in range(len(specs))]
 
 
+def run_named(
+    specs: Sequence[Spec],
+    *,
+    trial_fns: Sequence[Callable | None] | None = None,
+    n_jobs: int = -1,
+    scheduler: str | None = None,
+    **options: Any,
+) -> dict[str, Trials]:
+    """Every spec's trials by :attr:`Spec.name`, the chapters' variants: one :func:`run_many` (one pool of
+    workers) per trial function of ``trial_fns`` (one per spec, None: :func:`~sarl_lib.learner.run_trial`;
+    default all None), in the order the functions first appear; the dict in that order (grouped by
+    function, then as given). Names must differ; ``options`` go to :func:`run_many` (``cache_dir``,
+    ``progress``)."""
+    fns = [None] * len(specs) if trial_fns is None else list(trial_fns)
+    if len(fns) != len(specs):
+        raise ValueError(f"one trial function per spec: {len(fns)} for {len(specs)} specs")
+    names = [s.name for s in specs]
+    if len(set(names)) != len(names):
+        raise ValueError(
+            f"spec names must differ; repeated: {sorted({n for n in names if names.count(n) > 1})}"
+        )
+    out: dict[str, Trials] = {}
+    for fn in dict.fromkeys(fns):
+        group = [s for s, f in zip(specs, fns) if f is fn]
+        out.update(
+            {t.name: t for t in run_many(group, n_jobs=n_jobs, scheduler=scheduler, trial_fn=fn, **options)}
+        )
+    return out
+
+
 @dataclass
 class _Plan:
     """Seeds, configs, cache keys and cached results of the trials of ``specs``; ``todo``: those to run."""
