@@ -84,10 +84,9 @@ def _names(path: str) -> Callable[[], tuple[str, ...]]:
 
 
 def _task_files() -> tuple[str, ...]:
-    """The task files of ``params/tasks/`` (stems)."""
-    from sarl_lib import tasks
-
-    return tuple(sorted(p.stem for p in tasks.TASKS_DIR.glob("*.yaml")))
+    """The task files of ``params/tasks/`` (stems; read when checked, as :func:`_names` reads its mapping)."""
+    folder = importlib.import_module("sarl_lib.tasks").TASKS_DIR
+    return tuple(sorted(p.stem for p in folder.glob("*.yaml")))
 
 
 def _protocols(reward: str | None = None, *, manual_only: bool = False) -> Callable[[], tuple[str, ...]]:
